@@ -1,0 +1,296 @@
+"""Reading and writing shapes: STEP, IGES and BREP in, STEP (atomically) out.
+
+All lengths are millimetres: the file's own length unit is converted on read and
+STEP is written in mm.
+
+Face and edge indices
+---------------------
+Indices are the order of ``TopExp.MapShapes_s`` on the shape as read, starting
+at 0. :func:`faces_of` and :func:`edges_of` are the only places that define
+them; every command and the Python API go through these two functions, so an
+index printed by ``wrinkle-cq inspect`` means the same thing everywhere.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from OCP.BRep import BRep_Builder
+from OCP.BRepTools import BRepTools
+from OCP.IFSelect import IFSelect_RetDone
+from OCP.IGESControl import IGESControl_Reader
+from OCP.Interface import Interface_Static
+from OCP.STEPControl import STEPControl_AsIs, STEPControl_Reader, STEPControl_Writer
+from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE
+from OCP.TopExp import TopExp
+from OCP.TopoDS import TopoDS, TopoDS_Edge, TopoDS_Face, TopoDS_Shape
+from OCP.TopTools import TopTools_IndexedMapOfShape
+
+from .errors import InputFileError, OutputFileError, ShapeError
+
+STEP_SUFFIXES = (".step", ".stp")
+IGES_SUFFIXES = (".iges", ".igs")
+BREP_SUFFIXES = (".brep", ".brp")
+
+
+# --------------------------------------------------------------------------- shapes
+
+
+def as_topods(shape: Any) -> TopoDS_Shape:
+    """Return the ``TopoDS_Shape`` inside a CadQuery ``Shape``/``Workplane``,
+    a build123d shape or a raw OCP shape.
+
+    A ``Workplane`` contributes the shapes on its stack (one shape is returned
+    as is; several are put in a compound).
+    """
+    if isinstance(shape, TopoDS_Shape):
+        if shape.IsNull():
+            raise ShapeError("the shape is empty (null TopoDS_Shape)")
+        return shape
+    # cadquery.Workplane: collect the shapes on the stack.
+    vals = getattr(shape, "vals", None)
+    if callable(vals) and hasattr(shape, "newObject"):
+        items = [as_topods(v) for v in shape.vals() if hasattr(v, "wrapped")]
+        if not items:
+            raise ShapeError("the Workplane holds no shape")
+        if len(items) == 1:
+            return items[0]
+        return make_compound(items)
+    wrapped = getattr(shape, "wrapped", None)
+    if isinstance(wrapped, TopoDS_Shape):
+        return as_topods(wrapped)
+    raise ShapeError(f"not a shape: {type(shape).__name__} (expected a CadQuery, build123d or OCP shape)")
+
+
+def make_compound(shapes) -> TopoDS_Shape:
+    """A ``TopoDS_Compound`` holding ``shapes`` (raw OCP shapes)."""
+    from OCP.TopoDS import TopoDS_Compound
+
+    comp = TopoDS_Compound()
+    builder = BRep_Builder()
+    builder.MakeCompound(comp)
+    for s in shapes:
+        builder.Add(comp, s)
+    return comp
+
+
+def to_cq(shape: TopoDS_Shape):
+    """Wrap a raw shape as the matching CadQuery ``Shape`` subclass."""
+    import cadquery as cq
+
+    return cq.Shape.cast(shape)
+
+
+# --------------------------------------------------------------------------- indices
+
+
+def _indexed(shape: TopoDS_Shape, kind) -> TopTools_IndexedMapOfShape:
+    m = TopTools_IndexedMapOfShape()
+    TopExp.MapShapes_s(shape, kind, m)
+    return m
+
+
+def faces_of(shape: Any) -> list[TopoDS_Face]:
+    """All faces of ``shape`` in index order (``TopExp.MapShapes_s``, from 0)."""
+    m = _indexed(as_topods(shape), TopAbs_FACE)
+    return [TopoDS.Face_s(m.FindKey(i)) for i in range(1, m.Extent() + 1)]
+
+
+def edges_of(shape: Any) -> list[TopoDS_Edge]:
+    """All edges of ``shape`` in index order (``TopExp.MapShapes_s``, from 0)."""
+    m = _indexed(as_topods(shape), TopAbs_EDGE)
+    return [TopoDS.Edge_s(m.FindKey(i)) for i in range(1, m.Extent() + 1)]
+
+
+# --------------------------------------------------------------------------- reading
+
+
+def _check_file(path: Path) -> None:
+    if not path.exists():
+        raise InputFileError(f"{path}: no such file")
+    if path.is_dir():
+        raise InputFileError(f"{path}: is a folder, not a file")
+    if path.stat().st_size == 0:
+        raise InputFileError(f"{path}: the file is empty")
+    try:
+        with open(path, "rb"):
+            pass
+    except OSError as exc:
+        raise InputFileError(f"{path}: cannot be read ({exc.strerror})") from None
+
+
+def _sniff(path: Path) -> str:
+    """Guess the format from the first bytes, falling back to the suffix."""
+    with open(path, "rb") as fh:
+        head = fh.read(2048)
+    text = head.lstrip()
+    if text.startswith(b"ISO-10303-21"):
+        return "step"
+    if text.startswith(b"DBRep_DrawableShape") or b"CASCADE Topology" in head:
+        return "brep"
+    if len(head) >= 80 and head[72:73] == b"S" and head[73:80].strip().isdigit():
+        return "iges"
+    suffix = path.suffix.lower()
+    if suffix in STEP_SUFFIXES:
+        return "step"
+    if suffix in IGES_SUFFIXES:
+        return "iges"
+    if suffix in BREP_SUFFIXES:
+        return "brep"
+    return "unknown"
+
+
+def _set_mm() -> None:
+    # importStep and other readers change this global; set it on every read.
+    Interface_Static.SetCVal_s("xstep.cascade.unit", "MM")
+
+
+def _read_xstep(reader, path: Path, kind: str) -> TopoDS_Shape:
+    _set_mm()
+    status = reader.ReadFile(str(path))
+    if status != IFSelect_RetDone:
+        raise InputFileError(f"{path}: not a readable {kind} file (reader status {int(status)})")
+    if hasattr(reader, "SetSystemLengthUnit"):
+        reader.SetSystemLengthUnit(1.0)  # model lengths converted to mm
+    if reader.NbRootsForTransfer() == 0:
+        raise InputFileError(f"{path}: the {kind} file holds no shape (no transferable roots)")
+    reader.TransferRoots()
+    if reader.NbShapes() == 0:
+        raise InputFileError(f"{path}: no shape could be transferred from the {kind} file (truncated or corrupt?)")
+    shape = reader.OneShape()
+    if shape.IsNull():
+        raise InputFileError(f"{path}: the {kind} file gave an empty shape (truncated or corrupt?)")
+    return shape
+
+
+def read_step(path: str | os.PathLike) -> TopoDS_Shape:
+    """Read a STEP file into one ``TopoDS_Shape`` (lengths in mm)."""
+    p = Path(path)
+    _check_file(p)
+    return _read_xstep(STEPControl_Reader(), p, "STEP")
+
+
+def read_iges(path: str | os.PathLike) -> TopoDS_Shape:
+    """Read an IGES file (``IGESControl_Reader``) into one ``TopoDS_Shape`` (mm)."""
+    p = Path(path)
+    _check_file(p)
+    Interface_Static.SetIVal_s("read.iges.bspline.continuity", 2)
+    return _read_xstep(IGESControl_Reader(), p, "IGES")
+
+
+def read_brep(path: str | os.PathLike) -> TopoDS_Shape:
+    """Read an OCCT ``.brep`` file (BREP has no unit: taken as mm)."""
+    p = Path(path)
+    _check_file(p)
+    shape = TopoDS_Shape()
+    ok = BRepTools.Read_s(shape, str(p), BRep_Builder())
+    if not ok or shape.IsNull():
+        raise InputFileError(f"{path}: not a readable BREP file")
+    return shape
+
+
+def read_shape(path: str | os.PathLike) -> TopoDS_Shape:
+    """Read STEP, IGES or BREP by content (suffix as a fallback) into a shape in mm.
+
+    Raises
+    ------
+    InputFileError
+        Missing, empty, unreadable, unknown or truncated file; or a file with no faces.
+    """
+    p = Path(path)
+    _check_file(p)
+    kind = _sniff(p)
+    if kind == "step":
+        shape = read_step(p)
+    elif kind == "iges":
+        shape = read_iges(p)
+    elif kind == "brep":
+        shape = read_brep(p)
+    else:
+        raise InputFileError(f"{path}: unknown file format (expected STEP, IGES or BREP)")
+    return shape
+
+
+# --------------------------------------------------------------------------- writing
+
+
+def atomic_output(path: str | os.PathLike, *, input_paths=(), force: bool = False) -> Path:
+    """Check that ``path`` can be written and does not overwrite an input.
+
+    Returns the resolved output path. Raises :class:`OutputFileError` when the
+    output is one of ``input_paths`` (unless ``force``) or its folder is missing
+    or not writable.
+    """
+    out = Path(path)
+    folder = out.parent if str(out.parent) else Path(".")
+    for src in input_paths:
+        try:
+            same = Path(src).exists() and out.exists() and os.path.samefile(src, out)
+        except OSError:
+            same = False
+        if same and not force:
+            raise OutputFileError(f"{out}: output would overwrite the input (use --force to allow it)")
+    if not folder.is_dir():
+        raise OutputFileError(f"{out}: folder {folder} does not exist")
+    if not os.access(folder, os.W_OK):
+        raise OutputFileError(f"{out}: folder {folder} is not writable")
+    if out.is_dir():
+        raise OutputFileError(f"{out}: is a folder")
+    return out
+
+
+def write_atomic(path: str | os.PathLike, write_to) -> Path:
+    """Call ``write_to(tmp_path)`` then rename the temporary file onto ``path``.
+
+    Nothing is left behind on failure: either the complete new file is in place
+    or the old one (if any) is untouched.
+    """
+    out = atomic_output(path)
+    fd, tmp = tempfile.mkstemp(prefix="." + out.name + ".", suffix=".tmp", dir=out.parent or ".")
+    os.close(fd)
+    try:
+        write_to(tmp)
+        if os.path.getsize(tmp) == 0:
+            raise OutputFileError(f"{out}: writing produced an empty file")
+        os.replace(tmp, out)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+    return out
+
+
+def write_step(shape: Any, path: str | os.PathLike, *, unit: str = "MM") -> Path:
+    """Write ``shape`` to STEP (AP214, mm by default), atomically.
+
+    The file appears complete at ``path`` or not at all.
+    """
+    topo = as_topods(shape)
+
+    def _write(tmp: str) -> None:
+        Interface_Static.SetCVal_s("write.step.unit", unit)
+        Interface_Static.SetCVal_s("write.step.schema", "AP214IS")
+        writer = STEPControl_Writer()
+        status = writer.Transfer(topo, STEPControl_AsIs)
+        if status != IFSelect_RetDone:
+            raise OutputFileError(f"{path}: the shape could not be translated to STEP")
+        if writer.Write(tmp) != IFSelect_RetDone:
+            raise OutputFileError(f"{path}: STEP writing failed")
+
+    return write_atomic(path, _write)
+
+
+def write_brep(shape: Any, path: str | os.PathLike) -> Path:
+    """Write ``shape`` to an OCCT ``.brep`` file, atomically."""
+    topo = as_topods(shape)
+
+    def _write(tmp: str) -> None:
+        if not BRepTools.Write_s(topo, tmp):
+            raise OutputFileError(f"{path}: BREP writing failed")
+
+    return write_atomic(path, _write)
