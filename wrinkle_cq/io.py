@@ -13,6 +13,7 @@ index printed by ``wrinkle-cq inspect`` means the same thing everywhere.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import tempfile
 from pathlib import Path
@@ -23,6 +24,7 @@ from OCP.BRepTools import BRepTools
 from OCP.IFSelect import IFSelect_RetDone
 from OCP.IGESControl import IGESControl_Reader
 from OCP.Interface import Interface_Static
+from OCP.Message import Message
 from OCP.STEPControl import STEPControl_AsIs, STEPControl_Reader, STEPControl_Writer
 from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE
 from OCP.TopExp import TopExp
@@ -143,6 +145,26 @@ def _sniff(path: Path) -> str:
     return "unknown"
 
 
+@contextlib.contextmanager
+def quiet_occt():
+    """Silence OCCT's message printers (reader chatter on stdout) inside the block.
+
+    Set ``WRINKLE_CQ_OCCT_MESSAGES=1`` to keep them. Our own errors say what went wrong.
+    """
+    if os.environ.get("WRINKLE_CQ_OCCT_MESSAGES"):
+        yield
+        return
+    messenger = Message.DefaultMessenger_s()
+    printers = list(messenger.Printers())
+    for p in printers:
+        messenger.RemovePrinter(p)
+    try:
+        yield
+    finally:
+        for p in printers:
+            messenger.AddPrinter(p)
+
+
 def _set_mm() -> None:
     # importStep and other readers change this global; set it on every read.
     Interface_Static.SetCVal_s("xstep.cascade.unit", "MM")
@@ -150,14 +172,15 @@ def _set_mm() -> None:
 
 def _read_xstep(reader, path: Path, kind: str) -> TopoDS_Shape:
     _set_mm()
-    status = reader.ReadFile(str(path))
-    if status != IFSelect_RetDone:
-        raise InputFileError(f"{path}: not a readable {kind} file (reader status {int(status)})")
-    if hasattr(reader, "SetSystemLengthUnit"):
-        reader.SetSystemLengthUnit(1.0)  # model lengths converted to mm
-    if reader.NbRootsForTransfer() == 0:
-        raise InputFileError(f"{path}: the {kind} file holds no shape (no transferable roots)")
-    reader.TransferRoots()
+    with quiet_occt():
+        status = reader.ReadFile(str(path))
+        if status != IFSelect_RetDone:
+            raise InputFileError(f"{path}: not a readable {kind} file (syntax error: truncated, or not {kind})")
+        if hasattr(reader, "SetSystemLengthUnit"):
+            reader.SetSystemLengthUnit(1.0)  # model lengths converted to mm
+        if reader.NbRootsForTransfer() == 0:
+            raise InputFileError(f"{path}: the {kind} file holds no shape (no transferable roots)")
+        reader.TransferRoots()
     if reader.NbShapes() == 0:
         raise InputFileError(f"{path}: no shape could be transferred from the {kind} file (truncated or corrupt?)")
     shape = reader.OneShape()

@@ -18,65 +18,72 @@ one-sided derivative.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from math import comb, factorial
 
 import numpy as np
+from numba import njit
 
-CHUNK = 16384  # points per evaluation batch (bounds temporary memory)
+
+# --------------------------------------------------------------------------- kernels
+# Compiled per-point kernels (numba, which cadquery already depends on): a Python
+# loop of numpy calls costs microseconds per point, these cost tens of nanoseconds.
 
 
-def find_span(knots: np.ndarray, degree: int, n_ctrl: int, t: np.ndarray, side=1) -> np.ndarray:
-    """Index ``i`` of the knot span ``knots[i] <= t < knots[i+1]`` (A2.1), vectorised.
-
-    ``side=-1`` picks ``knots[i] < t <= knots[i+1]`` (the span on the left of a knot).
-    ``side`` may be a scalar or an array of +1/-1. The result is clipped to the
-    valid range ``[degree, n_ctrl - 1]``, so parameters outside the knot range
-    evaluate the polynomial of the end span (extrapolation).
-    """
-    t = np.asarray(t, dtype=float)
-    right = np.searchsorted(knots, t, side="right") - 1
-    if np.ndim(side) == 0 and side >= 0:
-        span = right
+@njit(cache=True, error_model="numpy")
+def _span(knots, degree, n_ctrl, t, side):
+    """Knot span of t (A2.1): knots[i] <= t < knots[i+1] (side >= 0) or knots[i] < t <= knots[i+1]."""
+    lo, hi = degree, n_ctrl - 1
+    if side >= 0:
+        # largest i with knots[i] <= t
+        a, b = 0, knots.shape[0]
+        while a < b:
+            mid = (a + b) // 2
+            if knots[mid] <= t:
+                a = mid + 1
+            else:
+                b = mid
+        i = a - 1
     else:
-        left = np.searchsorted(knots, t, side="left") - 1
-        span = np.where(np.asarray(side) < 0, left, right)
-    return np.clip(span, degree, n_ctrl - 1)
+        # largest i with knots[i] < t
+        a, b = 0, knots.shape[0]
+        while a < b:
+            mid = (a + b) // 2
+            if knots[mid] < t:
+                a = mid + 1
+            else:
+                b = mid
+        i = a - 1
+    if i < lo:
+        i = lo
+    if i > hi:
+        i = hi
+    return i
 
 
-def basis_derivatives(knots: np.ndarray, degree: int, t: np.ndarray, span: np.ndarray, nder: int) -> np.ndarray:
-    """Non-zero B-spline basis functions and their derivatives (A2.3), vectorised.
-
-    Returns
-    -------
-    ders : ndarray, shape (nder + 1, degree + 1, n)
-        ``ders[k, r]`` is the k-th derivative of ``N_{span-degree+r, degree}`` at ``t``.
-    """
-    p = degree
-    t = np.asarray(t, dtype=float)
-    n = t.shape[0]
-    ndu = np.empty((p + 1, p + 1, n))
+@njit(cache=True, error_model="numpy")
+def _basis_ders(knots, p, t, span, nder, ders, ndu, left, right, a):
+    """Basis functions and derivatives at one t (A2.3) into ders[k, r] (k <= nder)."""
     ndu[0, 0] = 1.0
-    left = np.empty((p + 1, n))
-    right = np.empty((p + 1, n))
     for j in range(1, p + 1):
         left[j] = t - knots[span + 1 - j]
         right[j] = knots[span + j] - t
-        saved = np.zeros(n)
+        saved = 0.0
         for r in range(j):
             ndu[j, r] = right[r + 1] + left[j - r]
             temp = ndu[r, j - 1] / ndu[j, r]
             ndu[r, j] = saved + right[r + 1] * temp
             saved = left[j - r] * temp
         ndu[j, j] = saved
-    ders = np.zeros((nder + 1, p + 1, n))
-    ders[0] = ndu[:, p]
+    for k in range(nder + 1):
+        for r in range(p + 1):
+            ders[k, r] = 0.0
+    for r in range(p + 1):
+        ders[0, r] = ndu[r, p]
     kmax = min(nder, p)
-    a = np.zeros((2, p + 1, n))
     for r in range(p + 1):
         s1, s2 = 0, 1
         a[0, 0] = 1.0
         for k in range(1, kmax + 1):
-            d = np.zeros(n)
+            d = 0.0
             rk, pk = r - k, p - k
             if r >= k:
                 a[s2, 0] = a[s1, 0] / ndu[pk + 1, rk]
@@ -85,15 +92,108 @@ def basis_derivatives(knots: np.ndarray, degree: int, t: np.ndarray, span: np.nd
             j2 = k - 1 if r - 1 <= pk else p - r
             for j in range(j1, j2 + 1):
                 a[s2, j] = (a[s1, j] - a[s1, j - 1]) / ndu[pk + 1, rk + j]
-                d = d + a[s2, j] * ndu[rk + j, pk]
+                d += a[s2, j] * ndu[rk + j, pk]
             if r <= pk:
                 a[s2, k] = -a[s1, k - 1] / ndu[pk + 1, r]
-                d = d + a[s2, k] * ndu[r, pk]
+                d += a[s2, k] * ndu[r, pk]
             ders[k, r] = d
             s1, s2 = s2, s1
+    fac = float(p)
     for k in range(1, kmax + 1):
-        ders[k] *= factorial(p) / factorial(p - k)
-    return ders
+        for r in range(p + 1):
+            ders[k, r] *= fac
+        fac *= p - k
+
+
+@njit(cache=True, error_model="numpy")
+def _binom(n, k):
+    r = 1.0
+    for i in range(1, k + 1):
+        r = r * (n - k + i) / i
+    return r
+
+
+@njit(cache=True, error_model="numpy")
+def _curve_kernel(knots, p, pw, t, side, nder, rational, out):
+    n_ctrl = pw.shape[0]
+    ders = np.zeros((nder + 1, p + 1))
+    ndu = np.zeros((p + 1, p + 1))
+    left = np.zeros(p + 1)
+    right = np.zeros(p + 1)
+    a = np.zeros((2, p + 1))
+    A = np.zeros((nder + 1, 4))
+    for m in range(t.shape[0]):
+        span = _span(knots, p, n_ctrl, t[m], side[m])
+        _basis_ders(knots, p, t[m], span, nder, ders, ndu, left, right, a)
+        for k in range(nder + 1):
+            for c in range(4):
+                A[k, c] = 0.0
+            for r in range(p + 1):
+                b = ders[k, r]
+                for c in range(4):
+                    A[k, c] += b * pw[span - p + r, c]
+        for k in range(nder + 1):
+            for c in range(3):
+                val = A[k, c]
+                if rational:
+                    for i in range(1, k + 1):
+                        val -= _binom(k, i) * A[i, 3] * out[k - i, m, c]
+                    val /= A[0, 3]
+                out[k, m, c] = val
+
+
+@njit(cache=True, error_model="numpy")
+def _surface_kernel(uk, vk, p, q, pw, u, v, us, vs, nder, rational, out):
+    nu, nv = pw.shape[0], pw.shape[1]
+    Nu = np.zeros((nder + 1, p + 1))
+    Nv = np.zeros((nder + 1, q + 1))
+    ndu_u = np.zeros((p + 1, p + 1))
+    ndu_v = np.zeros((q + 1, q + 1))
+    lu, ru, au = np.zeros(p + 1), np.zeros(p + 1), np.zeros((2, p + 1))
+    lv, rv, av = np.zeros(q + 1), np.zeros(q + 1), np.zeros((2, q + 1))
+    T = np.zeros((nder + 1, p + 1, 4))
+    A = np.zeros((nder + 1, nder + 1, 4))
+    for m in range(u.shape[0]):
+        su = _span(uk, p, nu, u[m], us[m])
+        sv = _span(vk, q, nv, v[m], vs[m])
+        _basis_ders(uk, p, u[m], su, nder, Nu, ndu_u, lu, ru, au)
+        _basis_ders(vk, q, v[m], sv, nder, Nv, ndu_v, lv, rv, av)
+        # T[l, i] = sum_j Nv[l, j] Pw[su-p+i, sv-q+j]
+        for l in range(nder + 1):
+            for i in range(p + 1):
+                for c in range(4):
+                    T[l, i, c] = 0.0
+                for j in range(q + 1):
+                    b = Nv[l, j]
+                    for c in range(4):
+                        T[l, i, c] += b * pw[su - p + i, sv - q + j, c]
+        for k in range(nder + 1):
+            for l in range(nder + 1 - k):
+                for c in range(4):
+                    A[k, l, c] = 0.0
+                for i in range(p + 1):
+                    b = Nu[k, i]
+                    for c in range(4):
+                        A[k, l, c] += b * T[l, i, c]
+        for k in range(nder + 1):
+            for l in range(nder + 1 - k):
+                for c in range(3):
+                    val = A[k, l, c]
+                    if rational:
+                        for j in range(1, l + 1):
+                            val -= _binom(l, j) * A[0, j, 3] * out[k, l - j, m, c]
+                        for i in range(1, k + 1):
+                            val -= _binom(k, i) * A[i, 0, 3] * out[k - i, l, m, c]
+                            v2 = 0.0
+                            for j in range(1, l + 1):
+                                v2 += _binom(l, j) * A[i, j, 3] * out[k - i, l - j, m, c]
+                            val -= _binom(k, i) * v2
+                        val /= A[0, 0, 3]
+                    out[k, l, m, c] = val
+
+
+def _sides(side, n: int) -> np.ndarray:
+    return np.ascontiguousarray(np.broadcast_to(np.asarray(side, dtype=np.int64), (n,)))
 
 
 @dataclass(frozen=True)
@@ -109,32 +209,13 @@ class BSplineCurveData:
 
     def derivatives(self, t, nder: int = 2, side=1) -> np.ndarray:
         """``D[k]`` = k-th derivative at ``t``; shape (nder + 1, n, 3)."""
-        t = np.atleast_1d(np.asarray(t, dtype=float))
+        t = np.atleast_1d(np.asarray(t, dtype=float)).ravel()
         if self.period is not None:
             t = self.first + np.mod(t - self.first, self.period)
-        out = np.empty((nder + 1, t.size, 3))
-        for a in range(0, t.size, CHUNK):
-            b = min(a + CHUNK, t.size)
-            out[:, a:b] = self._derivs(t[a:b], nder, side if np.ndim(side) == 0 else np.asarray(side)[a:b])
+        out = np.zeros((nder + 1, t.size, 3))
+        _curve_kernel(self.knots, self.degree, self.poles_w, np.ascontiguousarray(t), _sides(side, t.size),
+                      nder, self.rational, out)
         return out
-
-    def _derivs(self, t, nder, side):
-        p = self.degree
-        span = find_span(self.knots, p, len(self.poles_w), t, side)
-        N = basis_derivatives(self.knots, p, t, span, nder)  # (nder+1, p+1, n)
-        idx = span[None, :] - p + np.arange(p + 1)[:, None]  # (p+1, n)
-        Pw = self.poles_w[idx]  # (p+1, n, 4)
-        A = np.einsum("krn,rnc->knc", N, Pw)  # (nder+1, n, 4)
-        if not self.rational:
-            return A[..., :3]
-        w = A[..., 3]
-        C = np.empty(A.shape[:2] + (3,))
-        for k in range(nder + 1):
-            v = A[k, :, :3].copy()
-            for i in range(1, k + 1):
-                v -= comb(k, i) * w[i][:, None] * C[k - i]
-            C[k] = v / w[0][:, None]
-        return C
 
 
 @dataclass(frozen=True)
@@ -156,7 +237,7 @@ class BSplineSurfaceData:
         """Partial derivatives ``D[i, j]`` = d^(i+j) S / du^i dv^j for i + j <= nder.
 
         Returns an array of shape (nder + 1, nder + 1, n, 3); entries with
-        i + j > nder are left as zeros.
+        i + j > nder are zeros.
         """
         u = np.atleast_1d(np.asarray(u, dtype=float)).ravel()
         v = np.atleast_1d(np.asarray(v, dtype=float)).ravel()
@@ -166,48 +247,7 @@ class BSplineSurfaceData:
             v = self.vfirst + np.mod(v - self.vfirst, self.vperiod)
         n = u.size
         out = np.zeros((nder + 1, nder + 1, n, 3))
-        us = np.broadcast_to(uside, (n,)) if np.ndim(uside) else uside
-        vs = np.broadcast_to(vside, (n,)) if np.ndim(vside) else vside
-        for a in range(0, n, CHUNK):
-            b = min(a + CHUNK, n)
-            out[:, :, a:b] = self._derivs(
-                u[a:b], v[a:b], nder,
-                us[a:b] if np.ndim(us) else us,
-                vs[a:b] if np.ndim(vs) else vs,
-            )
+        _surface_kernel(self.uknots, self.vknots, self.udegree, self.vdegree, self.poles_w,
+                        np.ascontiguousarray(u), np.ascontiguousarray(v), _sides(uside, n), _sides(vside, n),
+                        nder, self.rational, out)
         return out
-
-    def _derivs(self, u, v, nder, uside, vside):
-        p, q = self.udegree, self.vdegree
-        nu, nv = self.poles_w.shape[:2]
-        su = find_span(self.uknots, p, nu, u, uside)
-        sv = find_span(self.vknots, q, nv, v, vside)
-        Nu = basis_derivatives(self.uknots, p, u, su, nder)  # (d+1, p+1, n)
-        Nv = basis_derivatives(self.vknots, q, v, sv, nder)  # (d+1, q+1, n)
-        iu = su[:, None] - p + np.arange(p + 1)[None, :]  # (n, p+1)
-        iv = sv[:, None] - q + np.arange(q + 1)[None, :]  # (n, q+1)
-        Pw = self.poles_w[iu[:, :, None], iv[:, None, :]]  # (n, p+1, q+1, 4)
-        # contract v first: T[l, n, i, c] = sum_j Nv[l, j, n] Pw[n, i, j, c]
-        T = np.einsum("ljn,nijc->lnic", Nv, Pw)
-        A = np.einsum("kin,lnic->klnc", Nu, T)  # (d+1, d+1, n, 4)
-        m = u.size
-        S = np.zeros((nder + 1, nder + 1, m, 3))
-        if not self.rational:
-            for k in range(nder + 1):
-                for l in range(nder + 1 - k):
-                    S[k, l] = A[k, l, :, :3]
-            return S
-        w = A[..., 3]
-        for k in range(nder + 1):
-            for l in range(nder + 1 - k):
-                val = A[k, l, :, :3].copy()
-                for j in range(1, l + 1):
-                    val -= comb(l, j) * w[0, j][:, None] * S[k, l - j]
-                for i in range(1, k + 1):
-                    val -= comb(k, i) * w[i, 0][:, None] * S[k - i, l]
-                    v2 = np.zeros_like(val)
-                    for j in range(1, l + 1):
-                        v2 += comb(l, j) * w[i, j][:, None] * S[k - i, l - j]
-                    val -= comb(k, i) * v2
-                S[k, l] = val / w[0, 0][:, None]
-        return S

@@ -49,6 +49,13 @@ from .nurbs import BSplineCurveData, BSplineSurfaceData
 
 # ============================================================================ helpers
 
+#: Short, user-facing names of OCCT surface kinds (``FaceSurface.type_name``).
+SURFACE_TYPE_NAMES = {
+    "Plane": "plane", "Cylinder": "cylinder", "Cone": "cone", "Sphere": "sphere", "Torus": "torus",
+    "BezierSurface": "bezier", "BSplineSurface": "bspline", "SurfaceOfRevolution": "revolution",
+    "SurfaceOfExtrusion": "extrusion", "OffsetSurface": "offset", "OtherSurface": "other",
+}
+
 
 def _xyz(p) -> np.ndarray:
     return np.array([p.X(), p.Y(), p.Z()], dtype=float)
@@ -448,11 +455,15 @@ class FaceSurface:
         self.geom = surf
         self.evaluator = SurfaceEvaluator(GeomAdaptor_Surface(surf))
         self.kind: str = self.evaluator.kind
+        self.type_name: str = SURFACE_TYPE_NAMES.get(self.kind, self.kind.lower())
+        if self.type_name == "bspline" and self.evaluator.bspline.rational:
+            self.type_name = "nurbs"
         self.uv_bounds: tuple[float, float, float, float] = tuple(BRepTools.UVBounds_s(face))
         self.u_period = surf.UPeriod() if surf.IsUPeriodic() else None
         self.v_period = surf.VPeriod() if surf.IsVPeriodic() else None
         self._classifier = None
-        self._polygons = None
+        self._polygons: dict[int, list[np.ndarray]] = {}
+        self.boundary_band: dict[int, float] = {}
         self._grid = None
 
     # -- raw derivatives ---------------------------------------------------------
@@ -559,11 +570,12 @@ class FaceSurface:
     def boundary_polygons(self, samples_per_edge: int = 64) -> list[np.ndarray]:
         """The face's wires as closed uv polygons (each (m, 2)), from the edges' pcurves.
 
-        Also records :attr:`boundary_band`, twice the largest distance between a
-        polygon chord and its pcurve (measured at chord midpoints): points
-        farther than that from every polygon are classified by the polygon alone.
+        Also records ``boundary_band[samples_per_edge]``, twice the largest
+        distance between a polygon chord and its pcurve (measured at chord
+        midpoints): points farther than that from every polygon are classified by
+        the polygon alone.
         """
-        if self._polygons is None:
+        if samples_per_edge not in self._polygons:
             polys, sag = [], 0.0
             exp = TopExp_Explorer(self.face, TopAbs_WIRE)
             while exp.More():
@@ -586,10 +598,10 @@ class FaceSurface:
                 if len(pts) >= 3:
                     polys.append(np.array(pts))
                 exp.Next()
-            self._polygons = polys
+            self._polygons[samples_per_edge] = polys
             u0, u1, v0, v1 = self.uv_bounds
-            self.boundary_band = 2.0 * sag + 1e-9 * max(u1 - u0, v1 - v0, 1e-12)
-        return self._polygons
+            self.boundary_band[samples_per_edge] = 2.0 * sag + 1e-9 * max(u1 - u0, v1 - v0, 1e-12)
+        return self._polygons[samples_per_edge]
 
     def inside(self, u, v, tol: float = 1e-9) -> np.ndarray:
         """True where (u, v) lies inside the face's trim (boundary included).
@@ -610,7 +622,7 @@ class FaceSurface:
         near = np.zeros(u.size, dtype=bool)
         for poly in polys:
             res ^= MplPath(poly).contains_points(pts)
-            near |= _distance_to_polygon(pts, poly) <= self.boundary_band + tol
+            near |= _distance_to_polygon(pts, poly) <= self.boundary_band[64] + tol
         res &= inbox
         check = near & inbox
         if np.any(check):

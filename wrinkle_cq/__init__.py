@@ -1,0 +1,28 @@
+"""wrinkle_cq: wrinkle shape operators on smooth B-rep surfaces (CadQuery/OpenCascade).
+
+Public API (see DESIGN.md): reading and writing shapes, exact vectorised surface
+evaluation and shell topology; the wrinkle operators build on these.
+"""
+
+from .errors import (
+    GeometryError,
+    IndexOutOfRangeError,
+    InputFileError,
+    OutputFileError,
+    ParameterError,
+    ShapeError,
+    WrinkleError,
+)
+from .io import as_topods, edges_of, faces_of, read_brep, read_iges, read_shape, read_step, write_brep, write_step
+from .shell import EdgeChain, Shell
+from .surface import FaceSurface, Projection, SurfaceSample
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "WrinkleError", "InputFileError", "OutputFileError", "ShapeError", "IndexOutOfRangeError",
+    "ParameterError", "GeometryError",
+    "read_step", "read_iges", "read_brep", "read_shape", "write_step", "write_brep",
+    "as_topods", "faces_of", "edges_of",
+    "Shell", "EdgeChain", "FaceSurface", "SurfaceSample", "Projection",
+]

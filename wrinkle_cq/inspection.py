@@ -1,0 +1,88 @@
+"""What ``wrinkle-cq inspect`` shows: faces and edges of a shape, so a user can
+choose a boundary. The dictionary follows the ``inspect --json`` schema of DESIGN.md."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .shell import Shell
+
+
+def is_trimmed(shell: Shell, fi: int, rel_tol: float = 1e-9) -> bool:
+    """True when the face's boundary is not just the border of its uv box (curved or partial trim)."""
+    surf = shell.surface(fi)
+    u0, u1, v0, v1 = surf.uv_bounds
+    tu, tv = rel_tol * max(u1 - u0, 1.0), rel_tol * max(v1 - v0, 1.0)
+    for poly in surf.boundary_polygons(samples_per_edge=9):
+        u, v = poly[:, 0], poly[:, 1]
+        on_border = (np.abs(u - u0) <= tu) | (np.abs(u - u1) <= tu) | (np.abs(v - v0) <= tv) | (np.abs(v - v1) <= tv)
+        if not on_border.all():
+            return True
+    return len(surf.boundary_polygons()) != 1
+
+
+def describe(shape: Any) -> dict:
+    """``{faces: [{index, type, area, trimmed, uv_bounds}], edges: [{index, length, free,
+    faces, start, end, midpoint}]}`` (mm, mm^2), indices as everywhere in wrinkle_cq."""
+    shell = shape if isinstance(shape, Shell) else Shell(shape)
+    faces = []
+    for fi in range(shell.n_faces):
+        surf = shell.surface(fi)
+        faces.append({
+            "index": fi,
+            "type": surf.type_name,
+            "area": shell.face_area(fi),
+            "trimmed": is_trimmed(shell, fi),
+            "uv_bounds": [float(x) for x in surf.uv_bounds],
+            "reversed": surf.reversed,
+        })
+    edges = []
+    for ei in range(shell.n_edges):
+        info = shell.edge_info(ei)
+        edges.append({
+            "index": ei,
+            "length": info.length,
+            "free": info.free,
+            "seam": info.seam,
+            "degenerated": info.degenerated,
+            "faces": info.faces,
+            "start": [float(x) for x in info.start],
+            "end": [float(x) for x in info.end],
+            "midpoint": [float(x) for x in info.midpoint],
+        })
+    chains = [{"edges": list(c.edges), "closed": c.closed} for c in shell.chains()]
+    return {"faces": faces, "edges": edges, "free_chains": chains}
+
+
+def _p(xyz) -> str:
+    return "(" + ", ".join(f"{x:9.3f}" for x in xyz) + ")"
+
+
+def format_table(info: dict, title: str = "") -> str:
+    """A readable text table of :func:`describe`'s result."""
+    lines = []
+    if title:
+        lines.append(title)
+    nf, ne = len(info["faces"]), len(info["edges"])
+    nfree = sum(e["free"] for e in info["edges"])
+    lines.append(f"{nf} faces, {ne} edges ({nfree} free)")
+    lines.append("")
+    lines.append(f"{'face':>5}  {'type':<10} {'area mm2':>12}  {'trimmed':<7}  uv bounds")
+    for f in info["faces"]:
+        u0, u1, v0, v1 = f["uv_bounds"]
+        lines.append(f"{f['index']:>5}  {f['type']:<10} {f['area']:>12.3f}  {('yes' if f['trimmed'] else 'no'):<7}  "
+                     f"u [{u0:.6g}, {u1:.6g}]  v [{v0:.6g}, {v1:.6g}]")
+    lines.append("")
+    lines.append(f"{'edge':>5}  {'length mm':>10}  {'kind':<10} {'faces':<10} {'start':<33} {'end':<33} midpoint")
+    for e in info["edges"]:
+        kind = "free" if e["free"] else "seam" if e["seam"] else "degen" if e["degenerated"] else "shared"
+        faces = ",".join(str(i) for i in e["faces"])
+        lines.append(f"{e['index']:>5}  {e['length']:>10.3f}  {kind:<10} {faces:<10} {_p(e['start'])} {_p(e['end'])} {_p(e['midpoint'])}")
+    if info.get("free_chains"):
+        lines.append("")
+        lines.append("free boundary chains:")
+        for c in info["free_chains"]:
+            lines.append(f"  edges {','.join(str(i) for i in c['edges'])}  ({'closed' if c['closed'] else 'open'})")
+    return "\n".join(lines)

@@ -1,0 +1,306 @@
+"""Topology of a shell: faces, edges, which faces share each edge, pcurves,
+free (boundary) edges and ordered chains of connected edges.
+
+Indices are those of :func:`wrinkle_cq.io.faces_of` / :func:`wrinkle_cq.io.edges_of`
+(``TopExp.MapShapes_s`` order, from 0), the same in every command.
+
+Vocabulary
+----------
+* A **free** edge belongs to one face only and is neither a seam (an edge that
+  closes a periodic face on itself, used twice by that face) nor degenerated (a
+  collapsed edge such as a sphere pole).
+* A **chain** is an ordered list of edges, each traversed ``forward`` (from the
+  edge's first vertex to its last) or reversed, consecutive edges sharing a
+  vertex; ``closed`` when the last edge ends where the first starts.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+from OCP.BRep import BRep_Tool
+from OCP.BRepAdaptor import BRepAdaptor_Curve
+from OCP.BRepGProp import BRepGProp
+from OCP.GCPnts import GCPnts_AbscissaPoint
+from OCP.GProp import GProp_GProps
+from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_FORWARD, TopAbs_VERTEX
+from OCP.TopExp import TopExp, TopExp_Explorer
+from OCP.TopoDS import TopoDS, TopoDS_Edge, TopoDS_Face
+from OCP.TopTools import TopTools_IndexedDataMapOfShapeListOfShape, TopTools_IndexedMapOfShape
+
+from .errors import IndexOutOfRangeError, ShapeError
+from .io import as_topods
+from .surface import FaceSurface
+
+
+def _xyz(p) -> np.ndarray:
+    return np.array([p.X(), p.Y(), p.Z()], dtype=float)
+
+
+@dataclass(frozen=True)
+class EdgeChain:
+    """An ordered chain of edges (indices), each with its traversal direction."""
+
+    edges: tuple[int, ...]
+    forward: tuple[bool, ...]
+    closed: bool
+
+    def __len__(self) -> int:
+        return len(self.edges)
+
+
+@dataclass
+class EdgeInfo:
+    """What ``inspect`` shows of one edge (lengths in mm)."""
+
+    index: int
+    length: float
+    faces: list[int]
+    free: bool
+    seam: bool
+    degenerated: bool
+    start: np.ndarray
+    end: np.ndarray
+    midpoint: np.ndarray
+
+
+class Shell:
+    """Faces and edges of a shape with their adjacency (any shape with faces).
+
+    Parameters
+    ----------
+    shape : CadQuery/build123d/OCP shape (a shell, a solid, a compound of faces, ...)
+    """
+
+    def __init__(self, shape: Any):
+        self.shape = as_topods(shape)
+        self._fmap = TopTools_IndexedMapOfShape()
+        TopExp.MapShapes_s(self.shape, TopAbs_FACE, self._fmap)
+        self._emap = TopTools_IndexedMapOfShape()
+        TopExp.MapShapes_s(self.shape, TopAbs_EDGE, self._emap)
+        self._vmap = TopTools_IndexedMapOfShape()
+        TopExp.MapShapes_s(self.shape, TopAbs_VERTEX, self._vmap)
+        self.faces: list[TopoDS_Face] = [TopoDS.Face_s(self._fmap.FindKey(i)) for i in range(1, self._fmap.Extent() + 1)]
+        self.edges: list[TopoDS_Edge] = [TopoDS.Edge_s(self._emap.FindKey(i)) for i in range(1, self._emap.Extent() + 1)]
+        anc = TopTools_IndexedDataMapOfShapeListOfShape()
+        TopExp.MapShapesAndAncestors_s(self.shape, TopAbs_EDGE, TopAbs_FACE, anc)
+        self.edge_faces: list[list[int]] = []
+        for e in self.edges:
+            idx = anc.FindIndex(e)
+            found = set()
+            if idx:
+                for f in anc.FindFromIndex(idx):
+                    found.add(self._fmap.FindIndex(f) - 1)
+            self.edge_faces.append(sorted(found))
+        self.face_edges: list[list[int]] = [[] for _ in self.faces]
+        for ei, fl in enumerate(self.edge_faces):
+            for fi in fl:
+                self.face_edges[fi].append(ei)
+        self._surfaces: dict[int, FaceSurface] = {}
+
+    # -- lookup ----------------------------------------------------------------------
+
+    @property
+    def n_faces(self) -> int:
+        return len(self.faces)
+
+    @property
+    def n_edges(self) -> int:
+        return len(self.edges)
+
+    def face_index(self, face) -> int:
+        """Index of a face of this shell (raises :class:`ShapeError` for a foreign face)."""
+        i = self._fmap.FindIndex(getattr(face, "wrapped", face))
+        if i == 0:
+            raise ShapeError("the face does not belong to this shape")
+        return i - 1
+
+    def edge_index(self, edge) -> int:
+        """Index of an edge of this shell (raises :class:`ShapeError` for a foreign edge)."""
+        i = self._emap.FindIndex(getattr(edge, "wrapped", edge))
+        if i == 0:
+            raise ShapeError("the edge does not belong to this shape")
+        return i - 1
+
+    def check_face(self, i: int) -> int:
+        if not isinstance(i, (int, np.integer)) or not 0 <= i < self.n_faces:
+            raise IndexOutOfRangeError(f"face index {i} out of range (the shape has {self.n_faces} faces: 0..{self.n_faces - 1})")
+        return int(i)
+
+    def check_edge(self, i: int) -> int:
+        if not isinstance(i, (int, np.integer)) or not 0 <= i < self.n_edges:
+            raise IndexOutOfRangeError(f"edge index {i} out of range (the shape has {self.n_edges} edges: 0..{self.n_edges - 1})")
+        return int(i)
+
+    def surface(self, face_index: int) -> FaceSurface:
+        """The cached :class:`FaceSurface` of a face."""
+        fi = self.check_face(face_index)
+        if fi not in self._surfaces:
+            self._surfaces[fi] = FaceSurface(self.faces[fi])
+        return self._surfaces[fi]
+
+    # -- edge properties ---------------------------------------------------------------
+
+    def is_degenerated(self, ei: int) -> bool:
+        return bool(BRep_Tool.Degenerated_s(self.edges[self.check_edge(ei)]))
+
+    def is_seam(self, ei: int, fi: int | None = None) -> bool:
+        """True if the edge closes a face on itself (used twice by it)."""
+        e = self.edges[self.check_edge(ei)]
+        faces = self.edge_faces[ei] if fi is None else [self.check_face(fi)]
+        return any(BRep_Tool.IsClosed_s(e, self.faces[f]) for f in faces)
+
+    def is_free(self, ei: int) -> bool:
+        """True for a boundary edge: one face, not a seam, not degenerated."""
+        return len(self.edge_faces[ei]) == 1 and not self.is_seam(ei) and not self.is_degenerated(ei)
+
+    @cached_property
+    def free_edges(self) -> list[int]:
+        """Indices of all free (boundary) edges."""
+        return [i for i in range(self.n_edges) if self.is_free(i)]
+
+    def non_manifold_edges(self) -> list[int]:
+        """Edges shared by more than two faces."""
+        return [i for i, fl in enumerate(self.edge_faces) if len(fl) > 2]
+
+    def neighbours(self, fi: int, ei: int) -> list[int]:
+        """Faces on the other side of edge ``ei`` seen from face ``fi`` (the face itself for a seam)."""
+        self.check_face(fi)
+        fl = self.edge_faces[self.check_edge(ei)]
+        if fi not in fl:
+            raise ShapeError(f"edge {ei} is not an edge of face {fi}")
+        if self.is_seam(ei, fi):
+            return [fi]
+        return [f for f in fl if f != fi]
+
+    def pcurve(self, ei: int, fi: int, orientation=None):
+        """``(Geom2d_Curve, first, last)`` of edge ``ei`` on face ``fi``.
+
+        For a seam edge the two pcurves differ; ``orientation`` (``TopAbs_FORWARD``
+        or ``TopAbs_REVERSED``) chooses which one (default: the edge as stored).
+        """
+        e = self.edges[self.check_edge(ei)]
+        f = self.faces[self.check_face(fi)]
+        if orientation is not None:
+            e = TopoDS.Edge_s(e.Oriented(orientation))
+        c = BRep_Tool.CurveOnSurface_s(e, f, 0.0, 0.0)
+        if c is None:
+            raise ShapeError(f"edge {ei} has no pcurve on face {fi}")
+        first, last = BRep_Tool.Range_s(e, f)
+        return c, first, last
+
+    def vertices(self, ei: int) -> tuple[int, int]:
+        """Indices (into the shell's vertex map) of the edge's first and last vertex (forward)."""
+        e = TopoDS.Edge_s(self.edges[self.check_edge(ei)].Oriented(TopAbs_FORWARD))
+        v0, v1 = TopExp.FirstVertex_s(e), TopExp.LastVertex_s(e)
+        return self._vmap.FindIndex(v0) - 1, self._vmap.FindIndex(v1) - 1
+
+    def vertex_point(self, vi: int) -> np.ndarray:
+        return _xyz(BRep_Tool.Pnt_s(TopoDS.Vertex_s(self._vmap.FindKey(vi + 1))))
+
+    def edge_info(self, ei: int) -> EdgeInfo:
+        e = self.edges[self.check_edge(ei)]
+        deg = self.is_degenerated(ei)
+        v0, v1 = self.vertices(ei)
+        start, end = self.vertex_point(v0), self.vertex_point(v1)
+        if deg:
+            length, mid = 0.0, start
+        else:
+            ad = BRepAdaptor_Curve(e)
+            length = GCPnts_AbscissaPoint.Length_s(ad)
+            mid = _xyz(ad.Value(0.5 * (ad.FirstParameter() + ad.LastParameter())))
+        return EdgeInfo(ei, float(length), list(self.edge_faces[ei]), self.is_free(ei), self.is_seam(ei), deg, start, end, mid)
+
+    def face_area(self, fi: int) -> float:
+        props = GProp_GProps()
+        BRepGProp.SurfaceProperties_s(self.faces[self.check_face(fi)], props)
+        return float(props.Mass())
+
+    # -- chains ------------------------------------------------------------------------
+
+    def chains(self, edges: Iterable[int] | None = None) -> list[EdgeChain]:
+        """Split a set of edges (default: the free edges) into ordered chains.
+
+        Chains break where a vertex has more or fewer than two of the edges.
+        The result is deterministic: chains ordered by their smallest edge index,
+        an open chain starting at its end with the smaller edge index, a closed
+        one at its smallest edge, traversed forward.
+        """
+        todo = sorted(set(self.free_edges if edges is None else (self.check_edge(e) for e in edges)))
+        todo = [e for e in todo if not self.is_degenerated(e)]
+        ends = {e: self.vertices(e) for e in todo}
+        at: dict[int, list[int]] = {}
+        for e, (a, b) in ends.items():
+            at.setdefault(a, []).append(e)
+            at.setdefault(b, []).append(e)
+        used: set[int] = set()
+        out: list[EdgeChain] = []
+
+        def walk(e0: int, fwd0: bool) -> EdgeChain:
+            seq, dirs = [e0], [fwd0]
+            used.add(e0)
+            start_v = ends[e0][0] if fwd0 else ends[e0][1]
+            v = ends[e0][1] if fwd0 else ends[e0][0]
+            while True:
+                nxt = [e for e in at.get(v, []) if e not in used]
+                if len(at.get(v, [])) != 2 or not nxt:
+                    break
+                e = nxt[0]
+                fwd = ends[e][0] == v
+                seq.append(e)
+                dirs.append(fwd)
+                used.add(e)
+                v = ends[e][1] if fwd else ends[e][0]
+            closed = v == start_v and len(at.get(v, [])) == 2 and (len(seq) > 1 or ends[e0][0] == ends[e0][1])
+            return EdgeChain(tuple(seq), tuple(dirs), closed)
+
+        # open chains first from their ends (vertices with one edge or a branch)
+        for e in todo:
+            if e in used:
+                continue
+            a, b = ends[e]
+            if len(at[a]) != 2 or len(at[b]) != 2:  # an end edge: walk away from the end vertex
+                out.append(walk(e, len(at[a]) != 2))
+        for e in todo:  # what is left are closed loops
+            if e not in used:
+                out.append(walk(e, True))
+        out.sort(key=lambda c: min(c.edges))
+        return out
+
+    def chain(self, edges: Sequence[Any]) -> EdgeChain:
+        """The one connected chain through ``edges`` (indices or edge objects, any order).
+
+        Raises :class:`ShapeError` when the edges are not connected into a single
+        chain (naming the gap), branch, or include degenerated edges.
+        """
+        idx = []
+        for e in edges:
+            idx.append(self.check_edge(e) if isinstance(e, (int, np.integer)) else self.edge_index(e))
+        if not idx:
+            raise ShapeError("no edges given for the boundary chain")
+        if len(set(idx)) != len(idx):
+            raise ShapeError(f"edge {[i for i in idx if idx.count(i) > 1][0]} is given twice")
+        for i in idx:
+            if self.is_degenerated(i):
+                raise ShapeError(f"edge {i} is degenerated (a collapsed edge, e.g. a pole) and cannot be a boundary")
+        at: dict[int, list[int]] = {}
+        for e in idx:
+            for v in set(self.vertices(e)):
+                at.setdefault(v, []).append(e)
+        branch = [v for v, es in at.items() if len(es) > 2]
+        if branch:
+            raise ShapeError(f"edges {sorted(at[branch[0]])} meet at one vertex: the chain branches")
+        chains = self.chains(idx)
+        if len(chains) != 1:
+            a, b = chains[0], chains[1]
+            gap = self._gap(a, b)
+            raise ShapeError(f"edges {sorted(a.edges)} and {sorted(b.edges)} are not connected (gap {gap:.3g} mm)")
+        return chains[0]
+
+    def _gap(self, a: EdgeChain, b: EdgeChain) -> float:
+        pa = [self.vertex_point(v) for e in a.edges for v in self.vertices(e)]
+        pb = [self.vertex_point(v) for e in b.edges for v in self.vertices(e)]
+        return float(min(np.linalg.norm(p - q) for p in pa for q in pb))
