@@ -192,6 +192,13 @@ def _surface_kernel(uk, vk, p, q, pw, u, v, us, vs, nder, rational, out):
                     out[k, l, m, c] = val
 
 
+def _wrap(t: np.ndarray, first: float, period: float) -> np.ndarray:
+    """Parameters of a periodic curve/surface brought into [first, first + period]; values
+    already inside are left bit-exact (so a parameter on a knot stays on it)."""
+    out = (t < first) | (t > first + period)
+    return np.where(out, first + np.mod(t - first, period), t)
+
+
 def _sides(side, n: int) -> np.ndarray:
     return np.ascontiguousarray(np.broadcast_to(np.asarray(side, dtype=np.int64), (n,)))
 
@@ -211,7 +218,7 @@ class BSplineCurveData:
         """``D[k]`` = k-th derivative at ``t``; shape (nder + 1, n, 3)."""
         t = np.atleast_1d(np.asarray(t, dtype=float)).ravel()
         if self.period is not None:
-            t = self.first + np.mod(t - self.first, self.period)
+            t = _wrap(t, self.first, self.period)
         out = np.zeros((nder + 1, t.size, 3))
         _curve_kernel(self.knots, self.degree, self.poles_w, np.ascontiguousarray(t), _sides(side, t.size),
                       nder, self.rational, out)
@@ -242,9 +249,9 @@ class BSplineSurfaceData:
         u = np.atleast_1d(np.asarray(u, dtype=float)).ravel()
         v = np.atleast_1d(np.asarray(v, dtype=float)).ravel()
         if self.uperiod is not None:
-            u = self.ufirst + np.mod(u - self.ufirst, self.uperiod)
+            u = _wrap(u, self.ufirst, self.uperiod)
         if self.vperiod is not None:
-            v = self.vfirst + np.mod(v - self.vfirst, self.vperiod)
+            v = _wrap(v, self.vfirst, self.vperiod)
         n = u.size
         out = np.zeros((nder + 1, nder + 1, n, 3))
         _surface_kernel(self.uknots, self.vknots, self.udegree, self.vdegree, self.poles_w,

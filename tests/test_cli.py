@@ -1,0 +1,57 @@
+"""The wrinkle-cq command line: inspect and the error contract."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from conftest import EXTERNAL, fixture_path
+
+
+def run(*args):
+    return subprocess.run([sys.executable, "-m", "wrinkle_cq.cli", *map(str, args)], capture_output=True, text=True)
+
+
+def test_inspect_json_schema():
+    r = run("inspect", fixture_path("patchwork"), "--json")
+    assert r.returncode == 0, r.stderr
+    info = json.loads(r.stdout)
+    assert set(info) >= {"faces", "edges"}
+    for i, f in enumerate(info["faces"]):
+        assert f["index"] == i and set(f) >= {"index", "type", "area", "trimmed", "uv_bounds"}
+        assert f["type"] == "bspline" and f["area"] > 0 and len(f["uv_bounds"]) == 4
+    for i, e in enumerate(info["edges"]):
+        assert e["index"] == i and set(e) >= {"index", "length", "free", "faces", "start", "end", "midpoint"}
+        assert len(e["start"]) == 3 and e["length"] >= 0
+    assert any(e["free"] for e in info["edges"]) and any(not e["free"] for e in info["edges"])
+
+
+def test_inspect_table_on_external_iges():
+    r = run("inspect", EXTERNAL / "impeller.igs")
+    assert r.returncode == 0, r.stderr
+    assert "277 faces" in r.stdout
+    assert r.stdout.count("\n") > 277
+
+
+@pytest.mark.parametrize("make", ["missing", "empty", "text", "truncated"])
+def test_bad_input_exit_2_one_line(tmp_path, make):
+    path = tmp_path / "in.step"
+    if make == "empty":
+        path.write_bytes(b"")
+    elif make == "text":
+        path.write_text("just some words\n")
+    elif make == "truncated":
+        path.write_bytes(fixture_path("sphere_cap").read_bytes()[:1500])
+    r = run("inspect", path)
+    assert r.returncode == 2
+    assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
+    assert r.stderr.startswith("wrinkle-cq: error:")
+    assert r.stdout == ""
+
+
+def test_usage_error_exit_2():
+    r = run("inspect")
+    assert r.returncode == 2 and "Traceback" not in r.stderr

@@ -1,0 +1,63 @@
+"""Registry, table and JSON output of the benchmarks."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Callable
+
+BENCHMARKS: dict[str, Callable[[], list[dict]]] = {}
+
+
+def register(name: str):
+    """Decorator: register ``fn() -> list[row]`` under ``name``."""
+
+    def deco(fn):
+        BENCHMARKS[name] = fn
+        return fn
+
+    return deco
+
+
+def _fmt(x, spec):
+    if x is None:
+        return "-"
+    return format(x, spec)
+
+
+def table(rows: list[dict]) -> str:
+    head = f"{'benchmark':<34} {'size':>9} {'ours s':>11} {'baseline':<22} {'baseline s':>11} {'ratio':>8} {'err ours':>10} {'err base':>10}"
+    lines = [head, "-" * len(head)]
+    for r in rows:
+        lines.append(
+            f"{r['name']:<34} {_fmt(r.get('size'), '>9')} {_fmt(r['ours_s'], '>11.4g')} {r.get('baseline') or '-':<22} "
+            f"{_fmt(r.get('baseline_s'), '>11.4g')} {_fmt(r.get('ratio'), '>8.1f')} "
+            f"{_fmt(r.get('error_ours'), '>10.2e')} {_fmt(r.get('error_baseline'), '>10.2e')}"
+        )
+        if r.get("note"):
+            lines.append(f"    {r['note']}")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    from . import surface_bench  # noqa: F401  (registers)
+
+    p = argparse.ArgumentParser(prog="python -m wrinkle_cq.bench")
+    p.add_argument("names", nargs="*", help=f"benchmarks to run (default all): {', '.join(sorted(BENCHMARKS))}")
+    p.add_argument("--json", action="store_true")
+    args = p.parse_args(argv)
+    names = args.names or sorted(BENCHMARKS)
+    unknown = [n for n in names if n not in BENCHMARKS]
+    if unknown:
+        print(f"unknown benchmark(s): {', '.join(unknown)}; known: {', '.join(sorted(BENCHMARKS))}", file=sys.stderr)
+        return 2
+    rows = []
+    for n in names:
+        rows += BENCHMARKS[n]()
+    if args.json:
+        json.dump(rows, sys.stdout, indent=1)
+        print()
+    else:
+        print(table(rows))
+    return 0
