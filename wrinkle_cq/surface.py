@@ -462,7 +462,7 @@ class FaceSurface:
         self.u_period = surf.UPeriod() if surf.IsUPeriodic() else None
         self.v_period = surf.VPeriod() if surf.IsVPeriodic() else None
         self._classifier = None
-        self._polygons: dict[int, list[np.ndarray]] = {}
+        self._polygons: dict = {}
         self.boundary_band: dict[int, float] = {}
         self._grid = None
 
@@ -602,6 +602,36 @@ class FaceSurface:
             u0, u1, v0, v1 = self.uv_bounds
             self.boundary_band[samples_per_edge] = 2.0 * sag + 1e-9 * max(u1 - u0, v1 - v0, 1e-12)
         return self._polygons[samples_per_edge]
+
+    def boundary_segments(self, samples_per_edge: int = 64):
+        """The face boundary as uv chords tagged with their edge.
+
+        Returns ``(a, b, edges, ta, tb)``: chord ends ``a``, ``b`` (m, 2) in uv,
+        the index into ``edges`` (the face's oriented ``TopoDS_Edge`` list, wire
+        order) of each chord and the edge parameters ``ta``, ``tb`` of its ends.
+        Degenerated edges are included (they have pcurves).
+        """
+        key = ("seg", samples_per_edge)
+        if key not in self._polygons:
+            A, B, E, TA, TB, edges = [], [], [], [], [], []
+            exp = TopExp_Explorer(self.face, TopAbs_WIRE)
+            while exp.More():
+                wexp = BRepTools_WireExplorer(TopoDS.Wire_s(exp.Current()), self.face)
+                while wexp.More():
+                    edge = wexp.Current()
+                    c2 = BRep_Tool.CurveOnSurface_s(edge, self.face, 0.0, 0.0)
+                    if c2 is not None:
+                        f, l = BRep_Tool.Range_s(edge, self.face)
+                        ts = np.linspace(f, l, samples_per_edge)
+                        q = np.array([(c.X(), c.Y()) for c in map(c2.Value, map(float, ts))])
+                        A.append(q[:-1]); B.append(q[1:]); TA.append(ts[:-1]); TB.append(ts[1:])
+                        E.append(np.full(len(ts) - 1, len(edges)))
+                        edges.append(edge)
+                    wexp.Next()
+                exp.Next()
+            self._polygons[key] = (np.concatenate(A), np.concatenate(B), np.concatenate(E),
+                                   np.concatenate(TA), np.concatenate(TB), edges)
+        return self._polygons[key]
 
     def inside(self, u, v, tol: float = 1e-9) -> np.ndarray:
         """True where (u, v) lies inside the face's trim (boundary included).

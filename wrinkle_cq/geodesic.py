@@ -1,0 +1,750 @@
+"""Geodesics on B-rep shells: traced in lockstep over numpy arrays, across trimmed seams.
+
+Two methods (paper §3):
+
+* ``"rk"`` (default): the geodesic equation in the face's own (u, v),
+  ``x_k'' + Gamma^k_ij x_i' x_j' = 0`` with arc length as the parameter, integrated by
+  the embedded Runge-Kutta pair of Dormand & Prince (DOP853, order 8 with 5th/3rd
+  order error estimators; coefficients from SciPy) with per-geodesic adaptive steps
+  and error control in mm. Many geodesics advance together: every stage evaluates
+  the Christoffel symbols of all geodesics on a face in one vectorised call. Steps
+  stop and restart exactly on knot lines where the surface is less than C2 (the
+  double knots of converted analytic surfaces: second derivatives jump there) and
+  on trim boundaries, where the geodesic moves on to the neighbouring face.
+* ``"euler"``: the paper's algorithm, kept as the baseline: step along the tangent,
+  project back with Newton (``ShapeAnalysis_Surface.NextValueOfUV``), new direction
+  ``N x (N x (C_i - C_{i-1}))``, halve the step while the projection distance exceeds
+  the tolerance. It is **first order** and per point (OCP calls in a Python loop).
+
+Crossing a seam (paper Fig. 7): the exit point on the boundary edge is located by
+regula falsi on the step length (signed uv distance to the edge's pcurve), the
+point moves to the face on the other side of that edge, and the direction keeps
+its component along the edge tangent ``t`` (so the angle with the edge is kept)
+while the rest turns into the neighbour's tangent plane, heading into it:
+``d2 = (d1.t) t + sqrt(1 - (d1.t)^2) b2`` with ``b2`` the unit vector of the
+neighbour's tangent plane orthogonal to ``t`` that points into the neighbour.
+On a C1 seam this is the exact continuation; on a G0 seam it unfolds the seam.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+import numpy as np
+from OCP.BRep import BRep_Tool
+from OCP.gp import gp_Pnt2d, gp_Vec2d
+from OCP.TopAbs import TopAbs_REVERSED
+from OCP.TopoDS import TopoDS
+from scipy.integrate._ivp import dop853_coefficients as _dop
+
+from . import differential as dg
+from .errors import GeometryError, ParameterError
+from .shell import Shell
+
+_NS = _dop.N_STAGES  # 12
+_A = np.ascontiguousarray(_dop.A[:_NS, :_NS])
+_B = np.ascontiguousarray(_dop.B)
+_E3 = np.ascontiguousarray(_dop.E3)
+_E5 = np.ascontiguousarray(_dop.E5)
+
+STOP_LENGTH = "length"
+STOP_FREE = "free-boundary"
+STOP_SINGULAR = "singular"
+
+
+@dataclass
+class Geodesic:
+    """A traced geodesic.
+
+    Attributes
+    ----------
+    points : (k, 3) mm, the accepted steps (first = start, last = end)
+    arclength : (k,) mm from the start
+    uv : (k, 2) parameters on ``faces[i]``
+    faces : (k,) face index of each point (a seam point is recorded on both faces)
+    tangents : (k, 3) unit tangent
+    normals : (k, 3) unit surface normal (oriented by the face, see :mod:`wrinkle_cq.surface`)
+    stop : ``"length"`` | ``"free-boundary"`` | ``"singular"`` (a degenerate point stopped it)
+    """
+
+    points: np.ndarray
+    arclength: np.ndarray
+    uv: np.ndarray
+    faces: np.ndarray
+    tangents: np.ndarray
+    normals: np.ndarray
+    stop: str
+
+    @property
+    def length(self) -> float:
+        return float(self.arclength[-1])
+
+    @property
+    def end(self) -> np.ndarray:
+        return self.points[-1]
+
+    def normals_at(self, s) -> np.ndarray:
+        """Unit normals at arc lengths ``s`` (linear between steps, renormalised)."""
+        s = np.clip(np.atleast_1d(np.asarray(s, dtype=float)), 0.0, self.length)
+        n = np.column_stack([np.interp(s, self.arclength, self.normals[:, c]) for c in range(3)])
+        return n / np.maximum(np.linalg.norm(n, axis=1), 1e-300)[:, None]
+
+    def at(self, s) -> tuple[np.ndarray, np.ndarray]:
+        """Points and unit tangents at arc lengths ``s`` (cubic Hermite between steps; clipped
+        to the traced length)."""
+        s = np.clip(np.atleast_1d(np.asarray(s, dtype=float)), 0.0, self.length)
+        a = self.arclength
+        i = np.clip(np.searchsorted(a, s, side="right") - 1, 0, max(len(a) - 2, 0))
+        if len(a) == 1:
+            return np.repeat(self.points, s.size, axis=0), np.repeat(self.tangents, s.size, axis=0)
+        h = a[i + 1] - a[i]
+        h = np.where(h > 0, h, 1.0)
+        x = ((s - a[i]) / h)[:, None]
+        p0, p1 = self.points[i], self.points[i + 1]
+        m0, m1 = self.tangents[i] * h[:, None], self.tangents[i + 1] * h[:, None]
+        h00, h10, h01, h11 = 2 * x**3 - 3 * x**2 + 1, x**3 - 2 * x**2 + x, -2 * x**3 + 3 * x**2, x**3 - x**2
+        pts = h00 * p0 + h10 * m0 + h01 * p1 + h11 * m1
+        d = (6 * x**2 - 6 * x) * p0 + (3 * x**2 - 4 * x + 1) * m0 + (-6 * x**2 + 6 * x) * p1 + (3 * x**2 - 2 * x) * m1
+        d /= np.maximum(np.linalg.norm(d, axis=1), 1e-300)[:, None]
+        return pts, d
+
+
+# =============================================================================== helpers
+
+
+def _breaks(fs) -> tuple[np.ndarray, np.ndarray]:
+    """u and v knot lines inside the face where the surface is less than C2 (second
+    derivatives may jump): multiplicity >= degree - 1."""
+    bs = fs.evaluator.bspline
+    if bs is None:
+        return np.empty(0), np.empty(0)
+    out = []
+    for knots, p in ((bs.uknots, bs.udegree), (bs.vknots, bs.vdegree)):
+        vals, counts = np.unique(knots, return_counts=True)
+        inner = vals[1:-1]
+        mult = counts[1:-1]
+        out.append(inner[mult >= max(p - 1, 1)])
+    return out[0], out[1]
+
+
+def _metric_solve(su, sv, d):
+    """uv vector (n, 2) whose image ``Su a + Sv b`` is the tangential part of 3D ``d``."""
+    E, F, G = dg.first_fundamental_form(su, sv)
+    r1, r2 = dg.dot(su, d), dg.dot(sv, d)
+    det = E * G - F * F
+    return np.column_stack([(G * r1 - F * r2) / det, (E * r2 - F * r1) / det])
+
+
+def _pcurve_foot(c2, uv, t0, first, last, iters: int = 30):
+    """Parameter t of the pcurve point nearest uv (Newton from t0), its point and derivative."""
+    t = float(np.clip(t0, first, last))
+    p, d1, d2 = gp_Pnt2d(), gp_Vec2d(), gp_Vec2d()
+    for _ in range(iters):
+        c2.D2(t, p, d1, d2)
+        r = np.array([p.X() - uv[0], p.Y() - uv[1]])
+        t1 = np.array([d1.X(), d1.Y()])
+        g = r @ t1
+        hess = t1 @ t1 + r @ np.array([d2.X(), d2.Y()])
+        if hess <= 0:
+            hess = t1 @ t1
+        dt = -g / max(hess, 1e-300)
+        t_new = float(np.clip(t + dt, first, last))
+        if abs(t_new - t) <= 1e-15 * max(1.0, abs(t)):
+            t = t_new
+            break
+        t = t_new
+    c2.D1(t, p, d1)
+    return t, np.array([p.X(), p.Y()]), np.array([d1.X(), d1.Y()])
+
+
+class _Tracer:
+    """Lockstep DOP853 integration of many geodesics on one shell."""
+
+    def __init__(self, shell: Shell, tol: float, max_step: float):
+        self.shell = shell
+        self.tol = float(tol)
+        self.max_step = float(max_step)
+        self._breaks: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+    def breaks(self, f: int):
+        if f not in self._breaks:
+            self._breaks[f] = _breaks(self.shell.surface(f))
+        return self._breaks[f]
+
+    # -- right-hand side ------------------------------------------------------------
+
+    def rhs(self, faces, y, us, vs):
+        """f(y) of the geodesic ODE for states y = (u, v, u', v') (n, 4); also P, Su, Sv."""
+        n = y.shape[0]
+        out = np.empty_like(y)
+        P, Su, Sv = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
+        for f in np.unique(faces):
+            m = faces == f
+            D = self.shell.surface(int(f)).derivatives(y[m, 0], y[m, 1], 2, us[m], vs[m])
+            su, sv = D[1, 0], D[0, 1]
+            gam = dg.christoffel(su, sv, D[2, 0], D[1, 1], D[0, 2])
+            p, q = y[m, 2], y[m, 3]
+            out[m, 0] = p
+            out[m, 1] = q
+            out[m, 2] = -(gam[:, 0, 0, 0] * p * p + 2 * gam[:, 0, 0, 1] * p * q + gam[:, 0, 1, 1] * q * q)
+            out[m, 3] = -(gam[:, 1, 0, 0] * p * p + 2 * gam[:, 1, 0, 1] * p * q + gam[:, 1, 1, 1] * q * q)
+            P[m], Su[m], Sv[m] = D[0, 0], su, sv
+        return out, P, Su, Sv
+
+    def step(self, faces, y0, h, k0, su0, sv0):
+        """One DOP853 step of length h (n,) from y0 with f(y0) = k0. Returns y1, error ratio
+        (<= 1: accept), f(y1), P1, Su1, Sv1."""
+        n = y0.shape[0]
+        us = np.where(y0[:, 2] >= 0, 1, -1)
+        vs = np.where(y0[:, 3] >= 0, 1, -1)
+        K = np.empty((_NS + 1, n, 4))
+        K[0] = k0
+        hh = h[:, None]
+        for s in range(1, _NS):
+            dy = hh * np.tensordot(_A[s, :s], K[:s], axes=(0, 0))
+            K[s] = self.rhs(faces, y0 + dy, us, vs)[0]
+        y1 = y0 + hh * np.tensordot(_B, K[:_NS], axes=(0, 0))
+        K[_NS], P1, Su1, Sv1 = self.rhs(faces, y1, us, vs)
+        e5 = np.tensordot(_E5, K, axes=(0, 0))
+        e3 = np.tensordot(_E3, K, axes=(0, 0))
+
+        def mm(e):
+            pos = e[:, :1] * su0 + e[:, 1:2] * sv0
+            vel = e[:, 2:3] * su0 + e[:, 3:4] * sv0  # x 1 mm
+            return dg.dot(pos, pos) + dg.dot(vel, vel)
+
+        n5, n3 = mm(e5), mm(e3)
+        denom = np.sqrt(np.maximum(n5 + 0.01 * n3, 1e-300))
+        err = np.abs(h) * n5 / denom / self.tol
+        return y1, err, K[_NS], P1, Su1, Sv1
+
+    @staticmethod
+    def normalise(y, k, su, sv):
+        """Rescale (u', v') to unit 3D speed (arc-length drift), and f(y) consistently."""
+        vel = y[:, 2:3] * su + y[:, 3:4] * sv
+        speed = np.linalg.norm(vel, axis=1)
+        y = y.copy()
+        k = k.copy()
+        y[:, 2:] /= speed[:, None]
+        k[:, :2] /= speed[:, None]
+        k[:, 2:] /= (speed * speed)[:, None]
+        return y, k
+
+    # -- the main loop ----------------------------------------------------------------
+
+    def trace(self, faces, uv, d3, lengths) -> list[Geodesic]:
+        shell = self.shell
+        G = len(faces)
+        f = np.asarray(faces, dtype=int).copy()
+        y = np.zeros((G, 4))
+        y[:, :2] = uv
+        ones = np.ones(G, dtype=int)
+        _, P, Su, Sv = self.rhs(f, y, ones, ones)
+        y[:, 2:] = _metric_solve(Su, Sv, d3)
+        k, P, Su, Sv = self.rhs(f, y, np.where(y[:, 2] >= 0, 1, -1), np.where(y[:, 3] >= 0, 1, -1))
+        y, k = self.normalise(y, k, Su, Sv)
+        L = np.asarray(lengths, dtype=float)
+        s = np.zeros(G)
+        h = np.minimum(np.full(G, min(1.0, self.max_step)), np.maximum(L, 1e-12))
+        stop = np.array([STOP_LENGTH] * G, dtype=object)
+        active = L > 0
+        logs: list[list] = [[(int(f[i]), y[i, :2].copy(), P[i].copy(), self._tangent(y[i], Su[i], Sv[i]), 0.0)] for i in range(G)]
+        tiny = 1e-9
+        n_iter = 0
+        while np.any(active):
+            n_iter += 1
+            if n_iter > 200000:
+                raise GeometryError("geodesic tracing did not finish (too many steps)")
+            idx = np.flatnonzero(active)
+            hi = np.minimum(np.minimum(h[idx], L[idx] - s[idx]), self.max_step)
+            y1, err, k1, P1, Su1, Sv1 = self.step(f[idx], y[idx], hi, k[idx], Su[idx], Sv[idx])
+            ok = np.isfinite(err) & (err <= 1.0) & np.all(np.isfinite(y1), axis=1)
+            fac = np.where(np.isfinite(err) & (err > 0), 0.9 * np.power(np.maximum(err, 1e-300), -1.0 / 8.0), 10.0)
+            # rejected steps: shrink
+            rej = idx[~ok]
+            if rej.size:
+                h[rej] = hi[~ok] * np.clip(fac[~ok], 0.1, 0.9)
+                dead = rej[h[rej] < 1e-10]
+                for i in dead:
+                    stop[i], active[i] = STOP_SINGULAR, False
+            acc = np.flatnonzero(ok)
+            if acc.size == 0:
+                continue
+            ia = idx[acc]
+            ya, ka, Pa, Sua, Sva, ha = y1[acc], k1[acc], P1[acc], Su1[acc], Sv1[acc], hi[acc]
+            # events: leaving the trim, crossing a C0/C1 knot line
+            inside = np.ones(acc.size, dtype=bool)
+            for fv in np.unique(f[ia]):
+                m = f[ia] == fv
+                inside[m] = shell.surface(int(fv)).inside(ya[m, 0], ya[m, 1])
+            crossing = self._break_crossing(f[ia], y[ia], ya)
+            simple = inside & (crossing < 0)
+            # plain accepted steps
+            js = np.flatnonzero(simple)
+            if js.size:
+                ii = ia[js]
+                yn, kn = self.normalise(ya[js], ka[js], Sua[js], Sva[js])
+                y[ii], k[ii], Su[ii], Sv[ii] = yn, kn, Sua[js], Sva[js]
+                s[ii] += ha[js]
+                self._wrap(f[ii], y, ii)
+                for j, i in zip(js, ii):
+                    logs[i].append((int(f[i]), y[i, :2].copy(), Pa[j].copy(), self._tangent(y[i], Su[i], Sv[i]), s[i]))
+                h[ii] = ha[js] * np.clip(fac[acc][js], 0.2, 10.0)
+            # knot lines (inside the trim)
+            jb = np.flatnonzero(inside & (crossing >= 0))
+            if jb.size:
+                self._land_on_break(ia[jb], crossing[jb], ha[jb], f, y, k, Su, Sv, s, h, logs)
+            # leaving the face
+            je = np.flatnonzero(~inside)
+            if je.size:
+                self._exit(ia[je], ha[je], ya[je], f, y, k, Su, Sv, s, h, logs, stop, active)
+            done = active & (s >= L - tiny)
+            active[done] = False
+        return [self._geodesic(logs[i], stop[i]) for i in range(G)]
+
+    @staticmethod
+    def _tangent(yi, su, sv):
+        t = yi[2] * su + yi[3] * sv
+        return t / np.linalg.norm(t)
+
+    def _geodesic(self, log, stop) -> Geodesic:
+        faces = np.array([r[0] for r in log])
+        uv = np.array([r[1] for r in log])
+        pts = np.array([r[2] for r in log])
+        tans = np.array([r[3] for r in log])
+        arc = np.array([r[4] for r in log])
+        nrm = np.empty_like(pts)
+        for fv in np.unique(faces):
+            m = faces == fv
+            nrm[m] = self.shell.surface(int(fv)).sample(uv[m, 0], uv[m, 1]).normal
+        return Geodesic(pts, arc, uv, faces, tans, nrm, str(stop))
+
+    def _wrap(self, faces, y, ii):
+        for fv in np.unique(faces):
+            fs = self.shell.surface(int(fv))
+            if fs.u_period or fs.v_period:
+                m = ii[faces == fv]
+                y[m, 0], y[m, 1] = fs.wrap_uv(y[m, 0], y[m, 1])
+
+    # -- knot lines ----------------------------------------------------------------------
+
+    def _break_crossing(self, faces, y0, y1):
+        """Per geodesic: -1, or 2*index+component of the first knot line crossed from y0 to y1
+        encoded as a float value in a side table (self._bk)."""
+        out = np.full(len(faces), -1.0)
+        self._bk = {}
+        for j, fv in enumerate(faces):
+            ub, vb = self.breaks(int(fv))
+            best = None
+            for comp, br in ((0, ub), (1, vb)):
+                if br.size == 0:
+                    continue
+                a, b = y0[j, comp], y1[j, comp]
+                lo, hi = min(a, b), max(a, b)
+                fs = self.shell.surface(int(fv))
+                period = fs.u_period if comp == 0 else fs.v_period
+                cands = br
+                if period:
+                    shifts = np.arange(np.floor((lo - br.max()) / period), np.ceil((hi - br.min()) / period) + 1)
+                    cands = (br[None, :] + shifts[:, None] * period).ravel()
+                eps = 1e-14 * max(1.0, abs(a))
+                hit = cands[(cands > lo + eps) & (cands < hi - eps)] if a < b else cands[(cands < hi - eps) & (cands > lo + eps)]
+                if hit.size:
+                    kval = hit.min() if b > a else hit.max()
+                    frac = (kval - a) / (b - a)
+                    if best is None or frac < best[0]:
+                        best = (frac, comp, kval)
+            if best is not None:
+                self._bk[j] = best
+                out[j] = j
+        return out
+
+    def _land_on_break(self, ii, keys, hs, f, y, k, Su, Sv, s, h, logs):
+        """Take the step that ends exactly on the knot line (secant on the step length)."""
+        comp = np.array([self._bk[int(j)][1] for j in keys])
+        kval = np.array([self._bk[int(j)][2] for j in keys])
+        frac = np.array([self._bk[int(j)][0] for j in keys])
+        y0, k0, su0, sv0 = y[ii], k[ii], Su[ii], Sv[ii]
+        fi = f[ii]
+        rows = np.arange(len(ii))
+        lo, hi_ = np.zeros(len(ii)), np.ones(len(ii))
+        psi_lo = y0[rows, comp] - kval
+        psi_hi = None
+        theta = np.clip(frac, 1e-6, 1 - 1e-6)
+        best = None
+        for _ in range(40):
+            y1, _, k1, P1, Su1, Sv1 = self.step(fi, y0, theta * hs, k0, su0, sv0)
+            psi = y1[rows, comp] - kval
+            scale = np.maximum(1.0, np.abs(kval))
+            conv = np.abs(psi) <= 1e-14 * scale
+            best = (theta.copy(), y1, k1, P1, Su1, Sv1)
+            if np.all(conv):
+                break
+            same = np.sign(psi) == np.sign(psi_lo)
+            lo = np.where(same, theta, lo)
+            psi_lo = np.where(same, psi, psi_lo)
+            hi_ = np.where(same, hi_, theta)
+            # secant from the two most recent points, kept inside the bracket
+            if psi_hi is None:
+                psi_hi = np.where(same, np.nan, psi)
+            else:
+                psi_hi = np.where(same, psi_hi, psi)
+            cand = np.where(np.isfinite(psi_hi), lo - psi_lo * (hi_ - lo) / np.where(psi_hi - psi_lo == 0, 1e-300, psi_hi - psi_lo), 0.5 * (lo + hi_))
+            bad = ~np.isfinite(cand) | (cand <= lo) | (cand >= hi_)
+            theta = np.where(conv, theta, np.where(bad, 0.5 * (lo + hi_), cand))
+        theta, y1, k1, P1, Su1, Sv1 = best
+        y1 = y1.copy()
+        y1[rows, comp] = kval  # exactly on the knot line
+        yn, kn = self.normalise(y1, k1, Su1, Sv1)
+        y[ii], k[ii], Su[ii], Sv[ii] = yn, kn, Su1, Sv1
+        s[ii] += theta * hs
+        for j, i in enumerate(ii):
+            logs[i].append((int(f[i]), y[i, :2].copy(), P1[j].copy(), self._tangent(y[i], Su[i], Sv[i]), s[i]))
+        # the next step starts on the line; the side rule takes the direction of motion
+        h[ii] = np.maximum(hs * (1 - theta), 1e-6 * hs)
+
+    # -- leaving a face --------------------------------------------------------------------
+
+    def _exit(self, ii, hs, y1, f, y, k, Su, Sv, s, h, logs, stop, active):
+        """Geodesics ii stepped (by hs, to y1) out of their face: land on the edge, cross it."""
+        shell = self.shell
+        for fv in np.unique(f[ii]):
+            m = f[ii] == fv
+            sel, hsel, y1s = ii[m], hs[m], y1[m]
+            fs = shell.surface(int(fv))
+            a_seg, b_seg, e_seg, ta_seg, tb_seg, edges = fs.boundary_segments()
+            y0 = y[sel]
+            u0w, v0w = fs.wrap_uv(y0[:, 0], y0[:, 1])
+            shift = np.column_stack([u0w - y0[:, 0], v0w - y0[:, 1]])  # uv -> the polygons' period
+            p0 = np.column_stack([u0w, v0w])
+            p1 = y1s[:, :2] + shift
+            info = []
+            for j in range(len(sel)):
+                seg, _, mu = _first_crossing(p0[j], p1[j], a_seg, b_seg)
+                edge = edges[e_seg[seg]]
+                c2 = BRep_Tool.CurveOnSurface_s(edge, fs.face, 0.0, 0.0)
+                first, last = BRep_Tool.Range_s(edge, fs.face)
+                info.append((edge, c2, first, last, ta_seg[seg] + mu * (tb_seg[seg] - ta_seg[seg])))
+            theta, yl, kl, Pl, Sul, Svl, tfoot = self._locate_exit(
+                int(fv), y0, y1s, hsel, k[sel], Su[sel], Sv[sel], shift, info)
+            for j, i in enumerate(sel):
+                s[i] += theta[j] * hsel[j]
+                yj, kj = self.normalise(yl[j:j + 1], kl[j:j + 1], Sul[j:j + 1], Svl[j:j + 1])
+                y[i], k[i], Su[i], Sv[i] = yj[0], kj[0], Sul[j], Svl[j]
+                logs[i].append((int(f[i]), y[i, :2].copy(), Pl[j].copy(), self._tangent(y[i], Su[i], Sv[i]), s[i]))
+                if not self._transfer(i, info[j][0], tfoot[j], f, y, k, Su, Sv, logs, s):
+                    stop[i], active[i] = STOP_FREE, False
+                h[i] = max(hsel[j] * (1 - theta[j]), 1e-3 * hsel[j], 1e-6)
+
+    def _locate_exit(self, fv, y0, y1, hs, k0, su0, sv0, shift, info):
+        """Step fraction theta at which each geodesic meets the crossed edge.
+
+        Regula falsi (Illinois) on the signed uv distance to the edge's pcurve, with a
+        real DOP853 step of length theta*h per iteration; where that distance does not
+        change sign (a corner, polygon vs pcurve), bisection on the exact trim test.
+        Returns the last state found inside the face (on the edge to ~1e-13 in uv).
+        """
+        fs = self.shell.surface(fv)
+        n = len(y0)
+        faces = np.full(n, fv)
+
+        def phi(yv):
+            out, tf = np.zeros(n), np.zeros(n)
+            for j in range(n):
+                _, c2, first, last, t0 = info[j]
+                uvj = yv[j, :2] + shift[j]
+                t, q, dq = _pcurve_foot(c2, uvj, t0, first, last)
+                tf[j] = t
+                out[j] = (dq[0] * (uvj[1] - q[1]) - dq[1] * (uvj[0] - q[0])) / max(np.linalg.norm(dq), 1e-300)
+            return out, tf
+
+        f_lo, t_lo = phi(y0)
+        f_hi, _ = phi(y1)
+        sign_in = np.where(f_lo >= 0, 1.0, -1.0)
+        exact = np.sign(f_hi) == -sign_in
+        best = [np.zeros(n), y0.copy(), k0.copy(), fs.point(y0[:, 0], y0[:, 1]), su0.copy(), sv0.copy(), t_lo]
+        lo, hi_ = np.zeros(n), np.ones(n)
+        kept = np.zeros(n, dtype=int)  # Illinois: which end was kept last (+1 lo, -1 hi)
+        u0, u1, v0, v1 = fs.uv_bounds
+        uvtol = 1e-13 * max(1.0, u1 - u0, v1 - v0)
+        for _ in range(80):
+            den = np.where(f_lo - f_hi == 0, 1e-300, f_lo - f_hi)
+            cand = lo + (hi_ - lo) * f_lo / den
+            cand = np.where(~exact | ~np.isfinite(cand) | (cand <= lo) | (cand >= hi_), 0.5 * (lo + hi_), cand)
+            yt, _, kt, Pt, Sut, Svt = self.step(faces, y0, cand * hs, k0, su0, sv0)
+            ph, tft = phi(yt)
+            ins_exact = (np.sign(ph) == sign_in) | (np.abs(ph) <= uvtol)
+            if np.all(exact):
+                ins = ins_exact
+            else:
+                ins = np.where(exact, ins_exact, fs.inside(yt[:, 0], yt[:, 1]))
+            for q, val in enumerate((cand, yt, kt, Pt, Sut, Svt, tft)):
+                best[q] = np.where(ins.reshape((-1,) + (1,) * (val.ndim - 1)), val, best[q])
+            f_lo = np.where(ins, ph, np.where(kept == 1, 0.5 * f_lo, f_lo))  # kept lo twice: halve it
+            f_hi = np.where(~ins, ph, np.where(kept == -1, 0.5 * f_hi, f_hi))
+            kept = np.where(ins, -1, 1)
+            lo = np.where(ins, cand, lo)
+            hi_ = np.where(ins, hi_, cand)
+            done = (exact & (np.abs(ph) <= uvtol) & ins) | ((hi_ - lo) * hs <= 1e-13)
+            if np.all(done):
+                break
+        return tuple(best)
+
+    def _transfer(self, i, edge, t, f, y, k, Su, Sv, logs, s) -> bool:
+        """Move geodesic i across ``edge`` (edge parameter t) onto the neighbouring face."""
+        d1 = self._tangent(y[i], Su[i], Sv[i])
+        crossed = cross_edge(self.shell, int(f[i]), y[i, :2], d1, edge, t)
+        if crossed is None:
+            return False
+        gi, uvg, d2 = crossed
+        f[i] = gi
+        y[i, :2] = uvg
+        fs = self.shell.surface(gi)
+        D = fs.derivatives(uvg[:1], uvg[1:], 1)
+        y[i, 2:] = _metric_solve(D[1, 0], D[0, 1], d2[None])[0]
+        kk, Pn, Sun, Svn = self.rhs(f[i:i + 1], y[i:i + 1], np.where(y[i:i + 1, 2] >= 0, 1, -1),
+                                   np.where(y[i:i + 1, 3] >= 0, 1, -1))
+        yn, kn = self.normalise(y[i:i + 1], kk, Sun, Svn)
+        y[i], k[i], Su[i], Sv[i] = yn[0], kn[0], Sun[0], Svn[0]
+        logs[i].append((gi, y[i, :2].copy(), Pn[0].copy(), self._tangent(y[i], Su[i], Sv[i]), s[i]))
+        return True
+
+
+def cross_edge(shell: Shell, fi: int, uv, d1, edge, t):
+    """Carry a geodesic across a boundary edge of face ``fi`` (paper Fig. 7).
+
+    Parameters
+    ----------
+    uv : (2,) the crossing point on face fi (on the edge); d1 : (3,) unit incoming direction;
+    edge : the face's oriented ``TopoDS_Edge``; t : edge parameter of the crossing point.
+
+    Returns
+    -------
+    ``(gi, uv_g, d2)``: the neighbour face, the point's uv on it (the neighbour's pcurve at
+    t, refined by Newton projection of the 3D point) and the outgoing unit direction
+    ``d2 = (d1.t) t + sqrt(1 - (d1.t)^2) b2``; ``None`` at a free edge.
+    """
+    ei = shell.edge_index(edge)
+    nbrs = shell.neighbours(fi, ei)
+    if not nbrs:
+        return None
+    gi = nbrs[0]
+    fs_f, fs_g = shell.surface(fi), shell.surface(gi)
+    uv = np.asarray(uv, dtype=float)
+    Df = fs_f.derivatives(uv[:1], uv[1:], 1)
+    P = Df[0, 0, 0]
+    c2f = BRep_Tool.CurveOnSurface_s(edge, fs_f.face, 0.0, 0.0)
+    q, dq = gp_Pnt2d(), gp_Vec2d()
+    c2f.D1(t, q, dq)
+    T = dq.X() * Df[1, 0, 0] + dq.Y() * Df[0, 1, 0]
+    T /= np.linalg.norm(T)
+    if gi == fi:  # seam of a periodic face: the other pcurve of the same edge
+        c2g = BRep_Tool.CurveOnSurface_s(TopoDS.Edge_s(edge.Reversed()), fs_g.face, 0.0, 0.0)
+    else:
+        c2g, _, _ = shell.pcurve(ei, gi)
+    pg = c2g.Value(t)
+    uvg = fs_g.project(P[None, :], np.array([[pg.X(), pg.Y()]])).uv[0]
+    D = fs_g.derivatives(uvg[:1], uvg[1:], 1)
+    sug, svg = D[1, 0, 0], D[0, 1, 0]
+    n2 = np.cross(sug, svg)
+    n2 /= np.linalg.norm(n2)
+    b2 = np.cross(n2, T)
+    b2 /= np.linalg.norm(b2)
+    # b2 must head into the neighbour: test a tiny step in uv both ways
+    duv = _metric_solve(sug[None], svg[None], b2[None])[0]
+    u0, u1, v0, v1 = fs_g.uv_bounds
+    eps = 1e-7 * max(u1 - u0, v1 - v0) / max(np.linalg.norm(duv), 1e-300)
+    ins = fs_g.inside(np.array([uvg[0] + eps * duv[0], uvg[0] - eps * duv[0]]),
+                      np.array([uvg[1] + eps * duv[1], uvg[1] - eps * duv[1]]))
+    if ins[1] and not ins[0]:
+        b2 = -b2
+    tc = float(np.clip(np.dot(d1, T), -1.0, 1.0))
+    d2 = tc * T + np.sqrt(max(0.0, 1.0 - tc * tc)) * b2
+    return gi, uvg, d2 / np.linalg.norm(d2)
+
+
+def _first_crossing(p0, p1, a, b):
+    """First chord segment (a_i, b_i) crossed by p0 -> p1: (index, lambda on p0p1, mu on the chord)."""
+    d = p1 - p0
+    e = b - a
+    den = d[0] * e[:, 1] - d[1] * e[:, 0]
+    w = a - p0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lam = (w[:, 0] * e[:, 1] - w[:, 1] * e[:, 0]) / den
+        mu = (w[:, 0] * d[1] - w[:, 1] * d[0]) / den
+    ok = np.isfinite(lam) & (lam >= -1e-9) & (lam <= 1 + 1e-9) & (mu >= -1e-9) & (mu <= 1 + 1e-9)
+    if not np.any(ok):
+        # the chord may miss the polygon near a vertex: take the nearest chord to p1
+        dist = _point_segment_distance(p1, a, b)
+        j = int(np.argmin(dist))
+        ab = b[j] - a[j]
+        muj = float(np.clip(np.dot(p1 - a[j], ab) / max(np.dot(ab, ab), 1e-300), 0, 1))
+        return j, 1.0, muj
+    j = np.flatnonzero(ok)[np.argmin(lam[ok])]
+    return int(j), float(lam[j]), float(np.clip(mu[j], 0, 1))
+
+
+def _point_segment_distance(p, a, b):
+    ab = b - a
+    t = np.clip(np.einsum("ij,ij->i", p - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300), 0, 1)
+    return np.linalg.norm(a + t[:, None] * ab - p, axis=1)
+
+
+# =============================================================================== public API
+
+
+class Fan(list):
+    """Geodesics of a fan (a list of :class:`Geodesic`) with the fold found among them.
+
+    ``fold_distance`` is the arc length (mm) at which two neighbouring geodesics first
+    cross (the offset curve folds at a focal point), or ``None``; ``fold_pair`` the
+    indices of that pair; ``s`` the arc lengths on C of the starts; ``side`` the side
+    traced; ``boundary`` the :class:`~wrinkle_cq.boundary.Boundary`.
+    """
+
+    fold_distance: float | None = None
+    fold_pair: tuple[int, int] | None = None
+    side: str = "auto"
+    boundary: Any = None
+
+    def __init__(self, geodesics=(), **kw):
+        self.s = np.empty(0)
+        list.__init__(self, geodesics)
+        for key, val in kw.items():
+            setattr(self, key, val)
+
+
+def _check_length(length) -> float:
+    try:
+        L = float(length)
+    except (TypeError, ValueError):
+        raise ParameterError(f"length must be a number, got {length!r}") from None
+    if not np.isfinite(L) or L < 0:
+        raise ParameterError(f"length must be a finite number >= 0 mm, got {length}")
+    return L
+
+
+def _shell_of(shape) -> Shell:
+    return shape if isinstance(shape, Shell) else Shell(shape)
+
+
+def project_to_shell(shell: Shell, point, max_distance: float = 1.0):
+    """Nearest point of the shell (inside a face's trim) to a 3D point: (face, uv, point, distance)."""
+    P = np.asarray(point, dtype=float).reshape(1, 3)
+    if not np.all(np.isfinite(P)):
+        raise ParameterError(f"start point must be finite, got {point}")
+    best = None
+    for fi in range(shell.n_faces):
+        pr = shell.surface(fi).project(P)
+        if pr.inside[0] and (best is None or pr.distance[0] < best[3]):
+            best = (fi, pr.uv[0], pr.point[0], float(pr.distance[0]))
+    if best is None or best[3] > max_distance:
+        d = "no face" if best is None else f"{best[3]:.4g} mm"
+        raise GeometryError(f"start point {tuple(np.round(P[0], 4))} is not on the shell "
+                            f"(nearest: {d}; at most {max_distance} mm allowed)")
+    return best
+
+
+def geodesic(shape, start, direction, length, method: str = "rk", *, tol: float = 1e-9,
+             max_step: float = 5.0, step: float = 0.1) -> Geodesic:
+    """Trace one geodesic on a shell.
+
+    Parameters
+    ----------
+    shape : CadQuery/build123d/OCP shape (or a :class:`Shell`)
+    start : (3,) mm, projected onto the nearest face (at most 1 mm away)
+    direction : (3,), projected into the tangent plane at the start
+    length : mm, >= 0
+    method : ``"rk"`` (adaptive DOP853, error ``tol`` mm per step) or ``"euler"``
+        (the paper's first-order baseline with step ``step`` mm)
+
+    Returns
+    -------
+    Geodesic, with ``stop`` = ``"length"`` or ``"free-boundary"`` (where it left the shell).
+    """
+    shell = _shell_of(shape)
+    L = _check_length(length)
+    fi, uv, P, _ = project_to_shell(shell, start)
+    d = np.asarray(direction, dtype=float).reshape(3)
+    if not np.all(np.isfinite(d)) or np.linalg.norm(d) == 0:
+        raise ParameterError(f"direction must be a finite non-zero vector, got {direction}")
+    N = shell.surface(fi).normal(uv[:1], uv[1:])[0]
+    dt = d - np.dot(d, N) * N
+    if np.linalg.norm(dt) <= 1e-9 * np.linalg.norm(d):
+        raise ParameterError("direction is parallel to the surface normal at the start: no tangent direction")
+    dt /= np.linalg.norm(dt)
+    if method == "rk":
+        return _Tracer(shell, tol, max_step).trace(np.array([fi]), uv[None, :], dt[None, :], np.array([L]))[0]
+    if method == "euler":
+        from .geodesic_euler import trace_euler
+
+        return trace_euler(shell, fi, uv, dt, L, step=step)
+    raise ParameterError(f"method must be 'rk' or 'euler', got {method!r}")
+
+
+def geodesic_fan(shape, edges: Sequence[Any], length, count: int = 64, side: str = "auto", *,
+                 method: str = "rk", tol: float = 1e-9, max_step: float = 5.0, step: float = 0.1) -> Fan:
+    """``count`` geodesics of length ``length`` from equispaced points of an edge chain,
+    each starting orthogonal to the chain into ``side`` (see :mod:`wrinkle_cq.boundary`),
+    traced in lockstep (``rk``) or one by one (``euler`` baseline).
+
+    The result also reports the first fold (neighbouring geodesics crossing).
+    """
+    from .boundary import Boundary
+
+    shell = _shell_of(shape)
+    L = _check_length(length)
+    try:
+        count = int(count)
+    except (TypeError, ValueError):
+        raise ParameterError(f"count must be an integer, got {count!r}") from None
+    if count < 1:
+        raise ParameterError(f"count must be >= 1, got {count}")
+    b = Boundary(shell, edges)
+    frames = b.start_frames(b.equispaced(count), side)
+    if method == "rk":
+        geos = _Tracer(shell, tol, max_step).trace(frames.face, frames.uv, frames.direction, np.full(count, L))
+    elif method == "euler":
+        from .geodesic_euler import trace_euler
+
+        geos = [trace_euler(shell, int(fi), uv, d, L, step=step) for fi, uv, d in zip(frames.face, frames.uv, frames.direction)]
+    else:
+        raise ParameterError(f"method must be 'rk' or 'euler', got {method!r}")
+    fold, pair = fold_distance(geos, closed=b.closed)
+    return Fan(geos, fold_distance=fold, fold_pair=pair, s=frames.s, side=side, boundary=b)
+
+
+def fold_distance(geos: Sequence[Geodesic], closed: bool = False, samples: int = 400):
+    """First arc length where neighbouring geodesics cross (their order across the fan flips).
+
+    For neighbours i, i+1 the sign of ``((P_{i+1}(t) - P_i(t)) x T_i(t)) . N_i(t)`` is
+    followed along t (N the surface normal on geodesic i); a change of sign is a fold,
+    located by linear interpolation between samples.
+    Returns ``(distance, (i, i+1))`` or ``(None, None)``.
+    """
+    n = len(geos)
+    if n < 2:
+        return None, None
+    tmax = min(g.length for g in geos)
+    if tmax <= 0:
+        return None, None
+    t = np.linspace(0.0, tmax, samples)
+    P, T = zip(*(g.at(t) for g in geos))
+    P, T = np.array(P), np.array(T)
+    N = np.array([g.normals_at(t) for g in geos])
+    pairs = [(i, i + 1) for i in range(n - 1)] + ([(n - 1, 0)] if closed and n > 2 else [])
+    best, best_pair = None, None
+    for i, j in pairs:
+        sgn = np.einsum("ij,ij->i", np.cross(P[j] - P[i], T[i]), N[i])
+        ref = np.sign(sgn[1]) if sgn.size > 1 else 0.0
+        if ref == 0:
+            continue
+        flip = np.flatnonzero(np.sign(sgn[1:]) == -ref)
+        if flip.size:
+            q = flip[0] + 1
+            a, bb = sgn[q - 1], sgn[q]
+            tf = t[q - 1] + (t[q] - t[q - 1]) * a / (a - bb)
+            if best is None or tf < best:
+                best, best_pair = float(tf), (i, j)
+    return best, best_pair
