@@ -1,0 +1,155 @@
+"""Geodesic offset curves: the curve at geodesic distance ``d`` from an edge chain.
+
+The offset is the locus of the end points of the fan of geodesics that leave the
+chain orthogonally (paper §3/§4: the "offset curve" that bounds the wrinkle region).
+It is returned as B-spline edges through densely traced end points, one edge per
+face it crosses: where the offset passes from one face to the next, the crossing
+point is found by bisection along C (the end point of the geodesic from C(s*) lies
+on the seam), so consecutive edges meet exactly on the seam.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge, BRepBuilderAPI_MakeWire
+from OCP.GeomAPI import GeomAPI_Interpolate
+from OCP.gp import gp_Pnt
+from OCP.TColgp import TColgp_HArray1OfPnt
+
+from .boundary import Boundary
+from .errors import GeometryError, ParameterError
+from .geodesic import _Tracer, _check_length, _shell_of, fold_distance
+
+
+@dataclass
+class OffsetCurve:
+    """A geodesic offset: ``wire`` (CadQuery Wire of B-spline edges, one per face run),
+    ``points`` (n, 3) the traced end points in order along C, ``faces`` (n,) their faces,
+    ``s`` (n,) their arc lengths on C, ``length`` mm of the wire, ``distance``, ``side``,
+    ``max_deviation`` the largest distance (mm) of the wire from the shell at chord midpoints,
+    ``fold_distance`` of the fan (None: no fold)."""
+
+    wire: Any
+    points: np.ndarray
+    faces: np.ndarray
+    s: np.ndarray
+    length: float
+    distance: float
+    side: str
+    max_deviation: float
+    fold_distance: float | None
+
+
+def _interp(points: np.ndarray, closed: bool):
+    arr = TColgp_HArray1OfPnt(1, len(points))
+    for i, p in enumerate(points):
+        arr.SetValue(i + 1, gp_Pnt(*map(float, p)))
+    it = GeomAPI_Interpolate(arr, closed, 1e-9)
+    it.Perform()
+    if not it.IsDone():
+        raise GeometryError("could not interpolate the offset curve through the traced points")
+    return it.Curve()
+
+
+def geodesic_offset_curve(shape, edges: Sequence[Any], distance, side: str = "auto", *, spacing: float = 1.0,
+                          tol: float = 1e-9) -> OffsetCurve:
+    """The geodesic offset of an edge chain at ``distance`` mm into ``side``, as an
+    :class:`OffsetCurve` (the wire and the traced points). ``spacing`` is the largest
+    distance (mm) between traced end points before fitting."""
+    import cadquery as cq
+
+    shell = _shell_of(shape)
+    d = _check_length(distance)
+    if d <= 0:
+        raise ParameterError(f"distance must be > 0 mm, got {distance}")
+    b = Boundary(shell, edges)
+    count = int(np.clip(np.ceil(b.length / spacing), 16, 4096)) + (0 if b.closed else 1)
+    tracer = _Tracer(shell, tol, 5.0)
+
+    def trace(svals):
+        fr = b.start_frames(np.asarray(svals, dtype=float), side)
+        return tracer.trace(fr.face, fr.uv, fr.direction, np.full(len(fr.face), d))
+
+    s = b.equispaced(count)
+    geos = trace(s)
+    if any(g.stop != "length" for g in geos):
+        bad = [i for i, g in enumerate(geos) if g.stop != "length"]
+        raise GeometryError(f"the offset leaves the shell: the geodesic from s = {s[bad[0]]:.4g} mm stops at "
+                            f"{geos[bad[0]].length:.4g} mm ({geos[bad[0]].stop}) before {d:.4g} mm")
+    fold, _ = fold_distance(geos, closed=b.closed)
+    if fold is not None and fold < d:
+        raise GeometryError(f"the offset at {d:.4g} mm folds: neighbouring geodesics cross at {fold:.4g} mm; "
+                            f"use a distance below {fold:.4g} mm")
+    pts = np.array([g.end for g in geos])
+    faces = np.array([g.faces[-1] for g in geos])
+    # runs of end points on one face; seam crossings by bisection on s
+    n = len(s)
+    idx_pairs = [(i, i + 1) for i in range(n - 1)] + ([(n - 1, 0)] if b.closed else [])
+    cross = {}
+    for i, j in idx_pairs:
+        if faces[i] == faces[j]:
+            continue
+        sa, sb = s[i], s[j] if j > i else s[j] + b.length
+        fa = faces[i]
+        for _ in range(34):
+            sm = 0.5 * (sa + sb)
+            gm = trace([sm % b.length if b.closed else sm])[0]
+            if gm.faces[-1] == fa:
+                sa = sm
+            else:
+                sb = sm
+        ga, gb = trace([sa % b.length if b.closed else sa])[0], trace([sb % b.length if b.closed else sb])[0]
+        cross[i] = 0.5 * (ga.end + gb.end)
+    runs, start = [], 0
+    for i, j in idx_pairs:
+        if i in cross:
+            runs.append((start, i))
+            start = j
+    if not runs:
+        runs = [(0, n - 1)]
+    elif b.closed:
+        # the last run wraps into the first one
+        first = runs.pop(0)
+        runs.append((start, first[1] + n))
+    else:
+        runs.append((start, n - 1))
+    edges_out = []
+    for a_, z_ in runs:
+        ids = [k % n for k in range(a_, z_ + 1)]
+        seq = [pts[k] for k in ids]
+        prev = (ids[0] - 1) % n
+        if prev in cross and (b.closed or ids[0] > 0):
+            seq.insert(0, cross[prev])
+        if ids[-1] in cross:
+            seq.append(cross[ids[-1]])
+        closed_run = b.closed and len(runs) == 1 and not cross
+        seq = np.array(seq)
+        keep = np.concatenate([[True], np.linalg.norm(np.diff(seq, axis=0), axis=1) > 1e-9])
+        curve = _interp(seq[keep], closed_run)
+        edges_out.append(BRepBuilderAPI_MakeEdge(curve).Edge())
+    mk = BRepBuilderAPI_MakeWire()
+    for e in edges_out:
+        mk.Add(e)
+    if not mk.IsDone():
+        raise GeometryError("the offset edges do not join into one wire")
+    wire = cq.Wire(mk.Wire())
+    # deviation from the shell at parameter midpoints
+    dev = 0.0
+    for e in wire.Edges():
+        ts = np.linspace(0.02, 0.98, 25)
+        mids = np.array([e.positionAt(float(t), mode="parameter").toTuple() for t in ts])
+        best = np.full(len(mids), np.inf)
+        for fv in np.unique(faces):
+            pr = shell.surface(int(fv)).project(mids)
+            best = np.minimum(best, np.where(pr.inside, pr.distance, np.inf))
+        dev = max(dev, float(np.max(best)))
+    return OffsetCurve(wire, pts, faces, s, float(wire.Length()), d, side, dev, fold)
+
+
+def geodesic_offset(shape, edges: Sequence[Any], distance, side: str = "auto", **kw):
+    """The geodesic offset curve of an edge chain as a CadQuery ``Wire`` lying on the shell
+    (B-spline edges, split per face where it crosses seams); see :func:`geodesic_offset_curve`."""
+    return geodesic_offset_curve(shape, edges, distance, side, **kw).wire
