@@ -641,7 +641,8 @@ def project_to_shell(shell: Shell, point, max_distance: float = 1.0):
             best = (fi, pr.uv[0], pr.point[0], float(pr.distance[0]))
     if best is None or best[3] > max_distance:
         d = "no face" if best is None else f"{best[3]:.4g} mm"
-        raise GeometryError(f"start point ({", ".join(f"{x:.4g}" for x in P[0])}) is not on the shell "
+        where = ", ".join(f"{x:.4g}" for x in P[0])
+        raise GeometryError(f"start point ({where}) is not on the shell "
                             f"(nearest: {d}; at most {max_distance} mm allowed)")
     return best
 
