@@ -529,8 +529,7 @@ def cross_edge(shell: Shell, fi: int, uv, d1, edge, t):
     nbrs = shell.neighbours(fi, ei)
     if not nbrs:
         return None
-    gi = nbrs[0]
-    fs_f, fs_g = shell.surface(fi), shell.surface(gi)
+    fs_f = shell.surface(fi)
     uv = np.asarray(uv, dtype=float)
     Df = fs_f.derivatives(uv[:1], uv[1:], 1)
     P = Df[0, 0, 0]
@@ -539,6 +538,25 @@ def cross_edge(shell: Shell, fi: int, uv, d1, edge, t):
     c2f.D1(t, q, dq)
     T = dq.X() * Df[1, 0, 0] + dq.Y() * Df[0, 1, 0]
     T /= np.linalg.norm(T)
+    d1 = np.asarray(d1, dtype=float)
+    b1 = d1 - np.dot(d1, T) * T  # the part of d1 leaving face fi across the edge
+    b1 /= max(np.linalg.norm(b1), 1e-300)
+    best = None
+    for gi in nbrs:  # several at a non-manifold edge: the smoothest continuation wins
+        uvg, b2 = _into_neighbour(shell, fi, gi, ei, edge, t, P, T)
+        score = float(np.dot(b1, b2))
+        if best is None or score > best[0]:
+            best = (score, gi, uvg, b2)
+    _, gi, uvg, b2 = best
+    tc = float(np.clip(np.dot(d1, T), -1.0, 1.0))
+    d2 = tc * T + np.sqrt(max(0.0, 1.0 - tc * tc)) * b2
+    return gi, uvg, d2 / np.linalg.norm(d2)
+
+
+def _into_neighbour(shell: Shell, fi: int, gi: int, ei: int, edge, t: float, P, T):
+    """uv of the seam point P on face gi and the unit vector of gi's tangent plane,
+    orthogonal to the edge tangent T, that points into gi."""
+    fs_g = shell.surface(gi)
     if gi == fi:  # seam of a periodic face: the other pcurve of the same edge
         c2g = BRep_Tool.CurveOnSurface_s(TopoDS.Edge_s(edge.Reversed()), fs_g.face, 0.0, 0.0)
     else:
@@ -551,7 +569,6 @@ def cross_edge(shell: Shell, fi: int, uv, d1, edge, t):
     n2 /= np.linalg.norm(n2)
     b2 = np.cross(n2, T)
     b2 /= np.linalg.norm(b2)
-    # b2 must head into the neighbour: test a tiny step in uv both ways
     duv = _metric_solve(sug[None], svg[None], b2[None])[0]
     u0, u1, v0, v1 = fs_g.uv_bounds
     eps = 1e-7 * max(u1 - u0, v1 - v0) / max(np.linalg.norm(duv), 1e-300)
@@ -559,9 +576,7 @@ def cross_edge(shell: Shell, fi: int, uv, d1, edge, t):
                       np.array([uvg[1] + eps * duv[1], uvg[1] - eps * duv[1]]))
     if ins[1] and not ins[0]:
         b2 = -b2
-    tc = float(np.clip(np.dot(d1, T), -1.0, 1.0))
-    d2 = tc * T + np.sqrt(max(0.0, 1.0 - tc * tc)) * b2
-    return gi, uvg, d2 / np.linalg.norm(d2)
+    return uvg, b2
 
 
 def _first_crossing(p0, p1, a, b):

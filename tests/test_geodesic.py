@@ -1,0 +1,202 @@
+"""Geodesics against closed forms and independent truths (docs: tolerances promised there)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import cadquery as cq
+from OCP.BRepAlgoAPI import BRepAlgoAPI_Splitter
+from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace, BRepBuilderAPI_NurbsConvert
+from OCP.GC import GC_MakeArcOfEllipse
+from OCP.Geom import Geom_SphericalSurface, Geom_SurfaceOfRevolution
+from OCP.gp import gp_Ax1, gp_Ax2, gp_Ax3, gp_Dir, gp_Elips, gp_Pnt
+from OCP.TopTools import TopTools_ListOfShape
+
+import wrinkle_cq as wq
+from wrinkle_cq.geodesic import geodesic, geodesic_fan
+
+TIGHT = 1e-12  # local error per step (mm) for the closed-form checks
+
+
+def _nurbs(shape):
+    return BRepBuilderAPI_NurbsConvert(shape, True).Shape()
+
+
+def _split(shape, tools):
+    sp = BRepAlgoAPI_Splitter()
+    a, t = TopTools_ListOfShape(), TopTools_ListOfShape()
+    a.Append(shape)
+    for tool in tools:
+        t.Append(tool)
+    sp.SetArguments(a)
+    sp.SetTools(t)
+    sp.Build()
+    assert sp.IsDone()
+    return sp.Shape()
+
+
+def _plane_face(point, normal, size=400.0):
+    return cq.Face.makePlane(size, size, basePnt=point, dir=normal).wrapped
+
+
+def test_plane_straight_line_exact():
+    box = cq.Workplane().box(100, 100, 10).val()
+    d = np.array([1.0, 0.5, 0.0]) / np.hypot(1, 0.5)
+    g = geodesic(box, (-10, -5, 5), d, 40)
+    assert g.stop == "length" and abs(g.length - 40) < 1e-12
+    assert np.allclose(g.end, np.array([-10, -5, 5]) + 40 * d, atol=1e-12)
+    assert np.allclose(np.cross(g.points - g.points[0], d), 0, atol=1e-12)
+
+
+def test_cylinder_helix():
+    R = 30.0
+    cyl = cq.Workplane().cylinder(300, R).faces("not %PLANE").val()
+    for shape in (cyl.wrapped, _nurbs(cyl.wrapped)):
+        g = geodesic(shape, (R, 0, 0), (0, 1, 1), 200, tol=TIGHT)
+        s = g.length
+        phi = s / np.sqrt(2) / R
+        exact = np.array([R * np.cos(phi), R * np.sin(phi), s / np.sqrt(2)])
+        assert s == pytest.approx(200, abs=1e-12)
+        assert np.linalg.norm(g.end - exact) <= 1e-8 * R
+
+
+@pytest.mark.parametrize("convert", [False, True])
+def test_sphere_great_circle_half_turn(convert):
+    R = 50.0
+    shape = cq.Workplane().sphere(R).val().wrapped
+    if convert:
+        shape = _nurbs(shape)  # double knots every 120 deg in u, at the equator in v
+    start, d = np.array([R, 0, 0]), np.array([0, 1, 1]) / np.sqrt(2)
+    g = geodesic(shape, start, d, np.pi * R, tol=TIGHT)
+    normal = np.cross(start, d) / R
+    assert np.abs(g.points @ normal).max() <= 1e-9 * R
+    assert np.linalg.norm(g.end + start) <= 1e-9 * R  # antipode after a half turn
+
+
+def _clairaut_drift(g):
+    rho = np.hypot(g.points[:, 0], g.points[:, 1])
+    e_phi = np.column_stack([-g.points[:, 1], g.points[:, 0], np.zeros(len(rho))]) / rho[:, None]
+    c = rho * np.einsum("ij,ij->i", g.tangents, e_phi)  # rho sin(psi)
+    phi = np.unwrap(np.arctan2(g.points[:, 1], g.points[:, 0]))
+    return np.abs(c / c[0] - 1).max(), abs(phi[-1] - phi[0])
+
+
+def _ellipsoid_of_revolution(a=40.0, c=25.0):
+    el = gp_Elips(gp_Ax2(gp_Pnt(0, 0, 0), gp_Dir(0, 1, 0), gp_Dir(0, 0, 1)), a, c)  # major along z? set below
+    el = gp_Elips(gp_Ax2(gp_Pnt(0, 0, 0), gp_Dir(0, -1, 0), gp_Dir(1, 0, 0)), a, c)  # in the XZ plane, major along x
+    arc = GC_MakeArcOfEllipse(el, -np.pi / 2 + 0.05, np.pi / 2 - 0.05, True).Value()
+    surf = Geom_SurfaceOfRevolution(arc, gp_Ax1(gp_Pnt(0, 0, 0), gp_Dir(0, 0, 1)))
+    return BRepBuilderAPI_MakeFace(surf, 0, 2 * np.pi, arc.FirstParameter(), arc.LastParameter(), 1e-7).Face()
+
+
+@pytest.mark.parametrize("convert", [False, True])
+def test_clairaut_torus(convert):
+    shape = cq.Solid.makeTorus(60, 20).wrapped
+    if convert:
+        shape = _nurbs(shape)
+    psi = 0.3
+    g = geodesic(shape, (80, 0, 0), (0, np.cos(psi), np.sin(psi)), 2 * np.pi * 80 * 1.2, tol=TIGHT)
+    drift, turned = _clairaut_drift(g)
+    assert turned >= 2 * np.pi
+    assert drift <= 1e-8
+
+
+@pytest.mark.parametrize("convert", [False, True])
+def test_clairaut_ellipsoid_of_revolution(convert):
+    face = _ellipsoid_of_revolution()
+    fs = wq.FaceSurface(face)
+    assert fs.kind == "SurfaceOfRevolution"
+    shape = _nurbs(face) if convert else face
+    g = geodesic(shape, (40, 0, 0), (0, np.sin(1.0), np.cos(1.0)), 2 * np.pi * 40 * 1.3, tol=TIGHT)
+    drift, turned = _clairaut_drift(g)
+    assert g.stop == "length" and turned >= 2 * np.pi
+    assert drift <= 1e-8
+
+
+def test_sphere_split_into_faces_stays_on_great_circle():
+    R = 50.0
+    sphere = wq.faces_of(cq.Workplane().sphere(R).val())[0]  # the face, not the solid
+    split = _split(sphere, [_plane_face((0, 0, 10), (0.2, 0.3, 1)), _plane_face((5, 0, 0), (1, 0.1, 0.2)),
+                            _plane_face((0, -7, 0), (0.1, 1, -0.3))])
+    shell = wq.Shell(split)
+    assert shell.n_faces >= 4
+    start, d = np.array([0, -R, 0]), np.array([1, 0, 1]) / np.sqrt(2)
+    g = geodesic(shell, start, d, 1.5 * np.pi * R, tol=TIGHT)
+    assert g.stop == "length"
+    assert len(set(g.faces.tolist())) >= 3
+    normal = np.cross(start, d) / R
+    assert np.abs(g.points @ normal).max() <= 1e-9 * R
+    assert np.abs(np.linalg.norm(g.points, axis=1) - R).max() <= 1e-9 * R
+
+
+def test_euler_converges_at_first_order():
+    torus = cq.Solid.makeTorus(60, 20).wrapped
+    start, d = (80, 0, 0), (0, np.cos(0.3), np.sin(0.3))
+    ref = geodesic(torus, start, d, 100, tol=TIGHT)
+    steps = np.array([0.4, 0.2, 0.1])
+    errs = np.array([np.linalg.norm(geodesic(torus, start, d, 100, method="euler", step=h).end - ref.end) for h in steps])
+    slope = np.polyfit(np.log(steps), np.log(errs), 1)[0]
+    assert 0.8 <= slope <= 1.2, (steps, errs)
+
+
+def test_euler_crosses_seams_like_rk():
+    box = cq.Workplane().box(100, 100, 10).val()
+    a = geodesic(box, (0, 0, 5), (1, 0.2, 0), 80)
+    b = geodesic(box, (0, 0, 5), (1, 0.2, 0), 80, method="euler", step=0.5)
+    assert a.faces[-1] == b.faces[-1] and np.linalg.norm(a.end - b.end) < 1e-6
+    assert np.allclose(a.end, [31.553546, 15.689291, -5.0], atol=1e-5)  # unfolded straight line
+
+
+def _zone(lat0=0.0, lat1=60.0, R=50.0):
+    s = Geom_SphericalSurface(gp_Ax3(), R)
+    return BRepBuilderAPI_MakeFace(s, 0, 2 * np.pi, np.radians(lat0), np.radians(lat1), 1e-7).Face()
+
+
+def test_fan_orthogonal_and_offset_of_latitude_circle():
+    R = 50.0
+    face = _zone()
+    shell = wq.Shell(face)
+    lower = [e for e in shell.free_edges if abs(shell.edge_info(e).midpoint[2]) < 1e-9][0]
+    fan = geodesic_fan(shell, [lower], 30.0, count=128, tol=TIGHT)
+    assert len(fan) == 128 and all(g.stop == "length" for g in fan)
+    frames = fan.boundary.start_frames(fan.s, "auto")
+    cosines = np.array([np.dot(g.tangents[0], t) for g, t in zip(fan, frames.tangent)])
+    assert np.abs(np.arcsin(np.clip(cosines, -1, 1))).max() <= 1e-9  # orthogonal to C
+    lat = np.arcsin(np.array([g.end[2] for g in fan]) / R)
+    assert np.abs(lat - 30.0 / R).max() <= 1e-10  # the offset is the latitude circle at 30/R rad
+    assert fan.fold_distance is None
+
+
+def test_fold_found_past_focal_distance():
+    R, alpha = 50.0, np.radians(40)
+    sphere = cq.Workplane().sphere(R).val().wrapped
+    pieces = wq.faces_of(_split(sphere, [_plane_face((0, R * np.cos(alpha), 0), (0, 1, 0))]))
+    cap = [f for f in pieces if cq.Face(f).Center().y > R * np.cos(alpha)][0]
+    shell = wq.Shell(cap)
+    assert geodesic_fan(shell, shell.free_edges, 0.8 * R * alpha, count=64).fold_distance is None
+    fan = geodesic_fan(shell, shell.free_edges, 1.3 * R * alpha, count=64)
+    assert fan.fold_distance == pytest.approx(R * alpha, rel=1e-5)  # the cap's centre, a focal point
+
+
+def test_bad_input_errors():
+    box = cq.Workplane().box(100, 100, 10).val()
+    with pytest.raises(wq.GeometryError, match="not on the shell"):
+        geodesic(box, (0, 0, 500), (1, 0, 0), 10)
+    with pytest.raises(wq.ParameterError, match="non-zero"):
+        geodesic(box, (0, 0, 5), (0, 0, 0), 10)
+    with pytest.raises(wq.ParameterError, match="parallel to the surface normal"):
+        geodesic(box, (0, 0, 5), (0, 0, 1), 10)
+    with pytest.raises(wq.ParameterError, match=">= 0"):
+        geodesic(box, (0, 0, 5), (1, 0, 0), -1)
+    with pytest.raises(wq.ParameterError, match="method"):
+        geodesic(box, (0, 0, 5), (1, 0, 0), 1, method="magic")
+    top = cq.Workplane().box(100, 100, 10).faces(">Z").val()
+    shell = wq.Shell(top)
+    e0, e2 = [e for e in range(4) if not set(shell.vertices(e)) & set(shell.vertices(0))] + [0], None
+    with pytest.raises(wq.ShapeError, match="not connected"):
+        geodesic_fan(top, [0, e0[0]], 10, count=4)
+    other = cq.Workplane().box(5, 5, 5).edges().vals()[0]
+    with pytest.raises(wq.ShapeError, match="does not belong"):
+        geodesic_fan(top, [other], 10, count=4)
+    with pytest.raises(wq.IndexOutOfRangeError):
+        geodesic_fan(top, [17], 10, count=4)
