@@ -113,28 +113,31 @@ class Boundary:
 
     # -- start frames ----------------------------------------------------------------
 
-    def _inward(self, ei: int, fi: int, t: float):
-        """uv on face fi at edge parameter t, and the unit 3D direction into fi orthogonal to C."""
-        surf = self.shell.surface(fi)
-        c2, _, _ = self.shell.pcurve(ei, fi)
-        p2 = c2.Value(t)
-        uv = np.array([p2.X(), p2.Y()])
+    def _inward(self, ei: int, fi: int, t: np.ndarray):
+        """uv on face fi at edge parameters t (n,), the unit 3D directions into fi
+        (not yet orthogonalised to C) and the face normals there."""
         from OCP.gp import gp_Pnt2d, gp_Vec2d
 
+        surf = self.shell.surface(fi)
+        c2, _, _ = self.shell.pcurve(ei, fi)
         q, dq = gp_Pnt2d(), gp_Vec2d()
-        c2.D1(t, q, dq)
-        duv = np.array([dq.X(), dq.Y()])
-        nuv = np.array([-duv[1], duv[0]]) / max(np.linalg.norm(duv), 1e-300)
+        uv, duv = np.empty((t.size, 2)), np.empty((t.size, 2))
+        for i, ti in enumerate(t):
+            c2.D1(float(ti), q, dq)
+            uv[i] = q.X(), q.Y()
+            duv[i] = dq.X(), dq.Y()
+        nuv = np.column_stack([-duv[:, 1], duv[:, 0]])
+        nuv /= np.maximum(np.linalg.norm(nuv, axis=1), 1e-300)[:, None]
         u0, u1, v0, v1 = surf.uv_bounds
         eps = 1e-6 * max(u1 - u0, v1 - v0)
-        ins = surf.inside(np.array([uv[0] + eps * nuv[0], uv[0] - eps * nuv[0]]),
-                          np.array([uv[1] + eps * nuv[1], uv[1] - eps * nuv[1]]))
-        if ins[0] == ins[1]:
+        plus = surf.inside(uv[:, 0] + eps * nuv[:, 0], uv[:, 1] + eps * nuv[:, 1])
+        minus = surf.inside(uv[:, 0] - eps * nuv[:, 0], uv[:, 1] - eps * nuv[:, 1])
+        if np.any(plus == minus):
             raise ShapeError(f"cannot tell which side of edge {ei} face {fi} lies on")
-        sgn = 1.0 if ins[0] else -1.0
-        D = surf.derivatives(uv[:1], uv[1:], 1)
-        into = sgn * (nuv[0] * D[1, 0, 0] + nuv[1] * D[0, 1, 0])
-        return uv, into
+        sgn = np.where(plus, 1.0, -1.0)
+        smp = surf.sample(uv[:, 0], uv[:, 1])
+        into = sgn[:, None] * (nuv[:, :1] * smp.su + nuv[:, 1:] * smp.sv)
+        return uv, into, smp.normal
 
     def start_frames(self, s, side: str = "auto") -> StartFrame:
         """Start face, uv and direction of geodesics leaving C at ``s`` into ``side``."""
@@ -142,34 +145,35 @@ class Boundary:
             raise ParameterError(f"side must be one of {', '.join(SIDES)}, got {side!r}")
         b = self.sample(s)
         n = b.s.size
-        face = np.empty(n, dtype=int)
+        face = np.full(n, -1, dtype=int)
         uv = np.empty((n, 2))
         direction = np.empty((n, 3))
         normal = np.empty((n, 3))
-        for i in range(n):
-            ei, T = int(b.edge[i]), b.tangent[i]
-            faces = [f for f in self.shell.edge_faces[ei]]
-            cands = []
+        for ei in np.unique(b.edge):
+            ei = int(ei)
+            m = np.flatnonzero(b.edge == ei)
+            T = b.tangent[m]
+            faces = list(self.shell.edge_faces[ei])
+            if side == "auto" and len(faces) != 1:
+                raise ParameterError(
+                    f"edge {ei} is an interior edge (faces {faces}): side 'auto' is only for free edges; "
+                    "choose side='left' or 'right'")
+            want = {"auto": 0.0, "left": 1.0, "right": -1.0}[side]
             for fi in faces:
-                uvf, into = self._inward(ei, fi, float(b.t[i]))
-                Nf = self.shell.surface(fi).normal(uvf[:1], uvf[1:])[0]
+                uvf, into, Nf = self._inward(ei, fi, b.t[m])
                 left = np.cross(Nf, T)
-                cands.append((fi, uvf, Nf, left, float(np.dot(into, left))))
-            if side == "auto":
-                if len(cands) != 1:
-                    raise ParameterError(
-                        f"edge {ei} is an interior edge (faces {faces}): side 'auto' is only for free edges; "
-                        "choose side='left' or 'right'")
-                fi, uvf, Nf, left, sgn = cands[0]
-                d = left if sgn > 0 else -left
-            else:
-                want = 1.0 if side == "left" else -1.0
-                pick = [c for c in cands if c[4] * want > 0]
-                if not pick:
-                    raise ParameterError(f"there is no surface on the {side} of edge {ei} (a free edge); "
-                                         f"use side='auto' or the other side")
-                fi, uvf, Nf, left, _ = pick[0]
-                d = want * left
-            face[i], uv[i], normal[i] = fi, uvf, Nf
-            direction[i] = d / np.linalg.norm(d)
+                on_left = np.einsum("ij,ij->i", into, left) > 0
+                if side == "auto":
+                    take = np.ones(m.size, dtype=bool)
+                    d = np.where(on_left[:, None], left, -left)
+                else:
+                    take = on_left if want > 0 else ~on_left
+                    d = want * left
+                sel = m[take & (face[m] < 0)]
+                k = take & (face[m] < 0)
+                face[sel], uv[sel], normal[sel] = fi, uvf[k], Nf[k]
+                direction[sel] = d[k] / np.linalg.norm(d[k], axis=1)[:, None]
+            if np.any(face[m] < 0):
+                raise ParameterError(f"there is no surface on the {side} of edge {ei} (a free edge); "
+                                     f"use side='auto' or the other side")
         return StartFrame(b.s, face, uv, b.point, normal, b.tangent, direction)

@@ -20,6 +20,7 @@ Conventions
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 
 def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -78,3 +79,23 @@ def christoffel(su, sv, suu, suv, svv) -> np.ndarray:
     sl = np.stack([su, sv], axis=-2)  # (n, 2, 3)
     proj = np.einsum("...ijc,...lc->...lij", sij, sl)  # (n, l, i, j) = S_ij . S_l
     return np.einsum("...kl,...lij->...kij", inv, proj)
+
+
+@njit(cache=True, error_model="numpy")
+def geodesic_acceleration(su, sv, suu, suv, svv, p, q, out):
+    """``out[:, k] = -Gamma^k_ij x_i' x_j'`` for uv velocities (p, q): the geodesic
+    equation's right-hand side (compiled; same formula as :func:`christoffel`)."""
+    for m in range(p.shape[0]):
+        E = su[m, 0] * su[m, 0] + su[m, 1] * su[m, 1] + su[m, 2] * su[m, 2]
+        F = su[m, 0] * sv[m, 0] + su[m, 1] * sv[m, 1] + su[m, 2] * sv[m, 2]
+        G = sv[m, 0] * sv[m, 0] + sv[m, 1] * sv[m, 1] + sv[m, 2] * sv[m, 2]
+        det = E * G - F * F
+        pm, qm = p[m], q[m]
+        # acceleration of the 3D curve with zero uv acceleration: S_ij x_i' x_j'
+        ax = suu[m, 0] * pm * pm + 2.0 * suv[m, 0] * pm * qm + svv[m, 0] * qm * qm
+        ay = suu[m, 1] * pm * pm + 2.0 * suv[m, 1] * pm * qm + svv[m, 1] * qm * qm
+        az = suu[m, 2] * pm * pm + 2.0 * suv[m, 2] * pm * qm + svv[m, 2] * qm * qm
+        au = ax * su[m, 0] + ay * su[m, 1] + az * su[m, 2]
+        av = ax * sv[m, 0] + ay * sv[m, 1] + az * sv[m, 2]
+        out[m, 0] = -(G * au - F * av) / det
+        out[m, 1] = -(E * av - F * au) / det

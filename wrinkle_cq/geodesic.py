@@ -113,6 +113,35 @@ class Geodesic:
 # =============================================================================== helpers
 
 
+class _Log:
+    """Accepted points of many geodesics, stored as blocks of arrays (no per-point Python)."""
+
+    def __init__(self):
+        self.blocks = []
+
+    def add(self, ii, faces, y, P, Su, Sv, s):
+        T = y[:, 2:3] * Su + y[:, 3:4] * Sv
+        T = T / np.linalg.norm(T, axis=1)[:, None]
+        self.blocks.append((np.asarray(ii).copy(), np.asarray(faces).copy(), y[:, :2].copy(), P.copy(), T, np.asarray(s).copy()))
+
+    def geodesics(self, tracer, G, stop) -> list:
+        geo = np.concatenate([b[0] for b in self.blocks])
+        order = np.argsort(geo, kind="stable")  # blocks are in time order: stable keeps it
+        geo = geo[order]
+        faces = np.concatenate([b[1] for b in self.blocks])[order]
+        uv = np.concatenate([b[2] for b in self.blocks])[order]
+        P = np.concatenate([b[3] for b in self.blocks])[order]
+        T = np.concatenate([b[4] for b in self.blocks])[order]
+        s = np.concatenate([b[5] for b in self.blocks])[order]
+        N = np.empty_like(P)
+        for fv in np.unique(faces):
+            m = faces == fv
+            N[m] = tracer._surf(int(fv)).sample(uv[m, 0], uv[m, 1]).normal
+        cuts = np.searchsorted(geo, np.arange(G + 1))
+        return [Geodesic(P[a:b], s[a:b], uv[a:b], faces[a:b], T[a:b], N[a:b], str(stop[i]))
+                for i, (a, b) in enumerate(zip(cuts[:-1], cuts[1:]))]
+
+
 def _breaks(fs) -> tuple[np.ndarray, np.ndarray]:
     """u and v knot lines inside the face where the surface is less than C2 (second
     derivatives may jump): multiplicity >= degree - 1."""
@@ -166,6 +195,13 @@ class _Tracer:
         self.tol = float(tol)
         self.max_step = float(max_step)
         self._breaks: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._surfaces: dict = {}
+
+    def _surf(self, f: int):
+        fs = self._surfaces.get(f)
+        if fs is None:
+            fs = self._surfaces[f] = self.shell.surface(f)
+        return fs
 
     def breaks(self, f: int):
         if f not in self._breaks:
@@ -179,17 +215,19 @@ class _Tracer:
         n = y.shape[0]
         out = np.empty_like(y)
         P, Su, Sv = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
-        for f in np.unique(faces):
-            m = faces == f
-            D = self.shell.surface(int(f)).derivatives(y[m, 0], y[m, 1], 2, us[m], vs[m])
+        out[:, :2] = y[:, 2:]
+        groups = [(faces[0], slice(None))] if n and np.all(faces == faces[0]) else \
+            [(f, faces == f) for f in np.unique(faces)]
+        acc = np.empty((n, 2))
+        for f, m in groups:
+            D = self._surf(int(f)).derivatives(y[m, 0], y[m, 1], 2, us[m], vs[m])
             su, sv = D[1, 0], D[0, 1]
-            gam = dg.christoffel(su, sv, D[2, 0], D[1, 1], D[0, 2])
-            p, q = y[m, 2], y[m, 3]
-            out[m, 0] = p
-            out[m, 1] = q
-            out[m, 2] = -(gam[:, 0, 0, 0] * p * p + 2 * gam[:, 0, 0, 1] * p * q + gam[:, 0, 1, 1] * q * q)
-            out[m, 3] = -(gam[:, 1, 0, 0] * p * p + 2 * gam[:, 1, 0, 1] * p * q + gam[:, 1, 1, 1] * q * q)
+            a = np.empty((su.shape[0], 2))
+            dg.geodesic_acceleration(su, sv, D[2, 0], D[1, 1], D[0, 2],
+                                     np.ascontiguousarray(y[m, 2]), np.ascontiguousarray(y[m, 3]), a)
+            acc[m] = a
             P[m], Su[m], Sv[m] = D[0, 0], su, sv
+        out[:, 2:] = acc
         return out, P, Su, Sv
 
     def step(self, faces, y0, h, k0, su0, sv0):
@@ -249,7 +287,8 @@ class _Tracer:
         h = np.minimum(np.full(G, min(1.0, self.max_step)), np.maximum(L, 1e-12))
         stop = np.array([STOP_LENGTH] * G, dtype=object)
         active = L > 0
-        logs: list[list] = [[(int(f[i]), y[i, :2].copy(), P[i].copy(), self._tangent(y[i], Su[i], Sv[i]), 0.0)] for i in range(G)]
+        logs = _Log()
+        logs.add(np.arange(G), f, y, P, Su, Sv, s)
         tiny = 1e-9
         n_iter = 0
         while np.any(active):
@@ -278,8 +317,8 @@ class _Tracer:
             for fv in np.unique(f[ia]):
                 m = f[ia] == fv
                 inside[m] = shell.surface(int(fv)).inside(ya[m, 0], ya[m, 1])
-            crossing = self._break_crossing(f[ia], y[ia], ya)
-            simple = inside & (crossing < 0)
+            hit, bfrac, bcomp, bval = self._break_crossing(f[ia], y[ia], ya)
+            simple = inside & ~hit
             # plain accepted steps
             js = np.flatnonzero(simple)
             if js.size:
@@ -288,37 +327,24 @@ class _Tracer:
                 y[ii], k[ii], Su[ii], Sv[ii] = yn, kn, Sua[js], Sva[js]
                 s[ii] += ha[js]
                 self._wrap(f[ii], y, ii)
-                for j, i in zip(js, ii):
-                    logs[i].append((int(f[i]), y[i, :2].copy(), Pa[j].copy(), self._tangent(y[i], Su[i], Sv[i]), s[i]))
+                logs.add(ii, f[ii], y[ii], Pa[js], Su[ii], Sv[ii], s[ii])
                 h[ii] = ha[js] * np.clip(fac[acc][js], 0.2, 10.0)
             # knot lines (inside the trim)
-            jb = np.flatnonzero(inside & (crossing >= 0))
+            jb = np.flatnonzero(inside & hit)
             if jb.size:
-                self._land_on_break(ia[jb], crossing[jb], ha[jb], f, y, k, Su, Sv, s, h, logs)
+                self._land_on_break(ia[jb], bfrac[jb], bcomp[jb], bval[jb], ha[jb], f, y, k, Su, Sv, s, h, logs)
             # leaving the face
             je = np.flatnonzero(~inside)
             if je.size:
                 self._exit(ia[je], ha[je], ya[je], f, y, k, Su, Sv, s, h, logs, stop, active)
             done = active & (s >= L - tiny)
             active[done] = False
-        return [self._geodesic(logs[i], stop[i]) for i in range(G)]
+        return logs.geodesics(self, G, stop)
 
     @staticmethod
     def _tangent(yi, su, sv):
         t = yi[2] * su + yi[3] * sv
         return t / np.linalg.norm(t)
-
-    def _geodesic(self, log, stop) -> Geodesic:
-        faces = np.array([r[0] for r in log])
-        uv = np.array([r[1] for r in log])
-        pts = np.array([r[2] for r in log])
-        tans = np.array([r[3] for r in log])
-        arc = np.array([r[4] for r in log])
-        nrm = np.empty_like(pts)
-        for fv in np.unique(faces):
-            m = faces == fv
-            nrm[m] = self.shell.surface(int(fv)).sample(uv[m, 0], uv[m, 1]).normal
-        return Geodesic(pts, arc, uv, faces, tans, nrm, str(stop))
 
     def _wrap(self, faces, y, ii):
         for fv in np.unique(faces):
@@ -330,41 +356,44 @@ class _Tracer:
     # -- knot lines ----------------------------------------------------------------------
 
     def _break_crossing(self, faces, y0, y1):
-        """Per geodesic: -1, or 2*index+component of the first knot line crossed from y0 to y1
-        encoded as a float value in a side table (self._bk)."""
-        out = np.full(len(faces), -1.0)
-        self._bk = {}
-        for j, fv in enumerate(faces):
+        """First knot line (below C2) crossed by each step y0 -> y1 (vectorised per face).
+
+        Returns ``(hit, frac, comp, kval)``: whether a line is crossed, the chord fraction
+        where it is, the parameter (0 = u, 1 = v) and the knot value."""
+        n = len(faces)
+        frac = np.full(n, np.inf)
+        comp = np.zeros(n, dtype=int)
+        kval = np.zeros(n)
+        for fv in np.unique(faces):
             ub, vb = self.breaks(int(fv))
-            best = None
-            for comp, br in ((0, ub), (1, vb)):
+            if ub.size == 0 and vb.size == 0:
+                continue
+            m = np.flatnonzero(faces == fv)
+            fs = self._surf(int(fv))
+            for c, br, period in ((0, ub, fs.u_period), (1, vb, fs.v_period)):
                 if br.size == 0:
                     continue
-                a, b = y0[j, comp], y1[j, comp]
-                lo, hi = min(a, b), max(a, b)
-                fs = self.shell.surface(int(fv))
-                period = fs.u_period if comp == 0 else fs.v_period
+                a, b = y0[m, c], y1[m, c]
+                lo, hi = np.minimum(a, b), np.maximum(a, b)
                 cands = br
                 if period:
-                    shifts = np.arange(np.floor((lo - br.max()) / period), np.ceil((hi - br.min()) / period) + 1)
-                    cands = (br[None, :] + shifts[:, None] * period).ravel()
-                eps = 1e-14 * max(1.0, abs(a))
-                hit = cands[(cands > lo + eps) & (cands < hi - eps)] if a < b else cands[(cands < hi - eps) & (cands > lo + eps)]
-                if hit.size:
-                    kval = hit.min() if b > a else hit.max()
-                    frac = (kval - a) / (b - a)
-                    if best is None or frac < best[0]:
-                        best = (frac, comp, kval)
-            if best is not None:
-                self._bk[j] = best
-                out[j] = j
-        return out
+                    j0 = np.floor((lo.min() - br.max()) / period)
+                    j1 = np.ceil((hi.max() - br.min()) / period)
+                    cands = (br[None, :] + np.arange(j0, j1 + 1)[:, None] * period).ravel()
+                eps = 1e-14 * np.maximum(1.0, np.abs(a))[:, None]
+                inside = (cands[None, :] > lo[:, None] + eps) & (cands[None, :] < hi[:, None] - eps)
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    fr = np.where(inside, (cands[None, :] - a[:, None]) / (b - a)[:, None], np.inf)
+                j = np.argmin(fr, axis=1)
+                best = fr[np.arange(len(m)), j]
+                better = best < frac[m]
+                frac[m[better]] = best[better]
+                comp[m[better]] = c
+                kval[m[better]] = cands[j[better]]
+        return np.isfinite(frac), frac, comp, kval
 
-    def _land_on_break(self, ii, keys, hs, f, y, k, Su, Sv, s, h, logs):
+    def _land_on_break(self, ii, frac, comp, kval, hs, f, y, k, Su, Sv, s, h, logs):
         """Take the step that ends exactly on the knot line (secant on the step length)."""
-        comp = np.array([self._bk[int(j)][1] for j in keys])
-        kval = np.array([self._bk[int(j)][2] for j in keys])
-        frac = np.array([self._bk[int(j)][0] for j in keys])
         y0, k0, su0, sv0 = y[ii], k[ii], Su[ii], Sv[ii]
         fi = f[ii]
         rows = np.arange(len(ii))
@@ -399,8 +428,7 @@ class _Tracer:
         yn, kn = self.normalise(y1, k1, Su1, Sv1)
         y[ii], k[ii], Su[ii], Sv[ii] = yn, kn, Su1, Sv1
         s[ii] += theta * hs
-        for j, i in enumerate(ii):
-            logs[i].append((int(f[i]), y[i, :2].copy(), P1[j].copy(), self._tangent(y[i], Su[i], Sv[i]), s[i]))
+        logs.add(ii, f[ii], y[ii], P1, Su[ii], Sv[ii], s[ii])
         # the next step starts on the line; the side rule takes the direction of motion
         h[ii] = np.maximum(hs * (1 - theta), 1e-6 * hs)
 
@@ -432,7 +460,7 @@ class _Tracer:
                 s[i] += theta[j] * hsel[j]
                 yj, kj = self.normalise(yl[j:j + 1], kl[j:j + 1], Sul[j:j + 1], Svl[j:j + 1])
                 y[i], k[i], Su[i], Sv[i] = yj[0], kj[0], Sul[j], Svl[j]
-                logs[i].append((int(f[i]), y[i, :2].copy(), Pl[j].copy(), self._tangent(y[i], Su[i], Sv[i]), s[i]))
+                logs.add(np.array([i]), f[i:i + 1], y[i:i + 1], Pl[j:j + 1], Su[i:i + 1], Sv[i:i + 1], s[i:i + 1])
                 if not self._transfer(i, info[j][0], tfoot[j], f, y, k, Su, Sv, logs, s):
                     stop[i], active[i] = STOP_FREE, False
                 h[i] = max(hsel[j] * (1 - theta[j]), 1e-3 * hsel[j], 1e-6)
@@ -507,7 +535,7 @@ class _Tracer:
                                    np.where(y[i:i + 1, 3] >= 0, 1, -1))
         yn, kn = self.normalise(y[i:i + 1], kk, Sun, Svn)
         y[i], k[i], Su[i], Sv[i] = yn[0], kn[0], Sun[0], Svn[0]
-        logs[i].append((gi, y[i, :2].copy(), Pn[0].copy(), self._tangent(y[i], Su[i], Sv[i]), s[i]))
+        logs.add(np.array([i]), f[i:i + 1], y[i:i + 1], Pn, Su[i:i + 1], Sv[i:i + 1], s[i:i + 1])
         return True
 
 

@@ -640,8 +640,6 @@ class FaceSurface:
         the boundary (where the polygon may differ from the exact pcurves) are
         decided by OCCT's exact ``BRepTopAdaptor_FClass2d``.
         """
-        from matplotlib.path import Path as MplPath
-
         u, v = self.wrap_uv(np.atleast_1d(u), np.atleast_1d(v))
         u, v = u.ravel(), v.ravel()
         pts = np.column_stack([u, v])
@@ -650,9 +648,13 @@ class FaceSurface:
         inbox = (u >= u0 - tol) & (u <= u1 + tol) & (v >= v0 - tol) & (v <= v1 + tol)
         res = np.zeros(u.size, dtype=bool)
         near = np.zeros(u.size, dtype=bool)
-        for poly in polys:
-            res ^= MplPath(poly).contains_points(pts)
-            near |= _distance_to_polygon(pts, poly) <= self.boundary_band[64] + tol
+        band = self.boundary_band[64] + tol
+        for poly, (path, tree, half) in zip(polys, self._poly_index()):
+            res ^= path.contains_points(pts)
+            # candidates within reach of a vertex, then the exact chord distance for those
+            cand = np.flatnonzero(np.isfinite(tree.query(pts, distance_upper_bound=band + half)[0]))
+            if cand.size:
+                near[cand] |= _distance_to_polygon(pts[cand], poly) <= band
         res &= inbox
         check = near & inbox
         if np.any(check):
@@ -661,6 +663,19 @@ class FaceSurface:
                 st = cls.Perform(gp_Pnt2d(float(u[i]), float(v[i])))
                 res[i] = st in (TopAbs_IN, TopAbs_ON)
         return res
+
+    def _poly_index(self):
+        """Per boundary polygon: matplotlib Path, KD-tree of its vertices, half its longest chord."""
+        if "index" not in self._polygons:
+            from matplotlib.path import Path as MplPath
+            from scipy.spatial import cKDTree
+
+            out = []
+            for poly in self.boundary_polygons():
+                seg = np.roll(poly, -1, axis=0) - poly
+                out.append((MplPath(poly), cKDTree(poly), 0.5 * float(np.max(np.linalg.norm(seg, axis=1)))))
+            self._polygons["index"] = out
+        return self._polygons["index"]
 
     def _fclass(self):
         if self._classifier is None:
