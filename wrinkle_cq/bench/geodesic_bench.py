@@ -1,0 +1,65 @@
+"""``geodesics``: a fan of 256 geodesics of 100 mm on the shoe last, lockstep ``rk`` vs the
+per-point ``euler`` baseline, each against a tight-tolerance ``rk`` reference."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from . import FIXTURES
+from .runner import register
+
+
+def shoe_last_boundary(shell):
+    """The feather line of the shoe last: the closed chain of the bottom face's boundary
+    (shared with the sides), and the side to trace up the last."""
+    centres = []
+    for fi in range(shell.n_faces):
+        fs = shell.surface(fi)
+        u0, u1, v0, v1 = fs.uv_bounds
+        uu, vv = np.meshgrid(np.linspace(u0, u1, 9), np.linspace(v0, v1, 9))
+        centres.append(fs.point(uu.ravel(), vv.ravel()).mean(axis=0))
+    bottom = int(np.argmin([c[2] for c in centres]))
+    edges = [e for e in shell.face_edges[bottom] if not shell.is_degenerated(e) and not shell.is_seam(e)]
+    return bottom, edges
+
+
+@register("geodesics")
+def bench_geodesics(count: int = 256, length: float = 100.0) -> list[dict]:
+    import wrinkle_cq as wq
+    from wrinkle_cq.boundary import Boundary
+    from wrinkle_cq.geodesic import _Tracer, geodesic_fan
+    from wrinkle_cq.geodesic_euler import trace_euler
+
+    shell = wq.Shell(wq.read_step(FIXTURES / "shoe_last.step"))
+    bottom, edges = shoe_last_boundary(shell)
+    b = Boundary(shell, edges)
+    side = None
+    for cand in ("left", "right"):
+        fr = b.start_frames(b.equispaced(8), cand)
+        if np.all(fr.face != bottom):
+            side = cand
+    frames = b.start_frames(b.equispaced(count), side)
+    geodesic_fan(shell, edges, 5.0, count=4, side=side)  # warm the compiled kernels
+    t = time.perf_counter()
+    ref = _Tracer(shell, 1e-13, 5.0).trace(frames.face, frames.uv, frames.direction, np.full(count, length))
+    t_ref = time.perf_counter() - t
+    t = time.perf_counter()
+    fan = geodesic_fan(shell, edges, length, count=count, side=side)
+    t_rk = time.perf_counter() - t
+    err_rk = max(float(np.linalg.norm(g.end - r.end)) for g, r in zip(fan, ref))
+    step = 0.1
+    t = time.perf_counter()
+    eul = [trace_euler(shell, int(f), uv, d, length, step=step) for f, uv, d in zip(frames.face, frames.uv, frames.direction)]
+    t_eu = time.perf_counter() - t
+    err_eu = max(float(np.linalg.norm(g.end - r.end)) for g, r in zip(eul, ref))
+    crossings = int(np.mean([np.count_nonzero(np.diff(g.faces) != 0) for g in fan]))
+    return [{
+        "name": f"geodesic fan {count} x {length:g} mm", "size": count, "ours_s": t_rk,
+        "baseline": f"euler step {step} mm", "baseline_s": t_eu, "ratio": t_eu / t_rk,
+        "error_ours": err_rk, "error_baseline": err_eu,
+        "note": f"shoe last, fan from the feather line (edges {edges}, side {side}); mean {crossings} seam "
+                f"crossings per geodesic; error = max end-point distance (mm) to rk at tol 1e-13 "
+                f"(reference traced in {t_ref:.2f} s); error ratio euler/rk = {err_eu / max(err_rk, 1e-300):.3g}",
+    }]
