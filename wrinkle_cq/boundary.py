@@ -128,13 +128,7 @@ class Boundary:
             duv[i] = dq.X(), dq.Y()
         nuv = np.column_stack([-duv[:, 1], duv[:, 0]])
         nuv /= np.maximum(np.linalg.norm(nuv, axis=1), 1e-300)[:, None]
-        u0, u1, v0, v1 = surf.uv_bounds
-        eps = 1e-6 * max(u1 - u0, v1 - v0)
-        plus = surf.inside(uv[:, 0] + eps * nuv[:, 0], uv[:, 1] + eps * nuv[:, 1])
-        minus = surf.inside(uv[:, 0] - eps * nuv[:, 0], uv[:, 1] - eps * nuv[:, 1])
-        if np.any(plus == minus):
-            raise ShapeError(f"cannot tell which side of edge {ei} face {fi} lies on")
-        sgn = np.where(plus, 1.0, -1.0)
+        sgn = np.full(t.size, self.shell.interior_side(ei, fi))
         smp = surf.sample(uv[:, 0], uv[:, 1])
         into = sgn[:, None] * (nuv[:, :1] * smp.su + nuv[:, 1:] * smp.sv)
         return uv, into, smp.normal

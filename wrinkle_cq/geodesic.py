@@ -437,8 +437,9 @@ class _Tracer:
     def _exit(self, ii, hs, y1, f, y, k, Su, Sv, s, h, logs, stop, active):
         """Geodesics ii stepped (by hs, to y1) out of their face: land on the edge, cross it."""
         shell = self.shell
-        for fv in np.unique(f[ii]):
-            m = f[ii] == fv
+        start_faces = f[ii].copy()  # groups fixed before any geodesic moves to a neighbour
+        for fv in np.unique(start_faces):
+            m = start_faces == fv
             sel, hsel, y1s = ii[m], hs[m], y1[m]
             fs = shell.surface(int(fv))
             a_seg, b_seg, e_seg, ta_seg, tb_seg, edges = fs.boundary_segments()
@@ -585,24 +586,25 @@ def _into_neighbour(shell: Shell, fi: int, gi: int, ei: int, edge, t: float, P, 
     """uv of the seam point P on face gi and the unit vector of gi's tangent plane,
     orthogonal to the edge tangent T, that points into gi."""
     fs_g = shell.surface(gi)
+    orient = None
     if gi == fi:  # seam of a periodic face: the other pcurve of the same edge
-        c2g = BRep_Tool.CurveOnSurface_s(TopoDS.Edge_s(edge.Reversed()), fs_g.face, 0.0, 0.0)
-    else:
-        c2g, _, _ = shell.pcurve(ei, gi)
-    pg = c2g.Value(t)
-    uvg = fs_g.project(P[None, :], np.array([[pg.X(), pg.Y()]])).uv[0]
+        from OCP.TopAbs import TopAbs_FORWARD
+
+        orient = TopAbs_REVERSED if edge.Orientation() == TopAbs_FORWARD else TopAbs_FORWARD
+    c2g, _, _ = shell.pcurve(ei, gi, orient)
+    q, dq = gp_Pnt2d(), gp_Vec2d()
+    c2g.D1(t, q, dq)
+    uvg = fs_g.project(P[None, :], np.array([[q.X(), q.Y()]])).uv[0]
     D = fs_g.derivatives(uvg[:1], uvg[1:], 1)
     sug, svg = D[1, 0, 0], D[0, 1, 0]
     n2 = np.cross(sug, svg)
     n2 /= np.linalg.norm(n2)
     b2 = np.cross(n2, T)
     b2 /= np.linalg.norm(b2)
+    # b2 must head into the neighbour: compare with the pcurve's inward normal in uv
+    inward = shell.interior_side(ei, gi, orient) * np.array([-dq.Y(), dq.X()])
     duv = _metric_solve(sug[None], svg[None], b2[None])[0]
-    u0, u1, v0, v1 = fs_g.uv_bounds
-    eps = 1e-7 * max(u1 - u0, v1 - v0) / max(np.linalg.norm(duv), 1e-300)
-    ins = fs_g.inside(np.array([uvg[0] + eps * duv[0], uvg[0] - eps * duv[0]]),
-                      np.array([uvg[1] + eps * duv[1], uvg[1] - eps * duv[1]]))
-    if ins[1] and not ins[0]:
+    if np.dot(duv, inward) < 0:
         b2 = -b2
     return uvg, b2
 

@@ -192,6 +192,43 @@ class Shell:
         first, last = BRep_Tool.Range_s(e, f)
         return c, first, last
 
+    def interior_side(self, ei: int, fi: int, orientation=None) -> float:
+        """+1 if face ``fi`` lies on the left of the edge's pcurve (in uv, as returned by
+        :meth:`pcurve` with the same ``orientation``), -1 if on the right.
+
+        Decided once per (edge, face) with the trim test a small step either side of the
+        pcurve away from its ends, so it does not depend on edge tolerances at one point.
+        """
+        key = (ei, fi, None if orientation is None else int(orientation))
+        cache = self.__dict__.setdefault("_sides", {})
+        if key in cache:
+            return cache[key]
+        from OCP.gp import gp_Pnt2d, gp_Vec2d
+
+        c2, first, last = self.pcurve(ei, fi, orientation)
+        surf = self.surface(fi)
+        u0, u1, v0, v1 = surf.uv_bounds
+        q, dq = gp_Pnt2d(), gp_Vec2d()
+        votes = 0.0
+        for frac in (0.5, 0.3, 0.7, 0.15, 0.85):
+            c2.D1(first + frac * (last - first), q, dq)
+            nrm = np.array([-dq.Y(), dq.X()])
+            nrm /= max(np.linalg.norm(nrm), 1e-300)
+            for rel in (1e-4, 1e-3, 1e-5):
+                eps = rel * max(u1 - u0, v1 - v0)
+                # no periodic wrap: a seam's two sides are then told apart by the uv box
+                a, b = surf.inside(np.array([q.X() + eps * nrm[0], q.X() - eps * nrm[0]]),
+                                   np.array([q.Y() + eps * nrm[1], q.Y() - eps * nrm[1]]), wrap=False)
+                if a != b:
+                    votes += 1.0 if a else -1.0
+                    break
+            if abs(votes) >= 2:
+                break
+        if votes == 0:
+            raise ShapeError(f"cannot tell which side of edge {ei} face {fi} lies on")
+        cache[key] = 1.0 if votes > 0 else -1.0
+        return cache[key]
+
     def vertices(self, ei: int) -> tuple[int, int]:
         """Indices (into the shell's vertex map) of the edge's first and last vertex (forward)."""
         e = TopoDS.Edge_s(self.edges[self.check_edge(ei)].Oriented(TopAbs_FORWARD))

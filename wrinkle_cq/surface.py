@@ -633,15 +633,17 @@ class FaceSurface:
                                    np.concatenate(TA), np.concatenate(TB), edges)
         return self._polygons[key]
 
-    def inside(self, u, v, tol: float = 1e-9) -> np.ndarray:
+    def inside(self, u, v, tol: float = 1e-9, wrap: bool = True) -> np.ndarray:
         """True where (u, v) lies inside the face's trim (boundary included).
 
+        ``wrap=False`` skips bringing periodic parameters into the face's period.
         Vectorised even-odd test against the boundary polygons; points close to
         the boundary (where the polygon may differ from the exact pcurves) are
         decided by OCCT's exact ``BRepTopAdaptor_FClass2d``.
         """
-        u, v = self.wrap_uv(np.atleast_1d(u), np.atleast_1d(v))
-        u, v = u.ravel(), v.ravel()
+        if wrap:
+            u, v = self.wrap_uv(np.atleast_1d(u), np.atleast_1d(v))
+        u, v = np.atleast_1d(np.asarray(u, dtype=float)).ravel(), np.atleast_1d(np.asarray(v, dtype=float)).ravel()
         pts = np.column_stack([u, v])
         polys = self.boundary_polygons()
         u0, u1, v0, v1 = self.uv_bounds
