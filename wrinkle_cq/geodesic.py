@@ -142,21 +142,6 @@ class _Log:
                 for i, (a, b) in enumerate(zip(cuts[:-1], cuts[1:]))]
 
 
-def _breaks(fs) -> tuple[np.ndarray, np.ndarray]:
-    """u and v knot lines inside the face where the surface is less than C2 (second
-    derivatives may jump): multiplicity >= degree - 1."""
-    bs = fs.evaluator.bspline
-    if bs is None:
-        return np.empty(0), np.empty(0)
-    out = []
-    for knots, p in ((bs.uknots, bs.udegree), (bs.vknots, bs.vdegree)):
-        vals, counts = np.unique(knots, return_counts=True)
-        inner = vals[1:-1]
-        mult = counts[1:-1]
-        out.append(inner[mult >= max(p - 1, 1)])
-    return out[0], out[1]
-
-
 def _metric_solve(su, sv, d):
     """uv vector (n, 2) whose image ``Su a + Sv b`` is the tangential part of 3D ``d``."""
     E, F, G = dg.first_fundamental_form(su, sv)
@@ -177,8 +162,7 @@ def _pcurve_foot(c2, uv, t0, first, last, iters: int = 30):
         hess = t1 @ t1 + r @ np.array([d2.X(), d2.Y()])
         if hess <= 0:
             hess = t1 @ t1
-        dt = -g / max(hess, 1e-300)
-        t_new = float(np.clip(t + dt, first, last))
+        t_new = float(np.clip(t - g / max(hess, 1e-300), first, last))
         if abs(t_new - t) <= 1e-15 * max(1.0, abs(t)):
             t = t_new
             break
@@ -187,14 +171,48 @@ def _pcurve_foot(c2, uv, t0, first, last, iters: int = 30):
     return t, np.array([p.X(), p.Y()]), np.array([d1.X(), d1.Y()])
 
 
+def _dense(F, y0, theta):
+    """DOP853 dense output (7th order) of one step at fractions theta (n,): states (n, 4)."""
+    x = theta[:, None]
+    y = np.zeros_like(y0)
+    for i, f in enumerate(F[::-1]):
+        y = y + f
+        y = y * (x if i % 2 == 0 else 1.0 - x)
+    return y + y0
+
+
+def _root_on_dense(F, y0, comp, target, lo=None, hi=None, iters: int = 60):
+    """theta in [0, 1] with dense(theta)[comp] = target (bisection; sign change assumed)."""
+    n = len(y0)
+    lo = np.zeros(n) if lo is None else lo.copy()
+    hi = np.ones(n) if hi is None else hi.copy()
+    rows = np.arange(n)
+    g_lo = y0[rows, comp] - target
+    for _ in range(iters):
+        mid = 0.5 * (lo + hi)
+        g = _dense(F, y0, mid)[rows, comp] - target
+        same = np.sign(g) == np.sign(g_lo)
+        lo = np.where(same, mid, lo)
+        g_lo = np.where(same, g, g_lo)
+        hi = np.where(same, hi, mid)
+    return 0.5 * (lo + hi)
+
+
 class _Tracer:
-    """Lockstep DOP853 integration of many geodesics on one shell."""
+    """Lockstep DOP853 integration of many geodesics on one shell.
+
+    Every step of a geodesic on a B-spline face evaluates the polynomial piece of
+    the knot span it starts in (``uspan``/``vspan`` fixed for all stages), so the
+    right-hand side is smooth within a step and the method keeps its order. A step
+    that leaves its span, or the face's trim, is cut back to the crossing with the
+    step's own 7th-order dense output: the state lands exactly on the knot line
+    (then the next piece is used) or on the boundary edge (then the neighbour face).
+    """
 
     def __init__(self, shell: Shell, tol: float, max_step: float):
         self.shell = shell
         self.tol = float(tol)
         self.max_step = float(max_step)
-        self._breaks: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._surfaces: dict = {}
 
     def _surf(self, f: int):
@@ -203,15 +221,11 @@ class _Tracer:
             fs = self._surfaces[f] = self.shell.surface(f)
         return fs
 
-    def breaks(self, f: int):
-        if f not in self._breaks:
-            self._breaks[f] = _breaks(self.shell.surface(f))
-        return self._breaks[f]
-
     # -- right-hand side ------------------------------------------------------------
 
-    def rhs(self, faces, y, us, vs):
-        """f(y) of the geodesic ODE for states y = (u, v, u', v') (n, 4); also P, Su, Sv."""
+    def rhs(self, faces, y, us, vs, su=None, sv=None):
+        """f(y) of the geodesic ODE for states y = (u, v, u', v') (n, 4); also P, Su, Sv.
+        ``su``/``sv``: knot spans to evaluate (B-spline faces; -1 = by position)."""
         n = y.shape[0]
         out = np.empty_like(y)
         P, Su, Sv = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
@@ -220,19 +234,55 @@ class _Tracer:
             [(f, faces == f) for f in np.unique(faces)]
         acc = np.empty((n, 2))
         for f, m in groups:
-            D = self._surf(int(f)).derivatives(y[m, 0], y[m, 1], 2, us[m], vs[m])
-            su, sv = D[1, 0], D[0, 1]
-            a = np.empty((su.shape[0], 2))
-            dg.geodesic_acceleration(su, sv, D[2, 0], D[1, 1], D[0, 2],
+            fs = self._surf(int(f))
+            if fs.evaluator.bspline is not None and su is not None:
+                D = fs.derivatives(y[m, 0], y[m, 1], 2, us[m], vs[m], su[m], sv[m])
+            else:
+                D = fs.derivatives(y[m, 0], y[m, 1], 2, us[m], vs[m])
+            a = np.empty((D.shape[2], 2))
+            dg.geodesic_acceleration(D[1, 0], D[0, 1], D[2, 0], D[1, 1], D[0, 2],
                                      np.ascontiguousarray(y[m, 2]), np.ascontiguousarray(y[m, 3]), a)
             acc[m] = a
-            P[m], Su[m], Sv[m] = D[0, 0], su, sv
+            P[m], Su[m], Sv[m] = D[0, 0], D[1, 0], D[0, 1]
         out[:, 2:] = acc
         return out, P, Su, Sv
 
-    def step(self, faces, y0, h, k0, su0, sv0):
-        """One DOP853 step of length h (n,) from y0 with f(y0) = k0. Returns y1, error ratio
-        (<= 1: accept), f(y1), P1, Su1, Sv1."""
+    def spans(self, faces, y):
+        """Knot spans (su, sv) of each state on its face, by position and direction of
+        motion (a state on a knot line takes the span it moves into); -1 off B-splines.
+        Also the span boxes (lo_u, hi_u, lo_v, hi_v), infinite at the ends."""
+        n = len(faces)
+        su, sv = np.full(n, -1, dtype=np.int64), np.full(n, -1, dtype=np.int64)
+        box = np.tile(np.array([-np.inf, np.inf, -np.inf, np.inf]), (n, 1))
+        for fv in np.unique(faces):
+            bs = self._surf(int(fv)).evaluator.bspline
+            if bs is None:
+                continue
+            m = np.flatnonzero(faces == fv)
+            side = [np.where(y[m, 2] >= 0, 1, -1), np.where(y[m, 3] >= 0, 1, -1)]
+            w = [y[m, 0].copy(), y[m, 1].copy()]
+            for c, (per, first) in enumerate(((bs.uperiod, bs.ufirst), (bs.vperiod, bs.vfirst))):
+                if per is not None:  # into [first, first + period]; moving down from `first` = from the end
+                    raw = w[c]
+                    wc = np.where((raw < first) | (raw > first + per), first + np.mod(raw - first, per), raw)
+                    w[c] = np.where((side[c] < 0) & (wc <= first), first + per, wc)
+            a, b = bs.spans(w[0], w[1], side[0], side[1])
+            su[m], sv[m] = a, b
+            nu, nv = bs.poles_w.shape[:2]
+            for c, (sp, knots, deg, ncp, per) in enumerate(((a, bs.uknots, bs.udegree, nu, bs.uperiod),
+                                                             (b, bs.vknots, bs.vdegree, nv, bs.vperiod))):
+                lo, hi = knots[sp], knots[sp + 1]
+                if per is None:
+                    lo = np.where(sp <= deg, -np.inf, lo)
+                    hi = np.where(sp >= ncp - 1, np.inf, hi)
+                else:  # the box in the frame of the unwrapped parameter
+                    lo, hi = lo + (y[m, c] - w[c]), hi + (y[m, c] - w[c])
+                box[m, 2 * c], box[m, 2 * c + 1] = lo, hi
+        return su, sv, box
+
+    def step(self, faces, y0, h, k0, su0, sv0, spu, spv):
+        """One DOP853 step of length h (n,) from y0 with f(y0) = k0, knot spans fixed.
+        Returns y1, error ratio (<= 1: accept), the stages K (13, n, 4), P1, Su1, Sv1."""
         n = y0.shape[0]
         us = np.where(y0[:, 2] >= 0, 1, -1)
         vs = np.where(y0[:, 3] >= 0, 1, -1)
@@ -241,9 +291,9 @@ class _Tracer:
         hh = h[:, None]
         for s in range(1, _NS):
             dy = hh * np.tensordot(_A[s, :s], K[:s], axes=(0, 0))
-            K[s] = self.rhs(faces, y0 + dy, us, vs)[0]
+            K[s] = self.rhs(faces, y0 + dy, us, vs, spu, spv)[0]
         y1 = y0 + hh * np.tensordot(_B, K[:_NS], axes=(0, 0))
-        K[_NS], P1, Su1, Sv1 = self.rhs(faces, y1, us, vs)
+        K[_NS], P1, Su1, Sv1 = self.rhs(faces, y1, us, vs, spu, spv)
         e5 = np.tensordot(_E5, K, axes=(0, 0))
         e3 = np.tensordot(_E3, K, axes=(0, 0))
 
@@ -255,7 +305,26 @@ class _Tracer:
         n5, n3 = mm(e5), mm(e3)
         denom = np.sqrt(np.maximum(n5 + 0.01 * n3, 1e-300))
         err = np.abs(h) * n5 / denom / self.tol
-        return y1, err, K[_NS], P1, Su1, Sv1
+        return y1, err, K, P1, Su1, Sv1
+
+    def dense(self, faces, y0, y1, h, K, spu, spv):
+        """Coefficients F (7, n, 4) of the step's dense output (3 more stages, spans fixed)."""
+        n = y0.shape[0]
+        us = np.where(y0[:, 2] >= 0, 1, -1)
+        vs = np.where(y0[:, 3] >= 0, 1, -1)
+        Kx = np.empty((_dop.N_STAGES_EXTENDED, n, 4))
+        Kx[:_NS + 1] = K
+        hh = h[:, None]
+        for s in range(_NS + 1, _dop.N_STAGES_EXTENDED):
+            a = _dop.A[s, :s]
+            Kx[s] = self.rhs(faces, y0 + hh * np.tensordot(a, Kx[:s], axes=(0, 0)), us, vs, spu, spv)[0]
+        F = np.empty((_dop.INTERPOLATOR_POWER, n, 4))
+        dy = y1 - y0
+        F[0] = dy
+        F[1] = hh * K[0] - dy
+        F[2] = 2 * dy - hh * (K[_NS] + K[0])
+        F[3:] = hh * np.tensordot(_dop.D, Kx, axes=(1, 0))
+        return F
 
     @staticmethod
     def normalise(y, k, su, sv):
@@ -269,10 +338,16 @@ class _Tracer:
         k[:, 2:] /= (speed * speed)[:, None]
         return y, k
 
+    def restart(self, ii, f, y, k, Su, Sv):
+        """Recompute f(y) (and Su, Sv) of geodesics ii with the spans they move into."""
+        spu, spv, _ = self.spans(f[ii], y[ii])
+        kk, _, su, sv = self.rhs(f[ii], y[ii], np.where(y[ii, 2] >= 0, 1, -1), np.where(y[ii, 3] >= 0, 1, -1), spu, spv)
+        yn, kn = self.normalise(y[ii], kk, su, sv)
+        y[ii], k[ii], Su[ii], Sv[ii] = yn, kn, su, sv
+
     # -- the main loop ----------------------------------------------------------------
 
     def trace(self, faces, uv, d3, lengths) -> list[Geodesic]:
-        shell = self.shell
         G = len(faces)
         f = np.asarray(faces, dtype=int).copy()
         y = np.zeros((G, 4))
@@ -280,8 +355,8 @@ class _Tracer:
         ones = np.ones(G, dtype=int)
         _, P, Su, Sv = self.rhs(f, y, ones, ones)
         y[:, 2:] = _metric_solve(Su, Sv, d3)
-        k, P, Su, Sv = self.rhs(f, y, np.where(y[:, 2] >= 0, 1, -1), np.where(y[:, 3] >= 0, 1, -1))
-        y, k = self.normalise(y, k, Su, Sv)
+        k = np.empty_like(y)
+        self.restart(np.arange(G), f, y, k, Su, Sv)
         L = np.asarray(lengths, dtype=float)
         s = np.zeros(G)
         h = np.minimum(np.full(G, min(1.0, self.max_step)), np.maximum(L, 1e-12))
@@ -289,7 +364,6 @@ class _Tracer:
         active = L > 0
         logs = _Log()
         logs.add(np.arange(G), f, y, P, Su, Sv, s)
-        tiny = 1e-9
         n_iter = 0
         while np.any(active):
             n_iter += 1
@@ -297,47 +371,46 @@ class _Tracer:
                 raise GeometryError("geodesic tracing did not finish (too many steps)")
             idx = np.flatnonzero(active)
             hi = np.minimum(np.minimum(h[idx], L[idx] - s[idx]), self.max_step)
-            y1, err, k1, P1, Su1, Sv1 = self.step(f[idx], y[idx], hi, k[idx], Su[idx], Sv[idx])
+            spu, spv, box = self.spans(f[idx], y[idx])
+            y1, err, K, P1, Su1, Sv1 = self.step(f[idx], y[idx], hi, k[idx], Su[idx], Sv[idx], spu, spv)
             ok = np.isfinite(err) & (err <= 1.0) & np.all(np.isfinite(y1), axis=1)
             fac = np.where(np.isfinite(err) & (err > 0), 0.9 * np.power(np.maximum(err, 1e-300), -1.0 / 8.0), 10.0)
-            # rejected steps: shrink
             rej = idx[~ok]
             if rej.size:
                 h[rej] = hi[~ok] * np.clip(fac[~ok], 0.1, 0.9)
-                dead = rej[h[rej] < 1e-10]
-                for i in dead:
+                for i in rej[h[rej] < 1e-10]:
                     stop[i], active[i] = STOP_SINGULAR, False
             acc = np.flatnonzero(ok)
             if acc.size == 0:
                 continue
             ia = idx[acc]
-            ya, ka, Pa, Sua, Sva, ha = y1[acc], k1[acc], P1[acc], Su1[acc], Sv1[acc], hi[acc]
-            # events: leaving the trim, crossing a C0/C1 knot line
+            ya = y1[acc]
+            h_next = hi[acc] * np.clip(fac[acc], 0.2, 10.0)
+            # events: leaving the knot span (u or v), leaving the trim
+            bx = box[acc]
+            out_u = (ya[:, 0] < bx[:, 0]) | (ya[:, 0] > bx[:, 1])
+            out_v = (ya[:, 1] < bx[:, 2]) | (ya[:, 1] > bx[:, 3])
             inside = np.ones(acc.size, dtype=bool)
             for fv in np.unique(f[ia]):
                 m = f[ia] == fv
-                inside[m] = shell.surface(int(fv)).inside(ya[m, 0], ya[m, 1])
-            hit, bfrac, bcomp, bval = self._break_crossing(f[ia], y[ia], ya)
-            simple = inside & ~hit
-            # plain accepted steps
-            js = np.flatnonzero(simple)
+                inside[m] = self._surf(int(fv)).inside(ya[m, 0], ya[m, 1])
+            plain = inside & ~out_u & ~out_v
+            js = np.flatnonzero(plain)
             if js.size:
                 ii = ia[js]
-                yn, kn = self.normalise(ya[js], ka[js], Sua[js], Sva[js])
-                y[ii], k[ii], Su[ii], Sv[ii] = yn, kn, Sua[js], Sva[js]
-                s[ii] += ha[js]
+                yn, kn = self.normalise(ya[js], K[_NS][acc][js], Su1[acc][js], Sv1[acc][js])
+                y[ii], k[ii], Su[ii], Sv[ii] = yn, kn, Su1[acc][js], Sv1[acc][js]
+                s[ii] += hi[acc][js]
                 self._wrap(f[ii], y, ii)
-                logs.add(ii, f[ii], y[ii], Pa[js], Su[ii], Sv[ii], s[ii])
-                h[ii] = ha[js] * np.clip(fac[acc][js], 0.2, 10.0)
-            # knot lines (inside the trim)
-            jb = np.flatnonzero(inside & hit)
-            if jb.size:
-                self._land_on_break(ia[jb], bfrac[jb], bcomp[jb], bval[jb], ha[jb], f, y, k, Su, Sv, s, h, logs)
-            # leaving the face
-            je = np.flatnonzero(~inside)
+                logs.add(ii, f[ii], y[ii], P1[acc][js], Su[ii], Sv[ii], s[ii])
+                h[ii] = h_next[js]
+            je = np.flatnonzero(~plain)
             if je.size:
-                self._exit(ia[je], ha[je], ya[je], f, y, k, Su, Sv, s, h, logs, stop, active)
-            done = active & (s >= L - tiny)
+                sel = acc[je]
+                self._events(idx[sel], y[idx[sel]], y1[sel], hi[sel], K[:, sel], spu[sel], spv[sel], box[sel],
+                             out_u[je], out_v[je], ~inside[je], f, y, k, Su, Sv, s, logs, stop, active)
+                h[idx[sel]] = np.maximum(h_next[je], 1e-6)
+            done = active & (s >= L - 1e-9)
             active[done] = False
         return logs.geodesics(self, G, stop)
 
@@ -348,177 +421,122 @@ class _Tracer:
 
     def _wrap(self, faces, y, ii):
         for fv in np.unique(faces):
-            fs = self.shell.surface(int(fv))
+            fs = self._surf(int(fv))
             if fs.u_period or fs.v_period:
                 m = ii[faces == fv]
                 y[m, 0], y[m, 1] = fs.wrap_uv(y[m, 0], y[m, 1])
 
-    # -- knot lines ----------------------------------------------------------------------
+    # -- events ---------------------------------------------------------------------------
 
-    def _break_crossing(self, faces, y0, y1):
-        """First knot line (below C2) crossed by each step y0 -> y1 (vectorised per face).
-
-        Returns ``(hit, frac, comp, kval)``: whether a line is crossed, the chord fraction
-        where it is, the parameter (0 = u, 1 = v) and the knot value."""
-        n = len(faces)
-        frac = np.full(n, np.inf)
-        comp = np.zeros(n, dtype=int)
-        kval = np.zeros(n)
-        for fv in np.unique(faces):
-            ub, vb = self.breaks(int(fv))
-            if ub.size == 0 and vb.size == 0:
-                continue
-            m = np.flatnonzero(faces == fv)
-            fs = self._surf(int(fv))
-            for c, br, period in ((0, ub, fs.u_period), (1, vb, fs.v_period)):
-                if br.size == 0:
-                    continue
-                a, b = y0[m, c], y1[m, c]
-                lo, hi = np.minimum(a, b), np.maximum(a, b)
-                cands = br
-                if period:
-                    j0 = np.floor((lo.min() - br.max()) / period)
-                    j1 = np.ceil((hi.max() - br.min()) / period)
-                    cands = (br[None, :] + np.arange(j0, j1 + 1)[:, None] * period).ravel()
-                eps = 1e-14 * np.maximum(1.0, np.abs(a))[:, None]
-                inside = (cands[None, :] > lo[:, None] + eps) & (cands[None, :] < hi[:, None] - eps)
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    fr = np.where(inside, (cands[None, :] - a[:, None]) / (b - a)[:, None], np.inf)
-                j = np.argmin(fr, axis=1)
-                best = fr[np.arange(len(m)), j]
-                better = best < frac[m]
-                frac[m[better]] = best[better]
-                comp[m[better]] = c
-                kval[m[better]] = cands[j[better]]
-        return np.isfinite(frac), frac, comp, kval
-
-    def _land_on_break(self, ii, frac, comp, kval, hs, f, y, k, Su, Sv, s, h, logs):
-        """Take the step that ends exactly on the knot line (secant on the step length)."""
-        y0, k0, su0, sv0 = y[ii], k[ii], Su[ii], Sv[ii]
-        fi = f[ii]
-        rows = np.arange(len(ii))
-        lo, hi_ = np.zeros(len(ii)), np.ones(len(ii))
-        psi_lo = y0[rows, comp] - kval
-        psi_hi = None
-        theta = np.clip(frac, 1e-6, 1 - 1e-6)
-        best = None
-        for _ in range(40):
-            y1, _, k1, P1, Su1, Sv1 = self.step(fi, y0, theta * hs, k0, su0, sv0)
-            psi = y1[rows, comp] - kval
-            scale = np.maximum(1.0, np.abs(kval))
-            conv = np.abs(psi) <= 1e-14 * scale
-            best = (theta.copy(), y1, k1, P1, Su1, Sv1)
-            if np.all(conv):
-                break
-            same = np.sign(psi) == np.sign(psi_lo)
-            lo = np.where(same, theta, lo)
-            psi_lo = np.where(same, psi, psi_lo)
-            hi_ = np.where(same, hi_, theta)
-            # secant from the two most recent points, kept inside the bracket
-            if psi_hi is None:
-                psi_hi = np.where(same, np.nan, psi)
-            else:
-                psi_hi = np.where(same, psi_hi, psi)
-            cand = np.where(np.isfinite(psi_hi), lo - psi_lo * (hi_ - lo) / np.where(psi_hi - psi_lo == 0, 1e-300, psi_hi - psi_lo), 0.5 * (lo + hi_))
-            bad = ~np.isfinite(cand) | (cand <= lo) | (cand >= hi_)
-            theta = np.where(conv, theta, np.where(bad, 0.5 * (lo + hi_), cand))
-        theta, y1, k1, P1, Su1, Sv1 = best
-        y1 = y1.copy()
-        y1[rows, comp] = kval  # exactly on the knot line
-        yn, kn = self.normalise(y1, k1, Su1, Sv1)
-        y[ii], k[ii], Su[ii], Sv[ii] = yn, kn, Su1, Sv1
+    def _events(self, ii, y0, y1, hs, K, spu, spv, box, out_u, out_v, out_trim, f, y, k, Su, Sv, s, logs, stop, active):
+        """Cut steps back to their first event (knot line or trim boundary) with the dense output."""
+        faces = f[ii].copy()
+        F = self.dense(faces, y0, y1, hs, K, spu, spv)
+        n = len(ii)
+        theta = np.ones(n)
+        kind = np.full(n, -1)  # 0: u knot line, 1: v knot line, 2: trim
+        target = np.zeros(n)
+        for c, out in ((0, out_u), (1, out_v)):
+            m = np.flatnonzero(out)
+            if m.size:
+                lo_b, hi_b = box[m, 2 * c], box[m, 2 * c + 1]
+                tgt = np.where(y1[m, c] > hi_b, hi_b, lo_b)
+                th = _root_on_dense(F[:, m], y0[m], np.full(m.size, c), tgt)
+                better = (th < theta[m]) | (kind[m] < 0)
+                theta[m[better]], kind[m[better]], target[m[better]] = th[better], c, tgt[better]
+        edges_info = {}
+        m = np.flatnonzero(out_trim)
+        for fv in np.unique(faces[m]):
+            g = m[faces[m] == fv]
+            th, info = self._trim_crossing(int(fv), F[:, g], y0[g], y1[g])
+            for j, (tj, inf) in enumerate(zip(th, info)):
+                if tj < theta[g[j]] or kind[g[j]] < 0:
+                    theta[g[j]], kind[g[j]] = tj, 2
+                    edges_info[g[j]] = inf
+        ys = _dense(F, y0, theta)
+        rows = np.flatnonzero((kind == 0) | (kind == 1))
+        ys[rows, kind[rows]] = target[rows]  # exactly on the knot line
+        y[ii] = ys
         s[ii] += theta * hs
-        logs.add(ii, f[ii], y[ii], P1, Su[ii], Sv[ii], s[ii])
-        # the next step starts on the line; the side rule takes the direction of motion
-        h[ii] = np.maximum(hs * (1 - theta), 1e-6 * hs)
+        # Su, Sv, P at the landed points (spans they move into)
+        self.restart(ii, f, y, k, Su, Sv)
+        P = np.empty((n, 3))
+        for fv in np.unique(faces):
+            mm = faces == fv
+            P[mm] = self._surf(int(fv)).point(y[ii[mm], 0], y[ii[mm], 1])
+        self._wrap(f[ii], y, ii)
+        logs.add(ii, f[ii], y[ii], P, Su[ii], Sv[ii], s[ii])
+        for j in np.flatnonzero(kind == 2):
+            i = ii[j]
+            edge, tfoot = edges_info[j]
+            if not self._transfer(i, edge, tfoot, f, y, k, Su, Sv, logs, s):
+                stop[i], active[i] = STOP_FREE, False
 
-    # -- leaving a face --------------------------------------------------------------------
-
-    def _exit(self, ii, hs, y1, f, y, k, Su, Sv, s, h, logs, stop, active):
-        """Geodesics ii stepped (by hs, to y1) out of their face: land on the edge, cross it."""
-        shell = self.shell
-        start_faces = f[ii].copy()  # groups fixed before any geodesic moves to a neighbour
-        for fv in np.unique(start_faces):
-            m = start_faces == fv
-            sel, hsel, y1s = ii[m], hs[m], y1[m]
-            fs = shell.surface(int(fv))
-            a_seg, b_seg, e_seg, ta_seg, tb_seg, edges = fs.boundary_segments()
-            y0 = y[sel]
-            u0w, v0w = fs.wrap_uv(y0[:, 0], y0[:, 1])
-            shift = np.column_stack([u0w - y0[:, 0], v0w - y0[:, 1]])  # uv -> the polygons' period
-            p0 = np.column_stack([u0w, v0w])
-            p1 = y1s[:, :2] + shift
-            info = []
-            for j in range(len(sel)):
-                seg, _, mu = _first_crossing(p0[j], p1[j], a_seg, b_seg)
-                edge = edges[e_seg[seg]]
-                c2 = BRep_Tool.CurveOnSurface_s(edge, fs.face, 0.0, 0.0)
-                first, last = BRep_Tool.Range_s(edge, fs.face)
-                info.append((edge, c2, first, last, ta_seg[seg] + mu * (tb_seg[seg] - ta_seg[seg])))
-            theta, yl, kl, Pl, Sul, Svl, tfoot = self._locate_exit(
-                int(fv), y0, y1s, hsel, k[sel], Su[sel], Sv[sel], shift, info)
-            for j, i in enumerate(sel):
-                s[i] += theta[j] * hsel[j]
-                yj, kj = self.normalise(yl[j:j + 1], kl[j:j + 1], Sul[j:j + 1], Svl[j:j + 1])
-                y[i], k[i], Su[i], Sv[i] = yj[0], kj[0], Sul[j], Svl[j]
-                logs.add(np.array([i]), f[i:i + 1], y[i:i + 1], Pl[j:j + 1], Su[i:i + 1], Sv[i:i + 1], s[i:i + 1])
-                if not self._transfer(i, info[j][0], tfoot[j], f, y, k, Su, Sv, logs, s):
-                    stop[i], active[i] = STOP_FREE, False
-                h[i] = max(hsel[j] * (1 - theta[j]), 1e-3 * hsel[j], 1e-6)
-
-    def _locate_exit(self, fv, y0, y1, hs, k0, su0, sv0, shift, info):
-        """Step fraction theta at which each geodesic meets the crossed edge.
-
-        Regula falsi (Illinois) on the signed uv distance to the edge's pcurve, with a
-        real DOP853 step of length theta*h per iteration; where that distance does not
-        change sign (a corner, polygon vs pcurve), bisection on the exact trim test.
-        Returns the last state found inside the face (on the edge to ~1e-13 in uv).
-        """
-        fs = self.shell.surface(fv)
+    def _trim_crossing(self, fv, F, y0, y1):
+        """Step fraction at which each step (dense output F) meets the face boundary, and
+        (edge, edge parameter) there. Illinois on the signed uv distance to the crossed
+        edge's pcurve; bisection on the exact trim test where that fails (corners)."""
+        fs = self._surf(fv)
+        a_seg, b_seg, e_seg, ta_seg, tb_seg, edges = fs.boundary_segments()
         n = len(y0)
-        faces = np.full(n, fv)
+        u0w, v0w = fs.wrap_uv(y0[:, 0], y0[:, 1])
+        shift = np.column_stack([u0w - y0[:, 0], v0w - y0[:, 1]])
+        p0 = np.column_stack([u0w, v0w])
+        p1 = y1[:, :2] + shift
+        ub0, ub1, vb0, vb1 = fs.uv_bounds
+        uvtol = 1e-13 * max(1.0, ub1 - ub0, vb1 - vb0)
+        thetas, infos = np.empty(n), []
+        for j in range(n):
+            seg, _, mu = _first_crossing(p0[j], p1[j], a_seg, b_seg)
+            edge = edges[e_seg[seg]]
+            c2 = BRep_Tool.CurveOnSurface_s(edge, fs.face, 0.0, 0.0)
+            first, last = BRep_Tool.Range_s(edge, fs.face)
+            t0 = ta_seg[seg] + mu * (tb_seg[seg] - ta_seg[seg])
+            Fj, yj = F[:, j:j + 1], y0[j:j + 1]
 
-        def phi(yv):
-            out, tf = np.zeros(n), np.zeros(n)
-            for j in range(n):
-                _, c2, first, last, t0 = info[j]
-                uvj = yv[j, :2] + shift[j]
-                t, q, dq = _pcurve_foot(c2, uvj, t0, first, last)
-                tf[j] = t
-                out[j] = (dq[0] * (uvj[1] - q[1]) - dq[1] * (uvj[0] - q[0])) / max(np.linalg.norm(dq), 1e-300)
-            return out, tf
+            def phi(th, t_guess):
+                uvj = _dense(Fj, yj, np.array([th]))[0, :2] + shift[j]
+                t, q, dq = _pcurve_foot(c2, uvj, t_guess, first, last)
+                return (dq[0] * (uvj[1] - q[1]) - dq[1] * (uvj[0] - q[0])) / max(np.linalg.norm(dq), 1e-300), t
 
-        f_lo, t_lo = phi(y0)
-        f_hi, _ = phi(y1)
-        sign_in = np.where(f_lo >= 0, 1.0, -1.0)
-        exact = np.sign(f_hi) == -sign_in
-        best = [np.zeros(n), y0.copy(), k0.copy(), fs.point(y0[:, 0], y0[:, 1]), su0.copy(), sv0.copy(), t_lo]
-        lo, hi_ = np.zeros(n), np.ones(n)
-        kept = np.zeros(n, dtype=int)  # Illinois: which end was kept last (+1 lo, -1 hi)
-        u0, u1, v0, v1 = fs.uv_bounds
-        uvtol = 1e-13 * max(1.0, u1 - u0, v1 - v0)
-        for _ in range(80):
-            den = np.where(f_lo - f_hi == 0, 1e-300, f_lo - f_hi)
-            cand = lo + (hi_ - lo) * f_lo / den
-            cand = np.where(~exact | ~np.isfinite(cand) | (cand <= lo) | (cand >= hi_), 0.5 * (lo + hi_), cand)
-            yt, _, kt, Pt, Sut, Svt = self.step(faces, y0, cand * hs, k0, su0, sv0)
-            ph, tft = phi(yt)
-            ins_exact = (np.sign(ph) == sign_in) | (np.abs(ph) <= uvtol)
-            if np.all(exact):
-                ins = ins_exact
-            else:
-                ins = np.where(exact, ins_exact, fs.inside(yt[:, 0], yt[:, 1]))
-            for q, val in enumerate((cand, yt, kt, Pt, Sut, Svt, tft)):
-                best[q] = np.where(ins.reshape((-1,) + (1,) * (val.ndim - 1)), val, best[q])
-            f_lo = np.where(ins, ph, np.where(kept == 1, 0.5 * f_lo, f_lo))  # kept lo twice: halve it
-            f_hi = np.where(~ins, ph, np.where(kept == -1, 0.5 * f_hi, f_hi))
-            kept = np.where(ins, -1, 1)
-            lo = np.where(ins, cand, lo)
-            hi_ = np.where(ins, hi_, cand)
-            done = (exact & (np.abs(ph) <= uvtol) & ins) | ((hi_ - lo) * hs <= 1e-13)
-            if np.all(done):
-                break
-        return tuple(best)
+            f_lo, t_lo = phi(0.0, t0)
+            f_hi, t_hi = phi(1.0, t0)
+            lo, hi = 0.0, 1.0
+            if np.sign(f_lo) != np.sign(f_hi) and f_lo != 0:
+                kept = 0
+                t_best = t_lo
+                for _ in range(100):
+                    th = lo + (hi - lo) * f_lo / (f_lo - f_hi)
+                    if not lo < th < hi:
+                        th = 0.5 * (lo + hi)
+                    ph, tg = phi(th, t_best)
+                    if np.sign(ph) == np.sign(f_lo) or abs(ph) <= uvtol:
+                        lo, f_lo, t_best = th, ph, tg
+                        if kept == -1:
+                            f_hi *= 0.5
+                        kept = -1
+                    else:
+                        hi, f_hi = th, ph
+                        if kept == 1:
+                            f_lo *= 0.5
+                        kept = 1
+                    if abs(ph) <= uvtol or hi - lo <= 1e-15:
+                        break
+                thetas[j] = lo
+                infos.append((edge, t_best))
+            else:  # bisection on the trim test
+                for _ in range(60):
+                    mid = 0.5 * (lo + hi)
+                    uvm = _dense(Fj, yj, np.array([mid]))[0]
+                    if fs.inside([uvm[0]], [uvm[1]])[0]:
+                        lo = mid
+                    else:
+                        hi = mid
+                uvj = _dense(Fj, yj, np.array([lo]))[0, :2] + shift[j]
+                t, _, _ = _pcurve_foot(c2, uvj, t0, first, last)
+                thetas[j] = lo
+                infos.append((edge, t))
+        return thetas, infos
 
     def _transfer(self, i, edge, t, f, y, k, Su, Sv, logs, s) -> bool:
         """Move geodesic i across ``edge`` (edge parameter t) onto the neighbouring face."""
@@ -529,14 +547,11 @@ class _Tracer:
         gi, uvg, d2 = crossed
         f[i] = gi
         y[i, :2] = uvg
-        fs = self.shell.surface(gi)
-        D = fs.derivatives(uvg[:1], uvg[1:], 1)
+        D = self._surf(gi).derivatives(uvg[:1], uvg[1:], 1)
         y[i, 2:] = _metric_solve(D[1, 0], D[0, 1], d2[None])[0]
-        kk, Pn, Sun, Svn = self.rhs(f[i:i + 1], y[i:i + 1], np.where(y[i:i + 1, 2] >= 0, 1, -1),
-                                   np.where(y[i:i + 1, 3] >= 0, 1, -1))
-        yn, kn = self.normalise(y[i:i + 1], kk, Sun, Svn)
-        y[i], k[i], Su[i], Sv[i] = yn[0], kn[0], Sun[0], Svn[0]
-        logs.add(np.array([i]), f[i:i + 1], y[i:i + 1], Pn, Su[i:i + 1], Sv[i:i + 1], s[i:i + 1])
+        ii = np.array([i])
+        self.restart(ii, f, y, k, Su, Sv)
+        logs.add(ii, f[ii], y[ii], D[0, 0], Su[ii], Sv[ii], s[ii])
         return True
 
 
@@ -619,6 +634,11 @@ def _first_crossing(p0, p1, a, b):
         lam = (w[:, 0] * e[:, 1] - w[:, 1] * e[:, 0]) / den
         mu = (w[:, 0] * d[1] - w[:, 1] * d[0]) / den
     ok = np.isfinite(lam) & (lam >= -1e-9) & (lam <= 1 + 1e-9) & (mu >= -1e-9) & (mu <= 1 + 1e-9)
+    # a step that starts on the boundary (just crossed a seam) crosses the edge it starts on at
+    # lambda ~ 0: prefer a crossing further along
+    later = ok & (lam > 1e-7)
+    if np.any(later):
+        ok = later
     if not np.any(ok):
         # the chord may miss the polygon near a vertex: take the nearest chord to p1
         dist = _point_segment_distance(p1, a, b)

@@ -143,7 +143,7 @@ def _curve_kernel(knots, p, pw, t, side, nder, rational, out):
 
 
 @njit(cache=True, error_model="numpy")
-def _surface_kernel(uk, vk, p, q, pw, u, v, us, vs, nder, rational, out):
+def _surface_kernel(uk, vk, p, q, pw, u, v, us, vs, uspan, vspan, nder, rational, out):
     nu, nv = pw.shape[0], pw.shape[1]
     Nu = np.zeros((nder + 1, p + 1))
     Nv = np.zeros((nder + 1, q + 1))
@@ -154,8 +154,8 @@ def _surface_kernel(uk, vk, p, q, pw, u, v, us, vs, nder, rational, out):
     T = np.zeros((nder + 1, p + 1, 4))
     A = np.zeros((nder + 1, nder + 1, 4))
     for m in range(u.shape[0]):
-        su = _span(uk, p, nu, u[m], us[m])
-        sv = _span(vk, q, nv, v[m], vs[m])
+        su = uspan[m] if uspan[m] >= 0 else _span(uk, p, nu, u[m], us[m])
+        sv = vspan[m] if vspan[m] >= 0 else _span(vk, q, nv, v[m], vs[m])
         _basis_ders(uk, p, u[m], su, nder, Nu, ndu_u, lu, ru, au)
         _basis_ders(vk, q, v[m], sv, nder, Nv, ndu_v, lv, rv, av)
         # T[l, i] = sum_j Nv[l, j] Pw[su-p+i, sv-q+j]
@@ -190,6 +190,17 @@ def _surface_kernel(uk, vk, p, q, pw, u, v, us, vs, nder, rational, out):
                             val -= _binom(k, i) * v2
                         val /= A[0, 0, 3]
                     out[k, l, m, c] = val
+
+
+def find_span(knots: np.ndarray, degree: int, n_ctrl: int, t: np.ndarray, side=1) -> np.ndarray:
+    """Vectorised knot span (A2.1, the rule of the compiled kernels): ``knots[i] <= t <
+    knots[i+1]`` for side >= 0, ``knots[i] < t <= knots[i+1]`` for side < 0, clipped to
+    ``[degree, n_ctrl - 1]``."""
+    t = np.asarray(t, dtype=float)
+    right = np.searchsorted(knots, t, side="right") - 1
+    left = np.searchsorted(knots, t, side="left") - 1
+    span = np.where(np.asarray(side) < 0, left, right)
+    return np.clip(span, degree, n_ctrl - 1)
 
 
 def _wrap(t: np.ndarray, first: float, period: float) -> np.ndarray:
@@ -240,11 +251,25 @@ class BSplineSurfaceData:
     ufirst: float = 0.0
     vfirst: float = 0.0
 
-    def derivatives(self, u, v, nder: int = 2, uside=1, vside=1) -> np.ndarray:
+    def spans(self, u, v, uside=1, vside=1):
+        """Knot-span indices (the ``find_span`` rule) of parameters, after periodic wrapping."""
+        u = np.atleast_1d(np.asarray(u, dtype=float))
+        v = np.atleast_1d(np.asarray(v, dtype=float))
+        if self.uperiod is not None:
+            u = _wrap(u, self.ufirst, self.uperiod)
+        if self.vperiod is not None:
+            v = _wrap(v, self.vfirst, self.vperiod)
+        nu, nv = self.poles_w.shape[:2]
+        return (find_span(self.uknots, self.udegree, nu, u, uside), find_span(self.vknots, self.vdegree, nv, v, vside))
+
+    def derivatives(self, u, v, nder: int = 2, uside=1, vside=1, uspan=None, vspan=None) -> np.ndarray:
         """Partial derivatives ``D[i, j]`` = d^(i+j) S / du^i dv^j for i + j <= nder.
 
         Returns an array of shape (nder + 1, nder + 1, n, 3); entries with
-        i + j > nder are zeros.
+        i + j > nder are zeros. ``uspan``/``vspan`` (int arrays, -1 = by position)
+        force the knot span: the polynomial piece of that span is evaluated (and
+        continued analytically beyond it), which is what an ODE step that must not
+        see the next piece needs.
         """
         u = np.atleast_1d(np.asarray(u, dtype=float)).ravel()
         v = np.atleast_1d(np.asarray(v, dtype=float)).ravel()
@@ -254,7 +279,16 @@ class BSplineSurfaceData:
             v = _wrap(v, self.vfirst, self.vperiod)
         n = u.size
         out = np.zeros((nder + 1, nder + 1, n, 3))
+        us_ = np.full(n, -1, dtype=np.int64) if uspan is None else _sides(uspan, n)
+        vs_ = np.full(n, -1, dtype=np.int64) if vspan is None else _sides(vspan, n)
+        # a forced span of a periodic surface: take the parameter's copy nearest that span
+        if uspan is not None and self.uperiod is not None:
+            mid = 0.5 * (self.uknots[np.maximum(us_, 0)] + self.uknots[np.maximum(us_, 0) + 1])
+            u = np.where(us_ >= 0, u + self.uperiod * np.round((mid - u) / self.uperiod), u)
+        if vspan is not None and self.vperiod is not None:
+            mid = 0.5 * (self.vknots[np.maximum(vs_, 0)] + self.vknots[np.maximum(vs_, 0) + 1])
+            v = np.where(vs_ >= 0, v + self.vperiod * np.round((mid - v) / self.vperiod), v)
         _surface_kernel(self.uknots, self.vknots, self.udegree, self.vdegree, self.poles_w,
                         np.ascontiguousarray(u), np.ascontiguousarray(v), _sides(uside, n), _sides(vside, n),
-                        nder, self.rational, out)
+                        us_, vs_, nder, self.rational, out)
         return out

@@ -234,7 +234,7 @@ class SurfaceEvaluator:
             else:
                 bs = GeomConvert.SurfaceToBSplineSurface_s(adaptor.Bezier())
             self.bspline = bspline_surface_data(bs)
-            self._f = lambda u, v, k, us, vs: self.bspline.derivatives(u, v, k, us, vs)
+            self._f = lambda u, v, k, us, vs, **kw: self.bspline.derivatives(u, v, k, us, vs, **kw)
         elif t == ST.GeomAbs_SurfaceOfRevolution:
             curve = CurveEvaluator(adaptor.BasisCurve())
             ax = adaptor.AxeOfRevolution()
@@ -365,9 +365,11 @@ class SurfaceEvaluator:
 
     # -- entry points -------------------------------------------------------------
 
-    def derivatives(self, u, v, nder: int = 2, uside=1, vside=1) -> np.ndarray:
+    def derivatives(self, u, v, nder: int = 2, uside=1, vside=1, uspan=None, vspan=None) -> np.ndarray:
         u = np.atleast_1d(np.asarray(u, dtype=float)).ravel()
         v = np.atleast_1d(np.asarray(v, dtype=float)).ravel()
+        if self.bspline is not None and (uspan is not None or vspan is not None):
+            return self.bspline.derivatives(u, v, nder, uside, vside, uspan=uspan, vspan=vspan)
         return self._f(u, v, nder, uside, vside)
 
     def reference(self, u, v, nder: int = 2) -> np.ndarray:
@@ -468,9 +470,12 @@ class FaceSurface:
 
     # -- raw derivatives ---------------------------------------------------------
 
-    def derivatives(self, u, v, nder: int = 2, uside=1, vside=1) -> np.ndarray:
-        """``D[i, j] = d^(i+j)S/du^i dv^j`` (i + j <= nder), shape (nder+1, nder+1, n, 3), mm."""
-        return self.evaluator.derivatives(u, v, nder, uside, vside)
+    def derivatives(self, u, v, nder: int = 2, uside=1, vside=1, uspan=None, vspan=None) -> np.ndarray:
+        """``D[i, j] = d^(i+j)S/du^i dv^j`` (i + j <= nder), shape (nder+1, nder+1, n, 3), mm.
+
+        For B-spline faces ``uspan``/``vspan`` may force the knot span (see
+        :meth:`wrinkle_cq.nurbs.BSplineSurfaceData.derivatives`)."""
+        return self.evaluator.derivatives(u, v, nder, uside, vside, uspan, vspan)
 
     def reference_derivatives(self, u, v, nder: int = 2) -> np.ndarray:
         """Same as :meth:`derivatives` by the per-point ``BRepAdaptor_Surface.D2`` path."""
