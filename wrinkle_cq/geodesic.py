@@ -214,6 +214,7 @@ class _Tracer:
         self.tol = float(tol)
         self.max_step = float(max_step)
         self._surfaces: dict = {}
+        self.hint = None  # (G, 2) span-side overrides after a knot event at a turning point
 
     def _surf(self, f: int):
         fs = self._surfaces.get(f)
@@ -247,10 +248,11 @@ class _Tracer:
         out[:, 2:] = acc
         return out, P, Su, Sv
 
-    def spans(self, faces, y):
+    def spans(self, faces, y, hint=None):
         """Knot spans (su, sv) of each state on its face, by position and direction of
-        motion (a state on a knot line takes the span it moves into); -1 off B-splines.
-        Also the span boxes (lo_u, hi_u, lo_v, hi_v), infinite at the ends."""
+        motion (a state on a knot line takes the span it moves into; ``hint`` (n, 2) of
+        +-1 overrides that direction where non-zero); -1 off B-splines. Also the span
+        boxes (lo_u, hi_u, lo_v, hi_v), infinite at the ends."""
         n = len(faces)
         su, sv = np.full(n, -1, dtype=np.int64), np.full(n, -1, dtype=np.int64)
         box = np.tile(np.array([-np.inf, np.inf, -np.inf, np.inf]), (n, 1))
@@ -260,6 +262,8 @@ class _Tracer:
                 continue
             m = np.flatnonzero(faces == fv)
             side = [np.where(y[m, 2] >= 0, 1, -1), np.where(y[m, 3] >= 0, 1, -1)]
+            if hint is not None:
+                side = [np.where(hint[m, c] != 0, hint[m, c], side[c]) for c in (0, 1)]
             w = [y[m, 0].copy(), y[m, 1].copy()]
             for c, (per, first) in enumerate(((bs.uperiod, bs.ufirst), (bs.vperiod, bs.vfirst))):
                 if per is not None:  # into [first, first + period]; moving down from `first` = from the end
@@ -340,7 +344,7 @@ class _Tracer:
 
     def restart(self, ii, f, y, k, Su, Sv):
         """Recompute f(y) (and Su, Sv) of geodesics ii with the spans they move into."""
-        spu, spv, _ = self.spans(f[ii], y[ii])
+        spu, spv, _ = self.spans(f[ii], y[ii], self.hint[ii] if self.hint is not None else None)
         kk, _, su, sv = self.rhs(f[ii], y[ii], np.where(y[ii, 2] >= 0, 1, -1), np.where(y[ii, 3] >= 0, 1, -1), spu, spv)
         yn, kn = self.normalise(y[ii], kk, su, sv)
         y[ii], k[ii], Su[ii], Sv[ii] = yn, kn, su, sv
@@ -349,6 +353,7 @@ class _Tracer:
 
     def trace(self, faces, uv, d3, lengths) -> list[Geodesic]:
         G = len(faces)
+        self.hint = np.zeros((G, 2), dtype=np.int64)
         f = np.asarray(faces, dtype=int).copy()
         y = np.zeros((G, 4))
         y[:, :2] = uv
@@ -371,7 +376,7 @@ class _Tracer:
                 raise GeometryError("geodesic tracing did not finish (too many steps)")
             idx = np.flatnonzero(active)
             hi = np.minimum(np.minimum(h[idx], L[idx] - s[idx]), self.max_step)
-            spu, spv, box = self.spans(f[idx], y[idx])
+            spu, spv, box = self.spans(f[idx], y[idx], self.hint[idx])
             y1, err, K, P1, Su1, Sv1 = self.step(f[idx], y[idx], hi, k[idx], Su[idx], Sv[idx], spu, spv)
             ok = np.isfinite(err) & (err <= 1.0) & np.all(np.isfinite(y1), axis=1)
             fac = np.where(np.isfinite(err) & (err > 0), 0.9 * np.power(np.maximum(err, 1e-300), -1.0 / 8.0), 10.0)
@@ -384,6 +389,7 @@ class _Tracer:
             if acc.size == 0:
                 continue
             ia = idx[acc]
+            self.hint[ia] = 0
             ya = y1[acc]
             h_next = hi[acc] * np.clip(fac[acc], 0.2, 10.0)
             # events: leaving the knot span (u or v), leaving the trim
@@ -456,6 +462,10 @@ class _Tracer:
         ys = _dense(F, y0, theta)
         rows = np.flatnonzero((kind == 0) | (kind == 1))
         ys[rows, kind[rows]] = target[rows]  # exactly on the knot line
+        # landing where the step started: the geodesic turns back across the line here, so
+        # the next span is the one the step moved into, not the one the velocity points to
+        turn = rows[theta[rows] * hs[rows] <= 1e-9]
+        self.hint[ii[turn], kind[turn]] = np.sign(y1[turn, kind[turn]] - y0[turn, kind[turn]]).astype(np.int64)
         y[ii] = ys
         s[ii] += theta * hs
         # Su, Sv, P at the landed points (spans they move into)
