@@ -87,16 +87,26 @@ def trace_euler(shell: Shell, fi: int, uv, d, length: float, step: float = 0.1, 
             if np.linalg.norm(Pq - Q) <= proj_tol or h <= min_step:
                 break
             h *= 0.5
-        if not o.inside(uvq):
+
+        def on_face(uvx, Px, Qx):
+            # inside the trim and off its boundary: a projection clamped onto the surface's
+            # own edge counts as having left the face
+            if not o.inside(uvx):
+                return False
+            u0, u1, v0, v1 = o.fs.uv_bounds
+            return o.fs.boundary_distance(uvx[0], uvx[1])[0] > 1e-12 * max(u1 - u0, v1 - v0)
+
+        if not on_face(uvq, Pq, Q):
             # bisection of the step to the boundary
             lo, hi = 0.0, h
             best = (uv.copy(), P.copy(), N.copy())
             for _ in range(48):
                 mid = 0.5 * (lo + hi)
-                uvm = o.project(uv, P + mid * d, 1e-12)
-                if o.inside(uvm):
+                Qm = P + mid * d
+                uvm = o.project(uv, Qm, 1e-12)
+                Pm, Nm = o.point_normal(uvm)
+                if on_face(uvm, Pm, Qm):
                     lo = mid
-                    Pm, Nm = o.point_normal(uvm)
                     best = (uvm, Pm, Nm)
                 else:
                     hi = mid

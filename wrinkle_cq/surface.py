@@ -671,6 +671,12 @@ class FaceSurface:
                 res[i] = st in (TopAbs_IN, TopAbs_ON)
         return res
 
+    def boundary_distance(self, u, v) -> np.ndarray:
+        """Distance in uv from (u, v) to the nearest boundary polygon chord (after wrapping)."""
+        u, v = self.wrap_uv(np.atleast_1d(u), np.atleast_1d(v))
+        pts = np.column_stack([np.ravel(u), np.ravel(v)])
+        return np.min([_distance_to_polygon(pts, poly) for poly in self.boundary_polygons()], axis=0)
+
     def _poly_index(self):
         """Per boundary polygon: matplotlib Path, KD-tree of its vertices, half its longest chord."""
         if "index" not in self._polygons:
