@@ -181,21 +181,40 @@ def _dense(F, y0, theta):
     return y + y0
 
 
-def _root_on_dense(F, y0, comp, target, lo=None, hi=None, iters: int = 60):
-    """theta in [0, 1] with dense(theta)[comp] = target (bisection; sign change assumed)."""
+def _root_on_dense(F, y0, comp, target, iters: int = 60):
+    """theta in [0, 1] with dense(theta)[comp] = target, for a sign change over the step
+    (Illinois regula falsi on the component's polynomial, bisection as the fallback)."""
     n = len(y0)
-    lo = np.zeros(n) if lo is None else lo.copy()
-    hi = np.ones(n) if hi is None else hi.copy()
     rows = np.arange(n)
-    g_lo = y0[rows, comp] - target
+    Fc = F[:, rows, comp]  # (7, n): only the component that crosses
+    yc = y0[rows, comp]
+
+    def g(th):
+        y = np.zeros(n)
+        for i, f in enumerate(Fc[::-1]):
+            y = (y + f) * (th if i % 2 == 0 else 1.0 - th)
+        return y + yc - target
+
+    lo, hi = np.zeros(n), np.ones(n)
+    g_lo, g_hi = g(lo), g(hi)
+    kept = np.zeros(n)
+    scale = np.maximum(1.0, np.abs(target))
+    done = np.sign(g_lo) == np.sign(g_hi)  # no crossing in the step: nothing to refine
     for _ in range(iters):
-        mid = 0.5 * (lo + hi)
-        g = _dense(F, y0, mid)[rows, comp] - target
-        same = np.sign(g) == np.sign(g_lo)
-        lo = np.where(same, mid, lo)
-        g_lo = np.where(same, g, g_lo)
-        hi = np.where(same, hi, mid)
-    return 0.5 * (lo + hi)
+        den = g_lo - g_hi
+        th = np.where(den != 0, lo + (hi - lo) * g_lo / np.where(den != 0, den, 1.0), 0.5 * (lo + hi))
+        th = np.where((th <= lo) | (th >= hi) | ~np.isfinite(th), 0.5 * (lo + hi), th)
+        gt = g(th)
+        same = np.sign(gt) == np.sign(g_lo)
+        g_hi = np.where(same & (kept == -1), 0.5 * g_hi, g_hi)  # Illinois: the kept end twice
+        g_lo = np.where(~same & (kept == 1), 0.5 * g_lo, g_lo)
+        lo, g_lo = np.where(same, th, lo), np.where(same, gt, g_lo)
+        hi, g_hi = np.where(same, hi, th), np.where(same, g_hi, gt)
+        kept = np.where(same, -1, 1)
+        done |= (np.abs(gt) <= 4e-16 * scale) | (hi - lo <= 1e-13)
+        if np.all(done):
+            break
+    return np.where(np.abs(g(lo)) <= np.abs(g(hi)), lo, hi)
 
 
 class _Tracer:
