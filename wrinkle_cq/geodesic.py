@@ -501,6 +501,41 @@ class _Tracer:
             if not self._transfer(i, edge, tfoot, f, y, k, Su, Sv, logs, s):
                 stop[i], active[i] = STOP_FREE, False
 
+    def _crossed_edge(self, fs, fv, p0, p1, a_seg, b_seg, e_seg, ta_seg, tb_seg, edges):
+        """The boundary edge a step p0 -> p1 (uv) leaves the face through: among the edges the
+        chord crosses, the first one that p1 lies outside of (robust when p0 is on several
+        edges, at a vertex). Returns (edge, pcurve, first, last, t guess, inside sign)."""
+        d = p1 - p0
+        e = b_seg - a_seg
+        den = d[0] * e[:, 1] - d[1] * e[:, 0]
+        w = a_seg - p0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lam = (w[:, 0] * e[:, 1] - w[:, 1] * e[:, 0]) / den
+            mu = (w[:, 0] * d[1] - w[:, 1] * d[0]) / den
+        ok = np.flatnonzero(np.isfinite(lam) & (lam >= -1e-9) & (lam <= 1 + 1e-9) & (mu >= -1e-9) & (mu <= 1 + 1e-9))
+        order = ok[np.argsort(lam[ok])] if ok.size else np.array([], dtype=int)
+        fallback = None
+        for seg in order:
+            edge = edges[e_seg[seg]]
+            c2 = BRep_Tool.CurveOnSurface_s(edge, fs.face, 0.0, 0.0)
+            first, last = BRep_Tool.Range_s(edge, fs.face)
+            t0 = ta_seg[seg] + float(np.clip(mu[seg], 0, 1)) * (tb_seg[seg] - ta_seg[seg])
+            side_in = self.shell.interior_side(self.shell.edge_index(edge), fv, edge.Orientation())
+            t, q, dq = _pcurve_foot(c2, p1, t0, first, last)
+            outside = side_in * (dq[0] * (p1[1] - q[1]) - dq[1] * (p1[0] - q[0])) < 0
+            cand = (edge, c2, first, last, t0, side_in)
+            if outside:
+                return cand
+            fallback = fallback or cand
+        if fallback is not None:
+            return fallback
+        seg, _, m = _first_crossing(p0, p1, a_seg, b_seg)
+        edge = edges[e_seg[seg]]
+        c2 = BRep_Tool.CurveOnSurface_s(edge, fs.face, 0.0, 0.0)
+        first, last = BRep_Tool.Range_s(edge, fs.face)
+        side_in = self.shell.interior_side(self.shell.edge_index(edge), fv, edge.Orientation())
+        return edge, c2, first, last, ta_seg[seg] + m * (tb_seg[seg] - ta_seg[seg]), side_in
+
     def _trim_crossing(self, fv, F, y0, y1):
         """Step fraction at which each step (dense output F) meets the face boundary, and
         (edge, edge parameter) there. Illinois on the signed uv distance to the crossed
@@ -516,11 +551,8 @@ class _Tracer:
         uvtol = 1e-13 * max(1.0, ub1 - ub0, vb1 - vb0)
         thetas, infos = np.empty(n), []
         for j in range(n):
-            seg, _, mu = _first_crossing(p0[j], p1[j], a_seg, b_seg)
-            edge = edges[e_seg[seg]]
-            c2 = BRep_Tool.CurveOnSurface_s(edge, fs.face, 0.0, 0.0)
-            first, last = BRep_Tool.Range_s(edge, fs.face)
-            t0 = ta_seg[seg] + mu * (tb_seg[seg] - ta_seg[seg])
+            edge, c2, first, last, t0, side_in = self._crossed_edge(fs, fv, p0[j], p1[j], a_seg, b_seg, e_seg,
+                                                                  ta_seg, tb_seg, edges)
             Fj, yj = F[:, j:j + 1], y0[j:j + 1]
 
             def phi(th, t_guess):
@@ -531,7 +563,9 @@ class _Tracer:
             f_lo, t_lo = phi(0.0, t0)
             f_hi, t_hi = phi(1.0, t0)
             lo, hi = 0.0, 1.0
-            if np.sign(f_lo) != np.sign(f_hi) and f_lo != 0:
+            if f_lo * side_in < 0 and abs(f_lo) <= uvtol:
+                f_lo = 0.0  # starts on the edge (e.g. at a vertex of C)
+            if np.sign(f_hi) == -side_in and f_lo * side_in >= 0:
                 kept = 0
                 t_best = t_lo
                 for _ in range(100):
@@ -539,7 +573,7 @@ class _Tracer:
                     if not lo < th < hi:
                         th = 0.5 * (lo + hi)
                     ph, tg = phi(th, t_best)
-                    if np.sign(ph) == np.sign(f_lo) or abs(ph) <= uvtol:
+                    if ph * side_in >= 0 or abs(ph) <= uvtol:
                         lo, f_lo, t_best = th, ph, tg
                         if kept == -1:
                             f_hi *= 0.5
