@@ -256,7 +256,7 @@ class _Tracer:
         for f, m in groups:
             fs = self._surf(int(f))
             if fs.evaluator.bspline is not None and su is not None:
-                D = fs.derivatives(y[m, 0], y[m, 1], 2, us[m], vs[m], su[m], sv[m])
+                D = fs.evaluator.bspline.derivatives(y[m, 0], y[m, 1], 2, us[m], vs[m], su[m], sv[m])
             else:
                 D = fs.derivatives(y[m, 0], y[m, 1], 2, us[m], vs[m])
             a = np.empty((D.shape[2], 2))
@@ -307,8 +307,8 @@ class _Tracer:
         """One DOP853 step of length h (n,) from y0 with f(y0) = k0, knot spans fixed.
         Returns y1, error ratio (<= 1: accept), the stages K (13, n, 4), P1, Su1, Sv1."""
         n = y0.shape[0]
-        us = np.where(y0[:, 2] >= 0, 1, -1)
-        vs = np.where(y0[:, 3] >= 0, 1, -1)
+        us = np.where(y0[:, 2] >= 0, 1, -1).astype(np.int64)
+        vs = np.where(y0[:, 3] >= 0, 1, -1).astype(np.int64)
         K = np.empty((_NS + 1, n, 4))
         K[0] = k0
         hh = h[:, None]

@@ -211,6 +211,8 @@ def _wrap(t: np.ndarray, first: float, period: float) -> np.ndarray:
 
 
 def _sides(side, n: int) -> np.ndarray:
+    if isinstance(side, np.ndarray) and side.dtype == np.int64 and side.shape == (n,) and side.flags.c_contiguous:
+        return side
     return np.ascontiguousarray(np.broadcast_to(np.asarray(side, dtype=np.int64), (n,)))
 
 

@@ -45,21 +45,25 @@ def bench_geodesics(count: int = 256, length: float = 100.0) -> list[dict]:
     t = time.perf_counter()
     ref = _Tracer(shell, 1e-13, 5.0).trace(frames.face, frames.uv, frames.direction, np.full(count, length))
     t_ref = time.perf_counter() - t
-    t = time.perf_counter()
-    fan = geodesic_fan(shell, edges, length, count=count, side=side)
-    t_rk = time.perf_counter() - t
-    err_rk = max(float(np.linalg.norm(g.end - r.end)) for g, r in zip(fan, ref))
+    rows = []
     step = 0.1
     t = time.perf_counter()
     eul = [trace_euler(shell, int(f), uv, d, length, step=step) for f, uv, d in zip(frames.face, frames.uv, frames.direction)]
     t_eu = time.perf_counter() - t
     err_eu = max(float(np.linalg.norm(g.end - r.end)) for g, r in zip(eul, ref))
-    crossings = int(np.mean([np.count_nonzero(np.diff(g.faces) != 0) for g in fan]))
-    return [{
-        "name": f"geodesic fan {count} x {length:g} mm", "size": count, "ours_s": t_rk,
-        "baseline": f"euler step {step} mm", "baseline_s": t_eu, "ratio": t_eu / t_rk,
-        "error_ours": err_rk, "error_baseline": err_eu,
-        "note": f"shoe last, fan from the feather line (edges {edges}, side {side}); mean {crossings} seam "
-                f"crossings per geodesic; error = max end-point distance (mm) to rk at tol 1e-13 "
-                f"(reference traced in {t_ref:.2f} s); error ratio euler/rk = {err_eu / max(err_rk, 1e-300):.3g}",
-    }]
+    for tol in (1e-9, 1e-6):
+        t = time.perf_counter()
+        fan = geodesic_fan(shell, edges, length, count=count, side=side, tol=tol)
+        t_rk = time.perf_counter() - t
+        err_rk = max(float(np.linalg.norm(g.end - r.end)) for g, r in zip(fan, ref))
+        crossings = float(np.mean([np.count_nonzero(np.diff(g.faces) != 0) for g in fan]))
+        steps = float(np.mean([len(g.points) for g in fan]))
+        rows.append({
+            "name": f"geodesic fan {count} x {length:g} mm (rk tol {tol:g})", "size": count, "ours_s": t_rk,
+            "baseline": f"euler step {step} mm", "baseline_s": t_eu, "ratio": t_eu / t_rk,
+            "error_ours": err_rk, "error_baseline": err_eu,
+            "note": f"shoe last, fan from the feather line (edges {edges}, side {side}); {crossings:.2f} seam crossings "
+                    f"and {steps:.0f} recorded points per geodesic; error = max end-point distance (mm) to rk at tol "
+                    f"1e-13 (reference traced in {t_ref:.2f} s); error ratio euler/rk = {err_eu / max(err_rk, 1e-300):.3g}",
+        })
+    return rows
