@@ -13,7 +13,7 @@ from OCP.gp import gp_Ax1, gp_Ax2, gp_Ax3, gp_Dir, gp_Elips, gp_Pnt
 from OCP.TopTools import TopTools_ListOfShape
 
 import wrinkle_cq as wq
-from wrinkle_cq.geodesic import geodesic, geodesic_fan
+from wrinkle_cq.geodesics import geodesic, geodesic_fan
 
 TIGHT = 1e-12  # local error per step (mm) for the closed-form checks
 

@@ -1,7 +1,8 @@
 """wrinkle_cq: wrinkle shape operators on smooth B-rep surfaces (CadQuery/OpenCascade).
 
 Public API (see DESIGN.md): reading and writing shapes, exact vectorised surface
-evaluation and shell topology; the wrinkle operators build on these.
+evaluation, shell topology, geodesics (one, or a fan in lockstep) and geodesic
+offset curves; the wrinkle operators build on these.
 """
 
 from .errors import (
@@ -14,6 +15,9 @@ from .errors import (
     WrinkleError,
 )
 from .io import as_topods, edges_of, faces_of, read_brep, read_iges, read_shape, read_step, write_brep, write_step
+from .boundary import Boundary
+from .geodesics import Fan, Geodesic, geodesic, geodesic_fan
+from .offset import OffsetCurve, geodesic_offset, geodesic_offset_curve
 from .shell import EdgeChain, Shell
 from .surface import FaceSurface, Projection, SurfaceSample
 
@@ -25,4 +29,6 @@ __all__ = [
     "read_step", "read_iges", "read_brep", "read_shape", "write_step", "write_brep",
     "as_topods", "faces_of", "edges_of",
     "Shell", "EdgeChain", "FaceSurface", "SurfaceSample", "Projection",
+    "Boundary", "Geodesic", "Fan", "geodesic", "geodesic_fan",
+    "OffsetCurve", "geodesic_offset", "geodesic_offset_curve",
 ]

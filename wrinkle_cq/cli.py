@@ -62,7 +62,7 @@ def _write_curve_step(wire_or_edge, path, inputs=()):
 def _cmd_geodesic(args) -> int:
     import numpy as np
 
-    from .geodesic import geodesic
+    from .geodesics import geodesic
     from .io import read_shape
 
     shape = read_shape(args.input)

@@ -21,7 +21,7 @@ from OCP.TColgp import TColgp_HArray1OfPnt
 
 from .boundary import Boundary
 from .errors import GeometryError, ParameterError
-from .geodesic import _Tracer, _check_length, _shell_of, fold_distance
+from .geodesics import _Tracer, _check_length, _shell_of, fold_distance
 
 
 @dataclass

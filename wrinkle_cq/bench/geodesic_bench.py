@@ -29,7 +29,7 @@ def shoe_last_boundary(shell):
 def bench_geodesics(count: int = 256, length: float = 100.0) -> list[dict]:
     import wrinkle_cq as wq
     from wrinkle_cq.boundary import Boundary
-    from wrinkle_cq.geodesic import _Tracer, geodesic_fan
+    from wrinkle_cq.geodesics import _Tracer, geodesic_fan
     from wrinkle_cq.geodesic_euler import trace_euler
 
     shell = wq.Shell(wq.read_step(FIXTURES / "shoe_last.step"))
