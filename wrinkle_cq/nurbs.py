@@ -20,7 +20,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
+
+PARALLEL_MIN = 32768  # batches at least this large are evaluated on all cores
 
 
 # --------------------------------------------------------------------------- kernels
@@ -143,7 +145,8 @@ def _curve_kernel(knots, p, pw, t, side, nder, rational, out):
 
 
 @njit(cache=True, error_model="numpy")
-def _surface_kernel(uk, vk, p, q, pw, u, v, us, vs, uspan, vspan, nder, rational, out):
+def _surface_points(uk, vk, p, q, pw, u, v, us, vs, uspan, vspan, nder, rational, out, start, stop):
+    """Points start..stop-1 of :func:`_surface_kernel` (scratch arrays local to the call)."""
     nu, nv = pw.shape[0], pw.shape[1]
     Nu = np.zeros((nder + 1, p + 1))
     Nv = np.zeros((nder + 1, q + 1))
@@ -153,7 +156,7 @@ def _surface_kernel(uk, vk, p, q, pw, u, v, us, vs, uspan, vspan, nder, rational
     lv, rv, av = np.zeros(q + 1), np.zeros(q + 1), np.zeros((2, q + 1))
     T = np.zeros((nder + 1, p + 1, 4))
     A = np.zeros((nder + 1, nder + 1, 4))
-    for m in range(u.shape[0]):
+    for m in range(start, stop):
         su = uspan[m] if uspan[m] >= 0 else _span(uk, p, nu, u[m], us[m])
         sv = vspan[m] if vspan[m] >= 0 else _span(vk, q, nv, v[m], vs[m])
         _basis_ders(uk, p, u[m], su, nder, Nu, ndu_u, lu, ru, au)
@@ -190,6 +193,22 @@ def _surface_kernel(uk, vk, p, q, pw, u, v, us, vs, uspan, vspan, nder, rational
                             val -= _binom(k, i) * v2
                         val /= A[0, 0, 3]
                     out[k, l, m, c] = val
+
+
+@njit(cache=True, error_model="numpy")
+def _surface_kernel(uk, vk, p, q, pw, u, v, us, vs, uspan, vspan, nder, rational, out):
+    """Derivatives of a (rational) B-spline surface at every (u, v) into out[k, l, m, :]."""
+    _surface_points(uk, vk, p, q, pw, u, v, us, vs, uspan, vspan, nder, rational, out, 0, u.shape[0])
+
+
+@njit(cache=True, error_model="numpy", parallel=True)
+def _surface_kernel_parallel(uk, vk, p, q, pw, u, v, us, vs, uspan, vspan, nder, rational, out):
+    """:func:`_surface_kernel` over chunks of 8192 points on all cores (large batches)."""
+    n = u.shape[0]
+    nchunk = (n + 8191) // 8192
+    for c in prange(nchunk):
+        _surface_points(uk, vk, p, q, pw, u, v, us, vs, uspan, vspan, nder, rational, out,
+                        c * 8192, min(n, (c + 1) * 8192))
 
 
 def find_span(knots: np.ndarray, degree: int, n_ctrl: int, t: np.ndarray, side=1) -> np.ndarray:
@@ -280,7 +299,9 @@ class BSplineSurfaceData:
         if self.vperiod is not None:
             v = _wrap(v, self.vfirst, self.vperiod)
         n = u.size
-        out = np.zeros((nder + 1, nder + 1, n, 3))
+        out = np.empty((nder + 1, nder + 1, n, 3))
+        for k in range(nder + 1):  # only i + j <= nder is written by the kernel
+            out[k, nder + 1 - k:] = 0.0
         us_ = np.full(n, -1, dtype=np.int64) if uspan is None else _sides(uspan, n)
         vs_ = np.full(n, -1, dtype=np.int64) if vspan is None else _sides(vspan, n)
         # a forced span of a periodic surface: take the parameter's copy nearest that span
@@ -290,7 +311,8 @@ class BSplineSurfaceData:
         if vspan is not None and self.vperiod is not None:
             mid = 0.5 * (self.vknots[np.maximum(vs_, 0)] + self.vknots[np.maximum(vs_, 0) + 1])
             v = np.where(vs_ >= 0, v + self.vperiod * np.round((mid - v) / self.vperiod), v)
-        _surface_kernel(self.uknots, self.vknots, self.udegree, self.vdegree, self.poles_w,
+        kernel = _surface_kernel_parallel if n >= PARALLEL_MIN else _surface_kernel
+        kernel(self.uknots, self.vknots, self.udegree, self.vdegree, self.poles_w,
                         np.ascontiguousarray(u), np.ascontiguousarray(v), _sides(uside, n), _sides(vside, n),
                         us_, vs_, nder, self.rational, out)
         return out
