@@ -505,14 +505,8 @@ class _Tracer:
         """The boundary edge a step p0 -> p1 (uv) leaves the face through: among the edges the
         chord crosses, the first one that p1 lies outside of (robust when p0 is on several
         edges, at a vertex). Returns (edge, pcurve, first, last, t guess, inside sign)."""
-        d = p1 - p0
-        e = b_seg - a_seg
-        den = d[0] * e[:, 1] - d[1] * e[:, 0]
-        w = a_seg - p0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            lam = (w[:, 0] * e[:, 1] - w[:, 1] * e[:, 0]) / den
-            mu = (w[:, 0] * d[1] - w[:, 1] * d[0]) / den
-        ok = np.flatnonzero(np.isfinite(lam) & (lam >= -1e-9) & (lam <= 1 + 1e-9) & (mu >= -1e-9) & (mu <= 1 + 1e-9))
+        lam, mu, ok = _chord_intersections(p0, p1, a_seg, b_seg)
+        ok = np.flatnonzero(ok)
         order = ok[np.argsort(lam[ok])] if ok.size else np.array([], dtype=int)
         fallback = None
         for seg in order:
@@ -687,8 +681,9 @@ def _into_neighbour(shell: Shell, fi: int, gi: int, ei: int, edge, t: float, P, 
     return uvg, b2
 
 
-def _first_crossing(p0, p1, a, b):
-    """First chord segment (a_i, b_i) crossed by p0 -> p1: (index, lambda on p0p1, mu on the chord)."""
+def _chord_intersections(p0, p1, a, b):
+    """Intersections of the uv segment p0 -> p1 with chords (a_i, b_i): ``lam`` along p0p1,
+    ``mu`` along each chord, and whether they meet (both in [0, 1], 1e-9 slack)."""
     d = p1 - p0
     e = b - a
     den = d[0] * e[:, 1] - d[1] * e[:, 0]
@@ -697,6 +692,12 @@ def _first_crossing(p0, p1, a, b):
         lam = (w[:, 0] * e[:, 1] - w[:, 1] * e[:, 0]) / den
         mu = (w[:, 0] * d[1] - w[:, 1] * d[0]) / den
     ok = np.isfinite(lam) & (lam >= -1e-9) & (lam <= 1 + 1e-9) & (mu >= -1e-9) & (mu <= 1 + 1e-9)
+    return lam, mu, ok
+
+
+def _first_crossing(p0, p1, a, b):
+    """First chord segment (a_i, b_i) crossed by p0 -> p1: (index, lambda on p0p1, mu on the chord)."""
+    lam, mu, ok = _chord_intersections(p0, p1, a, b)
     # a step that starts on the boundary (just crossed a seam) crosses the edge it starts on at
     # lambda ~ 0: prefer a crossing further along
     later = ok & (lam > 1e-7)

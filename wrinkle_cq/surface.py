@@ -582,31 +582,38 @@ class FaceSurface:
         """
         if samples_per_edge not in self._polygons:
             polys, sag = [], 0.0
-            exp = TopExp_Explorer(self.face, TopAbs_WIRE)
-            while exp.More():
-                wire = TopoDS.Wire_s(exp.Current())
+            for wire in self._wire_samples(samples_per_edge):
                 pts = []
-                wexp = BRepTools_WireExplorer(wire, self.face)
-                while wexp.More():
-                    edge = wexp.Current()
-                    curve2d = BRep_Tool.CurveOnSurface_s(edge, self.face, 0.0, 0.0)
-                    if curve2d is not None:
-                        f, l = BRep_Tool.Range_s(edge, self.face)
-                        ts = np.linspace(f, l, samples_per_edge)
-                        if edge.Orientation() == TopAbs_REVERSED:
-                            ts = ts[::-1]
-                        q = np.array([(c.X(), c.Y()) for c in map(curve2d.Value, map(float, ts))])
-                        mids = np.array([(c.X(), c.Y()) for c in map(curve2d.Value, map(float, 0.5 * (ts[1:] + ts[:-1])))])
-                        sag = max(sag, float(np.max(np.linalg.norm(mids - 0.5 * (q[1:] + q[:-1]), axis=1))))
-                        pts.extend(q[:-1])
-                    wexp.Next()
+                for edge, c2, ts, q in wire:
+                    mids = np.array([(c.X(), c.Y()) for c in map(c2.Value, map(float, 0.5 * (ts[1:] + ts[:-1])))])
+                    sag = max(sag, float(np.max(np.linalg.norm(mids - 0.5 * (q[1:] + q[:-1]), axis=1))))
+                    pts.extend(q[::-1][:-1] if edge.Orientation() == TopAbs_REVERSED else q[:-1])
                 if len(pts) >= 3:
                     polys.append(np.array(pts))
-                exp.Next()
             self._polygons[samples_per_edge] = polys
             u0, u1, v0, v1 = self.uv_bounds
             self.boundary_band[samples_per_edge] = 2.0 * sag + 1e-9 * max(u1 - u0, v1 - v0, 1e-12)
         return self._polygons[samples_per_edge]
+
+    def _wire_samples(self, samples_per_edge: int):
+        """Per wire, per edge (wire order): the oriented edge, its pcurve, ``samples_per_edge``
+        edge parameters from first to last and the pcurve points there (m, 2)."""
+        wires = []
+        exp = TopExp_Explorer(self.face, TopAbs_WIRE)
+        while exp.More():
+            wexp = BRepTools_WireExplorer(TopoDS.Wire_s(exp.Current()), self.face)
+            wire = []
+            while wexp.More():
+                edge = wexp.Current()
+                c2 = BRep_Tool.CurveOnSurface_s(edge, self.face, 0.0, 0.0)
+                if c2 is not None:
+                    f, l = BRep_Tool.Range_s(edge, self.face)
+                    ts = np.linspace(f, l, samples_per_edge)
+                    wire.append((edge, c2, ts, np.array([(c.X(), c.Y()) for c in map(c2.Value, map(float, ts))])))
+                wexp.Next()
+            wires.append(wire)
+            exp.Next()
+        return wires
 
     def boundary_segments(self, samples_per_edge: int = 64):
         """The face boundary as uv chords tagged with their edge.
@@ -619,21 +626,11 @@ class FaceSurface:
         key = ("seg", samples_per_edge)
         if key not in self._polygons:
             A, B, E, TA, TB, edges = [], [], [], [], [], []
-            exp = TopExp_Explorer(self.face, TopAbs_WIRE)
-            while exp.More():
-                wexp = BRepTools_WireExplorer(TopoDS.Wire_s(exp.Current()), self.face)
-                while wexp.More():
-                    edge = wexp.Current()
-                    c2 = BRep_Tool.CurveOnSurface_s(edge, self.face, 0.0, 0.0)
-                    if c2 is not None:
-                        f, l = BRep_Tool.Range_s(edge, self.face)
-                        ts = np.linspace(f, l, samples_per_edge)
-                        q = np.array([(c.X(), c.Y()) for c in map(c2.Value, map(float, ts))])
-                        A.append(q[:-1]); B.append(q[1:]); TA.append(ts[:-1]); TB.append(ts[1:])
-                        E.append(np.full(len(ts) - 1, len(edges)))
-                        edges.append(edge)
-                    wexp.Next()
-                exp.Next()
+            for wire in self._wire_samples(samples_per_edge):
+                for edge, _, ts, q in wire:
+                    A.append(q[:-1]); B.append(q[1:]); TA.append(ts[:-1]); TB.append(ts[1:])
+                    E.append(np.full(len(ts) - 1, len(edges)))
+                    edges.append(edge)
             self._polygons[key] = (np.concatenate(A), np.concatenate(B), np.concatenate(E),
                                    np.concatenate(TA), np.concatenate(TB), edges)
         return self._polygons[key]
