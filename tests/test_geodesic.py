@@ -200,3 +200,29 @@ def test_bad_input_errors():
         geodesic_fan(top, [other], 10, count=4)
     with pytest.raises(wq.IndexOutOfRangeError):
         geodesic_fan(top, [17], 10, count=4)
+
+
+def test_fan_from_a_3d_curve_projected_onto_the_shell():
+    from conftest import fixture_path
+
+    R, lat = 50.0, np.radians(30)
+    shell = wq.Shell(wq.read_step(fixture_path("sphere_cap")))
+    circle = cq.Edge.makeCircle(R * np.cos(lat), pnt=cq.Vector(0, 0, R * np.sin(lat)))  # a latitude circle
+    fan = geodesic_fan(shell, circle, 10.0, count=32, side="left", tol=TIGHT)
+    assert fan.boundary.closed
+    assert fan.boundary.length == pytest.approx(2 * np.pi * R * np.cos(lat), rel=1e-9)
+    ends = np.array([g.end for g in fan])
+    assert np.abs(np.arcsin(ends[:, 2] / R) - (lat + 10.0 / R)).max() <= 1e-10  # meridians, northwards
+    starts = np.array([g.points[0] for g in fan])
+    assert np.abs(starts[:, 2] - R * np.sin(lat)).max() <= 1e-8
+    frames = fan.boundary.start_frames(fan.s, "left")
+    assert np.abs(np.einsum("ij,ij->i", np.array([g.tangents[0] for g in fan]), frames.tangent)).max() <= 1e-9
+    # a wire off to the side is projected radially: latitude atan(z / r)
+    off = cq.Wire.assembleEdges([cq.Edge.makeCircle(44.0, pnt=cq.Vector(0, 0, 25.0))])
+    fan = geodesic_fan(shell, off, 5.0, count=16, side="right", tol=TIGHT)
+    starts = np.array([g.points[0] for g in fan])
+    assert np.abs(np.arcsin(starts[:, 2] / R) - np.arctan2(25.0, 44.0)).max() <= 1e-8
+    with pytest.raises(wq.ParameterError, match="left' or 'right"):
+        geodesic_fan(shell, circle, 10.0, count=8, side="auto")
+    with pytest.raises(wq.ShapeError, match="from the shell"):
+        geodesic_fan(shell, cq.Edge.makeCircle(10.0, pnt=cq.Vector(0, 0, 200.0)), 5.0, count=8, side="left")

@@ -171,3 +171,124 @@ class Boundary:
                 raise ParameterError(f"there is no surface on the {side} of edge {ei} (a free edge); "
                                      f"use side='auto' or the other side")
         return StartFrame(b.s, face, uv, b.point, normal, b.tangent, direction)
+
+
+class ProjectedBoundary:
+    """The curve C given as a 3D curve or wire (not an edge of the shell), projected onto the
+    shell. Same interface as :class:`Boundary`.
+
+    The curve is sampled every ``spacing`` mm (at least 64 points), each sample projected
+    onto the nearest face (inside its trim; at most ``max_distance`` mm away), and a B-spline
+    interpolates the projections; points of C at arc length ``s`` are taken on that spline
+    and projected back onto the shell (Newton from the neighbouring sample), so they lie on
+    the surface exactly. Tangents are the spline's, projected into the tangent plane. There is
+    no automatic side (C is interior): use ``left`` or ``right``.
+    """
+
+    def __init__(self, shell: Shell, curve: Any, spacing: float = 0.5, max_distance: float = 1.0):
+        from OCP.BRepAdaptor import BRepAdaptor_CompCurve
+        from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeWire
+        from OCP.GeomAPI import GeomAPI_Interpolate
+        from OCP.TColgp import TColgp_HArray1OfPnt
+        from OCP.TopAbs import TopAbs_EDGE, TopAbs_WIRE
+        from OCP.TopoDS import TopoDS
+
+        self.shell = shell
+        topo = getattr(curve, "wrapped", curve)
+        if topo.ShapeType() == TopAbs_EDGE:
+            topo = BRepBuilderAPI_MakeWire(TopoDS.Edge_s(topo)).Wire()
+        elif topo.ShapeType() != TopAbs_WIRE:
+            raise ShapeError("a boundary curve must be an edge or a wire")
+        ad = BRepAdaptor_CompCurve(TopoDS.Wire_s(topo))
+        total = GCPnts_AbscissaPoint.Length_s(ad)
+        if total <= 0:
+            raise ShapeError("the boundary curve has zero length")
+        p0, p1 = _xyz(ad.Value(ad.FirstParameter())), _xyz(ad.Value(ad.LastParameter()))
+        self.closed = bool(np.linalg.norm(p0 - p1) <= 1e-7 * max(1.0, total))
+        n = max(64, int(np.ceil(total / spacing)))
+        ss = np.linspace(0.0, total, n + 1)[: n if self.closed else n + 1]
+        pts = np.array([_xyz(ad.Value(GCPnts_AbscissaPoint(ad, float(si), ad.FirstParameter()).Parameter()))
+                        if si > 0 else p0 for si in ss])
+        self._faces, self._uv, proj = self._project(pts, None, max_distance)
+        arr = TColgp_HArray1OfPnt(1, len(proj))
+        for i, p in enumerate(proj):
+            arr.SetValue(i + 1, gp_Pnt(*map(float, p)))
+        it = GeomAPI_Interpolate(arr, self.closed, 1e-9)
+        it.Perform()
+        if not it.IsDone():
+            raise ShapeError("could not fit the projected boundary curve")
+        from OCP.GeomAdaptor import GeomAdaptor_Curve
+
+        self._spline = GeomAdaptor_Curve(it.Curve())
+        self.length = float(GCPnts_AbscissaPoint.Length_s(self._spline))
+        self._proj = proj
+        self._s_samples = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(proj, axis=0), axis=1))])
+        self._s_samples *= self.length / max(self._s_samples[-1] + (np.linalg.norm(proj[0] - proj[-1]) if self.closed else 0.0), 1e-300)
+
+    def _project(self, pts, guess_faces, max_distance):
+        faces = np.full(len(pts), -1)
+        uv = np.zeros((len(pts), 2))
+        best = np.full(len(pts), np.inf)
+        foot = np.zeros_like(pts)
+        for fi in range(self.shell.n_faces):
+            pr = self.shell.surface(fi).project(pts)
+            better = pr.inside & (pr.distance < best)
+            faces[better], uv[better], best[better], foot[better] = fi, pr.uv[better], pr.distance[better], pr.point[better]
+        if np.any(~np.isfinite(best)) or best.max() > max_distance:
+            worst = float(np.max(np.where(np.isfinite(best), best, np.inf)))
+            raise ShapeError(f"the boundary curve is {worst:.4g} mm from the shell (at most {max_distance} mm allowed)")
+        return faces, uv, foot
+
+    def equispaced(self, count: int) -> np.ndarray:
+        return Boundary.equispaced(self, count)
+
+    def sample(self, s) -> BoundarySample:
+        s = np.atleast_1d(np.asarray(s, dtype=float))
+        s = np.mod(s, self.length) if self.closed else np.clip(s, 0.0, self.length)
+        ad = self._spline
+        p, d1 = gp_Pnt(), gp_Vec()
+        pts, tans = np.empty((s.size, 3)), np.empty((s.size, 3))
+        for i, si in enumerate(s):
+            t = GCPnts_AbscissaPoint(ad, float(si), ad.FirstParameter()).Parameter() if si > 0 else ad.FirstParameter()
+            ad.D1(t, p, d1)
+            pts[i], tans[i] = _xyz(p), _xyz(d1)
+        faces = np.empty(s.size, dtype=int)
+        uv = np.empty((s.size, 2))
+        near = np.clip(np.searchsorted(self._s_samples, s), 0, len(self._faces) - 1)
+        for fi in np.unique(self._faces[near]):
+            m = self._faces[near] == fi
+            pr = self.shell.surface(int(fi)).project(pts[m], self._uv[near[m]])
+            faces[m], uv[m], pts[m] = fi, pr.uv, pr.point
+        self._last = (faces, uv)
+        return BoundarySample(s, pts, tans / np.linalg.norm(tans, axis=1)[:, None], near, faces, np.zeros(s.size))
+
+    def start_frames(self, s, side: str = "left") -> StartFrame:
+        if side not in ("left", "right"):
+            raise ParameterError("a projected curve lies inside the surface: choose side='left' or 'right'")
+        b = self.sample(s)
+        faces, uv = self._last
+        normal = np.empty((len(faces), 3))
+        for fi in np.unique(faces):
+            m = faces == fi
+            normal[m] = self.shell.surface(int(fi)).normal(uv[m, 0], uv[m, 1])
+        T = b.tangent - np.einsum("ij,ij->i", b.tangent, normal)[:, None] * normal
+        T /= np.linalg.norm(T, axis=1)[:, None]
+        left = np.cross(normal, T)
+        d = left if side == "left" else -left
+        return StartFrame(b.s, faces, uv, b.point, normal, T, d / np.linalg.norm(d, axis=1)[:, None])
+
+
+def make_boundary(shell: Shell, edges: Any):
+    """:class:`Boundary` for edge indices / edges of the shell, :class:`ProjectedBoundary`
+    for a curve or wire that is not part of it (CadQuery ``Edge``/``Wire``, OCP shapes)."""
+    from OCP.TopAbs import TopAbs_EDGE, TopAbs_WIRE
+    from OCP.TopoDS import TopoDS_Shape
+
+    topo = getattr(edges, "wrapped", edges)
+    if isinstance(topo, TopoDS_Shape):
+        if topo.ShapeType() == TopAbs_EDGE and shell._emap.FindIndex(topo):
+            return Boundary(shell, [topo])
+        if topo.ShapeType() in (TopAbs_EDGE, TopAbs_WIRE):
+            return ProjectedBoundary(shell, topo)
+        raise ShapeError("a boundary must be edges of the shell, or an edge/wire to project onto it")
+    return Boundary(shell, list(edges))

@@ -821,7 +821,7 @@ def geodesic_fan(shape, edges: Sequence[Any], length, count: int = 64, side: str
 
     The result also reports the first fold (neighbouring geodesics crossing).
     """
-    from .boundary import Boundary
+    from .boundary import make_boundary
 
     shell = _shell_of(shape)
     L = _check_length(length)
@@ -831,7 +831,7 @@ def geodesic_fan(shape, edges: Sequence[Any], length, count: int = 64, side: str
         raise ParameterError(f"count must be an integer, got {count!r}") from None
     if count < 1:
         raise ParameterError(f"count must be >= 1, got {count}")
-    b = Boundary(shell, edges)
+    b = make_boundary(shell, edges)
     frames = b.start_frames(b.equispaced(count), side)
     if method == "rk":
         geos = _Tracer(shell, tol, max_step).trace(frames.face, frames.uv, frames.direction, np.full(count, L))

@@ -19,7 +19,7 @@ from OCP.GeomAPI import GeomAPI_Interpolate
 from OCP.gp import gp_Pnt
 from OCP.TColgp import TColgp_HArray1OfPnt
 
-from .boundary import Boundary
+from .boundary import make_boundary
 from .errors import GeometryError, ParameterError
 from .geodesics import _Tracer, _check_length, _shell_of, fold_distance
 
@@ -65,7 +65,7 @@ def geodesic_offset_curve(shape, edges: Sequence[Any], distance, side: str = "au
     d = _check_length(distance)
     if d <= 0:
         raise ParameterError(f"distance must be > 0 mm, got {distance}")
-    b = Boundary(shell, edges)
+    b = make_boundary(shell, edges)
     count = int(np.clip(np.ceil(b.length / spacing), 16, 4096)) + (0 if b.closed else 1)
     tracer = _Tracer(shell, tol, 5.0)
 
