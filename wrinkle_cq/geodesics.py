@@ -40,6 +40,7 @@ from scipy.integrate._ivp import dop853_coefficients as _dop
 
 from . import differential as dg
 from .errors import GeometryError, ParameterError
+from .geodesic_kernels import bspline_stages
 from .shell import Shell
 
 _NS = _dop.N_STAGES  # 12
@@ -47,6 +48,7 @@ _A = np.ascontiguousarray(_dop.A[:_NS, :_NS])
 _B = np.ascontiguousarray(_dop.B)
 _E3 = np.ascontiguousarray(_dop.E3)
 _E5 = np.ascontiguousarray(_dop.E5)
+_AX = np.ascontiguousarray(_dop.A)  # (16, 16): the 12 stages, f(y1), and the 3 dense-output stages
 
 STOP_LENGTH = "length"
 STOP_FREE = "free-boundary"
@@ -303,22 +305,45 @@ class _Tracer:
                 box[m, 2 * c], box[m, 2 * c + 1] = lo, hi
         return su, sv, box
 
+    def _stages(self, faces, y0, h, K, s_from, s_to, spu, spv, us, vs):
+        """Fill Runge-Kutta stages K[s_from:s_to] (K: (16, n, 4)); B-spline faces in one
+        compiled call each (:mod:`wrinkle_cq.geodesic_kernels`), others through :meth:`rhs`.
+        Returns P, Su, Sv of the last stage."""
+        n = y0.shape[0]
+        P, Su, Sv = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
+        groups = [(faces[0], slice(None))] if n and np.all(faces == faces[0]) else \
+            [(f, faces == f) for f in np.unique(faces)]
+        for f, m in groups:
+            bs = self._surf(int(f)).evaluator.bspline
+            if bs is not None:
+                Km = np.ascontiguousarray(K[:, m])
+                Pm, Sum, Svm = np.empty((Km.shape[1], 3)), np.empty((Km.shape[1], 3)), np.empty((Km.shape[1], 3))
+                bspline_stages(bs.uknots, bs.vknots, bs.udegree, bs.vdegree, bs.poles_w, bs.rational,
+                               bs.uperiod or 0.0, bs.vperiod or 0.0, _AX, np.ascontiguousarray(y0[m]),
+                               np.ascontiguousarray(h[m]), Km, np.ascontiguousarray(spu[m]),
+                               np.ascontiguousarray(spv[m]), s_from, s_to, Pm, Sum, Svm)
+                K[:, m] = Km
+                P[m], Su[m], Sv[m] = Pm, Sum, Svm
+            else:
+                hm = h[m][:, None]
+                for s in range(s_from, s_to):
+                    dy = hm * np.tensordot(_AX[s, :s], K[:s, m], axes=(0, 0))
+                    K[s, m], P[m], Su[m], Sv[m] = self.rhs(faces[m], y0[m] + dy, us[m], vs[m])
+        return P, Su, Sv
+
     def step(self, faces, y0, h, k0, su0, sv0, spu, spv):
         """One DOP853 step of length h (n,) from y0 with f(y0) = k0, knot spans fixed.
-        Returns y1, error ratio (<= 1: accept), the stages K (13, n, 4), P1, Su1, Sv1."""
+        Returns y1, error ratio (<= 1: accept), the stages K (16, n, 4; 13 filled), P1, Su1, Sv1."""
         n = y0.shape[0]
         us = np.where(y0[:, 2] >= 0, 1, -1).astype(np.int64)
         vs = np.where(y0[:, 3] >= 0, 1, -1).astype(np.int64)
-        K = np.empty((_NS + 1, n, 4))
+        K = np.zeros((_dop.N_STAGES_EXTENDED, n, 4))
         K[0] = k0
-        hh = h[:, None]
-        for s in range(1, _NS):
-            dy = hh * np.tensordot(_A[s, :s], K[:s], axes=(0, 0))
-            K[s] = self.rhs(faces, y0 + dy, us, vs, spu, spv)[0]
-        y1 = y0 + hh * np.tensordot(_B, K[:_NS], axes=(0, 0))
-        K[_NS], P1, Su1, Sv1 = self.rhs(faces, y1, us, vs, spu, spv)
-        e5 = np.tensordot(_E5, K, axes=(0, 0))
-        e3 = np.tensordot(_E3, K, axes=(0, 0))
+        # stage 12 of DOP853 is f(y1) (A[12, :12] = B): first-same-as-last
+        P1, Su1, Sv1 = self._stages(faces, y0, h, K, 1, _NS + 1, spu, spv, us, vs)
+        y1 = y0 + h[:, None] * np.tensordot(_B, K[:_NS], axes=(0, 0))
+        e5 = np.tensordot(_E5, K[:_NS + 1], axes=(0, 0))
+        e3 = np.tensordot(_E3, K[:_NS + 1], axes=(0, 0))
 
         def mm(e):
             pos = e[:, :1] * su0 + e[:, 1:2] * sv0
@@ -332,21 +357,17 @@ class _Tracer:
 
     def dense(self, faces, y0, y1, h, K, spu, spv):
         """Coefficients F (7, n, 4) of the step's dense output (3 more stages, spans fixed)."""
-        n = y0.shape[0]
-        us = np.where(y0[:, 2] >= 0, 1, -1)
-        vs = np.where(y0[:, 3] >= 0, 1, -1)
-        Kx = np.empty((_dop.N_STAGES_EXTENDED, n, 4))
-        Kx[:_NS + 1] = K
+        us = np.where(y0[:, 2] >= 0, 1, -1).astype(np.int64)
+        vs = np.where(y0[:, 3] >= 0, 1, -1).astype(np.int64)
+        K = K.copy()
+        self._stages(faces, y0, h, K, _NS + 1, _dop.N_STAGES_EXTENDED, spu, spv, us, vs)
         hh = h[:, None]
-        for s in range(_NS + 1, _dop.N_STAGES_EXTENDED):
-            a = _dop.A[s, :s]
-            Kx[s] = self.rhs(faces, y0 + hh * np.tensordot(a, Kx[:s], axes=(0, 0)), us, vs, spu, spv)[0]
-        F = np.empty((_dop.INTERPOLATOR_POWER, n, 4))
+        F = np.empty((_dop.INTERPOLATOR_POWER, y0.shape[0], 4))
         dy = y1 - y0
         F[0] = dy
         F[1] = hh * K[0] - dy
         F[2] = 2 * dy - hh * (K[_NS] + K[0])
-        F[3:] = hh * np.tensordot(_dop.D, Kx, axes=(1, 0))
+        F[3:] = hh * np.tensordot(_dop.D, K, axes=(1, 0))
         return F
 
     @staticmethod

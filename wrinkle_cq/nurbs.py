@@ -145,54 +145,68 @@ def _curve_kernel(knots, p, pw, t, side, nder, rational, out):
 
 
 @njit(cache=True, error_model="numpy")
+def _scratch(p, q, nder):
+    """Work arrays of :func:`_point_derivs` (allocated once per kernel call)."""
+    return (np.zeros((nder + 1, p + 1)), np.zeros((nder + 1, q + 1)), np.zeros((p + 1, p + 1)),
+            np.zeros((q + 1, q + 1)), np.zeros(p + 1), np.zeros(p + 1), np.zeros((2, p + 1)),
+            np.zeros(q + 1), np.zeros(q + 1), np.zeros((2, q + 1)), np.zeros((nder + 1, p + 1, 4)),
+            np.zeros((nder + 1, nder + 1, 4)))
+
+
+@njit(cache=True, error_model="numpy")
+def _point_derivs(uk, vk, p, q, pw, u, v, su, sv, nder, rational, scratch, D):
+    """Derivatives D[k, l, :] (k + l <= nder) of the surface at one (u, v) in knot spans
+    (su, sv): homogeneous sums (A3.6 in tensor form), then the rational quotient rule (A4.4)."""
+    Nu, Nv, ndu_u, ndu_v, lu, ru, au, lv, rv, av, T, A = scratch
+    _basis_ders(uk, p, u, su, nder, Nu, ndu_u, lu, ru, au)
+    _basis_ders(vk, q, v, sv, nder, Nv, ndu_v, lv, rv, av)
+    for l in range(nder + 1):  # T[l, i] = sum_j Nv[l, j] Pw[su-p+i, sv-q+j]
+        for i in range(p + 1):
+            for c in range(4):
+                T[l, i, c] = 0.0
+            for j in range(q + 1):
+                b = Nv[l, j]
+                for c in range(4):
+                    T[l, i, c] += b * pw[su - p + i, sv - q + j, c]
+    for k in range(nder + 1):
+        for l in range(nder + 1 - k):
+            for c in range(4):
+                A[k, l, c] = 0.0
+            for i in range(p + 1):
+                b = Nu[k, i]
+                for c in range(4):
+                    A[k, l, c] += b * T[l, i, c]
+    for k in range(nder + 1):
+        for l in range(nder + 1 - k):
+            for c in range(3):
+                val = A[k, l, c]
+                if rational:
+                    for j in range(1, l + 1):
+                        val -= _binom(l, j) * A[0, j, 3] * D[k, l - j, c]
+                    for i in range(1, k + 1):
+                        val -= _binom(k, i) * A[i, 0, 3] * D[k - i, l, c]
+                        v2 = 0.0
+                        for j in range(1, l + 1):
+                            v2 += _binom(l, j) * A[i, j, 3] * D[k - i, l - j, c]
+                        val -= _binom(k, i) * v2
+                    val /= A[0, 0, 3]
+                D[k, l, c] = val
+
+
+@njit(cache=True, error_model="numpy")
 def _surface_points(uk, vk, p, q, pw, u, v, us, vs, uspan, vspan, nder, rational, out, start, stop):
-    """Points start..stop-1 of :func:`_surface_kernel` (scratch arrays local to the call)."""
+    """Points start..stop-1 of :func:`_surface_kernel`."""
     nu, nv = pw.shape[0], pw.shape[1]
-    Nu = np.zeros((nder + 1, p + 1))
-    Nv = np.zeros((nder + 1, q + 1))
-    ndu_u = np.zeros((p + 1, p + 1))
-    ndu_v = np.zeros((q + 1, q + 1))
-    lu, ru, au = np.zeros(p + 1), np.zeros(p + 1), np.zeros((2, p + 1))
-    lv, rv, av = np.zeros(q + 1), np.zeros(q + 1), np.zeros((2, q + 1))
-    T = np.zeros((nder + 1, p + 1, 4))
-    A = np.zeros((nder + 1, nder + 1, 4))
+    scratch = _scratch(p, q, nder)
+    D = np.zeros((nder + 1, nder + 1, 3))
     for m in range(start, stop):
         su = uspan[m] if uspan[m] >= 0 else _span(uk, p, nu, u[m], us[m])
         sv = vspan[m] if vspan[m] >= 0 else _span(vk, q, nv, v[m], vs[m])
-        _basis_ders(uk, p, u[m], su, nder, Nu, ndu_u, lu, ru, au)
-        _basis_ders(vk, q, v[m], sv, nder, Nv, ndu_v, lv, rv, av)
-        # T[l, i] = sum_j Nv[l, j] Pw[su-p+i, sv-q+j]
-        for l in range(nder + 1):
-            for i in range(p + 1):
-                for c in range(4):
-                    T[l, i, c] = 0.0
-                for j in range(q + 1):
-                    b = Nv[l, j]
-                    for c in range(4):
-                        T[l, i, c] += b * pw[su - p + i, sv - q + j, c]
-        for k in range(nder + 1):
-            for l in range(nder + 1 - k):
-                for c in range(4):
-                    A[k, l, c] = 0.0
-                for i in range(p + 1):
-                    b = Nu[k, i]
-                    for c in range(4):
-                        A[k, l, c] += b * T[l, i, c]
+        _point_derivs(uk, vk, p, q, pw, u[m], v[m], su, sv, nder, rational, scratch, D)
         for k in range(nder + 1):
             for l in range(nder + 1 - k):
                 for c in range(3):
-                    val = A[k, l, c]
-                    if rational:
-                        for j in range(1, l + 1):
-                            val -= _binom(l, j) * A[0, j, 3] * out[k, l - j, m, c]
-                        for i in range(1, k + 1):
-                            val -= _binom(k, i) * A[i, 0, 3] * out[k - i, l, m, c]
-                            v2 = 0.0
-                            for j in range(1, l + 1):
-                                v2 += _binom(l, j) * A[i, j, 3] * out[k - i, l - j, m, c]
-                            val -= _binom(k, i) * v2
-                        val /= A[0, 0, 3]
-                    out[k, l, m, c] = val
+                    out[k, l, m, c] = D[k, l, c]
 
 
 @njit(cache=True, error_model="numpy")

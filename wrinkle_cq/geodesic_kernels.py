@@ -1,0 +1,67 @@
+"""Compiled Runge-Kutta stages of the geodesic equation on B-spline faces.
+
+One call evaluates Runge-Kutta stages ``s_from..s_to-1`` for every geodesic of a batch on one
+B-spline face, each stage ``K[s] = f(y0 + h sum_j A[s, j] K[j])`` with
+``f(u, v, u', v') = (u', v', -Gamma^u_ij x_i' x_j', -Gamma^v_ij x_i' x_j')``. The surface is
+evaluated in the knot spans given per geodesic (the polynomial piece the step started in), as
+:meth:`wrinkle_cq.nurbs.BSplineSurfaceData.derivatives` does with forced spans. It is the same
+arithmetic as :meth:`wrinkle_cq.geodesics._Tracer.rhs` (which the tests compare it with),
+without a Python call per stage.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .nurbs import _point_derivs, _scratch
+
+
+@njit(cache=True, error_model="numpy")
+def _accel(D, pm, qm):
+    su0, su1, su2 = D[1, 0, 0], D[1, 0, 1], D[1, 0, 2]
+    sv0, sv1, sv2 = D[0, 1, 0], D[0, 1, 1], D[0, 1, 2]
+    E = su0 * su0 + su1 * su1 + su2 * su2
+    F = su0 * sv0 + su1 * sv1 + su2 * sv2
+    G = sv0 * sv0 + sv1 * sv1 + sv2 * sv2
+    det = E * G - F * F
+    ax = D[2, 0, 0] * pm * pm + 2.0 * D[1, 1, 0] * pm * qm + D[0, 2, 0] * qm * qm
+    ay = D[2, 0, 1] * pm * pm + 2.0 * D[1, 1, 1] * pm * qm + D[0, 2, 1] * qm * qm
+    az = D[2, 0, 2] * pm * pm + 2.0 * D[1, 1, 2] * pm * qm + D[0, 2, 2] * qm * qm
+    au = ax * su0 + ay * su1 + az * su2
+    av = ax * sv0 + ay * sv1 + az * sv2
+    return -(G * au - F * av) / det, -(E * av - F * au) / det
+
+
+@njit(cache=True, error_model="numpy")
+def bspline_stages(uk, vk, p, q, pw, rational, uper, vper, A, y0, h, K, su, sv, s_from, s_to, P, Su, Sv):
+    """Fill K[s_from:s_to] (stages, (S, n, 4)) for states y0 (n, 4) and steps h (n,) on one
+    B-spline face; P, Su, Sv (n, 3) receive the point and first derivatives of the last stage.
+    ``uper``/``vper``: periods (0 if none); parameters are moved to the copy nearest their span."""
+    scratch = _scratch(p, q, 2)
+    D = np.zeros((3, 3, 3))
+    ys = np.zeros(4)
+    for m in range(y0.shape[0]):
+        umid = 0.5 * (uk[su[m]] + uk[su[m] + 1])
+        vmid = 0.5 * (vk[sv[m]] + vk[sv[m] + 1])
+        for s in range(s_from, s_to):
+            for c in range(4):
+                acc = 0.0
+                for j in range(s):
+                    acc += A[s, j] * K[j, m, c]
+                ys[c] = y0[m, c] + h[m] * acc
+            u, v = ys[0], ys[1]
+            if uper > 0.0:
+                u += uper * np.round((umid - u) / uper)
+            if vper > 0.0:
+                v += vper * np.round((vmid - v) / vper)
+            _point_derivs(uk, vk, p, q, pw, u, v, su[m], sv[m], 2, rational, scratch, D)
+            a_u, a_v = _accel(D, ys[2], ys[3])
+            K[s, m, 0] = ys[2]
+            K[s, m, 1] = ys[3]
+            K[s, m, 2] = a_u
+            K[s, m, 3] = a_v
+        for c in range(3):
+            P[m, c] = D[0, 0, c]
+            Su[m, c] = D[1, 0, c]
+            Sv[m, c] = D[0, 1, c]
