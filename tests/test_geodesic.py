@@ -226,3 +226,31 @@ def test_fan_from_a_3d_curve_projected_onto_the_shell():
         geodesic_fan(shell, circle, 10.0, count=8, side="auto")
     with pytest.raises(wq.ShapeError, match="from the shell"):
         geodesic_fan(shell, cq.Edge.makeCircle(10.0, pnt=cq.Vector(0, 0, 200.0)), 5.0, count=8, side="left")
+
+
+def test_compiled_stages_match_the_per_point_rhs(fixture_shapes):
+    """The compiled Runge-Kutta stages (B-spline faces) against the numpy RHS path."""
+    from wrinkle_cq.geodesics import _AX, _Tracer
+
+    shell = wq.Shell(fixture_shapes["shoe_last"])
+    tr = _Tracer(shell, 1e-9, 5.0)
+    rng = np.random.default_rng(5)
+    fi = 1
+    u0, u1, v0, v1 = shell.surface(fi).uv_bounds
+    n = 64
+    y0 = np.column_stack([rng.uniform(u0, u1, n), rng.uniform(v0, v1, n), rng.normal(size=n) * 1e-3, rng.normal(size=n) * 1e-3])
+    faces = np.full(n, fi)
+    spu, spv, _ = tr.spans(faces, y0)
+    ones = np.ones(n, dtype=np.int64)
+    k0 = tr.rhs(faces, y0, ones, ones, spu, spv)[0]
+    h = rng.uniform(0.1, 2.0, n)
+    K = np.zeros((16, n, 4))
+    K[0] = k0
+    P, Su, Sv = tr._stages(faces, y0, h, K, 1, 16, spu, spv, ones, ones)
+    R = np.zeros_like(K)
+    R[0] = k0
+    for s in range(1, 16):
+        ys = y0 + h[:, None] * np.tensordot(_AX[s, :s], R[:s], axes=(0, 0))
+        R[s], Pr, Sur, Svr = tr.rhs(faces, ys, ones, ones, spu, spv)
+    assert np.allclose(K, R, rtol=1e-12, atol=1e-15)
+    assert np.allclose(P, Pr, atol=1e-9) and np.allclose(Su, Sur, rtol=1e-12) and np.allclose(Sv, Svr, rtol=1e-12)
