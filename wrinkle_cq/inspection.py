@@ -5,22 +5,12 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
-
 from .shell import Shell
 
 
-def is_trimmed(shell: Shell, fi: int, rel_tol: float = 1e-9) -> bool:
+def is_trimmed(shell: Shell, fi: int) -> bool:
     """True when the face's boundary is not just the border of its uv box (curved or partial trim)."""
-    surf = shell.surface(fi)
-    u0, u1, v0, v1 = surf.uv_bounds
-    tu, tv = rel_tol * max(u1 - u0, 1.0), rel_tol * max(v1 - v0, 1.0)
-    for poly in surf.boundary_polygons(samples_per_edge=9):
-        u, v = poly[:, 0], poly[:, 1]
-        on_border = (np.abs(u - u0) <= tu) | (np.abs(u - u1) <= tu) | (np.abs(v - v0) <= tv) | (np.abs(v - v1) <= tv)
-        if not on_border.all():
-            return True
-    return len(surf.boundary_polygons()) != 1
+    return not shell.surface(fi).is_rectangle
 
 
 def describe(shape: Any) -> dict:

@@ -650,6 +650,8 @@ class FaceSurface:
         polys = self.boundary_polygons()
         u0, u1, v0, v1 = self.uv_bounds
         inbox = (u >= u0 - tol) & (u <= u1 + tol) & (v >= v0 - tol) & (v <= v1 + tol)
+        if self.is_rectangle:
+            return inbox
         res = np.zeros(u.size, dtype=bool)
         near = np.zeros(u.size, dtype=bool)
         band = self.boundary_band[64] + tol
@@ -673,6 +675,21 @@ class FaceSurface:
         u, v = self.wrap_uv(np.atleast_1d(u), np.atleast_1d(v))
         pts = np.column_stack([np.ravel(u), np.ravel(v)])
         return np.min([_distance_to_polygon(pts, poly) for poly in self.boundary_polygons()], axis=0)
+
+    @property
+    def is_rectangle(self) -> bool:
+        """True when the face's boundary is just the border of its uv box (no curved or
+        partial trim): then the trim test is the box test."""
+        if "rect" not in self._polygons:
+            u0, u1, v0, v1 = self.uv_bounds
+            tu, tv = 1e-9 * max(u1 - u0, 1.0), 1e-9 * max(v1 - v0, 1.0)
+            polys = self.boundary_polygons(samples_per_edge=9)
+            ok = len(polys) == 1
+            for poly in polys:
+                u, v = poly[:, 0], poly[:, 1]
+                ok &= bool(np.all((np.abs(u - u0) <= tu) | (np.abs(u - u1) <= tu) | (np.abs(v - v0) <= tv) | (np.abs(v - v1) <= tv)))
+            self._polygons["rect"] = ok
+        return self._polygons["rect"]
 
     def _poly_index(self):
         """Per boundary polygon: matplotlib Path, KD-tree of its vertices, half its longest chord."""
