@@ -687,7 +687,7 @@ def _into_neighbour(shell: Shell, fi: int, gi: int, ei: int, edge, t: float, P, 
     c2g, _, _ = shell.pcurve(ei, gi, orient)
     q, dq = gp_Pnt2d(), gp_Vec2d()
     c2g.D1(t, q, dq)
-    uvg = fs_g.project(P[None, :], np.array([[q.X(), q.Y()]])).uv[0]
+    uvg = fs_g.project(P[None, :], np.array([[q.X(), q.Y()]]), classify=False).uv[0]
     D = fs_g.derivatives(uvg[:1], uvg[1:], 1)
     sug, svg = D[1, 0, 0], D[0, 1, 0]
     n2 = np.cross(sug, svg)

@@ -721,14 +721,16 @@ class FaceSurface:
             self._grid = (uv, cKDTree(self.point(uv[:, 0], uv[:, 1])))
         return self._grid
 
-    def project(self, points, uv_guess=None, *, tol: float = 1e-10, max_iter: int = 60) -> Projection:
+    def project(self, points, uv_guess=None, *, tol: float = 1e-10, max_iter: int = 60,
+                classify: bool = True) -> Projection:
         """Closest points on the (untrimmed) face surface to 3D ``points`` (n, 3) mm.
 
         Newton's method on ``f(u, v) = |S(u, v) - P|^2 / 2`` from ``uv_guess``
         (n, 2), or from the nearest point of a sampled uv grid when no guess is
         given; the parameters are kept inside the face's uv box (periodic
         directions excepted). ``inside`` tells whether the foot point lies inside
-        the trim; ``converged`` whether Newton met ``tol`` (in uv) in ``max_iter``.
+        the trim (all True with ``classify=False``, which skips that test); ``converged``
+        whether Newton met ``tol`` (in uv) in ``max_iter``.
         """
         P = np.atleast_2d(np.asarray(points, dtype=float))
         if uv_guess is None:
@@ -773,7 +775,8 @@ class FaceSurface:
             active = active[~done]
         foot = self.point(uv[:, 0], uv[:, 1])
         dist = np.linalg.norm(foot - P, axis=1)
-        return Projection(uv, foot, dist, self.inside(uv[:, 0], uv[:, 1]), conv)
+        inside = self.inside(uv[:, 0], uv[:, 1]) if classify else np.ones(len(P), dtype=bool)
+        return Projection(uv, foot, dist, inside, conv)
 
 
 def _distance_to_polygon(pts: np.ndarray, poly: np.ndarray, chunk: int = 4096) -> np.ndarray:
