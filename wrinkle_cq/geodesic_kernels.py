@@ -14,23 +14,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .differential import geodesic_acceleration_point
 from .nurbs import _point_derivs, _scratch
-
-
-@njit(cache=True, error_model="numpy")
-def _accel(D, pm, qm):
-    su0, su1, su2 = D[1, 0, 0], D[1, 0, 1], D[1, 0, 2]
-    sv0, sv1, sv2 = D[0, 1, 0], D[0, 1, 1], D[0, 1, 2]
-    E = su0 * su0 + su1 * su1 + su2 * su2
-    F = su0 * sv0 + su1 * sv1 + su2 * sv2
-    G = sv0 * sv0 + sv1 * sv1 + sv2 * sv2
-    det = E * G - F * F
-    ax = D[2, 0, 0] * pm * pm + 2.0 * D[1, 1, 0] * pm * qm + D[0, 2, 0] * qm * qm
-    ay = D[2, 0, 1] * pm * pm + 2.0 * D[1, 1, 1] * pm * qm + D[0, 2, 1] * qm * qm
-    az = D[2, 0, 2] * pm * pm + 2.0 * D[1, 1, 2] * pm * qm + D[0, 2, 2] * qm * qm
-    au = ax * su0 + ay * su1 + az * su2
-    av = ax * sv0 + ay * sv1 + az * sv2
-    return -(G * au - F * av) / det, -(E * av - F * au) / det
 
 
 @njit(cache=True, error_model="numpy")
@@ -56,7 +41,7 @@ def bspline_stages(uk, vk, p, q, pw, rational, uper, vper, A, y0, h, K, su, sv, 
             if vper > 0.0:
                 v += vper * np.round((vmid - v) / vper)
             _point_derivs(uk, vk, p, q, pw, u, v, su[m], sv[m], 2, rational, scratch, D)
-            a_u, a_v = _accel(D, ys[2], ys[3])
+            a_u, a_v = geodesic_acceleration_point(D[1, 0], D[0, 1], D[2, 0], D[1, 1], D[0, 2], ys[2], ys[3])
             K[s, m, 0] = ys[2]
             K[s, m, 1] = ys[3]
             K[s, m, 2] = a_u

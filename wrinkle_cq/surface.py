@@ -254,7 +254,7 @@ class SurfaceEvaluator:
             self._f = lambda u, v, k, us, vs: self._offset(basis, dist, u, v, k, us, vs)
         else:
             self.exact_numpy = False
-            self._f = lambda u, v, k, us, vs: self.reference(u, v, k)
+            self._f = lambda u, v, k, us, vs: self.reference(self.adaptor, u, v, k)
 
     # -- closed forms -------------------------------------------------------------
 
@@ -372,8 +372,9 @@ class SurfaceEvaluator:
             return self.bspline.derivatives(u, v, nder, uside, vside, uspan=uspan, vspan=vspan)
         return self._f(u, v, nder, uside, vside)
 
-    def reference(self, u, v, nder: int = 2) -> np.ndarray:
-        """Per-point OCP evaluation (``Adaptor3d_Surface.D2``/``D3``): slow, the reference."""
+    @staticmethod
+    def reference(adaptor, u, v, nder: int = 2) -> np.ndarray:
+        """Per-point OCP evaluation of a surface adaptor (``D2``/``D3``): slow, the reference."""
         u = np.atleast_1d(np.asarray(u, dtype=float)).ravel()
         v = np.atleast_1d(np.asarray(v, dtype=float)).ravel()
         D = _empty(nder, u.size)
@@ -381,10 +382,10 @@ class SurfaceEvaluator:
         vs = [gp_Vec() for _ in range(9)]
         for i in range(u.size):
             if nder <= 2:
-                self.adaptor.D2(float(u[i]), float(v[i]), p, *vs[:5])
+                adaptor.D2(float(u[i]), float(v[i]), p, *vs[:5])
                 keys = [(1, 0), (0, 1), (2, 0), (0, 2), (1, 1)]
             else:
-                self.adaptor.D3(float(u[i]), float(v[i]), p, *vs[:9])
+                adaptor.D3(float(u[i]), float(v[i]), p, *vs[:9])
                 keys = [(1, 0), (0, 1), (2, 0), (0, 2), (1, 1), (3, 0), (0, 3), (2, 1), (1, 2)]
             D[0, 0, i] = _xyz(p)
             for key, vec in zip(keys, vs):
@@ -479,10 +480,7 @@ class FaceSurface:
 
     def reference_derivatives(self, u, v, nder: int = 2) -> np.ndarray:
         """Same as :meth:`derivatives` by the per-point ``BRepAdaptor_Surface.D2`` path."""
-        ad = BRepAdaptor_Surface(self.face)
-        ref = SurfaceEvaluator.__new__(SurfaceEvaluator)
-        ref.adaptor = ad
-        return SurfaceEvaluator.reference(ref, u, v, nder)
+        return SurfaceEvaluator.reference(BRepAdaptor_Surface(self.face), u, v, nder)
 
     def point(self, u, v) -> np.ndarray:
         """Points S(u, v), shape (n, 3) mm."""
