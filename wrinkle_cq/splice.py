@@ -1,0 +1,102 @@
+"""Replacing the wrinkle region of a shell by the wrinkled patch, and sewing.
+
+The region is cut out of the shell along its outer boundary (the geodesic offset curve at the
+extent, and for an open C the two end geodesics) with ``BRepAlgoAPI_Splitter``; the faces on
+C's side of the cut are dropped, the patch face is added, and ``BRepBuilderAPI_Sewing`` joins
+it to the untouched faces (the displacement is zero on the cut, so the patch meets them there
+within the fit accuracy). Faces outside the region are copied unchanged.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from OCP.BRepAlgoAPI import BRepAlgoAPI_Splitter
+from OCP.BRepBuilderAPI import BRepBuilderAPI_Sewing
+from OCP.BRepCheck import BRepCheck_Analyzer
+from OCP.TopTools import TopTools_ListOfShape
+
+from .errors import GeometryError
+from .shell import Shell
+
+
+def region_faces(split: Shell, seeds: list[int], cut_edges: set[int]) -> list[int]:
+    """Faces reached from the ``seeds`` faces without crossing a cut edge (breadth first)."""
+    todo, seen = list(seeds), set(seeds)
+    while todo:
+        fi = todo.pop()
+        for ei in split.face_edges[fi]:
+            if ei in cut_edges:
+                continue
+            for g in split.edge_faces[ei]:
+                if g not in seen:
+                    seen.add(g)
+                    todo.append(g)
+    return sorted(seen)
+
+
+def splice(shell: Shell, boundary_edges: list[int], cut_edges_shapes: list, patch_face, tolerance: float):
+    """The shell with the region (the faces on C's side of the cut) replaced by ``patch_face``.
+
+    Returns ``(shape, removed)``: the sewn shape and the number of (split) faces removed.
+    """
+    sp = BRepAlgoAPI_Splitter()
+    args, tools = TopTools_ListOfShape(), TopTools_ListOfShape()
+    args.Append(shell.shape)
+    for e in cut_edges_shapes:
+        tools.Append(getattr(e, "wrapped", e))
+    sp.SetArguments(args)
+    sp.SetTools(tools)
+    sp.SetFuzzyValue(max(1e-6, 0.1 * tolerance))
+    sp.Build()
+    if not sp.IsDone():
+        raise GeometryError("could not cut the wrinkle region out of the shell (splitter failed)")
+    split = Shell(sp.Shape())
+    # C's edges in the split shell: the seeds of the region
+    seeds, cuts = set(), set()
+    for ei in boundary_edges:
+        e0 = shell.edges[ei]
+        mod = sp.Modified(e0)
+        for x in (list(mod) if mod.Size() else [e0]):
+            k = split._emap.FindIndex(x)
+            if k:
+                seeds.update(split.edge_faces[k - 1])
+    for e in cut_edges_shapes:
+        e0 = getattr(e, "wrapped", e)
+        mod = sp.Modified(e0)
+        for x in (list(mod) if mod.Size() else [e0]):
+            k = split._emap.FindIndex(x)
+            if k:
+                cuts.add(k - 1)
+    if not seeds:
+        raise GeometryError("the boundary curve was lost while cutting the region out of the shell")
+    inside = region_faces(split, sorted(seeds), cuts)
+    if len(inside) == split.n_faces:
+        raise GeometryError("the cut does not separate the wrinkle region from the rest of the shell")
+    sew = BRepBuilderAPI_Sewing(max(2.0 * tolerance, 1e-4))
+    for fi in range(split.n_faces):
+        if fi not in inside:
+            sew.Add(split.faces[fi])
+    sew.Add(patch_face)
+    sew.Perform()
+    out = sew.SewedShape()
+    if out.IsNull() or not BRepCheck_Analyzer(out).IsValid():
+        raise GeometryError("the sewn shell is not valid (BRepCheck_Analyzer)")
+    return out, len(inside)
+
+
+def free_edge_count(shape) -> int:
+    return len(Shell(shape).free_edges)
+
+
+def polyline_points(shape, edge_indices, n: int = 200) -> np.ndarray:
+    """Dense points along some edges of a shape (for previews and reports)."""
+    from OCP.BRepAdaptor import BRepAdaptor_Curve
+
+    s = Shell(shape)
+    out = []
+    for ei in edge_indices:
+        c = BRepAdaptor_Curve(s.edges[ei])
+        for t in np.linspace(c.FirstParameter(), c.LastParameter(), n):
+            p = c.Value(float(t))
+            out.append((p.X(), p.Y(), p.Z()))
+    return np.array(out)
