@@ -21,7 +21,12 @@ from .offset import OffsetCurve, geodesic_offset, geodesic_offset_curve
 from .shell import EdgeChain, Shell
 from .surface import FaceSurface, Projection, SurfaceSample
 
+from .api import WrinkleResult, parametric_wrinkle
+from .io import to_cq
+from . import plugin as _plugin
+
 __version__ = "0.1.0"
+_plugin.register()
 
 __all__ = [
     "WrinkleError", "InputFileError", "OutputFileError", "ShapeError", "IndexOutOfRangeError",
@@ -31,4 +36,5 @@ __all__ = [
     "Shell", "EdgeChain", "FaceSurface", "SurfaceSample", "Projection",
     "Boundary", "Geodesic", "Fan", "geodesic", "geodesic_fan",
     "OffsetCurve", "geodesic_offset", "geodesic_offset_curve",
+    "WrinkleResult", "parametric_wrinkle", "to_cq",
 ]

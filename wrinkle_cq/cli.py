@@ -11,6 +11,7 @@ import argparse
 import json
 import sys
 
+from .errors import OutputFileError as OutputFileError_
 from .errors import WrinkleError
 
 EXIT_OK, EXIT_SOME_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
@@ -107,6 +108,86 @@ def _cmd_offset(args) -> int:
     return EXIT_OK
 
 
+def _write_json(path, data, inputs=()):
+    from .io import atomic_output, write_atomic
+
+    atomic_output(path, input_paths=inputs)
+
+    def _w(tmp):
+        with open(tmp, "w") as fh:
+            json.dump(data, fh, indent=1, default=float)
+
+    write_atomic(path, _w)
+
+
+def _preview_of(result, path, title, inputs=()):
+    from .io import atomic_output
+    from .preview import render
+    from .shell import Shell
+    from .splice import polyline_points
+
+    atomic_output(path, input_paths=inputs)
+    sh = Shell(result.patch)
+    # the wrinkled boundary: the patch's edge at t = 0 (the longest free edge of the patch)
+    fe = max(sh.free_edges, key=lambda e: sh.edge_info(e).length) if sh.free_edges else None
+    curves = [polyline_points(result.patch, [fe], 800)] if fe is not None else []
+    render(result.shape, path, curves=curves, title=title)
+
+
+def _run_parametric(input_path, output, edges, amplitude, extent, count, side="auto", decay="linear",
+                    tolerance=0.01, patch_only=False, report=None, preview=None, force=False):
+    """The parametric job: read, wrinkle, write STEP (+ report, preview). Returns the result."""
+    from .api import parametric_wrinkle
+    from .io import atomic_output, read_shape, write_step
+
+    outs = [p for p in (output, report, preview) if p]
+    if len(set(map(str, outs))) != len(outs):
+        raise OutputFileError_("two outputs have the same path")
+    atomic_output(output, input_paths=[input_path], force=force)
+    shape = read_shape(input_path)
+    res = parametric_wrinkle(shape, edges, amplitude, extent, count, side=side, decay=decay,
+                             tolerance=tolerance, patch_only=patch_only)
+    write_step(res.shape, output)
+    res.report["input"], res.report["output"] = str(input_path), str(output)
+    if preview:
+        _preview_of(res, preview, f"{input_path}: n={count:g}, e={extent:g} mm, a={amplitude:g} mm", [input_path])
+        res.report["preview"] = str(preview)
+    if report:
+        _write_json(report, res.report, [input_path])
+    return res
+
+
+def _cmd_parametric(args) -> int:
+    res = _run_parametric(args.input, args.output, args.edges, args.amplitude, args.extent, args.count,
+                          args.side, args.decay, args.tolerance, args.patch_only, args.report, args.preview, args.force)
+    r = res.report
+    print(f"parametric wrinkle: {r['parameters']['count']:g} waves along {r['boundary']['length']:.2f} mm, "
+          f"fit {r['fit']['max_deviation']:.2e} mm (tolerance {r['fit']['tolerance']}), area "
+          f"{r['area']['before']:.1f} -> {r['area']['after']:.1f} mm2, {r['timings']['total']:.2f} s -> {args.output}")
+    return EXIT_OK
+
+
+def _cmd_demo(args) -> int:
+    from pathlib import Path
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    src = Path(__file__).resolve().parents[1] / "fixtures" / "step" / "shoe_upper.step"
+    if not src.exists():
+        from .errors import InputFileError
+
+        raise InputFileError(f"{src}: the bundled shoe upper is missing (run from a source checkout)")
+    res = _run_parametric(src, out / "shoe_upper_wrinkled.step", [3, 6, 9, 11], 2.0, 10.0, 10,
+                          report=out / "report.json", preview=out / "preview.png")
+    r = res.report
+    print(f"demo (paper Fig. 9: n=10, e=10 mm, a=2 mm on the shoe upper's top line, edges 3,6,9,11):")
+    print(f"  fit deviation {r['fit']['max_deviation']:.2e} mm at {r['fit']['check_points']} check points; "
+          f"area {r['area']['before']:.1f} -> {r['area']['after']:.1f} mm2; {r['timings']['total']:.2f} s")
+    for name in ("shoe_upper_wrinkled.step", "report.json", "preview.png"):
+        print(f"  wrote {out / name}")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="wrinkle-cq", description="Wrinkle shape operators on smooth B-rep surfaces (STEP in, STEP out).")
     p.add_argument("--debug", action="store_true", help="show tracebacks")
@@ -135,6 +216,26 @@ def build_parser() -> argparse.ArgumentParser:
     off.add_argument("--force", action="store_true", help="allow overwriting the input file")
     off.add_argument("--json", action="store_true")
     off.set_defaults(func=_cmd_offset)
+
+    par = sub.add_parser("parametric", help="parametric wrinkles along an edge chain (paper section 3)")
+    par.add_argument("input")
+    par.add_argument("-o", "--output", required=True, help="STEP file for the wrinkled shape")
+    par.add_argument("--edges", type=_indices, required=True, metavar="I,J,...")
+    par.add_argument("--amplitude", type=float, required=True, help="a, mm")
+    par.add_argument("--extent", type=float, required=True, help="e, geodesic distance in mm")
+    par.add_argument("--count", type=float, required=True, help="n, number of wrinkles along the chain")
+    par.add_argument("--side", choices=["auto", "left", "right", "both"], default="auto")
+    par.add_argument("--decay", choices=["linear", "smooth"], default="linear")
+    par.add_argument("--tolerance", type=float, default=0.01, help="fit tolerance, mm")
+    par.add_argument("--patch-only", action="store_true", help="write the wrinkled patch alone")
+    par.add_argument("--report", help="report JSON")
+    par.add_argument("--preview", help="preview PNG")
+    par.add_argument("--force", action="store_true", help="allow overwriting the input file")
+    par.set_defaults(func=_cmd_parametric)
+
+    demo = sub.add_parser("demo", help="the paper's Fig. 9 wrinkles on the bundled shoe upper")
+    demo.add_argument("--out", default="wrinkle-demo", help="output folder (default: wrinkle-demo)")
+    demo.set_defaults(func=_cmd_demo)
     return p
 
 

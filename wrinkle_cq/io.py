@@ -274,6 +274,9 @@ def write_atomic(path: str | os.PathLike, write_to) -> Path:
     out = atomic_output(path)
     fd, tmp = tempfile.mkstemp(prefix="." + out.name + ".", suffix=".tmp", dir=out.parent or ".")
     os.close(fd)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; a written file gets the usual mode
     try:
         write_to(tmp)
         if os.path.getsize(tmp) == 0:

@@ -1,0 +1,22 @@
+"""Parametric wrinkles on the shoe upper's top line (the paper's Fig. 9: n=10, e=10, a=2).
+
+Runs unmodified in CQ-editor (``show_object`` shows the result) and as plain Python
+(``python examples/wrinkle_shoe_upper.py`` writes upper_wrinkled.step beside this file).
+"""
+
+from pathlib import Path
+
+import cadquery as cq
+
+import wrinkle_cq as wq
+
+if "show_object" not in globals():  # plain Python: write the result instead of showing it
+    def show_object(obj, name=None, options=None):
+        wq.write_step(obj, Path(__file__).with_name(f"{name or 'result'}.step"))
+
+HERE = Path(__file__).resolve().parent
+shape = wq.to_cq(wq.read_step(HERE.parent / "fixtures" / "step" / "shoe_upper.step"))
+top_line = [cq.Edge(wq.edges_of(shape)[i]) for i in (3, 6, 9, 11)]  # as `wrinkle-cq inspect` lists them
+
+result = cq.Workplane().add(shape).newObject(top_line).wrinkle(amplitude=2.0, extent=10.0, count=10)
+show_object(result.val(), name="upper_wrinkled")

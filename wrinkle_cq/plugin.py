@@ -1,0 +1,56 @@
+"""CadQuery ``Workplane`` methods (cadquery-plugins convention): importing ``wrinkle_cq``
+registers ``Workplane.wrinkle`` and never replaces a method of that name that is not ours,
+so re-imports (CQ-editor re-runs scripts) are harmless."""
+
+from __future__ import annotations
+
+import cadquery as cq
+
+
+def wrinkle(self, amplitude: float, extent: float, count: float, side: str = "auto", decay: str = "linear",
+            tolerance: float = 0.01, patch_only: bool = False, **kw) -> cq.Workplane:
+    """Parametric wrinkles (paper section 3) along the edges selected on the stack.
+
+    The solid or shell the edges belong to is taken from the Workplane's context
+    (``findSolid``), or from the first parent object holding faces; the result is a new
+    Workplane holding the wrinkled shape (``newObject``). ``amplitude``, ``extent`` in mm,
+    ``count`` wrinkles along the chain; see :func:`wrinkle_cq.api.parametric_wrinkle`.
+
+    Example::
+
+        import cadquery as cq
+        import wrinkle_cq as wq
+
+        shape = wq.to_cq(wq.read_step("fixtures/step/shoe_upper.step"))
+        top = [cq.Edge(wq.edges_of(shape)[i]) for i in (3, 6, 9, 11)]  # indices as `inspect` lists
+        wrinkled = cq.Workplane().add(shape).newObject(top).wrinkle(2.0, 10.0, 10)
+    """
+    from .api import parametric_wrinkle
+    from .errors import ShapeError
+
+    edges = [o for o in self.vals() if isinstance(o, cq.Edge)]
+    if not edges:
+        raise ShapeError("select the boundary edges first (e.g. .edges(...)) before .wrinkle()")
+    base = None
+    try:
+        base = self.findSolid(searchStack=False, searchParents=True)
+    except ValueError:
+        base = None
+    if base is None:
+        obj = self.parent
+        while obj is not None and base is None:
+            shapes = [v for v in obj.vals() if isinstance(v, cq.Shape) and v.Faces()]
+            base = shapes[0] if shapes else None
+            obj = obj.parent
+    if base is None:
+        raise ShapeError("no shape with faces found on the Workplane to wrinkle")
+    res = parametric_wrinkle(base, edges, amplitude, extent, count, side=side, decay=decay,
+                             tolerance=tolerance, patch_only=patch_only, **kw)
+    return self.newObject([res.shape])
+
+
+def register() -> None:
+    """Attach the methods to ``cq.Workplane`` (idempotent)."""
+    current = getattr(cq.Workplane, "wrinkle", None)
+    if current is None or getattr(current, "__module__", "") == __name__:
+        cq.Workplane.wrinkle = wrinkle
