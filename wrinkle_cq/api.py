@@ -51,7 +51,7 @@ def _curve_through(points):
 
 def parametric_wrinkle(shape, edges, amplitude, extent, count, *, side: str = "auto", decay: str = "linear",
                        phase: float = 0.0, tolerance: float = 0.01, samples_per_wave: int = 16,
-                       samples_t: int | None = None, patch_only: bool = False) -> WrinkleResult:
+                       samples_t: int | None = None, patch_only: bool = False, method: str = "rk") -> WrinkleResult:
     """Wrinkles ``w = decay(t/e) a sin(2 pi n s / L + phase) N`` along the edge chain ``edges``.
 
     Parameters
@@ -64,6 +64,7 @@ def parametric_wrinkle(shape, edges, amplitude, extent, count, *, side: str = "a
     tolerance : mm; the fitted patch must be within it at check points not used for fitting
     samples_per_wave : samples along C per wavelength L/n (>= 16 by default)
     patch_only : return the patch face alone instead of the spliced shell
+    method : geodesics by ``rk`` (lockstep DOP853) or the paper's ``euler`` (baseline, for benchmarks)
 
     Returns
     -------
@@ -95,10 +96,20 @@ def parametric_wrinkle(shape, edges, amplitude, extent, count, *, side: str = "a
     if wavelength / samples_per_wave <= tolerance:
         raise ParameterError(f"count {n:g} gives a wavelength of {wavelength:.4g} mm: below the tolerance "
                              f"{tolerance} mm x {samples_per_wave} samples; use fewer wrinkles")
+    if method not in ("rk", "euler"):
+        raise ParameterError(f"method must be 'rk' or 'euler', got {method!r}")
     tracer = _Tracer(shell, 1e-9, 5.0)
+
+    def trace(fr, count):
+        if method == "rk":
+            return tracer.trace(fr.face, fr.uv, fr.direction, np.full(count, e))
+        from .geodesic_euler import trace_euler
+
+        return [trace_euler(shell, int(f), uv, d, e, step=0.1) for f, uv, d in zip(fr.face, fr.uv, fr.direction)]
+
     s = b.equispaced(N)
     fr = b.start_frames(s, side)
-    fan = Fan(tracer.trace(fr.face, fr.uv, fr.direction, np.full(N, e)), s=s, side=side, boundary=b)
+    fan = Fan(trace(fr, N), s=s, side=side, boundary=b)
     from .geodesics import fold_distance
 
     fan.fold_distance, fan.fold_pair = fold_distance(fan, closed=b.closed)
@@ -132,7 +143,7 @@ def parametric_wrinkle(shape, edges, amplitude, extent, count, *, side: str = "a
     ds = b.length / N if b.closed else b.length / (N - 1)
     s_mid = (s + 0.5 * ds)[: N if b.closed else N - 1]
     frm = b.start_frames(s_mid, side)
-    fan_mid = Fan(tracer.trace(frm.face, frm.uv, frm.direction, np.full(len(s_mid), e)), s=s_mid, boundary=b)
+    fan_mid = Fan(tracer.trace(frm.face, frm.uv, frm.direction, np.full(len(s_mid), e)), s=s_mid, boundary=b)  # truth: rk
     reg_mid = region_from_fan(fan_mid, e, 2 * M - 1)
     chk = (reg_mid.points + displacement(reg_mid, a, n, phase=phase, kind=decay)).reshape(-1, 3)
     dev = max_deviation(surf, chk)

@@ -121,17 +121,18 @@ def _write_json(path, data, inputs=()):
 
 
 def _preview_of(result, path, title, inputs=()):
+    import numpy as np
+    from OCP.BRep import BRep_Tool
+
     from .io import atomic_output
     from .preview import render
-    from .shell import Shell
-    from .splice import polyline_points
 
     atomic_output(path, input_paths=inputs)
-    sh = Shell(result.patch)
-    # the wrinkled boundary: the patch's edge at t = 0 (the longest free edge of the patch)
-    fe = max(sh.free_edges, key=lambda e: sh.edge_info(e).length) if sh.free_edges else None
-    curves = [polyline_points(result.patch, [fe], 800)] if fe is not None else []
-    render(result.shape, path, curves=curves, title=title)
+    # the wrinkled boundary C: the patch's iso-line at t = 0 (its first v parameter)
+    surf = BRep_Tool.Surface_s(result.patch.wrapped)
+    u0, u1, v0, _ = surf.Bounds()
+    c = [(lambda p: (p.X(), p.Y(), p.Z()))(surf.Value(float(u), v0)) for u in np.linspace(u0, u1, 1200)]
+    render(result.shape, path, curves=[np.array(c)], title=title)
 
 
 def _run_parametric(input_path, output, edges, amplitude, extent, count, side="auto", decay="linear",
@@ -150,7 +151,10 @@ def _run_parametric(input_path, output, edges, amplitude, extent, count, side="a
     write_step(res.shape, output)
     res.report["input"], res.report["output"] = str(input_path), str(output)
     if preview:
-        _preview_of(res, preview, f"{input_path}: n={count:g}, e={extent:g} mm, a={amplitude:g} mm", [input_path])
+        from pathlib import Path as _P
+
+        _preview_of(res, preview, f"{_P(input_path).name}: n={count:g} wrinkles, extent e={extent:g} mm, "
+                                  f"amplitude a={amplitude:g} mm (red: the boundary curve C)", [input_path])
         res.report["preview"] = str(preview)
     if report:
         _write_json(report, res.report, [input_path])

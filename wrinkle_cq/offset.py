@@ -88,21 +88,22 @@ def geodesic_offset_curve(shape, edges: Sequence[Any], distance, side: str = "au
     # runs of end points on one face; seam crossings by bisection on s
     n = len(s)
     idx_pairs = [(i, i + 1) for i in range(n - 1)] + ([(n - 1, 0)] if b.closed else [])
+    # seam crossings: bisection along C, all crossings in lockstep (one fan trace per halving)
+    pairs = [(i, j) for i, j in idx_pairs if faces[i] != faces[j]]
     cross = {}
-    for i, j in idx_pairs:
-        if faces[i] == faces[j]:
-            continue
-        sa, sb = s[i], s[j] if j > i else s[j] + b.length
-        fa = faces[i]
-        for _ in range(34):
+    if pairs:
+        sa = np.array([s[i] for i, _ in pairs])
+        sb = np.array([s[j] if j > i else s[j] + b.length for i, j in pairs])
+        fa = np.array([faces[i] for i, _ in pairs])
+        wrap = (lambda x: np.mod(x, b.length)) if b.closed else (lambda x: x)
+        while np.max(sb - sa) > 1e-7:
             sm = 0.5 * (sa + sb)
-            gm = trace([sm % b.length if b.closed else sm])[0]
-            if gm.faces[-1] == fa:
-                sa = sm
-            else:
-                sb = sm
-        ga, gb = trace([sa % b.length if b.closed else sa])[0], trace([sb % b.length if b.closed else sb])[0]
-        cross[i] = 0.5 * (ga.end + gb.end)
+            same = np.array([g.faces[-1] for g in trace(wrap(sm))]) == fa
+            sa, sb = np.where(same, sm, sa), np.where(same, sb, sm)
+        ends_a = [g.end for g in trace(wrap(sa))]
+        ends_b = [g.end for g in trace(wrap(sb))]
+        for (i, _), pa, pb in zip(pairs, ends_a, ends_b):
+            cross[i] = 0.5 * (pa + pb)
     runs, start = [], 0
     for i, j in idx_pairs:
         if i in cross:
