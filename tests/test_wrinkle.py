@@ -168,3 +168,24 @@ def test_examples_run_with_show_object():
         runpy.run_path(str(path), init_globals={"show_object": lambda obj, name=None, options=None: shown.append((obj, name))},
                        run_name="__cq_main__")
     assert shown and all(getattr(o, "isValid", lambda: True)() for o, _ in shown)
+
+
+def test_interior_curve_both_sides(tmp_path):
+    """The patchwork's curved seam loop (interior, crossing the plane seam): one side is
+    refused (it would tear), both sides give two patches sewn along C into one valid shell."""
+    src = wq.read_step(fixture_path("patchwork"))
+    with pytest.raises(wq.ParameterError, match="tear"):
+        wq.parametric_wrinkle(src, [3, 4, 9, 8], 1.0, 8.0, 6, side="left")
+    r = wq.parametric_wrinkle(src, [3, 4, 9, 8], 1.0, 8.0, 6, side="both")
+    shell, orig = wq.Shell(r.shape), wq.Shell(src)
+    assert BRepCheck_Analyzer(r.shape.wrapped).IsValid()
+    assert len(shell.free_edges) == len(orig.free_edges)  # nothing opened along C
+    assert len(wq.faces_of(r.patch)) == 2 and r.report["fit"]["max_deviation"] <= 0.01
+    assert r.report["area"]["after"] > r.report["area"]["before"]
+    with pytest.raises(wq.ParameterError, match="free edge"):
+        wq.parametric_wrinkle(wq.read_step(fixture_path("sphere_cap")), [1], 1.0, 5.0, 4, side="both")
+    out = tmp_path / "p.png"
+    from wrinkle_cq.cli import _preview_of
+
+    _preview_of(r, out, "both sides")
+    assert out.read_bytes()[:4] == b"\x89PNG"

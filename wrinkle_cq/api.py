@@ -59,7 +59,8 @@ def parametric_wrinkle(shape, edges, amplitude, extent, count, *, side: str = "a
     shape : CadQuery/build123d/OCP shape with the faces carrying C
     edges : edge indices (``wrinkle-cq inspect``), edge objects, or a curve to project
     amplitude, extent : a and e in mm (> 0); count : n, wrinkles along C (integer on a loop)
-    side : ``auto`` (into the surface from a free edge), ``left``, ``right``
+    side : ``auto`` (into the surface from a free edge), ``left``, ``right``, or ``both`` (an
+        interior curve: wrinkles on both sides, two patches sewn along C)
     decay : ``linear`` (the paper) or ``smooth`` (C2, meets the surface tangentially)
     tolerance : mm; the fitted patch must be within it at check points not used for fitting
     samples_per_wave : samples along C per wavelength L/n (>= 16 by default)
@@ -81,14 +82,17 @@ def parametric_wrinkle(shape, edges, amplitude, extent, count, *, side: str = "a
     a, e, n = check_parameters(amplitude, extent, count, b.closed)
     if not np.isfinite(tolerance) or tolerance <= 0:
         raise ParameterError(f"tolerance must be > 0 mm, got {tolerance}")
-    chain = list(getattr(b, "chain", None).edges) if hasattr(b, "chain") else []
+    chain = list(b.chain.edges) if hasattr(b, "chain") else []
     interior = [ei for ei in chain if len(shell.edge_faces[ei]) > 1]
-    if interior:
+    if interior and side != "both":
         raise ParameterError(
             f"edge {interior[0]} is interior (faces {shell.edge_faces[interior[0]]}): a one-sided wrinkle there would "
-            "tear the surface; wrinkles on both sides (side='both') are not available yet")
-    if side == "both":
+            "tear the surface; use side='both'")
+    if side == "both" and not interior:
         raise ParameterError("side='both' is for interior curves; this boundary is a free edge: use side='auto'")
+    if side == "both" and not chain:
+        raise ParameterError("side='both' needs C as edges of the shell (a projected curve does not cut it)")
+    sides = ["left", "right"] if side == "both" else [side]
     wavelength = b.length / n
     N = int(np.ceil(samples_per_wave * n)) + (0 if b.closed else 1)
     N = max(N, int(np.ceil(b.length / max(wavelength / samples_per_wave, 0.25))))
@@ -107,81 +111,105 @@ def parametric_wrinkle(shape, edges, amplitude, extent, count, *, side: str = "a
 
         return [trace_euler(shell, int(f), uv, d, e, step=0.1) for f, uv, d in zip(fr.face, fr.uv, fr.direction)]
 
-    s = b.equispaced(N)
-    fr = b.start_frames(s, side)
-    fan = Fan(trace(fr, N), s=s, side=side, boundary=b)
     from .geodesics import fold_distance
 
-    fan.fold_distance, fan.fold_pair = fold_distance(fan, closed=b.closed)
-    timings["fan"] = time.perf_counter() - t0
-    if fan.fold_distance is not None and fan.fold_distance < e:
-        raise GeometryError(f"extent {e:g} mm folds at {fan.fold_distance:.1f} mm on this surface "
-                            f"(neighbouring geodesics cross); use <= {np.floor(fan.fold_distance * 10) / 10:g} mm")
-    short = [g for g in fan if g.length < e - 1e-9]
-    if short:
-        g = min(short, key=lambda x: x.length)
-        raise GeometryError(f"a geodesic from C reaches a free boundary at {g.length:.2f} mm, before the extent "
-                            f"{e:g} mm; use extent <= {np.floor(g.length * 10) / 10:g} mm")
-    t1 = time.perf_counter()
-    reg = region_from_fan(fan, e, M)
-    # amplitude against the local radius of curvature (a larger bulge would self-intersect)
-    kmax = 0.0
-    for fv in np.unique(reg.faces):
-        m = reg.faces == fv
-        smp = shell.surface(int(fv)).sample(reg.uv[m][:, 0], reg.uv[m][:, 1])
-        kmax = max(kmax, float(np.max(np.abs(smp.H) + np.sqrt(np.maximum(smp.H ** 2 - smp.K, 0.0)))))
-    if kmax > 0 and a >= 1.0 / kmax:
-        raise GeometryError(f"amplitude {a:g} mm exceeds the smallest radius of curvature in the region "
-                            f"({1.0 / kmax:.2f} mm): the wrinkled surface would intersect itself")
-    grid = reg.points + displacement(reg, a, n, phase=phase, kind=decay)
-    timings["region+displace"] = time.perf_counter() - t1
-    t2 = time.perf_counter()
-    surf = fit_patch(grid, tolerance, closed=b.closed)
-    timings["fit"] = time.perf_counter() - t2
-    # check points not used for fitting: midway along C and along the geodesics
-    t3 = time.perf_counter()
+    s = b.equispaced(N)
     ds = b.length / N if b.closed else b.length / (N - 1)
     s_mid = (s + 0.5 * ds)[: N if b.closed else N - 1]
-    frm = b.start_frames(s_mid, side)
-    fan_mid = Fan(tracer.trace(frm.face, frm.uv, frm.direction, np.full(len(s_mid), e)), s=s_mid, boundary=b)  # truth: rk
-    reg_mid = region_from_fan(fan_mid, e, 2 * M - 1)
-    chk = (reg_mid.points + displacement(reg_mid, a, n, phase=phase, kind=decay)).reshape(-1, 3)
-    dev = max_deviation(surf, chk)
-    timings["check"] = time.perf_counter() - t3
+    fans, surfs, devs, nchk = [], [], [], 0
+    for sd in sides:
+        t0s = time.perf_counter()
+        fan = Fan(trace(b.start_frames(s, sd), N), s=s, side=sd, boundary=b)
+        fan.fold_distance, fan.fold_pair = fold_distance(fan, closed=b.closed)
+        timings[f"fan {sd}"] = time.perf_counter() - t0s
+        if fan.fold_distance is not None and fan.fold_distance < e:
+            raise GeometryError(f"extent {e:g} mm folds at {fan.fold_distance:.1f} mm on this surface "
+                                f"(neighbouring geodesics cross); use <= {np.floor(fan.fold_distance * 10) / 10:g} mm")
+        short = [g for g in fan if g.length < e - 1e-9]
+        if short:
+            g = min(short, key=lambda x: x.length)
+            raise GeometryError(f"a geodesic from C reaches a free boundary at {g.length:.2f} mm, before the extent "
+                                f"{e:g} mm; use extent <= {np.floor(g.length * 10) / 10:g} mm")
+        t1 = time.perf_counter()
+        reg = region_from_fan(fan, e, M)
+        # amplitude against the local radius of curvature (a larger bulge would self-intersect)
+        kmax = 0.0
+        for fv in np.unique(reg.faces):
+            m = reg.faces == fv
+            smp = shell.surface(int(fv)).sample(reg.uv[m][:, 0], reg.uv[m][:, 1])
+            kmax = max(kmax, float(np.max(np.abs(smp.H) + np.sqrt(np.maximum(smp.H ** 2 - smp.K, 0.0)))))
+        if kmax > 0 and a >= 1.0 / kmax:
+            raise GeometryError(f"amplitude {a:g} mm exceeds the smallest radius of curvature in the region "
+                                f"({1.0 / kmax:.2f} mm): the wrinkled surface would intersect itself")
+        grid = reg.points + displacement(reg, a, n, phase=phase, kind=decay)
+        timings[f"region+displace {sd}"] = time.perf_counter() - t1
+        t2 = time.perf_counter()
+        surf = fit_patch(grid, tolerance, closed=b.closed)
+        timings[f"fit {sd}"] = time.perf_counter() - t2
+        # check points not used for fitting: midway along C and along the geodesics (always rk: the truth)
+        t3 = time.perf_counter()
+        frm = b.start_frames(s_mid, sd)
+        fan_mid = Fan(tracer.trace(frm.face, frm.uv, frm.direction, np.full(len(s_mid), e)), s=s_mid, boundary=b)
+        reg_mid = region_from_fan(fan_mid, e, 2 * M - 1)
+        chk = (reg_mid.points + displacement(reg_mid, a, n, phase=phase, kind=decay)).reshape(-1, 3)
+        devs.append(max_deviation(surf, chk))
+        nchk += len(chk)
+        timings[f"check {sd}"] = time.perf_counter() - t3
+        fans.append(fan)
+        surfs.append(surf)
+    dev = max(devs)
     if dev > tolerance:
         raise GeometryError(f"the fitted patch deviates {dev:.3g} mm from the wrinkle at check points "
                             f"(tolerance {tolerance} mm): use more samples_per_wave or a larger tolerance")
-    patch = BRepBuilderAPI_MakeFace(surf, 1e-7).Face()
+    patches = [BRepBuilderAPI_MakeFace(sf, 1e-7).Face() for sf in surfs]
     area_before = _area(shell.shape)
     t4 = time.perf_counter()
     warnings: list[str] = []
-    if patch_only:
-        out = patch
-        removed = 0
+    if patch_only and len(patches) == 1:
+        out, removed = patches[0], 0
+    elif patch_only:
+        from OCP.BRepBuilderAPI import BRepBuilderAPI_Sewing
+
+        sew = BRepBuilderAPI_Sewing(max(2.0 * tolerance, 1e-4))
+        for pf in patches:
+            sew.Add(pf)
+        sew.Perform()
+        out, removed = sew.SewedShape(), 0
     else:
         from .offset import geodesic_offset_curve
         from .splice import splice
 
-        cuts = list(geodesic_offset_curve(shell, chain, e, side).wire.Edges())
-        if not b.closed:
-            for g in (fan[0], fan[-1]):
-                cuts.append(_curve_through(g.at(np.linspace(0, e, 60))[0]))
-        out, removed = splice(shell, chain, cuts, patch, tolerance)
+        cuts = []
+        for sd, fan in zip(sides, fans):
+            cuts += list(geodesic_offset_curve(shell, chain, e, sd).wire.Edges())
+            if not b.closed:
+                for g in (fan[0], fan[-1]):
+                    cuts.append(_curve_through(g.at(np.linspace(0, e, 60))[0]))
+        out, removed = splice(shell, chain, cuts, patches, tolerance)
     timings["splice+sew"] = time.perf_counter() - t4
     timings["total"] = time.perf_counter() - t0
+    fan, surf, patch = fans[0], surfs[0], patches[0]
+    chk_count = nchk
     report = {
         "operator": "parametric",
         "parameters": {"amplitude": a, "extent": e, "count": n, "side": side, "decay": decay, "phase": phase,
                        "tolerance": tolerance, "samples": [N, M], "patch_only": patch_only},
         "boundary": {"length": b.length, "edges": chain, "closed": b.closed},
-        "geodesics": [{"s": float(si), "points": g.points.tolist(), "arclength": g.arclength.tolist(),
-                       "faces": [int(x) for x in g.faces], "stop": g.stop} for si, g in zip(fan.s, fan)],
-        "fit": {"max_deviation": dev, "tolerance": tolerance, "check_points": int(len(chk)),
-                "poles": [surf.NbUPoles(), surf.NbVPoles()]},
-        "area": {"before": area_before, "after": _area(out), "patch": _area(patch)},
+        "geodesics": [{"s": float(si), "side": f.side, "points": g.points.tolist(), "arclength": g.arclength.tolist(),
+                       "faces": [int(x) for x in g.faces], "stop": g.stop} for f in fans for si, g in zip(f.s, f)],
+        "fit": {"max_deviation": dev, "tolerance": tolerance, "check_points": int(chk_count),
+                "poles": [[sf.NbUPoles(), sf.NbVPoles()] for sf in surfs]},
+        "area": {"before": area_before, "after": _area(out), "patch": sum(_area(pf) for pf in patches)},
         "faces_replaced": removed,
-        "fold_distance": fan.fold_distance,
+        "fold_distance": min([f.fold_distance for f in fans if f.fold_distance is not None], default=None),
         "warnings": warnings,
         "timings": timings,
     }
-    return WrinkleResult(to_cq(out), to_cq(patch), report)
+    patch_shape = patch if len(patches) == 1 else _compound(patches)
+    return WrinkleResult(to_cq(out), to_cq(patch_shape), report)
+
+
+def _compound(shapes):
+    from .io import make_compound
+
+    return make_compound(shapes)

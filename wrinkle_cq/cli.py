@@ -128,11 +128,16 @@ def _preview_of(result, path, title, inputs=()):
     from .preview import render
 
     atomic_output(path, input_paths=inputs)
-    # the wrinkled boundary C: the patch's iso-line at t = 0 (its first v parameter)
-    surf = BRep_Tool.Surface_s(result.patch.wrapped)
-    u0, u1, v0, _ = surf.Bounds()
-    c = [(lambda p: (p.X(), p.Y(), p.Z()))(surf.Value(float(u), v0)) for u in np.linspace(u0, u1, 1200)]
-    render(result.shape, path, curves=[np.array(c)], title=title)
+    from .io import faces_of
+
+    # the wrinkled boundary C: each patch's iso-line at t = 0 (its first v parameter)
+    curves = []
+    for face in faces_of(result.patch):
+        surf = BRep_Tool.Surface_s(face)
+        u0, u1, v0, _ = surf.Bounds()
+        curves.append(np.array([(lambda p: (p.X(), p.Y(), p.Z()))(surf.Value(float(u), v0))
+                                for u in np.linspace(u0, u1, 1200)]))
+    render(result.shape, path, curves=curves, title=title)
 
 
 def _run_parametric(input_path, output, edges, amplitude, extent, count, side="auto", decay="linear",

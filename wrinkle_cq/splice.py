@@ -34,8 +34,9 @@ def region_faces(split: Shell, seeds: list[int], cut_edges: set[int]) -> list[in
     return sorted(seen)
 
 
-def splice(shell: Shell, boundary_edges: list[int], cut_edges_shapes: list, patch_face, tolerance: float):
-    """The shell with the region (the faces on C's side of the cut) replaced by ``patch_face``.
+def splice(shell: Shell, boundary_edges: list[int], cut_edges_shapes: list, patch_faces, tolerance: float):
+    """The shell with the region (the faces on C's side of the cut) replaced by the patch
+    face(s) (one, or a list: both sides of an interior C).
 
     Returns ``(shape, removed)``: the sewn shape and the number of (split) faces removed.
     """
@@ -76,7 +77,8 @@ def splice(shell: Shell, boundary_edges: list[int], cut_edges_shapes: list, patc
     for fi in range(split.n_faces):
         if fi not in inside:
             sew.Add(split.faces[fi])
-    sew.Add(patch_face)
+    for pf in (patch_faces if isinstance(patch_faces, (list, tuple)) else [patch_faces]):
+        sew.Add(pf)
     sew.Perform()
     out = sew.SewedShape()
     if out.IsNull() or not BRepCheck_Analyzer(out).IsValid():
