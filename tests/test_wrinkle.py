@@ -189,3 +189,19 @@ def test_interior_curve_both_sides(tmp_path):
 
     _preview_of(r, out, "both sides")
     assert out.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_free_boundary_before_extent_warns_and_keeps_the_decay(fixture_shapes):
+    """The sphere cap ends at latitude 60 deg (52.36 mm from the equator): an extent of 60 mm
+    cannot be cut out of the shell (a clear error), but the patch alone is built with a warning
+    and the honest decay (1 - t/e), not rescaled to the reach."""
+    with pytest.raises(wq.GeometryError, match="free boundary.*patch_only"):
+        wq.parametric_wrinkle(fixture_shapes["sphere_cap"], [1], A, 60.0, NW)
+    r = wq.parametric_wrinkle(fixture_shapes["sphere_cap"], [1], A, 60.0, NW, patch_only=True)
+    assert len(r.report["warnings"]) == 1 and "free boundary" in r.report["warnings"][0]
+    reach = np.pi / 3 * R
+    rng = np.random.default_rng(4)
+    lon, t = rng.uniform(0, 2 * np.pi, 2000), rng.uniform(0, reach, 2000)
+    rad = R + (1 - t / 60.0) * A * np.sin(NW * lon)
+    pts = np.column_stack([rad * np.cos(t / R) * np.cos(lon), rad * np.cos(t / R) * np.sin(lon), rad * np.sin(t / R)])
+    assert max_deviation(_patch_surface(r), pts) <= 0.01

@@ -117,6 +117,7 @@ def parametric_wrinkle(shape, edges, amplitude, extent, count, *, side: str = "a
     ds = b.length / N if b.closed else b.length / (N - 1)
     s_mid = (s + 0.5 * ds)[: N if b.closed else N - 1]
     fans, surfs, devs, nchk = [], [], [], 0
+    warnings: list[str] = []
     for sd in sides:
         t0s = time.perf_counter()
         fan = Fan(trace(b.start_frames(s, sd), N), s=s, side=sd, boundary=b)
@@ -125,11 +126,15 @@ def parametric_wrinkle(shape, edges, amplitude, extent, count, *, side: str = "a
         if fan.fold_distance is not None and fan.fold_distance < e:
             raise GeometryError(f"extent {e:g} mm folds at {fan.fold_distance:.1f} mm on this surface "
                                 f"(neighbouring geodesics cross); use <= {np.floor(fan.fold_distance * 10) / 10:g} mm")
-        short = [g for g in fan if g.length < e - 1e-9]
+        short = [(si, g) for si, g in zip(s, fan) if g.length < e - 1e-9]
         if short:
-            g = min(short, key=lambda x: x.length)
-            raise GeometryError(f"a geodesic from C reaches a free boundary at {g.length:.2f} mm, before the extent "
-                                f"{e:g} mm; use extent <= {np.floor(g.length * 10) / 10:g} mm")
+            si, g = min(short, key=lambda x: x[1].length)
+            msg = (f"{len(short)} geodesic(s) from C reach a free boundary before the extent {e:g} mm (the shortest, "
+                   f"from s = {si:.1f} mm, at {g.length:.2f} mm)")
+            if not patch_only:
+                raise GeometryError(f"{msg}: the region cannot be cut out of the shell there; use extent <= "
+                                    f"{np.floor(g.length * 10) / 10:g} mm, or patch_only (--patch-only)")
+            warnings.append(f"{msg}; the decay is kept as (1 - t/e), so the patch does not meet zero there")
         t1 = time.perf_counter()
         reg = region_from_fan(fan, e, M)
         # amplitude against the local radius of curvature (a larger bulge would self-intersect)
@@ -164,7 +169,6 @@ def parametric_wrinkle(shape, edges, amplitude, extent, count, *, side: str = "a
     patches = [BRepBuilderAPI_MakeFace(sf, 1e-7).Face() for sf in surfs]
     area_before = _area(shell.shape)
     t4 = time.perf_counter()
-    warnings: list[str] = []
     if patch_only and len(patches) == 1:
         out, removed = patches[0], 0
     elif patch_only:

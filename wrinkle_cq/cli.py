@@ -170,6 +170,8 @@ def _cmd_parametric(args) -> int:
     res = _run_parametric(args.input, args.output, args.edges, args.amplitude, args.extent, args.count,
                           args.side, args.decay, args.tolerance, args.patch_only, args.report, args.preview, args.force)
     r = res.report
+    for w in r["warnings"]:
+        print(f"wrinkle-cq: warning: {w}", file=sys.stderr)
     print(f"parametric wrinkle: {r['parameters']['count']:g} waves along {r['boundary']['length']:.2f} mm, "
           f"fit {r['fit']['max_deviation']:.2e} mm (tolerance {r['fit']['tolerance']}), area "
           f"{r['area']['before']:.1f} -> {r['area']['after']:.1f} mm2, {r['timings']['total']:.2f} s -> {args.output}")

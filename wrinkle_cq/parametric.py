@@ -52,7 +52,8 @@ def wave(s, L: float, count: float, phase: float = 0.0) -> np.ndarray:
 
 
 def displacement(region, amplitude: float, count: float, *, phase: float = 0.0, kind: str = "linear") -> np.ndarray:
-    """Displacement vectors (N, M, 3) mm on a :class:`~wrinkle_cq.region.Region` grid."""
+    """Displacement vectors (N, M, 3) mm on a :class:`~wrinkle_cq.region.Region` grid (the decay
+    at each point's own geodesic distance ``region.tt``)."""
     a, e, n = check_parameters(amplitude, region.extent, count, region.closed)
-    w = wave(region.s, region.L, n, phase)[:, None] * decay(region.t / e, kind)[None, :]
+    w = wave(region.s, region.L, n, phase)[:, None] * decay(region.tt / e, kind)
     return (a * w)[..., None] * region.normals

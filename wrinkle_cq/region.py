@@ -23,6 +23,8 @@ class Region:
     ----------
     s : (N,) arc length on C of each geodesic (mm); L the length of C; closed: C is a loop
     t : (M,) geodesic distance from C (mm), t[0] = 0, t[-1] = extent
+    tt : (N, M) the geodesic distance of each grid point: ``t``, except on a geodesic that met a
+        free boundary before the extent, whose samples are spread over its reach
     points, normals : (N, M, 3) on the shell (normals oriented by the faces)
     uv : (N, M, 2) and faces : (N, M) where each point lies
     reach : (N,) how far each geodesic got (< extent where it met a free boundary)
@@ -30,6 +32,7 @@ class Region:
 
     s: np.ndarray
     t: np.ndarray
+    tt: np.ndarray
     points: np.ndarray
     normals: np.ndarray
     uv: np.ndarray
@@ -42,8 +45,9 @@ class Region:
 
 def region_from_fan(fan, extent: float, samples_t: int) -> Region:
     """Sample a :class:`~wrinkle_cq.geodesics.Fan` at ``samples_t`` equispaced geodesic
-    distances from 0 to ``extent``. Beyond a geodesic's reach (a free boundary) its last point
-    is repeated, so the grid stays rectangular; :attr:`Region.reach` says where."""
+    distances from 0 to ``extent``. A geodesic that met a free boundary before the extent is
+    sampled equispaced over its reach instead (:attr:`Region.tt` holds the true distances, and
+    :attr:`Region.reach` how far each got), so the grid stays rectangular."""
     if samples_t < 2:
         raise ParameterError(f"need at least 2 samples along the geodesics, got {samples_t}")
     shell = fan.boundary.shell
@@ -54,8 +58,9 @@ def region_from_fan(fan, extent: float, samples_t: int) -> Region:
     uv = np.empty((N, samples_t, 2))
     faces = np.empty((N, samples_t), dtype=int)
     reach = np.array([g.length for g in fan])
+    tt = t[None, :] * np.minimum(reach / float(extent), 1.0)[:, None]
     for i, g in enumerate(fan):
-        ti = np.minimum(t, g.length)
+        ti = tt[i]
         p, _ = g.at(ti)
         # face and uv guess of each sample: the logged step at or before it (on that face)
         k = np.clip(np.searchsorted(g.arclength, ti, side="right") - 1, 0, len(g.arclength) - 1)
@@ -67,5 +72,5 @@ def region_from_fan(fan, extent: float, samples_t: int) -> Region:
             pts[i, m], uv[i, m] = pr.point, pr.uv
             nrm[i, m] = shell.surface(int(f)).normal(pr.uv[:, 0], pr.uv[:, 1])
         faces[i] = fi
-    return Region(np.asarray(fan.s, dtype=float), t, pts, nrm, uv, faces, reach, float(extent),
+    return Region(np.asarray(fan.s, dtype=float), t, tt, pts, nrm, uv, faces, reach, float(extent),
                   float(fan.boundary.length), bool(fan.boundary.closed))
