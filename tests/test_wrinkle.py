@@ -205,3 +205,23 @@ def test_free_boundary_before_extent_warns_and_keeps_the_decay(fixture_shapes):
     rad = R + (1 - t / 60.0) * A * np.sin(NW * lon)
     pts = np.column_stack([rad * np.cos(t / R) * np.cos(lon), rad * np.cos(t / R) * np.sin(lon), rad * np.sin(t / R)])
     assert max_deviation(_patch_surface(r), pts) <= 0.01
+
+
+def test_geometry_checks_fold_and_amplitude(fixture_shapes):
+    from OCP.BRepAlgoAPI import BRepAlgoAPI_Splitter
+    from OCP.TopTools import TopTools_ListOfShape
+
+    Rs, alpha = 50.0, np.radians(40)
+    sphere = wq.faces_of(cq.Workplane().sphere(Rs).val())[0]
+    sp = BRepAlgoAPI_Splitter()
+    a_, t_ = TopTools_ListOfShape(), TopTools_ListOfShape()
+    a_.Append(sphere)
+    t_.Append(cq.Face.makePlane(400, 400, basePnt=(0, Rs * np.cos(alpha), 0), dir=(0, 1, 0)).wrapped)
+    sp.SetArguments(a_)
+    sp.SetTools(t_)
+    sp.Build()
+    cap = [f for f in wq.faces_of(sp.Shape()) if cq.Face(f).Center().y > Rs * np.cos(alpha)][0]
+    with pytest.raises(wq.GeometryError, match=r"extent 45 mm folds at 34\.9 mm on this surface.*use <= 34\.9 mm"):
+        wq.parametric_wrinkle(cap, [0], 1.0, 45.0, 6)
+    with pytest.raises(wq.GeometryError, match="radius of curvature"):
+        wq.parametric_wrinkle(fixture_shapes["cylinder"], [1], 31.0, 20.0, 3)  # R = 30 mm
