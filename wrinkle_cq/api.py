@@ -185,7 +185,7 @@ def parametric_wrinkle(shape, edges, amplitude, extent, count, *, side: str = "a
 
         cuts = []
         for sd, fan in zip(sides, fans):
-            cuts += list(geodesic_offset_curve(shell, chain, e, sd).wire.Edges())
+            cuts += list(geodesic_offset_curve(shell, chain, e, sd, fan=fan).wire.Edges())
             if not b.closed:
                 for g in (fan[0], fan[-1]):
                     cuts.append(_curve_through(g.at(np.linspace(0, e, 60))[0]))

@@ -55,10 +55,11 @@ def _interp(points: np.ndarray, closed: bool):
 
 
 def geodesic_offset_curve(shape, edges: Sequence[Any], distance, side: str = "auto", *, spacing: float = 1.0,
-                          tol: float = 1e-9) -> OffsetCurve:
+                          tol: float = 1e-9, fan=None) -> OffsetCurve:
     """The geodesic offset of an edge chain at ``distance`` mm into ``side``, as an
     :class:`OffsetCurve` (the wire and the traced points). ``spacing`` is the largest
-    distance (mm) between traced end points before fitting."""
+    distance (mm) between traced end points before fitting. ``fan``: a fan already traced
+    from the same chain to this distance on this side (its end points are reused)."""
     import cadquery as cq
 
     shell = _shell_of(shape)
@@ -73,8 +74,11 @@ def geodesic_offset_curve(shape, edges: Sequence[Any], distance, side: str = "au
         fr = b.start_frames(np.asarray(svals, dtype=float), side)
         return tracer.trace(fr.face, fr.uv, fr.direction, np.full(len(fr.face), d))
 
-    s = b.equispaced(count)
-    geos = trace(s)
+    if fan is not None and all(abs(g.length - d) <= 1e-9 for g in fan):
+        s, geos = np.asarray(fan.s, dtype=float), list(fan)
+    else:
+        s = b.equispaced(count)
+        geos = trace(s)
     if any(g.stop != "length" for g in geos):
         bad = [i for i, g in enumerate(geos) if g.stop != "length"]
         raise GeometryError(f"the offset leaves the shell: the geodesic from s = {s[bad[0]]:.4g} mm stops at "
