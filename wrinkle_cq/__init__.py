@@ -22,6 +22,7 @@ from .shell import EdgeChain, Shell
 from .surface import FaceSurface, Projection, SurfaceSample
 
 from .api import WrinkleResult, parametric_wrinkle
+from .energy import Paving, pave, sine_amplitude
 from .io import to_cq
 from . import plugin as _plugin
 
@@ -36,5 +37,5 @@ __all__ = [
     "Shell", "EdgeChain", "FaceSurface", "SurfaceSample", "Projection",
     "Boundary", "Geodesic", "Fan", "geodesic", "geodesic_fan",
     "OffsetCurve", "geodesic_offset", "geodesic_offset_curve",
-    "WrinkleResult", "parametric_wrinkle", "to_cq",
+    "WrinkleResult", "parametric_wrinkle", "to_cq", "Paving", "pave", "sine_amplitude",
 ]
