@@ -192,9 +192,9 @@ def test_bad_input_errors():
         geodesic(box, (0, 0, 5), (1, 0, 0), 1, method="magic")
     top = cq.Workplane().box(100, 100, 10).faces(">Z").val()
     shell = wq.Shell(top)
-    e0, e2 = [e for e in range(4) if not set(shell.vertices(e)) & set(shell.vertices(0))] + [0], None
+    opposite = [e for e in range(4) if not set(shell.vertices(e)) & set(shell.vertices(0))][0]
     with pytest.raises(wq.ShapeError, match="not connected"):
-        geodesic_fan(top, [0, e0[0]], 10, count=4)
+        geodesic_fan(top, [0, opposite], 10, count=4)
     other = cq.Workplane().box(5, 5, 5).edges().vals()[0]
     with pytest.raises(wq.ShapeError, match="does not belong"):
         geodesic_fan(top, [other], 10, count=4)

@@ -192,8 +192,6 @@ def parametric_wrinkle(shape, edges, amplitude, extent, count, *, side: str = "a
         out, removed = splice(shell, chain, cuts, patches, tolerance)
     timings["splice+sew"] = time.perf_counter() - t4
     timings["total"] = time.perf_counter() - t0
-    fan, surf, patch = fans[0], surfs[0], patches[0]
-    chk_count = nchk
     report = {
         "operator": "parametric",
         "parameters": {"amplitude": a, "extent": e, "count": n, "side": side, "decay": decay, "phase": phase,
@@ -201,7 +199,7 @@ def parametric_wrinkle(shape, edges, amplitude, extent, count, *, side: str = "a
         "boundary": {"length": b.length, "edges": chain, "closed": b.closed},
         "geodesics": [{"s": float(si), "side": f.side, "points": g.points.tolist(), "arclength": g.arclength.tolist(),
                        "faces": [int(x) for x in g.faces], "stop": g.stop} for f in fans for si, g in zip(f.s, f)],
-        "fit": {"max_deviation": dev, "tolerance": tolerance, "check_points": int(chk_count),
+        "fit": {"max_deviation": dev, "tolerance": tolerance, "check_points": int(nchk),
                 "poles": [[sf.NbUPoles(), sf.NbVPoles()] for sf in surfs]},
         "area": {"before": area_before, "after": _area(out), "patch": sum(_area(pf) for pf in patches)},
         "faces_replaced": removed,
@@ -209,7 +207,7 @@ def parametric_wrinkle(shape, edges, amplitude, extent, count, *, side: str = "a
         "warnings": warnings,
         "timings": timings,
     }
-    patch_shape = patch if len(patches) == 1 else _compound(patches)
+    patch_shape = patches[0] if len(patches) == 1 else _compound(patches)
     return WrinkleResult(to_cq(out), to_cq(patch_shape), report)
 
 

@@ -11,8 +11,7 @@ import argparse
 import json
 import sys
 
-from .errors import OutputFileError as OutputFileError_
-from .errors import WrinkleError
+from .errors import OutputFileError, WrinkleError
 
 EXIT_OK, EXIT_SOME_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 
@@ -61,7 +60,6 @@ def _write_curve_step(wire_or_edge, path, inputs=()):
 
 
 def _cmd_geodesic(args) -> int:
-    import numpy as np
 
     from .geodesics import geodesic
     from .io import read_shape
@@ -148,7 +146,7 @@ def _run_parametric(input_path, output, edges, amplitude, extent, count, side="a
 
     outs = [p for p in (output, report, preview) if p]
     if len(set(map(str, outs))) != len(outs):
-        raise OutputFileError_("two outputs have the same path")
+        raise OutputFileError("two outputs have the same path")
     atomic_output(output, input_paths=[input_path], force=force)
     shape = read_shape(input_path)
     res = parametric_wrinkle(shape, edges, amplitude, extent, count, side=side, decay=decay,
@@ -191,7 +189,7 @@ def _cmd_demo(args) -> int:
     res = _run_parametric(src, out / "shoe_upper_wrinkled.step", [3, 6, 9, 11], 2.0, 10.0, 10,
                           report=out / "report.json", preview=out / "preview.png")
     r = res.report
-    print(f"demo (paper Fig. 9: n=10, e=10 mm, a=2 mm on the shoe upper's top line, edges 3,6,9,11):")
+    print("demo (paper Fig. 9: n=10, e=10 mm, a=2 mm on the shoe upper's top line, edges 3,6,9,11):")
     print(f"  fit deviation {r['fit']['max_deviation']:.2e} mm at {r['fit']['check_points']} check points; "
           f"area {r['area']['before']:.1f} -> {r['area']['after']:.1f} mm2; {r['timings']['total']:.2f} s")
     for name in ("shoe_upper_wrinkled.step", "report.json", "preview.png"):

@@ -28,14 +28,13 @@ On a C1 seam this is the exact continuation; on a G0 seam it unfolds the seam.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Sequence
 
 import numpy as np
 from OCP.BRep import BRep_Tool
 from OCP.gp import gp_Pnt2d, gp_Vec2d
 from OCP.TopAbs import TopAbs_REVERSED
-from OCP.TopoDS import TopoDS
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
 from . import differential as dg

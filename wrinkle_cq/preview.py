@@ -45,13 +45,16 @@ def render(shape, path, curves=(), title: str = "", size=(1200, 560), views=((30
     import vtk
     from vtk.util.numpy_support import numpy_to_vtk, numpy_to_vtkIdTypeArray
 
+    from OCP.Bnd import Bnd_Box
+    from OCP.BRepBndLib import BRepBndLib
+
     topo = as_topods(shape)
-    lo_hi = None
-    P, T = _triangles(topo, 0.02)
-    lo, hi = P.min(0), P.max(0)
+    box = Bnd_Box()
+    BRepBndLib.Add_s(topo, box)
+    x0, y0, z0, x1, y1, z1 = box.Get()
+    lo, hi = np.array([x0, y0, z0]), np.array([x1, y1, z1])
     size_mm = float(np.linalg.norm(hi - lo))
-    if size_mm > 200:  # keep big shapes light
-        P, T = _triangles(topo, 0.0002 * size_mm)
+    P, T = _triangles(topo, max(0.02, 0.0002 * size_mm))  # fine enough for wrinkles, light for big shapes
     pd = vtk.vtkPolyData()
     vp = vtk.vtkPoints()
     vp.SetData(numpy_to_vtk(np.ascontiguousarray(P), deep=True))

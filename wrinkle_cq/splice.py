@@ -9,7 +9,6 @@ within the fit accuracy). Faces outside the region are copied unchanged.
 
 from __future__ import annotations
 
-import numpy as np
 from OCP.BRepAlgoAPI import BRepAlgoAPI_Splitter
 from OCP.BRepBuilderAPI import BRepBuilderAPI_Sewing
 from OCP.BRepCheck import BRepCheck_Analyzer
@@ -84,21 +83,3 @@ def splice(shell: Shell, boundary_edges: list[int], cut_edges_shapes: list, patc
     if out.IsNull() or not BRepCheck_Analyzer(out).IsValid():
         raise GeometryError("the sewn shell is not valid (BRepCheck_Analyzer)")
     return out, len(inside)
-
-
-def free_edge_count(shape) -> int:
-    return len(Shell(shape).free_edges)
-
-
-def polyline_points(shape, edge_indices, n: int = 200) -> np.ndarray:
-    """Dense points along some edges of a shape (for previews and reports)."""
-    from OCP.BRepAdaptor import BRepAdaptor_Curve
-
-    s = Shell(shape)
-    out = []
-    for ei in edge_indices:
-        c = BRepAdaptor_Curve(s.edges[ei])
-        for t in np.linspace(c.FirstParameter(), c.LastParameter(), n):
-            p = c.Value(float(t))
-            out.append((p.X(), p.Y(), p.Z()))
-    return np.array(out)
