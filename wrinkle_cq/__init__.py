@@ -21,8 +21,9 @@ from .offset import OffsetCurve, geodesic_offset, geodesic_offset_curve
 from .shell import EdgeChain, Shell
 from .surface import FaceSurface, Projection, SurfaceSample
 
-from .api import WrinkleResult, parametric_wrinkle
+from .api import WrinkleResult, energy_wrinkle, parametric_wrinkle
 from .energy import Paving, pave, sine_amplitude
+from .strips import Strips
 from .io import to_cq
 from . import plugin as _plugin
 
@@ -37,5 +38,5 @@ __all__ = [
     "Shell", "EdgeChain", "FaceSurface", "SurfaceSample", "Projection",
     "Boundary", "Geodesic", "Fan", "geodesic", "geodesic_fan",
     "OffsetCurve", "geodesic_offset", "geodesic_offset_curve",
-    "WrinkleResult", "parametric_wrinkle", "to_cq", "Paving", "pave", "sine_amplitude",
+    "WrinkleResult", "parametric_wrinkle", "energy_wrinkle", "to_cq", "Paving", "pave", "sine_amplitude", "Strips",
 ]

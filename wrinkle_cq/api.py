@@ -19,9 +19,10 @@ from OCP.GProp import GProp_GProps
 from .errors import GeometryError, ParameterError
 from .geodesics import Fan, _Tracer, _shell_of
 from .io import to_cq
-from .parametric import DECAYS, check_parameters, displacement
-from .rebuild import fit_patch, max_deviation
+from .parametric import DECAYS, check_parameters, displace, wave
+from .rebuild import fit_patch, fit_patch_breaks, max_deviation, split_at_breaks
 from .region import region_from_fan
+from .strips import cell_areas
 
 
 @dataclass
@@ -49,6 +50,201 @@ def _curve_through(points):
     return cq.Edge.makeSpline(keep)
 
 
+def _setup(shape, edges, extent, side, decay, tolerance, method, closed_count=None):
+    """Shell, boundary, chain, the sides to trace and the validated extent (shared checks)."""
+    from .boundary import make_boundary
+
+    shell = _shell_of(shape)
+    if decay not in DECAYS:
+        raise ParameterError(f"decay must be one of {', '.join(DECAYS)}, got {decay!r}")
+    if method not in ("rk", "euler"):
+        raise ParameterError(f"method must be 'rk' or 'euler', got {method!r}")
+    if not np.isfinite(tolerance) or tolerance <= 0:
+        raise ParameterError(f"tolerance must be > 0 mm, got {tolerance}")
+    b = make_boundary(shell, edges)
+    chain = list(b.chain.edges) if hasattr(b, "chain") else []
+    interior = [ei for ei in chain if len(shell.edge_faces[ei]) > 1]
+    if interior and side != "both":
+        raise ParameterError(
+            f"edge {interior[0]} is interior (faces {shell.edge_faces[interior[0]]}): a one-sided wrinkle there would "
+            "tear the surface; use side='both'")
+    if side == "both" and not interior:
+        raise ParameterError("side='both' is for interior curves; this boundary is a free edge: use side='auto'")
+    if side == "both" and not chain:
+        raise ParameterError("side='both' needs C as edges of the shell (a projected curve does not cut it)")
+    sides = ["left", "right"] if side == "both" else [side]
+    return shell, b, chain, sides
+
+
+def _trace(shell, tracer, method, frames, e):
+    if method == "rk":
+        return tracer.trace(frames.face, frames.uv, frames.direction, np.full(len(frames.face), e))
+    from .geodesic_euler import trace_euler
+
+    return [trace_euler(shell, int(f), uv, d, e, step=0.1) for f, uv, d in zip(frames.face, frames.uv, frames.direction)]
+
+
+def _checked_fan(geos, s, sd, b, e, patch_only, warnings, closed):
+    """A fan with its fold distance; refuses an extent past the fold, and (unless
+    ``patch_only``) geodesics that meet a free boundary before the extent."""
+    from .geodesics import fold_distance
+
+    fan = Fan(geos, s=s, side=sd, boundary=b)
+    fan.fold_distance, fan.fold_pair = fold_distance(fan, closed=closed)
+    if fan.fold_distance is not None and fan.fold_distance < e:
+        raise GeometryError(f"extent {e:g} mm folds at {fan.fold_distance:.1f} mm on this surface "
+                            f"(neighbouring geodesics cross); use <= {np.floor(fan.fold_distance * 10) / 10:g} mm")
+    short = [(si, g) for si, g in zip(s, fan) if g.length < e - 1e-9]
+    if short:
+        si, g = min(short, key=lambda x: x[1].length)
+        msg = (f"{len(short)} geodesic(s) from C reach a free boundary before the extent {e:g} mm (the shortest, "
+               f"from s = {si:.1f} mm, at {g.length:.2f} mm)")
+        if not patch_only:
+            raise GeometryError(f"{msg}: the region cannot be cut out of the shell there; use extent <= "
+                                f"{np.floor(g.length * 10) / 10:g} mm, or patch_only (--patch-only)")
+        warnings.append(f"{msg}; the decay is kept as (1 - t/e), so the patch does not meet zero there")
+    return fan
+
+
+def _crease_blend(reg, bisector):
+    """The region with its displacement directions blended from the bisector of the two
+    sides' normals on C (t = 0) to the face normal at the extent:
+    ``normalize(N(P) + (1 - t/e) (N_bis(s) - N_C(s)))``. Both patches of an interior C then
+    move C the same way (no tear at a crease); on a smooth C (N_bis = N_C) nothing changes."""
+    from dataclasses import replace
+
+    w = (1.0 - np.clip(reg.tt / reg.extent, 0.0, 1.0))[..., None]
+    d = reg.normals + w * (bisector - reg.normals[:, 0])[:, None, :]
+    return replace(reg, normals=d / np.linalg.norm(d, axis=2)[..., None])
+
+
+def _wrinkle(shell, b, chain, sides, e, profile, a_max, *, decay, tolerance, N, M, patch_only, method,
+             fans=None, timings, warnings, raise_on_fit=True, fit=None, pieces=None):
+    """The shared back end of both operators: displace the region of each side by
+    ``profile(s) * decay(t/e) * N`` (``profile`` maps arc lengths on C (mm) to a signed
+    amplitude (mm), ``a_max`` its largest magnitude), fit one B-spline patch per side, check it
+    at points not used for fitting and, unless ``patch_only``, splice it into the shell.
+
+    ``fit(grid, region)``: the surface through the displaced grid, parameterised by (s, t)
+    (default: :func:`~wrinkle_cq.rebuild.fit_patch`); ``pieces(surface)``: split it into the
+    faces to sew (default: one face).
+
+    Returns (out, patches, fans, fit report, faces removed), or None when the fit misses the
+    tolerance and not ``raise_on_fit`` (the caller refines the grid)."""
+    tracer = _Tracer(shell, 1e-9, 5.0)
+    s = b.equispaced(N)
+    ds = b.length / N if b.closed else b.length / (N - 1)
+    s_mid = (s + 0.5 * ds)[: N if b.closed else N - 1]
+    out_fans, surfs, devs, nchk, region_area = [], [], [], 0, 0.0
+    bisector = {}
+    if len(sides) == 2:  # both sides of an interior C: one displacement direction on C itself
+        for key, sv in (("grid", s), ("check", s_mid)):
+            nl, nr = (b.start_frames(sv, sd).normal for sd in sides)
+            if np.min(np.sum(nl * nr, axis=1)) <= 0.05:
+                raise GeometryError("the faces on the two sides of C meet at a crease of 90 deg or more: there is no "
+                                    "common wrinkle direction along C; wrinkle one side with patch_only")
+            bisector[key] = (nl + nr) / np.linalg.norm(nl + nr, axis=1)[:, None]
+    for i, sd in enumerate(sides):
+        if fans is not None:
+            fan = fans[i]
+        else:
+            t0s = time.perf_counter()
+            fan = _checked_fan(_trace(shell, tracer, method, b.start_frames(s, sd), e), s, sd, b, e, patch_only,
+                               warnings, b.closed)
+            timings[f"fan {sd}"] = time.perf_counter() - t0s
+        t1 = time.perf_counter()
+        reg = region_from_fan(fan, e, M)
+        # amplitude against the local radius of curvature (a larger bulge would self-intersect)
+        kmax = 0.0
+        for fv in np.unique(reg.faces):
+            m = reg.faces == fv
+            smp = shell.surface(int(fv)).sample(reg.uv[m][:, 0], reg.uv[m][:, 1])
+            kmax = max(kmax, float(np.max(np.abs(smp.H) + np.sqrt(np.maximum(smp.H ** 2 - smp.K, 0.0)))))
+        if kmax > 0 and a_max >= 1.0 / kmax:
+            raise GeometryError(f"amplitude {a_max:g} mm exceeds the smallest radius of curvature in the region "
+                                f"({1.0 / kmax:.2f} mm): the wrinkled surface would intersect itself")
+        region_area += float(cell_areas(reg.points).sum())
+        if bisector:
+            reg = _crease_blend(reg, bisector["grid"])
+        grid = reg.points + displace(reg, profile(reg.s), decay)
+        timings[f"region+displace {sd}"] = time.perf_counter() - t1
+        t2 = time.perf_counter()
+        surf = fit(grid, reg) if fit is not None else fit_patch(grid, tolerance, closed=b.closed)
+        timings[f"fit {sd}"] = time.perf_counter() - t2
+        # check points not used for fitting: midway along C and along the geodesics (always rk: the truth)
+        t3 = time.perf_counter()
+        frm = b.start_frames(s_mid, sd)
+        fan_mid = Fan(tracer.trace(frm.face, frm.uv, frm.direction, np.full(len(s_mid), e)), s=s_mid, boundary=b)
+        reg_mid = region_from_fan(fan_mid, e, 2 * M - 1)
+        if bisector:
+            reg_mid = _crease_blend(reg_mid, bisector["check"])
+        chk = (reg_mid.points + displace(reg_mid, profile(reg_mid.s), decay)).reshape(-1, 3)
+        guess = None
+        if fit is not None:  # the break-aware fit is parameterised by (s, t) itself
+            guess = np.column_stack([np.repeat(reg_mid.s, reg_mid.tt.shape[1]), reg_mid.tt.ravel()])
+        devs.append(max_deviation(surf, chk, guess))
+        nchk += len(chk)
+        timings[f"check {sd}"] = time.perf_counter() - t3
+        out_fans.append(fan)
+        surfs.append(surf)
+    dev = max(devs)
+    if dev > tolerance and not raise_on_fit:
+        return None
+    if dev > tolerance:
+        raise GeometryError(f"the fitted patch deviates {dev:.3g} mm from the wrinkle at check points "
+                            f"(tolerance {tolerance} mm): use more samples or a larger tolerance")
+    if pieces is not None:  # one C2 face per piece between the kinks (sewing C0 faces is fragile)
+        surfs = [pc for sf in surfs for pc in pieces(sf)]
+    patches = [BRepBuilderAPI_MakeFace(sf, 1e-7).Face() for sf in surfs]
+    t4 = time.perf_counter()
+    if patch_only and len(patches) == 1:
+        out, removed = patches[0], 0
+    elif patch_only:
+        from OCP.BRepBuilderAPI import BRepBuilderAPI_Sewing
+
+        sew = BRepBuilderAPI_Sewing(max(2.0 * tolerance, 1e-4))
+        for pf in patches:
+            sew.Add(pf)
+        sew.Perform()
+        out, removed = sew.SewedShape(), 0
+    else:
+        from .offset import geodesic_offset_curve
+        from .splice import splice
+
+        cuts = []
+        for sd, fan in zip(sides, out_fans):
+            cuts += list(geodesic_offset_curve(shell, chain, e, sd, fan=fan).wire.Edges())
+            if not b.closed:
+                for g in (fan[0], fan[-1]):
+                    cuts.append(_curve_through(g.at(np.linspace(0, e, 60))[0]))
+        out, removed = splice(shell, chain, cuts, patches, tolerance, region_area=region_area)
+    timings["splice+sew"] = time.perf_counter() - t4
+    fit = {"max_deviation": dev, "tolerance": tolerance, "check_points": int(nchk),
+           "poles": [[sf.NbUPoles(), sf.NbVPoles()] for sf in surfs]}
+    return out, patches, out_fans, fit, removed
+
+
+def _common_report(operator, parameters, b, chain, fans, fit, shell, out, patches, removed, warnings, timings):
+    return {
+        "operator": operator,
+        "parameters": parameters,
+        "boundary": {"length": b.length, "edges": chain, "closed": b.closed},
+        "geodesics": [{"s": float(si), "side": f.side, "points": g.points.tolist(), "arclength": g.arclength.tolist(),
+                       "faces": [int(x) for x in g.faces], "stop": g.stop} for f in fans for si, g in zip(f.s, f)],
+        "fit": fit,
+        "area": {"before": _area(shell.shape), "after": _area(out), "patch": sum(_area(pf) for pf in patches)},
+        "faces_replaced": removed,
+        "fold_distance": min([f.fold_distance for f in fans if f.fold_distance is not None], default=None),
+        "warnings": warnings,
+        "timings": timings,
+    }
+
+
+def _result(out, patches, report) -> WrinkleResult:
+    patch_shape = patches[0] if len(patches) == 1 else _compound(patches)
+    return WrinkleResult(to_cq(out), to_cq(patch_shape), report)
+
+
 def parametric_wrinkle(shape, edges, amplitude, extent, count, *, side: str = "auto", decay: str = "linear",
                        phase: float = 0.0, tolerance: float = 0.01, samples_per_wave: int = 16,
                        samples_t: int | None = None, patch_only: bool = False, method: str = "rk") -> WrinkleResult:
@@ -72,27 +268,10 @@ def parametric_wrinkle(shape, edges, amplitude, extent, count, *, side: str = "a
     WrinkleResult
     """
     t0 = time.perf_counter()
-    timings = {}
-    shell = _shell_of(shape)
-    if decay not in DECAYS:
-        raise ParameterError(f"decay must be one of {', '.join(DECAYS)}, got {decay!r}")
-    from .boundary import make_boundary
-
-    b = make_boundary(shell, edges)
+    timings: dict = {}
+    warnings: list[str] = []
+    shell, b, chain, sides = _setup(shape, edges, extent, side, decay, tolerance, method)
     a, e, n = check_parameters(amplitude, extent, count, b.closed)
-    if not np.isfinite(tolerance) or tolerance <= 0:
-        raise ParameterError(f"tolerance must be > 0 mm, got {tolerance}")
-    chain = list(b.chain.edges) if hasattr(b, "chain") else []
-    interior = [ei for ei in chain if len(shell.edge_faces[ei]) > 1]
-    if interior and side != "both":
-        raise ParameterError(
-            f"edge {interior[0]} is interior (faces {shell.edge_faces[interior[0]]}): a one-sided wrinkle there would "
-            "tear the surface; use side='both'")
-    if side == "both" and not interior:
-        raise ParameterError("side='both' is for interior curves; this boundary is a free edge: use side='auto'")
-    if side == "both" and not chain:
-        raise ParameterError("side='both' needs C as edges of the shell (a projected curve does not cut it)")
-    sides = ["left", "right"] if side == "both" else [side]
     wavelength = b.length / n
     N = int(np.ceil(samples_per_wave * n)) + (0 if b.closed else 1)
     N = max(N, int(np.ceil(b.length / max(wavelength / samples_per_wave, 0.25))))
@@ -100,118 +279,194 @@ def parametric_wrinkle(shape, edges, amplitude, extent, count, *, side: str = "a
     if wavelength / samples_per_wave <= tolerance:
         raise ParameterError(f"count {n:g} gives a wavelength of {wavelength:.4g} mm: below the tolerance "
                              f"{tolerance} mm x {samples_per_wave} samples; use fewer wrinkles")
-    if method not in ("rk", "euler"):
-        raise ParameterError(f"method must be 'rk' or 'euler', got {method!r}")
-    tracer = _Tracer(shell, 1e-9, 5.0)
-
-    def trace(fr, count):
-        if method == "rk":
-            return tracer.trace(fr.face, fr.uv, fr.direction, np.full(count, e))
-        from .geodesic_euler import trace_euler
-
-        return [trace_euler(shell, int(f), uv, d, e, step=0.1) for f, uv, d in zip(fr.face, fr.uv, fr.direction)]
-
-    from .geodesics import fold_distance
-
-    s = b.equispaced(N)
-    ds = b.length / N if b.closed else b.length / (N - 1)
-    s_mid = (s + 0.5 * ds)[: N if b.closed else N - 1]
-    fans, surfs, devs, nchk = [], [], [], 0
-    warnings: list[str] = []
-    for sd in sides:
-        t0s = time.perf_counter()
-        fan = Fan(trace(b.start_frames(s, sd), N), s=s, side=sd, boundary=b)
-        fan.fold_distance, fan.fold_pair = fold_distance(fan, closed=b.closed)
-        timings[f"fan {sd}"] = time.perf_counter() - t0s
-        if fan.fold_distance is not None and fan.fold_distance < e:
-            raise GeometryError(f"extent {e:g} mm folds at {fan.fold_distance:.1f} mm on this surface "
-                                f"(neighbouring geodesics cross); use <= {np.floor(fan.fold_distance * 10) / 10:g} mm")
-        short = [(si, g) for si, g in zip(s, fan) if g.length < e - 1e-9]
-        if short:
-            si, g = min(short, key=lambda x: x[1].length)
-            msg = (f"{len(short)} geodesic(s) from C reach a free boundary before the extent {e:g} mm (the shortest, "
-                   f"from s = {si:.1f} mm, at {g.length:.2f} mm)")
-            if not patch_only:
-                raise GeometryError(f"{msg}: the region cannot be cut out of the shell there; use extent <= "
-                                    f"{np.floor(g.length * 10) / 10:g} mm, or patch_only (--patch-only)")
-            warnings.append(f"{msg}; the decay is kept as (1 - t/e), so the patch does not meet zero there")
-        t1 = time.perf_counter()
-        reg = region_from_fan(fan, e, M)
-        # amplitude against the local radius of curvature (a larger bulge would self-intersect)
-        kmax = 0.0
-        for fv in np.unique(reg.faces):
-            m = reg.faces == fv
-            smp = shell.surface(int(fv)).sample(reg.uv[m][:, 0], reg.uv[m][:, 1])
-            kmax = max(kmax, float(np.max(np.abs(smp.H) + np.sqrt(np.maximum(smp.H ** 2 - smp.K, 0.0)))))
-        if kmax > 0 and a >= 1.0 / kmax:
-            raise GeometryError(f"amplitude {a:g} mm exceeds the smallest radius of curvature in the region "
-                                f"({1.0 / kmax:.2f} mm): the wrinkled surface would intersect itself")
-        grid = reg.points + displacement(reg, a, n, phase=phase, kind=decay)
-        timings[f"region+displace {sd}"] = time.perf_counter() - t1
-        t2 = time.perf_counter()
-        surf = fit_patch(grid, tolerance, closed=b.closed)
-        timings[f"fit {sd}"] = time.perf_counter() - t2
-        # check points not used for fitting: midway along C and along the geodesics (always rk: the truth)
-        t3 = time.perf_counter()
-        frm = b.start_frames(s_mid, sd)
-        fan_mid = Fan(tracer.trace(frm.face, frm.uv, frm.direction, np.full(len(s_mid), e)), s=s_mid, boundary=b)
-        reg_mid = region_from_fan(fan_mid, e, 2 * M - 1)
-        chk = (reg_mid.points + displacement(reg_mid, a, n, phase=phase, kind=decay)).reshape(-1, 3)
-        devs.append(max_deviation(surf, chk))
-        nchk += len(chk)
-        timings[f"check {sd}"] = time.perf_counter() - t3
-        fans.append(fan)
-        surfs.append(surf)
-    dev = max(devs)
-    if dev > tolerance:
-        raise GeometryError(f"the fitted patch deviates {dev:.3g} mm from the wrinkle at check points "
-                            f"(tolerance {tolerance} mm): use more samples_per_wave or a larger tolerance")
-    patches = [BRepBuilderAPI_MakeFace(sf, 1e-7).Face() for sf in surfs]
-    area_before = _area(shell.shape)
-    t4 = time.perf_counter()
-    if patch_only and len(patches) == 1:
-        out, removed = patches[0], 0
-    elif patch_only:
-        from OCP.BRepBuilderAPI import BRepBuilderAPI_Sewing
-
-        sew = BRepBuilderAPI_Sewing(max(2.0 * tolerance, 1e-4))
-        for pf in patches:
-            sew.Add(pf)
-        sew.Perform()
-        out, removed = sew.SewedShape(), 0
-    else:
-        from .offset import geodesic_offset_curve
-        from .splice import splice
-
-        cuts = []
-        for sd, fan in zip(sides, fans):
-            cuts += list(geodesic_offset_curve(shell, chain, e, sd, fan=fan).wire.Edges())
-            if not b.closed:
-                for g in (fan[0], fan[-1]):
-                    cuts.append(_curve_through(g.at(np.linspace(0, e, 60))[0]))
-        out, removed = splice(shell, chain, cuts, patches, tolerance)
-    timings["splice+sew"] = time.perf_counter() - t4
+    out, patches, fans, fit, removed = _wrinkle(
+        shell, b, chain, sides, e, lambda s: a * wave(s, b.length, n, phase), a, decay=decay, tolerance=tolerance,
+        N=N, M=M, patch_only=patch_only, method=method, timings=timings, warnings=warnings)
     timings["total"] = time.perf_counter() - t0
-    report = {
-        "operator": "parametric",
-        "parameters": {"amplitude": a, "extent": e, "count": n, "side": side, "decay": decay, "phase": phase,
-                       "tolerance": tolerance, "samples": [N, M], "patch_only": patch_only},
-        "boundary": {"length": b.length, "edges": chain, "closed": b.closed},
-        "geodesics": [{"s": float(si), "side": f.side, "points": g.points.tolist(), "arclength": g.arclength.tolist(),
-                       "faces": [int(x) for x in g.faces], "stop": g.stop} for f in fans for si, g in zip(f.s, f)],
-        "fit": {"max_deviation": dev, "tolerance": tolerance, "check_points": int(nchk),
-                "poles": [[sf.NbUPoles(), sf.NbVPoles()] for sf in surfs]},
-        "area": {"before": area_before, "after": _area(out), "patch": sum(_area(pf) for pf in patches)},
-        "faces_replaced": removed,
-        "fold_distance": min([f.fold_distance for f in fans if f.fold_distance is not None], default=None),
-        "warnings": warnings,
-        "timings": timings,
-    }
-    patch_shape = patches[0] if len(patches) == 1 else _compound(patches)
-    return WrinkleResult(to_cq(out), to_cq(patch_shape), report)
+    params = {"amplitude": a, "extent": e, "count": n, "side": side, "decay": decay, "phase": phase,
+              "tolerance": tolerance, "samples": [N, M], "patch_only": patch_only}
+    report = _common_report("parametric", params, b, chain, fans, fit, shell, out, patches, removed, warnings, timings)
+    return _result(out, patches, report)
 
 
 def _compound(shapes):
     from .io import make_compound
 
     return make_compound(shapes)
+
+
+KSTARS = ("gauss-bonnet", "quadrature", "absolute")
+SIGNS = ("alternate", "outward", "inward")
+
+
+def _positive(name, v, allow_zero=False):
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a number, got {v!r}") from None
+    if not np.isfinite(f) or f < 0 or (f == 0 and not allow_zero):
+        raise ParameterError(f"{name} must be a finite number {'>= 0' if allow_zero else '> 0'}, got {v}")
+    return f
+
+
+def _half_waves(s, L, closed, bounds, amps, signs):
+    """Signed profile (mm) at arc lengths ``s``: on paving p (C from ``bounds[p]`` to
+    ``bounds[p+1]``) the half-wave ``sign_p a_p sin(pi (s - S_p) / L_p)``."""
+    s = np.mod(s, L) if closed else np.asarray(s, dtype=float)
+    p = np.clip(np.searchsorted(bounds, s, side="right") - 1, 0, len(amps) - 1)
+    x = (s - bounds[p]) / (bounds[p + 1] - bounds[p])
+    return signs[p] * amps[p] * np.sin(np.pi * np.clip(x, 0.0, 1.0))
+
+
+def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = None, threshold: float | None = None,
+                   *, side: str = "auto", sign: str = "alternate", solver: str = "dp", kstar: str = "gauss-bonnet",
+                   decay: str = "linear", tolerance: float = 0.01, sub: int = 8, samples_t: int | None = None,
+                   patch_only: bool = False, method: str = "rk") -> WrinkleResult:
+    """Surface-energy wrinkles (paper §4): how many wrinkles a flat, inelastic sheet forms over
+    the region of extent ``extent`` (mm) beside C, and how tall.
+
+    1. ``strips + 1`` geodesics of length e from equispaced points of C cut the region into
+       strips; each gets ``K*`` (dimensionless), LG and LO (mm), see :mod:`wrinkle_cq.strips`.
+    2. :func:`~wrinkle_cq.energy.pave` merges contiguous strips into pavings of least total
+       ``F = beta K* (LG + LO)`` with ``K* >= threshold`` each.
+    3. Each paving gets one half-wave ``a_p sin(pi s / L_G,p)`` along C whose arc length is
+       ``L'_G = beta K* (L_G + L_O) + L_G`` (:func:`~wrinkle_cq.energy.sine_amplitude`), decaying
+       along the geodesics as in :func:`parametric_wrinkle`; then the same rebuild and splice.
+
+    Parameters
+    ----------
+    strips : number of strips (>= 1)
+    beta : material coefficient (> 0): the relative area increase per unit K*
+    threshold : least K* of a paving (>= 0; the material's stiffness: higher, fewer wrinkles)
+    side : ``auto`` / ``left`` / ``right``, or ``both`` for an interior C: strip k is then the
+        union of the strips on the two sides (K* summed, LO the mean of the two offsets)
+    sign : ``alternate`` (neighbouring pavings bulge to opposite sides, 2 pavings = 1 wrinkle as
+        the paper counts), ``outward`` (all along +N, the face normal: for a solid's shell,
+        away from the mold, as leather cannot enter it) or ``inward`` (-N)
+    kstar : which integral drives the paving: ``gauss-bonnet`` (default, |∬K dA| per strip by
+        Gauss-Bonnet, the paper's method), ``quadrature`` (|∬K dA| by quadrature) or
+        ``absolute`` (∬|K| dA by quadrature). Per strip |∬K| equals ∬|K| wherever K keeps its
+        sign across the strip; Gauss-Bonnet needs only points and tangents on the strip's
+        boundary, so it does not depend on the faces' parametrisations or second derivatives.
+    sub : geodesics per strip (even; refine the polylines and the rebuild grid)
+    decay, tolerance, patch_only, method : as in :func:`parametric_wrinkle`
+
+    Returns
+    -------
+    WrinkleResult ; with no feasible paving (the whole region's K* below ``threshold``) the
+    region drapes without wrinkles: ``shape`` is the input shell, ``patch`` None, and the
+    report says so (``wrinkles`` 0).
+    """
+    from .energy import pave, sine_amplitude
+    from .strips import strips_from_fan
+
+    t0 = time.perf_counter()
+    timings: dict = {}
+    warnings: list[str] = []
+    e = _positive("extent", extent)
+    if beta is None or threshold is None:
+        raise ParameterError("beta (material coefficient) and threshold (least K* of a paving) are required")
+    beta, threshold = _positive("beta", beta), _positive("threshold", threshold, allow_zero=True)
+    try:
+        strips_f = float(strips)
+    except (TypeError, ValueError):
+        raise ParameterError(f"strips must be an integer >= 1, got {strips!r}") from None
+    if not np.isfinite(strips_f) or strips_f < 1 or strips_f != int(strips_f):
+        raise ParameterError(f"strips must be an integer >= 1, got {strips}")
+    strips = int(strips_f)
+    if sign not in SIGNS:
+        raise ParameterError(f"sign must be one of {', '.join(SIGNS)}, got {sign!r}")
+    if kstar not in KSTARS:
+        raise ParameterError(f"kstar must be one of {', '.join(KSTARS)}, got {kstar!r}")
+    if int(sub) != sub or sub < 2 or sub % 2:
+        raise ParameterError(f"sub must be an even integer >= 2, got {sub}")
+    sub = int(sub)
+    shell, b, chain, sides = _setup(shape, edges, extent, side, decay, tolerance, method)
+    M = int(samples_t) if samples_t else max(11, int(np.ceil(e / 1.0)) + 1)
+    M += 1 - M % 2  # odd: the strips' quadrature halves the grid (Richardson)
+    # one fan per side serves the strips and, when dense enough along C, the rebuild grid
+    q = max(sub, 2 * int(np.ceil(b.length / strips / 2.0 / 2.0)))  # <= 2 mm along C
+    N = strips * q + (0 if b.closed else 1)
+    s = b.equispaced(N)
+    tracer = _Tracer(shell, 1e-9, 5.0)
+    fans, per_side = [], []
+    for sd in sides:
+        t1 = time.perf_counter()
+        frames = b.start_frames(s, sd)
+        fan = _checked_fan(_trace(shell, tracer, method, frames, e), s, sd, b, e, False, warnings, b.closed)
+        timings[f"fan {sd}"] = time.perf_counter() - t1
+        t2 = time.perf_counter()
+        per_side.append(strips_from_fan(fan, frames, strips, q, e, M))
+        timings[f"strips {sd}"] = time.perf_counter() - t2
+        fans.append(fan)
+    st = per_side[0]
+    if len(per_side) == 2:
+        o = per_side[1]
+        K, Kq, Ka = st.K + o.K, st.K_quadrature + o.K_quadrature, st.K_abs + o.K_abs
+        LO, area = 0.5 * (st.LO + o.LO), st.area + o.area
+    else:
+        K, Kq, Ka, LO, area = st.K, st.K_quadrature, st.K_abs, st.LO, st.area
+    LG = st.LG
+    Kstar = {"gauss-bonnet": np.abs(K), "quadrature": np.abs(Kq), "absolute": Ka}[kstar]
+    t3 = time.perf_counter()
+    paving = pave(Kstar, LG, LO, beta, threshold, solver=solver)
+    timings["pave"] = time.perf_counter() - t3
+    pavings = []
+    for p, (i, j) in enumerate(paving.segments):
+        kp, lg, lo, ar = (float(np.sum(x[i:j + 1])) for x in (Kstar, LG, LO, area))
+        stretched = beta * kp * (lg + lo) + lg
+        sg = {"alternate": 1 if p % 2 == 0 else -1, "outward": 1, "inward": -1}[sign]
+        pavings.append({"first": int(i), "last": int(j), "K": kp, "LG": lg, "LO": lo, "area": ar,
+                        "stretched_length": stretched, "amplitude": sine_amplitude(lg, stretched), "sign": sg,
+                        "area_increase_predicted": beta * kp * ar})
+    if sign == "alternate" and b.closed and len(pavings) % 2 == 1 and len(pavings) > 1:
+        warnings.append(f"{len(pavings)} pavings on a closed loop: the first and the last bulge to the same side")
+    params = {"extent": e, "strips": strips, "beta": beta, "threshold": threshold, "side": side, "sign": sign,
+              "solver": solver, "kstar": kstar, "decay": decay, "tolerance": tolerance, "sub": sub,
+              "samples": [N, M], "patch_only": patch_only}
+    energy = {
+        "strips": [{"K": float(Kstar[k]), "K_gauss_bonnet": float(K[k]), "K_quadrature": float(Kq[k]),
+                    "K_abs": float(Ka[k]), "LG": float(LG[k]), "LO": float(LO[k]), "area": float(area[k])}
+                   for k in range(strips)],
+        "pavings": pavings,
+        "paving_cost": paving.cost,
+        "wrinkles": (len(pavings) / 2.0 if sign == "alternate" else float(len(pavings))),
+        "area_increase_predicted": float(sum(p["area_increase_predicted"] for p in pavings)),
+    }
+    if not pavings:
+        timings["total"] = time.perf_counter() - t0
+        warnings.append(f"no paving reaches the threshold {threshold:g} (total K* {float(Kstar.sum()):.4g}): "
+                        "the region drapes without wrinkles; the shape is returned unchanged")
+        report = _common_report("energy", params, b, chain, fans, None, shell, shell.shape, [], 0, warnings, timings)
+        report.update(energy)
+        report["area"]["increase_measured"] = 0.0
+        return WrinkleResult(to_cq(shell.shape), None, report)
+    bounds = np.array([st.s[pv["first"]] for pv in pavings] + [st.s[pavings[-1]["last"] + 1]])
+    amps = np.array([pv["amplitude"] for pv in pavings])
+    sgn = np.array([pv["sign"] for pv in pavings], dtype=float)
+    # the half-waves meet with a kink where neighbouring pavings differ: the patch is C0 there
+    # (knots of multiplicity 3 at the paving ends) and C2 elsewhere; refine the grid along C
+    # (x2, up to x4) if the check points still miss the tolerance
+    def fit_breaks(grid, reg):
+        u = np.asarray(reg.s, dtype=float)
+        if b.closed:
+            grid, u = np.concatenate([grid, grid[:1]], axis=0), np.append(u, b.length)
+        return fit_patch_breaks(grid, u, reg.t, bounds)
+
+    res = None
+    for level in range(3):
+        Nr = strips * q * 2 ** level + (0 if b.closed else 1)
+        res = _wrinkle(shell, b, chain, sides, e, lambda x: _half_waves(x, b.length, b.closed, bounds, amps, sgn),
+                       float(amps.max()), decay=decay, tolerance=tolerance, N=Nr, M=M, patch_only=patch_only,
+                       method=method, fans=fans if level == 0 else None, timings=timings, warnings=warnings,
+                       raise_on_fit=level == 2, fit=fit_breaks, pieces=lambda sf: split_at_breaks(sf, bounds))
+        if res is not None:
+            break
+    params["samples"] = [Nr, M]
+    out, patches, fans, fit, removed = res
+    timings["total"] = time.perf_counter() - t0
+    report = _common_report("energy", params, b, chain, fans, fit, shell, out, patches, removed, warnings, timings)
+    report.update(energy)
+    if not patch_only:
+        report["area"]["increase_measured"] = report["area"]["after"] - report["area"]["before"]
+    return _result(out, patches, report)

@@ -116,9 +116,11 @@ def geodesic_offset_curve(shape, edges: Sequence[Any], distance, side: str = "au
     if not runs:
         runs = [(0, n - 1)]
     elif b.closed:
-        # the last run wraps into the first one
-        first = runs.pop(0)
-        runs.append((start, first[1] + n))
+        # the last run wraps into the first one (when the wrap pair n-1 -> 0 is itself a
+        # crossing, the runs already end at n-1 and restart at 0)
+        if (n - 1) not in cross:
+            first = runs.pop(0)
+            runs.append((start, first[1] + n))
     else:
         runs.append((start, n - 1))
     edges_out = []

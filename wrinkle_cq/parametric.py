@@ -55,5 +55,11 @@ def displacement(region, amplitude: float, count: float, *, phase: float = 0.0, 
     """Displacement vectors (N, M, 3) mm on a :class:`~wrinkle_cq.region.Region` grid (the decay
     at each point's own geodesic distance ``region.tt``)."""
     a, e, n = check_parameters(amplitude, region.extent, count, region.closed)
-    w = wave(region.s, region.L, n, phase)[:, None] * decay(region.tt / e, kind)
-    return (a * w)[..., None] * region.normals
+    return displace(region, a * wave(region.s, region.L, n, phase), kind)
+
+
+def displace(region, profile: np.ndarray, kind: str = "linear") -> np.ndarray:
+    """Displacement vectors (N, M, 3) mm ``profile(s) * decay(t/e) * N`` on a region grid, for
+    any signed profile along C (mm, one value per geodesic ``region.s``)."""
+    w = np.asarray(profile, dtype=float)[:, None] * decay(region.tt / region.extent, kind)
+    return w[..., None] * region.normals

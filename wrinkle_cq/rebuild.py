@@ -75,9 +75,34 @@ def _fit_closed(grid: np.ndarray, pad: int = 4):
     return surf
 
 
-def max_deviation(surface, points: np.ndarray) -> float:
+def max_deviation(surface, points: np.ndarray, uv_guess=None, recheck_above: float = 1e-3) -> float:
+    """Largest distance (mm) from ``points`` (n, 3) to ``surface``: vectorised Newton
+    projection (:meth:`~wrinkle_cq.surface.FaceSurface.project`) from ``uv_guess`` (n, 2) or
+    from the nearest point of a sampled grid. Every foot point lies on the surface, so the
+    result is never below the true distance (a stalled Newton can only over-report); points
+    farther than ``recheck_above`` mm are rechecked with the reference.
+    :func:`max_deviation_reference` is the per-point OCCT path it is checked against."""
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace
+
+    from .surface import FaceSurface
+
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    if not len(pts):
+        return 0.0
+    fs = FaceSurface(BRepBuilderAPI_MakeFace(surface, 1e-7).Face())
+    pr = fs.project(pts, uv_guess, classify=False)
+    d = np.linalg.norm(pr.point - pts, axis=1)
+    # Newton can stall across a closed surface's seam: recheck the far ones one by one (both
+    # results are distances to points on the surface, so the smaller is still an upper bound)
+    far = np.flatnonzero(d > recheck_above)
+    for i in far:
+        d[i] = min(d[i], max_deviation_reference(surface, pts[i:i + 1]))
+    return float(np.max(d))
+
+
+def max_deviation_reference(surface, points: np.ndarray) -> float:
     """Largest distance (mm) from ``points`` (n, 3) to ``surface`` (orthogonal projection,
-    ``GeomAPI_ProjectPointOnSurf`` initialised once, tree algorithm)."""
+    ``GeomAPI_ProjectPointOnSurf`` initialised once, tree algorithm; ~50 µs a point)."""
     pts = np.asarray(points, dtype=float).reshape(-1, 3)
     u0, u1, v0, v1 = surface.Bounds()
     proj = GeomAPI_ProjectPointOnSurf()
@@ -89,3 +114,79 @@ def max_deviation(surface, points: np.ndarray) -> float:
             raise GeometryError("a check point does not project onto the fitted surface")
         worst = max(worst, proj.LowerDistance())
     return worst
+
+
+def _knots_mults(t: np.ndarray):
+    vals, mults = [], []
+    for x in t:
+        if vals and abs(x - vals[-1]) <= 1e-12 * max(1.0, abs(x)):
+            mults[-1] += 1
+        else:
+            vals.append(float(x))
+            mults.append(1)
+    return vals, mults
+
+
+def fit_patch_breaks(grid: np.ndarray, u: np.ndarray, v: np.ndarray, breaks) -> "Geom_BSplineSurface":
+    """Bicubic interpolation of an (N, M, 3) grid at parameters ``u`` (N,) and ``v`` (M,) that is
+    C2 everywhere except C0 across the rows at the parameters ``breaks`` (each one of ``u``,
+    including both ends): knots of multiplicity 3 there, so a kink in the data (neighbouring
+    half-waves of different length or amplitude) is represented exactly instead of overshooting.
+
+    Between breaks each row interval is a not-a-knot cubic interpolant (``scipy.interpolate.
+    make_interp_spline``), likewise along v; the pieces share their break rows. A closed C is
+    passed with its first row repeated at the end (the surface is closed, C0 at that seam)."""
+    from OCP.Geom import Geom_BSplineSurface
+    from OCP.TColStd import TColStd_Array1OfInteger, TColStd_Array1OfReal
+    from scipy.interpolate import make_interp_spline
+
+    grid = np.asarray(grid, dtype=float)
+    u, v = np.asarray(u, dtype=float), np.asarray(v, dtype=float)
+    if grid.shape[:2] != (len(u), len(v)) or len(v) < 4:
+        raise ParameterError(f"grid {grid.shape} does not match u ({len(u)}) x v ({len(v)}, >= 4)")
+    if not np.all(np.isfinite(grid)):
+        raise GeometryError("the displaced grid has non-finite points")
+    sv = make_interp_spline(v, grid, k=3, axis=1)
+    cv, tv = np.moveaxis(sv.c, 0, 1), sv.t  # coefficients (N, nv, 3)
+    idx = [int(np.argmin(np.abs(u - bk))) for bk in breaks]
+    if idx[0] != 0 or idx[-1] != len(u) - 1 or np.any(np.diff(idx) < 3):
+        raise ParameterError("breaks must include both ends and leave >= 4 rows per piece")
+    tu, cu = [], []
+    for a, b in zip(idx[:-1], idx[1:]):
+        sp = make_interp_spline(u[a:b + 1], cv[a:b + 1], k=3, axis=0)
+        if not tu:
+            tu, cu = list(sp.t[:-1]), [sp.c]
+        else:
+            tu += list(sp.t[4:-1])  # the shared break knot keeps multiplicity 3
+            cu.append(sp.c[1:])
+    tu.append(float(u[-1]))
+    c = np.concatenate(cu, axis=0)  # (nu, nv, 3)
+    nu, nv = c.shape[:2]
+    poles = TColgp_Array2OfPnt(1, nu, 1, nv)
+    for i in range(nu):
+        for j in range(nv):
+            poles.SetValue(i + 1, j + 1, gp_Pnt(*map(float, c[i, j])))
+
+    def arrays(t):
+        vals, mults = _knots_mults(t)
+        K, Mu = TColStd_Array1OfReal(1, len(vals)), TColStd_Array1OfInteger(1, len(vals))
+        for i, (x, m) in enumerate(zip(vals, mults)):
+            K.SetValue(i + 1, x)
+            Mu.SetValue(i + 1, m)
+        return K, Mu
+
+    uk, um = arrays(tu)
+    vk, vm = arrays(tv)
+    return Geom_BSplineSurface(poles, uk, vk, um, vm, 3, 3)
+
+
+def split_at_breaks(surface, breaks) -> list:
+    """The pieces of a surface from :func:`fit_patch_breaks` between consecutive ``breaks``
+    (u values): each piece is C2, the same geometry (``Geom_BSplineSurface.Segment`` of a copy)."""
+    u0, u1, v0, v1 = surface.Bounds()
+    pieces = []
+    for a, b in zip(breaks[:-1], breaks[1:]):
+        piece = surface.Copy()
+        piece.Segment(max(float(a), u0), min(float(b), u1), v0, v1)
+        pieces.append(piece)
+    return pieces

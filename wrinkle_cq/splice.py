@@ -18,6 +18,28 @@ from .errors import GeometryError
 from .shell import Shell
 
 
+def _face_area(face) -> float:
+    from OCP.BRepGProp import BRepGProp
+    from OCP.GProp import GProp_GProps
+
+    props = GProp_GProps()
+    BRepGProp.SurfaceProperties_s(face, props)
+    return float(props.Mass())
+
+
+def _edge_length(edge) -> float:
+    from OCP.BRepGProp import BRepGProp
+    from OCP.GProp import GProp_GProps
+
+    props = GProp_GProps()
+    BRepGProp.LinearProperties_s(edge, props)
+    return float(props.Mass())
+
+
+def _free_length(sh: Shell) -> float:
+    return sum(_edge_length(sh.edges[ei]) for ei in sh.free_edges)
+
+
 def region_faces(split: Shell, seeds: list[int], cut_edges: set[int]) -> list[int]:
     """Faces reached from the ``seeds`` faces without crossing a cut edge (breadth first)."""
     todo, seen = list(seeds), set(seeds)
@@ -33,9 +55,12 @@ def region_faces(split: Shell, seeds: list[int], cut_edges: set[int]) -> list[in
     return sorted(seen)
 
 
-def splice(shell: Shell, boundary_edges: list[int], cut_edges_shapes: list, patch_faces, tolerance: float):
+def splice(shell: Shell, boundary_edges: list[int], cut_edges_shapes: list, patch_faces, tolerance: float,
+           region_area: float | None = None):
     """The shell with the region (the faces on C's side of the cut) replaced by the patch
-    face(s) (one, or a list: both sides of an interior C).
+    face(s) (one, or a list: both sides of an interior C). ``region_area`` (mm², the area of
+    the unwrinkled region): when given, a cut that does not close (the faces to drop cover
+    more than 1.2 x that area) is refused instead of dropping untouched faces.
 
     Returns ``(shape, removed)``: the sewn shape and the number of (split) faces removed.
     """
@@ -72,6 +97,11 @@ def splice(shell: Shell, boundary_edges: list[int], cut_edges_shapes: list, patc
     inside = region_faces(split, sorted(seeds), cuts)
     if len(inside) == split.n_faces:
         raise GeometryError("the cut does not separate the wrinkle region from the rest of the shell")
+    if region_area is not None:
+        dropped = sum(_face_area(split.faces[fi]) for fi in inside)
+        if dropped > 1.2 * region_area + 1e-6:
+            raise GeometryError(f"the cut along the offset curve does not close: the faces it would replace cover "
+                                f"{dropped:.1f} mm², the wrinkle region {region_area:.1f} mm²; nothing replaced")
     sew = BRepBuilderAPI_Sewing(max(2.0 * tolerance, 1e-4))
     for fi in range(split.n_faces):
         if fi not in inside:
@@ -82,4 +112,10 @@ def splice(shell: Shell, boundary_edges: list[int], cut_edges_shapes: list, patc
     out = sew.SewedShape()
     if out.IsNull() or not BRepCheck_Analyzer(out).IsValid():
         raise GeometryError("the sewn shell is not valid (BRepCheck_Analyzer)")
+    # the patch must close the hole: new free boundary beyond C's own growth means a tear
+    c_len = sum(_edge_length(shell.edges[ei]) for ei in boundary_edges)
+    grown = _free_length(Shell(out)) - _free_length(shell)
+    if grown > 0.5 * c_len + 10.0 * tolerance:
+        raise GeometryError(f"the wrinkled patch did not sew to the shell: {grown:.1f} mm of new free boundary "
+                            f"(C is {c_len:.1f} mm long)")
     return out, len(inside)
