@@ -176,6 +176,56 @@ def _cmd_parametric(args) -> int:
     return EXIT_OK
 
 
+def _run_energy(input_path, output, edges, extent, strips, beta, threshold, *, side="auto", sign="alternate",
+                solver="dp", kstar="gauss-bonnet", decay="linear", tolerance=0.01, patch_only=False, report=None,
+                plot=None, preview=None, force=False):
+    """The energy job: read, wrinkle (paper §4), write STEP (+ report, plot, preview)."""
+    from pathlib import Path as _P
+
+    from .api import energy_wrinkle
+    from .io import atomic_output, read_shape, write_step
+
+    outs = [p for p in (output, report, plot, preview) if p]
+    if len(set(map(str, outs))) != len(outs):
+        raise OutputFileError("two outputs have the same path")
+    atomic_output(output, input_paths=[input_path], force=force)
+    shape = read_shape(input_path)
+    res = energy_wrinkle(shape, edges, extent, strips, beta, threshold, side=side, sign=sign, solver=solver,
+                         kstar=kstar, decay=decay, tolerance=tolerance, patch_only=patch_only)
+    write_step(res.shape, output)
+    res.report["input"], res.report["output"] = str(input_path), str(output)
+    if plot:
+        from .preview import plot_energy
+
+        atomic_output(plot, input_paths=[input_path])
+        plot_energy(res.report, plot)
+        res.report["plot"] = str(plot)
+    if preview and res.patch is not None:
+        _preview_of(res, preview, f"{_P(input_path).name}: {res.report['wrinkles']:g} wrinkles "
+                                  f"({len(res.report['pavings'])} pavings), extent {extent:g} mm", [input_path])
+        res.report["preview"] = str(preview)
+    if report:
+        _write_json(report, res.report, [input_path])
+    return res
+
+
+def _cmd_energy(args) -> int:
+    res = _run_energy(args.input, args.output, args.edges, args.extent, args.strips, args.beta, args.threshold,
+                      side=args.side, sign=args.sign, solver=args.solver, kstar=args.kstar, decay=args.decay,
+                      tolerance=args.tolerance, patch_only=args.patch_only, report=args.report, plot=args.plot,
+                      preview=args.preview, force=args.force)
+    r = res.report
+    for w in r["warnings"]:
+        print(f"wrinkle-cq: warning: {w}", file=sys.stderr)
+    amps = [p["amplitude"] for p in r["pavings"]]
+    print(f"energy wrinkle: {len(r['strips'])} strips, total K* {sum(x['K'] for x in r['strips']):.4g}, "
+          f"{len(amps)} pavings = {r['wrinkles']:g} wrinkles"
+          + (f", amplitude {min(amps):.2f}..{max(amps):.2f} mm" if amps else "")
+          + f"; extra material predicted {r['area_increase_predicted']:.1f} mm2, measured "
+          f"{r['area'].get('increase_measured', float('nan')):.1f} mm2; {r['timings']['total']:.2f} s -> {args.output}")
+    return EXIT_OK
+
+
 def _cmd_demo(args) -> int:
     from pathlib import Path
 
@@ -241,6 +291,27 @@ def build_parser() -> argparse.ArgumentParser:
     par.add_argument("--preview", help="preview PNG")
     par.add_argument("--force", action="store_true", help="allow overwriting the input file")
     par.set_defaults(func=_cmd_parametric)
+
+    en = sub.add_parser("energy", help="surface-energy wrinkles: strips, Gauss-Bonnet, paving (paper section 4)")
+    en.add_argument("input")
+    en.add_argument("-o", "--output", required=True, help="STEP file for the wrinkled shape")
+    en.add_argument("--edges", type=_indices, required=True, metavar="I,J,...")
+    en.add_argument("--extent", type=float, required=True, help="e, geodesic distance in mm")
+    en.add_argument("--strips", type=float, default=30, help="number of strips (default 30)")
+    en.add_argument("--beta", type=float, required=True, help="material coefficient: relative area increase per K*")
+    en.add_argument("--threshold", type=float, required=True, help="least K* of a paving (stiffer: higher)")
+    en.add_argument("--solver", choices=["dp", "milp", "anneal"], default="dp")
+    en.add_argument("--sign", choices=["alternate", "outward", "inward"], default="alternate")
+    en.add_argument("--kstar", choices=["gauss-bonnet", "quadrature", "absolute"], default="gauss-bonnet")
+    en.add_argument("--side", choices=["auto", "left", "right", "both"], default="auto")
+    en.add_argument("--decay", choices=["linear", "smooth"], default="linear")
+    en.add_argument("--tolerance", type=float, default=0.01, help="fit tolerance, mm")
+    en.add_argument("--patch-only", action="store_true", help="write the wrinkled patch alone")
+    en.add_argument("--report", help="report JSON")
+    en.add_argument("--plot", help="PNG of K* per strip and the pavings")
+    en.add_argument("--preview", help="preview PNG of the wrinkled shape")
+    en.add_argument("--force", action="store_true", help="allow overwriting the input file")
+    en.set_defaults(func=_cmd_energy)
 
     demo = sub.add_parser("demo", help="the paper's Fig. 9 wrinkles on the bundled shoe upper")
     demo.add_argument("--out", default="wrinkle-demo", help="output folder (default: wrinkle-demo)")

@@ -1,5 +1,5 @@
 """CadQuery ``Workplane`` methods (cadquery-plugins convention): importing ``wrinkle_cq``
-registers ``Workplane.wrinkle`` and never replaces a method of that name that is not ours,
+registers ``Workplane.wrinkle`` and ``Workplane.wrinkleEnergy`` and never replaces a method of that name that is not ours,
 so re-imports (CQ-editor re-runs scripts) are harmless."""
 
 from __future__ import annotations
@@ -26,11 +26,42 @@ def wrinkle(self, amplitude: float, extent: float, count: float, side: str = "au
         wrinkled = cq.Workplane().add(shape).newObject(top).wrinkle(2.0, 10.0, 10)
     """
     from .api import parametric_wrinkle
+
+    edges, base = _edges_and_base(self, "wrinkle")
+    res = parametric_wrinkle(base, edges, amplitude, extent, count, side=side, decay=decay,
+                             tolerance=tolerance, patch_only=patch_only, **kw)
+    return self.newObject([res.shape])
+
+
+def wrinkleEnergy(self, extent: float, strips: int = 30, beta: float | None = None, threshold: float | None = None,
+                  sign: str = "alternate", side: str = "auto", **kw) -> cq.Workplane:
+    """Surface-energy wrinkles (paper section 4) along the edges selected on the stack: strips
+    by geodesics, Gauss-Bonnet K*, least-material paving, one half-wave per paving; see
+    :func:`wrinkle_cq.api.energy_wrinkle`. Returns a new Workplane with the wrinkled shape
+    (the input shape when no paving reaches the threshold).
+
+    Example::
+
+        mold = wq.to_cq(wq.read_step("fixtures/step/ellipsoid_mold.step"))
+        rim = [cq.Edge(wq.edges_of(mold)[i]) for i in (2, 5, 8, 11)]
+        wrinkled = cq.Workplane().add(mold).newObject(rim).wrinkleEnergy(15.0, 30, beta=0.05, threshold=0.1)
+    """
+    from .api import energy_wrinkle
+
+    edges, base = _edges_and_base(self, "wrinkleEnergy")
+    res = energy_wrinkle(base, edges, extent, strips, beta, threshold, sign=sign, side=side, **kw)
+    return self.newObject([res.shape])
+
+
+def _edges_and_base(wp, name):
+    """The edges selected on the stack and the shape they belong to (the Workplane's solid,
+    or the first parent object holding faces)."""
     from .errors import ShapeError
 
+    self = wp
     edges = [o for o in self.vals() if isinstance(o, cq.Edge)]
     if not edges:
-        raise ShapeError("select the boundary edges first (e.g. .edges(...)) before .wrinkle()")
+        raise ShapeError(f"select the boundary edges first (e.g. .edges(...)) before .{name}()")
     base = None
     try:
         base = self.findSolid(searchStack=False, searchParents=True)
@@ -44,13 +75,12 @@ def wrinkle(self, amplitude: float, extent: float, count: float, side: str = "au
             obj = obj.parent
     if base is None:
         raise ShapeError("no shape with faces found on the Workplane to wrinkle")
-    res = parametric_wrinkle(base, edges, amplitude, extent, count, side=side, decay=decay,
-                             tolerance=tolerance, patch_only=patch_only, **kw)
-    return self.newObject([res.shape])
+    return edges, base
 
 
 def register() -> None:
     """Attach the methods to ``cq.Workplane`` (idempotent)."""
-    current = getattr(cq.Workplane, "wrinkle", None)
-    if current is None or getattr(current, "__module__", "") == __name__:
-        cq.Workplane.wrinkle = wrinkle
+    for name, fn in (("wrinkle", wrinkle), ("wrinkleEnergy", wrinkleEnergy)):
+        current = getattr(cq.Workplane, name, None)
+        if current is None or getattr(current, "__module__", "") == __name__:
+            setattr(cq.Workplane, name, fn)

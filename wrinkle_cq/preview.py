@@ -143,3 +143,36 @@ def render(shape, path, curves=(), title: str = "", size=(1200, 560), views=((30
     out = write_atomic(Path(path), _write)
     rw.Finalize()
     return out
+
+
+def plot_energy(report: dict, path, title: str = "") -> None:
+    """The energy operator's strips and pavings as a PNG (matplotlib, off-screen): K* per
+    strip (Gauss-Bonnet and quadrature), the threshold, each paving's span, sign and amplitude."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from .io import write_atomic
+
+    st = report["strips"]
+    k = np.arange(len(st))
+    fig, (ax, bx) = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True, gridspec_kw={"height_ratios": [3, 2]})
+    ax.bar(k, [x["K"] for x in st], color="#7fa7d9", label="K* per strip (used)")
+    ax.plot(k, [abs(x["K_quadrature"]) for x in st], "k.", ms=4, label="|∬K dA| by quadrature")
+    thr = report["parameters"]["threshold"]
+    for p in report["pavings"]:
+        ax.axvspan(p["first"] - 0.5, p["last"] + 0.5, color="#d95f02" if p["sign"] > 0 else "#1b9e77", alpha=0.12)
+        bx.bar(0.5 * (p["first"] + p["last"]), p["sign"] * p["amplitude"], width=p["last"] - p["first"] + 0.9,
+               color="#d95f02" if p["sign"] > 0 else "#1b9e77")
+    ax.set_ylabel("K* (dimensionless)")
+    ax.set_title(title or f"{len(report['pavings'])} pavings, {report['wrinkles']:g} wrinkles "
+                          f"(threshold {thr:g}, beta {report['parameters']['beta']:g})", fontsize=10)
+    ax.legend(fontsize=8, loc="upper right")
+    bx.axhline(0, color="k", lw=0.5)
+    bx.set_ylabel("signed amplitude (mm)")
+    bx.set_xlabel("strip index along C")
+    fig.tight_layout()
+    write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
+    plt.close(fig)
