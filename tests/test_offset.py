@@ -88,3 +88,14 @@ def test_cli_geodesic_and_offset(tmp_path):
         assert r.returncode == 2, (args, r.stderr)
         assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
     assert not (tmp_path / "x.step").exists()
+
+
+def test_closed_offset_whose_wrap_pair_crosses_a_seam():
+    """The shoe last's feather line starts on a side seam: the offset on the sides crosses
+    the seam between the last and the first traced point. It must be the two face runs, not a
+    third run around the whole loop (that made the splice drop untouched faces)."""
+    src = wq.read_step(fixture_path("shoe_last"))
+    oc = wq.geodesic_offset_curve(src, [0, 1], 15.0, "left")
+    lengths = sorted(e.Length() for e in oc.wire.Edges())
+    assert len(lengths) == 2 and sum(lengths) == pytest.approx(623.4, abs=1.0)
+    assert oc.max_deviation < 1e-5

@@ -59,18 +59,17 @@ def region_from_fan(fan, extent: float, samples_t: int) -> Region:
     faces = np.empty((N, samples_t), dtype=int)
     reach = np.array([g.length for g in fan])
     tt = t[None, :] * np.minimum(reach / float(extent), 1.0)[:, None]
+    # Hermite samples of every geodesic, then one Newton projection per face for all of them
+    uvg = np.empty((N, samples_t, 2))
     for i, g in enumerate(fan):
-        ti = tt[i]
-        p, _ = g.at(ti)
-        # face and uv guess of each sample: the logged step at or before it (on that face)
-        k = np.clip(np.searchsorted(g.arclength, ti, side="right") - 1, 0, len(g.arclength) - 1)
-        fi = g.faces[k]
-        uvg = g.uv[k]
-        for f in np.unique(fi):
-            m = fi == f
-            pr = shell.surface(int(f)).project(p[m], uvg[m], classify=False)
-            pts[i, m], uv[i, m] = pr.point, pr.uv
-            nrm[i, m] = shell.surface(int(f)).normal(pr.uv[:, 0], pr.uv[:, 1])
-        faces[i] = fi
+        pts[i], _ = g.at(tt[i])
+        k = np.clip(np.searchsorted(g.arclength, tt[i], side="right") - 1, 0, len(g.arclength) - 1)
+        faces[i], uvg[i] = g.faces[k], g.uv[k]  # the logged step at or before each sample
+    for f in np.unique(faces):
+        m = faces == f
+        surf = shell.surface(int(f))
+        pr = surf.project(pts[m], uvg[m], classify=False)
+        pts[m], uv[m] = pr.point, pr.uv
+        nrm[m] = surf.normal(pr.uv[:, 0], pr.uv[:, 1])
     return Region(np.asarray(fan.s, dtype=float), t, tt, pts, nrm, uv, faces, reach, float(extent),
                   float(fan.boundary.length), bool(fan.boundary.closed))

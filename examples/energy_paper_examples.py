@@ -1,0 +1,55 @@
+"""The paper's surface-energy examples (§4.3) on the bundled fixtures.
+
+Runs unmodified in CQ-editor (``show_object`` shows each result) and as plain Python
+(``python examples/energy_paper_examples.py`` prints a summary and writes the STEP files beside
+this file). The paper does not give its beta: 0.05 on the mold, 0.01 on the last (at 0.05 the
+last's long pavings would need amplitudes above its 7.25 mm radius of curvature near the
+heel, which the operator refuses as self-intersecting).
+
+* Fig. 13, the ellipsoid mold: C = the free rim loop (edges 2, 5, 8, 11), e = 15 mm, 30 strips,
+  threshold 0.1.
+* Figs. 14-16, the shoe last: C = the feather line (edges 0, 1), the rim between the last's
+  sides and its bottom, both sides of it (the leather wraps over it), 31 geodesics per side =
+  30 strips, thresholds 0.2 and 0.1 (Fig. 16) and 0.05 (Fig. 14's lower value).
+
+What ours gives (measured with this script; ``wrinkles`` = pavings / 2 as the paper counts):
+the ellipsoid 22 pavings (11 wrinkles), 41.1 mm2 extra material predicted, 38.7 measured.
+The last (total K* 3.81 over both sides): 0.2 -> 11 pavings, 0.1 -> 16, 0.05 -> 18.
+On the last the measured area change (-196, +278, -151 mm2) does not follow the prediction
+(53, 34, 28 mm2): C is a sharp crease, and moving a crease along the bisector of its two
+normals changes the neighbouring faces' area at first order in the amplitude (sign by the
+paving's sign), which swamps the second-order stretch the paper's model predicts. On a
+smooth C (the mold's rim) the two agree within 6 %.
+The paper got 6 and 9 pavings at 0.2 and 0.1 on its own last: the count depends on the
+last's curvature near its feather line (ours is a sharp crease with the strips' K* from both
+sides summed) and on beta, so only the trend (a higher threshold, fewer and larger wrinkles)
+is comparable, not the numbers.
+"""
+
+from pathlib import Path
+
+import cadquery as cq
+
+import wrinkle_cq as wq
+
+if "show_object" not in globals():  # plain Python: write the result instead of showing it
+    def show_object(obj, name=None, options=None):
+        wq.write_step(obj, Path(__file__).with_name(f"{name or 'result'}.step"))
+
+FIX = Path(__file__).resolve().parent.parent / "fixtures" / "step"
+
+
+def run(name, edges, extent, threshold, beta=0.05, **kw):
+    shape = wq.to_cq(wq.read_step(FIX / f"{name}.step"))
+    sel = [cq.Edge(wq.edges_of(shape)[i]) for i in edges]
+    r = wq.energy_wrinkle(shape, sel, extent, 30, beta=beta, threshold=threshold, **kw)
+    rep = r.report
+    print(f"{name} threshold {threshold:g}: total K* {sum(s['K'] for s in rep['strips']):.3f}, "
+          f"{len(rep['pavings'])} pavings = {rep['wrinkles']:g} wrinkles, extra material predicted "
+          f"{rep['area_increase_predicted']:.1f} mm2, measured {rep['area'].get('increase_measured', 0.0):.1f} mm2")
+    return r
+
+
+show_object(run("ellipsoid_mold", [2, 5, 8, 11], 15.0, 0.1).shape, name="ellipsoid_energy_wrinkles")
+for thr in (0.2, 0.1, 0.05):
+    show_object(run("shoe_last", [0, 1], 15.0, thr, beta=0.01, side="both").shape, name=f"last_rim_threshold_{thr:g}")
