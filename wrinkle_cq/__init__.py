@@ -24,6 +24,7 @@ from .surface import FaceSurface, Projection, SurfaceSample
 from .api import WrinkleResult, energy_wrinkle, parametric_wrinkle
 from .energy import Paving, pave, sine_amplitude
 from .strips import Strips
+from .flatten import Pattern, flatten
 from .io import to_cq
 from . import plugin as _plugin
 
@@ -38,5 +39,5 @@ __all__ = [
     "Shell", "EdgeChain", "FaceSurface", "SurfaceSample", "Projection",
     "Boundary", "Geodesic", "Fan", "geodesic", "geodesic_fan",
     "OffsetCurve", "geodesic_offset", "geodesic_offset_curve",
-    "WrinkleResult", "parametric_wrinkle", "energy_wrinkle", "to_cq", "Paving", "pave", "sine_amplitude", "Strips",
+    "WrinkleResult", "parametric_wrinkle", "energy_wrinkle", "to_cq", "Paving", "pave", "sine_amplitude", "Strips", "Pattern", "flatten",
 ]

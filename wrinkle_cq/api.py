@@ -29,11 +29,12 @@ from .strips import cell_areas
 class WrinkleResult:
     """``shape``: the wrinkled shell (CadQuery shape; the patch alone with ``patch_only``),
     ``patch``: the wrinkled B-spline face (CadQuery Face), ``report``: a dict in the
-    DESIGN.md report schema."""
+    DESIGN.md report schema, ``source``: the shell before wrinkling."""
 
     shape: Any
     patch: Any
     report: dict = field(default_factory=dict)
+    source: Any = None  # the input shell before wrinkling (CadQuery shape)
 
 
 def _area(shape) -> float:
@@ -240,9 +241,9 @@ def _common_report(operator, parameters, b, chain, fans, fit, shell, out, patche
     }
 
 
-def _result(out, patches, report) -> WrinkleResult:
+def _result(out, patches, report, shell) -> WrinkleResult:
     patch_shape = patches[0] if len(patches) == 1 else _compound(patches)
-    return WrinkleResult(to_cq(out), to_cq(patch_shape), report)
+    return WrinkleResult(to_cq(out), to_cq(patch_shape), report, to_cq(shell.shape))
 
 
 def parametric_wrinkle(shape, edges, amplitude, extent, count, *, side: str = "auto", decay: str = "linear",
@@ -286,7 +287,7 @@ def parametric_wrinkle(shape, edges, amplitude, extent, count, *, side: str = "a
     params = {"amplitude": a, "extent": e, "count": n, "side": side, "decay": decay, "phase": phase,
               "tolerance": tolerance, "samples": [N, M], "patch_only": patch_only}
     report = _common_report("parametric", params, b, chain, fans, fit, shell, out, patches, removed, warnings, timings)
-    return _result(out, patches, report)
+    return _result(out, patches, report, shell)
 
 
 def _compound(shapes):
@@ -440,7 +441,7 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
         report = _common_report("energy", params, b, chain, fans, None, shell, shell.shape, [], 0, warnings, timings)
         report.update(energy)
         report["area"]["increase_measured"] = 0.0
-        return WrinkleResult(to_cq(shell.shape), None, report)
+        return WrinkleResult(to_cq(shell.shape), None, report, to_cq(shell.shape))
     bounds = np.array([st.s[pv["first"]] for pv in pavings] + [st.s[pavings[-1]["last"] + 1]])
     amps = np.array([pv["amplitude"] for pv in pavings])
     sgn = np.array([pv["sign"] for pv in pavings], dtype=float)
@@ -469,4 +470,4 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
     report.update(energy)
     if not patch_only:
         report["area"]["increase_measured"] = report["area"]["after"] - report["area"]["before"]
-    return _result(out, patches, report)
+    return _result(out, patches, report, shell)

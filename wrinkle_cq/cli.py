@@ -226,6 +226,30 @@ def _cmd_energy(args) -> int:
     return EXIT_OK
 
 
+def _cmd_flatten(args) -> int:
+    from .flatten import flatten
+    from .io import atomic_output, read_shape
+
+    outs = [p for p in (args.output, args.svg, args.png, args.report) if p]
+    if len(set(map(str, outs))) != len(outs):
+        raise OutputFileError("two outputs have the same path")
+    for p in outs:
+        atomic_output(p, input_paths=[args.input], force=args.force)
+    cut = None if args.cut is None else ("auto" if args.cut == "auto" else _indices(args.cut))
+    pat = flatten(read_shape(args.input), args.faces, cut=cut, deflection=args.deflection)
+    pat.dxf(args.output)
+    for img in (args.svg, args.png):
+        if img:
+            pat.image(img)
+    r = pat.report
+    if args.report:
+        _write_json(args.report, {"input": str(args.input), "output": str(args.output), **r}, [args.input])
+    print(f"flat pattern: {r['triangles']} triangles, flat {r['area']['flat']:.1f} mm2 vs 3D {r['area']['exact']:.1f} mm2 "
+          f"({100 * r['area']['flat_vs_exact']:+.3f} %), length error max {100 * r['length_error']['max']:.2f} % "
+          f"mean {100 * r['length_error']['mean']:.2f} % -> {args.output}")
+    return EXIT_OK
+
+
 def _cmd_demo(args) -> int:
     from pathlib import Path
 
@@ -312,6 +336,18 @@ def build_parser() -> argparse.ArgumentParser:
     en.add_argument("--preview", help="preview PNG of the wrinkled shape")
     en.add_argument("--force", action="store_true", help="allow overwriting the input file")
     en.set_defaults(func=_cmd_energy)
+
+    fl = sub.add_parser("flatten", help="flat cutting pattern (DXF) of a set of faces, with a distortion report")
+    fl.add_argument("input")
+    fl.add_argument("--faces", type=_indices, default=None, metavar="I,J,...", help="face indices (default: all)")
+    fl.add_argument("-o", "--output", required=True, help="DXF file for the pattern (mm)")
+    fl.add_argument("--cut", default=None, help="'auto' or edge indices I,J to cut a set that is not a disc")
+    fl.add_argument("--deflection", type=float, default=None, help="tessellation chord deflection, mm")
+    fl.add_argument("--svg", help="SVG of the pattern with the stretch colour map")
+    fl.add_argument("--png", help="PNG of the pattern with the stretch colour map")
+    fl.add_argument("--report", help="distortion report JSON")
+    fl.add_argument("--force", action="store_true", help="allow overwriting the input file")
+    fl.set_defaults(func=_cmd_flatten)
 
     demo = sub.add_parser("demo", help="the paper's Fig. 9 wrinkles on the bundled shoe upper")
     demo.add_argument("--out", default="wrinkle-demo", help="output folder (default: wrinkle-demo)")

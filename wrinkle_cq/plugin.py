@@ -1,5 +1,5 @@
 """CadQuery ``Workplane`` methods (cadquery-plugins convention): importing ``wrinkle_cq``
-registers ``Workplane.wrinkle`` and ``Workplane.wrinkleEnergy`` and never replaces a method of that name that is not ours,
+registers ``Workplane.wrinkle``, ``Workplane.wrinkleEnergy`` and ``Workplane.flatten`` and never replaces a method of that name that is not ours,
 so re-imports (CQ-editor re-runs scripts) are harmless."""
 
 from __future__ import annotations
@@ -53,6 +53,41 @@ def wrinkleEnergy(self, extent: float, strips: int = 30, beta: float | None = No
     return self.newObject([res.shape])
 
 
+def flatten(self, cut=None, **kw) -> cq.Workplane:
+    """Flat cutting pattern of the faces selected on the stack (or of the whole shape on it):
+    a new Workplane holding the outline as closed polyline wires in the XY plane (mm); the
+    :class:`wrinkle_cq.flatten.Pattern` (DXF export, distortion report) is its ``pattern``
+    attribute. See :func:`wrinkle_cq.flatten.flatten`.
+
+    Example::
+
+        wp = cq.Workplane().add(wq.to_cq(wq.read_step("fixtures/step/shoe_upper.step"))).flatten(cut="auto")
+        wp.pattern.dxf("upper.dxf")
+    """
+    from .errors import ShapeError
+    from .flatten import flatten as _flatten
+    from .io import faces_of
+
+    sel = [o for o in self.vals() if isinstance(o, cq.Face)]
+    if sel:
+        base = self.findSolid(searchStack=False, searchParents=True) if self.parent is not None else None
+        if base is None:
+            raise ShapeError("the selected faces' shape was not found on the Workplane")
+        all_faces = faces_of(base)
+        idx = [next(i for i, f in enumerate(all_faces) if f.IsSame(s.wrapped)) for s in sel]
+    else:
+        shapes = [o for o in self.vals() if isinstance(o, cq.Shape) and o.Faces()]
+        if not shapes:
+            raise ShapeError("no faces on the Workplane to flatten")
+        base, idx = shapes[0], None
+    pat = _flatten(base, idx, cut=cut, **kw)
+    wires = [cq.Wire.makePolygon([cq.Vector(float(x), float(y), 0.0) for x, y in loop], close=True)
+             for loop in pat.outline]
+    out = self.newObject(wires)
+    out.pattern = pat
+    return out
+
+
 def _edges_and_base(wp, name):
     """The edges selected on the stack and the shape they belong to (the Workplane's solid,
     or the first parent object holding faces)."""
@@ -80,7 +115,7 @@ def _edges_and_base(wp, name):
 
 def register() -> None:
     """Attach the methods to ``cq.Workplane`` (idempotent)."""
-    for name, fn in (("wrinkle", wrinkle), ("wrinkleEnergy", wrinkleEnergy)):
+    for name, fn in (("wrinkle", wrinkle), ("wrinkleEnergy", wrinkleEnergy), ("flatten", flatten)):
         current = getattr(cq.Workplane, name, None)
         if current is None or getattr(current, "__module__", "") == __name__:
             setattr(cq.Workplane, name, fn)
