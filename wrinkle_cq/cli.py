@@ -250,6 +250,37 @@ def _cmd_flatten(args) -> int:
     return EXIT_OK
 
 
+def _cmd_batch(args) -> int:
+    """``run`` (one job) and ``batch`` (many): exit 0 all done, 1 some failed, 2 bad job file."""
+    from pathlib import Path
+
+    from .batch import BatchInterrupted, load_jobs, run_batch, run_dask, summary_table, write_report
+
+    jobs = load_jobs(args.jobs)  # every field checked before any work (JobFileError -> exit 2)
+    if args.command == "run" and len(jobs) != 1:
+        from .batch import JobFileError
+
+        raise JobFileError(f"{args.jobs}: 'run' takes one job, the file expands to {len(jobs)}; use 'batch'")
+    report = Path(args.report) if getattr(args, "report", None) else Path(args.jobs).with_name("batch-report.json")
+    interrupted = False
+    kw = dict(timeout=getattr(args, "timeout", None), skip_existing=getattr(args, "skip_existing", False),
+              progress=not args.quiet and sys.stderr.isatty())
+    try:
+        if getattr(args, "dask", None):
+            results = run_dask(jobs, args.dask, **kw)
+        else:
+            results = run_batch(jobs, workers=getattr(args, "workers", None) or (1 if args.command == "run" else None), **kw)
+    except BatchInterrupted as exc:
+        results, interrupted = exc.results, True
+    write_report(report, results, jobs)
+    print(summary_table(results))
+    print(f"report: {report}")
+    if interrupted:
+        print("wrinkle-cq: interrupted: finished jobs are listed above; no partial outputs were left", file=sys.stderr)
+        return EXIT_SOME_FAILED
+    return EXIT_OK if all(r.status in ("done", "skipped") for r in results) else EXIT_SOME_FAILED
+
+
 def _cmd_demo(args) -> int:
     from pathlib import Path
 
@@ -348,6 +379,24 @@ def build_parser() -> argparse.ArgumentParser:
     fl.add_argument("--report", help="distortion report JSON")
     fl.add_argument("--force", action="store_true", help="allow overwriting the input file")
     fl.set_defaults(func=_cmd_flatten)
+
+    run = sub.add_parser("run", help="run one job from a TOML job file")
+    run.add_argument("jobs", metavar="JOB.toml")
+    run.add_argument("--report", help="batch report JSON (default: batch-report.json beside the job file)")
+    run.add_argument("--timeout", type=float, default=None, help="kill the job after S seconds")
+    run.add_argument("--skip-existing", action="store_true", help="skip when the output's fingerprint matches")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.set_defaults(func=_cmd_batch)
+    bat = sub.add_parser("batch", help="run many jobs from a TOML job file in worker processes")
+    bat.add_argument("jobs", metavar="JOBS.toml")
+    bat.add_argument("--workers", type=int, default=None, help="worker processes (default: the cores)")
+    bat.add_argument("--timeout", type=float, default=None, help="kill a job after S seconds")
+    bat.add_argument("--skip-existing", action="store_true",
+                     help="skip jobs whose output exists with a matching fingerprint (resume)")
+    bat.add_argument("--dask", metavar="ADDRESS", help="submit the jobs to this Dask scheduler instead")
+    bat.add_argument("--report", help="batch report JSON (default: batch-report.json beside the job file)")
+    bat.add_argument("--quiet", action="store_true", help="no progress bar")
+    bat.set_defaults(func=_cmd_batch)
 
     demo = sub.add_parser("demo", help="the paper's Fig. 9 wrinkles on the bundled shoe upper")
     demo.add_argument("--out", default="wrinkle-demo", help="output folder (default: wrinkle-demo)")

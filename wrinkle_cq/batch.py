@@ -1,0 +1,621 @@
+"""Job files and batch runs: many STEP-in/STEP-out jobs, in isolated worker processes.
+
+A job file (TOML, parsed with ``tomllib``) holds one job (its keys at the top level) or many
+(``[[job]]`` tables), and an optional ``[defaults]`` table merged into every job::
+
+    [defaults]
+    parameters = { tolerance = 0.01 }
+
+    [[job]]
+    name = "fig9"                                  # optional; default "<stem>-<n>"
+    input = "fixtures/step/*.step"                 # a path or a glob, relative to this file
+    operator = "parametric"                        # parametric | energy | offset | flatten
+    edges = [3, 6, 9, 11]                          # edge indices (not for flatten)
+    output = "out/{stem}_wrinkled.step"            # a file, or a folder ending in "/"
+    report = "out/{stem}.json"                     # optional per-job report
+    parameters = { amplitude = 2.0, extent = 10.0, count = 10 }
+
+Templates: ``{stem}`` (input file name without suffix), ``{name}``, ``{operator}``, ``{index}``.
+Every field of every job is checked before any work starts (:func:`load_jobs`); the error
+names the file, the job and the field.
+
+Running (:func:`run_batch`): jobs go to ``workers`` persistent worker processes (forked after
+the kernels are warm, so a worker starts in milliseconds); a crash or a hang inside OCCT takes
+down one worker, which is replaced, and its job is reported failed; ``timeout`` seconds per
+job kill a hung one. Outputs are written to temporary files and renamed when complete; a killed
+job's temporary files are removed. Each finished output gets a fingerprint sidecar
+``<output>.wq.json`` (input hash + operator, edges, parameters + wrinkle_cq version), which
+``skip_existing`` compares to skip a job that is already done and redo a stale one.
+"""
+
+from __future__ import annotations
+
+import glob
+import hashlib
+import json
+import math
+import os
+import signal
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .errors import InputFileError, ParameterError, WrinkleError
+
+
+class JobFileError(WrinkleError):
+    """The job file itself is bad (exit code 2 for the whole batch)."""
+
+
+OPERATORS: dict[str, dict[str, Any]] = {
+    "parametric": {"required": ("amplitude", "extent", "count"),
+                   "optional": ("side", "decay", "phase", "tolerance", "samples_per_wave", "samples_t", "patch_only",
+                                "method"),
+                   "edges": True, "suffix": ".step"},
+    "energy": {"required": ("extent", "beta", "threshold"),
+               "optional": ("strips", "side", "sign", "solver", "kstar", "decay", "tolerance", "sub", "samples_t",
+                            "patch_only", "method"),
+               "edges": True, "suffix": ".step"},
+    "offset": {"required": ("distance",), "optional": ("side", "spacing"), "edges": True, "suffix": ".step"},
+    "flatten": {"required": (), "optional": ("faces", "cut", "deflection", "angle", "iterations"), "edges": False,
+                "suffix": ".dxf"},
+}
+POSITIVE = {"amplitude", "extent", "count", "distance", "beta", "tolerance", "deflection", "spacing", "angle"}
+NONNEGATIVE = {"threshold"}
+INTEGER = {"strips": 1, "samples_per_wave": 2, "samples_t": 2, "sub": 2, "iterations": 0}
+CHOICES = {"side": ("auto", "left", "right", "both"), "decay": ("linear", "smooth"),
+           "sign": ("alternate", "outward", "inward"), "solver": ("dp", "milp", "anneal"),
+           "kstar": ("gauss-bonnet", "quadrature", "absolute"), "method": ("rk", "euler")}
+JOB_KEYS = {"name", "input", "operator", "edges", "output", "report", "parameters"}
+
+
+@dataclass
+class Job:
+    """One expanded job: a single input file and a single output path."""
+
+    name: str
+    input: Path
+    operator: str
+    edges: list
+    output: Path
+    parameters: dict
+    report: Path | None = None
+    index: int = 0
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "input": str(self.input), "operator": self.operator, "edges": self.edges,
+                "output": str(self.output), "parameters": self.parameters,
+                "report": None if self.report is None else str(self.report), "index": self.index}
+
+
+@dataclass
+class JobResult:
+    name: str
+    status: str  # done | skipped | failed | timeout | crashed | interrupted
+    output: str | None = None
+    error: str | None = None
+    timings: dict = field(default_factory=dict)
+    fingerprint: str | None = None
+    summary: dict = field(default_factory=dict)
+
+
+# ------------------------------------------------------------------------------ parsing
+
+
+def _bad(src, job, fld, msg):
+    where = f"{src}: job {job!r}" + (f", field {fld!r}" if fld else "")
+    return JobFileError(f"{where}: {msg}")
+
+
+def _check_value(src, jname, key, v):
+    fld = f"parameters.{key}"
+    if key in CHOICES:
+        if v not in CHOICES[key]:
+            raise _bad(src, jname, fld, f"must be one of {', '.join(CHOICES[key])}, got {v!r}")
+        return
+    if key in ("patch_only",):
+        if not isinstance(v, bool):
+            raise _bad(src, jname, fld, f"must be true or false, got {v!r}")
+        return
+    if key == "faces":
+        if not (isinstance(v, list) and all(isinstance(x, int) and x >= 0 for x in v) and v):
+            raise _bad(src, jname, fld, f"must be a non-empty list of face indices, got {v!r}")
+        return
+    if key == "cut":
+        if not (v == "auto" or (isinstance(v, list) and all(isinstance(x, int) and x >= 0 for x in v))):
+            raise _bad(src, jname, fld, f"must be \"auto\" or a list of edge indices, got {v!r}")
+        return
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise _bad(src, jname, fld, f"must be a number, got {v!r}")
+    if not math.isfinite(v):
+        raise _bad(src, jname, fld, f"must be finite, got {v}")
+    if key in INTEGER:
+        if v != int(v) or v < INTEGER[key]:
+            raise _bad(src, jname, fld, f"must be an integer >= {INTEGER[key]}, got {v}")
+        if key == "sub" and int(v) % 2:
+            raise _bad(src, jname, fld, f"must be even, got {v}")
+    elif key in POSITIVE and v <= 0:
+        raise _bad(src, jname, fld, f"must be > 0, got {v}")
+    elif key in NONNEGATIVE and v < 0:
+        raise _bad(src, jname, fld, f"must be >= 0, got {v}")
+
+
+def _template(src, jname, fld, text, values) -> str:
+    try:
+        return str(text).format(**values)
+    except (KeyError, IndexError, ValueError) as exc:
+        raise _bad(src, jname, fld, f"bad template {text!r} ({exc}); use {{stem}}, {{name}}, {{operator}}, {{index}}")
+
+
+def load_jobs(path) -> list[Job]:
+    """Parse and validate a job file; every job expanded to one (input, output) pair."""
+    import tomllib
+
+    src = Path(path)
+    try:
+        data = tomllib.loads(src.read_text())
+    except FileNotFoundError:
+        raise JobFileError(f"{src}: the job file does not exist") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise JobFileError(f"{src}: cannot read the job file ({exc})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise JobFileError(f"{src}: not valid TOML ({exc})") from None
+    defaults = data.pop("defaults", {})
+    if not isinstance(defaults, dict):
+        raise JobFileError(f"{src}: [defaults] must be a table")
+    if "job" in data:
+        raw = data.pop("job")
+        if data:
+            raise JobFileError(f"{src}: unknown top-level keys {sorted(data)} beside [[job]]")
+        if not isinstance(raw, list):
+            raise JobFileError(f"{src}: 'job' must be an array of tables ([[job]])")
+    else:
+        raw = [data]
+    if not raw or raw == [{}]:
+        raise JobFileError(f"{src}: no jobs")
+    base = src.resolve().parent
+    jobs, outputs = [], {}
+    for n, j in enumerate(raw, 1):
+        if not isinstance(j, dict):
+            raise JobFileError(f"{src}: job #{n} is not a table")
+        merged = {**{k: v for k, v in defaults.items() if k != "parameters"}, **j}
+        jname = str(merged.get("name", f"#{n}"))
+        unknown = set(merged) - JOB_KEYS - {"parameters"}
+        if unknown:
+            raise _bad(src, jname, sorted(unknown)[0], f"unknown field (known: {', '.join(sorted(JOB_KEYS))})")
+        op = merged.get("operator")
+        if op not in OPERATORS:
+            raise _bad(src, jname, "operator", f"must be one of {', '.join(OPERATORS)}, got {op!r}")
+        spec = OPERATORS[op]
+        for key in ("input", "output"):
+            if not isinstance(merged.get(key), str) or not merged[key].strip():
+                raise _bad(src, jname, key, "is required (a path)")
+        edges = merged.get("edges")
+        if spec["edges"]:
+            if not (isinstance(edges, list) and edges and all(isinstance(e, int) and not isinstance(e, bool)
+                                                              and e >= 0 for e in edges)):
+                raise _bad(src, jname, "edges", f"must be a non-empty list of edge indices, got {edges!r}")
+        elif edges is not None:
+            raise _bad(src, jname, "edges", f"is not used by the {op} operator (use parameters.faces)")
+        if not isinstance(j.get("parameters", {}), dict) or not isinstance(defaults.get("parameters", {}), dict):
+            raise _bad(src, jname, "parameters", "must be a table")
+        # [defaults] parameters apply where the operator has them; the job's own must all be known
+        allowed = spec["required"] + spec["optional"]
+        params = {**{k: v for k, v in defaults.get("parameters", {}).items() if k in allowed},
+                  **j.get("parameters", {})}
+        for key in spec["required"]:
+            if key not in params:
+                raise _bad(src, jname, f"parameters.{key}", f"is required by the {op} operator")
+        for key, v in params.items():
+            if key not in spec["required"] and key not in spec["optional"]:
+                raise _bad(src, jname, f"parameters.{key}", f"is not a parameter of the {op} operator (known: "
+                                                            f"{', '.join(spec['required'] + spec['optional'])})")
+            _check_value(src, jname, key, v)
+        pattern = merged["input"] if os.path.isabs(merged["input"]) else str(base / merged["input"])
+        inputs = sorted(glob.glob(pattern)) if glob.has_magic(pattern) else [pattern]
+        if not inputs:
+            raise _bad(src, jname, "input", f"no file matches {merged['input']!r}")
+        for inp in inputs:
+            if not Path(inp).is_file():
+                raise _bad(src, jname, "input", f"{inp} does not exist")
+        out_t = merged["output"]
+        if len(inputs) > 1 and "{stem}" not in out_t and not out_t.endswith("/"):
+            raise _bad(src, jname, "output", f"{len(inputs)} inputs need {{stem}} in the output or a folder (ending in /)")
+        for inp in inputs:
+            stem = Path(inp).stem
+            values = {"stem": stem, "name": j.get("name", stem), "operator": op, "index": len(jobs)}
+            out = _template(src, jname, "output", out_t, values)
+            if out.endswith("/"):
+                out = out + f"{stem}_{op}{spec['suffix']}"
+            out_p = Path(out) if os.path.isabs(out) else base / out
+            rep = merged.get("report")
+            rep_p = None
+            if rep is not None:
+                if not isinstance(rep, str):
+                    raise _bad(src, jname, "report", "must be a path")
+                r = _template(src, jname, "report", rep, values)
+                rep_p = Path(r) if os.path.isabs(r) else base / r
+            if out_p.resolve() in {Path(i).resolve() for i in inputs} or out_p.resolve() == src.resolve():
+                raise _bad(src, jname, "output", f"{out_p} would overwrite an input")
+            if out_p.resolve() in outputs:
+                raise _bad(src, jname, "output", f"{out_p} is also the output of job {outputs[out_p.resolve()]!r}")
+            outputs[out_p.resolve()] = jname
+            name = str(j.get("name", stem)) + (f"-{stem}" if len(inputs) > 1 and "name" in j else "")
+            jobs.append(Job(name, Path(inp), op, list(edges or []), out_p, dict(params), rep_p, len(jobs)))
+    names = [jb.name for jb in jobs]
+    for jb in jobs:  # unique names for the report
+        if names.count(jb.name) > 1:
+            jb.name = f"{jb.name}-{jb.index}"
+    return jobs
+
+
+# ------------------------------------------------------------------------------ one job
+
+
+def fingerprint(job: Job) -> str:
+    """sha256 of the input file's bytes, the operator, edges and parameters, and the version."""
+    from . import __version__
+
+    h = hashlib.sha256()
+    with open(job.input, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    h.update(json.dumps({"operator": job.operator, "edges": job.edges, "parameters": job.parameters,
+                         "version": __version__}, sort_keys=True).encode())
+    return h.hexdigest()
+
+
+def _sidecar(output: Path) -> Path:
+    return output.with_name(output.name + ".wq.json")
+
+
+def is_up_to_date(job: Job, fp: str | None = None) -> bool:
+    """The output exists and its sidecar records this job's fingerprint."""
+    side = _sidecar(job.output)
+    if not job.output.exists() or not side.exists():
+        return False
+    try:
+        return json.loads(side.read_text()).get("fingerprint") == (fp or fingerprint(job))
+    except (OSError, ValueError):
+        return False
+
+
+def run_job(job: Job | dict) -> JobResult:
+    """Run one job in this process (the worker's body); a :class:`WrinkleError` becomes a
+    ``failed`` result with its one-line message."""
+    job = job if isinstance(job, Job) else Job(**{**job, "input": Path(job["input"]), "output": Path(job["output"]),
+                                                 "report": None if job.get("report") is None else Path(job["report"])})
+    t0 = time.perf_counter()
+    try:
+        summary = _execute(job)
+    except WrinkleError as exc:
+        return JobResult(job.name, "failed", str(job.output), str(exc), {"total": time.perf_counter() - t0})
+    except MemoryError:
+        return JobResult(job.name, "failed", str(job.output), "out of memory", {"total": time.perf_counter() - t0})
+    except Exception as exc:  # noqa: BLE001 - reported, never raised into the batch
+        msg = str(exc).splitlines()[0] if str(exc) else ""
+        return JobResult(job.name, "failed", str(job.output), f"internal error: {type(exc).__name__}: {msg}",
+                         {"total": time.perf_counter() - t0})
+    fp = fingerprint(job)
+    from .io import write_atomic
+
+    write_atomic(_sidecar(job.output), lambda tmp: Path(tmp).write_text(json.dumps(
+        {"fingerprint": fp, "job": job.to_dict()}, indent=1)))
+    return JobResult(job.name, "done", str(job.output), None, {"total": time.perf_counter() - t0}, fp, summary)
+
+
+def _execute(job: Job) -> dict:
+    from .io import atomic_output, read_shape, write_step
+
+    p = dict(job.parameters)
+    atomic_output(job.output, input_paths=[job.input])
+    if job.report is not None:
+        atomic_output(job.report, input_paths=[job.input])
+    shape = read_shape(job.input)
+    if job.operator == "parametric":
+        from .api import parametric_wrinkle
+
+        res = parametric_wrinkle(shape, job.edges, p.pop("amplitude"), p.pop("extent"), p.pop("count"), **p)
+        write_step(res.shape, job.output)
+        rep = res.report
+        summary = {"fit": rep["fit"]["max_deviation"], "area_before": rep["area"]["before"],
+                   "area_after": rep["area"]["after"]}
+    elif job.operator == "energy":
+        from .api import energy_wrinkle
+
+        res = energy_wrinkle(shape, job.edges, p.pop("extent"), p.pop("strips", 30), p.pop("beta"),
+                             p.pop("threshold"), **p)
+        write_step(res.shape, job.output)
+        rep = res.report
+        summary = {"wrinkles": rep["wrinkles"], "area_before": rep["area"]["before"], "area_after": rep["area"]["after"]}
+    elif job.operator == "offset":
+        from .offset import geodesic_offset_curve
+
+        oc = geodesic_offset_curve(shape, job.edges, p.pop("distance"), p.pop("side", "auto"), **p)
+        write_step(oc.wire, job.output)
+        rep = {"operator": "offset", "length": oc.length, "distance": oc.distance, "side": oc.side,
+               "points": oc.points.tolist(), "faces": [int(f) for f in oc.faces]}
+        summary = {"length": oc.length}
+    else:
+        from .flatten import flatten
+
+        pat = flatten(shape, p.pop("faces", None), **p)
+        pat.dxf(job.output)
+        rep = pat.report
+        summary = {"flat_area": rep["area"]["flat"], "length_error_max": rep["length_error"]["max"]}
+    if job.report is not None:
+        from .io import write_atomic
+
+        rep = {**rep, "input": str(job.input), "output": str(job.output)}
+        write_atomic(job.report, lambda tmp: Path(tmp).write_text(json.dumps(rep, indent=1, default=float)))
+    return summary
+
+
+def _remove_partials(job: Job) -> None:
+    """Temporary files a killed job may have left (``write_atomic``'s ``.<name>.*.tmp``)."""
+    for target in [job.output, _sidecar(job.output)] + ([job.report] if job.report else []):
+        for tmp in glob.glob(str(target.parent / f".{glob.escape(target.name)}.*.tmp")):
+            try:
+                os.remove(tmp)
+            except OSError:
+                pass
+
+
+# ------------------------------------------------------------------------------ the pool
+
+
+def _worker_loop(conn) -> None:
+    # the parent decides (it kills a worker when it must); a worker whose parent died sees EOF
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    while True:
+        try:
+            msg = conn.recv()
+        except EOFError:
+            return
+        if msg is None:
+            return
+        conn.send(run_job(msg).__dict__)
+
+
+class _Worker:
+    def __init__(self, ctx):
+        self.conn, child = ctx.Pipe()
+        t = time.perf_counter()
+        self.proc = ctx.Process(target=_worker_loop, args=(child,), daemon=True)
+        self.proc.start()
+        child.close()
+        self.startup = time.perf_counter() - t
+        self.job: Job | None = None
+        self.started = 0.0
+
+    def kill(self) -> None:
+        if self.proc.is_alive():
+            self.proc.kill()
+        self.proc.join(5)
+        self.conn.close()
+
+
+def _warm_up() -> None:
+    """Import the kernel and compile the numba kernels once in the parent (a small B-spline
+    face: evaluation and a geodesic), so forked workers start warm, in milliseconds."""
+    import numpy as np
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace
+    from OCP.GeomAPI import GeomAPI_PointsToBSplineSurface
+    from OCP.TColgp import TColgp_Array2OfPnt
+    from OCP.gp import gp_Pnt
+
+    from .geodesics import geodesic
+
+    arr = TColgp_Array2OfPnt(1, 5, 1, 5)
+    for i in range(5):
+        for j in range(5):
+            arr.SetValue(i + 1, j + 1, gp_Pnt(10.0 * i, 10.0 * j, 0.2 * i * j))
+    face = BRepBuilderAPI_MakeFace(GeomAPI_PointsToBSplineSurface(arr).Surface(), 1e-7).Face()
+    geodesic(face, np.array([20.0, 20.0, 1.0]), np.array([1.0, 0.3, 0.0]), 5.0)
+
+
+def run_batch(jobs: list[Job], *, workers: int | None = None, timeout: float | None = None,
+              skip_existing: bool = False, progress: bool = True, on_result=None) -> list[JobResult]:
+    """Run the jobs on ``workers`` processes (default: the machine's cores); see the module
+    docstring. Returns one :class:`JobResult` per job, in job order."""
+    import multiprocessing as mp
+    from multiprocessing.connection import wait
+
+    workers = max(1, int(workers or os.cpu_count() or 1))
+    if timeout is not None and not (timeout > 0):
+        raise ParameterError(f"timeout must be > 0 s, got {timeout}")
+    results: dict[int, JobResult] = {}
+    todo = []
+    for jb in jobs:
+        if skip_existing and is_up_to_date(jb):
+            results[jb.index] = JobResult(jb.name, "skipped", str(jb.output), None, {}, None)
+        else:
+            todo.append(jb)
+    bar = _Progress(len(jobs), progress)
+    for r in results.values():
+        bar.update(r)
+    if not todo:
+        bar.close()
+        return [results[j.index] for j in jobs]
+    queue = list(todo)
+    interrupted = False
+    pool: list[_Worker] = []
+    warm = 0.0
+
+    def _term(signum, frame):  # SIGTERM and SIGINT: stop, clean up, report what finished
+        raise KeyboardInterrupt
+
+    old_term = signal.signal(signal.SIGTERM, _term)
+    old_int = signal.signal(signal.SIGINT, _term)
+    try:
+        t_warm = time.perf_counter()
+        _warm_up()
+        warm = time.perf_counter() - t_warm
+        ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+        pool = [_Worker(ctx) for _ in range(min(workers, len(todo)))]
+        while queue or any(w.job for w in pool):
+            for w in pool:
+                if w.job is None and queue:
+                    w.job, w.started = queue.pop(0), time.perf_counter()
+                    w.conn.send(w.job.to_dict())
+            busy = [w for w in pool if w.job is not None]
+            ready = wait([w.conn for w in busy] + [w.proc.sentinel for w in busy], timeout=0.2)
+            now = time.perf_counter()
+            for i, w in enumerate(pool):
+                if w.job is None:
+                    continue
+                status = None
+                if w.conn in ready:
+                    try:
+                        res = JobResult(**w.conn.recv())
+                        res.timings["worker_startup"] = w.startup
+                        status = res
+                    except (EOFError, OSError):
+                        status = JobResult(w.job.name, "crashed", str(w.job.output),
+                                           f"the worker process died (exit code {w.proc.exitcode})")
+                elif w.proc.sentinel in ready or not w.proc.is_alive():
+                    w.proc.join(1)
+                    status = JobResult(w.job.name, "crashed", str(w.job.output),
+                                       f"the worker process died (exit code {w.proc.exitcode}, e.g. a crash in OCCT)")
+                elif timeout is not None and now - w.started > timeout:
+                    status = JobResult(w.job.name, "timeout", str(w.job.output),
+                                       f"killed after the {timeout:g} s timeout")
+                if status is None:
+                    continue
+                job = w.job
+                if status.status in ("crashed", "timeout"):
+                    status.timings["total"] = now - w.started
+                    w.kill()
+                    _remove_partials(job)
+                    pool[i] = _Worker(ctx)  # a fresh worker for the rest of the queue
+                else:
+                    w.job = None
+                results[job.index] = status
+                bar.update(status)
+                if on_result:
+                    on_result(status)
+    except KeyboardInterrupt:
+        interrupted = True
+        for w in pool:
+            if w.job is not None:
+                results[w.job.index] = JobResult(w.job.name, "interrupted", str(w.job.output),
+                                                 "the batch was interrupted")
+                w.kill()
+                _remove_partials(w.job)
+        for jb in queue:
+            results[jb.index] = JobResult(jb.name, "interrupted", str(jb.output), "not started: the batch was interrupted")
+    finally:
+        signal.signal(signal.SIGTERM, old_term)
+        signal.signal(signal.SIGINT, old_int)
+        for w in pool:
+            if w.proc.is_alive():
+                try:
+                    w.conn.send(None)
+                except OSError:
+                    pass
+                w.proc.join(2)
+                if w.proc.is_alive():
+                    w.proc.kill()
+        bar.close()
+    out = [results[j.index] for j in jobs]
+    for r in out:
+        r.timings.setdefault("warm_up_parent", warm)
+    if interrupted:
+        raise BatchInterrupted(out)
+    return out
+
+
+class BatchInterrupted(Exception):
+    """Ctrl-C / SIGTERM during a batch: ``results`` has what finished and what did not."""
+
+    def __init__(self, results):
+        super().__init__("the batch was interrupted")
+        self.results = results
+
+
+class _Progress:
+    """tqdm progress bar with done / failed / left (quiet when ``enabled`` is False)."""
+
+    def __init__(self, total, enabled):
+        self.done = self.failed = 0
+        self.total = total
+        self.bar = None
+        if enabled:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, unit="job", dynamic_ncols=True, leave=True)
+
+    def update(self, r: JobResult):
+        if r.status in ("done", "skipped"):
+            self.done += 1
+        else:
+            self.failed += 1
+        if self.bar is not None:
+            self.bar.update(1)
+            self.bar.set_postfix(done=self.done, failed=self.failed, left=self.total - self.done - self.failed)
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.close()
+
+
+def summary_table(results: list[JobResult]) -> str:
+    """A plain-text table: one line per job (status, time, output or error)."""
+    w = max([len(r.name) for r in results] + [4])
+    lines = [f"{'job':<{w}}  {'status':<11} {'time s':>7}  output / error", "-" * (w + 40)]
+    for r in results:
+        t = r.timings.get("total")
+        lines.append(f"{r.name:<{w}}  {r.status:<11} {'' if t is None else f'{t:7.2f}':>7}  "
+                     f"{r.error if r.error else r.output}")
+    n = {s: sum(1 for r in results if r.status == s) for s in ("done", "skipped", "failed", "timeout", "crashed",
+                                                                "interrupted")}
+    lines.append(", ".join(f"{k} {v}" for k, v in n.items() if v) or "no jobs")
+    return "\n".join(lines)
+
+
+def write_report(path, results: list[JobResult], jobs: list[Job]) -> Path:
+    """``batch-report.json``: one entry per job (status, error, timings, output, fingerprint)."""
+    from .io import write_atomic
+
+    data = [{**r.__dict__, "input": str(j.input), "operator": j.operator} for r, j in zip(results, jobs)]
+    return write_atomic(path, lambda tmp: Path(tmp).write_text(json.dumps(data, indent=1, default=float)))
+
+
+def run_dask(jobs: list[Job], address: str, *, timeout: float | None = None, skip_existing: bool = False,
+             progress: bool = True) -> list[JobResult]:
+    """The same jobs on an existing Dask cluster (``dask.distributed``, the ``[dask]`` extra).
+    The workers read and write the files, so the paths must be valid on every worker."""
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise ParameterError("--dask needs dask.distributed: pip install 'wrinkle_cq[dask]'") from None
+    results: dict[int, JobResult] = {}
+    bar = _Progress(len(jobs), progress)
+    with Client(address, timeout=30) as client:
+        futs = {}
+        for jb in jobs:
+            if skip_existing and is_up_to_date(jb):
+                results[jb.index] = JobResult(jb.name, "skipped", str(jb.output))
+                bar.update(results[jb.index])
+            else:
+                futs[client.submit(run_job, jb.to_dict(), pure=False, key=f"wq-{jb.index}-{time.time_ns()}")] = jb
+        t0 = time.perf_counter()
+        try:
+            for fut in as_completed(futs, timeout=timeout * max(1, len(futs)) if timeout else None):
+                jb = futs[fut]
+                try:
+                    r = fut.result()
+                except Exception as exc:  # noqa: BLE001 - a dead worker is a failed job
+                    r = JobResult(jb.name, "crashed", str(jb.output), f"the Dask worker failed: {type(exc).__name__}")
+                results[jb.index] = r
+                bar.update(r)
+        except TimeoutError:
+            for fut, jb in futs.items():
+                if jb.index not in results:
+                    fut.cancel()
+                    results[jb.index] = JobResult(jb.name, "timeout", str(jb.output),
+                                                  f"not finished after {time.perf_counter() - t0:.0f} s")
+    bar.close()
+    return [results[j.index] for j in jobs]
