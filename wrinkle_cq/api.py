@@ -7,6 +7,7 @@ unless ``patch_only``, the shell with the region replaced by the patch (``splice
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -62,6 +63,7 @@ def _setup(shape, edges, extent, side, decay, tolerance, method, closed_count=No
         raise ParameterError(f"method must be 'rk' or 'euler', got {method!r}")
     if not np.isfinite(tolerance) or tolerance <= 0:
         raise ParameterError(f"tolerance must be > 0 mm, got {tolerance}")
+    _check_shell(shell)
     b = make_boundary(shell, edges)
     chain = list(b.chain.edges) if hasattr(b, "chain") else []
     interior = [ei for ei in chain if len(shell.edge_faces[ei]) > 1]
@@ -75,6 +77,66 @@ def _setup(shape, edges, extent, side, decay, tolerance, method, closed_count=No
         raise ParameterError("side='both' needs C as edges of the shell (a projected curve does not cut it)")
     sides = ["left", "right"] if side == "both" else [side]
     return shell, b, chain, sides
+
+
+def _check_shell(shell) -> None:
+    """The wrinkle operators need one connected, manifold shell."""
+    from .errors import ShapeError
+
+    if shell.n_faces == 0:
+        raise ShapeError("the shape has no faces")
+    from OCP.Bnd import Bnd_Box
+    from OCP.BRepBndLib import BRepBndLib
+
+    box = Bnd_Box()
+    BRepBndLib.Add_s(shell.shape, box)
+    x0, y0, z0, x1, y1, z1 = box.Get()
+    size = float(np.sqrt(box.SquareExtent()))
+    far = float(np.linalg.norm([0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.5 * (z0 + z1)]))
+    if size > 0 and far > 1e3 * size:
+        raise GeometryError(f"the model ({size:.3g} mm across) lies {far:.3g} mm from the origin, over 1000 times its "
+                            "size: the fit check loses precision there (a 100 mm cap 1.7e6 mm away misses 0.01 mm by "
+                            "2.5 mm); move it near the origin first")
+    nm = [ei for ei in range(shell.n_edges) if len(set(shell.edge_faces[ei])) > 2]
+    if nm:
+        raise ShapeError(f"edge {nm[0]} is shared by {len(set(shell.edge_faces[nm[0]]))} faces (non-manifold): the "
+                         "wrinkle operators need a manifold shell; split the model into manifold shells")
+    seen, todo = {0}, [0]
+    while todo:
+        f = todo.pop()
+        for ei in shell.face_edges[f]:
+            for g in shell.edge_faces[ei]:
+                if g not in seen:
+                    seen.add(g)
+                    todo.append(g)
+    if len(seen) != shell.n_faces:
+        raise ShapeError(f"the shape holds disconnected shells (faces {sorted(seen)[:6]}... and "
+                         f"{sorted(set(range(shell.n_faces)) - seen)[:6]}...): pass the one the edges belong to")
+
+
+def _count(name, v, least: int) -> int:
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be an integer >= {least}, got {v!r}") from None
+    if not np.isfinite(f) or f != int(f) or f < least:
+        raise ParameterError(f"{name} must be an integer >= {least}, got {v}")
+    return int(f)
+
+
+def _check_memory(N: int, M: int, sides: int) -> None:
+    """Refuse, before allocating, a grid that would not fit in the machine's memory (an
+    estimate: the region and check grids with their points, normals, uv and faces, ~2 KB a
+    sample all told, counting the geodesics' logs)."""
+    need = float(N) * float(M) * 3.0 * sides * 2048.0
+    try:
+        have = float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):
+        return
+    if need > 0.8 * have:
+        raise ParameterError(f"the wrinkle grid ({N} x {M} samples per side) would need about {need / 2**30:.1f} GiB, "
+                             f"more than this machine's {have / 2**30:.1f} GiB; use fewer samples (samples_t, "
+                             "samples_per_wave) or a shorter boundary")
 
 
 def _trace(shell, tracer, method, frames, e):
@@ -132,6 +194,7 @@ def _wrinkle(shell, b, chain, sides, e, profile, a_max, *, decay, tolerance, N, 
 
     Returns (out, patches, fans, fit report, faces removed), or None when the fit misses the
     tolerance and not ``raise_on_fit`` (the caller refines the grid)."""
+    _check_memory(N, M, len(sides))
     tracer = _Tracer(shell, 1e-9, 5.0)
     s = b.equispaced(N)
     ds = b.length / N if b.closed else b.length / (N - 1)
@@ -274,12 +337,14 @@ def parametric_wrinkle(shape, edges, amplitude, extent, count, *, side: str = "a
     shell, b, chain, sides = _setup(shape, edges, extent, side, decay, tolerance, method)
     a, e, n = check_parameters(amplitude, extent, count, b.closed)
     wavelength = b.length / n
+    samples_per_wave = _count("samples_per_wave", samples_per_wave, 2)
+    M = _count("samples_t", samples_t, 2) if samples_t else max(11, int(np.ceil(e / 1.0)) + 1)
+    if wavelength / samples_per_wave <= tolerance:
+        raise ParameterError(f"count {n:g} gives a wavelength of {wavelength:.4g} mm: its {samples_per_wave} samples "
+                             f"would be {wavelength / samples_per_wave:.3g} mm apart, below the tolerance {tolerance} "
+                             "mm; use fewer wrinkles (or fewer samples_per_wave)")
     N = int(np.ceil(samples_per_wave * n)) + (0 if b.closed else 1)
     N = max(N, int(np.ceil(b.length / max(wavelength / samples_per_wave, 0.25))))
-    M = int(samples_t) if samples_t else max(11, int(np.ceil(e / 1.0)) + 1)
-    if wavelength / samples_per_wave <= tolerance:
-        raise ParameterError(f"count {n:g} gives a wavelength of {wavelength:.4g} mm: below the tolerance "
-                             f"{tolerance} mm x {samples_per_wave} samples; use fewer wrinkles")
     out, patches, fans, fit, removed = _wrinkle(
         shell, b, chain, sides, e, lambda s: a * wave(s, b.length, n, phase), a, decay=decay, tolerance=tolerance,
         N=N, M=M, patch_only=patch_only, method=method, timings=timings, warnings=warnings)
@@ -383,11 +448,12 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
         raise ParameterError(f"sub must be an even integer >= 2, got {sub}")
     sub = int(sub)
     shell, b, chain, sides = _setup(shape, edges, extent, side, decay, tolerance, method)
-    M = int(samples_t) if samples_t else max(11, int(np.ceil(e / 1.0)) + 1)
+    M = _count("samples_t", samples_t, 3) if samples_t else max(11, int(np.ceil(e / 1.0)) + 1)
     M += 1 - M % 2  # odd: the strips' quadrature halves the grid (Richardson)
     # one fan per side serves the strips and, when dense enough along C, the rebuild grid
     q = max(sub, 2 * int(np.ceil(b.length / strips / 2.0 / 2.0)))  # <= 2 mm along C
     N = strips * q + (0 if b.closed else 1)
+    _check_memory(N, M, len(sides))
     s = b.equispaced(N)
     tracer = _Tracer(shell, 1e-9, 5.0)
     fans, per_side = [], []

@@ -19,8 +19,8 @@ Templates: ``{stem}`` (input file name without suffix), ``{name}``, ``{operator}
 Every field of every job is checked before any work starts (:func:`load_jobs`); the error
 names the file, the job and the field.
 
-Running (:func:`run_batch`): jobs go to ``workers`` persistent worker processes (forked after
-the kernels are warm, so a worker starts in milliseconds); a crash or a hang inside OCCT takes
+Output folders are created as needed. Running (:func:`run_batch`): jobs go to ``workers`` persistent worker processes (forked from
+a fork server that has wrinkle_cq imported, then warmed once); a crash or a hang inside OCCT takes
 down one worker, which is replaced, and its job is reported failed; ``timeout`` seconds per
 job kill a hung one. Outputs are written to temporary files and renamed when complete; a killed
 job's temporary files are removed. Each finished output gets a fingerprint sidecar
@@ -42,6 +42,17 @@ from pathlib import Path
 from typing import Any
 
 from .errors import InputFileError, ParameterError, WrinkleError
+
+
+def _native_threads() -> int | None:
+    """Threads of this process (Linux ``/proc``), None where unknown."""
+    try:
+        return len(os.listdir("/proc/self/task"))
+    except OSError:
+        return None
+
+
+_IMPORT_THREADS = _native_threads() or 0  # numpy's BLAS pool is up by now (imported above)
 
 
 class JobFileError(WrinkleError):
@@ -309,6 +320,9 @@ def _execute(job: Job) -> dict:
     from .io import atomic_output, read_shape, write_step
 
     p = dict(job.parameters)
+    for target in (job.output, job.report):  # output folders are made as needed (templates)
+        if target is not None:
+            Path(target).parent.mkdir(parents=True, exist_ok=True)
     atomic_output(job.output, input_paths=[job.input])
     if job.report is not None:
         atomic_output(job.report, input_paths=[job.input])
@@ -369,6 +383,8 @@ def _worker_loop(conn) -> None:
     # the parent decides (it kills a worker when it must); a worker whose parent died sees EOF
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    _warm_up()  # a no-op cost when forked from a warm parent
+    conn.send({"ready": True})
     while True:
         try:
             msg = conn.recv()
@@ -380,13 +396,17 @@ def _worker_loop(conn) -> None:
 
 
 class _Worker:
+    """A worker process; ``startup`` is the time from its start to ready (imports and the
+    compiled kernels loaded: a fork of the pre-loaded fork server, or a fresh process)."""
+
     def __init__(self, ctx):
         self.conn, child = ctx.Pipe()
-        t = time.perf_counter()
+        self.t_start = time.perf_counter()
         self.proc = ctx.Process(target=_worker_loop, args=(child,), daemon=True)
         self.proc.start()
         child.close()
-        self.startup = time.perf_counter() - t
+        self.ready = False
+        self.startup = None
         self.job: Job | None = None
         self.started = 0.0
 
@@ -398,8 +418,8 @@ class _Worker:
 
 
 def _warm_up() -> None:
-    """Import the kernel and compile the numba kernels once in the parent (a small B-spline
-    face: evaluation and a geodesic), so forked workers start warm, in milliseconds."""
+    """Load the compiled numba kernels (from numba's cache) by evaluating a small B-spline
+    face and tracing a geodesic on it, so a worker's first job does not pay for them."""
     import numpy as np
     from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace
     from OCP.GeomAPI import GeomAPI_PointsToBSplineSurface
@@ -442,7 +462,6 @@ def run_batch(jobs: list[Job], *, workers: int | None = None, timeout: float | N
     queue = list(todo)
     interrupted = False
     pool: list[_Worker] = []
-    warm = 0.0
 
     def _term(signum, frame):  # SIGTERM and SIGINT: stop, clean up, report what finished
         raise KeyboardInterrupt
@@ -450,20 +469,40 @@ def run_batch(jobs: list[Job], *, workers: int | None = None, timeout: float | N
     old_term = signal.signal(signal.SIGTERM, _term)
     old_int = signal.signal(signal.SIGINT, _term)
     try:
-        t_warm = time.perf_counter()
+        # fork this process once it is warm when it has no threads beyond those it had on
+        # import (numpy's BLAS pool, which re-initialises itself in a forked child): the CLI's
+        # case, workers ready in milliseconds. With other threads alive (OCCT's mesher, numba's
+        # parallel pool: a fork could copy a lock one of them holds) a fork server, a clean
+        # process with wrinkle_cq imported, forks them.
+        methods = mp.get_all_start_methods()
         _warm_up()
-        warm = time.perf_counter() - t_warm
-        ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+        if "fork" in methods and _native_threads() is not None and _native_threads() <= _IMPORT_THREADS:
+            ctx = mp.get_context("fork")
+        elif "forkserver" in methods:
+            ctx = mp.get_context("forkserver")
+            ctx.set_forkserver_preload(["wrinkle_cq", "wrinkle_cq.batch"])
+        else:
+            ctx = mp.get_context("spawn")
         pool = [_Worker(ctx) for _ in range(min(workers, len(todo)))]
         while queue or any(w.job for w in pool):
             for w in pool:
-                if w.job is None and queue:
+                if w.ready and w.job is None and queue:
                     w.job, w.started = queue.pop(0), time.perf_counter()
                     w.conn.send(w.job.to_dict())
-            busy = [w for w in pool if w.job is not None]
+            busy = [w for w in pool if w.job is not None or not w.ready]
             ready = wait([w.conn for w in busy] + [w.proc.sentinel for w in busy], timeout=0.2)
             now = time.perf_counter()
             for i, w in enumerate(pool):
+                if not w.ready:
+                    if w.conn in ready:
+                        try:
+                            w.conn.recv()
+                            w.ready, w.startup = True, now - w.t_start
+                        except (EOFError, OSError):
+                            raise RuntimeError("a worker process failed to start") from None
+                    elif not w.proc.is_alive():
+                        raise RuntimeError(f"a worker process failed to start (exit code {w.proc.exitcode})")
+                    continue
                 if w.job is None:
                     continue
                 status = None
@@ -520,8 +559,6 @@ def run_batch(jobs: list[Job], *, workers: int | None = None, timeout: float | N
                     w.proc.kill()
         bar.close()
     out = [results[j.index] for j in jobs]
-    for r in out:
-        r.timings.setdefault("warm_up_parent", warm)
     if interrupted:
         raise BatchInterrupted(out)
     return out

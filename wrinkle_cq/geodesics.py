@@ -764,13 +764,13 @@ class Fan(list):
             setattr(self, key, val)
 
 
-def _check_length(length) -> float:
+def _check_length(length, name: str = "length") -> float:
     try:
         L = float(length)
     except (TypeError, ValueError):
-        raise ParameterError(f"length must be a number, got {length!r}") from None
+        raise ParameterError(f"{name} must be a number, got {length!r}") from None
     if not np.isfinite(L) or L < 0:
-        raise ParameterError(f"length must be a finite number >= 0 mm, got {length}")
+        raise ParameterError(f"{name} must be a finite number >= 0 mm, got {length}")
     return L
 
 

@@ -209,7 +209,8 @@ def read_brep(path: str | os.PathLike) -> TopoDS_Shape:
     p = Path(path)
     _check_file(p)
     shape = TopoDS_Shape()
-    ok = BRepTools.Read_s(shape, str(p), BRep_Builder())
+    with quiet_occt():
+        ok = BRepTools.Read_s(shape, str(p), BRep_Builder())
     if not ok or shape.IsNull():
         raise InputFileError(f"{path}: not a readable BREP file")
     return shape

@@ -63,7 +63,7 @@ def geodesic_offset_curve(shape, edges: Sequence[Any], distance, side: str = "au
     import cadquery as cq
 
     shell = _shell_of(shape)
-    d = _check_length(distance)
+    d = _check_length(distance, "distance")
     if d <= 0:
         raise ParameterError(f"distance must be > 0 mm, got {distance}")
     b = make_boundary(shell, edges)

@@ -1,0 +1,199 @@
+"""Job files, batch runs and the bad-input corpus (tests/bad_inputs/)."""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from wrinkle_cq.batch import Job, JobFileError, is_up_to_date, load_jobs, run_batch, run_job
+
+from conftest import fixture_path
+
+ROOT = Path(__file__).resolve().parents[1]
+BAD = ROOT / "tests" / "bad_inputs"
+CASES = tomllib.loads((BAD / "cases.toml").read_text())["case"]
+DEFAULT = {"parametric": {"amplitude": 1.0, "extent": 5.0, "count": 4}, "flatten": {}, "offset": {"distance": 5.0},
+           "energy": {"extent": 10.0, "beta": 0.05, "threshold": 0.1}}
+
+
+def _case_job(c, out_dir, i):
+    inp = c["input"]
+    inp = ROOT / "fixtures" / "step" / inp[4:] if inp.startswith("FIX/") else BAD / inp
+    op = c.get("operator", "parametric")
+    return Job(c["name"], inp, op, c.get("edges", [1] if op != "flatten" else []),
+               out_dir / f"case{i}{'.dxf' if op == 'flatten' else '.step'}", c.get("parameters", DEFAULT[op]), index=i)
+
+
+def _cli(*args, **kw):
+    return subprocess.run([sys.executable, "-m", "wrinkle_cq.cli", *map(str, args)], capture_output=True, text=True, **kw)
+
+
+def _write(path, text):
+    path.write_text(text)
+    return path
+
+
+def test_the_corpus_is_reproducible_and_large_enough(tmp_path):
+    assert len(CASES) >= 30
+    r = subprocess.run([sys.executable, str(BAD / "make_bad_inputs.py")], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+
+
+@pytest.mark.parametrize("i", range(len(CASES)), ids=[c["name"] for c in CASES])
+def test_bad_input_gives_one_line_naming_the_cause(i, tmp_path):
+    c = CASES[i]
+    r = run_job(_case_job(c, tmp_path, i))
+    assert r.status == "failed" and not r.error.startswith("internal error"), r.error
+    assert c["expect"].lower() in r.error.lower() and "\n" not in r.error
+    assert not any(tmp_path.iterdir())  # nothing written, no partial file
+
+
+def test_a_batch_with_the_bad_inputs_finishes_the_good_jobs(tmp_path):
+    jobs = [_case_job(c, tmp_path, i) for i, c in enumerate(CASES)]
+    good = [Job("good-cap", fixture_path("sphere_cap"), "parametric", [1], tmp_path / "good_cap.step",
+                {"amplitude": 1.0, "extent": 5.0, "count": 4}, index=len(jobs)),
+            Job("good-offset", fixture_path("shoe_last"), "offset", [0, 1], tmp_path / "good_offset.step",
+                {"distance": 10.0, "side": "left"}, index=len(jobs) + 1)]
+    res = run_batch(jobs + good, workers=2, progress=False)
+    assert [r.status for r in res[-2:]] == ["done", "done"]
+    assert all(r.status == "failed" for r in res[:-2])
+    assert (tmp_path / "good_cap.step").exists() and (tmp_path / "good_offset.step.wq.json").exists()
+    assert not list(tmp_path.glob(".*.tmp"))
+
+
+@pytest.mark.parametrize("body,field", [
+    ('operator = "bend"', "operator"),
+    ('operator = "parametric"\nedges = []', "edges"),
+    ('operator = "parametric"\nedges = [1]\nparameters = { amplitude = nan, extent = 5.0, count = 4 }',
+     "parameters.amplitude"),
+    ('operator = "parametric"\nedges = [1]\nparameters = { amplitude = 1.0, extent = -5.0, count = 4 }',
+     "parameters.extent"),
+    ('operator = "parametric"\nedges = [1]\nparameters = { amplitude = 1.0, count = 4 }', "parameters.extent"),
+    ('operator = "parametric"\nedges = [1]\nparameters = { amplitude = 1.0, extent = 5.0, count = 4, wobble = 1 }',
+     "parameters.wobble"),
+    ('operator = "energy"\nedges = [1]\nparameters = { extent = 5.0, beta = 0.1, threshold = 0.1, strips = 0 }',
+     "parameters.strips"),
+    ('operator = "offset"\nedges = [1]\nparameters = { distance = 5.0 }\ncolour = "red"', "colour"),
+])
+def test_job_file_errors_name_file_job_and_field(tmp_path, body, field):
+    jf = _write(tmp_path / "j.toml", f'name = "cap"\ninput = "{fixture_path("sphere_cap")}"\noutput = "o.step"\n{body}\n')
+    with pytest.raises(JobFileError) as ei:
+        load_jobs(jf)
+    msg = str(ei.value)
+    assert str(jf) in msg and "'cap'" in msg and repr(field) in msg
+    p = _cli("run", jf)
+    assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1 and "Traceback" not in p.stderr
+
+
+def test_job_file_structure_errors(tmp_path):
+    cap = fixture_path("sphere_cap")
+    with pytest.raises(JobFileError, match="not valid TOML"):
+        load_jobs(_write(tmp_path / "a.toml", "[[job]\n"))
+    with pytest.raises(JobFileError, match="no file matches"):
+        load_jobs(_write(tmp_path / "b.toml", 'input = "nothing*.step"\noperator = "flatten"\noutput = "x.dxf"\n'))
+    with pytest.raises(JobFileError, match="overwrite an input"):
+        load_jobs(_write(tmp_path / "c.toml", f'input = "{cap}"\noperator = "flatten"\noutput = "{cap}"\n'))
+    with pytest.raises(JobFileError, match="also the output"):
+        load_jobs(_write(tmp_path / "d.toml", f'[[job]]\ninput = "{cap}"\noperator = "flatten"\noutput = "x.dxf"\n'
+                                               f'[[job]]\ninput = "{cap}"\noperator = "flatten"\noutput = "x.dxf"\n'))
+    with pytest.raises(JobFileError, match="stem"):
+        load_jobs(_write(tmp_path / "e.toml", f'input = "{ROOT}/fixtures/step/*.step"\noperator = "flatten"\n'
+                                               'output = "x.dxf"\n'))
+    jobs = load_jobs(_write(tmp_path / "f.toml", f'input = "{ROOT}/fixtures/step/s*.step"\noperator = "flatten"\n'
+                                                  'output = "out/{stem}.dxf"\n'))
+    assert sorted(j.output.name for j in jobs) == ["shoe_last.dxf", "shoe_upper.dxf", "sphere_cap.dxf"]
+
+
+def test_readme_example_job_file_runs_and_resumes(tmp_path):
+    jobs = load_jobs(ROOT / "examples" / "jobs.toml")
+    assert {j.operator for j in jobs} == {"parametric", "energy", "offset", "flatten"}
+    for j in jobs:  # the same jobs, written here
+        j.output = tmp_path / j.output.name
+        j.report = None if j.report is None else tmp_path / j.report.name
+    res = run_batch(jobs, workers=2, progress=False)
+    assert [r.status for r in res] == ["done"] * 4, [r.error for r in res]
+    assert all(r.timings["worker_startup"] >= 0 for r in res)  # measured (the benchmark compares it to a job)
+    again = run_batch(jobs, workers=2, progress=False, skip_existing=True)
+    assert [r.status for r in again] == ["skipped"] * 4
+    jobs[0].parameters = {**jobs[0].parameters, "amplitude": 1.5}  # stale: redone
+    assert not is_up_to_date(jobs[0])
+    third = run_batch(jobs, workers=1, progress=False, skip_existing=True)
+    assert [r.status for r in third] == ["done", "skipped", "skipped", "skipped"]
+
+
+def _long_job(tmp_path, i, name="upper"):
+    return Job(f"{name}{i}", fixture_path("shoe_upper"), "parametric", [3, 6, 9, 11], tmp_path / f"{name}{i}.step",
+               {"amplitude": 2.0, "extent": 10.0, "count": 10}, index=i)
+
+
+def test_timeout_kills_a_job_and_the_batch_goes_on(tmp_path):
+    jobs = [_long_job(tmp_path, 0), Job("cap", fixture_path("sphere_cap"), "parametric", [1], tmp_path / "cap.step",
+                                        {"amplitude": 1.0, "extent": 5.0, "count": 4}, index=1)]
+    res = run_batch(jobs, workers=1, timeout=0.3, progress=False)
+    assert res[0].status == "timeout" and "timeout" in res[0].error
+    assert not (tmp_path / "upper0.step").exists() and not list(tmp_path.glob(".*.tmp"))
+    assert res[1].status in ("done", "timeout")  # a replacement worker takes the next job
+
+
+def test_a_crashed_worker_fails_one_job_not_the_batch(tmp_path):
+    jobs = [_long_job(tmp_path, i) for i in range(3)]
+    killed = []
+
+    def killer():
+        time.sleep(1.0)
+        kids = multiprocessing.active_children()
+        if kids:
+            os.kill(kids[0].pid, signal.SIGKILL)  # as a segfault inside OCCT would
+            killed.append(kids[0].pid)
+
+    th = threading.Thread(target=killer)
+    th.start()
+    res = run_batch(jobs, workers=2, progress=False)
+    th.join()
+    assert killed
+    st = [r.status for r in res]
+    assert st.count("crashed") == 1 and st.count("done") == 2, [(r.status, r.error) for r in res]
+    assert not list(tmp_path.glob(".*.tmp"))
+
+
+def test_sigterm_leaves_no_partial_files_and_reports(tmp_path):
+    lines = "\n".join(f'[[job]]\nname = "u{i}"\ninput = "{fixture_path("shoe_upper")}"\noperator = "parametric"\n'
+                      f'edges = [3, 6, 9, 11]\noutput = "o/u{i}.step"\n'
+                      'parameters = { amplitude = 2.0, extent = 10.0, count = 10 }\n' for i in range(6))
+    jf = _write(tmp_path / "jobs.toml", lines)
+    p = subprocess.Popen([sys.executable, "-m", "wrinkle_cq.cli", "batch", str(jf), "--workers", "2", "--quiet"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(4.0)
+    p.send_signal(signal.SIGTERM)
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == 1 and "interrupted" in err
+    rep = json.loads((tmp_path / "batch-report.json").read_text())
+    assert len(rep) == 6 and any(r["status"] == "interrupted" for r in rep)
+    assert not list((tmp_path / "o").glob(".*.tmp"))
+    for r in rep:
+        if r["status"] == "done":
+            assert Path(r["output"]).exists()
+
+
+def test_dask_local_cluster(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    from wrinkle_cq.batch import run_dask
+
+    jobs = [Job("cap", fixture_path("sphere_cap"), "parametric", [1], tmp_path / "cap.step",
+                {"amplitude": 1.0, "extent": 5.0, "count": 4}, index=0),
+            Job("bad", BAD / "empty.step", "parametric", [1], tmp_path / "bad.step",
+                {"amplitude": 1.0, "extent": 5.0, "count": 4}, index=1)]
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address=None) as cluster:
+        res = run_dask(jobs, cluster.scheduler_address, progress=False)
+    assert [r.status for r in res] == ["done", "failed"] and (tmp_path / "cap.step").exists()
