@@ -22,3 +22,16 @@ def fixture_shapes():
     import wrinkle_cq as wq
 
     return {name: wq.read_step(fixture_path(name)) for name in FIXTURE_NAMES}
+
+
+# hypothesis: a short default run for CI, `pytest --hypothesis-profile=long` for 1,000 examples
+try:
+    from hypothesis import HealthCheck, settings
+
+    settings.register_profile("default", max_examples=16, deadline=None, derandomize=True,
+                              suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+    settings.register_profile("long", max_examples=1000, deadline=None,
+                              suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+    settings.load_profile("default")
+except ImportError:  # the test extra is not installed
+    pass

@@ -169,6 +169,20 @@ def _checked_fan(geos, s, sd, b, e, patch_only, warnings, closed):
     return fan
 
 
+def _interpolation_guess(surf, n_mid: int, M: int, closed: bool):
+    """uv of the check points on an interpolating fit whose knots are the grid's parameters
+    (one knot per grid row and column): midway between rows, at and midway between columns;
+    None for another knot layout (the projection then seeds itself)."""
+    uk = np.array([surf.UKnot(i) for i in range(1, surf.NbUKnots() + 1)])
+    vk = np.array([surf.VKnot(j) for j in range(1, surf.NbVKnots() + 1)])
+    if len(uk) != n_mid + 1 or len(vk) != M:
+        return None
+    u_mid = 0.5 * (uk[:-1] + uk[1:])
+    v2 = np.empty(2 * M - 1)
+    v2[0::2], v2[1::2] = vk, 0.5 * (vk[:-1] + vk[1:])
+    return np.column_stack([np.repeat(u_mid, len(v2)), np.tile(v2, n_mid)])
+
+
 def _crease_blend(reg, bisector):
     """The region with its displacement directions blended from the bisector of the two
     sides' normals on C (t = 0) to the face normal at the extent:
@@ -243,10 +257,12 @@ def _wrinkle(shell, b, chain, sides, e, profile, a_max, *, decay, tolerance, N, 
         if bisector:
             reg_mid = _crease_blend(reg_mid, bisector["check"])
         chk = (reg_mid.points + displace(reg_mid, profile(reg_mid.s), decay)).reshape(-1, 3)
-        guess = None
         if fit is not None:  # the break-aware fit is parameterised by (s, t) itself
             guess = np.column_stack([np.repeat(reg_mid.s, reg_mid.tt.shape[1]), reg_mid.tt.ravel()])
-        devs.append(max_deviation(surf, chk, guess))
+        else:
+            guess = _interpolation_guess(surf, len(s_mid), M, b.closed)
+        # only points that could fail the tolerance need the slow exact recheck
+        devs.append(max_deviation(surf, chk, guess, recheck_above=0.5 * tolerance))
         nchk += len(chk)
         timings[f"check {sd}"] = time.perf_counter() - t3
         out_fans.append(fan)

@@ -95,25 +95,32 @@ def max_deviation(surface, points: np.ndarray, uv_guess=None, recheck_above: flo
     # Newton can stall across a closed surface's seam: recheck the far ones one by one (both
     # results are distances to points on the surface, so the smaller is still an upper bound)
     far = np.flatnonzero(d > recheck_above)
-    for i in far:
-        d[i] = min(d[i], max_deviation_reference(surface, pts[i:i + 1]))
+    if far.size:
+        d[far] = np.minimum(d[far], distances_reference(surface, pts[far]))
     return float(np.max(d))
 
 
-def max_deviation_reference(surface, points: np.ndarray) -> float:
-    """Largest distance (mm) from ``points`` (n, 3) to ``surface`` (orthogonal projection,
-    ``GeomAPI_ProjectPointOnSurf`` initialised once, tree algorithm; ~50 µs a point)."""
+def distances_reference(surface, points: np.ndarray) -> np.ndarray:
+    """Distances (mm) from ``points`` (n, 3) to ``surface`` by OCCT's orthogonal projection
+    (``GeomAPI_ProjectPointOnSurf`` initialised once, tree algorithm; ~50 µs a point)."""
     pts = np.asarray(points, dtype=float).reshape(-1, 3)
     u0, u1, v0, v1 = surface.Bounds()
     proj = GeomAPI_ProjectPointOnSurf()
     proj.Init(surface, u0, u1, v0, v1, 1e-9, Extrema_ExtAlgo.Extrema_ExtAlgo_Tree)
-    worst = 0.0
-    for p in pts:
+    out = np.empty(len(pts))
+    for i, p in enumerate(pts):
         proj.Perform(gp_Pnt(*map(float, p)))
         if proj.NbPoints() == 0:
             raise GeometryError("a check point does not project onto the fitted surface")
-        worst = max(worst, proj.LowerDistance())
-    return worst
+        out[i] = proj.LowerDistance()
+    return out
+
+
+def max_deviation_reference(surface, points: np.ndarray) -> float:
+    """Largest distance (mm) from ``points`` to ``surface``, per point by OCCT (the reference
+    :func:`max_deviation` is checked against)."""
+    d = distances_reference(surface, points)
+    return float(d.max()) if len(d) else 0.0
 
 
 def _knots_mults(t: np.ndarray):
