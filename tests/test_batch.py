@@ -197,3 +197,30 @@ def test_dask_local_cluster(tmp_path):
                                   dashboard_address=None) as cluster:
         res = run_dask(jobs, cluster.scheduler_address, progress=False)
     assert [r.status for r in res] == ["done", "failed"] and (tmp_path / "cap.step").exists()
+
+
+def test_names_colours_and_unit_survive(tmp_path):
+    """An inch STEP file with a named shape and named, coloured faces: the wrinkled output keeps
+    them on every face outside the region (pieces of cut faces included), the patch gets none."""
+    import wrinkle_cq as wq
+    from wrinkle_cq.api import _area
+    from wrinkle_cq.io import faces_of
+    from wrinkle_cq.metadata import FaceMeta, Metadata, read_metadata, write_step_with_metadata
+
+    up = wq.read_step(fixture_path("shoe_upper"))
+    colours = [(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0), (1.0, 1.0, 0.0)]
+    src = tmp_path / "styled.step"
+    write_step_with_metadata(up, src, Metadata("Style42 upper", "INCH",
+                                               [FaceMeta(f, f"quarter{i}", colours[i]) for i, f in enumerate(faces_of(up))]))
+    assert "INCH" in src.read_text()
+    out = tmp_path / "w.step"
+    r = run_job(Job("styled", src, "parametric", [3, 6, 9, 11], out, {"amplitude": 2.0, "extent": 10.0, "count": 10}))
+    assert r.status == "done", r.error
+    meta = read_metadata(out)
+    assert meta.name == "Style42 upper" and meta.unit == "INCH" and "INCH" in out.read_text()
+    direct = wq.parametric_wrinkle(up, [3, 6, 9, 11], 2.0, 10.0, 10)
+    assert _area(wq.read_step(out)) == pytest.approx(_area(direct.shape), rel=1e-6)  # mm after the round trip
+    coloured = [f for f in meta.faces if f.color is not None]
+    patch_faces = len(direct.patch.Faces())
+    assert len(coloured) == len(meta.faces) - patch_faces >= 4
+    assert {f.color for f in coloured} == set(colours) and all(f.name.startswith("quarter") for f in coloured)

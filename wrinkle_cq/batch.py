@@ -23,7 +23,9 @@ Output folders are created as needed. Running (:func:`run_batch`): jobs go to ``
 a fork server that has wrinkle_cq imported, then warmed once); a crash or a hang inside OCCT takes
 down one worker, which is replaced, and its job is reported failed; ``timeout`` seconds per
 job kill a hung one. Outputs are written to temporary files and renamed when complete; a killed
-job's temporary files are removed. Each finished output gets a fingerprint sidecar
+job's temporary files are removed. STEP outputs keep the input's shape name, the names and
+colours of the faces outside the wrinkle region and its length unit (:mod:`wrinkle_cq.metadata`).
+Each finished output gets a fingerprint sidecar
 ``<output>.wq.json`` (input hash + operator, edges, parameters + wrinkle_cq version), which
 ``skip_existing`` compares to skip a job that is already done and redo a stale one.
 """
@@ -327,11 +329,24 @@ def _execute(job: Job) -> dict:
     if job.report is not None:
         atomic_output(job.report, input_paths=[job.input])
     shape = read_shape(job.input)
+    meta = None
+
+    def write_shape(result_shape):
+        # names, colours and the length unit of the input survive where it has them (XCAF)
+        nonlocal meta
+        from .metadata import read_metadata, write_step_with_metadata
+
+        meta = read_metadata(job.input) if meta is None else meta
+        if meta.empty:
+            write_step(result_shape, job.output)
+        else:
+            write_step_with_metadata(result_shape, job.output, meta)
+
     if job.operator == "parametric":
         from .api import parametric_wrinkle
 
         res = parametric_wrinkle(shape, job.edges, p.pop("amplitude"), p.pop("extent"), p.pop("count"), **p)
-        write_step(res.shape, job.output)
+        write_shape(res.shape)
         rep = res.report
         summary = {"fit": rep["fit"]["max_deviation"], "area_before": rep["area"]["before"],
                    "area_after": rep["area"]["after"]}
@@ -340,14 +355,14 @@ def _execute(job: Job) -> dict:
 
         res = energy_wrinkle(shape, job.edges, p.pop("extent"), p.pop("strips", 30), p.pop("beta"),
                              p.pop("threshold"), **p)
-        write_step(res.shape, job.output)
+        write_shape(res.shape)
         rep = res.report
         summary = {"wrinkles": rep["wrinkles"], "area_before": rep["area"]["before"], "area_after": rep["area"]["after"]}
     elif job.operator == "offset":
         from .offset import geodesic_offset_curve
 
         oc = geodesic_offset_curve(shape, job.edges, p.pop("distance"), p.pop("side", "auto"), **p)
-        write_step(oc.wire, job.output)
+        write_shape(oc.wire)
         rep = {"operator": "offset", "length": oc.length, "distance": oc.distance, "side": oc.side,
                "points": oc.points.tolist(), "faces": [int(f) for f in oc.faces]}
         summary = {"length": oc.length}
