@@ -44,9 +44,22 @@ def _write(path, text):
 
 
 def test_the_corpus_is_reproducible_and_large_enough(tmp_path):
+    """The committed files are what the script makes (up to the STEP header's time stamp)."""
     assert len(CASES) >= 30
-    r = subprocess.run([sys.executable, str(BAD / "make_bad_inputs.py")], capture_output=True, text=True)
+    r = subprocess.run([sys.executable, str(BAD / "make_bad_inputs.py"), str(tmp_path)], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
+
+    def body(p):
+        data = p.read_bytes()
+        return b"\n".join(ln for ln in data.split(b"\n") if not ln.startswith(b"FILE_NAME")) if p.suffix == ".step" \
+            else data
+
+    made = sorted(p.name for p in tmp_path.iterdir())
+    assert made == sorted(p.name for p in BAD.iterdir() if p.name not in ("make_bad_inputs.py", "cases.toml",
+                                                                            "__pycache__"))
+    for name in made:
+        if (tmp_path / name).is_file():
+            assert body(tmp_path / name) == body(BAD / name), name
 
 
 @pytest.mark.parametrize("i", range(len(CASES)), ids=[c["name"] for c in CASES])

@@ -1,4 +1,5 @@
-"""Generate the bad-input corpus (deterministic): ``python tests/bad_inputs/make_bad_inputs.py``.
+"""Generate the bad-input corpus: ``python tests/bad_inputs/make_bad_inputs.py [OUT_DIR]``
+(deterministic up to the STEP header's time stamp; default: this folder).
 
 Files that are not geometry (empty, random bytes, text, truncated STEP, garbage IGES/BREP), STEP
 files without faces (points only, curves only), and shapes the operators must refuse with a
@@ -88,4 +89,4 @@ def main(out: Path = HERE) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    main(Path(sys.argv[1]) if len(sys.argv) > 1 else HERE)
