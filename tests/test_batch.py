@@ -237,3 +237,31 @@ def test_names_colours_and_unit_survive(tmp_path):
     patch_faces = len(direct.patch.Faces())
     assert len(coloured) == len(meta.faces) - patch_faces >= 4
     assert {f.color for f in coloured} == set(colours) and all(f.name.startswith("quarter") for f in coloured)
+
+
+def test_jobs_cannot_overwrite_each_other(tmp_path):
+    cap = fixture_path("sphere_cap")
+    a = tmp_path / "a.step"
+    a.write_bytes(cap.read_bytes())
+    body = (f'[[job]]\nname = "one"\ninput = "{a}"\noperator = "flatten"\noutput = "p.dxf"\nreport = "p.dxf.json"\n'
+            f'[[job]]\nname = "two"\ninput = "{cap}"\noperator = "offset"\nedges = [1]\noutput = "{a}"\n'
+            'parameters = { distance = 5.0 }\n')
+    with pytest.raises(JobFileError, match="input of job 'one'"):
+        load_jobs(_write(tmp_path / "j.toml", body))
+    with pytest.raises(JobFileError, match="also written"):
+        load_jobs(_write(tmp_path / "k.toml", f'input = "{cap}"\noperator = "flatten"\noutput = "p.dxf"\n'
+                                               'report = "p.dxf"\n'))
+    with pytest.raises(JobFileError, match="bad template"):
+        load_jobs(_write(tmp_path / "l.toml", f'input = "{cap}"\noperator = "flatten"\noutput = "{{stem.x}}.dxf"\n'))
+    with pytest.raises(JobFileError, match="cut"):
+        load_jobs(_write(tmp_path / "m.toml", f'input = "{cap}"\noperator = "flatten"\noutput = "x.dxf"\n'
+                                               'parameters = { cut = [] }\n'))
+
+
+def test_a_failed_rerun_never_leaves_a_certified_stale_output(tmp_path):
+    out = tmp_path / "cap.step"
+    good = Job("cap", fixture_path("sphere_cap"), "parametric", [1], out, {"amplitude": 1.0, "extent": 5.0, "count": 4})
+    assert run_job(good).status == "done" and is_up_to_date(good)
+    bad = Job("cap", fixture_path("sphere_cap"), "parametric", [1], out, {"amplitude": 1.0, "extent": 60.0, "count": 4})
+    assert run_job(bad).status == "failed"
+    assert not is_up_to_date(good)  # the sidecar went first: the old output is no longer vouched for

@@ -123,6 +123,10 @@ def test_bad_input():
         flatten(up, [7])
     with pytest.raises(wq.ParameterError, match="interior"):
         flatten(up, cut=[3])  # a free edge (the top line) is not a cut
+    with pytest.raises(wq.ParameterError, match="interior"):
+        flatten(up, cut=[999])
+    with pytest.raises(wq.ParameterError, match="empty"):
+        flatten(up, cut=[])
 
 
 def test_cut_along_a_named_seam_and_the_workplane_method():

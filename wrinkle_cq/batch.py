@@ -61,6 +61,10 @@ class JobFileError(WrinkleError):
     """The job file itself is bad (exit code 2 for the whole batch)."""
 
 
+class WorkerStartError(WrinkleError):
+    """Worker processes cannot be started on this machine."""
+
+
 OPERATORS: dict[str, dict[str, Any]] = {
     "parametric": {"required": ("amplitude", "extent", "count"),
                    "optional": ("side", "decay", "phase", "tolerance", "samples_per_wave", "samples_t", "patch_only",
@@ -136,7 +140,7 @@ def _check_value(src, jname, key, v):
             raise _bad(src, jname, fld, f"must be a non-empty list of face indices, got {v!r}")
         return
     if key == "cut":
-        if not (v == "auto" or (isinstance(v, list) and all(isinstance(x, int) and x >= 0 for x in v))):
+        if not (v == "auto" or (isinstance(v, list) and v and all(isinstance(x, int) and x >= 0 for x in v))):
             raise _bad(src, jname, fld, f"must be \"auto\" or a list of edge indices, got {v!r}")
         return
     if isinstance(v, bool) or not isinstance(v, (int, float)):
@@ -157,7 +161,7 @@ def _check_value(src, jname, key, v):
 def _template(src, jname, fld, text, values) -> str:
     try:
         return str(text).format(**values)
-    except (KeyError, IndexError, ValueError) as exc:
+    except (KeyError, IndexError, ValueError, AttributeError, TypeError) as exc:
         raise _bad(src, jname, fld, f"bad template {text!r} ({exc}); use {{stem}}, {{name}}, {{operator}}, {{index}}")
 
 
@@ -254,8 +258,23 @@ def load_jobs(path) -> list[Job]:
             if out_p.resolve() in outputs:
                 raise _bad(src, jname, "output", f"{out_p} is also the output of job {outputs[out_p.resolve()]!r}")
             outputs[out_p.resolve()] = jname
+            if rep_p is not None and len(inputs) > 1 and "{stem}" not in rep:
+                raise _bad(src, jname, "report", f"{len(inputs)} inputs need {{stem}} in the report path")
             name = str(j.get("name", stem)) + (f"-{stem}" if len(inputs) > 1 and "name" in j else "")
             jobs.append(Job(name, Path(inp), op, list(edges or []), out_p, dict(params), rep_p, len(jobs)))
+    # no job may write what another job reads or writes (outputs, reports and their sidecars)
+    reads = {Path(jb.input).resolve(): jb.name for jb in jobs}
+    written: dict = {}
+    for jb in jobs:
+        for kind, target in (("output", jb.output), ("report", jb.report)):
+            if target is None:
+                continue
+            for t in (Path(target).resolve(), _sidecar(Path(target)).resolve()):
+                if t in reads:
+                    raise _bad(src, jb.name, kind, f"{target} would overwrite the input of job {reads[t]!r}")
+                if t in written:
+                    raise _bad(src, jb.name, kind, f"{target} is also written by job {written[t]!r}")
+                written[t] = jb.name
     names = [jb.name for jb in jobs]
     for jb in jobs:  # unique names for the report
         if names.count(jb.name) > 1:
@@ -301,20 +320,28 @@ def run_job(job: Job | dict) -> JobResult:
                                                  "report": None if job.get("report") is None else Path(job["report"])})
     t0 = time.perf_counter()
     try:
+        # a sidecar certifies its output: it goes first, and comes back only after the output
+        try:
+            os.remove(_sidecar(job.output))
+        except FileNotFoundError:
+            pass
         summary = _execute(job)
+        fp = fingerprint(job)
+        from .io import write_atomic
+
+        write_atomic(_sidecar(job.output), lambda tmp: Path(tmp).write_text(json.dumps(
+            {"fingerprint": fp, "job": job.to_dict()}, indent=1)))
     except WrinkleError as exc:
         return JobResult(job.name, "failed", str(job.output), str(exc), {"total": time.perf_counter() - t0})
     except MemoryError:
         return JobResult(job.name, "failed", str(job.output), "out of memory", {"total": time.perf_counter() - t0})
+    except OSError as exc:
+        return JobResult(job.name, "failed", str(job.output), f"{exc.filename or job.output}: {exc.strerror or exc}",
+                         {"total": time.perf_counter() - t0})
     except Exception as exc:  # noqa: BLE001 - reported, never raised into the batch
         msg = str(exc).splitlines()[0] if str(exc) else ""
         return JobResult(job.name, "failed", str(job.output), f"internal error: {type(exc).__name__}: {msg}",
                          {"total": time.perf_counter() - t0})
-    fp = fingerprint(job)
-    from .io import write_atomic
-
-    write_atomic(_sidecar(job.output), lambda tmp: Path(tmp).write_text(json.dumps(
-        {"fingerprint": fp, "job": job.to_dict()}, indent=1)))
     return JobResult(job.name, "done", str(job.output), None, {"total": time.perf_counter() - t0}, fp, summary)
 
 
@@ -463,9 +490,10 @@ def run_batch(jobs: list[Job], *, workers: int | None = None, timeout: float | N
         raise ParameterError(f"timeout must be > 0 s, got {timeout}")
     results: dict[int, JobResult] = {}
     todo = []
+    pos = {id(jb): n for n, jb in enumerate(jobs)}  # results by position (hand-made Jobs may share .index)
     for jb in jobs:
         if skip_existing and is_up_to_date(jb):
-            results[jb.index] = JobResult(jb.name, "skipped", str(jb.output), None, {}, None)
+            results[pos[id(jb)]] = JobResult(jb.name, "skipped", str(jb.output), None, {}, None)
         else:
             todo.append(jb)
     bar = _Progress(len(jobs), progress)
@@ -473,7 +501,7 @@ def run_batch(jobs: list[Job], *, workers: int | None = None, timeout: float | N
         bar.update(r)
     if not todo:
         bar.close()
-        return [results[j.index] for j in jobs]
+        return [results[n] for n in range(len(jobs))]
     queue = list(todo)
     interrupted = False
     pool: list[_Worker] = []
@@ -514,9 +542,11 @@ def run_batch(jobs: list[Job], *, workers: int | None = None, timeout: float | N
                             w.conn.recv()
                             w.ready, w.startup = True, now - w.t_start
                         except (EOFError, OSError):
-                            raise RuntimeError("a worker process failed to start") from None
+                            raise WorkerStartError("a worker process failed to start") from None
                     elif not w.proc.is_alive():
-                        raise RuntimeError(f"a worker process failed to start (exit code {w.proc.exitcode})")
+                        raise WorkerStartError(f"a worker process failed to start (exit code {w.proc.exitcode})")
+                    elif now - w.t_start > 300.0:
+                        raise WorkerStartError("a worker process did not start within 300 s")
                     continue
                 if w.job is None:
                     continue
@@ -546,7 +576,7 @@ def run_batch(jobs: list[Job], *, workers: int | None = None, timeout: float | N
                     pool[i] = _Worker(ctx)  # a fresh worker for the rest of the queue
                 else:
                     w.job = None
-                results[job.index] = status
+                results[pos[id(job)]] = status
                 bar.update(status)
                 if on_result:
                     on_result(status)
@@ -554,12 +584,13 @@ def run_batch(jobs: list[Job], *, workers: int | None = None, timeout: float | N
         interrupted = True
         for w in pool:
             if w.job is not None:
-                results[w.job.index] = JobResult(w.job.name, "interrupted", str(w.job.output),
-                                                 "the batch was interrupted")
+                results[pos[id(w.job)]] = JobResult(w.job.name, "interrupted", str(w.job.output),
+                                                    "the batch was interrupted")
                 w.kill()
                 _remove_partials(w.job)
         for jb in queue:
-            results[jb.index] = JobResult(jb.name, "interrupted", str(jb.output), "not started: the batch was interrupted")
+            results[pos[id(jb)]] = JobResult(jb.name, "interrupted", str(jb.output),
+                                             "not started: the batch was interrupted")
     finally:
         signal.signal(signal.SIGTERM, old_term)
         signal.signal(signal.SIGINT, old_int)
@@ -573,7 +604,7 @@ def run_batch(jobs: list[Job], *, workers: int | None = None, timeout: float | N
                 if w.proc.is_alive():
                     w.proc.kill()
         bar.close()
-    out = [results[j.index] for j in jobs]
+    out = [results[n] for n in range(len(jobs))]
     if interrupted:
         raise BatchInterrupted(out)
     return out
@@ -595,8 +626,10 @@ class _Progress:
         self.total = total
         self.bar = None
         if enabled:
+            import tqdm as _tqdm
             from tqdm import tqdm
 
+            _tqdm.tqdm.monitor_interval = 0  # no monitor thread (the pool may fork this process)
             self.bar = tqdm(total=total, unit="job", dynamic_ncols=True, leave=True)
 
     def update(self, r: JobResult):
@@ -646,28 +679,34 @@ def run_dask(jobs: list[Job], address: str, *, timeout: float | None = None, ski
     results: dict[int, JobResult] = {}
     bar = _Progress(len(jobs), progress)
     with Client(address, timeout=30) as client:
+        threads = client.nthreads()
+        if any(n != 1 for n in threads.values()):
+            raise ParameterError("each Dask worker must run one thread (OCCT's STEP reading and writing is not "
+                                 "thread-safe): start the workers with --nthreads 1")
         futs = {}
-        for jb in jobs:
+        for n, jb in enumerate(jobs):
             if skip_existing and is_up_to_date(jb):
-                results[jb.index] = JobResult(jb.name, "skipped", str(jb.output))
-                bar.update(results[jb.index])
+                results[n] = JobResult(jb.name, "skipped", str(jb.output))
+                bar.update(results[n])
             else:
-                futs[client.submit(run_job, jb.to_dict(), pure=False, key=f"wq-{jb.index}-{time.time_ns()}")] = jb
+                futs[client.submit(run_job, jb.to_dict(), pure=False, key=f"wq-{n}-{time.time_ns()}")] = n
         t0 = time.perf_counter()
         try:
+            # the timeout bounds the whole submission here (timeout x jobs): Dask cannot kill a running task
             for fut in as_completed(futs, timeout=timeout * max(1, len(futs)) if timeout else None):
-                jb = futs[fut]
+                n = futs[fut]
                 try:
                     r = fut.result()
                 except Exception as exc:  # noqa: BLE001 - a dead worker is a failed job
-                    r = JobResult(jb.name, "crashed", str(jb.output), f"the Dask worker failed: {type(exc).__name__}")
-                results[jb.index] = r
+                    r = JobResult(jobs[n].name, "crashed", str(jobs[n].output),
+                                  f"the Dask worker failed: {type(exc).__name__}")
+                results[n] = r
                 bar.update(r)
         except TimeoutError:
-            for fut, jb in futs.items():
-                if jb.index not in results:
+            for fut, n in futs.items():
+                if n not in results:
                     fut.cancel()
-                    results[jb.index] = JobResult(jb.name, "timeout", str(jb.output),
-                                                  f"not finished after {time.perf_counter() - t0:.0f} s")
+                    results[n] = JobResult(jobs[n].name, "timeout", str(jobs[n].output),
+                                           f"not finished after {time.perf_counter() - t0:.0f} s")
     bar.close()
-    return [results[j.index] for j in jobs]
+    return [results[n] for n in range(len(jobs))]

@@ -263,8 +263,9 @@ def flatten(shape, faces: Sequence[int] | None = None, *, deflection: float | No
         res = shape
         shape = res.shape
         reference = list(reference) + _result_references(res)
-        if smooth is None and getattr(res, "source", None) is not None and faces is None:
-            smooth = res.source
+        patch_only = bool(res.report.get("parameters", {}).get("patch_only"))
+        if smooth is None and getattr(res, "source", None) is not None and faces is None and not patch_only:
+            smooth = res.source  # the whole wrinkled shell against the whole smooth one
     shell = shape if isinstance(shape, Shell) else _shell_of(shape)
     faces = list(range(shell.n_faces)) if faces is None else [int(f) for f in faces]
     for f in faces:
@@ -295,18 +296,27 @@ def flatten(shape, faces: Sequence[int] | None = None, *, deflection: float | No
                              f"{chi}): they cannot be flattened without a cut; cut along an interior edge joining the "
                              f"loops, one of {interior[:8]} (cut=[I] / --cut I), or let it choose (cut='auto')")
         if isinstance(cut, str) and cut == "auto":
-            path = _seam_path(P, T, loops, [chains[c] for c in chains if c in _copy_interior(copy)])
+            inner = _copy_interior(copy)
+            path = _seam_path(P, T, loops, [chains[c] for c in chains if c in inner])
             if path is not None:
                 pairs = _edge_keys(path)
             else:  # no chain of B-rep edges joins the loops: any cut to a disc (mesh edges)
                 paths = igl.cut_to_disk(T)
                 pairs = np.concatenate([_edge_keys(np.asarray(p, dtype=np.int64)) for p in paths if len(p) > 1])
         else:
+            try:
+                cut_edges = [int(ei) for ei in cut]
+            except (TypeError, ValueError):
+                raise ParameterError(f"cut must be 'auto' or a list of edge indices, got {cut!r}") from None
+            if not cut_edges:
+                raise ParameterError(f"cut is empty: give interior edges (of {interior[:8]}) or 'auto'")
             pairs = []
-            for ei in cut:
-                ci = _copy_edge_index(shell, copy, int(ei))
-                if ci not in chains or int(ei) not in interior:
-                    raise ParameterError(f"edge {ei} is not an interior edge of these faces (interior: {interior})")
+            for ei in cut_edges:
+                if ei not in interior:
+                    raise ParameterError(f"edge {ei} is not an interior edge of these faces (interior: {interior[:8]})")
+                ci = _copy_edge_index(shell, copy, ei)
+                if ci not in chains:
+                    raise ParameterError(f"edge {ei} has no mesh on these faces to cut along")
                 pairs.append(_edge_keys(chains[ci]))
             pairs = np.concatenate(pairs)
         P, T, _ = igl.cut_mesh(P, T, _cut_mask(T, pairs))

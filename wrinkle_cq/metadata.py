@@ -114,9 +114,15 @@ def read_metadata(path) -> Metadata:
     meta.name = _name_of(top)
     shape = st.GetShape_s(top)
     col = Quantity_Color()
+    kinds = (XCAFDoc_ColorType.XCAFDoc_ColorSurf, XCAFDoc_ColorType.XCAFDoc_ColorGen)
+    whole = None  # a colour on the shape itself (common in exports) applies to faces without their own
+    for kind in kinds:
+        if ct.GetColor(shape, kind, col):
+            whole = (col.Red(), col.Green(), col.Blue())
+            break
     for face in faces_of(shape):
-        c = None
-        for kind in (XCAFDoc_ColorType.XCAFDoc_ColorSurf, XCAFDoc_ColorType.XCAFDoc_ColorGen):
+        c = whole
+        for kind in kinds:
             if ct.GetColor(face, kind, col):
                 c = (col.Red(), col.Green(), col.Blue())
                 break
