@@ -20,7 +20,7 @@ from OCP.GProp import GProp_GProps
 from .errors import GeometryError, ParameterError
 from .geodesics import Fan, _Tracer, _shell_of
 from .io import to_cq
-from .parametric import DECAYS, check_parameters, displace, wave
+from .parametric import DECAYS, check_parameters, displace, positive, wave
 from .rebuild import fit_patch, fit_patch_breaks, max_deviation, split_at_breaks
 from .region import region_from_fan
 from .strips import cell_areas
@@ -52,7 +52,7 @@ def _curve_through(points):
     return cq.Edge.makeSpline(keep)
 
 
-def _setup(shape, edges, extent, side, decay, tolerance, method, closed_count=None):
+def _setup(shape, edges, side, decay, tolerance, method):
     """Shell, boundary, chain, the sides to trace and the validated extent (shared checks)."""
     from .boundary import make_boundary
 
@@ -350,7 +350,7 @@ def parametric_wrinkle(shape, edges, amplitude, extent, count, *, side: str = "a
     t0 = time.perf_counter()
     timings: dict = {}
     warnings: list[str] = []
-    shell, b, chain, sides = _setup(shape, edges, extent, side, decay, tolerance, method)
+    shell, b, chain, sides = _setup(shape, edges, side, decay, tolerance, method)
     a, e, n = check_parameters(amplitude, extent, count, b.closed)
     wavelength = b.length / n
     samples_per_wave = _count("samples_per_wave", samples_per_wave, 2)
@@ -379,16 +379,6 @@ def _compound(shapes):
 
 KSTARS = ("gauss-bonnet", "quadrature", "absolute")
 SIGNS = ("alternate", "outward", "inward")
-
-
-def _positive(name, v, allow_zero=False):
-    try:
-        f = float(v)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be a number, got {v!r}") from None
-    if not np.isfinite(f) or f < 0 or (f == 0 and not allow_zero):
-        raise ParameterError(f"{name} must be a finite number {'>= 0' if allow_zero else '> 0'}, got {v}")
-    return f
 
 
 def _half_waves(s, L, closed, bounds, amps, signs):
@@ -445,10 +435,10 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
     t0 = time.perf_counter()
     timings: dict = {}
     warnings: list[str] = []
-    e = _positive("extent", extent)
+    e = positive("extent", extent)
     if beta is None or threshold is None:
         raise ParameterError("beta (material coefficient) and threshold (least K* of a paving) are required")
-    beta, threshold = _positive("beta", beta), _positive("threshold", threshold, allow_zero=True)
+    beta, threshold = positive("beta", beta), positive("threshold", threshold, allow_zero=True)
     try:
         strips_f = float(strips)
     except (TypeError, ValueError):
@@ -463,7 +453,7 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
     if int(sub) != sub or sub < 2 or sub % 2:
         raise ParameterError(f"sub must be an even integer >= 2, got {sub}")
     sub = int(sub)
-    shell, b, chain, sides = _setup(shape, edges, extent, side, decay, tolerance, method)
+    shell, b, chain, sides = _setup(shape, edges, side, decay, tolerance, method)
     M = _count("samples_t", samples_t, 3) if samples_t else max(11, int(np.ceil(e / 1.0)) + 1)
     M += 1 - M % 2  # odd: the strips' quadrature halves the grid (Richardson)
     # one fan per side serves the strips and, when dense enough along C, the rebuild grid

@@ -43,7 +43,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .errors import InputFileError, ParameterError, WrinkleError
+from .errors import ParameterError, WrinkleError
 
 
 def _native_threads() -> int | None:

@@ -106,6 +106,14 @@ def _cmd_offset(args) -> int:
     return EXIT_OK
 
 
+def _distinct_outputs(*paths) -> list:
+    """The given output paths (None skipped); refuses two outputs at one path."""
+    outs = [p for p in paths if p]
+    if len(set(map(str, outs))) != len(outs):
+        raise OutputFileError("two outputs have the same path")
+    return outs
+
+
 def _write_json(path, data, inputs=()):
     from .io import atomic_output, write_atomic
 
@@ -144,9 +152,7 @@ def _run_parametric(input_path, output, edges, amplitude, extent, count, side="a
     from .api import parametric_wrinkle
     from .io import atomic_output, read_shape, write_step
 
-    outs = [p for p in (output, report, preview) if p]
-    if len(set(map(str, outs))) != len(outs):
-        raise OutputFileError("two outputs have the same path")
+    _distinct_outputs(output, report, preview)
     atomic_output(output, input_paths=[input_path], force=force)
     shape = read_shape(input_path)
     res = parametric_wrinkle(shape, edges, amplitude, extent, count, side=side, decay=decay,
@@ -185,9 +191,7 @@ def _run_energy(input_path, output, edges, extent, strips, beta, threshold, *, s
     from .api import energy_wrinkle
     from .io import atomic_output, read_shape, write_step
 
-    outs = [p for p in (output, report, plot, preview) if p]
-    if len(set(map(str, outs))) != len(outs):
-        raise OutputFileError("two outputs have the same path")
+    _distinct_outputs(output, report, plot, preview)
     atomic_output(output, input_paths=[input_path], force=force)
     shape = read_shape(input_path)
     res = energy_wrinkle(shape, edges, extent, strips, beta, threshold, side=side, sign=sign, solver=solver,
@@ -230,9 +234,7 @@ def _cmd_flatten(args) -> int:
     from .flatten import flatten
     from .io import atomic_output, read_shape
 
-    outs = [p for p in (args.output, args.svg, args.png, args.report) if p]
-    if len(set(map(str, outs))) != len(outs):
-        raise OutputFileError("two outputs have the same path")
+    outs = _distinct_outputs(args.output, args.svg, args.png, args.report)
     for p in outs:
         atomic_output(p, input_paths=[args.input], force=args.force)
     cut = None if args.cut is None else ("auto" if args.cut == "auto" else _indices(args.cut))
@@ -302,6 +304,22 @@ def _cmd_demo(args) -> int:
     return EXIT_OK
 
 
+def _wrinkle_args(p) -> None:
+    """The arguments both wrinkle operators take (input, output, C, extent, side, decay, fit,
+    patch-only, report, preview, force)."""
+    p.add_argument("input")
+    p.add_argument("-o", "--output", required=True, help="STEP file for the wrinkled shape")
+    p.add_argument("--edges", type=_indices, required=True, metavar="I,J,...")
+    p.add_argument("--extent", type=float, required=True, help="e, geodesic distance in mm")
+    p.add_argument("--side", choices=["auto", "left", "right", "both"], default="auto")
+    p.add_argument("--decay", choices=["linear", "smooth"], default="linear")
+    p.add_argument("--tolerance", type=float, default=0.01, help="fit tolerance, mm")
+    p.add_argument("--patch-only", action="store_true", help="write the wrinkled patch alone")
+    p.add_argument("--report", help="report JSON")
+    p.add_argument("--preview", help="preview PNG of the wrinkled shape")
+    p.add_argument("--force", action="store_true", help="allow overwriting the input file")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="wrinkle-cq", description="Wrinkle shape operators on smooth B-rep surfaces (STEP in, STEP out).")
     p.add_argument("--debug", action="store_true", help="show tracebacks")
@@ -332,40 +350,20 @@ def build_parser() -> argparse.ArgumentParser:
     off.set_defaults(func=_cmd_offset)
 
     par = sub.add_parser("parametric", help="parametric wrinkles along an edge chain (paper section 3)")
-    par.add_argument("input")
-    par.add_argument("-o", "--output", required=True, help="STEP file for the wrinkled shape")
-    par.add_argument("--edges", type=_indices, required=True, metavar="I,J,...")
+    _wrinkle_args(par)
     par.add_argument("--amplitude", type=float, required=True, help="a, mm")
-    par.add_argument("--extent", type=float, required=True, help="e, geodesic distance in mm")
     par.add_argument("--count", type=float, required=True, help="n, number of wrinkles along the chain")
-    par.add_argument("--side", choices=["auto", "left", "right", "both"], default="auto")
-    par.add_argument("--decay", choices=["linear", "smooth"], default="linear")
-    par.add_argument("--tolerance", type=float, default=0.01, help="fit tolerance, mm")
-    par.add_argument("--patch-only", action="store_true", help="write the wrinkled patch alone")
-    par.add_argument("--report", help="report JSON")
-    par.add_argument("--preview", help="preview PNG")
-    par.add_argument("--force", action="store_true", help="allow overwriting the input file")
     par.set_defaults(func=_cmd_parametric)
 
     en = sub.add_parser("energy", help="surface-energy wrinkles: strips, Gauss-Bonnet, paving (paper section 4)")
-    en.add_argument("input")
-    en.add_argument("-o", "--output", required=True, help="STEP file for the wrinkled shape")
-    en.add_argument("--edges", type=_indices, required=True, metavar="I,J,...")
-    en.add_argument("--extent", type=float, required=True, help="e, geodesic distance in mm")
+    _wrinkle_args(en)
     en.add_argument("--strips", type=float, default=30, help="number of strips (default 30)")
     en.add_argument("--beta", type=float, required=True, help="material coefficient: relative area increase per K*")
     en.add_argument("--threshold", type=float, required=True, help="least K* of a paving (stiffer: higher)")
     en.add_argument("--solver", choices=["dp", "milp", "anneal"], default="dp")
     en.add_argument("--sign", choices=["alternate", "outward", "inward"], default="alternate")
     en.add_argument("--kstar", choices=["gauss-bonnet", "quadrature", "absolute"], default="gauss-bonnet")
-    en.add_argument("--side", choices=["auto", "left", "right", "both"], default="auto")
-    en.add_argument("--decay", choices=["linear", "smooth"], default="linear")
-    en.add_argument("--tolerance", type=float, default=0.01, help="fit tolerance, mm")
-    en.add_argument("--patch-only", action="store_true", help="write the wrinkled patch alone")
-    en.add_argument("--report", help="report JSON")
     en.add_argument("--plot", help="PNG of K* per strip and the pavings")
-    en.add_argument("--preview", help="preview PNG of the wrinkled shape")
-    en.add_argument("--force", action="store_true", help="allow overwriting the input file")
     en.set_defaults(func=_cmd_energy)
 
     fl = sub.add_parser("flatten", help="flat cutting pattern (DXF) of a set of faces, with a distortion report")

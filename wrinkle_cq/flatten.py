@@ -20,12 +20,11 @@ from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
-from OCP.BRep import BRep_Builder, BRep_Tool
+from OCP.BRep import BRep_Tool
 from OCP.BRepBuilderAPI import BRepBuilderAPI_Copy
 from OCP.BRepMesh import BRepMesh_IncrementalMesh
 from OCP.TopAbs import TopAbs_REVERSED
 from OCP.TopLoc import TopLoc_Location
-from OCP.TopoDS import TopoDS_Compound
 
 from .errors import IndexOutOfRangeError, ParameterError, ShapeError
 
@@ -125,7 +124,7 @@ def triangle_stretch(P: np.ndarray, U: np.ndarray, F: np.ndarray) -> np.ndarray:
     return np.linalg.svd(J, compute_uv=False)
 
 
-def _face_mesh(face, gid_of):
+def _face_mesh(face):
     loc = TopLoc_Location()
     tri = BRep_Tool.Triangulation_s(face, loc)
     if tri is None:
@@ -142,77 +141,46 @@ def _face_mesh(face, gid_of):
 def _tessellate(shell, faces, deflection, angle):
     """Mesh the faces (a copy) and merge nodes along shared edges. Returns points, triangles,
     the triangle's face index, and per B-rep edge of the set its ordered global node ids."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
     from scipy.spatial import cKDTree
 
-    from .io import edges_of, faces_of
+    from .io import edges_of, faces_of, make_compound
 
-    comp = TopoDS_Compound()
-    bld = BRep_Builder()
-    bld.MakeCompound(comp)
-    for fi in faces:
-        bld.Add(comp, shell.faces[fi])
-    copy = BRepBuilderAPI_Copy(comp).Shape()
+    copy = BRepBuilderAPI_Copy(make_compound([shell.faces[fi] for fi in faces])).Shape()
     BRepMesh_IncrementalMesh(copy, float(deflection), False, float(angle), True)
-    cfaces, cedges = faces_of(copy), edges_of(copy)
-    pts, tris, owner, polys = [], [], [], []
+    pts, tris, polys = [], [], []
     base = 0
-    for k, f in enumerate(cfaces):
-        nodes, t, tri, loc = _face_mesh(f, None)
+    for f in faces_of(copy):
+        nodes, t, tri, loc = _face_mesh(f)
         pts.append(nodes)
         tris.append(t + base)
-        owner.append(np.full(len(t), faces[k]))
-        polys.append((f, tri, loc, base))
+        polys.append((tri, loc, base))
         base += len(nodes)
     P = np.vstack(pts)
     T = np.vstack(tris)
-    # merge coincident nodes (shared edges are meshed once, so their nodes coincide)
+    # merge coincident nodes (shared edges are meshed once, so their nodes coincide): each
+    # group of coincident nodes becomes its lowest-numbered member
     tol = 1e-7 * max(1.0, float(np.ptp(P, axis=0).max()))
-    pairs = cKDTree(P).query_pairs(tol, output_type="ndarray")
-    root = np.arange(len(P))
-    for a, b in sorted(map(tuple, pairs)):
-        ra, rb = root[a], root[b]
-        while root[ra] != ra:
-            ra = root[ra]
-        while root[rb] != rb:
-            rb = root[rb]
-        if ra != rb:
-            root[max(ra, rb)] = min(ra, rb)
-    for i in range(len(root)):
-        r = i
-        while root[r] != r:
-            r = root[r]
-        root[i] = r
-    keep, gid = np.unique(root, return_inverse=True)
+    pairs = cKDTree(P).query_pairs(tol, output_type="ndarray").reshape(-1, 2)
+    n = len(P)
+    _, label = connected_components(coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n)),
+                                    directed=False)
+    _, keep, gid = np.unique(label, return_index=True, return_inverse=True)
     P, T = P[keep], gid[T]
     # triangles collapsed by the merge (a degenerate edge, e.g. a sphere's pole, meshed as
     # several nodes at one point) are dropped
     T = T[(T[:, 0] != T[:, 1]) & (T[:, 1] != T[:, 2]) & (T[:, 0] != T[:, 2])]
     # B-rep edges of the copy -> their node chains (via the first face carrying each)
-    from OCP.TopExp import TopExp
-    from OCP.TopTools import TopTools_IndexedDataMapOfShapeListOfShape
-    from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE
-
-    emap = TopTools_IndexedDataMapOfShapeListOfShape()
-    TopExp.MapShapesAndAncestors_s(copy, TopAbs_EDGE, TopAbs_FACE, emap)
     chains = {}
-    for ei, e in enumerate(cedges):
-        for k, (f, tri, loc, b) in enumerate(polys):
+    for ei, e in enumerate(edges_of(copy)):
+        for tri, loc, b in polys:
             poly = BRep_Tool.PolygonOnTriangulation_s(e, tri, loc)
             if poly is not None:
                 ids = np.array([poly.Node(i) for i in range(1, poly.NbNodes() + 1)], dtype=np.int64) - 1 + b
                 chains[ei] = gid[ids]
                 break
     return P, T, chains, copy
-
-
-def _components(T: np.ndarray) -> int:
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
-    n = int(T.max()) + 1
-    r = np.concatenate([T[:, 0], T[:, 1], T[:, 2]])
-    c = np.concatenate([T[:, 1], T[:, 2], T[:, 0]])
-    return connected_components(coo_matrix((np.ones(len(r)), (r, c)), shape=(n, n)), directed=False)[0]
 
 
 def _cut_mask(T, cut_pairs):
@@ -255,7 +223,7 @@ def flatten(shape, faces: Sequence[int] | None = None, *, deflection: float | No
     """
     import igl
 
-    from .api import WrinkleResult, _area
+    from .api import WrinkleResult
     from .geodesics import _shell_of
     from .shell import Shell
 
@@ -341,14 +309,16 @@ def flatten(shape, faces: Sequence[int] | None = None, *, deflection: float | No
     U = _orient(U, P, T)
     sv = triangle_stretch(P, U, T)
     pattern = Pattern(_outlines(U, T), {}, [], P, U, T)
-    # boundary B-rep edges on the pattern (by the shell's edge index)
+    # the boundary B-rep edges' node chains, by the shell's edge index
+    bchains = {}
     for ei in _boundary_edges(shell, faces):
         ci = _copy_edge_index(shell, copy, ei)
         if ci in chains:
+            bchains[ei] = chains[ci]
             pattern.edges[ei] = _map_points(P[chains[ci]], P, U, T)
     pattern.reference = [piece for r in reference if len(r) > 1
                          for piece in _split_at_cuts(np.asarray(r, dtype=float), _map_points(np.asarray(r, dtype=float), P, U, T))]
-    pattern.report = _report(shell, faces, chains, copy, P, U, T, sv, U_lscm, deflection, _area)
+    pattern.report = _report(shell, faces, bchains, P, U, T, sv, U_lscm, deflection)
     for row in pattern.report["boundary_edges"]:
         fl = pattern.edges.get(row["edge"])
         row["flat"] = None if fl is None else float(np.sum(np.linalg.norm(np.diff(fl, axis=0), axis=1)))
@@ -513,10 +483,7 @@ def _map_points(Q, P, U, T):
     return out
 
 
-def _report(shell, faces, chains, copy, P, U, T, sv, U_lscm, deflection, area_fn) -> dict:
-    from OCP.BRepGProp import BRepGProp
-    from OCP.GProp import GProp_GProps
-
+def _report(shell, faces, bchains, P, U, T, sv, U_lscm, deflection) -> dict:
     def tri_area(X):
         if X.shape[1] == 2:
             a, b = X[T[:, 1]] - X[T[:, 0]], X[T[:, 2]] - X[T[:, 0]]
@@ -525,20 +492,13 @@ def _report(shell, faces, chains, copy, P, U, T, sv, U_lscm, deflection, area_fn
 
     a3 = tri_area(P)
     a_flat = float(tri_area(U).sum())
-    exact = float(sum(area_fn(shell.faces[f]) for f in faces))
+    exact = float(sum(shell.face_area(f) for f in faces))
     lerr = np.max(np.abs(sv - 1.0), axis=1)
     aerr = sv[:, 0] * sv[:, 1] - 1.0
     sv_l = triangle_stretch(P, U_lscm, T)
-    edges = []
-    for ei in _boundary_edges(shell, faces):
-        ci = _copy_edge_index(shell, copy, ei)
-        if ci is None or ci not in chains:
-            continue
-        props = GProp_GProps()
-        BRepGProp.LinearProperties_s(shell.edges[ei], props)
-        ch = chains[ci]
-        edges.append({"edge": ei, "exact": float(props.Mass()),
-                      "mesh": float(np.sum(np.linalg.norm(np.diff(P[ch], axis=0), axis=1))), "flat": None})
+    edges = [{"edge": ei, "exact": shell.edge_info(ei).length,
+              "mesh": float(np.sum(np.linalg.norm(np.diff(P[ch], axis=0), axis=1))), "flat": None}
+             for ei, ch in bchains.items()]
     a = U[T[:, 1]] - U[T[:, 0]]
     b = U[T[:, 2]] - U[T[:, 0]]
     flipped = int(np.sum(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0] <= 0))

@@ -10,7 +10,6 @@ patch faces lie on no input face and get none.
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -132,11 +131,11 @@ def read_metadata(path) -> Metadata:
     return meta
 
 
-def _centroid_area(face):
+def _centroid(face) -> np.ndarray:
     props = GProp_GProps()
     BRepGProp.SurfaceProperties_s(face, props)
     c = props.CentreOfMass()
-    return np.array([c.X(), c.Y(), c.Z()]), float(props.Mass())
+    return np.array([c.X(), c.Y(), c.Z()])
 
 
 def _parent_face(face, meta: Metadata, tol: float):
@@ -144,7 +143,7 @@ def _parent_face(face, meta: Metadata, tol: float):
     trim), or None."""
     from .surface import FaceSurface
 
-    c, _ = _centroid_area(face)
+    c = _centroid(face)
     own = FaceSurface(face).project(c[None, :])  # a point on the face itself, near its middle
     c = own.point[0]
     best, arg = np.inf, None

@@ -29,18 +29,20 @@ def decay(x, kind: str = "linear") -> np.ndarray:
     raise ParameterError(f"decay must be one of {', '.join(DECAYS)}, got {kind!r}")
 
 
+def positive(name: str, v, allow_zero: bool = False) -> float:
+    """``v`` as a finite float > 0 (>= 0 with ``allow_zero``), or a ParameterError naming it."""
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a number, got {v!r}") from None
+    if not np.isfinite(f) or f < 0 or (f == 0 and not allow_zero):
+        raise ParameterError(f"{name} must be a finite number {'>= 0' if allow_zero else '> 0'}, got {v}")
+    return f
+
+
 def check_parameters(amplitude, extent, count, closed: bool) -> tuple[float, float, float]:
     """Validate a, e, n (finite, positive; an integer n on a closed loop so the wave closes)."""
-    vals = []
-    for name, v in (("amplitude", amplitude), ("extent", extent), ("count", count)):
-        try:
-            f = float(v)
-        except (TypeError, ValueError):
-            raise ParameterError(f"{name} must be a number, got {v!r}") from None
-        if not np.isfinite(f) or f <= 0:
-            raise ParameterError(f"{name} must be a finite number > 0, got {v}")
-        vals.append(f)
-    a, e, n = vals
+    a, e, n = (positive(name, v) for name, v in (("amplitude", amplitude), ("extent", extent), ("count", count)))
     if closed and abs(n - round(n)) > 1e-9:
         raise ParameterError(f"count must be an integer on a closed boundary loop (the wave must close), got {count}")
     return a, e, n

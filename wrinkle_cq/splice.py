@@ -18,26 +18,9 @@ from .errors import GeometryError
 from .shell import Shell
 
 
-def _face_area(face) -> float:
-    from OCP.BRepGProp import BRepGProp
-    from OCP.GProp import GProp_GProps
-
-    props = GProp_GProps()
-    BRepGProp.SurfaceProperties_s(face, props)
-    return float(props.Mass())
-
-
-def _edge_length(edge) -> float:
-    from OCP.BRepGProp import BRepGProp
-    from OCP.GProp import GProp_GProps
-
-    props = GProp_GProps()
-    BRepGProp.LinearProperties_s(edge, props)
-    return float(props.Mass())
-
-
 def _free_length(sh: Shell) -> float:
-    return sum(_edge_length(sh.edges[ei]) for ei in sh.free_edges)
+    """Total length (mm) of the free edges of a shell."""
+    return sum(sh.edge_info(ei).length for ei in sh.free_edges)
 
 
 def region_faces(split: Shell, seeds: list[int], cut_edges: set[int]) -> list[int]:
@@ -98,7 +81,7 @@ def splice(shell: Shell, boundary_edges: list[int], cut_edges_shapes: list, patc
     if len(inside) == split.n_faces:
         raise GeometryError("the cut does not separate the wrinkle region from the rest of the shell")
     if region_area is not None:
-        dropped = sum(_face_area(split.faces[fi]) for fi in inside)
+        dropped = sum(split.face_area(fi) for fi in inside)
         if dropped > 1.2 * region_area + 1e-6:
             raise GeometryError(f"the cut along the offset curve does not close: the faces it would replace cover "
                                 f"{dropped:.1f} mm², the wrinkle region {region_area:.1f} mm²; nothing replaced")
@@ -113,7 +96,7 @@ def splice(shell: Shell, boundary_edges: list[int], cut_edges_shapes: list, patc
     if out.IsNull() or not BRepCheck_Analyzer(out).IsValid():
         raise GeometryError("the sewn shell is not valid (BRepCheck_Analyzer)")
     # the patch must close the hole: new free boundary beyond C's own growth means a tear
-    c_len = sum(_edge_length(shell.edges[ei]) for ei in boundary_edges)
+    c_len = sum(shell.edge_info(ei).length for ei in boundary_edges)
     grown = _free_length(Shell(out)) - _free_length(shell)
     if grown > 0.5 * c_len + 10.0 * tolerance:
         raise GeometryError(f"the wrinkled patch did not sew to the shell: {grown:.1f} mm of new free boundary "

@@ -15,27 +15,16 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from OCP.BRep import BRep_Builder
 from OCP.BRepBuilderAPI import (BRepBuilderAPI_MakeEdge, BRepBuilderAPI_MakeFace, BRepBuilderAPI_MakePolygon,
                                 BRepBuilderAPI_MakeVertex, BRepBuilderAPI_Sewing, BRepBuilderAPI_Transform)
 from OCP.Geom import Geom_SphericalSurface
 from OCP.gp import gp_Ax3, gp_Circ, gp_Ax2, gp_Dir, gp_Pnt, gp_Trsf, gp_Vec
-from OCP.TopoDS import TopoDS_Compound
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
 sys.path.insert(0, str(ROOT))
 
-from wrinkle_cq.io import read_step, write_step  # noqa: E402
-
-
-def _compound(shapes):
-    c = TopoDS_Compound()
-    b = BRep_Builder()
-    b.MakeCompound(c)
-    for s in shapes:
-        b.Add(c, s)
-    return c
+from wrinkle_cq.io import make_compound as _compound, read_step, write_step  # noqa: E402
 
 
 def _moved(shape, trsf):

@@ -4,12 +4,9 @@ table (dp beside milp and anneal) as the issue asks."""
 
 from __future__ import annotations
 
-import tempfile
-import time
-from pathlib import Path
 
 from . import FIXTURES
-from .runner import register
+from .runner import register, timed_step_job
 
 
 @register("energy")
@@ -24,18 +21,8 @@ def bench_energy() -> list[dict]:
                       threshold=0.1)  # warm the compiled kernels
     totals, notes, devs = {}, {}, {}
     for method in ("rk", "euler"):
-        t = time.perf_counter()
-        shape = wq.read_step(src)
-        t_read = time.perf_counter() - t
-        r = wq.energy_wrinkle(shape, [0, 1], 15.0, 30, method=method, **kw)
-        with tempfile.TemporaryDirectory() as d:
-            t = time.perf_counter()
-            wq.write_step(r.shape, Path(d) / "out.step")
-            t_write = time.perf_counter() - t
-        tm = dict(r.report["timings"])
-        totals[method] = t_read + tm["total"] + t_write
-        notes[method] = ", ".join(f"{k} {v:.2f}" for k, v in [("read", t_read), *tm.items(), ("write", t_write)]
-                                  if k != "total")
+        totals[method], notes[method], r = timed_step_job(
+            src, lambda shape: wq.energy_wrinkle(shape, [0, 1], 15.0, 30, method=method, **kw))
         devs[method] = r.report["fit"]["max_deviation"]
         wr = r.report["wrinkles"]
     rows = [{

@@ -4,12 +4,9 @@ the same job with the ``euler`` geodesic baseline, and the peak memory of the pr
 from __future__ import annotations
 
 import resource
-import tempfile
-import time
-from pathlib import Path
 
 from . import FIXTURES
-from .runner import register
+from .runner import register, timed_step_job
 
 
 @register("parametric")
@@ -22,17 +19,7 @@ def bench_parametric() -> list[dict]:
     rows = []
     totals = {}
     for method in ("rk", "euler"):
-        t = time.perf_counter()
-        shape = wq.read_step(src)
-        t_read = time.perf_counter() - t
-        r = wq.parametric_wrinkle(shape, *args, method=method)
-        with tempfile.TemporaryDirectory() as d:
-            t = time.perf_counter()
-            wq.write_step(r.shape, Path(d) / "out.step")
-            t_write = time.perf_counter() - t
-        tm = dict(r.report["timings"])
-        totals[method] = t_read + tm["total"] + t_write
-        phases = ", ".join(f"{k} {v:.2f}" for k, v in [("read", t_read), *tm.items(), ("write", t_write)] if k != "total")
+        totals[method], phases, r = timed_step_job(src, lambda shape: wq.parametric_wrinkle(shape, *args, method=method))
         rows.append((method, phases, r.report["fit"]["max_deviation"]))
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     return [{

@@ -61,3 +61,25 @@ def main(argv=None) -> int:
     else:
         print(table(rows))
     return 0
+
+
+def timed_step_job(src, run) -> tuple[float, str, object]:
+    """Read ``src``, call ``run(shape) -> WrinkleResult``, write its shape to a temporary STEP
+    file. Returns (total s, the phases as text, the result)."""
+    import tempfile
+    import time
+    from pathlib import Path
+
+    import wrinkle_cq as wq
+
+    t = time.perf_counter()
+    shape = wq.read_step(src)
+    t_read = time.perf_counter() - t
+    r = run(shape)
+    with tempfile.TemporaryDirectory() as d:
+        t = time.perf_counter()
+        wq.write_step(r.shape, Path(d) / "out.step")
+        t_write = time.perf_counter() - t
+    tm = dict(r.report["timings"])
+    phases = ", ".join(f"{k} {v:.2f}" for k, v in [("read", t_read), *tm.items(), ("write", t_write)] if k != "total")
+    return t_read + tm["total"] + t_write, phases, r
