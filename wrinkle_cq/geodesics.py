@@ -229,10 +229,11 @@ class _Tracer:
     (then the next piece is used) or on the boundary edge (then the neighbour face).
     """
 
-    def __init__(self, shell: Shell, tol: float, max_step: float):
+    def __init__(self, shell: Shell, tol: float, max_step: float, compiled: bool = True):
         self.shell = shell
         self.tol = float(tol)
         self.max_step = float(max_step)
+        self.compiled = compiled
         self._surfaces: dict = {}
         self.hint = None  # (G, 2) span-side overrides after a knot event at a turning point
 
@@ -391,6 +392,74 @@ class _Tracer:
     # -- the main loop ----------------------------------------------------------------
 
     def trace(self, faces, uv, d3, lengths) -> list[Geodesic]:
+        """Geodesics from faces/uv (G,) (G, 2) with unit 3D directions d3 (G, 3), lengths (G,) mm.
+
+        With ``compiled`` (default), geodesics on B-spline and plane faces run in the compiled
+        kernel of :mod:`wrinkle_cq.geodesic_compiled` (the same steps, on all cores); the others,
+        and those it hands back at a face it cannot pack, continue in :meth:`trace_numpy`.
+        """
+        faces = np.asarray(faces, dtype=int)
+        uv, d3 = np.asarray(uv, dtype=float).reshape(-1, 2), np.asarray(d3, dtype=float).reshape(-1, 3)
+        L = np.asarray(lengths, dtype=float)
+        G = len(faces)
+        if not self.compiled or G == 0:
+            return self.trace_numpy(faces, uv, d3, L)
+        from . import geodesic_compiled as gc
+
+        fast = np.flatnonzero(gc.shell_arrays(self.shell).f_fast[faces] != 0)
+        out: list = [None] * G
+        rest = {int(i): None for i in np.setdiff1d(np.arange(G), fast)}  # i -> (s0, face, uv, d3, prefix)
+        if fast.size:
+            pieces, status, (face, y, s, es, te) = gc.trace(self.shell, faces[fast], uv[fast], d3[fast], L[fast],
+                                                           self.tol, self.max_step)
+            if np.any(status == gc.TOO_MANY):
+                raise GeometryError("geodesic tracing did not finish (too many steps)")
+            names = {gc.DONE: STOP_LENGTH, gc.FREE: STOP_FREE, gc.SINGULAR: STOP_SINGULAR}
+            for j, i in enumerate(fast):
+                blocks = [np.concatenate(col) for col in zip(*pieces[j])]
+                if status[j] != gc.HANDOFF:
+                    out[i] = self._geodesic(blocks, names[int(status[j])])
+                    continue
+                crossed = cross_edge(self.shell, int(face[j]), blocks[1][-1], blocks[3][-1],
+                                     gc.edge_side_object(self.shell, int(es[j])), float(te[j]))
+                if crossed is None:
+                    out[i] = self._geodesic(blocks, STOP_FREE)
+                else:
+                    rest[int(i)] = (float(s[j]), crossed[0], crossed[1], crossed[2], blocks)
+        if rest:
+            idx = sorted(rest)
+            fs_, uvs, ds, ls = [], [], [], []
+            for i in idx:
+                r = rest[i]
+                if r is None:
+                    fs_.append(faces[i]); uvs.append(uv[i]); ds.append(d3[i]); ls.append(L[i])
+                else:
+                    fs_.append(r[1]); uvs.append(r[2]); ds.append(r[3]); ls.append(max(L[i] - r[0], 0.0))
+            cont = self.trace_numpy(np.array(fs_), np.array(uvs), np.array(ds), np.array(ls))
+            for i, g in zip(idx, cont):
+                r = rest[i]
+                if r is None:
+                    out[i] = g
+                else:
+                    s0, blocks = r[0], r[4]
+                    tail = [g.faces, g.uv, g.points, g.tangents, g.normals, g.arclength + s0]
+                    out[i] = Geodesic(*(np.concatenate([a, b]) for a, b in zip(
+                        [blocks[2], blocks[5], blocks[1], blocks[0], blocks[3], blocks[4]],
+                        [tail[2], tail[5], tail[1], tail[0], tail[3], tail[4]])), g.stop)
+        return out
+
+    def _geodesic(self, blocks, stop: str) -> Geodesic:
+        """A :class:`Geodesic` from the compiled tracer's records (faces, uv, P, T, N, s); the
+        normals of degenerate points (left NaN there) come from :meth:`FaceSurface.sample`."""
+        faces, uv, P, T, N, s = blocks
+        bad = np.flatnonzero(~np.isfinite(N[:, 0]))
+        for fv in np.unique(faces[bad]):
+            m = bad[faces[bad] == fv]
+            N[m] = self._surf(int(fv)).sample(uv[m, 0], uv[m, 1]).normal
+        return Geodesic(P, s, uv, faces.astype(int), T, N, stop)
+
+    def trace_numpy(self, faces, uv, d3, lengths) -> list[Geodesic]:
+        """The lockstep numpy tracer (the reference of the compiled one; any face kind)."""
         G = len(faces)
         self.hint = np.zeros((G, 2), dtype=np.int64)
         f = np.asarray(faces, dtype=int).copy()
