@@ -426,6 +426,9 @@ def _worker_loop(conn) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     _warm_up()  # a no-op cost when forked from a warm parent
+    from . import geodesic_compiled
+
+    geodesic_compiled.THREADS = 1  # the pool already spreads the jobs over the cores
     conn.send({"ready": True})
     while True:
         try:

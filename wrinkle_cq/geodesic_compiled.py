@@ -29,10 +29,12 @@ No OCP call is made inside the compiled loop; OCP is used only to read the data.
 
 from __future__ import annotations
 
+import os
 from collections import namedtuple
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
 from .differential import geodesic_acceleration_point
@@ -49,6 +51,7 @@ _DD = np.ascontiguousarray(_dop.D, dtype=float)  # (4, 16)
 # statuses of a traced geodesic
 RUNNING, DONE, FREE, SINGULAR, HANDOFF, OVERFLOW, TOO_MANY = 0, 1, 2, 3, 4, 5, 6
 MAX_STEPS = 200000
+THREADS: int | None = None  # threads per fan (None: the cores this process may use); batch workers set 1
 _MAXCAND = 8
 
 ShellArrays = namedtuple("ShellArrays", [
@@ -771,9 +774,10 @@ def _record(flip, f, y, PSS, s, m, n, rf, ruv, rP, rT, rN, rs):
 
 
 @njit(cache=True, error_model="numpy")
-def _trace_one(S, tol, max_step, fresh, m, face, y, s, h, hint, L, d3, status, es_out, t_out,
+def _trace_one(S, tol, max_step, fresh, m, face, y, s, h, hint, L, d3, status, es_out, t_out, kst, pst,
                count, rf, ruv, rP, rT, rN, rs):
-    """Trace geodesic m from its state until it ends, hands off or fills its buffer."""
+    """Trace geodesic m from its state until it ends, hands off or fills its buffer (then
+    f(y) and P, Su, Sv are kept in kst, pst, so that resuming continues bit for bit)."""
     md = S.maxdeg
     scratch = _scratch(md, md, 2)
     D = np.zeros((3, 3, 3))
@@ -810,7 +814,8 @@ def _trace_one(S, tol, max_step, fresh, m, face, y, s, h, hint, L, d3, status, e
         _record(flip, f, yv, PSS1, s[m], m, n, rf, ruv, rP, rT, rN, rs)
         n += 1
     else:
-        _restart(fc, yv, hv, k0, PSS, box, scratch, D)
+        k0[:] = kst[m]
+        PSS[:] = pst[m]
     sm, hm, Lm = s[m], h[m], L[m]
     st = RUNNING if Lm > 0 and (fresh or sm < Lm - 1e-9) else DONE
     sfu = np.empty(3)
@@ -937,26 +942,30 @@ def _trace_one(S, tol, max_step, fresh, m, face, y, s, h, hint, L, d3, status, e
             st = DONE
     face[m] = f
     y[m] = yv
+    kst[m] = k0
+    pst[m] = PSS
     s[m], h[m] = sm, hm
     hint[m] = hv
     status[m] = st
     count[m] = n
 
 
-@njit(cache=True, error_model="numpy", parallel=True)
-def trace_kernel(S, tol, max_step, fresh, face, y, s, h, hint, L, d3, status, es_out, t_out,
-                 count, rf, ruv, rP, rT, rN, rs):
-    """Trace every geodesic of a batch (states updated in place; points into the buffers)."""
-    for m in prange(face.shape[0]):
-        _trace_one(S, tol, max_step, fresh, m, face, y, s, h, hint, L, d3, status, es_out, t_out,
+@njit(cache=True, error_model="numpy", nogil=True)
+def trace_kernel(S, tol, max_step, fresh, face, y, s, h, hint, L, d3, status, es_out, t_out, kst, pst,
+                 count, rf, ruv, rP, rT, rN, rs, start, stop):
+    """Trace geodesics start..stop-1 of a batch (states updated in place; points into the
+    buffers). Releases the GIL: :func:`trace` runs slices of the batch on several threads."""
+    for m in range(start, stop):
+        _trace_one(S, tol, max_step, fresh, m, face, y, s, h, hint, L, d3, status, es_out, t_out, kst, pst,
                    count, rf, ruv, rP, rT, rN, rs)
 
 
 # =============================================================================== driver
 
 
-def trace(shell, faces, uv, d3, lengths, tol: float, max_step: float, cap: int = 512):
-    """Trace geodesics from fast faces with the compiled kernel.
+def trace(shell, faces, uv, d3, lengths, tol: float, max_step: float, cap: int = 512, threads: int | None = None):
+    """Trace geodesics from fast faces with the compiled kernel, on ``threads`` threads
+    (default: the cores this process may use, at most 8; at least 16 geodesics per thread).
 
     Returns ``(pieces, status, state)``: per geodesic the list of recorded blocks
     ``(faces, uv, P, T, N, s)``, the final status, and for ``HANDOFF`` the state
@@ -964,6 +973,11 @@ def trace(shell, faces, uv, d3, lengths, tol: float, max_step: float, cap: int =
     """
     S = shell_arrays(shell)
     G = len(faces)
+    if threads is None:
+        threads = THREADS
+    if threads is None:
+        threads = max(1, min(8, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1,
+                             G // 16))
     face = np.asarray(faces, dtype=np.int64).copy()
     y = np.zeros((G, 4))
     y[:, :2] = uv
@@ -975,6 +989,7 @@ def trace(shell, faces, uv, d3, lengths, tol: float, max_step: float, cap: int =
     status = np.zeros(G, dtype=np.int64)
     es = np.full(G, -1, dtype=np.int64)
     te = np.zeros(G)
+    kst, pst = np.zeros((G, 4)), np.zeros((G, 3, 3))
     pieces = [[] for _ in range(G)]
     todo = np.arange(G)
     fresh = True
@@ -984,9 +999,17 @@ def trace(shell, faces, uv, d3, lengths, tol: float, max_step: float, cap: int =
         rf = np.zeros((n, cap), dtype=np.int64)
         ruv, rs = np.zeros((n, cap, 2)), np.zeros((n, cap))
         rP, rT, rN = np.zeros((n, cap, 3)), np.zeros((n, cap, 3)), np.zeros((n, cap, 3))
-        sub = [a[todo].copy() for a in (face, y, s, h, hint, L, d3, status, es, te)]
-        trace_kernel(S, float(tol), float(max_step), fresh, *sub, count, rf, ruv, rP, rT, rN, rs)
-        for a, b in zip((face, y, s, h, hint, L, d3, status, es, te), sub):
+        state = (face, y, s, h, hint, L, d3, status, es, te, kst, pst)
+        sub = [a[todo].copy() for a in state]
+        args = (S, float(tol), float(max_step), fresh, *sub, count, rf, ruv, rP, rT, rN, rs)
+        nt = min(threads, n)
+        if nt <= 1:
+            trace_kernel(*args, 0, n)
+        else:  # contiguous blocks (no shared cache lines), several per thread to balance the load
+            cuts = np.unique(np.linspace(0, n, 4 * nt + 1).astype(int))
+            with ThreadPoolExecutor(nt) as pool:
+                list(pool.map(lambda ab: trace_kernel(*args, ab[0], ab[1]), zip(cuts[:-1], cuts[1:])))
+        for a, b in zip(state, sub):
             a[todo] = b
         for j, i in enumerate(todo):
             c = count[j]

@@ -96,19 +96,59 @@ class Geodesic:
         to the traced length)."""
         s = np.clip(np.atleast_1d(np.asarray(s, dtype=float)), 0.0, self.length)
         a = self.arclength
-        i = np.clip(np.searchsorted(a, s, side="right") - 1, 0, max(len(a) - 2, 0))
         if len(a) == 1:
             return np.repeat(self.points, s.size, axis=0), np.repeat(self.tangents, s.size, axis=0)
-        h = a[i + 1] - a[i]
-        h = np.where(h > 0, h, 1.0)
-        x = ((s - a[i]) / h)[:, None]
-        p0, p1 = self.points[i], self.points[i + 1]
-        m0, m1 = self.tangents[i] * h[:, None], self.tangents[i + 1] * h[:, None]
-        h00, h10, h01, h11 = 2 * x**3 - 3 * x**2 + 1, x**3 - 2 * x**2 + x, -2 * x**3 + 3 * x**2, x**3 - x**2
-        pts = h00 * p0 + h10 * m0 + h01 * p1 + h11 * m1
-        d = (6 * x**2 - 6 * x) * p0 + (3 * x**2 - 4 * x + 1) * m0 + (-6 * x**2 + 6 * x) * p1 + (3 * x**2 - 2 * x) * m1
-        d /= np.maximum(np.linalg.norm(d, axis=1), 1e-300)[:, None]
-        return pts, d
+        i = np.clip(np.searchsorted(a, s, side="right") - 1, 0, len(a) - 2)
+        return _hermite(a, self.points, self.tangents, i, s)
+
+
+def _hermite(a, P, T, i, s):
+    """Cubic Hermite interpolation of points P with unit tangents T at arc lengths a, on the
+    pieces i..i+1, at arc lengths s: points and unit tangents."""
+    a0 = a[i]
+    h = a[i + 1] - a0
+    h = np.where(h > 0, h, 1.0)
+    x = (s - a0) / h
+    x2 = x * x
+    x3 = x2 * x
+    p0, dp = P[i], P[i + 1] - P[i]
+    m0, m1 = T[i] * h[..., None], T[i + 1] * h[..., None]
+    # h00 p0 + h01 p1 = p0 + h01 (p1 - p0); h00' p0 + h01' p1 = h01' (p1 - p0)
+    pts = p0 + (3 * x2 - 2 * x3)[..., None] * dp + (x3 - 2 * x2 + x)[..., None] * m0 + (x3 - x2)[..., None] * m1
+    d = ((6 * x - 6 * x2)[..., None] * dp + (3 * x2 - 4 * x + 1)[..., None] * m0 + (3 * x2 - 2 * x)[..., None] * m1)
+    d /= np.maximum(np.sqrt(np.einsum("...i,...i->...", d, d)), 1e-300)[..., None]
+    return pts, d
+
+
+def sample_fan(geos: Sequence["Geodesic"], t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Points, unit tangents (as :meth:`Geodesic.at`) and unit normals (as
+    :meth:`Geodesic.normals_at`) of every geodesic at the same arc lengths t (clipped to
+    each one's length), in one vectorised pass: three arrays (G, len(t), 3)."""
+    t = np.asarray(t, dtype=float)
+    G = len(geos)
+    lens = np.array([len(g.arclength) for g in geos])
+    off = np.concatenate([[0], np.cumsum(lens)])
+    a = np.concatenate([g.arclength for g in geos])
+    P = np.concatenate([g.points for g in geos])
+    T = np.concatenate([g.tangents for g in geos])
+    N = np.concatenate([g.normals for g in geos])
+    s = np.clip(t[None, :], 0.0, np.array([g.length for g in geos])[:, None])  # (G, n)
+    # one sorted key for all geodesics: arc length plus the geodesic's number times a stride
+    stride = 2.0 * (max(float(a.max(initial=0.0)), float(t.max(initial=0.0))) + 1.0)
+    owner = np.repeat(np.arange(G), lens)
+    i = np.searchsorted(a + owner * stride, s + np.arange(G)[:, None] * stride, side="right") - 1
+    i = np.clip(i, off[:-1, None], np.maximum(off[1:, None] - 2, off[:-1, None]))
+    single = (lens == 1)[:, None]
+    j = np.where(single, i, i + 1)
+    pts, tan = _hermite(np.append(a, 0.0), np.vstack([P, P[-1:]]), np.vstack([T, T[-1:]]), i, s)
+    if np.any(single):
+        pts = np.where(single[..., None], P[i], pts)
+        tan = np.where(single[..., None], T[i], tan)
+    h = a[j] - a[i]
+    w = np.where(h > 0, (s - a[i]) / np.where(h > 0, h, 1.0), 0.0)[..., None]
+    nrm = N[i] + w * (N[j] - N[i])
+    nrm /= np.maximum(np.sqrt(np.einsum("...i,...i->...", nrm, nrm)), 1e-300)[..., None]
+    return pts, tan, nrm
 
 
 # =============================================================================== helpers
@@ -949,21 +989,18 @@ def fold_distance(geos: Sequence[Geodesic], closed: bool = False, samples: int =
     if tmax <= 0:
         return None, None
     t = np.linspace(0.0, tmax, samples)
-    P, T = zip(*(g.at(t) for g in geos))
-    P, T = np.array(P), np.array(T)
-    N = np.array([g.normals_at(t) for g in geos])
-    pairs = [(i, i + 1) for i in range(n - 1)] + ([(n - 1, 0)] if closed and n > 2 else [])
+    P, T, N = sample_fan(geos, t)
+    i = np.arange(n - 1 if not (closed and n > 2) else n)
+    j = (i + 1) % n
+    sgn = np.einsum("psc,psc->ps", np.cross(P[j] - P[i], T[i]), N[i])  # (pairs, samples)
+    ref = np.sign(sgn[:, 1]) if samples > 1 else np.zeros(len(i))
+    flipped = (np.sign(sgn[:, 1:]) == -ref[:, None]) & (ref[:, None] != 0)
+    has = np.flatnonzero(flipped.any(axis=1))
     best, best_pair = None, None
-    for i, j in pairs:
-        sgn = np.einsum("ij,ij->i", np.cross(P[j] - P[i], T[i]), N[i])
-        ref = np.sign(sgn[1]) if sgn.size > 1 else 0.0
-        if ref == 0:
-            continue
-        flip = np.flatnonzero(np.sign(sgn[1:]) == -ref)
-        if flip.size:
-            q = flip[0] + 1
-            a, bb = sgn[q - 1], sgn[q]
-            tf = t[q - 1] + (t[q] - t[q - 1]) * a / (a - bb)
-            if best is None or tf < best:
-                best, best_pair = float(tf), (i, j)
+    if has.size:
+        q = np.argmax(flipped[has], axis=1) + 1  # first flip of each pair that folds
+        a, bb = sgn[has, q - 1], sgn[has, q]
+        tf = t[q - 1] + (t[q] - t[q - 1]) * a / (a - bb)
+        k = int(np.argmin(tf))
+        best, best_pair = float(tf[k]), (int(i[has[k]]), int(j[has[k]]))
     return best, best_pair

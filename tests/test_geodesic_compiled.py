@@ -1,0 +1,176 @@
+"""The compiled geodesic tracer against its references: the packed surfaces and pcurves against
+OCCT, its trim test against OCCT's classifier, its geodesics against the numpy lockstep tracer
+(the same algorithm through per-face numpy/OCP calls) and, where it hands off, against a
+closed form."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import cadquery as cq
+from OCP.BRep import BRep_Tool
+from OCP.gp import gp_Pnt2d, gp_Vec2d
+
+import wrinkle_cq as wq
+from wrinkle_cq import geodesic_compiled as gc
+from wrinkle_cq.boundary import Boundary
+from wrinkle_cq.geodesics import _Tracer, geodesic, sample_fan
+from wrinkle_cq.nurbs import _scratch
+
+PACKED = ["ellipsoid_mold", "patchwork", "shoe_last", "shoe_upper"]
+
+
+def _cs(md):
+    return (np.zeros((3, md + 1)), np.zeros((md + 1, md + 1)), np.zeros(md + 1), np.zeros(md + 1),
+            np.zeros((2, md + 1)), np.zeros((3, 3)))
+
+
+@pytest.mark.parametrize("name", PACKED)
+def test_packed_surfaces_and_pcurves_are_exact(fixture_shapes, name):
+    """Every fast face evaluates as FaceSurface does (a plane as its bilinear B-spline), and
+    every pcurve as OCCT's Geom2d curve, to rounding."""
+    shell = wq.Shell(fixture_shapes[name])
+    S = gc.shell_arrays(shell)
+    assert S.f_fast.all()  # these fixtures are all B-spline or plane faces
+    rng = np.random.default_rng(1)
+    D = np.zeros((3, 3, 3))
+    sc = _scratch(S.maxdeg, S.maxdeg, 2)
+    for f in range(shell.n_faces):
+        fs = shell.surface(f)
+        u0, u1, v0, v1 = fs.uv_bounds
+        u, v = rng.uniform(u0, u1, 20), rng.uniform(v0, v1, 20)
+        ref = fs.derivatives(u, v, 2)
+        scale = max(1.0, float(np.abs(ref[0, 0]).max()))
+        for k in range(20):
+            gc._surface(gc._face(S, f), u[k], v[k], -1, -1, 2, sc, D)
+            for a, b in ((0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2)):
+                assert np.allclose(D[a, b], ref[a, b, k], rtol=1e-12, atol=1e-12 * scale)
+    C, cs = np.zeros((3, 2)), _cs(S.maxdeg)
+    p, d1, d2 = gp_Pnt2d(), gp_Vec2d(), gp_Vec2d()
+    for e in range(len(S.e_deg)):
+        edge = gc.edge_side_object(shell, e)
+        face = shell.faces[int(S.e_face[e])]
+        c2 = BRep_Tool.CurveOnSurface_s(edge, face, 0.0, 0.0)
+        first, last = S.e_range[e]
+        for t in np.linspace(first, last, 7):
+            c2.D2(float(t), p, d1, d2)
+            gc._pcurve(S, e, float(t), C, cs)
+            assert np.allclose(C[0], (p.X(), p.Y()), atol=1e-12)
+            assert np.allclose(C[1], (d1.X(), d1.Y()), rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.parametrize("name", ["patchwork", "shoe_last"])
+def test_trim_test_matches_occt_classifier(fixture_shapes, name):
+    """The compiled trim test against FaceSurface.inside (polygon + BRepTopAdaptor_FClass2d near
+    the boundary) on trimmed faces, with points crowded near the boundary (not within 1e-7)."""
+    shell = wq.Shell(fixture_shapes[name])
+    S = gc.shell_arrays(shell)
+    C, cs = np.zeros((3, 2)), _cs(S.maxdeg)
+    rng = np.random.default_rng(7)
+    checked = 0
+    for f in range(shell.n_faces):
+        fs = shell.surface(f)
+        if fs.is_rectangle:
+            continue
+        u0, u1, v0, v1 = fs.uv_bounds
+        pts = np.column_stack([rng.uniform(u0 - 0.05 * (u1 - u0), u1 + 0.05 * (u1 - u0), 400),
+                               rng.uniform(v0 - 0.05 * (v1 - v0), v1 + 0.05 * (v1 - v0), 400)])
+        # and points just either side of the boundary chords' vertices
+        poly = np.concatenate(fs.boundary_polygons())
+        near = poly[rng.integers(0, len(poly), 300)] + rng.normal(scale=1e-4 * max(u1 - u0, v1 - v0), size=(300, 2))
+        pts = np.vstack([pts, near])
+        far = fs.boundary_distance(pts[:, 0], pts[:, 1]) > 1e-7 * max(u1 - u0, v1 - v0)
+        pts = pts[far]
+        ref = fs.inside(pts[:, 0], pts[:, 1])
+        ours = np.array([gc._inside(S, f, float(a), float(b), C, cs) for a, b in pts])
+        assert np.array_equal(ours, ref), np.flatnonzero(ours != ref)[:5]
+        checked += 1
+    assert checked >= 1
+
+
+def _fan_frames(shell, edges, count, side):
+    b = Boundary(shell, edges)
+    return b.start_frames(b.equispaced(count), side)
+
+
+@pytest.mark.parametrize("name,edges,side,length", [
+    ("shoe_last", None, "left", 100.0),
+    ("patchwork", [0], "auto", 80.0),
+    ("ellipsoid_mold", [2, 5, 8, 11], "auto", 40.0),
+    ("shoe_upper", None, "auto", 60.0),
+])
+def test_compiled_fan_matches_numpy_lockstep(fixture_shapes, name, edges, side, length):
+    """Same algorithm, two implementations: the same stops, end points and seam crossings
+    within 1e-8 mm (step sizes may differ in the last bits of the error estimate, so the
+    intermediate points need not sit at the same arc lengths)."""
+    shell = wq.Shell(fixture_shapes[name])
+    if edges is None:
+        edges = shell.free_edges[:1] if name == "shoe_upper" else _shoe_last_edges(shell)
+    fr = _fan_frames(shell, edges, 24, side)
+    L = np.full(len(fr.face), length)
+    fast = _Tracer(shell, 1e-9, 5.0, compiled=True).trace(fr.face, fr.uv, fr.direction, L)
+    ref = _Tracer(shell, 1e-9, 5.0, compiled=False).trace(fr.face, fr.uv, fr.direction, L)
+    for a, b in zip(fast, ref):
+        assert a.stop == b.stop
+        assert np.linalg.norm(a.end - b.end) <= 1e-8
+        assert abs(a.length - b.length) <= 1e-9
+        assert abs(len(a.points) - len(b.points)) <= 0.05 * len(b.points)
+        assert np.linalg.norm(a.tangents[-1] - b.tangents[-1]) <= 1e-8
+        assert np.linalg.norm(a.normals[-1] - b.normals[-1]) <= 1e-8
+        ja, jb = np.flatnonzero(np.diff(a.faces)), np.flatnonzero(np.diff(b.faces))
+        assert np.array_equal(a.faces[ja], b.faces[jb]) and np.array_equal(a.faces[ja + 1], b.faces[jb + 1])
+        assert np.all(np.linalg.norm(a.points[ja] - b.points[jb], axis=1) <= 1e-8)
+
+
+def _shoe_last_edges(shell):
+    from wrinkle_cq.bench.geodesic_bench import shoe_last_boundary
+
+    return shoe_last_boundary(shell)[1]
+
+
+def test_buffer_overflow_continues_exactly(fixture_shapes):
+    """A small point buffer makes the kernel stop and resume many times: same geodesics."""
+    shell = wq.Shell(fixture_shapes["shoe_last"])
+    fr = _fan_frames(shell, _shoe_last_edges(shell), 8, "left")
+    L = np.full(8, 100.0)
+    a = gc.trace(shell, fr.face, fr.uv, fr.direction, L, 1e-9, 5.0, cap=512, threads=1)
+    b = gc.trace(shell, fr.face, fr.uv, fr.direction, L, 1e-9, 5.0, cap=8, threads=2)
+    for pa, pb in zip(a[0], b[0]):
+        assert len(pb) > len(pa)
+        for ca, cb in zip(zip(*pa), zip(*pb)):
+            assert np.array_equal(np.concatenate(ca), np.concatenate(cb))
+    assert np.array_equal(a[1], b[1])
+
+
+def test_handoff_across_a_cylindrical_fillet_closed_form():
+    """Top plane (compiled) -> cylindrical fillet (not packed: handed off to the numpy tracer)
+    -> side plane. Orthogonal to the fillet's axis the geodesic is the profile: 7 mm of plane,
+    a quarter circle of radius 3, then down the side; obliquely, the unrolled straight line."""
+    box = cq.Workplane().box(20, 20, 20).edges("|Y and >Z and >X").fillet(3).val()
+    shell = wq.Shell(box)
+    S = gc.shell_arrays(shell)
+    top = gc.shell_arrays(shell).f_fast[wq.geodesics.project_to_shell(shell, (0, 0, 10))[0]]
+    slow = {shell.surface(f).kind for f in range(shell.n_faces) if not S.f_fast[f]}
+    assert top and slow == {"Cylinder", "Plane"}  # the fillet, and the two planes its arcs trim
+    arc = 1.5 * np.pi
+    g = geodesic(box, (0, 0, 10), (1, 0, 0), 7 + arc + 5, tol=1e-12)
+    assert np.linalg.norm(g.end - np.array([10.0, 0.0, 2.0])) <= 1e-9
+    assert len(set(g.faces.tolist())) == 3
+    # oblique: unrolled, the path is straight at 45 degrees to the axis
+    d = np.array([1.0, 1.0, 0.0]) / np.sqrt(2)
+    g = geodesic(box, (0, -8, 10), d, np.sqrt(2) * (7 + arc + 2), tol=1e-12)
+    assert np.linalg.norm(g.end - np.array([10.0, -8 + 7 + arc + 2, 5.0])) <= 1e-9
+    ref = _Tracer(shell, 1e-12, 5.0, compiled=False).trace(g.faces[:1], g.uv[:1], d[None], [g.length])[0]
+    assert np.linalg.norm(ref.end - g.end) <= 1e-10
+
+
+def test_sample_fan_matches_per_geodesic_interpolation(fixture_shapes):
+    shell = wq.Shell(fixture_shapes["shoe_last"])
+    fr = _fan_frames(shell, _shoe_last_edges(shell), 12, "left")
+    geos = _Tracer(shell, 1e-9, 5.0).trace(fr.face, fr.uv, fr.direction, np.linspace(20, 60, 12))
+    t = np.linspace(0, 70, 97)
+    P, T, N = sample_fan(geos, t)
+    for k, g in enumerate(geos):
+        p, d = g.at(t)
+        assert np.allclose(P[k], p, atol=1e-12) and np.allclose(T[k], d, atol=1e-12)
+        assert np.allclose(N[k], g.normals_at(t), atol=1e-9)
