@@ -25,6 +25,7 @@ from .errors import ParameterError, ShapeError
 from .shell import EdgeChain, Shell
 
 SIDES = ("auto", "left", "right")
+TOL = 1e-12  # relative tolerance of OCCT's arc-length integration where it is used
 
 
 def _xyz(p) -> np.ndarray:
@@ -58,6 +59,72 @@ class StartFrame:
     direction: np.ndarray
 
 
+class ArcLength:
+    """Arc length of one edge's 3D curve and its inverse, vectorised.
+
+    ``length(t)`` = integral of ``|C'|`` from the first parameter: composite 8-point
+    Gauss-Legendre on the curve's C^inf pieces (knot spans), each halved until a piece and
+    its two halves agree to 1e-15 of the length (adaptive), tabulated once;
+    ``parameter(l)`` inverts it by Newton, ``t <- t - (length(t) - l) / |C'(t)|``, with the
+    integral from the piece's start in 8 Gauss points. Converges to rounding (1e-13 relative)
+    on lines, conics and B-splines (curves :class:`~wrinkle_cq.surface.CurveEvaluator`
+    evaluates in closed form); ``exact`` is False for other kinds (use GCPnts then).
+    """
+
+    _X, _W = np.polynomial.legendre.leggauss(8)
+
+    def __init__(self, adaptor):
+        from OCP.GeomAbs import GeomAbs_CN
+        from OCP.TColStd import TColStd_Array1OfReal
+
+        from .surface import CurveEvaluator
+
+        self.ev = CurveEvaluator(adaptor)
+        self.exact = self.ev._f is not None
+        a, b = adaptor.FirstParameter(), adaptor.LastParameter()
+        n = adaptor.NbIntervals(GeomAbs_CN)
+        arr = TColStd_Array1OfReal(1, n + 1)
+        adaptor.Intervals(arr, GeomAbs_CN)
+        knots = np.unique(np.clip([arr.Value(i) for i in range(1, n + 2)] + [a, b], a, b))
+        br = np.unique(np.concatenate([np.linspace(k0, k1, 3) for k0, k1 in zip(knots[:-1], knots[1:])]))
+        for _ in range(40):
+            mid = 0.5 * (br[:-1] + br[1:])
+            whole = self._integral(br[:-1], br[1:])
+            halves = self._integral(br[:-1], mid) + self._integral(mid, br[1:])
+            split = np.abs(whole - halves) > 1e-15 * max(float(halves.sum()), 1.0)
+            if not np.any(split):
+                break
+            br = np.sort(np.concatenate([br, mid[split]]))
+        self.breaks = br
+        self.first, self.last = a, b
+        pieces = self._integral(self.breaks[:-1], self.breaks[1:])
+        self.cum = np.concatenate([[0.0], np.cumsum(pieces)])
+        self.total = float(self.cum[-1])
+
+    def _speed(self, t):
+        return np.linalg.norm(self.ev.derivatives(np.ravel(t), 1)[1], axis=1).reshape(np.shape(t))
+
+    def _integral(self, t0, t1):
+        """Integral of |C'| over [t0, t1] (arrays) by 8-point Gauss-Legendre."""
+        half, mid = 0.5 * (t1 - t0), 0.5 * (t1 + t0)
+        return half * (self._speed(mid[:, None] + half[:, None] * self._X) @ self._W)
+
+    def parameter(self, ell) -> np.ndarray:
+        """Curve parameters at arc lengths ``ell`` (mm from the first parameter, clipped)."""
+        ell = np.clip(np.asarray(ell, dtype=float), 0.0, self.total)
+        j = np.clip(np.searchsorted(self.cum, ell, side="right") - 1, 0, len(self.breaks) - 2)
+        t0, t1 = self.breaks[j], self.breaks[j + 1]
+        t = t0 + (ell - self.cum[j]) / np.maximum(self.cum[j + 1] - self.cum[j], 1e-300) * (t1 - t0)
+        for _ in range(12):
+            f = self.cum[j] + self._integral(t0, t) - ell
+            t_new = np.clip(t - f / np.maximum(self._speed(t), 1e-300), self.first, self.last)
+            done = np.all(np.abs(t_new - t) <= 1e-15 * np.maximum(1.0, np.abs(t)))
+            t = t_new
+            if done:
+                break
+        return t
+
+
 class Boundary:
     """The curve C along an edge chain of a shell (edges: indices or edge objects, any order)."""
 
@@ -65,7 +132,9 @@ class Boundary:
         self.shell = shell
         self.chain: EdgeChain = shell.chain(edges)
         self._curves = [BRepAdaptor_Curve(shell.edges[e]) for e in self.chain.edges]
-        self.lengths = np.array([GCPnts_AbscissaPoint.Length_s(c) for c in self._curves])
+        self._arcs = [ArcLength(c) for c in self._curves]
+        self.lengths = np.array([a.total if a.exact else GCPnts_AbscissaPoint.Length_s(c, TOL)
+                                 for a, c in zip(self._arcs, self._curves)])
         if np.any(self.lengths <= 0):
             raise ShapeError("the boundary chain has an edge of zero length")
         self.offsets = np.concatenate([[0.0], np.cumsum(self.lengths)])
@@ -86,14 +155,41 @@ class Boundary:
             return np.array([0.5 * self.length])
         return np.linspace(0.0, self.length, count)
 
-    def sample(self, s) -> BoundarySample:
-        """Points and unit tangents of C at arc lengths ``s`` (exact, via ``GCPnts_AbscissaPoint``)."""
+    def _arc_lengths(self, s):
         s = np.atleast_1d(np.asarray(s, dtype=float))
         if self.closed:
             s = np.mod(s, self.length)
         elif np.any((s < -1e-9) | (s > self.length + 1e-9)):
             raise ParameterError(f"arc length outside [0, {self.length:.6g}] mm")
         k = np.clip(np.searchsorted(self.offsets, s, side="right") - 1, 0, len(self.lengths) - 1)
+        return s, k
+
+    def sample(self, s) -> BoundarySample:
+        """Points and unit tangents of C at arc lengths ``s``: each edge's arc length inverted
+        by :class:`ArcLength` (vectorised; ``GCPnts_AbscissaPoint`` per point for curve kinds
+        without a closed form, and in :meth:`sample_reference`)."""
+        s, k = self._arc_lengths(s)
+        pts, tans, ts = np.empty((s.size, 3)), np.empty((s.size, 3)), np.empty(s.size)
+        for ki in np.unique(k):
+            arc = self._arcs[ki]
+            if not arc.exact:
+                ref = self.sample_reference(s[k == ki])
+                pts[k == ki], tans[k == ki], ts[k == ki] = ref.point, ref.tangent, ref.t
+                continue
+            m = np.flatnonzero(k == ki)
+            local = np.clip(s[m] - self.offsets[ki], 0.0, self.lengths[ki])
+            fwd = self.chain.forward[ki]
+            t = arc.parameter(local if fwd else arc.total - local)
+            D = arc.ev.derivatives(t, 1)
+            tan = D[1] / np.linalg.norm(D[1], axis=1)[:, None]
+            pts[m], tans[m], ts[m] = D[0], tan if fwd else -tan, t
+        edge = np.array([self.chain.edges[i] for i in k])
+        return BoundarySample(s, pts, tans, k, edge, ts)
+
+    def sample_reference(self, s) -> BoundarySample:
+        """:meth:`sample` by ``GCPnts_AbscissaPoint`` at tolerance 1e-12, one OCP call per point
+        (the reference; OCCT's default tolerance is off by up to 1e-4 mm on rational arcs)."""
+        s, k = self._arc_lengths(s)
         pts, tans, ts = np.empty((s.size, 3)), np.empty((s.size, 3)), np.empty(s.size)
         p, d1 = gp_Pnt(), gp_Vec()
         for i, (si, ki) in enumerate(zip(s, k)):
@@ -101,9 +197,9 @@ class Boundary:
             fwd = self.chain.forward[ki]
             local = min(max(si - self.offsets[ki], 0.0), self.lengths[ki])
             if fwd:
-                t = GCPnts_AbscissaPoint(c, local, c.FirstParameter()).Parameter() if local > 0 else c.FirstParameter()
+                t = GCPnts_AbscissaPoint(TOL, c, local, c.FirstParameter()).Parameter() if local > 0 else c.FirstParameter()
             else:
-                t = GCPnts_AbscissaPoint(c, -local, c.LastParameter()).Parameter() if local > 0 else c.LastParameter()
+                t = GCPnts_AbscissaPoint(TOL, c, -local, c.LastParameter()).Parameter() if local > 0 else c.LastParameter()
             c.D1(t, p, d1)
             tan = _xyz(d1)
             tan /= np.linalg.norm(tan)

@@ -42,7 +42,8 @@ def bench_geodesics(count: int = 256, length: float = 100.0) -> list[dict]:
         if np.all(fr.face != bottom):
             side = cand
     frames = b.start_frames(b.equispaced(count), side)
-    geodesic_fan(shell, edges, 5.0, count=4, side=side)  # warm the compiled kernels
+    geodesic_fan(shell, edges, 5.0, count=4, side=side)  # warm the compiled kernels (both tracers)
+    _Tracer(shell, 1e-9, 5.0, compiled=False).trace(frames.face[:4], frames.uv[:4], frames.direction[:4], np.full(4, 5.0))
     t = time.perf_counter()
     ref = _Tracer(shell, 1e-13, 5.0).trace(frames.face, frames.uv, frames.direction, np.full(count, length))
     t_ref = time.perf_counter() - t
