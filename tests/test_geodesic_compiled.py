@@ -174,3 +174,32 @@ def test_sample_fan_matches_per_geodesic_interpolation(fixture_shapes):
         p, d = g.at(t)
         assert np.allclose(P[k], p, atol=1e-12) and np.allclose(T[k], d, atol=1e-12)
         assert np.allclose(N[k], g.normals_at(t), atol=1e-9)
+
+
+@pytest.mark.parametrize("name", PACKED)
+def test_random_geodesics_match_numpy_lockstep(fixture_shapes, name):
+    """Random starts and directions, 10-300 mm: many seam crossings, free boundaries, and the
+    shoe last's feather line, whose two pcurves are 0.019 mm apart (both tracers keep the foot
+    of the crossing point on the neighbour face)."""
+    shell = wq.Shell(fixture_shapes[name])
+    rng = np.random.default_rng(11)
+    F, UV, D = [], [], []
+    while len(F) < 30:
+        f = int(rng.integers(shell.n_faces))
+        fs = shell.surface(f)
+        u0, u1, v0, v1 = fs.uv_bounds
+        u, v = rng.uniform(u0, u1), rng.uniform(v0, v1)
+        if not fs.inside([u], [v])[0]:
+            continue
+        n = fs.sample([u], [v]).normal[0]
+        d = rng.normal(size=3)
+        d -= (d @ n) * n
+        F.append(f), UV.append((u, v)), D.append(d / np.linalg.norm(d))
+    L = rng.uniform(10, 300, len(F))
+    fast = _Tracer(shell, 1e-9, 5.0, compiled=True).trace(np.array(F), np.array(UV), np.array(D), L)
+    ref = _Tracer(shell, 1e-9, 5.0, compiled=False).trace(np.array(F), np.array(UV), np.array(D), L)
+    assert sum(np.count_nonzero(np.diff(g.faces)) for g in ref) >= 10
+    for a, b in zip(fast, ref):
+        assert a.stop == b.stop
+        assert abs(a.length - b.length) <= 1e-8
+        assert np.linalg.norm(a.end - b.end) <= 1e-8

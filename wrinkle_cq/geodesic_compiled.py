@@ -655,34 +655,36 @@ def _trim_root(S, f, F, y0, y1, C, cs, w):
 
 @njit(cache=True, error_model="numpy")
 def _project(S, g, px, py, pz, u, v, scratch, D):
-    """Newton projection of a 3D point onto face g's surface from (u, v) (no trim)."""
+    """Newton projection of a 3D point onto face g's surface from (u, v), kept inside the
+    face's uv box (as :meth:`wrinkle_cq.surface.FaceSurface.project` with ``classify=False``:
+    on an edge whose two pcurves are a gap apart the foot stays on the face)."""
     fc = _face(S, g)
+    u0, u1, v0, v1 = S.f_bounds[g, 0], S.f_bounds[g, 1], S.f_bounds[g, 2], S.f_bounds[g, 3]
+    lim_u, lim_v = 0.25 * max(u1 - u0, 1e-12), 0.25 * max(v1 - v0, 1e-12)
+    u, v = min(max(u, u0), u1), min(max(v, v0), v1)
     for _ in range(60):
         _surface(fc, u, v, -1, -1, 2, scratch, D)
-        r = D[0, 0].copy()
-        r[0] -= px
-        r[1] -= py
-        r[2] -= pz
-        gu = r[0] * D[1, 0, 0] + r[1] * D[1, 0, 1] + r[2] * D[1, 0, 2]
-        gv = r[0] * D[0, 1, 0] + r[1] * D[0, 1, 1] + r[2] * D[0, 1, 2]
-        huu, huv, hvv = 0.0, 0.0, 0.0
-        for c in range(3):
-            huu += D[1, 0, c] * D[1, 0, c] + r[c] * D[2, 0, c]
-            huv += D[1, 0, c] * D[0, 1, c] + r[c] * D[1, 1, c]
-            hvv += D[0, 1, c] * D[0, 1, c] + r[c] * D[0, 2, c]
-        det = huu * hvv - huv * huv
-        if det <= 0:  # Gauss-Newton where the full Hessian is not positive
-            huu, huv, hvv = 0.0, 0.0, 0.0
-            for c in range(3):
-                huu += D[1, 0, c] * D[1, 0, c]
-                huv += D[1, 0, c] * D[0, 1, c]
-                hvv += D[0, 1, c] * D[0, 1, c]
-            det = max(huu * hvv - huv * huv, 1e-300)
-        du = -(hvv * gu - huv * gv) / det
-        dv = -(huu * gv - huv * gu) / det
-        u += du
-        v += dv
-        if abs(du) <= 1e-15 * max(1.0, abs(u)) and abs(dv) <= 1e-15 * max(1.0, abs(v)):
+        r0, r1, r2 = D[0, 0, 0] - px, D[0, 0, 1] - py, D[0, 0, 2] - pz
+        gu = r0 * D[1, 0, 0] + r1 * D[1, 0, 1] + r2 * D[1, 0, 2]
+        gv = r0 * D[0, 1, 0] + r1 * D[0, 1, 1] + r2 * D[0, 1, 2]
+        suu = D[1, 0, 0] * D[1, 0, 0] + D[1, 0, 1] * D[1, 0, 1] + D[1, 0, 2] * D[1, 0, 2]
+        suv = D[1, 0, 0] * D[0, 1, 0] + D[1, 0, 1] * D[0, 1, 1] + D[1, 0, 2] * D[0, 1, 2]
+        svv = D[0, 1, 0] * D[0, 1, 0] + D[0, 1, 1] * D[0, 1, 1] + D[0, 1, 2] * D[0, 1, 2]
+        a = suu + r0 * D[2, 0, 0] + r1 * D[2, 0, 1] + r2 * D[2, 0, 2]
+        b = suv + r0 * D[1, 1, 0] + r1 * D[1, 1, 1] + r2 * D[1, 1, 2]
+        c = svv + r0 * D[0, 2, 0] + r1 * D[0, 2, 1] + r2 * D[0, 2, 2]
+        det = a * c - b * b
+        if det <= 1e-14 * (a * a + c * c + 1e-300) or a <= 0 or c <= 0:  # Gauss-Newton
+            a, b, c = suu + 1e-12, suv, svv + 1e-12
+            det = a * c - b * b
+        if det == 0:
+            det = 1e-300
+        du = min(max(-(c * gu - b * gv) / det, -lim_u), lim_u)
+        dv = min(max(-(a * gv - b * gu) / det, -lim_v), lim_v)
+        nu, nv = min(max(u + du, u0), u1), min(max(v + dv, v0), v1)
+        moved = max(abs(nu - u), abs(nv - v))
+        u, v = nu, nv
+        if moved <= 1e-10 * max(1.0, abs(u), abs(v)):
             break
     return u, v
 
