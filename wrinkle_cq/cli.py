@@ -405,6 +405,12 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.func is not _cmd_inspect:
+        from .geodesic_compiled import kernels_cached
+
+        if not kernels_cached():
+            print("wrinkle-cq: compiling the numba kernels (the first run after installing: about a minute; "
+                  "cached afterwards)", file=sys.stderr)
     try:
         return args.func(args)
     except WrinkleError as exc:

@@ -248,6 +248,15 @@ class _Packer:
         return adj, adjend
 
 
+def kernels_cached() -> bool:
+    """Whether numba's on-disk cache holds the tracer kernel (False: the next trace compiles
+    it, about 30 s). Reads numba's cache index path (an internal attribute); True if unknown."""
+    try:
+        return os.path.exists(trace_kernel._cache._cache_file._index_path)
+    except AttributeError:
+        return True
+
+
 def shell_arrays(shell) -> ShellArrays:
     """The packed arrays of a :class:`~wrinkle_cq.shell.Shell` (built once, cached on it)."""
     cache = shell.__dict__.setdefault("_compiled_arrays", {})
