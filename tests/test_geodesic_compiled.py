@@ -203,3 +203,61 @@ def test_random_geodesics_match_numpy_lockstep(fixture_shapes, name):
         assert a.stop == b.stop
         assert abs(a.length - b.length) <= 1e-8
         assert np.linalg.norm(a.end - b.end) <= 1e-8
+
+
+def _nurbs(shape):
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_NurbsConvert
+
+    return BRepBuilderAPI_NurbsConvert(shape, True).Shape()
+
+
+def test_crossing_a_circular_edge_lands_on_the_circle():
+    """A NURBS cylinder's cap is bounded by one closed circular edge: the crossing point is on
+    the circle and the geodesic does not jump onto the wall (found in review: the feet were seeded
+    from the step's start, which on the closed edge went to the far end)."""
+    shell = wq.Shell(_nurbs(cq.Workplane().cylinder(20, 5).val().wrapped))
+    fi, uv, _, _ = wq.geodesics.project_to_shell(shell, (3.573396622862417, -1.862503233490135, 10.0))
+    d = np.array([[-0.10117607337423014, 0.9948685351223912, 0.0]])
+    for compiled in (True, False):
+        g = _Tracer(shell, 1e-9, 5.0, compiled=compiled).trace(np.array([fi]), uv[None], d, [8.0])[0]
+        j = np.flatnonzero(np.diff(g.faces))[0]
+        assert np.hypot(*g.points[j, :2]) == pytest.approx(5.0, abs=1e-9)
+        assert np.linalg.norm(g.points[j + 1] - g.points[j]) <= 1e-9
+
+
+def test_fans_on_a_filleted_nurbs_box_never_jump():
+    """Fans from many edges of a box with every edge filleted (26 NURBS faces, vertices where
+    three fillets meet): between consecutive records the chord never exceeds the arc length, for
+    both tracers, and they agree where no geodesic meets a pole or runs exactly along an edge."""
+    shell = wq.Shell(_nurbs(cq.Workplane().box(20, 20, 20).edges().fillet(3).val().wrapped))
+    count = 0
+    for e in [i for i in range(shell.n_edges) if len(shell.edge_faces[i]) == 2 and not shell.is_seam(i)][::4]:
+        b = Boundary(shell, [e])
+        try:
+            fr = b.start_frames(b.equispaced(9), "left")
+        except wq.WrinkleError:  # an end of the edge where the two faces meet at a vertex
+            continue
+        L = np.full(9, 40.0)
+        for compiled in (True, False):
+            for g in _Tracer(shell, 1e-9, 5.0, compiled=compiled).trace(fr.face, fr.uv, fr.direction, L):
+                chord = np.linalg.norm(np.diff(g.points, axis=0), axis=1)
+                assert np.all(chord <= np.diff(g.arclength) + 1e-6), (e, compiled, chord.max())
+                count += 1
+    assert count >= 100
+
+
+def test_a_geodesic_along_an_edge_leaves_through_its_vertex_without_a_jump():
+    """Started on the top face's straight edge and heading along it into a vertical fillet's
+    end vertex (review finding: the pcurve distance past the edge's end is to its tangent line,
+    zero all along it, so the crossing was accepted 1.5 mm early and the point jumped)."""
+    shell = wq.Shell(_nurbs(cq.Workplane().box(20, 16, 12).edges("|Z").fillet(3).val().wrapped))
+    side = _Tracer(shell, 1e-9, 5.0).trace(np.array([0]), wq.geodesics.project_to_shell(shell, (-10, 0, 6))[1][None],
+                                            np.array([[0, 1.0, 0]]), [12.0])[0]
+    for compiled in (True, False):
+        g = _Tracer(shell, 1e-9, 5.0, compiled=compiled).trace(np.array([1]), np.array([[0.0, 8.0]]),
+                                                                np.array([[0.0, 1.0, 0.0]]), [12.0])[0]
+        chord = np.linalg.norm(np.diff(g.points, axis=0), axis=1)
+        assert np.all(chord <= np.diff(g.arclength) + 1e-6)
+        # the geodesic runs along the edge: it is the one started on the side face, to the
+        # accuracy of where along the vertex it changes face
+        assert np.linalg.norm(g.end - side.end) <= 1e-3

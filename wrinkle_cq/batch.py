@@ -421,6 +421,15 @@ def _remove_partials(job: Job) -> None:
 # ------------------------------------------------------------------------------ the pool
 
 
+def _run_job_one_thread(job: dict) -> "JobResult":
+    """:func:`run_job` with the geodesic tracer on one thread (a Dask worker: the cluster
+    already spreads the jobs over the cores)."""
+    from . import geodesic_compiled
+
+    geodesic_compiled.THREADS = 1
+    return run_job(job)
+
+
 def _worker_loop(conn) -> None:
     # the parent decides (it kills a worker when it must); a worker whose parent died sees EOF
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -692,7 +701,7 @@ def run_dask(jobs: list[Job], address: str, *, timeout: float | None = None, ski
                 results[n] = JobResult(jb.name, "skipped", str(jb.output))
                 bar.update(results[n])
             else:
-                futs[client.submit(run_job, jb.to_dict(), pure=False, key=f"wq-{n}-{time.time_ns()}")] = n
+                futs[client.submit(_run_job_one_thread, jb.to_dict(), pure=False, key=f"wq-{n}-{time.time_ns()}")] = n
         t0 = time.perf_counter()
         try:
             # the timeout bounds the whole submission here (timeout x jobs): Dask cannot kill a running task

@@ -38,6 +38,7 @@ from numba import njit
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
 from .differential import geodesic_acceleration_point
+from .errors import ShapeError
 from .nurbs import _basis_ders, _point_derivs, _scratch, _span
 
 _NS = _dop.N_STAGES  # 12
@@ -192,8 +193,10 @@ class _Packer:
                 e_deg[e], e_rat[e], e_range[e] = deg, int(rat), (first, last)
                 e_face[e] = f
                 maxdeg = max(maxdeg, deg)
-                if not shell.is_degenerated(ei):
+                try:
                     e_side[e] = shell.interior_side(ei, f, orient)
+                except ShapeError:  # no side to tell (a point-like edge): the trim test decides
+                    e_side[e] = 1.0
                 e_twin[e] = self._twin(f, j, ei, orient, e_first)
         e_adj, e_adjend = self._adjacent(e_first, [sd[6] for lst in sides for sd in lst])
 
@@ -210,10 +213,11 @@ class _Packer:
             cat(e_pw, (0, 3)), e_rat, e_range, e_side, e_face, e_twin, e_adj, e_adjend, int(maxdeg))
 
     def _twin(self, f, j, ei, orient, e_first) -> int:
-        """Edge-side on the other side of edge-side j of face f: -1 free edge, -2 hand off."""
+        """Edge-side on the other side of edge-side j of face f: -1 free edge, -2 hand off, -3 a
+        degenerated edge (a pole: the geodesic stops there as singular)."""
         shell = self.shell
         if shell.is_degenerated(ei):
-            return -2
+            return -3
         nbrs = shell.neighbours(f, ei)
         if not nbrs:
             return -1
@@ -238,7 +242,7 @@ class _Packer:
                     best = None
                     for e2 in ids:
                         for k2 in (0, 1):
-                            if e2 == e:
+                            if e2 == e and k2 == k:  # (its own other end: a one-edge closed wire)
                                 continue
                             d = float(np.linalg.norm(ends[e, k] - ends[e2, k2]))
                             if best is None or d < best[0]:
@@ -262,8 +266,9 @@ def shell_arrays(shell) -> ShellArrays:
     cache = shell.__dict__.setdefault("_compiled_arrays", {})
     if "arrays" not in cache:
         packer = _Packer(shell)
-        cache["arrays"] = packer.build()
+        arrays = packer.build()
         cache["edges"] = [sd[0] for lst in packer.sides for sd in lst]
+        cache["arrays"] = arrays
     return cache["arrays"]
 
 
@@ -407,19 +412,25 @@ def _inside(S, f, u, v, C, cs):
         d = np.sqrt(dx * dx + dy * dy)
         if d <= band:
             e = S.seg_e[k]
+            slot, far = -1, 0
             for c in range(_MAXCAND):
                 if cand_e[c] == e or cand_e[c] < 0:
-                    if cand_e[c] < 0 or d < cand_d[c]:
-                        cand_e[c], cand_d[c] = e, d
-                        cand_t[c] = S.seg_ta[k] + mu * (S.seg_tb[k] - S.seg_ta[k])
+                    slot = c
                     break
+                if cand_d[c] > cand_d[far]:
+                    far = c
+            if slot < 0 and d < cand_d[far]:  # full: the nearest _MAXCAND edges are kept
+                slot = far
+            if slot >= 0 and (cand_e[slot] != e or d < cand_d[slot]):
+                cand_e[slot], cand_d[slot] = e, d
+                cand_t[slot] = S.seg_ta[k] + mu * (S.seg_tb[k] - S.seg_ta[k])
     if cand_e[0] < 0:
         return parity
     best, best_e, best_t, best_end = np.inf, -1, 0.0, -1
     for c in range(_MAXCAND):
         e = cand_e[c]
         if e < 0:
-            break
+            continue
         t, end = _foot(S, e, u, v, cand_t[c], C, cs)
         dx, dy = u - C[0, 0], v - C[0, 1]
         d = np.sqrt(dx * dx + dy * dy)
@@ -629,13 +640,14 @@ def _trim_root(S, f, F, y0, y1, C, cs, w):
         f_lo = 0.0
     if np.sign(f_hi) == -side and f_lo * side >= 0:
         kept = 0
-        t_best = t_lo
+        t_best = t_last = t0  # feet seeded near the crossing (on a closed edge the start's foot may be far)
         for _ in range(100):
             th = lo + (hi - lo) * f_lo / (f_lo - f_hi)
             if not (lo < th < hi):
                 th = 0.5 * (lo + hi)
             _dense_eval(F, y0, th, w)
-            tg, _ = _foot(S, e, w[0], w[1], t_best, C, cs)
+            tg, _ = _foot(S, e, w[0], w[1], t_last, C, cs)
+            t_last = tg
             ph = _signed(C, w[0], w[1])
             if ph * side >= 0 or abs(ph) <= uvtol:
                 lo, f_lo, t_best = th, ph, tg
@@ -649,7 +661,13 @@ def _trim_root(S, f, F, y0, y1, C, cs, w):
                 kept = 1
             if abs(ph) <= uvtol or hi - lo <= 1e-15:
                 break
-        return lo, e, t_best
+        # accepted only if the landing is on the edge itself: past an end of the edge the signed
+        # distance is to the end's tangent line (zero all along a collinear neighbour)
+        _dense_eval(F, y0, lo, w)
+        _, end = _foot(S, e, w[0], w[1], t_best, C, cs)
+        if end < 0 or np.hypot(w[0] - C[0, 0], w[1] - C[0, 1]) <= 1e3 * uvtol:
+            return lo, e, t_best
+        lo, hi = 0.0, 1.0
     for _ in range(60):
         mid = 0.5 * (lo + hi)
         _dense_eval(F, y0, mid, w)
@@ -717,7 +735,8 @@ def _unit(a):
 def _transfer(S, f, e, t, y, scratch, D, C, cs):
     """Carry state y (on face f, on edge-side e at parameter t) across the edge (paper Fig. 7,
     as :func:`wrinkle_cq.geodesics.cross_edge`): returns the neighbour face (y now on it, with
-    its uv velocity for unit speed along d2), -1 at a free edge, -2 to hand off."""
+    its uv velocity for unit speed along d2), -1 at a free edge, -2 to hand off, -3 at a
+    degenerated edge."""
     twin = S.e_twin[e]
     if twin < 0:
         return twin
@@ -785,7 +804,7 @@ def _record(flip, f, y, PSS, s, m, n, rf, ruv, rP, rT, rN, rs):
 
 
 @njit(cache=True, error_model="numpy")
-def _trace_one(S, tol, max_step, fresh, m, face, y, s, h, hint, L, d3, status, es_out, t_out, kst, pst,
+def _trace_one(S, tol, max_step, fresh, m, face, y, s, h, hint, L, d3, status, es_out, t_out, kst, pst, nst,
                count, rf, ruv, rP, rT, rN, rs):
     """Trace geodesic m from its state until it ends, hands off or fills its buffer (then
     f(y) and P, Su, Sv are kept in kst, pst, so that resuming continues bit for bit)."""
@@ -833,7 +852,7 @@ def _trace_one(S, tol, max_step, fresh, m, face, y, s, h, hint, L, d3, status, e
     sfv = np.empty(3)
     e5 = np.zeros(4)
     e3 = np.zeros(4)
-    steps = 0
+    steps = nst[m]  # kept across resumes, so MAX_STEPS bounds the whole geodesic
     while st == RUNNING:
         steps += 1
         if steps > MAX_STEPS:
@@ -933,6 +952,8 @@ def _trace_one(S, tol, max_step, fresh, m, face, y, s, h, hint, L, d3, status, e
                 g = _transfer(S, f, es, te, yt, scratch, D, C, cs)
                 if g == -1:
                     st = FREE
+                elif g == -3:
+                    st = SINGULAR
                 elif g == -2:
                     st = HANDOFF
                     es_out[m], t_out[m] = es, te
@@ -955,6 +976,7 @@ def _trace_one(S, tol, max_step, fresh, m, face, y, s, h, hint, L, d3, status, e
     y[m] = yv
     kst[m] = k0
     pst[m] = PSS
+    nst[m] = steps
     s[m], h[m] = sm, hm
     hint[m] = hv
     status[m] = st
@@ -962,12 +984,12 @@ def _trace_one(S, tol, max_step, fresh, m, face, y, s, h, hint, L, d3, status, e
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def trace_kernel(S, tol, max_step, fresh, face, y, s, h, hint, L, d3, status, es_out, t_out, kst, pst,
+def trace_kernel(S, tol, max_step, fresh, face, y, s, h, hint, L, d3, status, es_out, t_out, kst, pst, nst,
                  count, rf, ruv, rP, rT, rN, rs, start, stop):
     """Trace geodesics start..stop-1 of a batch (states updated in place; points into the
     buffers). Releases the GIL: :func:`trace` runs slices of the batch on several threads."""
     for m in range(start, stop):
-        _trace_one(S, tol, max_step, fresh, m, face, y, s, h, hint, L, d3, status, es_out, t_out, kst, pst,
+        _trace_one(S, tol, max_step, fresh, m, face, y, s, h, hint, L, d3, status, es_out, t_out, kst, pst, nst,
                    count, rf, ruv, rP, rT, rN, rs)
 
 
@@ -1001,6 +1023,7 @@ def trace(shell, faces, uv, d3, lengths, tol: float, max_step: float, cap: int =
     es = np.full(G, -1, dtype=np.int64)
     te = np.zeros(G)
     kst, pst = np.zeros((G, 4)), np.zeros((G, 3, 3))
+    nst = np.zeros(G, dtype=np.int64)
     pieces = [[] for _ in range(G)]
     todo = np.arange(G)
     fresh = True
@@ -1010,7 +1033,7 @@ def trace(shell, faces, uv, d3, lengths, tol: float, max_step: float, cap: int =
         rf = np.zeros((n, cap), dtype=np.int64)
         ruv, rs = np.zeros((n, cap, 2)), np.zeros((n, cap))
         rP, rT, rN = np.zeros((n, cap, 3)), np.zeros((n, cap, 3)), np.zeros((n, cap, 3))
-        state = (face, y, s, h, hint, L, d3, status, es, te, kst, pst)
+        state = (face, y, s, h, hint, L, d3, status, es, te, kst, pst, nst)
         sub = [a[todo].copy() for a in state]
         args = (S, float(tol), float(max_step), fresh, *sub, count, rf, ruv, rP, rT, rN, rs)
         nt = min(threads, n)

@@ -457,6 +457,7 @@ class _Tracer:
             names = {gc.DONE: STOP_LENGTH, gc.FREE: STOP_FREE, gc.SINGULAR: STOP_SINGULAR}
             for j, i in enumerate(fast):
                 blocks = [np.concatenate(col) for col in zip(*pieces[j])]
+                self._fill_normals(blocks)
                 if status[j] != gc.HANDOFF:
                     out[i] = self._geodesic(blocks, names[int(status[j])])
                     continue
@@ -488,14 +489,19 @@ class _Tracer:
                         [tail[2], tail[5], tail[1], tail[0], tail[3], tail[4]])), g.stop)
         return out
 
-    def _geodesic(self, blocks, stop: str) -> Geodesic:
-        """A :class:`Geodesic` from the compiled tracer's records (faces, uv, P, T, N, s); the
-        normals of degenerate points (left NaN there) come from :meth:`FaceSurface.sample`."""
-        faces, uv, P, T, N, s = blocks
+    def _fill_normals(self, blocks) -> None:
+        """The normals of degenerate points, left NaN by the compiled tracer, from
+        :meth:`FaceSurface.sample` (its limit normal), in place."""
+        faces, uv, N = blocks[0], blocks[1], blocks[4]
         bad = np.flatnonzero(~np.isfinite(N[:, 0]))
         for fv in np.unique(faces[bad]):
             m = bad[faces[bad] == fv]
             N[m] = self._surf(int(fv)).sample(uv[m, 0], uv[m, 1]).normal
+
+    @staticmethod
+    def _geodesic(blocks, stop: str) -> Geodesic:
+        """A :class:`Geodesic` from the compiled tracer's records (faces, uv, P, T, N, s)."""
+        faces, uv, P, T, N, s = blocks
         return Geodesic(P, s, uv, faces.astype(int), T, N, stop)
 
     def trace_numpy(self, faces, uv, d3, lengths) -> list[Geodesic]:
@@ -627,7 +633,9 @@ class _Tracer:
         for j in np.flatnonzero(kind == 2):
             i = ii[j]
             edge, tfoot = edges_info[j]
-            if not self._transfer(i, edge, tfoot, f, y, k, Su, Sv, logs, s):
+            if BRep_Tool.Degenerated_s(edge):  # a pole: no continuation to follow
+                stop[i], active[i] = STOP_SINGULAR, False
+            elif not self._transfer(i, edge, tfoot, f, y, k, Su, Sv, logs, s):
                 stop[i], active[i] = STOP_FREE, False
 
     def _crossed_edge(self, fs, fv, p0, p1, a_seg, b_seg, e_seg, ta_seg, tb_seg, edges):
@@ -688,14 +696,16 @@ class _Tracer:
             lo, hi = 0.0, 1.0
             if f_lo * side_in < 0 and abs(f_lo) <= uvtol:
                 f_lo = 0.0  # starts on the edge (e.g. at a vertex of C)
+            landed = False
             if np.sign(f_hi) == -side_in and f_lo * side_in >= 0:
                 kept = 0
-                t_best = t_lo
+                t_best = t_last = t0  # feet seeded near the crossing (on a closed edge the start's foot may be far)
                 for _ in range(100):
                     th = lo + (hi - lo) * f_lo / (f_lo - f_hi)
                     if not lo < th < hi:
                         th = 0.5 * (lo + hi)
-                    ph, tg = phi(th, t_best)
+                    ph, tg = phi(th, t_last)
+                    t_last = tg
                     if ph * side_in >= 0 or abs(ph) <= uvtol:
                         lo, f_lo, t_best = th, ph, tg
                         if kept == -1:
@@ -708,9 +718,17 @@ class _Tracer:
                         kept = 1
                     if abs(ph) <= uvtol or hi - lo <= 1e-15:
                         break
-                thetas[j] = lo
-                infos.append((edge, t_best))
-            else:  # bisection on the trim test
+                # accepted only if the landing is on the edge itself: past an end of the edge the
+                # signed distance is to the end's tangent line (zero along a collinear neighbour)
+                uvl = _dense(Fj, yj, np.array([lo]))[0, :2] + shift[j]
+                tl, ql, _ = _pcurve_foot(c2, uvl, t_best, first, last)
+                landed = first < tl < last or np.linalg.norm(uvl - ql) <= 1e3 * uvtol
+                if landed:
+                    thetas[j] = lo
+                    infos.append((edge, t_best))
+                else:
+                    lo, hi = 0.0, 1.0
+            if not landed:  # bisection on the trim test
                 for _ in range(60):
                     mid = 0.5 * (lo + hi)
                     uvm = _dense(Fj, yj, np.array([mid]))[0]
