@@ -18,9 +18,9 @@ the faces' B-spline surfaces (a plane as the exact degree-1 B-spline of its affi
 parametrisation), their boundary chords, and each face's edge pcurves as 2D B-splines
 (a ``Geom2d_Line`` as the exact degree-1 B-spline over its range). A face that cannot be
 packed exactly (periodic or other analytic surfaces, conic or offset pcurves) is not
-"fast": a geodesic that reaches it, a non-manifold edge or a degenerated edge is handed
-back to the numpy tracer at the exact crossing point (status ``HANDOFF``), which goes on
-from there. The trim test is exact: an even-odd test against the boundary chords, and
+"fast": a geodesic that reaches it or a non-manifold edge is handed back to the numpy
+tracer at the exact crossing point (status ``HANDOFF``), which goes on from there; one that
+reaches a degenerated edge (a pole) stops there as ``singular`` (as in the numpy tracer). The trim test is exact: an even-odd test against the boundary chords, and
 near the boundary (within the chords' sag band) the signed distance to the nearest
 edge's pcurve, with the angle-bisector pseudo-normal where the nearest point is a vertex.
 
