@@ -80,7 +80,7 @@ class ArcLength:
         from .surface import CurveEvaluator
 
         self.ev = CurveEvaluator(adaptor)
-        self.exact = self.ev._f is not None
+        self.exact = self.ev.closed_form
         a, b = adaptor.FirstParameter(), adaptor.LastParameter()
         n = adaptor.NbIntervals(GeomAbs_CN)
         arr = TColStd_Array1OfReal(1, n + 1)

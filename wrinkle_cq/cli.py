@@ -146,27 +146,42 @@ def _preview_of(result, path, title, inputs=()):
     render(result.shape, path, curves=curves, title=title)
 
 
+def _write_outputs(res, input_path, output, report, preview, title: str, plot=None) -> None:
+    """An operator's outputs: the STEP file, then the energy plot, the preview (when there is a
+    patch to show) and the JSON report, each written atomically next to the input's check."""
+    from .io import atomic_output, write_step
+
+    write_step(res.shape, output)
+    res.report["input"], res.report["output"] = str(input_path), str(output)
+    if plot:
+        from .preview import plot_energy
+
+        atomic_output(plot, input_paths=[input_path])
+        plot_energy(res.report, plot)
+        res.report["plot"] = str(plot)
+    if preview and res.patch is not None:
+        _preview_of(res, preview, title, [input_path])
+        res.report["preview"] = str(preview)
+    if report:
+        _write_json(report, res.report, [input_path])
+
+
 def _run_parametric(input_path, output, edges, amplitude, extent, count, side="auto", decay="linear",
                     tolerance=0.01, patch_only=False, report=None, preview=None, force=False):
     """The parametric job: read, wrinkle, write STEP (+ report, preview). Returns the result."""
+    from pathlib import Path as _P
+
     from .api import parametric_wrinkle
-    from .io import atomic_output, read_shape, write_step
+    from .io import atomic_output, read_shape
 
     _distinct_outputs(output, report, preview)
     atomic_output(output, input_paths=[input_path], force=force)
     shape = read_shape(input_path)
     res = parametric_wrinkle(shape, edges, amplitude, extent, count, side=side, decay=decay,
                              tolerance=tolerance, patch_only=patch_only)
-    write_step(res.shape, output)
-    res.report["input"], res.report["output"] = str(input_path), str(output)
-    if preview:
-        from pathlib import Path as _P
-
-        _preview_of(res, preview, f"{_P(input_path).name}: n={count:g} wrinkles, extent e={extent:g} mm, "
-                                  f"amplitude a={amplitude:g} mm (red: the boundary curve C)", [input_path])
-        res.report["preview"] = str(preview)
-    if report:
-        _write_json(report, res.report, [input_path])
+    _write_outputs(res, input_path, output, report, preview,
+                   f"{_P(input_path).name}: n={count:g} wrinkles, extent e={extent:g} mm, "
+                   f"amplitude a={amplitude:g} mm (red: the boundary curve C)")
     return res
 
 
@@ -189,27 +204,16 @@ def _run_energy(input_path, output, edges, extent, strips, beta, threshold, *, s
     from pathlib import Path as _P
 
     from .api import energy_wrinkle
-    from .io import atomic_output, read_shape, write_step
+    from .io import atomic_output, read_shape
 
     _distinct_outputs(output, report, plot, preview)
     atomic_output(output, input_paths=[input_path], force=force)
     shape = read_shape(input_path)
     res = energy_wrinkle(shape, edges, extent, strips, beta, threshold, side=side, sign=sign, solver=solver,
                          kstar=kstar, decay=decay, tolerance=tolerance, patch_only=patch_only)
-    write_step(res.shape, output)
-    res.report["input"], res.report["output"] = str(input_path), str(output)
-    if plot:
-        from .preview import plot_energy
-
-        atomic_output(plot, input_paths=[input_path])
-        plot_energy(res.report, plot)
-        res.report["plot"] = str(plot)
-    if preview and res.patch is not None:
-        _preview_of(res, preview, f"{_P(input_path).name}: {res.report['wrinkles']:g} wrinkles "
-                                  f"({len(res.report['pavings'])} pavings), extent {extent:g} mm", [input_path])
-        res.report["preview"] = str(preview)
-    if report:
-        _write_json(report, res.report, [input_path])
+    _write_outputs(res, input_path, output, report, preview,
+                   f"{_P(input_path).name}: {res.report['wrinkles']:g} wrinkles "
+                   f"({len(res.report['pavings'])} pavings), extent {extent:g} mm", plot=plot)
     return res
 
 

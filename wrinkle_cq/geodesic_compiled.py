@@ -804,6 +804,17 @@ def _record(flip, f, y, PSS, s, m, n, rf, ruv, rP, rT, rN, rs):
 
 
 @njit(cache=True, error_model="numpy")
+def _land(fc, flip, f, y, hint, k, PSS, PSS1, box, scratch, D, s, m, n, rf, ruv, rP, rT, rN, rs):
+    """A state placed on face fc (start, knot line, seam): f(y) with the spans it moves into and
+    unit speed (:func:`_restart`), then point n recorded with its point evaluated by position."""
+    _restart(fc, y, hint, k, PSS, box, scratch, D)
+    _surface(fc, y[0], y[1], -1, -1, 0, scratch, D)
+    PSS1[0] = D[0, 0]
+    PSS1[1], PSS1[2] = PSS[1], PSS[2]
+    _record(flip, f, y, PSS1, s, m, n, rf, ruv, rP, rT, rN, rs)
+
+
+@njit(cache=True, error_model="numpy")
 def _trace_one(S, tol, max_step, fresh, m, face, y, s, h, hint, L, d3, status, es_out, t_out, kst, pst, nst,
                count, rf, ruv, rP, rT, rN, rs):
     """Trace geodesic m from its state until it ends, hands off or fills its buffer (then
@@ -837,11 +848,7 @@ def _trace_one(S, tol, max_step, fresh, m, face, y, s, h, hint, L, d3, status, e
         duv = np.empty(2)
         _metric_solve(PSS[1], PSS[2], d3[m], duv)
         yv[2], yv[3] = duv[0], duv[1]
-        P0 = PSS[0].copy()
-        _restart(fc, yv, hv, k0, PSS, box, scratch, D)
-        PSS1[0] = P0
-        PSS1[1], PSS1[2] = PSS[1], PSS[2]
-        _record(flip, f, yv, PSS1, s[m], m, n, rf, ruv, rP, rT, rN, rs)
+        _land(fc, flip, f, yv, hv, k0, PSS, PSS1, box, scratch, D, s[m], m, n, rf, ruv, rP, rT, rN, rs)
         n += 1
     else:
         k0[:] = kst[m]
@@ -940,11 +947,7 @@ def _trace_one(S, tol, max_step, fresh, m, face, y, s, h, hint, L, d3, status, e
                     hv[kind] = 1 if y1[kind] - yv[kind] > 0 else (-1 if y1[kind] - yv[kind] < 0 else 0)
             yv[:] = ys
             sm += theta * hi
-            _restart(fc, yv, hv, k0, PSS, box, scratch, D)
-            _surface(fc, yv[0], yv[1], -1, -1, 0, scratch, D)  # the landed point by position
-            PSS1[0] = D[0, 0]
-            PSS1[1], PSS1[2] = PSS[1], PSS[2]
-            _record(flip, f, yv, PSS1, sm, m, n, rf, ruv, rP, rT, rN, rs)
+            _land(fc, flip, f, yv, hv, k0, PSS, PSS1, box, scratch, D, sm, m, n, rf, ruv, rP, rT, rN, rs)
             n += 1
             hm = max(h_next, 1e-6)
             if kind == 2:
@@ -964,11 +967,7 @@ def _trace_one(S, tol, max_step, fresh, m, face, y, s, h, hint, L, d3, status, e
                     ub = S.f_bounds[f]
                     flip = S.f_flip[f]
                     yv[:] = yt
-                    _restart(fc, yv, hv, k0, PSS, box, scratch, D)
-                    _surface(fc, yv[0], yv[1], -1, -1, 0, scratch, D)
-                    PSS1[0] = D[0, 0]
-                    PSS1[1], PSS1[2] = PSS[1], PSS[2]
-                    _record(flip, f, yv, PSS1, sm, m, n, rf, ruv, rP, rT, rN, rs)
+                    _land(fc, flip, f, yv, hv, k0, PSS, PSS1, box, scratch, D, sm, m, n, rf, ruv, rP, rT, rN, rs)
                     n += 1
         if st == RUNNING and sm >= Lm - 1e-9:
             st = DONE

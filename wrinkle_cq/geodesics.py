@@ -482,11 +482,10 @@ class _Tracer:
                 if r is None:
                     out[i] = g
                 else:
-                    s0, blocks = r[0], r[4]
-                    tail = [g.faces, g.uv, g.points, g.tangents, g.normals, g.arclength + s0]
-                    out[i] = Geodesic(*(np.concatenate([a, b]) for a, b in zip(
-                        [blocks[2], blocks[5], blocks[1], blocks[0], blocks[3], blocks[4]],
-                        [tail[2], tail[5], tail[1], tail[0], tail[3], tail[4]])), g.stop)
+                    head = self._geodesic(r[4], g.stop)
+                    g.arclength = g.arclength + r[0]
+                    out[i] = Geodesic(*(np.concatenate([getattr(head, k), getattr(g, k)])
+                                        for k in ("points", "arclength", "uv", "faces", "tangents", "normals")), g.stop)
         return out
 
     def _fill_normals(self, blocks) -> None:

@@ -145,6 +145,12 @@ class CurveEvaluator:
         out[0] += o
         return out
 
+    @property
+    def closed_form(self) -> bool:
+        """True for lines, conics and B-spline/Bezier curves (vectorised); False for the kinds
+        evaluated by the per-point OCP fallback."""
+        return self._f is not None
+
     def derivatives(self, s: np.ndarray, nder: int) -> np.ndarray:
         s = np.atleast_1d(np.asarray(s, dtype=float))
         if self._f is not None:
@@ -239,12 +245,12 @@ class SurfaceEvaluator:
             curve = CurveEvaluator(adaptor.BasisCurve())
             ax = adaptor.AxeOfRevolution()
             o, z = _xyz(ax.Location()), _xyz(ax.Direction())
-            self.exact_numpy = curve._f is not None
+            self.exact_numpy = curve.closed_form
             self._f = lambda u, v, k, us, vs: self._revolution(curve, o, z, u, v, k)
         elif t == ST.GeomAbs_SurfaceOfExtrusion:
             curve = CurveEvaluator(adaptor.BasisCurve())
             d = _xyz(adaptor.Direction())
-            self.exact_numpy = curve._f is not None
+            self.exact_numpy = curve.closed_form
             self._f = lambda u, v, k, us, vs: self._extrusion(curve, d, u, v, k)
         elif t == ST.GeomAbs_OffsetSurface:
             basis = SurfaceEvaluator(adaptor.BasisSurface())
