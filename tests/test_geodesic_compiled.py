@@ -261,3 +261,35 @@ def test_a_geodesic_along_an_edge_leaves_through_its_vertex_without_a_jump():
         # the geodesic runs along the edge: it is the one started on the side face, to the
         # accuracy of where along the vertex it changes face
         assert np.linalg.norm(g.end - side.end) <= 1e-3
+
+
+def test_periodic_faces_are_packed_and_traced_across_the_seam(tmp_path):
+    """A smooth loft through closed sections read back from STEP (u-periodic, a C0 knot at the
+    seam): its face is packed for the compiled kernel (unrolled exactly), and random geodesics
+    of 200 mm that cross the periodic seam agree between the compiled kernel, the numpy
+    tracer (which wraps the parameter instead) and a numpy trace at tol 1e-13 / 1 mm steps."""
+    import periodic_shapes as ps
+
+    shell = wq.Shell(ps.loft_via_step(tmp_path))
+    S = gc.shell_arrays(shell)
+    assert S.f_fast.all()
+    fs = shell.surface(0)
+    assert fs.u_period
+    rng = np.random.default_rng(0)
+    n = 40
+    u0, u1, v0, v1 = fs.uv_bounds
+    uv = np.column_stack([rng.uniform(u0, u1, n), rng.uniform(v0 + 0.2 * (v1 - v0), v1 - 0.2 * (v1 - v0), n)])
+    smp = fs.sample(uv[:, 0], uv[:, 1])
+    t = smp.su / np.linalg.norm(smp.su, axis=1)[:, None]
+    ang = rng.uniform(-0.3, 0.3, n)[:, None]
+    d = np.cos(ang) * t + np.sin(ang) * np.cross(smp.normal, t)
+    f0, L = np.zeros(n, dtype=int), np.full(n, 200.0)
+    fast = _Tracer(shell, 1e-9, 5.0).trace(f0, uv, d, L)
+    ref = _Tracer(shell, 1e-9, 5.0, compiled=False).trace(f0, uv, d, L)
+    tight = _Tracer(shell, 1e-13, 1.0, compiled=False).trace(f0, uv, d, L)
+    crossed = sum(np.any(np.abs(np.diff(g.uv[:, 0])) > 0.5 * fs.u_period) for g in ref)
+    assert crossed >= 10  # most of them go round the seam
+    for a, b, c in zip(fast, ref, tight):
+        assert a.stop == b.stop == c.stop
+        assert np.linalg.norm(a.end - b.end) <= 5e-8
+        assert np.linalg.norm(a.end - c.end) <= 5e-8 and np.linalg.norm(b.end - c.end) <= 5e-8

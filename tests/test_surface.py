@@ -235,3 +235,55 @@ def test_inside_matches_exact_classifier(name, fixture_shapes):
         cls = BRepTopAdaptor_FClass2d(face, 1e-9)
         ref = [cls.Perform(gp_Pnt2d(a, b)) in (TopAbs_IN, TopAbs_ON) for a, b in zip(u, v)]
         assert fs.inside(u, v).tolist() == ref
+
+
+# -------------------------------------------------------------------- periodic B-splines
+
+
+def _periodic_cases(tmp_path_factory):
+    import periodic_shapes as ps
+
+    tmp = tmp_path_factory.mktemp("periodic")
+    cases = {
+        "loft-ruled": wq.faces_of(ps.loft(True))[0],
+        "loft-smooth-step": wq.faces_of(ps.loft_via_step(tmp))[0],
+        "u-periodic-rational": ps.periodic_face(True, False),
+        "u-periodic-polynomial": ps.periodic_face(True, False, rational=False),
+        "v-periodic-rational": ps.periodic_face(False, True),
+        "doubly-periodic": ps.periodic_face(True, True),
+        "doubly-periodic-polynomial": ps.periodic_face(True, True, rational=False),
+    }
+    return cases
+
+
+@pytest.fixture(scope="module")
+def periodic_faces(tmp_path_factory):
+    return _periodic_cases(tmp_path_factory)
+
+
+PERIODIC = ["loft-ruled", "loft-smooth-step", "u-periodic-rational", "u-periodic-polynomial",
+            "v-periodic-rational", "doubly-periodic", "doubly-periodic-polynomial"]
+
+
+@pytest.mark.parametrize("name", PERIODIC)
+def test_periodic_bspline_matches_reference_in_every_period(name, periodic_faces):
+    """u-, v- and doubly periodic B-spline faces (lofts through closed sections, one read back
+    from STEP, and surfaces built periodic) at random uv, also two periods outside the first,
+    against BRepAdaptor_Surface.D2 at the documented 1e-9 (this evaluated to (0, 0, 0) for
+    non-rational periodic surfaces: OCCT's SetUNotPeriodic leaves their weights at 0)."""
+    fs = FaceSurface(periodic_faces[name])
+    assert fs.u_period or fs.v_period, f"{name} is not periodic"
+    u0, u1, v0, v1 = fs.uv_bounds
+    rng = np.random.default_rng(3)
+    su, sv = (fs.u_period or 0.0) * 2, (fs.v_period or 0.0) * 2
+    u = rng.uniform(u0 - su, u1 + su, 400)
+    v = rng.uniform(v0 - sv, v1 + sv, 400)
+    assert _max_rel_error(fs.derivatives(u, v, 2), fs.reference_derivatives(u, v, 2)) <= TOL
+    # unrolled over a window straddling the seam: the compiled tracer's exact packing
+    bs = fs.evaluator.bspline
+    un = bs.unwrapped(None if bs.uperiod is None else (u0 - 0.7 * bs.uperiod, u1 + 1.3 * bs.uperiod),
+                      None if bs.vperiod is None else (v0 - 0.7 * bs.vperiod, v1 + 1.3 * bs.vperiod))
+    assert un.uperiod is None and un.vperiod is None
+    uw = rng.uniform(u0 - 0.7 * su / 2, u1 + 1.3 * su / 2, 400) if su else u
+    vw = rng.uniform(v0 - 0.7 * sv / 2, v1 + 1.3 * sv / 2, 400) if sv else v
+    assert _max_rel_error(un.derivatives(uw, vw, 2), fs.reference_derivatives(uw, vw, 2)) <= TOL

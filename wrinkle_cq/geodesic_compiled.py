@@ -14,10 +14,10 @@ compiled with numba and run over the geodesics of a fan on all cores:
   (:func:`wrinkle_cq.geodesics.cross_edge`, whose per-point OCP form is the reference).
 
 Everything it needs is packed once per shell into flat numpy arrays (:func:`shell_arrays`):
-the faces' B-spline surfaces (a plane as the exact degree-1 B-spline of its affine
-parametrisation), their boundary chords, and each face's edge pcurves as 2D B-splines
+the faces' B-spline surfaces (a periodic direction unrolled exactly over the face's uv box,
+a plane as the exact degree-1 B-spline of its affine parametrisation), their boundary chords, and each face's edge pcurves as 2D B-splines
 (a ``Geom2d_Line`` as the exact degree-1 B-spline over its range). A face that cannot be
-packed exactly (periodic or other analytic surfaces, conic or offset pcurves) is not
+packed exactly (analytic surfaces other than planes, conic or offset pcurves) is not
 "fast": a geodesic that reaches it or a non-manifold edge is handed back to the numpy
 tracer at the exact crossing point (status ``HANDOFF``), which goes on from there; one that
 reaches a degenerated edge (a pole) stops there as ``singular`` (as in the numpy tracer). The trim test is exact: an even-odd test against the boundary chords, and
@@ -97,7 +97,12 @@ def _pcurve_bspline(c2, first: float, last: float):
 def _face_surface(fs):
     """(uknots, vknots, p, q, poles_w (nu, nv, 4), rational) of a fast face, or None."""
     bs = fs.evaluator.bspline
-    if bs is not None and bs.uperiod is None and bs.vperiod is None and fs.u_period is None and fs.v_period is None:
+    if bs is not None:
+        # a periodic direction is unrolled (exactly) over the face's uv box widened by a period
+        # on each side: the kernel never wraps, trim events keep the state inside the box
+        u0, u1, v0, v1 = fs.uv_bounds
+        bs = bs.unwrapped(None if bs.uperiod is None else (u0 - bs.uperiod, u1 + bs.uperiod),
+                          None if bs.vperiod is None else (v0 - bs.vperiod, v1 + bs.vperiod))
         return bs.uknots, bs.vknots, bs.udegree, bs.vdegree, bs.poles_w, bs.rational
     if fs.kind == "Plane":  # the affine parametrisation as the exact bilinear B-spline
         u0, u1, v0, v1 = fs.uv_bounds

@@ -621,13 +621,15 @@ class _Tracer:
         self.hint[ii[turn], kind[turn]] = np.sign(y1[turn, kind[turn]] - y0[turn, kind[turn]]).astype(np.int64)
         y[ii] = ys
         s[ii] += theta * hs
-        # Su, Sv, P at the landed points (spans they move into)
+        # into the face's period first (a landing on a periodic surface's seam knot moves to the
+        # start of the period), then f(y), Su, Sv, P with the spans the states move into: the
+        # next step's first stage and its spans then belong to the same polynomial piece
+        self._wrap(f[ii], y, ii)
         self.restart(ii, f, y, k, Su, Sv)
         P = np.empty((n, 3))
         for fv in np.unique(faces):
             mm = faces == fv
             P[mm] = self._surf(int(fv)).point(y[ii[mm], 0], y[ii[mm], 1])
-        self._wrap(f[ii], y, ii)
         logs.add(ii, f[ii], y[ii], P, Su[ii], Sv[ii], s[ii])
         for j in np.flatnonzero(kind == 2):
             i = ii[j]

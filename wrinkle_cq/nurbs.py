@@ -249,6 +249,37 @@ def _sides(side, n: int) -> np.ndarray:
     return np.ascontiguousarray(np.broadcast_to(np.asarray(side, dtype=np.int64), (n,)))
 
 
+def extend_periodic(knots: np.ndarray, poles: np.ndarray, degree: int, n_periodic: int, period: float,
+                    lo: float, hi: float, axis: int = 0):
+    """Flat knots and poles of a periodic B-spline direction, unrolled to cover ``[lo, hi]``.
+
+    ``knots``/``poles`` are the non-periodic form OCCT's ``SetNotPeriodic`` gives (an unclamped
+    flat knot vector and the poles along ``axis``), ``n_periodic`` the number of poles of the
+    periodic form. Periodicity means ``knot[i + n] = knot[i] + period`` and ``pole[j + n] =
+    pole[j]``; the returned spline uses knot indices ``i0 .. i1 + degree + 1`` and poles ``i0
+    .. i1`` of that infinite sequence, so that ``knot[i0 + degree] <= lo`` and ``knot[i1 + 1]
+    >= hi``: every span is the periodic spline's own span (same polynomial), no wrapping needed.
+    """
+    n, p = int(n_periodic), int(degree)
+    base = np.asarray(knots, dtype=float)[:n]
+
+    def t(i):
+        q, r = divmod(int(i), n)
+        return float(base[r] + q * period)
+
+    i0 = 0
+    while t(i0 + p) > lo:
+        i0 -= 1
+    while t(i0 + p + 1) <= lo:
+        i0 += 1
+    i1 = i0 + p
+    while t(i1 + 1) < hi:
+        i1 += 1
+    kn = np.array([t(i) for i in range(i0, i1 + p + 2)])
+    take = np.mod(np.arange(i0, i1 + 1), n)
+    return kn, np.take(np.asarray(poles), take, axis=axis)
+
+
 @dataclass(frozen=True)
 class BSplineCurveData:
     """A (rational) B-spline curve: flat knot vector, degree, homogeneous poles (n, 4)."""
@@ -285,6 +316,24 @@ class BSplineSurfaceData:
     vperiod: float | None = None
     ufirst: float = 0.0
     vfirst: float = 0.0
+    uperiodic_poles: int | None = None  # poles per period of a periodic direction (OCCT's NbUPoles)
+    vperiodic_poles: int | None = None
+
+    def unwrapped(self, ubounds=None, vbounds=None) -> "BSplineSurfaceData":
+        """The same surface as a non-periodic B-spline valid (without wrapping) over
+        ``ubounds``/``vbounds`` (intervals of any width, e.g. a face's uv box widened by a
+        period); directions that are not periodic, or not asked for, are kept as they are.
+        Exact: the periodic knots and poles are repeated (:func:`extend_periodic`)."""
+        uk, vk, pw = self.uknots, self.vknots, self.poles_w
+        uper, vper, uf, vf = self.uperiod, self.vperiod, self.ufirst, self.vfirst
+        if uper is not None and ubounds is not None:
+            uk, pw = extend_periodic(uk, pw, self.udegree, self.uperiodic_poles, uper, *ubounds, axis=0)
+            uper, uf = None, float(uk[self.udegree])
+        if vper is not None and vbounds is not None:
+            vk, pw = extend_periodic(vk, pw, self.vdegree, self.vperiodic_poles, vper, *vbounds, axis=1)
+            vper, vf = None, float(vk[self.vdegree])
+        return BSplineSurfaceData(uk, vk, self.udegree, self.vdegree, np.ascontiguousarray(pw), self.rational,
+                                  uper, vper, uf, vf)
 
     def spans(self, u, v, uside=1, vside=1):
         """Knot-span indices (the ``find_span`` rule) of parameters, after periodic wrapping."""

@@ -173,11 +173,18 @@ class CurveEvaluator:
 
 
 def bspline_surface_data(surf: Geom_BSplineSurface) -> BSplineSurfaceData:
-    """numpy form of a ``Geom_BSplineSurface`` (periodic ones made non-periodic, same parametrisation)."""
-    uper = vper = None
-    if surf.IsUPeriodic() or surf.IsVPeriodic():
-        uper = surf.UPeriod() if surf.IsUPeriodic() else None
-        vper = surf.VPeriod() if surf.IsVPeriodic() else None
+    """numpy form of a ``Geom_BSplineSurface`` (periodic ones made non-periodic over one period,
+    same parametrisation; ``uperiodic_poles``/``vperiodic_poles`` keep the period's pole count).
+
+    OCCT's ``SetUNotPeriodic``/``SetVNotPeriodic`` leave the weights of a *non-rational* surface
+    undefined (``Weight`` returns 0 on 7.9): the weights are read only for rational surfaces, so
+    a u-periodic loft (``BRepOffsetAPI_ThruSections``) evaluates to its points, not to (0, 0, 0).
+    """
+    uper = surf.UPeriod() if surf.IsUPeriodic() else None
+    vper = surf.VPeriod() if surf.IsVPeriodic() else None
+    unp, vnp = surf.NbUPoles(), surf.NbVPoles()
+    rational = bool(surf.IsURational() or surf.IsVRational())
+    if uper is not None or vper is not None:
         surf = surf.Copy()
         if uper is not None:
             surf.SetUNotPeriodic()
@@ -188,14 +195,18 @@ def bspline_surface_data(surf: Geom_BSplineSurface) -> BSplineSurfaceData:
     uknots = np.array([uks.Value(i) for i in range(uks.Lower(), uks.Upper() + 1)])
     vknots = np.array([vks.Value(i) for i in range(vks.Lower(), vks.Upper() + 1)])
     nu, nv = surf.NbUPoles(), surf.NbVPoles()
-    pw = np.empty((nu, nv, 4))
+    pw = np.ones((nu, nv, 4))
     for i in range(nu):
         for j in range(nv):
             p = surf.Pole(i + 1, j + 1)
-            w = surf.Weight(i + 1, j + 1)
-            pw[i, j] = (p.X() * w, p.Y() * w, p.Z() * w, w)
-    rational = bool(surf.IsURational() or surf.IsVRational())
-    return BSplineSurfaceData(uknots, vknots, surf.UDegree(), surf.VDegree(), pw, rational, uper, vper, u0, v0)
+            pw[i, j, :3] = p.X(), p.Y(), p.Z()
+    if rational:
+        for i in range(nu):
+            for j in range(nv):
+                pw[i, j, 3] = surf.Weight(i + 1, j + 1)
+        pw[..., :3] *= pw[..., 3:]
+    return BSplineSurfaceData(uknots, vknots, surf.UDegree(), surf.VDegree(), pw, rational, uper, vper, u0, v0,
+                              unp if uper is not None else None, vnp if vper is not None else None)
 
 
 class SurfaceEvaluator:
