@@ -65,7 +65,8 @@ from OCP.BRepCheck import BRepCheck_Analyzer
 from OCP.BRepGProp import BRepGProp
 from OCP.BRepLib import BRepLib
 from OCP.BRepMesh import BRepMesh_IncrementalMesh
-from OCP.BRepPrimAPI import BRepPrimAPI_MakeCylinder
+from OCP.BRepOffsetAPI import BRepOffsetAPI_ThruSections
+from OCP.BRepPrimAPI import BRepPrimAPI_MakeBox, BRepPrimAPI_MakeCylinder
 from OCP.Bnd import Bnd_Box
 from OCP.BRepBndLib import BRepBndLib
 from OCP.GCPnts import GCPnts_AbscissaPoint
@@ -96,7 +97,7 @@ from OCP.TColgp import TColgp_Array1OfPnt, TColgp_Array1OfPnt2d, TColgp_Array2Of
 from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_REVERSED, TopAbs_SHELL, TopAbs_SOLID, TopAbs_VERTEX
 from OCP.TopExp import TopExp, TopExp_Explorer
 from OCP.TopLoc import TopLoc_Location
-from OCP.TopoDS import TopoDS, TopoDS_Shape, TopoDS_Shell
+from OCP.TopoDS import TopoDS, TopoDS_Compound, TopoDS_Shape, TopoDS_Shell
 from OCP.TopTools import (
     TopTools_IndexedDataMapOfShapeListOfShape,
     TopTools_IndexedMapOfShape,
@@ -1254,6 +1255,72 @@ def render_preview(shape, path, views=((25, -60),), title="", deflection=0.3, si
     rw.Finalize()
 
 
+# =========================================================================== real-world shapes
+
+LOFT_SECTIONS = 20  # iso-v rings of the last's side surface the lofted last goes through ...
+LOFT_TOP_V = 0.8  # ... from the feather line (v = 0) up to this ring, its top line (z ~ 92 mm)
+
+
+def build_lofted_last() -> TopoDS_Shape:
+    """The last's side surface as a designer's CAD system lofts it: ``BRepOffsetAPI_ThruSections``
+    (smooth, approximated) through 20 of its closed iso-v rings, from the feather line (v = 0) up
+    to the top line (v = 0.8, ~20 mm below the cone top): one closed face whose two rims are free
+    edges, with a seam. The
+    loft comes out clamped (closed but not periodic); OCCT's STEP reader makes it u-periodic on
+    read, as it does with real lasts exported from Rhino."""
+    body = _last_body_surface_cached()
+    ts = BRepOffsetAPI_ThruSections(False, False)
+    for v in np.linspace(0.0, LOFT_TOP_V, LOFT_SECTIONS):
+        ring = body.VIso(float(v))
+        ts.AddWire(BRepBuilderAPI_MakeWire(BRepBuilderAPI_MakeEdge(ring).Edge()).Wire())
+    ts.Build()
+    return ts.Shape()
+
+
+TWO_BODIES_BOX = (80.0, -20.0, 0.0, 40.0, 40.0, 20.0)  # corner x, y, z and size dx, dy, dz (mm)
+
+
+def build_two_bodies() -> TopoDS_Shape:
+    """A file of two bodies that do not touch: the sphere cap's shell and a closed box solid
+    beside it (x from 80 to 120), in one compound (as a multi-body STEP from a CAD system)."""
+    x, y, z, dx, dy, dz = TWO_BODIES_BOX
+    box = BRepPrimAPI_MakeBox(gp_Pnt(x, y, z), dx, dy, dz).Shape()
+    comp = TopoDS_Compound()
+    builder = BRep_Builder()
+    builder.MakeCompound(comp)
+    builder.Add(comp, build_sphere_cap())
+    builder.Add(comp, box)
+    return comp
+
+
+def write_iges_faces(shape, path) -> None:
+    """IGES as a surfacer writes it: every face a trimmed surface (entity 144) of its own, with
+    its own boundary curves (``write.iges.brep.mode`` 0), so the faces come back loose (sharing
+    no edges). Fixed header (author, dates) so reruns are identical."""
+    from OCP.IGESControl import IGESControl_Controller, IGESControl_Writer
+
+    IGESControl_Controller.Init_s()
+    Interface_Static.SetIVal_s("write.iges.brep.mode", 0)
+    Interface_Static.SetCVal_s("write.iges.header.author", "wrinkle_cq")
+    Interface_Static.SetCVal_s("write.iges.header.company", "wrinkle_cq")
+    w = IGESControl_Writer("MM", 0)
+    w.AddShape(shape)
+    w.ComputeModel()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    tmp = str(path) + ".tmp"
+    if not w.Write(tmp):
+        raise RuntimeError(f"{path}: IGES write failed")
+    import re
+
+    text = Path(tmp).read_text()
+    text = re.sub(r"15H\d{8}\.\d{6}", "15H20240101.000000", text)  # the global section's two dates
+    Path(tmp).write_text(text)
+    os.replace(tmp, path)
+
+
+IGES_FIXTURES = {"loose_upper": "shoe_upper"}  # IGES file stem -> the STEP fixture it holds as loose faces
+
+
 # =========================================================================== fixture table
 
 
@@ -1281,6 +1348,8 @@ FIXTURES = {
     "patchwork": build_patchwork,
     "shoe_last": build_shoe_last,
     "shoe_upper": build_shoe_upper,
+    "lofted_last": build_lofted_last,
+    "two_bodies": build_two_bodies,
 }
 
 # (faces, edges) of each file as read back; --check compares against these
@@ -1292,6 +1361,8 @@ EXPECTED_COUNTS = {
     "patchwork": (4, 13),
     "shoe_last": (4, 6),
     "shoe_upper": (4, 12),
+    "lofted_last": (1, 3),
+    "two_bodies": (7, 15),
 }
 
 PREVIEW_VIEWS = {
@@ -1302,6 +1373,8 @@ PREVIEW_VIEWS = {
     "patchwork": dict(views=((35, -60), (90, -90)), size=(760, 380)),
     "shoe_last": dict(views=((0, -90), (90, -90), (20, -35), (25, -140)), grid=(2, 2), size=(900, 560)),
     "shoe_upper": dict(views=((0, -90), (90, -90), (20, -35), (25, -140)), grid=(2, 2), size=(900, 560)),
+    "lofted_last": dict(views=((0, -90), (90, -90), (20, -35), (25, -140)), grid=(2, 2), size=(900, 560)),
+    "two_bodies": dict(views=((30, -60), (90, -90)), size=(760, 380)),
 }
 
 
@@ -1366,6 +1439,10 @@ def face_names(name, shape) -> list[str]:
                 out.append("sole (bottom)")
             else:
                 out.append("medial side" if c[1] > 0 else "lateral side")
+        elif name == "lofted_last":
+            out.append("the last's side surface (one lofted face, u-periodic as read)")
+        elif name == "two_bodies":
+            out.append("sphere cap (body 1)" if t.startswith("Sphere") else "box (body 2, a closed solid)")
         elif name == "shoe_upper":
             xs = [cc[0] for cc in cents]
             if c[0] == max(xs):
@@ -1422,6 +1499,15 @@ def edge_roles(name, shape) -> list[str]:
                 role = f"cone-top rim, {'medial' if m[1] > 0 else 'lateral'} half"
             else:
                 role = "side seam at the toe (u = 0)" if m[0] > 100 else "side seam at the heel (u = 0.5)"
+        elif name == "lofted_last":
+            role = "seam (toe, u = 0)" if k == "seam" else (
+                "feather line (v = 0)" if m[2] < 40 else "top line (v = 0.8), the opening")
+        elif name == "two_bodies":
+            if "sphere" in fn[r["faces"][0]]:
+                role = "cap: seam (longitude 0)" if k == "seam" else (
+                    "cap: rim at the equator z = 0" if abs(m[2]) < 1 else "cap: rim at latitude 60 deg, z = 43.30")
+            else:
+                role = "box edge (shared)"
         elif name == "shoe_upper":
             if k == "free":
                 v = _edge_v_on_face(e, faces[r["faces"][0]])
@@ -1438,7 +1524,7 @@ def edge_roles(name, shape) -> list[str]:
 def _group_of(name, role, kind):
     if kind == "degenerate":
         return None
-    if name in ("sphere_cap", "cylinder"):
+    if name in ("sphere_cap", "cylinder", "lofted_last", "two_bodies"):
         return role if kind == "free" else None
     if name == "torus":
         return "seams (closed surface: no free boundary)"
@@ -1557,6 +1643,19 @@ def truth_checks(name, shape, out_dir=None) -> dict:
         res["max edge tolerance"] = max(BRep_Tool.Tolerance_s(e) for e in edges_of(shape))
         res["max gap edge curve to its faces"] = max_edge_face_gap(shape)
         res.update({k: v for k, v in measure_last(shape).items()})
+    elif name == "lofted_last":
+        surf = BRep_Tool.Surface_s(faces_of(shape)[0])
+        res["u-periodic as read"] = bool(surf.IsUPeriodic())
+        res["poles"] = f"{surf.NbUPoles()} x {surf.NbVPoles()}"
+        res["max gap edge curve to its faces"] = max_edge_face_gap(shape)
+        res["max distance to the designed side surface"] = lofted_last_deviation(shape)
+    elif name == "two_bodies":
+        solids = _map(shape, TopAbs_SOLID)
+        g = GProp_GProps()
+        BRepGProp.VolumeProperties_s(solids.FindKey(1), g)
+        res["solids"] = solids.Extent()
+        res["box volume mm3"] = g.Mass()
+        res["free edges"] = sum(1 for x in edge_report(shape) if x["kind"] == "free")
     elif name == "shoe_upper":
         res["max edge tolerance"] = max(BRep_Tool.Tolerance_s(e) for e in edges_of(shape))
         res["max gap edge curve to its faces"] = max_edge_face_gap(shape)
@@ -1564,6 +1663,22 @@ def truth_checks(name, shape, out_dir=None) -> dict:
         if last_path and last_path.exists():
             res["offset to last (min, max)"] = upper_offset_to_last(shape, read_step(last_path))
     return res
+
+
+def lofted_last_deviation(shape, n=25) -> float:
+    """Max distance from an n x n grid of the lofted face to the side surface it was lofted from."""
+    from OCP.GeomAPI import GeomAPI_ProjectPointOnSurf
+
+    body = _last_body_surface_cached()
+    ad = BRepAdaptor_Surface(faces_of(shape)[0])
+    u0, u1, v0, v1 = ad.FirstUParameter(), ad.LastUParameter(), ad.FirstVParameter(), ad.LastVParameter()
+    worst = 0.0
+    for a in np.linspace(0.0, 1.0, n):
+        for b in np.linspace(0.0, 1.0, n):
+            pr = GeomAPI_ProjectPointOnSurf(ad.Value(u0 + a * (u1 - u0), v0 + b * (v1 - v0)), body)
+            if pr.NbPoints():
+                worst = max(worst, pr.LowerDistance())
+    return worst
 
 
 def max_edge_face_gap(shape, n=60) -> float:
@@ -1683,7 +1798,32 @@ TRUTH_TEXT = {
 }
 
 
-USAGE_TEXT = """## Using the fixtures in tests
+TRUTH_TEXT["lofted_last"] = (
+    "The last's side surface as a CAD system lofts it: `BRepOffsetAPI_ThruSections` (smooth, "
+    "approximated) through 20 closed iso-v rings of `build_last_body_surface()`, from the feather "
+    "line (v = 0) up to the top line (v = 0.8, about 20 mm below the cone top). One face, two free "
+    "edges (the rims) and a seam. The "
+    "loft is written clamped (closed, not periodic); **OCCT's STEP reader makes its surface "
+    "u-periodic on read**, as it does with real lasts exported from Rhino, with a multiplicity-3 "
+    "knot at the seam (C0 in its parametrisation, smooth in space). The paper's Fig. 9 case runs "
+    "along its top line (the opening). Truth: it lies within the loft's approximation tolerance of "
+    "the designed side surface (below).")
+TRUTH_TEXT["two_bodies"] = (
+    "Two bodies in one file that do not touch: the sphere cap's shell (faces and edges as in "
+    "`sphere_cap.step`, in front) and a closed box solid 40 x 40 x 20 mm beside it (x from 80 to "
+    "120). A wrinkle on the cap must leave the box untouched. The same sphere cap as above: "
+    "K = 1/R^2, R = 50.")
+
+USAGE_TEXT = """## IGES: loose faces
+
+`../iges/loose_upper.igs` (written by `write_iges_faces`) holds the four faces of
+`shoe_upper.step` as an IGES surfacer writes them: each face a trimmed surface (entity 144)
+with boundary curves of its own, so that as read the faces share no edges (16 free edges, 4
+components). wrinkle_cq sews them on read (`wrinkle_cq.sewing`, tolerance 1e-4 of the model size):
+one shell again, 12 edges, the same 8 free edges (top line 3, 6, 9, 11 ... in the sewn file's
+own order; `wrinkle-cq inspect` lists them).
+
+## Using the fixtures in tests
 
 ```python
 import importlib.util, pathlib
@@ -1849,6 +1989,7 @@ def main(argv=None) -> int:
     root = Path(__file__).resolve().parent.parent
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default=str(root / "fixtures" / "step"), help="folder for the STEP files")
+    ap.add_argument("--iges-out", default=str(root / "fixtures" / "iges"), help="folder for the IGES files")
     ap.add_argument("--check", action="store_true",
                     help="do not build: re-read the files in --out, check validity, counts and truths, print a table")
     ap.add_argument("--previews", metavar="DIR", help="also render one PNG per fixture into DIR")
@@ -1870,6 +2011,11 @@ def main(argv=None) -> int:
             print(f"wrote {path} ({path.stat().st_size / 1024:.0f} KB): built {built['faces']} faces / "
                   f"{built['edges']} edges valid={built['valid']}; read back {back['faces']} / {back['edges']} "
                   f"valid={back['valid']}{'' if same else '  COUNTS DIFFER'}", flush=True)
+        if not args.only:
+            iges_out = Path(args.iges_out)
+            for stem, src in IGES_FIXTURES.items():
+                write_iges_faces(read_step(out / f"{src}.step"), iges_out / f"{stem}.igs")
+                print(f"wrote {iges_out / (stem + '.igs')} (the faces of {src}.step, loose)")
     reports = []
     for name in names:
         path = out / f"{name}.step"

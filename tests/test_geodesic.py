@@ -252,5 +252,5 @@ def test_compiled_stages_match_the_per_point_rhs(fixture_shapes):
     for s in range(1, 16):
         ys = y0 + h[:, None] * np.tensordot(_AX[s, :s], R[:s], axes=(0, 0))
         R[s], Pr, Sur, Svr = tr.rhs(faces, ys, ones, ones, spu, spv)
-    assert np.allclose(K, R, rtol=1e-12, atol=1e-15)
+    assert np.allclose(K, R, rtol=1e-11, atol=1e-14)  # rounding of the two sums, grown over 15 stages
     assert np.allclose(P, Pr, atol=1e-9) and np.allclose(Su, Sur, rtol=1e-12) and np.allclose(Sv, Svr, rtol=1e-12)

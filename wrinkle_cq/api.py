@@ -17,7 +17,7 @@ from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace
 from OCP.BRepGProp import BRepGProp
 from OCP.GProp import GProp_GProps
 
-from .errors import GeometryError, ParameterError
+from .errors import GeometryError, ParameterError, ShapeError
 from .geodesics import Fan, _Tracer, _shell_of
 from .io import to_cq
 from .parametric import DECAYS, check_parameters, displace, positive, wave
@@ -52,39 +52,82 @@ def _curve_through(points):
     return cq.Edge.makeSpline(keep)
 
 
-def _setup(shape, edges, side, decay, tolerance, method):
-    """Shell, boundary, chain, the sides to trace and the validated extent (shared checks)."""
-    from .boundary import make_boundary
+@dataclass
+class _Setup:
+    """What both operators start from: ``full`` (the shell of the whole input), ``shell`` (the
+    connected component holding C, the one that is wrinkled; ``full`` itself when the input is
+    one connected shell), ``b`` the boundary on it, ``chain`` C's edges in ``shell``'s indices,
+    ``input_chain`` the same in the input's indices (as ``inspect`` lists them), ``sides``."""
 
-    shell = _shell_of(shape)
+    full: Any
+    shell: Any
+    b: Any
+    chain: list
+    input_chain: list
+    sides: list
+
+    def whole(self, out):
+        """The input with the wrinkled component ``out`` in place of the component, every other
+        shell, solid and face kept unchanged (:func:`~wrinkle_cq.shell.replace_faces`)."""
+        if self.shell is self.full:
+            return out
+        from .shell import replace_faces
+
+        return replace_faces(self.full.shape, self.shell.faces, out)
+
+
+def _boundary_faces(b) -> list[int]:
+    """Faces C lies on (the faces of its edges, or those a projected curve landed on)."""
+    if hasattr(b, "chain"):
+        return sorted({f for e in b.chain.edges for f in b.shell.edge_faces[e]})
+    return sorted({int(f) for f in b._faces})
+
+
+def _setup(shape, edges, side, decay, tolerance, method) -> _Setup:
+    """Shell, boundary, chain and the sides to trace (shared checks); on an input of several
+    shells or solids, the connected component that holds C."""
+    from .boundary import Boundary, make_boundary
+    from .shell import EdgeChain
+
+    full = _shell_of(shape)
     if decay not in DECAYS:
         raise ParameterError(f"decay must be one of {', '.join(DECAYS)}, got {decay!r}")
     if method not in ("rk", "euler"):
         raise ParameterError(f"method must be 'rk' or 'euler', got {method!r}")
     if not np.isfinite(tolerance) or tolerance <= 0:
         raise ParameterError(f"tolerance must be > 0 mm, got {tolerance}")
+    if full.n_faces == 0:
+        raise ShapeError("the shape has no faces")
+    b = make_boundary(full, edges)
+    input_chain = [int(e) for e in b.chain.edges] if hasattr(b, "chain") else []
+    comp = full.component_of(_boundary_faces(b))
+    shell = full
+    if len(comp) < full.n_faces:  # several bodies: wrinkle the one C is on
+        shell = full.subshell(comp)
+        if hasattr(b, "chain"):
+            sub = EdgeChain(tuple(shell.edge_index(full.edges[e]) for e in b.chain.edges), b.chain.forward,
+                            b.chain.closed)
+            b = Boundary(shell, chain=sub)
+        else:
+            b = make_boundary(shell, edges)
     _check_shell(shell)
-    b = make_boundary(shell, edges)
     chain = list(b.chain.edges) if hasattr(b, "chain") else []
     interior = [ei for ei in chain if len(shell.edge_faces[ei]) > 1]
+    name = {c: i for c, i in zip(chain, input_chain)}
     if interior and side != "both":
         raise ParameterError(
-            f"edge {interior[0]} is interior (faces {shell.edge_faces[interior[0]]}): a one-sided wrinkle there would "
-            "tear the surface; use side='both'")
+            f"edge {name[interior[0]]} is interior (faces {[comp[f] for f in shell.edge_faces[interior[0]]]}): a "
+            "one-sided wrinkle there would tear the surface; use side='both'")
     if side == "both" and not interior:
         raise ParameterError("side='both' is for interior curves; this boundary is a free edge: use side='auto'")
     if side == "both" and not chain:
         raise ParameterError("side='both' needs C as edges of the shell (a projected curve does not cut it)")
     sides = ["left", "right"] if side == "both" else [side]
-    return shell, b, chain, sides
+    return _Setup(full, shell, b, chain, input_chain, sides)
 
 
 def _check_shell(shell) -> None:
-    """The wrinkle operators need one connected, manifold shell."""
-    from .errors import ShapeError
-
-    if shell.n_faces == 0:
-        raise ShapeError("the shape has no faces")
+    """The wrinkle operators need a manifold shell near the origin (one connected component)."""
     from OCP.Bnd import Bnd_Box
     from OCP.BRepBndLib import BRepBndLib
 
@@ -97,21 +140,10 @@ def _check_shell(shell) -> None:
         raise GeometryError(f"the model ({size:.3g} mm across) lies {far:.3g} mm from the origin, over 1000 times its "
                             "size: the fit check loses precision there (a 100 mm cap 1.7e6 mm away misses 0.01 mm by "
                             "2.5 mm); move it near the origin first")
-    nm = [ei for ei in range(shell.n_edges) if len(set(shell.edge_faces[ei])) > 2]
+    nm = shell.non_manifold_edges()
     if nm:
-        raise ShapeError(f"edge {nm[0]} is shared by {len(set(shell.edge_faces[nm[0]]))} faces (non-manifold): the "
+        raise ShapeError(f"edge {nm[0]} is shared by {len(shell.edge_faces[nm[0]])} faces (non-manifold): the "
                          "wrinkle operators need a manifold shell; split the model into manifold shells")
-    seen, todo = {0}, [0]
-    while todo:
-        f = todo.pop()
-        for ei in shell.face_edges[f]:
-            for g in shell.edge_faces[ei]:
-                if g not in seen:
-                    seen.add(g)
-                    todo.append(g)
-    if len(seen) != shell.n_faces:
-        raise ShapeError(f"the shape holds disconnected shells (faces {sorted(seen)[:6]}... and "
-                         f"{sorted(set(range(shell.n_faces)) - seen)[:6]}...): pass the one the edges belong to")
 
 
 def _count(name, v, least: int) -> int:
@@ -304,25 +336,30 @@ def _wrinkle(shell, b, chain, sides, e, profile, a_max, *, decay, tolerance, N, 
     return out, patches, out_fans, fit, removed
 
 
-def _common_report(operator, parameters, b, chain, fans, fit, shell, out, patches, removed, warnings, timings):
+def _common_report(operator, parameters, b, setup, fans, fit, out, patches, removed, warnings, timings):
+    """The report fields both operators share (DESIGN.md schema). ``boundary.edges`` are the
+    input's edge indices; areas are those of the wrinkled shell (the component C is on), and
+    ``bodies_kept`` counts the input's other faces written unchanged."""
     return {
         "operator": operator,
         "parameters": parameters,
-        "boundary": {"length": b.length, "edges": chain, "closed": b.closed},
+        "boundary": {"length": b.length, "edges": setup.input_chain, "closed": b.closed},
         "geodesics": [{"s": float(si), "side": f.side, "points": g.points.tolist(), "arclength": g.arclength.tolist(),
                        "faces": [int(x) for x in g.faces], "stop": g.stop} for f in fans for si, g in zip(f.s, f)],
         "fit": fit,
-        "area": {"before": _area(shell.shape), "after": _area(out), "patch": sum(_area(pf) for pf in patches)},
+        "area": {"before": _area(setup.shell.shape), "after": _area(out), "patch": sum(_area(pf) for pf in patches)},
         "faces_replaced": removed,
+        "faces_kept_unchanged": setup.full.n_faces - setup.shell.n_faces,
         "fold_distance": min([f.fold_distance for f in fans if f.fold_distance is not None], default=None),
         "warnings": warnings,
         "timings": timings,
     }
 
 
-def _result(out, patches, report, shell) -> WrinkleResult:
+def _result(out, patches, report, setup, patch_only) -> WrinkleResult:
     patch_shape = patches[0] if len(patches) == 1 else _compound(patches)
-    return WrinkleResult(to_cq(out), to_cq(patch_shape), report, to_cq(shell.shape))
+    shape = out if patch_only else setup.whole(out)
+    return WrinkleResult(to_cq(shape), to_cq(patch_shape), report, to_cq(setup.full.shape))
 
 
 def parametric_wrinkle(shape, edges, amplitude, extent, count, *, side: str = "auto", decay: str = "linear",
@@ -350,7 +387,8 @@ def parametric_wrinkle(shape, edges, amplitude, extent, count, *, side: str = "a
     t0 = time.perf_counter()
     timings: dict = {}
     warnings: list[str] = []
-    shell, b, chain, sides = _setup(shape, edges, side, decay, tolerance, method)
+    setup = _setup(shape, edges, side, decay, tolerance, method)
+    shell, b, chain, sides = setup.shell, setup.b, setup.chain, setup.sides
     a, e, n = check_parameters(amplitude, extent, count, b.closed)
     wavelength = b.length / n
     samples_per_wave = _count("samples_per_wave", samples_per_wave, 2)
@@ -367,8 +405,8 @@ def parametric_wrinkle(shape, edges, amplitude, extent, count, *, side: str = "a
     timings["total"] = time.perf_counter() - t0
     params = {"amplitude": a, "extent": e, "count": n, "side": side, "decay": decay, "phase": phase,
               "tolerance": tolerance, "samples": [N, M], "patch_only": patch_only}
-    report = _common_report("parametric", params, b, chain, fans, fit, shell, out, patches, removed, warnings, timings)
-    return _result(out, patches, report, shell)
+    report = _common_report("parametric", params, b, setup, fans, fit, out, patches, removed, warnings, timings)
+    return _result(out, patches, report, setup, patch_only)
 
 
 def _compound(shapes):
@@ -453,7 +491,8 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
     if int(sub) != sub or sub < 2 or sub % 2:
         raise ParameterError(f"sub must be an even integer >= 2, got {sub}")
     sub = int(sub)
-    shell, b, chain, sides = _setup(shape, edges, side, decay, tolerance, method)
+    setup = _setup(shape, edges, side, decay, tolerance, method)
+    shell, b, chain, sides = setup.shell, setup.b, setup.chain, setup.sides
     M = _count("samples_t", samples_t, 3) if samples_t else max(11, int(np.ceil(e / 1.0)) + 1)
     M += 1 - M % 2  # odd: the strips' quadrature halves the grid (Richardson)
     # one fan per side serves the strips and, when dense enough along C, the rebuild grid
@@ -510,10 +549,10 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
         timings["total"] = time.perf_counter() - t0
         warnings.append(f"no paving reaches the threshold {threshold:g} (total K* {float(Kstar.sum()):.4g}): "
                         "the region drapes without wrinkles; the shape is returned unchanged")
-        report = _common_report("energy", params, b, chain, fans, None, shell, shell.shape, [], 0, warnings, timings)
+        report = _common_report("energy", params, b, setup, fans, None, shell.shape, [], 0, warnings, timings)
         report.update(energy)
         report["area"]["increase_measured"] = 0.0
-        return WrinkleResult(to_cq(shell.shape), None, report, to_cq(shell.shape))
+        return WrinkleResult(to_cq(setup.full.shape), None, report, to_cq(setup.full.shape))
     bounds = np.array([st.s[pv["first"]] for pv in pavings] + [st.s[pavings[-1]["last"] + 1]])
     amps = np.array([pv["amplitude"] for pv in pavings])
     sgn = np.array([pv["sign"] for pv in pavings], dtype=float)
@@ -538,8 +577,8 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
     params["samples"] = [Nr, M]
     out, patches, fans, fit, removed = res
     timings["total"] = time.perf_counter() - t0
-    report = _common_report("energy", params, b, chain, fans, fit, shell, out, patches, removed, warnings, timings)
+    report = _common_report("energy", params, b, setup, fans, fit, out, patches, removed, warnings, timings)
     report.update(energy)
     if not patch_only:
         report["area"]["increase_measured"] = report["area"]["after"] - report["area"]["before"]
-    return _result(out, patches, report, shell)
+    return _result(out, patches, report, setup, patch_only)

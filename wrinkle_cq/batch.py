@@ -84,7 +84,7 @@ INTEGER = {"strips": 1, "samples_per_wave": 2, "samples_t": 2, "sub": 2, "iterat
 CHOICES = {"side": ("auto", "left", "right", "both"), "decay": ("linear", "smooth"),
            "sign": ("alternate", "outward", "inward"), "solver": ("dp", "milp", "anneal"),
            "kstar": ("gauss-bonnet", "quadrature", "absolute"), "method": ("rk", "euler")}
-JOB_KEYS = {"name", "input", "operator", "edges", "output", "report", "parameters"}
+JOB_KEYS = {"name", "input", "operator", "edges", "output", "report", "parameters", "sew_tolerance"}
 
 
 @dataclass
@@ -99,11 +99,13 @@ class Job:
     parameters: dict
     report: Path | None = None
     index: int = 0
+    sew_tolerance: float | None = None  # mm; None: relative to the model (wrinkle_cq.sewing); 0: no sewing
 
     def to_dict(self) -> dict:
         return {"name": self.name, "input": str(self.input), "operator": self.operator, "edges": self.edges,
                 "output": str(self.output), "parameters": self.parameters,
-                "report": None if self.report is None else str(self.report), "index": self.index}
+                "report": None if self.report is None else str(self.report), "index": self.index,
+                "sew_tolerance": self.sew_tolerance}
 
 
 @dataclass
@@ -215,6 +217,12 @@ def load_jobs(path) -> list[Job]:
                 raise _bad(src, jname, "edges", f"must be a non-empty list of edge indices, got {edges!r}")
         elif edges is not None:
             raise _bad(src, jname, "edges", f"is not used by the {op} operator (use parameters.faces)")
+        sew_tol = merged.get("sew_tolerance")
+        if sew_tol is not None:
+            if isinstance(sew_tol, bool) or not isinstance(sew_tol, (int, float)) or not math.isfinite(sew_tol) \
+                    or not 0 <= sew_tol <= 1e6:
+                raise _bad(src, jname, "sew_tolerance", f"must be a number of mm from 0 (no sewing) to 1e6, got {sew_tol!r}")
+            sew_tol = float(sew_tol)
         if not isinstance(j.get("parameters", {}), dict) or not isinstance(defaults.get("parameters", {}), dict):
             raise _bad(src, jname, "parameters", "must be a table")
         # [defaults] parameters apply where the operator has them; the job's own must all be known
@@ -261,7 +269,7 @@ def load_jobs(path) -> list[Job]:
             if rep_p is not None and len(inputs) > 1 and "{stem}" not in rep:
                 raise _bad(src, jname, "report", f"{len(inputs)} inputs need {{stem}} in the report path")
             name = str(j.get("name", stem)) + (f"-{stem}" if len(inputs) > 1 and "name" in j else "")
-            jobs.append(Job(name, Path(inp), op, list(edges or []), out_p, dict(params), rep_p, len(jobs)))
+            jobs.append(Job(name, Path(inp), op, list(edges or []), out_p, dict(params), rep_p, len(jobs), sew_tol))
     # no job may write what another job reads or writes (outputs, reports and their sidecars)
     reads = {Path(jb.input).resolve(): jb.name for jb in jobs}
     written: dict = {}
@@ -294,7 +302,7 @@ def fingerprint(job: Job) -> str:
         for chunk in iter(lambda: fh.read(1 << 20), b""):
             h.update(chunk)
     h.update(json.dumps({"operator": job.operator, "edges": job.edges, "parameters": job.parameters,
-                         "version": __version__}, sort_keys=True).encode())
+                         "sew_tolerance": job.sew_tolerance, "version": __version__}, sort_keys=True).encode())
     return h.hexdigest()
 
 
@@ -355,7 +363,7 @@ def _execute(job: Job) -> dict:
     atomic_output(job.output, input_paths=[job.input])
     if job.report is not None:
         atomic_output(job.report, input_paths=[job.input])
-    shape = read_shape(job.input)
+    shape = read_shape(job.input, sew_tolerance=job.sew_tolerance)
     meta = None
 
     def write_shape(result_shape):

@@ -128,9 +128,9 @@ class ArcLength:
 class Boundary:
     """The curve C along an edge chain of a shell (edges: indices or edge objects, any order)."""
 
-    def __init__(self, shell: Shell, edges: Sequence[Any]):
+    def __init__(self, shell: Shell, edges: Sequence[Any] = (), *, chain: EdgeChain | None = None):
         self.shell = shell
-        self.chain: EdgeChain = shell.chain(edges)
+        self.chain: EdgeChain = shell.chain(edges) if chain is None else chain
         self._curves = [BRepAdaptor_Curve(shell.edges[e]) for e in self.chain.edges]
         self._arcs = [ArcLength(c) for c in self._curves]
         self.lengths = np.array([a.total if a.exact else GCPnts_AbscissaPoint.Length_s(c, TOL)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 
 from .errors import OutputFileError, WrinkleError
@@ -16,17 +17,33 @@ from .errors import OutputFileError, WrinkleError
 EXIT_OK, EXIT_SOME_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 
 
+# a value that starts with a minus sign and is numbers (a vector or a list of points, e.g.
+# ``-1,0,0`` or ``-5,0,2;4,1,0``) is a value, not an option: argparse only knows plain ``-1``
+_NUMBER = r"-?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?"
+_NEGATIVE_VALUES = re.compile(rf"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?([,;]\s*({_NUMBER})?)*$")
+
+
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kw):
+        super().__init__(*args, **kw)
+        self._negative_number_matcher = _NEGATIVE_VALUES  # (argparse's hook for "-1" values)
+
     def error(self, message):  # one line, exit 2 (argparse prints usage too; keep it short)
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
 
 
+def _read(args):
+    """The input model of a command, loose faces sewn (``--sew-tolerance``)."""
+    from .io import read_model
+
+    return read_model(args.input, sew_tolerance=args.sew_tolerance)
+
+
 def _cmd_inspect(args) -> int:
     from .inspection import describe, format_table
-    from .io import read_shape
 
-    shape = read_shape(args.input)
-    info = describe(shape)
+    model = _read(args)
+    info = describe(model.shape, sewing=model.sewing)
     if args.json:
         json.dump(info, sys.stdout, indent=1)
         sys.stdout.write("\n")
@@ -62,9 +79,8 @@ def _write_curve_step(wire_or_edge, path, inputs=()):
 def _cmd_geodesic(args) -> int:
 
     from .geodesics import geodesic
-    from .io import read_shape
 
-    shape = read_shape(args.input)
+    shape = _read(args).shape
     g = geodesic(shape, args.start, args.direction, args.length, method=args.method)
     if args.output:
         import cadquery as cq
@@ -85,10 +101,10 @@ def _cmd_geodesic(args) -> int:
 
 
 def _cmd_offset(args) -> int:
-    from .io import atomic_output, read_shape, write_step
+    from .io import atomic_output, write_step
     from .offset import geodesic_offset_curve
 
-    shape = read_shape(args.input)
+    shape = _read(args).shape
     atomic_output(args.output, input_paths=[args.input], force=args.force)
     oc = geodesic_offset_curve(shape, args.edges, args.distance, args.side)
     write_step(oc.wire, args.output)
@@ -167,7 +183,7 @@ def _write_outputs(res, input_path, output, report, preview, title: str, plot=No
 
 
 def _run_parametric(input_path, output, edges, amplitude, extent, count, side="auto", decay="linear",
-                    tolerance=0.01, patch_only=False, report=None, preview=None, force=False):
+                    tolerance=0.01, patch_only=False, report=None, preview=None, force=False, sew_tolerance=None):
     """The parametric job: read, wrinkle, write STEP (+ report, preview). Returns the result."""
     from pathlib import Path as _P
 
@@ -176,7 +192,7 @@ def _run_parametric(input_path, output, edges, amplitude, extent, count, side="a
 
     _distinct_outputs(output, report, preview)
     atomic_output(output, input_paths=[input_path], force=force)
-    shape = read_shape(input_path)
+    shape = read_shape(input_path, sew_tolerance=sew_tolerance)
     res = parametric_wrinkle(shape, edges, amplitude, extent, count, side=side, decay=decay,
                              tolerance=tolerance, patch_only=patch_only)
     _write_outputs(res, input_path, output, report, preview,
@@ -187,7 +203,8 @@ def _run_parametric(input_path, output, edges, amplitude, extent, count, side="a
 
 def _cmd_parametric(args) -> int:
     res = _run_parametric(args.input, args.output, args.edges, args.amplitude, args.extent, args.count,
-                          args.side, args.decay, args.tolerance, args.patch_only, args.report, args.preview, args.force)
+                          args.side, args.decay, args.tolerance, args.patch_only, args.report, args.preview, args.force,
+                          args.sew_tolerance)
     r = res.report
     for w in r["warnings"]:
         print(f"wrinkle-cq: warning: {w}", file=sys.stderr)
@@ -199,7 +216,7 @@ def _cmd_parametric(args) -> int:
 
 def _run_energy(input_path, output, edges, extent, strips, beta, threshold, *, side="auto", sign="alternate",
                 solver="dp", kstar="gauss-bonnet", decay="linear", tolerance=0.01, patch_only=False, report=None,
-                plot=None, preview=None, force=False):
+                plot=None, preview=None, force=False, sew_tolerance=None):
     """The energy job: read, wrinkle (paper §4), write STEP (+ report, plot, preview)."""
     from pathlib import Path as _P
 
@@ -208,7 +225,7 @@ def _run_energy(input_path, output, edges, extent, strips, beta, threshold, *, s
 
     _distinct_outputs(output, report, plot, preview)
     atomic_output(output, input_paths=[input_path], force=force)
-    shape = read_shape(input_path)
+    shape = read_shape(input_path, sew_tolerance=sew_tolerance)
     res = energy_wrinkle(shape, edges, extent, strips, beta, threshold, side=side, sign=sign, solver=solver,
                          kstar=kstar, decay=decay, tolerance=tolerance, patch_only=patch_only)
     _write_outputs(res, input_path, output, report, preview,
@@ -221,7 +238,7 @@ def _cmd_energy(args) -> int:
     res = _run_energy(args.input, args.output, args.edges, args.extent, args.strips, args.beta, args.threshold,
                       side=args.side, sign=args.sign, solver=args.solver, kstar=args.kstar, decay=args.decay,
                       tolerance=args.tolerance, patch_only=args.patch_only, report=args.report, plot=args.plot,
-                      preview=args.preview, force=args.force)
+                      preview=args.preview, force=args.force, sew_tolerance=args.sew_tolerance)
     r = res.report
     for w in r["warnings"]:
         print(f"wrinkle-cq: warning: {w}", file=sys.stderr)
@@ -236,13 +253,13 @@ def _cmd_energy(args) -> int:
 
 def _cmd_flatten(args) -> int:
     from .flatten import flatten
-    from .io import atomic_output, read_shape
+    from .io import atomic_output
 
     outs = _distinct_outputs(args.output, args.svg, args.png, args.report)
     for p in outs:
         atomic_output(p, input_paths=[args.input], force=args.force)
     cut = None if args.cut is None else ("auto" if args.cut == "auto" else _indices(args.cut))
-    pat = flatten(read_shape(args.input), args.faces, cut=cut, deflection=args.deflection)
+    pat = flatten(_read(args).shape, args.faces, cut=cut, deflection=args.deflection)
     pat.dxf(args.output)
     for img in (args.svg, args.png):
         if img:
@@ -308,10 +325,17 @@ def _cmd_demo(args) -> int:
     return EXIT_OK
 
 
+def _input_arg(p, help_text: str = "STEP, IGES or BREP file") -> None:
+    """The input model and how loose faces are sewn on read (every command that reads one)."""
+    p.add_argument("input", help=help_text)
+    p.add_argument("--sew-tolerance", type=float, default=None, metavar="T",
+                   help="sew loose faces within T mm on read (default: 1e-4 of the model size; 0: keep the file as it is)")
+
+
 def _wrinkle_args(p) -> None:
     """The arguments both wrinkle operators take (input, output, C, extent, side, decay, fit,
     patch-only, report, preview, force)."""
-    p.add_argument("input")
+    _input_arg(p)
     p.add_argument("-o", "--output", required=True, help="STEP file for the wrinkled shape")
     p.add_argument("--edges", type=_indices, required=True, metavar="I,J,...")
     p.add_argument("--extent", type=float, required=True, help="e, geodesic distance in mm")
@@ -329,12 +353,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--debug", action="store_true", help="show tracebacks")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     ins = sub.add_parser("inspect", help="list faces and edges (indices for --edges/--faces)")
-    ins.add_argument("input", help="STEP, IGES or BREP file")
+    _input_arg(ins)
     ins.add_argument("--json", action="store_true", help="print JSON (schema in DESIGN.md)")
     ins.set_defaults(func=_cmd_inspect)
 
     geo = sub.add_parser("geodesic", help="trace one geodesic")
-    geo.add_argument("input")
+    _input_arg(geo)
     geo.add_argument("--start", type=_vec3, required=True, metavar="X,Y,Z", help="start point (mm), projected onto the shell")
     geo.add_argument("--direction", type=_vec3, required=True, metavar="DX,DY,DZ", help="direction, projected into the tangent plane")
     geo.add_argument("--length", type=float, required=True, help="length in mm")
@@ -344,7 +368,7 @@ def build_parser() -> argparse.ArgumentParser:
     geo.set_defaults(func=_cmd_geodesic)
 
     off = sub.add_parser("offset", help="geodesic offset curve of an edge chain")
-    off.add_argument("input")
+    _input_arg(off)
     off.add_argument("--edges", type=_indices, required=True, metavar="I,J,...")
     off.add_argument("--distance", type=float, required=True, help="geodesic distance in mm")
     off.add_argument("--side", choices=["auto", "left", "right"], default="auto")
@@ -371,7 +395,7 @@ def build_parser() -> argparse.ArgumentParser:
     en.set_defaults(func=_cmd_energy)
 
     fl = sub.add_parser("flatten", help="flat cutting pattern (DXF) of a set of faces, with a distortion report")
-    fl.add_argument("input")
+    _input_arg(fl)
     fl.add_argument("--faces", type=_indices, default=None, metavar="I,J,...", help="face indices (default: all)")
     fl.add_argument("-o", "--output", required=True, help="DXF file for the pattern (mm)")
     fl.add_argument("--cut", default=None, help="'auto' or edge indices I,J to cut a set that is not a disc")

@@ -20,7 +20,8 @@ a plane as the exact degree-1 B-spline of its affine parametrisation), their bou
 packed exactly (analytic surfaces other than planes, conic or offset pcurves) is not
 "fast": a geodesic that reaches it or a non-manifold edge is handed back to the numpy
 tracer at the exact crossing point (status ``HANDOFF``), which goes on from there; one that
-reaches a degenerated edge (a pole) stops there as ``singular`` (as in the numpy tracer). The trim test is exact: an even-odd test against the boundary chords, and
+comes within the pole radius of a pole, or lands on a degenerated edge, stops with status ``POLE``: the caller
+hops over the pole (:mod:`wrinkle_cq.poles`) and starts the kernel again on the far side. The trim test is exact: an even-odd test against the boundary chords, and
 near the boundary (within the chords' sag band) the signed distance to the nearest
 edge's pcurve, with the angle-bisector pseudo-normal where the nearest point is a vertex.
 
@@ -50,7 +51,7 @@ _E5 = np.ascontiguousarray(_dop.E5, dtype=float)
 _DD = np.ascontiguousarray(_dop.D, dtype=float)  # (4, 16)
 
 # statuses of a traced geodesic
-RUNNING, DONE, FREE, SINGULAR, HANDOFF, OVERFLOW, TOO_MANY = 0, 1, 2, 3, 4, 5, 6
+RUNNING, DONE, FREE, SINGULAR, HANDOFF, OVERFLOW, TOO_MANY, POLE = 0, 1, 2, 3, 4, 5, 6, 7
 MAX_STEPS = 200000
 THREADS: int | None = None  # threads per fan (None: the cores this process may use); batch workers set 1
 _MAXCAND = 8
@@ -59,7 +60,7 @@ ShellArrays = namedtuple("ShellArrays", [
     "f_fast", "f_rect", "f_bounds", "f_band", "f_flip", "f_uk_off", "uk", "f_vk_off", "vk", "f_deg", "f_ncp",
     "f_pw_off", "pw", "f_rat", "f_seg_off", "seg_a", "seg_b", "seg_e", "seg_ta", "seg_tb",
     "e_kn_off", "e_kn", "e_deg", "e_pw_off", "e_pw", "e_rat", "e_range", "e_side", "e_face", "e_twin",
-    "e_adj", "e_adjend", "maxdeg"])
+    "e_adj", "e_adjend", "f_pole_off", "pole_xyz", "pole_r", "maxdeg"])
 
 
 # =============================================================================== packing (OCP)
@@ -209,13 +210,23 @@ class _Packer:
             return np.ascontiguousarray(np.concatenate(xs).astype(dtype)) if xs else np.zeros(shape, dtype=dtype)
 
         segs = list(zip(*seg)) if seg else [[], [], [], [], []]
+        from .poles import shell_poles
+
+        poles = shell_poles(shell)  # the points each face's geodesics hop over (wrinkle_cq.poles)
+        f_pole_off, pole_xyz = [0], []
+        for f in range(F):
+            for k in poles.of_face.get(f, ()):
+                pole_xyz.append(poles.items[k].point)
+            f_pole_off.append(len(pole_xyz))
         return ShellArrays(
             f_fast, f_rect, f_bounds, f_band, f_flip, np.array(f_uk_off, dtype=np.int64), cat(uk, 0),
             np.array(f_vk_off, dtype=np.int64), cat(vk, 0), f_deg, f_ncp, np.array(f_pw_off, dtype=np.int64),
             cat(pw, 0), f_rat, np.array(f_seg_off, dtype=np.int64), cat(segs[0], (0, 2)), cat(segs[1], (0, 2)),
             cat(segs[2], 0, np.int64), cat(segs[3], 0), cat(segs[4], 0),
             np.array(e_kn_off, dtype=np.int64), cat(e_kn, 0), e_deg, np.array(e_pw_off, dtype=np.int64),
-            cat(e_pw, (0, 3)), e_rat, e_range, e_side, e_face, e_twin, e_adj, e_adjend, int(maxdeg))
+            cat(e_pw, (0, 3)), e_rat, e_range, e_side, e_face, e_twin, e_adj, e_adjend,
+            np.array(f_pole_off, dtype=np.int64), np.ascontiguousarray(np.reshape(pole_xyz, (-1, 3)), dtype=float),
+            float(poles.radius), int(maxdeg))
 
     def _twin(self, f, j, ei, orient, e_first) -> int:
         """Edge-side on the other side of edge-side j of face f: -1 free edge, -2 hand off, -3 a
@@ -453,6 +464,30 @@ def _inside(S, f, u, v, C, cs):
         n2x, n2y = _inward(S, e2, t2, C, cs)
         n1x, n1y = n1x + n2x, n1y + n2y
     return (u - vx) * n1x + (v - vy) * n1y >= -tol
+
+
+@njit(cache=True, error_model="numpy")
+def _pole_step_limit(S, f, P) -> float:
+    """The longest step from P that stays half the pole radius outside face f's pole balls
+    (as :func:`wrinkle_cq.poles.step_limit`)."""
+    lim = np.inf
+    for k in range(S.f_pole_off[f], S.f_pole_off[f + 1]):
+        dx, dy, dz = P[0] - S.pole_xyz[k, 0], P[1] - S.pole_xyz[k, 1], P[2] - S.pole_xyz[k, 2]
+        d = np.sqrt(dx * dx + dy * dy + dz * dz)
+        if d > S.pole_r:
+            lim = min(lim, d - 0.5 * S.pole_r)
+    return lim
+
+
+@njit(cache=True, error_model="numpy")
+def _near_pole(S, f, P) -> bool:
+    """Whether point P (3,) is within the pole radius of a pole of face f."""
+    r2 = S.pole_r * S.pole_r
+    for k in range(S.f_pole_off[f], S.f_pole_off[f + 1]):
+        dx, dy, dz = P[0] - S.pole_xyz[k, 0], P[1] - S.pole_xyz[k, 1], P[2] - S.pole_xyz[k, 2]
+        if dx * dx + dy * dy + dz * dz < r2:
+            return True
+    return False
 
 
 @njit(cache=True, error_model="numpy")
@@ -874,6 +909,8 @@ def _trace_one(S, tol, max_step, fresh, m, face, y, s, h, hint, L, d3, status, e
             st = OVERFLOW
             break
         hi = min(min(hm, Lm - sm), max_step)
+        if S.f_pole_off[f + 1] > S.f_pole_off[f]:  # no step into a pole's ball
+            hi = min(hi, _pole_step_limit(S, f, PSS[0]))
         su, sv = _spans_at(fc, yv[0], yv[1], yv[2], yv[3], hv[0], hv[1], box)
         sfu[:] = PSS[1]
         sfv[:] = PSS[2]
@@ -890,7 +927,9 @@ def _trace_one(S, tol, max_step, fresh, m, face, y, s, h, hint, L, d3, status, e
             for j in range(_NS + 1):
                 e5[c] += _E5[j] * K[j, c]
                 e3[c] += _E3[j] * K[j, c]
-        n5, n3 = _mm(e5, sfu, sfv), _mm(e3, sfu, sfv)
+        # error norm with the metric at both ends of the step (as the numpy tracer)
+        n5 = max(_mm(e5, sfu, sfv), _mm(e5, PSS1[1], PSS1[2]))
+        n3 = max(_mm(e3, sfu, sfv), _mm(e3, PSS1[1], PSS1[2]))
         err = abs(hi) * n5 / np.sqrt(max(n5 + 0.01 * n3, 1e-300)) / tol
         finite = np.isfinite(y1[0]) and np.isfinite(y1[1]) and np.isfinite(y1[2]) and np.isfinite(y1[3])
         ok = np.isfinite(err) and err <= 1.0 and finite
@@ -918,6 +957,8 @@ def _trace_one(S, tol, max_step, fresh, m, face, y, s, h, hint, L, d3, status, e
             _record(flip, f, yv, PSS, sm, m, n, rf, ruv, rP, rT, rN, rs)
             n += 1
             hm = h_next
+            if sm < Lm - 1e-9 and _near_pole(S, f, PSS[0]):
+                st = POLE
         else:
             # the step's dense output (3 more stages, spans fixed)
             _stages(fc, yv, hi, K, _NS + 1, _NX, su, sv, ys, PSS1, scratch, D)
@@ -955,13 +996,15 @@ def _trace_one(S, tol, max_step, fresh, m, face, y, s, h, hint, L, d3, status, e
             _land(fc, flip, f, yv, hv, k0, PSS, PSS1, box, scratch, D, sm, m, n, rf, ruv, rP, rT, rN, rs)
             n += 1
             hm = max(h_next, 1e-6)
-            if kind == 2:
+            if kind < 2 and sm < Lm - 1e-9 and _near_pole(S, f, PSS1[0]):
+                st = POLE
+            elif kind == 2:
                 yt = yv.copy()
                 g = _transfer(S, f, es, te, yt, scratch, D, C, cs)
                 if g == -1:
                     st = FREE
-                elif g == -3:
-                    st = SINGULAR
+                elif g == -3:  # on a degenerated edge: the caller hops over its pole
+                    st = POLE
                 elif g == -2:
                     st = HANDOFF
                     es_out[m], t_out[m] = es, te

@@ -40,6 +40,7 @@ from scipy.integrate._ivp import dop853_coefficients as _dop
 from . import differential as dg
 from .errors import GeometryError, ParameterError
 from .geodesic_kernels import bspline_stages
+from .poles import hop, shell_poles, step_limit
 from .shell import Shell
 
 _NS = _dop.N_STAGES  # 12
@@ -380,17 +381,21 @@ class _Tracer:
         K = np.zeros((_dop.N_STAGES_EXTENDED, n, 4))
         K[0] = k0
         # stage 12 of DOP853 is f(y1) (A[12, :12] = B): first-same-as-last
-        P1, Su1, Sv1 = self._stages(faces, y0, h, K, 1, _NS + 1, spu, spv, us, vs)
+        with np.errstate(invalid="ignore", over="ignore"):  # (a step that overflows is rejected below)
+            P1, Su1, Sv1 = self._stages(faces, y0, h, K, 1, _NS + 1, spu, spv, us, vs)
         y1 = y0 + h[:, None] * np.tensordot(_B, K[:_NS], axes=(0, 0))
         e5 = np.tensordot(_E5, K[:_NS + 1], axes=(0, 0))
         e3 = np.tensordot(_E3, K[:_NS + 1], axes=(0, 0))
 
-        def mm(e):
-            pos = e[:, :1] * su0 + e[:, 1:2] * sv0
-            vel = e[:, 2:3] * su0 + e[:, 3:4] * sv0  # x 1 mm
+        def mm(e, su, sv):
+            pos = e[:, :1] * su + e[:, 1:2] * sv
+            vel = e[:, 2:3] * su + e[:, 3:4] * sv  # x 1 mm
             return dg.dot(pos, pos) + dg.dot(vel, vel)
 
-        n5, n3 = mm(e5), mm(e3)
+        # the uv error measured in mm with the metric at both ends of the step: near a pole the
+        # metric of one parameter grows from 0 along the step, so the start alone misjudges it
+        n5 = np.maximum(mm(e5, su0, sv0), mm(e5, Su1, Sv1))
+        n3 = np.maximum(mm(e3, su0, sv0), mm(e3, Su1, Sv1))
         denom = np.sqrt(np.maximum(n5 + 0.01 * n3, 1e-300))
         err = np.abs(h) * n5 / denom / self.tol
         return y1, err, K, P1, Su1, Sv1
@@ -435,8 +440,10 @@ class _Tracer:
         """Geodesics from faces/uv (G,) (G, 2) with unit 3D directions d3 (G, 3), lengths (G,) mm.
 
         With ``compiled`` (default), geodesics on B-spline and plane faces run in the compiled
-        kernel of :mod:`wrinkle_cq.geodesic_compiled` (the same steps, on all cores); the others,
-        and those it hands back at a face it cannot pack, continue in :meth:`trace_numpy`.
+        kernel of :mod:`wrinkle_cq.geodesic_compiled` (the same steps, on all cores); one that
+        reaches a pole hops over it (:func:`wrinkle_cq.poles.hop`, as in :meth:`trace_numpy`)
+        and goes on in the kernel; the others, and those it hands back at a face it cannot
+        pack, continue in :meth:`trace_numpy`.
         """
         faces = np.asarray(faces, dtype=int)
         uv, d3 = np.asarray(uv, dtype=float).reshape(-1, 2), np.asarray(d3, dtype=float).reshape(-1, 3)
@@ -446,27 +453,53 @@ class _Tracer:
             return self.trace_numpy(faces, uv, d3, L)
         from . import geodesic_compiled as gc
 
-        fast = np.flatnonzero(gc.shell_arrays(self.shell).f_fast[faces] != 0)
+        fast_face = gc.shell_arrays(self.shell).f_fast
         out: list = [None] * G
-        rest = {int(i): None for i in np.setdiff1d(np.arange(G), fast)}  # i -> (s0, face, uv, d3, prefix)
-        if fast.size:
-            pieces, status, (face, y, s, es, te) = gc.trace(self.shell, faces[fast], uv[fast], d3[fast], L[fast],
-                                                           self.tol, self.max_step)
+        heads: list = [[] for _ in range(G)]  # recorded blocks before the current segment
+        s0 = np.zeros(G)  # arc length where the current segment starts
+        cur_f, cur_uv, cur_d = faces.copy(), uv.copy(), d3.copy()
+        rest: dict = {}  # i -> numpy continuation from (face, uv, d3) at s0
+        names = {gc.DONE: STOP_LENGTH, gc.FREE: STOP_FREE, gc.SINGULAR: STOP_SINGULAR}
+        todo = np.flatnonzero(fast_face[faces] != 0)
+        rest.update({int(i): None for i in np.setdiff1d(np.arange(G), todo)})
+        while todo.size:
+            pieces, status, (face, y, s, es, te) = gc.trace(self.shell, cur_f[todo], cur_uv[todo], cur_d[todo],
+                                                           L[todo] - s0[todo], self.tol, self.max_step)
             if np.any(status == gc.TOO_MANY):
                 raise GeometryError("geodesic tracing did not finish (too many steps)")
-            names = {gc.DONE: STOP_LENGTH, gc.FREE: STOP_FREE, gc.SINGULAR: STOP_SINGULAR}
-            for j, i in enumerate(fast):
+            again = []
+            for j, i in enumerate(todo):
                 blocks = [np.concatenate(col) for col in zip(*pieces[j])]
+                blocks[5] = blocks[5] + s0[i]
                 self._fill_normals(blocks)
-                if status[j] != gc.HANDOFF:
-                    out[i] = self._geodesic(blocks, names[int(status[j])])
+                heads[i].append(blocks)
+                st = int(status[j])
+                if st in names:
+                    out[i] = self._geodesic(heads[i], names[st])
+                    continue
+                s_here = s0[i] + float(s[j])
+                if st == gc.POLE:
+                    res = self._compiled_hop(int(face[j]), blocks, L[i] - s_here)
+                    if res is None:
+                        out[i] = self._geodesic(heads[i], STOP_SINGULAR)
+                        continue
+                    gi, uvg, dg_, length = res
+                    s0[i], cur_f[i], cur_uv[i], cur_d[i] = s_here + length, gi, uvg, dg_
+                    if s0[i] >= L[i] - 1e-9:  # it ended inside the pole's ball
+                        heads[i].append(self._point_block(gi, uvg, dg_, s0[i]))
+                        out[i] = self._geodesic(heads[i], STOP_LENGTH)
+                    elif fast_face[gi]:
+                        again.append(i)
+                    else:
+                        rest[int(i)] = (s0[i], gi, uvg, dg_)
                     continue
                 crossed = cross_edge(self.shell, int(face[j]), blocks[1][-1], blocks[3][-1],
                                      gc.edge_side_object(self.shell, int(es[j])), float(te[j]))
                 if crossed is None:
-                    out[i] = self._geodesic(blocks, STOP_FREE)
+                    out[i] = self._geodesic(heads[i], STOP_FREE)
                 else:
-                    rest[int(i)] = (float(s[j]), crossed[0], crossed[1], crossed[2], blocks)
+                    rest[int(i)] = (s_here, crossed[0], crossed[1], crossed[2])
+            todo = np.array(again, dtype=int)
         if rest:
             idx = sorted(rest)
             fs_, uvs, ds, ls = [], [], [], []
@@ -482,11 +515,26 @@ class _Tracer:
                 if r is None:
                     out[i] = g
                 else:
-                    head = self._geodesic(r[4], g.stop)
+                    head = self._geodesic(heads[i], g.stop)
                     g.arclength = g.arclength + r[0]
                     out[i] = Geodesic(*(np.concatenate([getattr(head, k), getattr(g, k)])
                                         for k in ("points", "arclength", "uv", "faces", "tangents", "normals")), g.stop)
         return out
+
+    def _compiled_hop(self, face: int, blocks, max_length: float):
+        """The hop of a geodesic the compiled kernel stopped at a pole (its last record)."""
+        poles = shell_poles(self.shell)
+        P, T = blocks[2][-1], blocks[3][-1]
+        pk = poles.near(face, P)
+        if pk < 0:
+            return None
+        return hop(self.shell, P, T, pk, max_length=max_length)
+
+    def _point_block(self, f: int, uv, d, s: float):
+        """One recorded point (faces, uv, P, T, N, s) at uv on face f with tangent d."""
+        smp = self._surf(int(f)).sample(uv[:1], uv[1:])
+        return [np.array([f]), np.asarray(uv, dtype=float)[None], smp.point, np.asarray(d, dtype=float)[None],
+                smp.normal, np.array([s])]
 
     def _fill_normals(self, blocks) -> None:
         """The normals of degenerate points, left NaN by the compiled tracer, from
@@ -498,15 +546,18 @@ class _Tracer:
             N[m] = self._surf(int(fv)).sample(uv[m, 0], uv[m, 1]).normal
 
     @staticmethod
-    def _geodesic(blocks, stop: str) -> Geodesic:
-        """A :class:`Geodesic` from the compiled tracer's records (faces, uv, P, T, N, s)."""
-        faces, uv, P, T, N, s = blocks
+    def _geodesic(heads, stop: str) -> Geodesic:
+        """A :class:`Geodesic` from the compiled tracer's records (lists of blocks: faces, uv,
+        P, T, N, s), joined in order."""
+        faces, uv, P, T, N, s = (np.concatenate(col) for col in zip(*heads))
         return Geodesic(P, s, uv, faces.astype(int), T, N, stop)
 
     def trace_numpy(self, faces, uv, d3, lengths) -> list[Geodesic]:
         """The lockstep numpy tracer (the reference of the compiled one; any face kind)."""
         G = len(faces)
         self.hint = np.zeros((G, 2), dtype=np.int64)
+        self._hopped = []
+        poles = shell_poles(self.shell)
         f = np.asarray(faces, dtype=int).copy()
         y = np.zeros((G, 4))
         y[:, :2] = uv
@@ -522,6 +573,7 @@ class _Tracer:
         active = L > 0
         logs = _Log()
         logs.add(np.arange(G), f, y, P, Su, Sv, s)
+        self._Pc = P.copy()  # the current point of each geodesic (mm)
         n_iter = 0
         while np.any(active):
             n_iter += 1
@@ -529,6 +581,8 @@ class _Tracer:
                 raise GeometryError("geodesic tracing did not finish (too many steps)")
             idx = np.flatnonzero(active)
             hi = np.minimum(np.minimum(h[idx], L[idx] - s[idx]), self.max_step)
+            if poles.items:  # no step into a pole's ball (wrinkle_cq.poles)
+                hi = np.minimum(hi, [step_limit(poles, f[i], self._Pc[i]) for i in idx])
             spu, spv, box = self.spans(f[idx], y[idx], self.hint[idx])
             y1, err, K, P1, Su1, Sv1 = self.step(f[idx], y[idx], hi, k[idx], Su[idx], Sv[idx], spu, spv)
             ok = np.isfinite(err) & (err <= 1.0) & np.all(np.isfinite(y1), axis=1)
@@ -562,13 +616,19 @@ class _Tracer:
                 s[ii] += hi[acc][js]
                 self._wrap(f[ii], y, ii)
                 logs.add(ii, f[ii], y[ii], P1[acc][js], Su[ii], Sv[ii], s[ii])
+                self._Pc[ii] = P1[acc][js]
                 h[ii] = h_next[js]
+                self._near_poles(ii, P1[acc][js], f, y, k, Su, Sv, s, L, logs, stop, active)
             je = np.flatnonzero(~plain)
             if je.size:
                 sel = acc[je]
                 self._events(idx[sel], y[idx[sel]], y1[sel], hi[sel], K[:, sel], spu[sel], spv[sel], box[sel],
-                             out_u[je], out_v[je], ~inside[je], f, y, k, Su, Sv, s, logs, stop, active)
+                             out_u[je], out_v[je], ~inside[je], f, y, k, Su, Sv, s, L, logs, stop, active)
                 h[idx[sel]] = np.maximum(h_next[je], 1e-6)
+            if self._hopped:  # after a hop the step starts afresh (as the compiled kernel restarts)
+                hop_i = np.array(self._hopped)
+                h[hop_i] = np.minimum(min(1.0, self.max_step), np.maximum(L[hop_i] - s[hop_i], 1e-12))
+                self._hopped = []
             done = active & (s >= L - 1e-9)
             active[done] = False
         return logs.geodesics(self, G, stop)
@@ -587,7 +647,8 @@ class _Tracer:
 
     # -- events ---------------------------------------------------------------------------
 
-    def _events(self, ii, y0, y1, hs, K, spu, spv, box, out_u, out_v, out_trim, f, y, k, Su, Sv, s, logs, stop, active):
+    def _events(self, ii, y0, y1, hs, K, spu, spv, box, out_u, out_v, out_trim, f, y, k, Su, Sv, s, L, logs, stop,
+                active):
         """Cut steps back to their first event (knot line or trim boundary) with the dense output."""
         faces = f[ii].copy()
         F = self.dense(faces, y0, y1, hs, K, spu, spv)
@@ -631,13 +692,56 @@ class _Tracer:
             mm = faces == fv
             P[mm] = self._surf(int(fv)).point(y[ii[mm], 0], y[ii[mm], 1])
         logs.add(ii, f[ii], y[ii], P, Su[ii], Sv[ii], s[ii])
+        self._Pc[ii] = P
         for j in np.flatnonzero(kind == 2):
             i = ii[j]
             edge, tfoot = edges_info[j]
-            if BRep_Tool.Degenerated_s(edge):  # a pole: no continuation to follow
-                stop[i], active[i] = STOP_SINGULAR, False
+            if BRep_Tool.Degenerated_s(edge):  # on a pole: over it (poles.hop)
+                pk = shell_poles(self.shell).near(f[i], P[j])
+                if pk < 0 or not self._hop(i, pk, P[j], f, y, k, Su, Sv, s, L, logs):
+                    stop[i], active[i] = STOP_SINGULAR, False
             elif not self._transfer(i, edge, tfoot, f, y, k, Su, Sv, logs, s):
                 stop[i], active[i] = STOP_FREE, False
+        self._near_poles(ii[kind != 2], P[kind != 2], f, y, k, Su, Sv, s, L, logs, stop, active)
+
+    # -- poles ----------------------------------------------------------------------------
+
+    def _near_poles(self, ii, P, f, y, k, Su, Sv, s, L, logs, stop, active) -> None:
+        """Geodesics ii (points P) that came within the pole radius of a pole of their face hop
+        over it (:func:`wrinkle_cq.poles.hop`); one that cannot stops as singular."""
+        poles = shell_poles(self.shell)
+        if not poles.items or len(ii) == 0:
+            return
+        near = np.zeros(len(ii), dtype=bool)
+        for fv, ks in poles.of_face.items():
+            m = f[ii] == fv
+            for kk in ks:
+                near[m] |= np.linalg.norm(P[m] - poles.items[kk].point, axis=1) < poles.radius
+        for j in np.flatnonzero(near):
+            i = ii[j]
+            if not active[i] or s[i] >= L[i] - 1e-9:
+                continue
+            pk = poles.near(f[i], P[j])
+            if not self._hop(i, pk, P[j], f, y, k, Su, Sv, s, L, logs):
+                stop[i], active[i] = STOP_SINGULAR, False
+
+    def _hop(self, i, pk, P, f, y, k, Su, Sv, s, L, logs) -> bool:
+        """Geodesic i, at P in the ball of pole pk, carried across it (False: it cannot be)."""
+        res = hop(self.shell, P, self._tangent(y[i], Su[i], Sv[i]), pk, max_length=L[i] - s[i])
+        if res is None:
+            return False
+        gi, uvg, d2, length = res
+        f[i] = gi
+        y[i, :2] = uvg
+        D = self._surf(gi).derivatives(uvg[:1], uvg[1:], 1)
+        y[i, 2:] = _metric_solve(D[1, 0], D[0, 1], d2[None])[0]
+        s[i] += length
+        ii = np.array([i])
+        self.restart(ii, f, y, k, Su, Sv)
+        logs.add(ii, f[ii], y[ii], D[0, 0], Su[ii], Sv[ii], s[ii])
+        self._Pc[i] = D[0, 0, 0]
+        self._hopped.append(i)
+        return True
 
     def _crossed_edge(self, fs, fv, p0, p1, a_seg, b_seg, e_seg, ta_seg, tb_seg, edges):
         """The boundary edge a step p0 -> p1 (uv) leaves the face through: among the edges the
@@ -757,6 +861,7 @@ class _Tracer:
         ii = np.array([i])
         self.restart(ii, f, y, k, Su, Sv)
         logs.add(ii, f[ii], y[ii], D[0, 0], Su[ii], Sv[ii], s[ii])
+        self._Pc[i] = D[0, 0, 0]
         return True
 
 

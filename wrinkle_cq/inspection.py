@@ -13,9 +13,11 @@ def is_trimmed(shell: Shell, fi: int) -> bool:
     return not shell.surface(fi).is_rectangle
 
 
-def describe(shape: Any) -> dict:
+def describe(shape: Any, sewing=None) -> dict:
     """``{faces: [{index, type, area, trimmed, uv_bounds}], edges: [{index, length, free,
-    faces, start, end, midpoint}]}`` (mm, mm^2), indices as everywhere in wrinkle_cq."""
+    faces, start, end, midpoint}], free_chains, shells: [{faces, free_chains, closed}],
+    sewing}`` (mm, mm^2), indices as everywhere in wrinkle_cq. ``shells`` are the connected
+    components (bodies); ``sewing`` what was done on read (:class:`~wrinkle_cq.sewing.SewReport`)."""
     shell = shape if isinstance(shape, Shell) else Shell(shape)
     faces = []
     for fi in range(shell.n_faces):
@@ -43,7 +45,13 @@ def describe(shape: Any) -> dict:
             "midpoint": [float(x) for x in info.midpoint],
         })
     chains = [{"edges": list(c.edges), "closed": c.closed} for c in shell.chains()]
-    return {"faces": faces, "edges": edges, "free_chains": chains}
+    shells = []
+    for comp in shell.components:
+        own = set(comp)
+        mine = [c for c in chains if own & set(shell.edge_faces[c["edges"][0]])]
+        shells.append({"faces": comp, "free_chains": [c["edges"] for c in mine], "closed": not mine})
+    return {"faces": faces, "edges": edges, "free_chains": chains, "shells": shells,
+            "sewing": None if sewing is None else sewing.to_dict()}
 
 
 def _p(xyz) -> str:
@@ -58,6 +66,22 @@ def format_table(info: dict, title: str = "") -> str:
     nf, ne = len(info["faces"]), len(info["edges"])
     nfree = sum(e["free"] for e in info["edges"])
     lines.append(f"{nf} faces, {ne} edges ({nfree} free)")
+    sw = info.get("sewing")
+    if sw and sw["sewn"]:
+        lines.append(f"sewn on read: tolerance {sw['tolerance']:.4g} mm ({sw['relative']:.2g} of the model size), "
+                     f"{sw['free_edges_before']} free edges before, {sw['free_edges_after']} after")
+    elif sw and sw["tolerance"] > 0:
+        lines.append(f"sewing tolerance {sw['tolerance']:.4g} mm: nothing to sew (no loose faces)")
+    elif sw:
+        lines.append("not sewn (--sew-tolerance 0): as in the file")
+    shells = info.get("shells", [])
+    if len(shells) > 1:
+        lines.append(f"{len(shells)} shells (bodies, not connected to each other):")
+        for k, sh in enumerate(shells):
+            fl = sh["faces"]
+            span = f"{fl[0]}..{fl[-1]}" if fl == list(range(fl[0], fl[-1] + 1)) else ",".join(map(str, fl))
+            lines.append(f"  shell {k}: faces {span} ({len(fl)}), "
+                         + ("closed" if sh["closed"] else f"{len(sh['free_chains'])} free chain(s)"))
     lines.append("")
     lines.append(f"{'face':>5}  {'type':<10} {'area mm2':>12}  {'trimmed':<7}  uv bounds")
     for f in info["faces"]:

@@ -1,7 +1,8 @@
 """Reading and writing shapes: STEP, IGES and BREP in, STEP (atomically) out.
 
 All lengths are millimetres: the file's own length unit is converted on read and
-STEP is written in mm.
+STEP is written in mm. Loose faces (IGES from surfacers) are sewn on read
+(:mod:`wrinkle_cq.sewing`), keeping the file's face order.
 
 Face and edge indices
 ---------------------
@@ -16,6 +17,7 @@ from __future__ import annotations
 import contextlib
 import os
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -189,53 +191,91 @@ def _read_xstep(reader, path: Path, kind: str) -> TopoDS_Shape:
     return shape
 
 
-def read_step(path: str | os.PathLike) -> TopoDS_Shape:
-    """Read a STEP file into one ``TopoDS_Shape`` (lengths in mm)."""
-    p = Path(path)
-    _check_file(p)
-    return _read_xstep(STEPControl_Reader(), p, "STEP")
+def _read_step_raw(path: Path) -> TopoDS_Shape:
+    return _read_xstep(STEPControl_Reader(), path, "STEP")
 
 
-def read_iges(path: str | os.PathLike) -> TopoDS_Shape:
-    """Read an IGES file (``IGESControl_Reader``) into one ``TopoDS_Shape`` (mm)."""
-    p = Path(path)
-    _check_file(p)
+def _read_iges_raw(path: Path) -> TopoDS_Shape:
     Interface_Static.SetIVal_s("read.iges.bspline.continuity", 2)
-    return _read_xstep(IGESControl_Reader(), p, "IGES")
+    return _read_xstep(IGESControl_Reader(), path, "IGES")
 
 
-def read_brep(path: str | os.PathLike) -> TopoDS_Shape:
-    """Read an OCCT ``.brep`` file (BREP has no unit: taken as mm)."""
-    p = Path(path)
-    _check_file(p)
+def _read_brep_raw(path: Path) -> TopoDS_Shape:
     shape = TopoDS_Shape()
     with quiet_occt():
-        ok = BRepTools.Read_s(shape, str(p), BRep_Builder())
+        ok = BRepTools.Read_s(shape, str(path), BRep_Builder())
     if not ok or shape.IsNull():
         raise InputFileError(f"{path}: not a readable BREP file")
     return shape
 
 
-def read_shape(path: str | os.PathLike) -> TopoDS_Shape:
-    """Read STEP, IGES or BREP by content (suffix as a fallback) into a shape in mm.
+_RAW_READERS = {"step": _read_step_raw, "iges": _read_iges_raw, "brep": _read_brep_raw}
+
+
+@dataclass
+class Model:
+    """A shape as read: ``shape`` (mm, loose faces sewn), ``path``, ``format`` ("step", "iges",
+    "brep") and ``sewing`` (:class:`~wrinkle_cq.sewing.SewReport`: the tolerance used and the
+    free edges before and after)."""
+
+    shape: TopoDS_Shape
+    path: Path
+    format: str
+    sewing: Any = None
+
+
+def read_model(path: str | os.PathLike, *, sew_tolerance: float | None = None, format: str | None = None) -> Model:
+    """Read STEP, IGES or BREP (by content, the suffix as a fallback; or ``format``) into a
+    :class:`Model` in mm, loose faces sewn (:func:`wrinkle_cq.sewing.sew`).
+
+    Parameters
+    ----------
+    sew_tolerance : mm; None (default) = 1e-4 of the model's size; 0 = keep the file as it is
 
     Raises
     ------
     InputFileError
         Missing, empty, unreadable, unknown or truncated file; or a file with no faces.
     """
+    from .sewing import check_tolerance, sew
+
+    tol = check_tolerance(sew_tolerance)
     p = Path(path)
     _check_file(p)
-    kind = _sniff(p)
-    if kind == "step":
-        shape = read_step(p)
-    elif kind == "iges":
-        shape = read_iges(p)
-    elif kind == "brep":
-        shape = read_brep(p)
-    else:
+    kind = format or _sniff(p)
+    if kind not in _RAW_READERS:
         raise InputFileError(f"{path}: unknown file format (expected STEP, IGES or BREP)")
-    return shape
+    shape, report = sew(_RAW_READERS[kind](p), tol)
+    return Model(shape, p, kind, report)
+
+
+def read_step(path: str | os.PathLike, *, sew_tolerance: float | None = None) -> TopoDS_Shape:
+    """Read a STEP file into one ``TopoDS_Shape`` (lengths in mm; loose faces sewn, see
+    :func:`read_model`)."""
+    return read_model(path, sew_tolerance=sew_tolerance, format="step").shape
+
+
+def read_iges(path: str | os.PathLike, *, sew_tolerance: float | None = None) -> TopoDS_Shape:
+    """Read an IGES file (``IGESControl_Reader``) into one ``TopoDS_Shape`` (mm; loose faces
+    sewn, see :func:`read_model`)."""
+    return read_model(path, sew_tolerance=sew_tolerance, format="iges").shape
+
+
+def read_brep(path: str | os.PathLike, *, sew_tolerance: float | None = None) -> TopoDS_Shape:
+    """Read an OCCT ``.brep`` file (BREP has no unit: taken as mm; loose faces sewn)."""
+    return read_model(path, sew_tolerance=sew_tolerance, format="brep").shape
+
+
+def read_shape(path: str | os.PathLike, *, sew_tolerance: float | None = None) -> TopoDS_Shape:
+    """Read STEP, IGES or BREP by content (suffix as a fallback) into a shape in mm, loose
+    faces sewn (:func:`read_model`; ``sew_tolerance=0`` keeps the file as it is).
+
+    Raises
+    ------
+    InputFileError
+        Missing, empty, unreadable, unknown or truncated file; or a file with no faces.
+    """
+    return read_model(path, sew_tolerance=sew_tolerance).shape
 
 
 # --------------------------------------------------------------------------- writing

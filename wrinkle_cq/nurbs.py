@@ -160,14 +160,33 @@ def _point_derivs(uk, vk, p, q, pw, u, v, su, sv, nder, rational, scratch, D):
     Nu, Nv, ndu_u, ndu_v, lu, ru, au, lv, rv, av, T, A = scratch
     _basis_ders(uk, p, u, su, nder, Nu, ndu_u, lu, ru, au)
     _basis_ders(vk, q, v, sv, nder, Nv, ndu_v, lv, rv, av)
-    for l in range(nder + 1):  # T[l, i] = sum_j Nv[l, j] Pw[su-p+i, sv-q+j]
+    # the sums are taken about the local pole with the largest basis function (ref), added back
+    # to the point at the end: derivatives then do not come from differences of O(|P|) terms
+    # (near a collapsed row of poles, a pole of a sphere, Su is O(distance): about the origin it
+    # would carry an error of 1e-16 |P| / distance)
+    iu, jv = 0, 0
+    for i in range(1, p + 1):
+        if Nu[0, i] > Nu[0, iu]:
+            iu = i
+    for j in range(1, q + 1):
+        if Nv[0, j] > Nv[0, jv]:
+            jv = j
+    wr = pw[su - p + iu, sv - q + jv, 3]
+    r0 = pw[su - p + iu, sv - q + jv, 0] / wr
+    r1 = pw[su - p + iu, sv - q + jv, 1] / wr
+    r2 = pw[su - p + iu, sv - q + jv, 2] / wr
+    for l in range(nder + 1):  # T[l, i] = sum_j Nv[l, j] (Pw[su-p+i, sv-q+j] - w ref)
         for i in range(p + 1):
             for c in range(4):
                 T[l, i, c] = 0.0
             for j in range(q + 1):
                 b = Nv[l, j]
-                for c in range(4):
-                    T[l, i, c] += b * pw[su - p + i, sv - q + j, c]
+                pij = pw[su - p + i, sv - q + j]
+                w = pij[3]
+                T[l, i, 0] += b * (pij[0] - w * r0)
+                T[l, i, 1] += b * (pij[1] - w * r1)
+                T[l, i, 2] += b * (pij[2] - w * r2)
+                T[l, i, 3] += b * w
     for k in range(nder + 1):
         for l in range(nder + 1 - k):
             for c in range(4):
@@ -191,6 +210,9 @@ def _point_derivs(uk, vk, p, q, pw, u, v, su, sv, nder, rational, scratch, D):
                         val -= _binom(k, i) * v2
                     val /= A[0, 0, 3]
                 D[k, l, c] = val
+    D[0, 0, 0] += r0
+    D[0, 0, 1] += r1
+    D[0, 0, 2] += r2
 
 
 @njit(cache=True, error_model="numpy")

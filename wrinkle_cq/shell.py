@@ -166,6 +166,45 @@ class Shell:
         """Edges shared by more than two faces."""
         return [i for i, fl in enumerate(self.edge_faces) if len(fl) > 2]
 
+    @cached_property
+    def components(self) -> list[list[int]]:
+        """Connected components: lists of face indices joined through shared edges (a shell,
+        a solid's boundary, or a sewn group of faces), each sorted, ordered by first face."""
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import connected_components
+
+        rows, cols = [], []
+        for fl in self.edge_faces:
+            for a, b in zip(fl[:-1], fl[1:]):
+                rows.append(a)
+                cols.append(b)
+        n = self.n_faces
+        graph = coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n))
+        _, label = connected_components(graph, directed=False)
+        groups: dict[int, list[int]] = {}
+        for fi, lab in enumerate(label):
+            groups.setdefault(int(lab), []).append(fi)
+        return sorted(groups.values(), key=lambda g: g[0])
+
+    def component_of(self, faces) -> list[int]:
+        """The component (sorted face indices) holding all of ``faces``; raises
+        :class:`ShapeError` when they lie in different components."""
+        faces = sorted(set(int(f) for f in faces))
+        for comp in self.components:
+            if faces[0] in comp:
+                other = [f for f in faces if f not in comp]
+                if other:
+                    raise ShapeError(f"faces {faces[0]} and {other[0]} belong to different (unconnected) shells")
+                return comp
+        raise ShapeError(f"face {faces[0]} is not in this shape")
+
+    def subshell(self, faces) -> "Shell":
+        """A :class:`Shell` of some of the faces (the same ``TopoDS`` faces and edges, in a
+        compound, in the order given): e.g. one component of a file with several bodies."""
+        from .io import make_compound
+
+        return Shell(make_compound([self.faces[self.check_face(f)] for f in faces]))
+
     def neighbours(self, fi: int, ei: int) -> list[int]:
         """Faces on the other side of edge ``ei`` seen from face ``fi`` (the face itself for a seam)."""
         self.check_face(fi)
@@ -341,3 +380,44 @@ class Shell:
         pa = [self.vertex_point(v) for e in a.edges for v in self.vertices(e)]
         pb = [self.vertex_point(v) for e in b.edges for v in self.vertices(e)]
         return float(min(np.linalg.norm(p - q) for p in pa for q in pb))
+
+
+def replace_faces(shape, faces, new):
+    """``shape`` with the faces ``faces`` (``TopoDS`` faces, e.g. one component) replaced by
+    the shape ``new``, everything else kept as it is, in order: the top-level sub-shapes
+    (bodies) that hold none of them unchanged, the first one that does replaced by ``new``,
+    and the rest of any body they were part of kept as a compound of its other faces."""
+    from OCP.TopAbs import TopAbs_COMPOUND, TopAbs_COMPSOLID
+    from OCP.TopoDS import TopoDS_Iterator
+    from OCP.TopTools import TopTools_MapOfShape
+
+    from .io import faces_of, make_compound
+
+    gone = TopTools_MapOfShape()
+    for f in faces:
+        gone.Add(f)
+    top = as_topods(shape)
+    children = []
+    if top.ShapeType() in (TopAbs_COMPOUND, TopAbs_COMPSOLID):
+        it = TopoDS_Iterator(top)
+        while it.More():
+            children.append(it.Value())
+            it.Next()
+    else:
+        children = [top]
+    out, placed = [], False
+    for child in children:
+        cf = faces_of(child)
+        hit = [f for f in cf if gone.Contains(f)]
+        if not hit:
+            out.append(child)
+            continue
+        if not placed:
+            out.append(as_topods(new))
+            placed = True
+        rest = [f for f in cf if not gone.Contains(f)]
+        if rest:
+            out.append(make_compound(rest))
+    if not placed:
+        out.append(as_topods(new))
+    return out[0] if len(out) == 1 else make_compound(out)

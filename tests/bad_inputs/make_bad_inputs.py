@@ -3,7 +3,7 @@
 
 Files that are not geometry (empty, random bytes, text, truncated STEP, garbage IGES/BREP), STEP
 files without faces (points only, curves only), and shapes the operators must refuse with a
-clear message (disconnected shells, a non-manifold edge, a boundary that is a sphere's pole,
+clear message (a non-manifold edge, a boundary that is a sphere's pole,
 huge and tiny coordinates). ``cases.toml`` beside this script lists the jobs run on them and
 the cause each error must name.
 """
@@ -48,10 +48,6 @@ def main(out: Path = HERE) -> None:
     line = BRepBuilderAPI_MakeEdge(gp_Pnt(0, 0, 0), gp_Pnt(50, 0, 0)).Edge()
     write_step(_compound([circ, line]), out / "curves_only.step")
     shell = read_step(ROOT / "fixtures" / "step" / "sphere_cap.step")
-    cyl = read_step(ROOT / "fixtures" / "step" / "cylinder.step")
-    t = gp_Trsf()
-    t.SetTranslation(gp_Vec(300.0, 0.0, 0.0))
-    write_step(_compound([shell, _moved(cyl, t)]), out / "disconnected.step")
     # three square faces sharing the edge x = 0..50 on the x axis: a non-manifold edge
     faces = []
     for ang in (0.0, 2.0, 4.0):
