@@ -9,7 +9,18 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 FIXTURES = ROOT / "fixtures" / "step"
 EXTERNAL = ROOT.parent / "shared" / "external"
-FIXTURE_NAMES = ["sphere_cap", "cylinder", "torus", "ellipsoid_mold", "patchwork", "shoe_last", "shoe_upper"]
+FIXTURE_NAMES = ["sphere_cap", "cylinder", "torus", "ellipsoid_mold", "patchwork", "shoe_last", "shoe_upper",
+                 "lofted_last", "two_bodies"]
+IGES_FIXTURES = ROOT / "fixtures" / "iges"
+
+
+def external(name: str) -> Path:
+    """A third-party file of ../shared/external (SOURCES.md there), or skip the test: a clone of
+    the repository alone has no ../shared."""
+    path = EXTERNAL / name
+    if not path.exists():
+        pytest.skip(f"{path} is absent (third-party test data beside the repository, not in it)")
+    return path
 
 
 def fixture_path(name: str) -> Path:

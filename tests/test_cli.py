@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from conftest import EXTERNAL, fixture_path
+from conftest import external, fixture_path
 
 
 def run(*args):
@@ -30,10 +30,13 @@ def test_inspect_json_schema():
 
 
 def test_inspect_table_on_external_iges():
-    r = run("inspect", EXTERNAL / "impeller.igs")
+    r = run("inspect", external("impeller.igs"), "--sew-tolerance", "0")
     assert r.returncode == 0, r.stderr
-    assert "277 faces" in r.stdout
+    assert "277 faces" in r.stdout and "not sewn" in r.stdout
     assert r.stdout.count("\n") > 277
+    r = run("inspect", external("goteborg.iges"))
+    assert r.returncode == 0, r.stderr
+    assert "3 faces" in r.stdout and "free boundary chains" in r.stdout
 
 
 @pytest.mark.parametrize("make", ["missing", "empty", "text", "truncated"])

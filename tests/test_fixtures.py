@@ -9,12 +9,13 @@ import pytest
 from OCP.BRepCheck import BRepCheck_Analyzer
 
 import wrinkle_cq as wq
-from conftest import FIXTURE_NAMES, ROOT, fixture_path
+from conftest import FIXTURE_NAMES, IGES_FIXTURES, ROOT, fixture_path
 
 # faces, edges, free edges (fixtures/README.md)
 COUNTS = {
     "sphere_cap": (1, 3, 2), "cylinder": (1, 3, 2), "torus": (1, 2, 0), "ellipsoid_mold": (4, 12, 4),
-    "patchwork": (4, 13, 6), "shoe_last": (4, 6, 0), "shoe_upper": (4, 12, 8),
+    "patchwork": (4, 13, 6), "shoe_last": (4, 6, 0), "shoe_upper": (4, 12, 8), "lofted_last": (1, 3, 2),
+    "two_bodies": (7, 15, 2),
 }
 
 
@@ -56,8 +57,10 @@ def test_shoe_upper_free_edges_form_top_and_bottom_lines(fixture_shapes):
 
 
 def test_generator_is_deterministic(tmp_path):
-    r = subprocess.run([sys.executable, str(ROOT / "examples" / "make_fixtures.py"), "--out", str(tmp_path)],
-                       capture_output=True, text=True, timeout=600)
+    r = subprocess.run([sys.executable, str(ROOT / "examples" / "make_fixtures.py"), "--out", str(tmp_path),
+                        "--iges-out", str(tmp_path / "iges")], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-2000:]
     for name in FIXTURE_NAMES:
         assert (tmp_path / f"{name}.step").read_bytes() == fixture_path(name).read_bytes(), name
+    for path in IGES_FIXTURES.glob("*.igs"):
+        assert (tmp_path / "iges" / path.name).read_bytes() == path.read_bytes(), path.name

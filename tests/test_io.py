@@ -15,7 +15,7 @@ from OCP.TopExp import TopExp
 from OCP.TopTools import TopTools_IndexedMapOfShape
 
 import wrinkle_cq as wq
-from conftest import EXTERNAL
+from conftest import external
 
 
 def _bbox(shape):
@@ -56,7 +56,7 @@ def test_brep_and_iges(tmp_path):
     box = cq.Workplane().box(1, 2, 3).val()
     wq.write_brep(box, tmp_path / "b.brep")
     assert len(wq.faces_of(wq.read_shape(tmp_path / "b.brep"))) == 6
-    imp = wq.read_shape(EXTERNAL / "impeller.igs")
+    imp = wq.read_shape(external("impeller.igs"), sew_tolerance=0)  # (as in the file: loose faces)
     assert len(wq.faces_of(imp)) == 277
 
 

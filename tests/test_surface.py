@@ -95,16 +95,19 @@ def test_fixture_faces_match_reference(name, fixture_shapes):
 
 
 def test_impeller_faces_match_reference():
-    from conftest import EXTERNAL
+    from conftest import external
 
-    shape = wq.read_iges(EXTERNAL / "impeller.igs")
+    shape = wq.read_iges(external("impeller.igs"), sew_tolerance=0)  # the faces as the file has them
     faces = wq.faces_of(shape)
     assert len(faces) == 277
+    compared = 0
     for fi in range(0, 277, 7):  # a spread of B-spline and revolution faces
         fs = FaceSurface(faces[fi])
         u, v = _random_inside(fs, 40, seed=fi)
         if u.size:
             assert _max_rel_error(fs.derivatives(u, v, 2), fs.reference_derivatives(u, v, 2)) <= TOL
+            compared += 1
+    assert compared >= 30  # (of the 40 faces tried; a face whose trim holds none of the random points is skipped)
 
 
 def test_normals_follow_face_orientation_and_point_outside():

@@ -114,6 +114,8 @@ def _setup(shape, edges, side, decay, tolerance, method) -> _Setup:
     chain = list(b.chain.edges) if hasattr(b, "chain") else []
     interior = [ei for ei in chain if len(shell.edge_faces[ei]) > 1]
     name = {c: i for c, i in zip(chain, input_chain)}
+    if hasattr(b, "chain"):
+        b.check_smooth(name)
     if interior and side != "both":
         raise ParameterError(
             f"edge {name[interior[0]]} is interior (faces {[comp[f] for f in shell.edge_faces[interior[0]]]}): a "
@@ -187,16 +189,28 @@ def _checked_fan(geos, s, sd, b, e, patch_only, warnings, closed):
     fan = Fan(geos, s=s, side=sd, boundary=b)
     fan.fold_distance, fan.fold_pair = fold_distance(fan, closed=closed)
     if fan.fold_distance is not None and fan.fold_distance < e:
+        limit = np.floor(fan.fold_distance * 10) / 10
+        i, j = fan.fold_pair
+        if limit <= 0:
+            raise GeometryError(f"the geodesics from C cross right at C ({fan.fold_distance:.3g} mm from it, between "
+                                f"s = {fan.s[i]:.1f} and {fan.s[j]:.1f} mm): C bends too sharply there for any extent; "
+                                "smooth C or wrinkle the other side")
         raise GeometryError(f"extent {e:g} mm folds at {fan.fold_distance:.1f} mm on this surface "
-                            f"(neighbouring geodesics cross); use <= {np.floor(fan.fold_distance * 10) / 10:g} mm")
+                            f"(neighbouring geodesics from s = {fan.s[i]:.1f} and {fan.s[j]:.1f} mm cross); "
+                            f"use <= {limit:g} mm")
     short = [(si, g) for si, g in zip(s, fan) if g.length < e - 1e-9]
     if short:
         si, g = min(short, key=lambda x: x[1].length)
         msg = (f"{len(short)} geodesic(s) from C reach a free boundary before the extent {e:g} mm (the shortest, "
                f"from s = {si:.1f} mm, at {g.length:.2f} mm)")
+        limit = np.floor(g.length * 10) / 10
+        if not patch_only and limit <= 0:
+            raise GeometryError(f"{msg}: it runs out of the surface at once, where C meets the free boundary (an end "
+                                "of C on a corner of the boundary: the next free edge turns away from the geodesic); "
+                                "use a C whose ends meet the boundary at right angles, or patch_only (--patch-only)")
         if not patch_only:
             raise GeometryError(f"{msg}: the region cannot be cut out of the shell there; use extent <= "
-                                f"{np.floor(g.length * 10) / 10:g} mm, or patch_only (--patch-only)")
+                                f"{limit:g} mm, or patch_only (--patch-only)")
         warnings.append(f"{msg}; the decay is kept as (1 - t/e), so the patch does not meet zero there")
     return fan
 

@@ -26,6 +26,7 @@ from .shell import EdgeChain, Shell
 
 SIDES = ("auto", "left", "right")
 TOL = 1e-12  # relative tolerance of OCCT's arc-length integration where it is used
+CORNER_DEG = 5.0  # C turns by more than this at a vertex of its chain: a corner (see Boundary.corners)
 
 
 def _xyz(p) -> np.ndarray:
@@ -143,6 +144,49 @@ class Boundary:
     @property
     def closed(self) -> bool:
         return self.chain.closed
+
+    def _end_tangent(self, k: int, at_end: bool) -> np.ndarray:
+        """Unit tangent of chain edge k (in the chain's direction) at its start or its end."""
+        arc = self._arcs[k]
+        fwd = self.chain.forward[k]
+        t = arc.last if at_end == fwd else arc.first
+        d = arc.ev.derivatives(np.array([t]), 1)[1, 0]
+        d = d / np.linalg.norm(d)
+        return d if fwd else -d
+
+    def corners(self, min_angle: float = CORNER_DEG) -> list[tuple[np.ndarray, int, int, float]]:
+        """Vertices where C turns by more than ``min_angle`` degrees between consecutive edges:
+        ``(point mm, edge before, edge after, angle deg)`` (edge indices of the shell). A fan of
+        geodesics orthogonal to C is not defined there: on the inner side they cross at once, on
+        the outer side they leave a wedge uncovered."""
+        n = len(self.chain.edges)
+        pairs = [(k, k + 1) for k in range(n - 1)] + ([(n - 1, 0)] if self.closed and n > 1 else [])
+        out = []
+        for a, b in pairs:
+            ta, tb = self._end_tangent(a, True), self._end_tangent(b, False)
+            ang = float(np.degrees(np.arccos(np.clip(ta @ tb, -1.0, 1.0))))
+            if ang > min_angle:
+                e = self.chain.edges[b]
+                v0, v1 = self.shell.vertices(e)
+                vi = v0 if self.chain.forward[b] else v1
+                out.append((self.shell.vertex_point(vi), self.chain.edges[a], e, ang))
+        return out
+
+    def check_smooth(self, names=None) -> None:
+        """Raise :class:`GeometryError` at C's first corner (:meth:`corners`), naming its vertex,
+        its two edges (``names`` maps them to the input's indices) and the angle."""
+        from .errors import GeometryError
+
+        corners = self.corners()
+        if corners:
+            p, a, b, ang = corners[0]
+            names = names or {}
+            more = f" (and {len(corners) - 1} more corner(s))" if len(corners) > 1 else ""
+            raise GeometryError(
+                f"C turns by {ang:.1f} deg at vertex ({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}) between edges "
+                f"{names.get(a, a)} and {names.get(b, b)}{more}: geodesics orthogonal to C cross at once on the "
+                f"inner side of a corner (and leave a wedge on the outer side); wrinkle the edges on either side "
+                f"of it separately, or round the corner (at most {CORNER_DEG:g} deg)")
 
     def equispaced(self, count: int) -> np.ndarray:
         """``count`` arc lengths, equispaced; both ends for an open chain, the end omitted

@@ -159,10 +159,21 @@ def _tessellate(shell, faces, deflection, angle):
         base += len(nodes)
     P = np.vstack(pts)
     T = np.vstack(tris)
-    # merge coincident nodes (shared edges are meshed once, so their nodes coincide): each
-    # group of coincident nodes becomes its lowest-numbered member
+    # merge coincident nodes (shared edges are meshed once, so their nodes coincide), and the
+    # nodes of a shared edge's polygon on each of its faces (which differ by up to the edge's
+    # tolerance on sewn files): each group becomes its lowest-numbered member
     tol = 1e-7 * max(1.0, float(np.ptp(P, axis=0).max()))
-    pairs = cKDTree(P).query_pairs(tol, output_type="ndarray").reshape(-1, 2)
+    pairs = [cKDTree(P).query_pairs(tol, output_type="ndarray").reshape(-1, 2)]
+    for e in edges_of(copy):
+        on = []
+        for tri, loc, b in polys:
+            poly = BRep_Tool.PolygonOnTriangulation_s(e, tri, loc)
+            if poly is not None:
+                on.append(np.array([poly.Node(i) for i in range(1, poly.NbNodes() + 1)], dtype=np.int64) - 1 + b)
+        for other in on[1:]:
+            if len(other) == len(on[0]):
+                pairs.append(np.column_stack([on[0], other]))
+    pairs = np.concatenate(pairs)
     n = len(P)
     _, label = connected_components(coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n)),
                                     directed=False)
@@ -235,6 +246,11 @@ def flatten(shape, faces: Sequence[int] | None = None, *, deflection: float | No
         if smooth is None and getattr(res, "source", None) is not None and faces is None and not patch_only:
             smooth = res.source  # the whole wrinkled shell against the whole smooth one
     shell = shape if isinstance(shape, Shell) else _shell_of(shape)
+    if faces is None and len(shell.components) > 1:
+        bodies = "; ".join(f"{c[0]}..{c[-1]}" if c == list(range(c[0], c[-1] + 1)) else ",".join(map(str, c))
+                           for c in shell.components[:6])
+        raise ShapeError(f"the shape holds {len(shell.components)} bodies (unconnected shells: faces {bodies}): "
+                         "flatten the faces of one (faces=[...] / --faces I,J)")
     faces = list(range(shell.n_faces)) if faces is None else [int(f) for f in faces]
     for f in faces:
         if not 0 <= f < shell.n_faces:
@@ -253,6 +269,9 @@ def flatten(shape, faces: Sequence[int] | None = None, *, deflection: float | No
     if not np.isfinite(deflection) or deflection <= 0:
         raise ParameterError(f"deflection must be > 0 mm, got {deflection}")
     P, T, chains, copy = _tessellate(shell, faces, deflection, angle)
+    # one orientation for all faces' triangles (IGES patches often disagree): a shared edge must
+    # run opposite ways in its two triangles, or it counts as boundary
+    T, _ = igl.bfs_orient(np.ascontiguousarray(T, dtype=np.int64))
     loops = igl.boundary_loop_all(T)
     chi = igl.euler_characteristic(T)
     if not loops:

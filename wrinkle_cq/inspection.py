@@ -74,6 +74,8 @@ def format_table(info: dict, title: str = "") -> str:
         lines.append(f"sewing tolerance {sw['tolerance']:.4g} mm: nothing to sew (no loose faces)")
     elif sw:
         lines.append("not sewn (--sew-tolerance 0): as in the file")
+    if sw and sw.get("reoriented"):
+        lines.append(f"{sw['reoriented']} face(s) reversed on read so that each body's faces agree in orientation")
     shells = info.get("shells", [])
     if len(shells) > 1:
         lines.append(f"{len(shells)} shells (bodies, not connected to each other):")

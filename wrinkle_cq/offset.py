@@ -67,6 +67,8 @@ def geodesic_offset_curve(shape, edges: Sequence[Any], distance, side: str = "au
     if d <= 0:
         raise ParameterError(f"distance must be > 0 mm, got {distance}")
     b = make_boundary(shell, edges)
+    if hasattr(b, "chain"):
+        b.check_smooth()
     count = int(np.clip(np.ceil(b.length / spacing), 16, 4096)) + (0 if b.closed else 1)
     tracer = _Tracer(shell, tol, 5.0)
 

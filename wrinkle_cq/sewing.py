@@ -9,6 +9,9 @@ which is what the geodesics (crossing seams) and the splice (cutting and re-sewi
   diagonal (``DEFAULT_RELATIVE``); ``0`` keeps the shape as it is.
 * Nothing changes unless sewing joins something: when the sewn shape has as many free
   edges as the input, the input is returned untouched (its edge indices stay the file's).
+* Faces that already share edges but disagree in orientation (IGES patches often do) are
+  reversed to agree with their body's first face (:func:`orient`): the same surfaces, with
+  normals that no longer flip from patch to patch. ``0`` keeps this as the file has it too.
 * Face order and indices stay those of the file: the shape is rebuilt with the same
   structure (compounds, solids, shells, faces in the same order), each face replaced by its
   sewn image; only the edge indices change (shared edges are now one edge).
@@ -42,6 +45,7 @@ class SewReport:
     sewn: bool
     free_edges_before: int | None  # None: not sewn (tolerance 0), not counted
     free_edges_after: int | None
+    reoriented: int = 0  # faces reversed so that each body's faces agree (orient)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -105,6 +109,65 @@ def _rebuild(shape, image):
     return out
 
 
+def _edge_uses(shell, fi: int) -> dict:
+    """{edge index: True if face fi uses the edge FORWARD} as the face uses it (the wire's and the
+    face's orientation composed); seam edges (used both ways) are left out."""
+    from OCP.TopAbs import TopAbs_EDGE, TopAbs_FORWARD
+    from OCP.TopExp import TopExp_Explorer
+
+    uses: dict = {}
+    exp = TopExp_Explorer(shell.faces[fi], TopAbs_EDGE)
+    while exp.More():
+        e = exp.Current()
+        k = shell.edge_index(e)
+        fwd = e.Orientation() == TopAbs_FORWARD
+        uses[k] = None if k in uses and uses[k] != fwd else fwd
+        exp.Next()
+    return {k: v for k, v in uses.items() if v is not None}
+
+
+def orient(shape) -> tuple:
+    """The faces of each connected component oriented alike, as sewing leaves them: a shared
+    edge is used one way by one face and the other way by the other. IGES patches that arrive
+    sharing edges often disagree, which flips their normals (and 'left' and 'right' of a curve)
+    from one patch to the next. Breadth first from each component's first face; a component
+    that cannot be oriented (a Moebius band) is left as it is.
+
+    Returns ``(shape, flipped)``: the shape with the same structure and face order (the very
+    same shape when nothing has to change) and the number of faces reversed."""
+    from .shell import Shell
+
+    shell = Shell(shape)
+    uses = [_edge_uses(shell, fi) for fi in range(shell.n_faces)]
+    flip = np.zeros(shell.n_faces, dtype=bool)
+    for comp in shell.components:
+        seen, todo, orientable = {comp[0]}, [comp[0]], True
+        while todo:
+            f = todo.pop()
+            for ei, fwd_f in uses[f].items():
+                for g in shell.edge_faces[ei]:
+                    if g == f or ei not in uses[g]:
+                        continue
+                    # consistent when the two uses differ, each read through its face's flip
+                    want = (fwd_f != flip[f]) == uses[g][ei]  # g must be flipped to differ
+                    if g in seen:
+                        orientable &= bool(want == flip[g])
+                        continue
+                    flip[g] = want
+                    seen.add(g)
+                    todo.append(g)
+        if not orientable:
+            flip[comp] = False
+    if not flip.any():
+        return shape, 0
+
+    def image(face):
+        i = shell.face_index(face)
+        return TopoDS.Face_s(face.Reversed()) if flip[i] else face
+
+    return _rebuild(shape, image), int(flip.sum())
+
+
 def sew(shape, tolerance: float | None = None) -> tuple:
     """Sew the loose faces of ``shape`` (see the module docstring).
 
@@ -124,6 +187,13 @@ def sew(shape, tolerance: float | None = None) -> tuple:
     rel = tol / size if size > 0 else None
     if tol <= 0:
         return shape, SewReport(0.0, 0.0, False, None, None)
+    shape, flipped = orient(shape)
+    out, report = _sew(shape, tol, rel)
+    report.reoriented = flipped
+    return out, report
+
+
+def _sew(shape, tol: float, rel):
     before = _free_edge_count(shape)
     if before == 0:
         return shape, SewReport(tol, rel, False, 0, 0)

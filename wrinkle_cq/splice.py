@@ -23,6 +23,24 @@ def _free_length(sh: Shell) -> float:
     return sum(sh.edge_info(ei).length for ei in sh.free_edges)
 
 
+def _valid(out, shell: Shell) -> bool:
+    """Whether the spliced shape is valid (``BRepCheck_Analyzer``). An input that is not valid
+    itself (sewn IGES often has faces whose wires touch within the sewing tolerance) is held to
+    what the splice made: every face of the output that is not an input face must be valid."""
+    if BRepCheck_Analyzer(out).IsValid():
+        return True
+    if BRepCheck_Analyzer(shell.shape).IsValid():
+        return False
+    from OCP.TopTools import TopTools_MapOfShape
+
+    from .io import faces_of
+
+    old = TopTools_MapOfShape()
+    for f in shell.faces:
+        old.Add(f)
+    return all(BRepCheck_Analyzer(f).IsValid() for f in faces_of(out) if not old.Contains(f))
+
+
 def region_faces(split: Shell, seeds: list[int], cut_edges: set[int]) -> list[int]:
     """Faces reached from the ``seeds`` faces without crossing a cut edge (breadth first)."""
     todo, seen = list(seeds), set(seeds)
@@ -93,7 +111,7 @@ def splice(shell: Shell, boundary_edges: list[int], cut_edges_shapes: list, patc
         sew.Add(pf)
     sew.Perform()
     out = sew.SewedShape()
-    if out.IsNull() or not BRepCheck_Analyzer(out).IsValid():
+    if out.IsNull() or not _valid(out, shell):
         raise GeometryError("the sewn shell is not valid (BRepCheck_Analyzer)")
     # the patch must close the hole: new free boundary beyond C's own growth means a tear
     c_len = sum(shell.edge_info(ei).length for ei in boundary_edges)

@@ -1,0 +1,110 @@
+"""The corpus sweep (issue 12): every fixture file and the third-party files of ../shared/external
+through every layer. Every face evaluates as OCCT does; ``inspect`` works; on each free chain
+(and on a few interior edges, both sides) a geodesic offset and a small parametric wrinkle either
+succeed (a valid shell, the fit within its tolerance) or are refused with a geometric reason.
+Never an internal error, never "disconnected", never "degenerate" on a face that is not."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from OCP.BRepCheck import BRepCheck_Analyzer
+
+import wrinkle_cq as wq
+from wrinkle_cq.inspection import describe
+from wrinkle_cq.io import read_model
+from wrinkle_cq.sewing import model_size
+from conftest import EXTERNAL, FIXTURE_NAMES, IGES_FIXTURES, fixture_path
+
+FILES = [fixture_path(n) for n in FIXTURE_NAMES] + sorted(IGES_FIXTURES.glob("*.igs"))
+EXTERNAL_FILES = ["impeller.igs", "goteborg.iges", "Ventilator.stp"]
+# what a refusal may say: the geometry's own limits (DESIGN.md: a clear, geometric reason)
+GEOMETRIC = ("fold", "free boundary", "radius of curvature", "turns by", "crease", "tear", "leaves the shell",
+             "cut", "cross right at C", "runs out of the surface", "no surface on the", "did not sew", "offset",
+             "sharp", "deviates", "is not valid")
+MAX_CHAINS = 4  # per file: the longest free chains
+MAX_INTERIOR = 2  # per file: interior edges wrinkled on both sides
+
+
+def _paths():
+    out = [pytest.param(p, id=p.name) for p in FILES]
+    for name in EXTERNAL_FILES:
+        out.append(pytest.param(EXTERNAL / name, id=name, marks=pytest.mark.skipif(
+            not (EXTERNAL / name).exists(), reason=f"{EXTERNAL / name} absent (third-party data beside the repo)")))
+    return out
+
+
+_MODELS: dict = {}
+
+
+def _model(path):
+    if path not in _MODELS:  # (the impeller takes 11 s to sew: read each file once)
+        _MODELS[path] = read_model(path)
+    return _MODELS[path]
+
+
+def _refusal_is_geometric(exc: Exception) -> None:
+    msg = str(exc)
+    assert isinstance(exc, wq.WrinkleError), f"internal error: {type(exc).__name__}: {msg}"
+    assert "disconnected" not in msg and "degenerate" not in msg, msg
+    assert isinstance(exc, wq.GeometryError) and any(k in msg for k in GEOMETRIC), msg
+    assert "\n" not in msg and "<= 0 mm" not in msg, msg
+
+
+def _small_wrinkle(shell, edges, length, size, side):
+    e = float(np.clip(0.02 * size, 0.5, 0.25 * length))
+    a = 0.15 * e
+    n = max(2, int(round(length / (6 * e))))
+    return wq.parametric_wrinkle(shell, edges, a, e, n, side=side)
+
+
+@pytest.mark.parametrize("path", _paths())
+def test_corpus_sweep(path):
+    model = _model(path)
+    shape = model.shape
+    shell = wq.Shell(shape)
+    assert shell.n_faces > 0
+    # every face (a spread of at most 60 on big files) evaluates as BRepAdaptor_Surface does
+    rng = np.random.default_rng(0)
+    step = max(1, shell.n_faces // 60)
+    for fi in range(0, shell.n_faces, step):
+        fs = shell.surface(fi)
+        u0, u1, v0, v1 = fs.uv_bounds
+        u, v = rng.uniform(u0, u1, 12), rng.uniform(v0, v1, 12)
+        D, R = fs.derivatives(u, v, 2), fs.reference_derivatives(u, v, 2)
+        for i, j in ((0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2)):
+            scale = max(1.0, float(np.abs(R[i, j]).max()))
+            assert np.abs(D[i, j] - R[i, j]).max() <= 1e-9 * scale, (path.name, fi, fs.kind, (i, j))
+        smp = fs.sample(u, v)  # no "degenerate over a whole neighbourhood" on a face that is not
+        assert np.all(np.isfinite(smp.normal)) and np.all(np.isfinite(smp.K))
+    info = describe(shell, sewing=model.sewing)
+    assert len(info["faces"]) == shell.n_faces and len(info["edges"]) == shell.n_edges
+    assert sum(len(s["faces"]) for s in info["shells"]) == shell.n_faces
+    size = model_size(shape)
+    chains = sorted(shell.chains(), key=lambda c: -sum(shell.edge_info(e).length for e in c.edges))[:MAX_CHAINS]
+    interior = [e for e in range(shell.n_edges) if len(shell.edge_faces[e]) == 2 and not shell.is_seam(e)
+                and shell.edge_info(e).length > 0.05 * size][:MAX_INTERIOR]
+    cases = [(list(c.edges), "auto") for c in chains] + [([e], "both") for e in interior]
+    done = refused = 0
+    reasons = []
+    for edges, side in cases:
+        length = sum(shell.edge_info(e).length for e in edges)
+        if side == "auto":
+            try:
+                oc = wq.geodesic_offset_curve(shell, edges, float(np.clip(0.02 * size, 0.5, 0.25 * length)))
+                assert oc.max_deviation <= 0.01, (path.name, edges, oc.max_deviation)
+            except wq.WrinkleError as exc:
+                _refusal_is_geometric(exc)
+        try:
+            r = _small_wrinkle(shell, edges, length, size, side)
+        except Exception as exc:  # noqa: BLE001 - the sweep tells a refusal from a crash
+            _refusal_is_geometric(exc)
+            refused += 1
+            reasons.append(f"{edges} {side}: {str(exc)[:90]}")
+            continue
+        assert r.report["fit"]["max_deviation"] <= r.report["fit"]["tolerance"], (path.name, edges)
+        assert BRepCheck_Analyzer(r.shape.wrapped).IsValid() or not BRepCheck_Analyzer(shape).IsValid(), \
+            (path.name, edges)
+        done += 1
+    assert done + refused == len(cases)
+    print(f"\n{path.name}: {done} wrinkled, {refused} refused" + "".join(f"\n  {r}" for r in reasons))
