@@ -731,10 +731,14 @@ class _Tracer:
         if res is None:
             return False
         gi, uvg, d2, length = res
+        D = self._surf(gi).derivatives(uvg[:1], uvg[1:], 1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            vel = _metric_solve(D[1, 0], D[0, 1], d2[None])[0]
+        if not np.all(np.isfinite(vel)):  # (landed on a degenerate point after all)
+            return False
         f[i] = gi
         y[i, :2] = uvg
-        D = self._surf(gi).derivatives(uvg[:1], uvg[1:], 1)
-        y[i, 2:] = _metric_solve(D[1, 0], D[0, 1], d2[None])[0]
+        y[i, 2:] = vel
         s[i] += length
         ii = np.array([i])
         self.restart(ii, f, y, k, Su, Sv)
