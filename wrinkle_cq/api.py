@@ -94,8 +94,7 @@ def _setup(shape, edges, side, decay, tolerance, method) -> _Setup:
         raise ParameterError(f"decay must be one of {', '.join(DECAYS)}, got {decay!r}")
     if method not in ("rk", "euler"):
         raise ParameterError(f"method must be 'rk' or 'euler', got {method!r}")
-    if not np.isfinite(tolerance) or tolerance <= 0:
-        raise ParameterError(f"tolerance must be > 0 mm, got {tolerance}")
+    positive("tolerance", tolerance)
     if full.n_faces == 0:
         raise ShapeError("the shape has no faces")
     b = make_boundary(full, edges)
@@ -149,13 +148,12 @@ def _check_shell(shell) -> None:
 
 
 def _count(name, v, least: int) -> int:
-    try:
-        f = float(v)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be an integer >= {least}, got {v!r}") from None
-    if not np.isfinite(f) or f != int(f) or f < least:
+    from .validation import check_number
+
+    n = int(check_number(name, v))
+    if n < least:
         raise ParameterError(f"{name} must be an integer >= {least}, got {v}")
-    return int(f)
+    return n
 
 
 def _check_memory(N: int, M: int, sides: int) -> None:
@@ -491,13 +489,7 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
     if beta is None or threshold is None:
         raise ParameterError("beta (material coefficient) and threshold (least K* of a paving) are required")
     beta, threshold = positive("beta", beta), positive("threshold", threshold, allow_zero=True)
-    try:
-        strips_f = float(strips)
-    except (TypeError, ValueError):
-        raise ParameterError(f"strips must be an integer >= 1, got {strips!r}") from None
-    if not np.isfinite(strips_f) or strips_f < 1 or strips_f != int(strips_f):
-        raise ParameterError(f"strips must be an integer >= 1, got {strips}")
-    strips = int(strips_f)
+    strips = _count("strips", strips, 1)
     if sign not in SIGNS:
         raise ParameterError(f"sign must be one of {', '.join(SIGNS)}, got {sign!r}")
     if kstar not in KSTARS:

@@ -149,6 +149,12 @@ def _check_value(src, jname, key, v):
         raise _bad(src, jname, fld, f"must be a number, got {v!r}")
     if not math.isfinite(v):
         raise _bad(src, jname, fld, f"must be finite, got {v}")
+    from .validation import RANGES, describe_range
+
+    if key in RANGES:
+        lo, hi, lo_ok, integer, _ = RANGES[key]
+        if v > hi or v < lo or (v == lo and not lo_ok) or (integer and v != int(v)):
+            raise _bad(src, jname, fld, f"must be {describe_range(key)}, got {v}")
     if key in INTEGER:
         if v != int(v) or v < INTEGER[key]:
             raise _bad(src, jname, fld, f"must be an integer >= {INTEGER[key]}, got {v}")
@@ -161,15 +167,35 @@ def _check_value(src, jname, key, v):
 
 
 def _template(src, jname, fld, text, values) -> str:
+    """An output or report template filled in: only {stem} {name} {operator} {index}, with format
+    specs of at most 16 characters and widths of at most 255 (a path's component)."""
+    import re
+    import string
+
     try:
-        return str(text).format(**values)
+        for _, name, spec, _ in string.Formatter().parse(str(text)):
+            if name is None:
+                continue
+            if spec and (len(spec) > 16 or any(int(w) > 255 for w in re.findall(r"\d+", spec))):
+                raise ValueError(f"format spec {spec!r} too wide")
+        out = str(text).format(**values)
     except (KeyError, IndexError, ValueError, AttributeError, TypeError) as exc:
         raise _bad(src, jname, fld, f"bad template {text!r} ({exc}); use {{stem}}, {{name}}, {{operator}}, {{index}}")
+    from .paths import check_name
+
+    try:
+        check_name(out, fld)
+    except WrinkleError as exc:
+        raise _bad(src, jname, fld, str(exc)) from None
+    return out
 
 
 def load_jobs(path) -> list[Job]:
-    """Parse and validate a job file; every job expanded to one (input, output) pair."""
+    """Parse and validate a job file; every job expanded to one (input, output) pair. Paths are
+    compared by identity (wrinkle_cq.paths.identity: any spelling, symlinks, hard links)."""
     import tomllib
+
+    from .paths import identity
 
     src = Path(path)
     try:
@@ -261,25 +287,28 @@ def load_jobs(path) -> list[Job]:
                     raise _bad(src, jname, "report", "must be a path")
                 r = _template(src, jname, "report", rep, values)
                 rep_p = Path(r) if os.path.isabs(r) else base / r
-            if out_p.resolve() in {Path(i).resolve() for i in inputs} or out_p.resolve() == src.resolve():
+            key = identity(out_p)
+            if key in {identity(i) for i in inputs} or key == identity(src):
                 raise _bad(src, jname, "output", f"{out_p} would overwrite an input")
-            if out_p.resolve() in outputs:
-                raise _bad(src, jname, "output", f"{out_p} is also the output of job {outputs[out_p.resolve()]!r}")
-            outputs[out_p.resolve()] = jname
+            if key in outputs:
+                raise _bad(src, jname, "output", f"{out_p} is also the output of job {outputs[key]!r}")
+            outputs[key] = jname
             if rep_p is not None and len(inputs) > 1 and "{stem}" not in rep:
                 raise _bad(src, jname, "report", f"{len(inputs)} inputs need {{stem}} in the report path")
             name = str(j.get("name", stem)) + (f"-{stem}" if len(inputs) > 1 and "name" in j else "")
             jobs.append(Job(name, Path(inp), op, list(edges or []), out_p, dict(params), rep_p, len(jobs), sew_tol))
     # no job may write what another job reads or writes (outputs, reports and their sidecars)
-    reads = {Path(jb.input).resolve(): jb.name for jb in jobs}
+    reads = {identity(jb.input): jb.name for jb in jobs}
+    reads[identity(src)] = "the job file"
     written: dict = {}
     for jb in jobs:
         for kind, target in (("output", jb.output), ("report", jb.report)):
             if target is None:
                 continue
-            for t in (Path(target).resolve(), _sidecar(Path(target)).resolve()):
+            for t in (identity(target), identity(_sidecar(Path(target)))):
                 if t in reads:
-                    raise _bad(src, jb.name, kind, f"{target} would overwrite the input of job {reads[t]!r}")
+                    whose = reads[t] if reads[t] == "the job file" else f"the input of job {reads[t]!r}"
+                    raise _bad(src, jb.name, kind, f"{target} would overwrite {whose}")
                 if t in written:
                     raise _bad(src, jb.name, kind, f"{target} is also written by job {written[t]!r}")
                 written[t] = jb.name
@@ -310,15 +339,37 @@ def _sidecar(output: Path) -> Path:
     return output.with_name(output.name + ".wq.json")
 
 
-def is_up_to_date(job: Job, fp: str | None = None) -> bool:
-    """The output exists and its sidecar records this job's fingerprint."""
-    side = _sidecar(job.output)
-    if not job.output.exists() or not side.exists():
-        return False
+def _file_record(path) -> dict | None:
+    """{path, size, sha256} of a file as it is now, or None when it is missing."""
+    p = Path(path)
     try:
-        return json.loads(side.read_text()).get("fingerprint") == (fp or fingerprint(job))
+        h = hashlib.sha256()
+        with open(p, "rb") as fh:
+            size = 0
+            for chunk in iter(lambda: fh.read(1 << 20), b""):
+                h.update(chunk)
+                size += len(chunk)
+    except OSError:
+        return None
+    return {"path": str(p), "size": size, "sha256": h.hexdigest()}
+
+
+def is_up_to_date(job: Job, fp: str | None = None) -> bool:
+    """The output (and the report, when the job has one) are there exactly as the last run of
+    this very job wrote them: the sidecar records the job's fingerprint, and the size and sha256
+    of the output and of the report at its path. A truncated, emptied or edited output, a
+    deleted report or a report path that changed all mean: redo the job."""
+    side = _sidecar(job.output)
+    try:
+        data = json.loads(side.read_text())
     except (OSError, ValueError):
         return False
+    if data.get("fingerprint") != (fp or fingerprint(job)):
+        return False
+    if data.get("output") != _file_record(job.output):
+        return False
+    want = None if job.report is None else _file_record(job.report)
+    return data.get("report") == want and (job.report is None or want is not None)
 
 
 def run_job(job: Job | dict) -> JobResult:
@@ -335,10 +386,12 @@ def run_job(job: Job | dict) -> JobResult:
             pass
         summary = _execute(job)
         fp = fingerprint(job)
-        from .io import write_atomic
+        from .paths import write_text
 
-        write_atomic(_sidecar(job.output), lambda tmp: Path(tmp).write_text(json.dumps(
-            {"fingerprint": fp, "job": job.to_dict()}, indent=1)))
+        write_text(_sidecar(job.output), json.dumps(
+            {"fingerprint": fp, "output": _file_record(job.output),
+             "report": None if job.report is None else _file_record(job.report), "job": job.to_dict()}, indent=1),
+            what="sidecar")
     except WrinkleError as exc:
         return JobResult(job.name, "failed", str(job.output), str(exc), {"total": time.perf_counter() - t0})
     except MemoryError:
@@ -354,28 +407,23 @@ def run_job(job: Job | dict) -> JobResult:
 
 
 def _execute(job: Job) -> dict:
-    from .io import atomic_output, read_shape, write_step
+    from .io import read_shape
+
+    from .paths import plan
 
     p = dict(job.parameters)
-    for target in (job.output, job.report):  # output folders are made as needed (templates)
-        if target is not None:
-            Path(target).parent.mkdir(parents=True, exist_ok=True)
-    atomic_output(job.output, input_paths=[job.input])
-    if job.report is not None:
-        atomic_output(job.report, input_paths=[job.input])
+    # output folders are made as needed (templates); only regular files are replaced
+    plan([(job.output, "output"), (job.report, "report"), (_sidecar(job.output), "sidecar")],
+         [(job.input, "input")], make_folders=True)
     shape = read_shape(job.input, sew_tolerance=job.sew_tolerance)
     meta = None
 
     def write_shape(result_shape):
         # names, colours and the length unit of the input survive where it has them (XCAF)
         nonlocal meta
-        from .metadata import read_metadata, write_step_with_metadata
+        from .metadata import write_step_as_input
 
-        meta = read_metadata(job.input) if meta is None else meta
-        if meta.empty:
-            write_step(result_shape, job.output)
-        else:
-            write_step_with_metadata(result_shape, job.output, meta)
+        meta = write_step_as_input(result_shape, job.output, job.input, meta)
 
     if job.operator == "parametric":
         from .api import parametric_wrinkle
@@ -409,17 +457,19 @@ def _execute(job: Job) -> dict:
         rep = pat.report
         summary = {"flat_area": rep["area"]["flat"], "length_error_max": rep["length_error"]["max"]}
     if job.report is not None:
-        from .io import write_atomic
+        from .paths import write_text
 
         rep = {**rep, "input": str(job.input), "output": str(job.output)}
-        write_atomic(job.report, lambda tmp: Path(tmp).write_text(json.dumps(rep, indent=1, default=float)))
+        write_text(job.report, json.dumps(rep, indent=1, default=float))
     return summary
 
 
 def _remove_partials(job: Job) -> None:
-    """Temporary files a killed job may have left (``write_atomic``'s ``.<name>.*.tmp``)."""
+    """Temporary files a killed job may have left (``wrinkle_cq.paths.partials``)."""
+    from .paths import partials
+
     for target in [job.output, _sidecar(job.output)] + ([job.report] if job.report else []):
-        for tmp in glob.glob(str(target.parent / f".{glob.escape(target.name)}.*.tmp")):
+        for tmp in partials(target):
             try:
                 os.remove(tmp)
             except OSError:
@@ -526,11 +576,11 @@ def run_batch(jobs: list[Job], *, workers: int | None = None, timeout: float | N
     interrupted = False
     pool: list[_Worker] = []
 
-    def _term(signum, frame):  # SIGTERM and SIGINT: stop, clean up, report what finished
-        raise KeyboardInterrupt
+    # SIGTERM and SIGINT: the first stops the batch (workers killed, partial files removed, what
+    # finished reported); later ones are ignored until the caller has written its report
+    from .interrupts import Stop, install, restore
 
-    old_term = signal.signal(signal.SIGTERM, _term)
-    old_int = signal.signal(signal.SIGINT, _term)
+    install()
     try:
         # fork this process once it is warm when it has no threads beyond those it had on
         # import (numpy's BLAS pool, which re-initialises itself in a forked child): the CLI's
@@ -600,7 +650,7 @@ def run_batch(jobs: list[Job], *, workers: int | None = None, timeout: float | N
                 bar.update(status)
                 if on_result:
                     on_result(status)
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, Stop):
         interrupted = True
         for w in pool:
             if w.job is not None:
@@ -612,8 +662,6 @@ def run_batch(jobs: list[Job], *, workers: int | None = None, timeout: float | N
             results[pos[id(jb)]] = JobResult(jb.name, "interrupted", str(jb.output),
                                              "not started: the batch was interrupted")
     finally:
-        signal.signal(signal.SIGTERM, old_term)
-        signal.signal(signal.SIGINT, old_int)
         for w in pool:
             if w.proc.is_alive():
                 try:
@@ -624,6 +672,7 @@ def run_batch(jobs: list[Job], *, workers: int | None = None, timeout: float | N
                 if w.proc.is_alive():
                     w.proc.kill()
         bar.close()
+        restore()
     out = [results[n] for n in range(len(jobs))]
     if interrupted:
         raise BatchInterrupted(out)
@@ -682,10 +731,10 @@ def summary_table(results: list[JobResult]) -> str:
 
 def write_report(path, results: list[JobResult], jobs: list[Job]) -> Path:
     """``batch-report.json``: one entry per job (status, error, timings, output, fingerprint)."""
-    from .io import write_atomic
+    from .paths import write_text
 
     data = [{**r.__dict__, "input": str(j.input), "operator": j.operator} for r, j in zip(results, jobs)]
-    return write_atomic(path, lambda tmp: Path(tmp).write_text(json.dumps(data, indent=1, default=float)))
+    return write_text(path, json.dumps(data, indent=1, default=float), what="batch report")
 
 
 def run_dask(jobs: list[Job], address: str, *, timeout: float | None = None, skip_existing: bool = False,

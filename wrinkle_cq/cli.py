@@ -12,7 +12,7 @@ import json
 import re
 import sys
 
-from .errors import OutputFileError, WrinkleError
+from .errors import WrinkleError
 
 EXIT_OK, EXIT_SOME_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 
@@ -64,31 +64,60 @@ def _vec3(text: str):
 
 def _indices(text: str):
     try:
-        return [int(x) for x in text.split(",") if x.strip() != ""]
+        out = [int(x) for x in text.split(",") if x.strip() != ""]
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected comma-separated indices like 3,7,9, got {text!r}") from None
+    if not out or any(i < 0 or i > 10**9 for i in out):
+        raise argparse.ArgumentTypeError(f"expected comma-separated indices from 0 like 3,7,9, got {text!r}")
+    return out
 
 
-def _write_curve_step(wire_or_edge, path, inputs=()):
-    from .io import atomic_output, write_step
+def _cut(text: str):
+    """``--cut``: 'auto' or edge indices."""
+    return "auto" if text.strip() == "auto" else _indices(text)
 
-    atomic_output(path, input_paths=inputs)
-    write_step(wire_or_edge, path)
+
+def _number(name: str):
+    """An argparse type: a number within the range ``wrinkle_cq.validation`` gives ``name``."""
+
+    def parse(text: str):
+        from .validation import check_number
+
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+        try:
+            return check_number(name, value)
+        except WrinkleError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+
+    parse.__name__ = name
+    return parse
+
+
+def _plan(args, *outputs, force: bool = False):
+    """Check every path of a command before any work (wrinkle_cq.paths.plan): ``outputs`` are
+    (path, what) pairs, the first one the primary output (``--force`` lets it be the input)."""
+    from .paths import plan
+
+    return plan(list(outputs), [(args.input, "input")], force=force)
 
 
 def _cmd_geodesic(args) -> int:
-
     from .geodesics import geodesic
 
+    _plan(args, (args.output, "output"), force=args.force)
     shape = _read(args).shape
     g = geodesic(shape, args.start, args.direction, args.length, method=args.method)
     if args.output:
         import cadquery as cq
 
+        from .io import write_step
+
         pts = [cq.Vector(*p) for p in g.points]
         keep = [pts[0]] + [q for p, q in zip(pts, pts[1:]) if (q - p).Length > 1e-9]
-        _write_curve_step(cq.Edge.makeSpline(keep) if len(keep) > 1 else cq.Vertex.makeVertex(*g.points[0]),
-                          args.output, [args.input])
+        write_step(cq.Edge.makeSpline(keep) if len(keep) > 1 else cq.Vertex.makeVertex(*g.points[0]), args.output)
     if args.json:
         json.dump({"points": g.points.tolist(), "arclength": g.arclength.tolist(), "faces": g.faces.tolist(),
                    "stop": g.stop}, sys.stdout)
@@ -101,11 +130,11 @@ def _cmd_geodesic(args) -> int:
 
 
 def _cmd_offset(args) -> int:
-    from .io import atomic_output, write_step
+    from .io import write_step
     from .offset import geodesic_offset_curve
 
+    _plan(args, (args.output, "output"), force=args.force)
     shape = _read(args).shape
-    atomic_output(args.output, input_paths=[args.input], force=args.force)
     oc = geodesic_offset_curve(shape, args.edges, args.distance, args.side)
     write_step(oc.wire, args.output)
     if args.json:
@@ -122,35 +151,18 @@ def _cmd_offset(args) -> int:
     return EXIT_OK
 
 
-def _distinct_outputs(*paths) -> list:
-    """The given output paths (None skipped); refuses two outputs at one path."""
-    outs = [p for p in paths if p]
-    if len(set(map(str, outs))) != len(outs):
-        raise OutputFileError("two outputs have the same path")
-    return outs
+def _write_json(path, data):
+    from .paths import write_text
+
+    write_text(path, json.dumps(data, indent=1, default=float))
 
 
-def _write_json(path, data, inputs=()):
-    from .io import atomic_output, write_atomic
-
-    atomic_output(path, input_paths=inputs)
-
-    def _w(tmp):
-        with open(tmp, "w") as fh:
-            json.dump(data, fh, indent=1, default=float)
-
-    write_atomic(path, _w)
-
-
-def _preview_of(result, path, title, inputs=()):
+def _preview_of(result, path, title):
     import numpy as np
     from OCP.BRep import BRep_Tool
 
-    from .io import atomic_output
-    from .preview import render
-
-    atomic_output(path, input_paths=inputs)
     from .io import faces_of
+    from .preview import render
 
     # the wrinkled boundary C: each patch's iso-line at t = 0 (its first v parameter)
     curves = []
@@ -163,23 +175,23 @@ def _preview_of(result, path, title, inputs=()):
 
 
 def _write_outputs(res, input_path, output, report, preview, title: str, plot=None) -> None:
-    """An operator's outputs: the STEP file, then the energy plot, the preview (when there is a
-    patch to show) and the JSON report, each written atomically next to the input's check."""
-    from .io import atomic_output, write_step
+    """An operator's outputs (their paths already checked by :func:`_plan`): the STEP file (with
+    the input's names, colours and unit), then the energy plot, the preview (when there is a
+    patch to show) and the JSON report, each written atomically."""
+    from .metadata import write_step_as_input
 
-    write_step(res.shape, output)
+    write_step_as_input(res.shape, output, input_path)
     res.report["input"], res.report["output"] = str(input_path), str(output)
     if plot:
         from .preview import plot_energy
 
-        atomic_output(plot, input_paths=[input_path])
         plot_energy(res.report, plot)
         res.report["plot"] = str(plot)
     if preview and res.patch is not None:
-        _preview_of(res, preview, title, [input_path])
+        _preview_of(res, preview, title)
         res.report["preview"] = str(preview)
     if report:
-        _write_json(report, res.report, [input_path])
+        _write_json(report, res.report)
 
 
 def _run_parametric(input_path, output, edges, amplitude, extent, count, side="auto", decay="linear",
@@ -188,10 +200,10 @@ def _run_parametric(input_path, output, edges, amplitude, extent, count, side="a
     from pathlib import Path as _P
 
     from .api import parametric_wrinkle
-    from .io import atomic_output, read_shape
+    from .io import read_shape
+    from .paths import plan
 
-    _distinct_outputs(output, report, preview)
-    atomic_output(output, input_paths=[input_path], force=force)
+    plan([(output, "output"), (report, "report"), (preview, "preview")], [(input_path, "input")], force=force)
     shape = read_shape(input_path, sew_tolerance=sew_tolerance)
     res = parametric_wrinkle(shape, edges, amplitude, extent, count, side=side, decay=decay,
                              tolerance=tolerance, patch_only=patch_only)
@@ -221,10 +233,11 @@ def _run_energy(input_path, output, edges, extent, strips, beta, threshold, *, s
     from pathlib import Path as _P
 
     from .api import energy_wrinkle
-    from .io import atomic_output, read_shape
+    from .io import read_shape
+    from .paths import plan
 
-    _distinct_outputs(output, report, plot, preview)
-    atomic_output(output, input_paths=[input_path], force=force)
+    plan([(output, "output"), (report, "report"), (plot, "plot"), (preview, "preview")], [(input_path, "input")],
+         force=force)
     shape = read_shape(input_path, sew_tolerance=sew_tolerance)
     res = energy_wrinkle(shape, edges, extent, strips, beta, threshold, side=side, sign=sign, solver=solver,
                          kstar=kstar, decay=decay, tolerance=tolerance, patch_only=patch_only)
@@ -253,12 +266,10 @@ def _cmd_energy(args) -> int:
 
 def _cmd_flatten(args) -> int:
     from .flatten import flatten
-    from .io import atomic_output
 
-    outs = _distinct_outputs(args.output, args.svg, args.png, args.report)
-    for p in outs:
-        atomic_output(p, input_paths=[args.input], force=args.force)
-    cut = None if args.cut is None else ("auto" if args.cut == "auto" else _indices(args.cut))
+    _plan(args, (args.output, "output"), (args.svg, "SVG"), (args.png, "PNG"), (args.report, "report"),
+          force=args.force)
+    cut = args.cut
     pat = flatten(_read(args).shape, args.faces, cut=cut, deflection=args.deflection)
     pat.dxf(args.output)
     for img in (args.svg, args.png):
@@ -266,11 +277,28 @@ def _cmd_flatten(args) -> int:
             pat.image(img)
     r = pat.report
     if args.report:
-        _write_json(args.report, {"input": str(args.input), "output": str(args.output), **r}, [args.input])
+        _write_json(args.report, {"input": str(args.input), "output": str(args.output), **r})
     print(f"flat pattern: {r['triangles']} triangles, flat {r['area']['flat']:.1f} mm2 vs 3D {r['area']['exact']:.1f} mm2 "
           f"({100 * r['area']['flat_vs_exact']:+.3f} %), length error max {100 * r['length_error']['max']:.2f} % "
           f"mean {100 * r['length_error']['mean']:.2f} % -> {args.output}")
     return EXIT_OK
+
+
+def _plan_batch_report(report, job_file, jobs) -> None:
+    """The batch report may be none of the files the jobs read or write (inputs, outputs,
+    reports, sidecars), nor the job file; its folder must be there. Checked before any job runs."""
+    from pathlib import Path
+
+    from .batch import _sidecar
+    from .errors import OutputFileError
+    from .paths import identity, plan
+
+    plan([(report, "batch report")], [(job_file, "job file")] + [(jb.input, f"input of job {jb.name!r}") for jb in jobs])
+    key = identity(report)
+    for jb in jobs:
+        for t, what in ((jb.output, "output"), (jb.report, "report"), (_sidecar(Path(jb.output)), "sidecar")):
+            if t is not None and identity(t) == key:
+                raise OutputFileError(f"{report}: the batch report would be the {what} of job {jb.name!r}")
 
 
 def _cmd_batch(args) -> int:
@@ -285,6 +313,7 @@ def _cmd_batch(args) -> int:
 
         raise JobFileError(f"{args.jobs}: 'run' takes one job, the file expands to {len(jobs)}; use 'batch'")
     report = Path(args.report) if getattr(args, "report", None) else Path(args.jobs).with_name("batch-report.json")
+    _plan_batch_report(report, args.jobs, jobs)
     interrupted = False
     kw = dict(timeout=getattr(args, "timeout", None), skip_existing=getattr(args, "skip_existing", False),
               progress=not args.quiet and sys.stderr.isatty())
@@ -328,7 +357,7 @@ def _cmd_demo(args) -> int:
 def _input_arg(p, help_text: str = "STEP, IGES or BREP file") -> None:
     """The input model and how loose faces are sewn on read (every command that reads one)."""
     p.add_argument("input", help=help_text)
-    p.add_argument("--sew-tolerance", type=float, default=None, metavar="T",
+    p.add_argument("--sew-tolerance", type=_number("sew_tolerance"), default=None, metavar="T",
                    help="sew loose faces within T mm on read (default: 1e-4 of the model size; 0: keep the file as it is)")
 
 
@@ -338,10 +367,10 @@ def _wrinkle_args(p) -> None:
     _input_arg(p)
     p.add_argument("-o", "--output", required=True, help="STEP file for the wrinkled shape")
     p.add_argument("--edges", type=_indices, required=True, metavar="I,J,...")
-    p.add_argument("--extent", type=float, required=True, help="e, geodesic distance in mm")
+    p.add_argument("--extent", type=_number("extent"), required=True, help="e, geodesic distance in mm")
     p.add_argument("--side", choices=["auto", "left", "right", "both"], default="auto")
     p.add_argument("--decay", choices=["linear", "smooth"], default="linear")
-    p.add_argument("--tolerance", type=float, default=0.01, help="fit tolerance, mm")
+    p.add_argument("--tolerance", type=_number("tolerance"), default=0.01, help="fit tolerance, mm")
     p.add_argument("--patch-only", action="store_true", help="write the wrinkled patch alone")
     p.add_argument("--report", help="report JSON")
     p.add_argument("--preview", help="preview PNG of the wrinkled shape")
@@ -361,16 +390,17 @@ def build_parser() -> argparse.ArgumentParser:
     _input_arg(geo)
     geo.add_argument("--start", type=_vec3, required=True, metavar="X,Y,Z", help="start point (mm), projected onto the shell")
     geo.add_argument("--direction", type=_vec3, required=True, metavar="DX,DY,DZ", help="direction, projected into the tangent plane")
-    geo.add_argument("--length", type=float, required=True, help="length in mm")
+    geo.add_argument("--length", type=_number("length"), required=True, help="length in mm")
     geo.add_argument("--method", choices=["rk", "euler"], default="rk")
     geo.add_argument("--json", action="store_true")
     geo.add_argument("-o", "--output", help="write the geodesic as a B-spline curve to this STEP file")
+    geo.add_argument("--force", action="store_true", help="allow overwriting the input file")
     geo.set_defaults(func=_cmd_geodesic)
 
     off = sub.add_parser("offset", help="geodesic offset curve of an edge chain")
     _input_arg(off)
     off.add_argument("--edges", type=_indices, required=True, metavar="I,J,...")
-    off.add_argument("--distance", type=float, required=True, help="geodesic distance in mm")
+    off.add_argument("--distance", type=_number("distance"), required=True, help="geodesic distance in mm")
     off.add_argument("--side", choices=["auto", "left", "right"], default="auto")
     off.add_argument("-o", "--output", required=True, help="STEP file for the offset curve")
     off.add_argument("--force", action="store_true", help="allow overwriting the input file")
@@ -379,15 +409,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     par = sub.add_parser("parametric", help="parametric wrinkles along an edge chain (paper section 3)")
     _wrinkle_args(par)
-    par.add_argument("--amplitude", type=float, required=True, help="a, mm")
-    par.add_argument("--count", type=float, required=True, help="n, number of wrinkles along the chain")
+    par.add_argument("--amplitude", type=_number("amplitude"), required=True, help="a, mm")
+    par.add_argument("--count", type=_number("count"), required=True, help="n, number of wrinkles along the chain")
     par.set_defaults(func=_cmd_parametric)
 
     en = sub.add_parser("energy", help="surface-energy wrinkles: strips, Gauss-Bonnet, paving (paper section 4)")
     _wrinkle_args(en)
-    en.add_argument("--strips", type=float, default=30, help="number of strips (default 30)")
-    en.add_argument("--beta", type=float, required=True, help="material coefficient: relative area increase per K*")
-    en.add_argument("--threshold", type=float, required=True, help="least K* of a paving (stiffer: higher)")
+    en.add_argument("--strips", type=_number("strips"), default=30, help="number of strips (default 30)")
+    en.add_argument("--beta", type=_number("beta"), required=True, help="material coefficient: relative area increase per K*")
+    en.add_argument("--threshold", type=_number("threshold"), required=True, help="least K* of a paving (stiffer: higher)")
     en.add_argument("--solver", choices=["dp", "milp", "anneal"], default="dp")
     en.add_argument("--sign", choices=["alternate", "outward", "inward"], default="alternate")
     en.add_argument("--kstar", choices=["gauss-bonnet", "quadrature", "absolute"], default="gauss-bonnet")
@@ -398,8 +428,8 @@ def build_parser() -> argparse.ArgumentParser:
     _input_arg(fl)
     fl.add_argument("--faces", type=_indices, default=None, metavar="I,J,...", help="face indices (default: all)")
     fl.add_argument("-o", "--output", required=True, help="DXF file for the pattern (mm)")
-    fl.add_argument("--cut", default=None, help="'auto' or edge indices I,J to cut a set that is not a disc")
-    fl.add_argument("--deflection", type=float, default=None, help="tessellation chord deflection, mm")
+    fl.add_argument("--cut", type=_cut, default=None, help="'auto' or edge indices I,J to cut a set that is not a disc")
+    fl.add_argument("--deflection", type=_number("deflection"), default=None, help="tessellation chord deflection, mm")
     fl.add_argument("--svg", help="SVG of the pattern with the stretch colour map")
     fl.add_argument("--png", help="PNG of the pattern with the stretch colour map")
     fl.add_argument("--report", help="distortion report JSON")
@@ -409,14 +439,14 @@ def build_parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="run one job from a TOML job file")
     run.add_argument("jobs", metavar="JOB.toml")
     run.add_argument("--report", help="batch report JSON (default: batch-report.json beside the job file)")
-    run.add_argument("--timeout", type=float, default=None, help="kill the job after S seconds")
+    run.add_argument("--timeout", type=_number("timeout"), default=None, help="kill the job after S seconds")
     run.add_argument("--skip-existing", action="store_true", help="skip when the output's fingerprint matches")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=_cmd_batch)
     bat = sub.add_parser("batch", help="run many jobs from a TOML job file in worker processes")
     bat.add_argument("jobs", metavar="JOBS.toml")
-    bat.add_argument("--workers", type=int, default=None, help="worker processes (default: the cores)")
-    bat.add_argument("--timeout", type=float, default=None, help="kill a job after S seconds")
+    bat.add_argument("--workers", type=_number("workers"), default=None, help="worker processes (default: the cores)")
+    bat.add_argument("--timeout", type=_number("timeout"), default=None, help="kill a job after S seconds")
     bat.add_argument("--skip-existing", action="store_true",
                      help="skip jobs whose output exists with a matching fingerprint (resume)")
     bat.add_argument("--dask", metavar="ADDRESS", help="submit the jobs to this Dask scheduler instead")
@@ -431,6 +461,25 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    from .interrupts import Stop, install, restore, stopping
+    from .paths import remove_live
+
+    install()  # the first SIGINT/SIGTERM stops cleanly (temporary files removed), later ones are ignored
+    try:
+        return _main(argv)
+    except Stop as stop:  # (outside a command: while parsing, or after its own handling)
+        remove_live()
+        print("wrinkle-cq: interrupted", file=sys.stderr)
+        return stop.exit_code
+    finally:
+        if stopping() is None:  # after a stop, later signals stay ignored until the process ends
+            restore()
+
+
+def _main(argv) -> int:
+    from .interrupts import Stop
+    from .paths import remove_live
+
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.func is not _cmd_inspect:
@@ -448,9 +497,16 @@ def main(argv=None) -> int:
         return EXIT_BAD_INPUT
     except BrokenPipeError:  # e.g. piped into head
         return EXIT_OK
-    except KeyboardInterrupt:
-        print("wrinkle-cq: interrupted", file=sys.stderr)
-        return 130
+    except (KeyboardInterrupt, Stop) as exc:
+        remove_live()
+        print("wrinkle-cq: interrupted; nothing was left half-written", file=sys.stderr)
+        return getattr(exc, "exit_code", 130)
+    except OSError as exc:  # a file system refusal that escaped a writer's own handling
+        if args.debug:
+            raise
+        name = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+        print(f"wrinkle-cq: error: {name}{exc.strerror or exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     except Exception as exc:  # noqa: BLE001 - the CLI must not print a traceback
         if args.debug:
             raise
@@ -459,5 +515,21 @@ def main(argv=None) -> int:
         return EXIT_INTERNAL
 
 
+def run() -> int:
+    """The process's entry (the console script, ``python -m wrinkle_cq.cli``): :func:`main`, and
+    after a stop the process ends at once with its exit code (signals still arriving then would
+    otherwise turn Python's own shutdown into a death by SIGINT)."""
+    import os
+
+    from .interrupts import stopping
+
+    code = main()
+    if stopping() is not None:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    return code
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run())

@@ -70,7 +70,9 @@ class Pattern:
             msp.add_lwpolyline([tuple(map(float, p)) for p in loop], close=True, dxfattribs={"layer": "OUTLINE"})
         for line in self.reference:
             msp.add_lwpolyline([tuple(map(float, p)) for p in line], close=False, dxfattribs={"layer": "REFERENCE"})
-        return write_atomic(path, lambda tmp: doc.saveas(tmp))
+        from .paths import check_tail
+
+        return write_atomic(path, lambda tmp: doc.saveas(tmp), check=check_tail(b"EOF"))
 
     def image(self, path, title: str = "") -> Path:
         """SVG or PNG (by the suffix) of the pattern with the per-triangle area stretch
@@ -103,10 +105,14 @@ class Pattern:
         ax.set_title(title or f"flat {r['area']['flat']:.0f} mm² vs 3D {r['area']['exact']:.0f} mm²; "
                               f"max length error {r['length_error']['max'] * 100:.2f} %", fontsize=9)
         fig.tight_layout()
+        from .paths import check_png, check_tail
+
         fmt = "svg" if str(path).lower().endswith(".svg") else "png"
-        out = write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=120, format=fmt))
-        plt.close(fig)
-        return out
+        try:
+            return write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=120, format=fmt),
+                                check=check_png if fmt == "png" else check_tail(b"</svg>"))
+        finally:
+            plt.close(fig)
 
 
 def triangle_stretch(P: np.ndarray, U: np.ndarray, F: np.ndarray) -> np.ndarray:

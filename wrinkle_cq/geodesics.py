@@ -1002,13 +1002,9 @@ class Fan(list):
 
 
 def _check_length(length, name: str = "length") -> float:
-    try:
-        L = float(length)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be a number, got {length!r}") from None
-    if not np.isfinite(L) or L < 0:
-        raise ParameterError(f"{name} must be a finite number >= 0 mm, got {length}")
-    return L
+    from .validation import check_number
+
+    return float(check_number(name, length))
 
 
 def _shell_of(shape) -> Shell:

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import contextlib
 import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -113,17 +112,29 @@ def edges_of(shape: Any) -> list[TopoDS_Edge]:
 
 
 def _check_file(path: Path) -> None:
-    if not path.exists():
-        raise InputFileError(f"{path}: no such file")
-    if path.is_dir():
-        raise InputFileError(f"{path}: is a folder, not a file")
-    if path.stat().st_size == 0:
-        raise InputFileError(f"{path}: the file is empty")
+    """An input that can be read: it exists, is a regular file (not a folder, FIFO or device,
+    which would block or never end), is not empty and opens."""
+    import stat as _stat
+
+    from .paths import show
+
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        raise InputFileError(f"{show(path)}: no such file") from None
+    except OSError as exc:
+        raise InputFileError(f"{show(path)}: cannot be read ({exc.strerror})") from None
+    if _stat.S_ISDIR(st.st_mode):
+        raise InputFileError(f"{show(path)}: is a folder, not a file")
+    if not _stat.S_ISREG(st.st_mode):
+        raise InputFileError(f"{show(path)}: is not a regular file (a FIFO, device or socket)")
+    if st.st_size == 0:
+        raise InputFileError(f"{show(path)}: the file is empty")
     try:
         with open(path, "rb"):
             pass
     except OSError as exc:
-        raise InputFileError(f"{path}: cannot be read ({exc.strerror})") from None
+        raise InputFileError(f"{show(path)}: cannot be read ({exc.strerror})") from None
 
 
 def _sniff(path: Path) -> str:
@@ -173,11 +184,13 @@ def _set_mm() -> None:
 
 
 def _read_xstep(reader, path: Path, kind: str) -> TopoDS_Shape:
+    from .paths import readable_alias, show
+
     _set_mm()
-    with quiet_occt():
-        status = reader.ReadFile(str(path))
+    with quiet_occt(), readable_alias(path) as name:
+        status = reader.ReadFile(name)
         if status != IFSelect_RetDone:
-            raise InputFileError(f"{path}: not a readable {kind} file (syntax error: truncated, or not {kind})")
+            raise InputFileError(f"{show(path)}: not a readable {kind} file (syntax error: truncated, or not {kind})")
         if hasattr(reader, "SetSystemLengthUnit"):
             reader.SetSystemLengthUnit(1.0)  # model lengths converted to mm
         if reader.NbRootsForTransfer() == 0:
@@ -201,9 +214,11 @@ def _read_iges_raw(path: Path) -> TopoDS_Shape:
 
 
 def _read_brep_raw(path: Path) -> TopoDS_Shape:
+    from .paths import readable_alias
+
     shape = TopoDS_Shape()
-    with quiet_occt():
-        ok = BRepTools.Read_s(shape, str(path), BRep_Builder())
+    with quiet_occt(), readable_alias(path) as name:
+        ok = BRepTools.Read_s(shape, name, BRep_Builder())
     if not ok or shape.IsNull():
         raise InputFileError(f"{path}: not a readable BREP file")
     return shape
@@ -282,54 +297,31 @@ def read_shape(path: str | os.PathLike, *, sew_tolerance: float | None = None) -
 
 
 def atomic_output(path: str | os.PathLike, *, input_paths=(), force: bool = False) -> Path:
-    """Check that ``path`` can be written and does not overwrite an input.
+    """Check that ``path`` can be written and is not one of ``input_paths`` (the same file by
+    identity, however spelt; allowed with ``force``): :func:`wrinkle_cq.paths.plan` for one
+    output. Returns the path."""
+    from .paths import plan
 
-    Returns the resolved output path. Raises :class:`OutputFileError` when the
-    output is one of ``input_paths`` (unless ``force``) or its folder is missing
-    or not writable.
-    """
-    out = Path(path)
-    folder = out.parent if str(out.parent) else Path(".")
-    for src in input_paths:
-        try:
-            same = Path(src).exists() and out.exists() and os.path.samefile(src, out)
-        except OSError:
-            same = False
-        if same and not force:
-            raise OutputFileError(f"{out}: output would overwrite the input (use --force to allow it)")
-    if not folder.is_dir():
-        raise OutputFileError(f"{out}: folder {folder} does not exist")
-    if not os.access(folder, os.W_OK):
-        raise OutputFileError(f"{out}: folder {folder} is not writable")
-    if out.is_dir():
-        raise OutputFileError(f"{out}: is a folder")
-    return out
+    plan([(path, "output")], [(p, "input") for p in input_paths], force=force)
+    return Path(path)
 
 
-def write_atomic(path: str | os.PathLike, write_to) -> Path:
-    """Call ``write_to(tmp_path)`` then rename the temporary file onto ``path``.
+def write_atomic(path: str | os.PathLike, write_to, *, check=None) -> Path:
+    """:func:`wrinkle_cq.paths.write_atomic`: ``write_to(tmp)`` then a checked rename onto
+    ``path``; either the complete new file is in place or nothing changed."""
+    from .paths import write_atomic as _write_atomic
 
-    Nothing is left behind on failure: either the complete new file is in place
-    or the old one (if any) is untouched.
-    """
-    out = atomic_output(path)
-    fd, tmp = tempfile.mkstemp(prefix="." + out.name + ".", suffix=".tmp", dir=out.parent or ".")
-    os.close(fd)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; a written file gets the usual mode
-    try:
-        write_to(tmp)
-        if os.path.getsize(tmp) == 0:
-            raise OutputFileError(f"{out}: writing produced an empty file")
-        os.replace(tmp, out)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-    return out
+    return _write_atomic(path, write_to, check=check)
+
+
+def _writer_failed(kind: str, tmp) -> OSError:
+    """OCCT's writers say only that they failed: an OSError the atomic writer reports with the
+    file's name (a full disk named as such)."""
+    import errno
+
+    from .paths import disk_full
+
+    return OSError(errno.ENOSPC if disk_full(tmp) else errno.EIO, f"OCCT's {kind} writer failed")
 
 
 def write_step(shape: Any, path: str | os.PathLike, *, unit: str = "MM") -> Path:
@@ -347,7 +339,7 @@ def write_step(shape: Any, path: str | os.PathLike, *, unit: str = "MM") -> Path
         if status != IFSelect_RetDone:
             raise OutputFileError(f"{path}: the shape could not be translated to STEP")
         if writer.Write(tmp) != IFSelect_RetDone:
-            raise OutputFileError(f"{path}: STEP writing failed")
+            raise _writer_failed("STEP", tmp)
 
     return write_atomic(path, _write)
 
@@ -358,6 +350,6 @@ def write_brep(shape: Any, path: str | os.PathLike) -> Path:
 
     def _write(tmp: str) -> None:
         if not BRepTools.Write_s(topo, tmp):
-            raise OutputFileError(f"{path}: BREP writing failed")
+            raise _writer_failed("BREP", tmp)
 
     return write_atomic(path, _write)

@@ -81,13 +81,15 @@ def read_metadata(path) -> Metadata:
 
     from .io import _set_mm, faces_of, quiet_occt
 
+    from .paths import readable_alias
+
     p = Path(path)
     if p.suffix.lower() not in (".step", ".stp"):
         return Metadata()
     meta = Metadata()
-    with quiet_occt():
+    with quiet_occt(), readable_alias(p) as name:
         plain = STEPControl_Reader()
-        if plain.ReadFile(str(p)) == IFSelect_RetDone:
+        if plain.ReadFile(name) == IFSelect_RetDone:
             lengths, angles, solid = (TColStd_SequenceOfAsciiString() for _ in range(3))
             plain.FileUnits(lengths, angles, solid)
             if lengths.Length() > 0:
@@ -101,7 +103,7 @@ def read_metadata(path) -> Metadata:
         reader = STEPCAFControl_Reader()
         reader.SetColorMode(True)
         reader.SetNameMode(True)
-        if reader.ReadFile(str(p)) != IFSelect_RetDone or not reader.Transfer(doc):
+        if reader.ReadFile(name) != IFSelect_RetDone or not reader.Transfer(doc):
             raise InputFileError(f"{path}: could not read the STEP file's names and colours")
     st = XCAFDoc_DocumentTool.ShapeTool_s(doc.Main())
     ct = XCAFDoc_DocumentTool.ColorTool_s(doc.Main())
@@ -195,9 +197,25 @@ def write_step_with_metadata(shape, path, meta: Metadata, *, tol: float = 1e-6) 
         if not w.Transfer(doc, STEPControl_AsIs):
             raise OutputFileError(f"{path}: the shape could not be translated to STEP")
         if w.Write(tmp) != IFSelect_RetDone:
-            raise OutputFileError(f"{path}: STEP writing failed")
+            from .io import _writer_failed
+
+            raise _writer_failed("STEP", tmp)
 
     try:
         return write_atomic(path, _write)
     finally:
         Interface_Static.SetCVal_s("write.step.unit", "MM")
+
+
+def write_step_as_input(shape, path, input_path, meta: Metadata | None = None) -> Metadata:
+    """Write a result to STEP the way its input was: the input's names, colours and length unit
+    kept where it has them (:func:`write_step_with_metadata`), plain STEP in mm otherwise.
+    Returns the input's :class:`Metadata` (pass it back to write more results of one input)."""
+    from .io import write_step
+
+    meta = read_metadata(input_path) if meta is None else meta
+    if meta.empty:
+        write_step(shape, path)
+    else:
+        write_step_with_metadata(shape, path, meta)
+    return meta

@@ -30,7 +30,12 @@ def decay(x, kind: str = "linear") -> np.ndarray:
 
 
 def positive(name: str, v, allow_zero: bool = False) -> float:
-    """``v`` as a finite float > 0 (>= 0 with ``allow_zero``), or a ParameterError naming it."""
+    """``v`` as a finite float > 0 (>= 0 with ``allow_zero``), within ``name``'s range where
+    :mod:`wrinkle_cq.validation` has one, or a ParameterError naming it and its range."""
+    from .validation import RANGES, check_number
+
+    if name in RANGES:
+        return float(check_number(name, v))
     try:
         f = float(v)
     except (TypeError, ValueError):

@@ -10,8 +10,8 @@ output (one-line :class:`~wrinkle_cq.errors.OutputFileError`, exit 2, nothing wr
 or socket is refused; a symlink to a regular file has its target replaced (the link stays).
 
 **Atomic, checked writes** (:func:`write_atomic`): the content goes to a temporary file in the
-same folder (an ASCII name, so OCCT's writers, which take UTF-8 only, can write it whatever the
-target is called), is flushed and fsync'ed, checked by the caller's ``check`` (e.g. a PNG must
+same folder (``.<name>.wq-XXXX.tmp``, an ASCII name, so OCCT's writers, which take UTF-8 only,
+can write it whatever the target is called), is flushed and fsync'ed, checked by the caller's ``check`` (e.g. a PNG must
 end with its IEND chunk), then renamed onto the target and the folder fsync'ed. Any ``OSError``
 (a full disk, a quota, permissions, a name the file system refuses) becomes one line naming
 the file and the cause; the temporary file is removed on every way out, a signal included
@@ -173,7 +173,7 @@ def write_atomic(path, write_to, *, check=None, what: str = "output") -> Path:
     target = Path(os.path.realpath(out)) if os.path.lexists(out) else out  # a symlink keeps pointing
     folder = target.parent if str(target.parent) else Path(".")
     try:
-        fd, tmp = tempfile.mkstemp(prefix=".wq-", suffix=".tmp", dir=folder)
+        fd, tmp = tempfile.mkstemp(prefix=_temp_prefix(target), suffix=".tmp", dir=folder)
     except OSError as exc:
         raise _oserror(out, exc) from None
     _LIVE.add(tmp)
@@ -202,6 +202,26 @@ def write_atomic(path, write_to, *, check=None, what: str = "output") -> Path:
     return out
 
 
+def _temp_prefix(target) -> str:
+    """``.<name>.wq-`` for a name OCCT can take (ASCII), else ``.<hash of the name>.wq-``."""
+    name = _fs(Path(target).name)
+    try:
+        safe = name.decode("ascii")
+    except UnicodeDecodeError:
+        import hashlib
+
+        safe = hashlib.sha1(name).hexdigest()[:16]
+    return f".{safe[:200]}.wq-"
+
+
+def partials(target) -> list[str]:
+    """Temporary files :func:`write_atomic` may have left beside ``target`` (a killed process)."""
+    import glob
+
+    folder = Path(os.path.realpath(target)).parent if os.path.lexists(target) else Path(target).parent
+    return glob.glob(os.path.join(glob.escape(str(folder)), glob.escape(_temp_prefix(target)) + "*.tmp"))
+
+
 def write_text(path, text: str, *, what: str = "report") -> Path:
     """A text file (JSON reports, sidecars), atomically and checked."""
 
@@ -221,12 +241,26 @@ def check_png(tmp) -> None:
         fh.seek(max(0, os.path.getsize(tmp) - 12))
         tail = fh.read(12)
     if head != b"\x89PNG\r\n\x1a\n" or not tail.endswith(b"IEND\xaeB`\x82"):
-        raise OSError(errno.ENOSPC if _full(tmp) else errno.EIO, "the PNG came out incomplete")
+        raise OSError(errno.ENOSPC if disk_full(tmp) else errno.EIO, "the PNG came out incomplete")
 
 
-def _full(tmp) -> bool:
+def check_tail(marker: bytes):
+    """A check that a written text file ends with ``marker`` (DXF ``EOF``, SVG ``</svg>``)."""
+
+    def _check(tmp) -> None:
+        with open(tmp, "rb") as fh:
+            fh.seek(max(0, os.path.getsize(tmp) - 64))
+            if marker not in fh.read():
+                raise OSError(errno.ENOSPC if disk_full(tmp) else errno.EIO, "the file came out incomplete")
+
+    return _check
+
+
+def disk_full(tmp) -> bool:
+    """Whether the file system holding ``tmp`` has (nearly) no room left: what a writer that
+    only says 'failed' most likely ran into."""
     with contextlib.suppress(OSError):
-        st = os.statvfs(os.path.dirname(tmp) or ".")
+        st = os.statvfs(os.path.dirname(os.path.abspath(tmp)) or ".")
         return st.f_bavail * st.f_frsize < 1 << 20
     return False
 

@@ -134,13 +134,23 @@ def render(shape, path, curves=(), title: str = "", size=(1200, 560), views=((30
     w2i.SetInput(rw)
     w2i.Update()
 
-    def _write(tmp):
-        pw = vtk.vtkPNGWriter()
-        pw.SetFileName(tmp)
-        pw.SetInputConnection(w2i.GetOutputPort())
-        pw.Write()
+    # encoded in memory, written by Python: libpng writing a file itself prints its own
+    # complaints on stderr and leaves a truncated file when the disk fills
+    pw = vtk.vtkPNGWriter()
+    pw.WriteToMemoryOn()
+    pw.SetInputConnection(w2i.GetOutputPort())
+    pw.Write()
+    from vtkmodules.util.numpy_support import vtk_to_numpy
 
-    out = write_atomic(Path(path), _write)
+    png = vtk_to_numpy(pw.GetResult()).tobytes()
+
+    def _write(tmp):
+        with open(tmp, "wb") as fh:
+            fh.write(png)
+
+    from .paths import check_png
+
+    out = write_atomic(Path(path), _write, check=check_png)  # (VTK reports a full disk by no error at all)
     rw.Finalize()
     return out
 
@@ -174,5 +184,9 @@ def plot_energy(report: dict, path, title: str = "") -> None:
     bx.set_ylabel("signed amplitude (mm)")
     bx.set_xlabel("strip index along C")
     fig.tight_layout()
-    write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
-    plt.close(fig)
+    from .paths import check_png
+
+    try:
+        write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"), check=check_png)
+    finally:
+        plt.close(fig)

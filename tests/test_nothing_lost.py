@@ -1,0 +1,371 @@
+"""Nothing a user has is ever lost (issue 13): one notion of file identity, only regular files
+replaced, every writer atomic and checked (full disks on a small tmpfs), names the OS gives,
+every parameter validated before work, signals that cannot abort the clean-up, honest resume.
+One test per row of the issue's table."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from conftest import fixture_path
+
+CAP = fixture_path("sphere_cap")
+WRINKLE = ["--edges", "1", "--amplitude", "1", "--extent", "5", "--count", "4"]
+
+
+def _cli(*args, cwd=None, timeout=300):
+    return subprocess.run([sys.executable, "-m", "wrinkle_cq.cli", *[os.fsencode(str(a)) if isinstance(a, Path) else a
+                                                                     for a in args]],
+                          capture_output=True, cwd=cwd, timeout=timeout)
+
+
+def _one_line_exit2(r):
+    err = r.stderr.decode("utf-8", "replace")
+    assert r.returncode == 2, (r.returncode, err)
+    assert err.count("\n") == 1 and "Traceback" not in err and "internal error" not in err, err
+    return err
+
+
+def _tmp_files(folder):
+    return [p for p in Path(folder).rglob(".*.tmp")]
+
+
+def _copy(tmp_path, name="in.step"):
+    p = tmp_path / name
+    shutil.copy(CAP, p)
+    return p
+
+
+# ------------------------------------------------------------------ one notion of identity
+
+
+@pytest.mark.parametrize("spell", ["same", "dot", "dotdot", "absolute", "symlink", "hardlink"])
+@pytest.mark.parametrize("flag", ["--report", "--preview"])
+def test_a_second_output_naming_the_first_is_refused_however_spelt(tmp_path, spell, flag):
+    w = tmp_path / "w"
+    w.mkdir()
+    out = w / "o.step"
+    if spell in ("symlink", "hardlink"):
+        out.write_bytes(b"previous content")  # (a link needs its target)
+        link = w / "link.step"
+        (os.symlink if spell == "symlink" else os.link)(out, link)
+        other = link
+    else:
+        other = {"same": "w/o.step", "dot": "./w/o.step", "dotdot": "w/../w/o.step", "absolute": out}[spell]
+    before = out.read_bytes() if out.exists() else None
+    r = _cli("parametric", CAP, "-o", "w/o.step", *WRINKLE, flag, other, cwd=tmp_path)
+    err = _one_line_exit2(r)
+    assert "same file" in err
+    assert (out.read_bytes() if out.exists() else None) == before and not _tmp_files(tmp_path)
+
+
+def test_outputs_may_not_be_the_input_in_any_spelling(tmp_path):
+    inp = _copy(tmp_path)
+    data = inp.read_bytes()
+    os.link(inp, tmp_path / "hard.step")
+    for out in ("in.step", "./in.step", "hard.step", str(inp)):
+        _one_line_exit2(_cli("parametric", "in.step", "-o", out, *WRINKLE, cwd=tmp_path))
+        r = _cli("parametric", "in.step", "-o", "ok.step", *WRINKLE, "--report", out, cwd=tmp_path)
+        assert "overwrite the input" in _one_line_exit2(r)
+        assert not (tmp_path / "ok.step").exists()  # refused before any work
+    err = _one_line_exit2(_cli("geodesic", "in.step", "--start", "50,0,0", "--direction", "0,1,0", "--length", "5",
+                               "-o", "in.step", cwd=tmp_path))
+    assert "--force" in err  # geodesic has --force now
+    assert inp.read_bytes() == data
+
+
+def _batch_file(tmp_path, report_field=None):
+    inp = _copy(tmp_path)
+    body = (f'[[job]]\nname = "a"\ninput = "{inp}"\noperator = "parametric"\nedges = [1]\noutput = "out/a.step"\n'
+            + (f'report = "{report_field}"\n' if report_field else "")
+            + 'parameters = { amplitude = 1.0, extent = 5.0, count = 4 }\n')
+    jf = tmp_path / "jobs.toml"
+    jf.write_text(body)
+    return jf, inp
+
+
+@pytest.mark.parametrize("which", ["input", "jobfile", "output"])
+def test_batch_report_may_not_be_a_file_of_the_batch(tmp_path, which):
+    jf, inp = _batch_file(tmp_path)
+    (tmp_path / "out").mkdir()
+    (tmp_path / "out" / "a.step").write_bytes(b"old output")
+    target = {"input": inp, "jobfile": jf, "output": tmp_path / "out" / "a.step"}[which]
+    before = target.read_bytes()
+    _one_line_exit2(_cli("batch", jf, "--report", target, "--quiet", "--workers", "1"))
+    assert target.read_bytes() == before
+
+
+def test_a_job_report_named_like_the_batch_report_is_refused(tmp_path):
+    jf, _ = _batch_file(tmp_path, report_field="batch-report.json")
+    err = _one_line_exit2(_cli("batch", jf, "--quiet", "--workers", "1"))
+    assert "batch report" in err and not (tmp_path / "out" / "a.step").exists()
+
+
+def test_batch_report_in_a_missing_folder_is_refused_before_any_job(tmp_path):
+    jf, _ = _batch_file(tmp_path)
+    err = _one_line_exit2(_cli("batch", jf, "--report", tmp_path / "nodir" / "r.json", "--quiet"))
+    assert "does not exist" in err and not (tmp_path / "out" / "a.step").exists()
+
+
+@pytest.mark.parametrize("flag", ["--report", "--preview"])
+def test_report_or_preview_in_a_missing_folder_refused_before_the_run(tmp_path, flag):
+    r = _cli("parametric", CAP, "-o", tmp_path / "o.step", *WRINKLE, flag, tmp_path / "nodir" / "x")
+    assert "does not exist" in _one_line_exit2(r)
+    assert not (tmp_path / "o.step").exists()
+
+
+# --------------------------------------------------------------- only regular files replaced
+
+
+def test_special_files_are_never_replaced(tmp_path):
+    fifo = tmp_path / "fifo.step"
+    os.mkfifo(fifo)
+    sock_path = tmp_path / "sock.step"
+    s = socket.socket(socket.AF_UNIX)
+    s.bind(str(sock_path))
+    targets = [fifo, sock_path, tmp_path]  # a FIFO, a socket, a folder
+    with contextlib.suppress(PermissionError, OSError):
+        dev = tmp_path / "null.step"
+        os.mknod(dev, 0o666 | 0o020000, os.makedev(1, 3))  # a character device (as root: /dev/null's twin)
+        targets.append(dev)
+    try:
+        for t in targets:
+            kind = os.stat(t).st_mode
+            err = _one_line_exit2(_cli("parametric", CAP, "-o", t, *WRINKLE))
+            assert "only regular files" in err or "folder" in err
+            assert os.stat(t).st_mode == kind
+        # a FIFO as input: refused, not read (reading would block)
+        assert "not a regular file" in _one_line_exit2(_cli("inspect", fifo))
+    finally:
+        s.close()
+
+
+# ------------------------------------------------------- names as the OS gives them
+
+
+def test_file_names_that_are_not_utf8(tmp_path):
+    d = os.fsencode(str(tmp_path))
+    src = d + b"/caf\xe9-in.step"
+    out = d + b"/r\xe9sultat.step"
+    rep = d + b"/r\xe9port.json"
+    shutil.copyfile(CAP, os.fsdecode(src))
+    r = subprocess.run([sys.executable, "-m", "wrinkle_cq.cli", "parametric", src, "-o", out, *WRINKLE, "--report",
+                        rep], capture_output=True, timeout=300)
+    assert r.returncode == 0, r.stderr.decode("utf-8", "replace")
+    assert os.path.getsize(out) > 1000 and json.loads(open(rep, "rb").read())["fit"]["max_deviation"] <= 0.01
+    r = subprocess.run([sys.executable, "-m", "wrinkle_cq.cli", "inspect", src], capture_output=True, timeout=300)
+    assert r.returncode == 0 and b"1 faces" in r.stdout
+    assert not _tmp_files(tmp_path)
+
+
+# -------------------------------------------------- every parameter validated, with its range
+
+
+@pytest.mark.parametrize("args, say", [
+    (["energy", CAP, "-o", "X", "--edges", "1", "--extent", "5", "--beta", "1e300", "--threshold", "0.1"], "<= 100"),
+    (["parametric", CAP, "-o", "X", "--edges", "1", "--amplitude", "1e300", "--extent", "5", "--count", "4"],
+     "<= 10000"),
+    (["parametric", CAP, "-o", "X", "--edges", "1", "--amplitude", "1", "--extent", "inf", "--count", "4"], "extent"),
+    (["flatten", CAP, "-o", "X", "--cut", "abc"], "indices"),
+    (["flatten", CAP, "-o", "X", "--deflection", "-1"], "deflection"),
+    (["geodesic", CAP, "--start", "50,0,0", "--direction", "0,1,0", "--length", "1e9"], "<= 1e+06"),
+    (["batch", "J", "--workers", "0"], "workers"),
+    (["inspect", CAP, "--sew-tolerance", "-1"], "sew_tolerance"),
+])
+def test_numbers_out_of_range_are_refused_with_the_range(tmp_path, args, say):
+    args = [tmp_path / "x.step" if a == "X" else tmp_path / "j.toml" if a == "J" else a for a in args]
+    err = _one_line_exit2(_cli(*args))
+    assert say in err, err
+
+
+def test_job_file_templates_and_numbers_are_bounded(tmp_path):
+    from wrinkle_cq.batch import JobFileError, load_jobs
+
+    for body, say in (('output = "{index:>300000000}.step"', "too wide"),
+                      ('output = "' + "x" * 300 + '.step"', "bytes long"),
+                      ('output = "o.step"\nparameters = { amplitude = 1e300, extent = 5.0, count = 4 }', "<= 10000")):
+        if "parameters" not in body:
+            body += "\nparameters = { amplitude = 1.0, extent = 5.0, count = 4 }"
+        (tmp_path / "j.toml").write_text(f'input = "{CAP}"\noperator = "parametric"\nedges = [1]\n{body}\n')
+        with pytest.raises(JobFileError, match=say):
+            load_jobs(tmp_path / "j.toml")
+
+
+# -------------------------------------------------------------------- full disks (tmpfs)
+
+
+@pytest.fixture
+def small_disk(tmp_path):
+    """A 1 MiB tmpfs (skipped where mounting is not allowed), filled but for ``room(n)`` bytes."""
+    mnt = tmp_path / "small"
+    mnt.mkdir()
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=1m", "tmpfs", str(mnt)], capture_output=True)
+    if r.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here ({r.stderr.decode().strip() or 'not permitted'})")
+
+    def room(n: int):
+        filler = mnt / "filler"
+        filler.unlink(missing_ok=True)
+        st = os.statvfs(mnt)
+        free = st.f_bavail * st.f_frsize
+        with open(filler, "wb") as fh:
+            fh.write(b"\0" * max(0, free - n))
+
+    try:
+        yield mnt, room
+    finally:
+        subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
+
+
+@pytest.mark.parametrize("what", ["preview", "report", "step"])
+def test_a_full_disk_is_a_one_line_error_and_leaves_nothing(tmp_path, small_disk, what):
+    mnt, room = small_disk
+    room(8 * 1024)  # too small for any of them
+    out = tmp_path / "o.step" if what != "step" else mnt / "o.step"
+    extra = {"preview": ["--preview", mnt / "p.png"], "report": ["--report", mnt / "r.json"], "step": []}[what]
+    err = _one_line_exit2(_cli("parametric", CAP, "-o", out, *WRINKLE, *extra))
+    assert "no space left" in err or "cannot write" in err
+    names = sorted(p.name for p in mnt.iterdir())
+    assert names == ["filler"], names  # no truncated file, no temporary file
+
+
+@pytest.mark.parametrize("what", ["dxf", "svg", "png", "report"])
+def test_flatten_outputs_on_a_full_disk(tmp_path, small_disk, what):
+    mnt, room = small_disk
+    room(0)
+    args = {"dxf": ["-o", mnt / "p.dxf"], "svg": ["-o", tmp_path / "p.dxf", "--svg", mnt / "p.svg"],
+            "png": ["-o", tmp_path / "p.dxf", "--png", mnt / "p.png"],
+            "report": ["-o", tmp_path / "p.dxf", "--report", mnt / "r.json"]}[what]
+    _one_line_exit2(_cli("flatten", CAP, "--cut", "auto", *args))
+    assert sorted(p.name for p in mnt.iterdir()) == ["filler"]
+
+
+def test_energy_plot_and_batch_report_on_a_full_disk(tmp_path, small_disk):
+    mnt, room = small_disk
+    room(0)
+    _one_line_exit2(_cli("energy", fixture_path("ellipsoid_mold"), "-o", tmp_path / "e.step", "--edges", "2,5,8,11",
+                         "--extent", "10", "--strips", "6", "--beta", "0.05", "--threshold", "0.1", "--plot",
+                         mnt / "k.png"))
+    jf, _ = _batch_file(tmp_path)
+    r = _cli("batch", jf, "--report", mnt / "batch.json", "--quiet", "--workers", "1")
+    _one_line_exit2(r)
+    assert sorted(p.name for p in mnt.iterdir()) == ["filler"]
+
+
+# ---------------------------------------------------------------------------- signals
+
+
+def _batch_of(tmp_path, n=6):
+    lines = "\n".join(f'[[job]]\nname = "u{i}"\ninput = "{fixture_path("shoe_upper")}"\noperator = "parametric"\n'
+                      f'edges = [3, 6, 9, 11]\noutput = "o/u{i}.step"\n'
+                      'parameters = { amplitude = 2.0, extent = 10.0, count = 10 }\n' for i in range(n))
+    jf = tmp_path / "jobs.toml"
+    jf.write_text(lines)
+    return jf
+
+
+@pytest.mark.parametrize("burst", ["two-sigterms", "sigints-10ms"])
+def test_repeated_signals_cannot_abort_the_clean_stop(tmp_path, burst):
+    jf = _batch_of(tmp_path)
+    p = subprocess.Popen([sys.executable, "-m", "wrinkle_cq.cli", "batch", str(jf), "--workers", "2", "--quiet"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(4.0)
+    if burst == "two-sigterms":
+        p.send_signal(signal.SIGTERM)
+        p.send_signal(signal.SIGTERM)
+    else:
+        for _ in range(5):
+            p.send_signal(signal.SIGINT)
+            time.sleep(0.01)
+    out, err = p.communicate(timeout=120)
+    assert p.returncode == 1, (p.returncode, err)
+    assert "interrupted" in err and "job" in out  # the summary table
+    rep = json.loads((tmp_path / "batch-report.json").read_text())
+    assert len(rep) == 6
+    assert not _tmp_files(tmp_path)
+
+
+def test_ctrl_c_while_starting_is_one_line(tmp_path):
+    exe = shutil.which("wrinkle-cq")
+    if exe is None:
+        pytest.skip("the wrinkle-cq console script is not installed (pip install -e .)")
+    for delay in (0.05, 0.3, 0.8):
+        p = subprocess.Popen([exe, "inspect", str(CAP)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        time.sleep(delay)
+        p.send_signal(signal.SIGINT)
+        out, err = p.communicate(timeout=60)
+        if p.returncode == 0:  # (it had finished already)
+            continue
+        assert p.returncode == 130, err
+        assert err.count("\n") == 1 and "Traceback" not in err, err
+
+
+def test_sigterm_on_a_single_command_leaves_no_temporary_file(tmp_path):
+    for delay in (2.5, 3.0, 3.5, 4.0):
+        d = tmp_path / f"d{delay}"
+        d.mkdir()
+        # (the console script's entry: its handlers are in place while the package still loads)
+        p = subprocess.Popen([sys.executable, "-m", "wrinkle_cq_launcher", "parametric", str(fixture_path("shoe_upper")),
+                              "-o", str(d / "o.step"), "--edges", "3,6,9,11", "--amplitude", "2", "--extent", "10",
+                              "--count", "10", "--report", str(d / "r.json"), "--preview", str(d / "p.png")],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        time.sleep(delay)
+        p.send_signal(signal.SIGTERM)
+        out, err = p.communicate(timeout=120)
+        # 143: stopped by our handler; -15: the signal came while Python itself was shutting down
+        # after the work was done (its handlers are gone by then)
+        assert p.returncode in (0, 143, -signal.SIGTERM), err
+        assert not _tmp_files(d)
+        if p.returncode == 143:
+            assert err.count("\n") <= 1 and "Traceback" not in err
+        if p.returncode == -signal.SIGTERM:
+            assert (d / "o.step").exists() and (d / "r.json").exists()
+
+
+# ------------------------------------------------------------------------ honest resume
+
+
+@pytest.mark.parametrize("spoil", ["truncate", "empty", "edit", "delete-report", "move-report"])
+def test_skip_existing_redoes_a_spoiled_output(tmp_path, spoil):
+    from wrinkle_cq.batch import is_up_to_date, load_jobs
+
+    inp = _copy(tmp_path)
+    body = (f'input = "{inp}"\noperator = "parametric"\nedges = [1]\noutput = "o.step"\nreport = "{{r}}"\n'
+            'parameters = { amplitude = 1.0, extent = 5.0, count = 4 }\n')
+    jf = tmp_path / "j.toml"
+    jf.write_text(body.replace("{r}", "r.json"))
+    r = _cli("batch", jf, "--quiet", "--workers", "1")
+    assert r.returncode == 0, r.stderr
+    (job,) = load_jobs(jf)
+    assert is_up_to_date(job)
+    out = tmp_path / "o.step"
+    if spoil == "truncate":
+        out.write_bytes(out.read_bytes()[:1000])
+    elif spoil == "empty":
+        out.write_bytes(b"")
+    elif spoil == "edit":
+        data = bytearray(out.read_bytes())
+        data[-20] ^= 1
+        out.write_bytes(bytes(data))
+    elif spoil == "delete-report":
+        (tmp_path / "r.json").unlink()
+    else:
+        jf.write_text(body.replace("{r}", "r2.json"))
+    (job,) = load_jobs(jf)
+    assert not is_up_to_date(job)
+    r = _cli("batch", jf, "--quiet", "--workers", "1", "--skip-existing")
+    assert r.returncode == 0
+    rep = json.loads((tmp_path / "batch-report.json").read_text())
+    assert rep[0]["status"] == "done"  # redone, not "skipped"
+    assert is_up_to_date(load_jobs(jf)[0])

@@ -1,0 +1,58 @@
+"""The range of every numeric parameter, in one table: the command line, the job files and the
+Python API check against it and say the range in their one-line error.
+
+The bounds are wide (a user of any sensible model stays inside them) but finite: a value
+outside them (``--beta 1e300``, an extent of a kilometre) is refused before any work, instead of
+overflowing somewhere inside the operators.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .errors import ParameterError
+
+# name: (low, high, low is allowed, integer, unit)
+RANGES: dict[str, tuple] = {
+    "amplitude": (0.0, 1e4, False, False, "mm"),
+    "extent": (0.0, 1e5, False, False, "mm"),
+    "distance": (0.0, 1e5, False, False, "mm"),
+    "length": (0.0, 1e6, True, False, "mm"),
+    "count": (0.0, 1e5, False, False, ""),
+    "tolerance": (0.0, 100.0, False, False, "mm"),
+    "beta": (0.0, 100.0, False, False, ""),
+    "threshold": (0.0, 1e6, True, False, ""),
+    "strips": (1.0, 1e5, True, True, ""),
+    "deflection": (0.0, 1e4, False, False, "mm"),
+    "sew_tolerance": (0.0, 1e6, True, False, "mm"),
+    "timeout": (0.0, 1e7, False, False, "s"),
+    "workers": (1.0, 1024.0, True, True, ""),
+    "phase": (-1e6, 1e6, True, False, "rad"),
+    "spacing": (0.0, 1e4, False, False, "mm"),
+    "angle": (0.0, 3.2, False, False, "rad"),
+    "samples_per_wave": (2.0, 1e4, True, True, ""),
+    "samples_t": (2.0, 1e5, True, True, ""),
+    "sub": (2.0, 1e4, True, True, ""),
+    "iterations": (0.0, 1e6, True, True, ""),
+}
+
+
+def describe_range(name: str) -> str:
+    lo, hi, lo_ok, integer, unit = RANGES[name]
+    kind = "an integer" if integer else "a number"
+    u = f" {unit}" if unit else ""
+    return f"{kind} {'>=' if lo_ok else '>'} {lo:g} and <= {hi:g}{u}"
+
+
+def check_number(name: str, value):
+    """``value`` as a float (an int for integer parameters) if it is in ``name``'s range, else a
+    one-line :class:`ParameterError` that states the range."""
+    lo, hi, lo_ok, integer, _ = RANGES[name]
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be {describe_range(name)}, got {value!r}") from None
+    if isinstance(value, bool) or not math.isfinite(v) or v > hi or v < lo or (v == lo and not lo_ok) \
+            or (integer and v != int(v)):
+        raise ParameterError(f"{name} must be {describe_range(name)}, got {value}")
+    return int(v) if integer else v
