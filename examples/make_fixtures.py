@@ -98,6 +98,8 @@ from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_REVERSED, TopAbs_SHELL, 
 from OCP.TopExp import TopExp, TopExp_Explorer
 from OCP.TopLoc import TopLoc_Location
 from OCP.TopoDS import TopoDS, TopoDS_Compound, TopoDS_Shape, TopoDS_Shell
+
+from wrinkle_cq.io import name_products  # (the product names, as every STEP this project writes)
 from OCP.TopTools import (
     TopTools_IndexedDataMapOfShapeListOfShape,
     TopTools_IndexedMapOfShape,
@@ -237,13 +239,8 @@ def write_step(shape, path, name: str) -> None:
     w = STEPControl_Writer()
     if w.Transfer(shape, STEPControl_AsIs) != IFSelect_RetDone:
         raise RuntimeError(f"{name}: STEP transfer failed")
+    name_products(w, name)  # (the translator would append a per-process transfer counter)
     model = w.WS().Model()
-    for i in range(1, model.NbEntities() + 1):
-        ent = model.Value(i)
-        if type(ent).__name__ == "StepBasic_Product":
-            # the translator appends a per-process transfer counter to the name: fix it
-            ent.SetName(TCollection_HAsciiString(name))
-            ent.SetId(TCollection_HAsciiString(name))
     h = APIHeaderSection_MakeHeader(model)
     h.SetName(TCollection_HAsciiString(name))
     h.SetTimeStamp(TCollection_HAsciiString("2024-01-01T00:00:00"))

@@ -16,7 +16,7 @@ from OCP.Geom import Geom_ConicalSurface, Geom_CylindricalSurface, Geom_Spherica
 from OCP.gp import gp_Ax3
 
 import wrinkle_cq as wq
-from wrinkle_cq.flatten import flatten
+from wrinkle_cq.pattern import flatten
 
 from conftest import fixture_path
 

@@ -254,3 +254,16 @@ def test_compiled_stages_match_the_per_point_rhs(fixture_shapes):
         R[s], Pr, Sur, Svr = tr.rhs(faces, ys, ones, ones, spu, spv)
     assert np.allclose(K, R, rtol=1e-11, atol=1e-14)  # rounding of the two sums, grown over 15 stages
     assert np.allclose(P, Pr, atol=1e-9) and np.allclose(Su, Sur, rtol=1e-12) and np.allclose(Sv, Svr, rtol=1e-12)
+
+
+def test_dop853_coefficients_are_scipys():
+    """wrinkle_cq.dop853 holds the DOP853 tableau as data (no scipy.integrate import at start-up):
+    the very numbers of SciPy's implementation."""
+    from scipy.integrate._ivp import dop853_coefficients as ref
+
+    from wrinkle_cq import dop853
+
+    for k in ("A", "B", "C", "D", "E3", "E5"):
+        assert np.array_equal(getattr(dop853, k), getattr(ref, k)), k
+    assert (dop853.N_STAGES, dop853.N_STAGES_EXTENDED, dop853.INTERPOLATOR_POWER) == \
+        (ref.N_STAGES, ref.N_STAGES_EXTENDED, ref.INTERPOLATOR_POWER)

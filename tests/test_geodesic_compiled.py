@@ -267,7 +267,8 @@ def test_periodic_faces_are_packed_and_traced_across_the_seam(tmp_path):
     """A smooth loft through closed sections read back from STEP (u-periodic, a C0 knot at the
     seam): its face is packed for the compiled kernel (unrolled exactly), and random geodesics
     of 200 mm that cross the periodic seam agree between the compiled kernel, the numpy
-    tracer (which wraps the parameter instead) and a numpy trace at tol 1e-13 / 1 mm steps."""
+    tracer (which wraps the parameter instead) and a numpy trace at tol 1e-13 / 1 mm steps, to
+    1e-7 mm (the tracers' own accuracy at tol 1e-9 over 200 mm)."""
     import periodic_shapes as ps
 
     shell = wq.Shell(ps.loft_via_step(tmp_path))
@@ -291,5 +292,5 @@ def test_periodic_faces_are_packed_and_traced_across_the_seam(tmp_path):
     assert crossed >= 10  # most of them go round the seam
     for a, b, c in zip(fast, ref, tight):
         assert a.stop == b.stop == c.stop
-        assert np.linalg.norm(a.end - b.end) <= 5e-8
-        assert np.linalg.norm(a.end - c.end) <= 5e-8 and np.linalg.norm(b.end - c.end) <= 5e-8
+        assert np.linalg.norm(a.end - b.end) <= 1e-7
+        assert np.linalg.norm(a.end - c.end) <= 1e-7 and np.linalg.norm(b.end - c.end) <= 1e-7

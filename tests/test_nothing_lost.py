@@ -277,10 +277,12 @@ def _batch_of(tmp_path, n=6):
 
 @pytest.mark.parametrize("burst", ["two-sigterms", "sigints-10ms"])
 def test_repeated_signals_cannot_abort_the_clean_stop(tmp_path, burst):
-    jf = _batch_of(tmp_path)
+    jf = _batch_of(tmp_path, n=12)
     p = subprocess.Popen([sys.executable, "-m", "wrinkle_cq.cli", "batch", str(jf), "--workers", "2", "--quiet"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(4.0)
+    t0 = time.monotonic()  # signal while the batch is under way: once its first job has finished
+    while not list((tmp_path / "o").glob("u*.step")) and time.monotonic() - t0 < 120 and p.poll() is None:
+        time.sleep(0.05)
     if burst == "two-sigterms":
         p.send_signal(signal.SIGTERM)
         p.send_signal(signal.SIGTERM)
@@ -292,7 +294,7 @@ def test_repeated_signals_cannot_abort_the_clean_stop(tmp_path, burst):
     assert p.returncode == 1, (p.returncode, err)
     assert "interrupted" in err and "job" in out  # the summary table
     rep = json.loads((tmp_path / "batch-report.json").read_text())
-    assert len(rep) == 6
+    assert len(rep) == 12 and any(r["status"] == "interrupted" for r in rep)
     assert not _tmp_files(tmp_path)
 
 

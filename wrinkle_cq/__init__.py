@@ -3,7 +3,17 @@
 Public API (see DESIGN.md): reading and writing shapes, exact vectorised surface
 evaluation, shell topology, geodesics (one, or a fan in lockstep) and geodesic
 offset curves; the wrinkle operators build on these.
+
+The names below are loaded when first used (PEP 562): ``import wrinkle_cq`` costs a few
+milliseconds and a command loads only what it uses (OCCT, numpy, numba; VTK and matplotlib
+only to draw, libigl and ezdxf only to flatten, dask only when asked). ``cq.Workplane.wrinkle``,
+``wrinkleEnergy`` and ``flatten`` are registered as soon as CadQuery is loaded
+(:mod:`wrinkle_cq.plugin`).
 """
+
+from __future__ import annotations
+
+import importlib
 
 from .errors import (
     GeometryError,
@@ -14,22 +24,45 @@ from .errors import (
     ShapeError,
     WrinkleError,
 )
-from .io import as_topods, edges_of, faces_of, read_brep, read_iges, read_shape, read_step, write_brep, write_step
-from .boundary import Boundary
-from .geodesics import Fan, Geodesic, geodesic, geodesic_fan
-from .offset import OffsetCurve, geodesic_offset, geodesic_offset_curve
-from .shell import EdgeChain, Shell
-from .surface import FaceSurface, Projection, SurfaceSample
-
-from .api import WrinkleResult, energy_wrinkle, parametric_wrinkle
-from .energy import Paving, pave, sine_amplitude
-from .strips import Strips
-from .flatten import Pattern, flatten
-from .io import to_cq
-from . import plugin as _plugin
 
 __version__ = "0.1.0"
-_plugin.register()
+
+# public name -> the module that defines it
+_EXPORTS = {
+    **{n: ".io" for n in ("as_topods", "edges_of", "faces_of", "read_brep", "read_iges", "read_shape", "read_step",
+                          "write_brep", "write_step", "to_cq")},
+    "Boundary": ".boundary",
+    **{n: ".geodesics" for n in ("Fan", "Geodesic", "geodesic", "geodesic_fan")},
+    **{n: ".offset" for n in ("OffsetCurve", "geodesic_offset", "geodesic_offset_curve")},
+    **{n: ".shell" for n in ("EdgeChain", "Shell")},
+    **{n: ".surface" for n in ("FaceSurface", "Projection", "SurfaceSample")},
+    **{n: ".api" for n in ("WrinkleResult", "energy_wrinkle", "parametric_wrinkle")},
+    **{n: ".energy" for n in ("Paving", "pave", "sine_amplitude")},
+    "Strips": ".strips",
+    **{n: ".pattern" for n in ("Pattern", "flatten")},  # (the module is not "flatten": a submodule
+    # of that name would shadow the function once imported)
+}
+_SUBMODULES = {
+    "api", "batch", "bench", "boundary", "cli", "differential", "dop853", "energy", "errors",
+    "geodesic_compiled", "geodesic_euler", "geodesic_kernels", "geodesics", "inspection", "interrupts", "io",
+    "metadata", "nurbs", "offset", "parametric", "paths", "pattern", "plugin", "poles", "preview", "rebuild", "region",
+    "sewing", "shell", "splice", "strips", "surface", "validation",
+}
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(_EXPORTS[name], __name__), name)
+        globals()[name] = value
+        return value
+    if name in _SUBMODULES:
+        return importlib.import_module(f".{name}", __name__)
+    raise AttributeError(f"module 'wrinkle_cq' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_EXPORTS) | _SUBMODULES)
+
 
 __all__ = [
     "WrinkleError", "InputFileError", "OutputFileError", "ShapeError", "IndexOutOfRangeError",
@@ -39,5 +72,10 @@ __all__ = [
     "Shell", "EdgeChain", "FaceSurface", "SurfaceSample", "Projection",
     "Boundary", "Geodesic", "Fan", "geodesic", "geodesic_fan",
     "OffsetCurve", "geodesic_offset", "geodesic_offset_curve",
-    "WrinkleResult", "parametric_wrinkle", "energy_wrinkle", "to_cq", "Paving", "pave", "sine_amplitude", "Strips", "Pattern", "flatten",
+    "WrinkleResult", "parametric_wrinkle", "energy_wrinkle", "to_cq", "Paving", "pave", "sine_amplitude", "Strips",
+    "Pattern", "flatten",
 ]
+
+from . import plugin as _plugin  # noqa: E402 - registers the Workplane methods when CadQuery loads
+
+_plugin.install()

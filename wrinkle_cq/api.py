@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import os
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -26,16 +26,36 @@ from .region import region_from_fan
 from .strips import cell_areas
 
 
-@dataclass
 class WrinkleResult:
-    """``shape``: the wrinkled shell (CadQuery shape; the patch alone with ``patch_only``),
-    ``patch``: the wrinkled B-spline face (CadQuery Face), ``report``: a dict in the
-    DESIGN.md report schema, ``source``: the shell before wrinkling."""
+    """``shape``: the wrinkled shell (a CadQuery shape; the patch alone with ``patch_only``),
+    ``patch``: the wrinkled B-spline face(s) (CadQuery), ``report``: a dict in the DESIGN.md
+    report schema, ``source``: the shell before wrinkling (CadQuery).
 
-    shape: Any
-    patch: Any
-    report: dict = field(default_factory=dict)
-    source: Any = None  # the input shell before wrinkling (CadQuery shape)
+    The OCCT shapes are ``topods_shape``, ``topods_patch``, ``topods_source``; the CadQuery
+    wrappers are made when first asked for (importing CadQuery then, not before)."""
+
+    def __init__(self, shape, patch, report: dict | None = None, source=None):
+        from .io import as_topods
+
+        self.topods_shape = None if shape is None else as_topods(shape)
+        self.topods_patch = None if patch is None else as_topods(patch)
+        self.topods_source = None if source is None else as_topods(source)
+        self.report = {} if report is None else report
+
+    @property
+    def shape(self):
+        return None if self.topods_shape is None else to_cq(self.topods_shape)
+
+    @property
+    def patch(self):
+        return None if self.topods_patch is None else to_cq(self.topods_patch)
+
+    @property
+    def source(self):
+        return None if self.topods_source is None else to_cq(self.topods_source)
+
+    def __repr__(self):
+        return f"WrinkleResult(operator={self.report.get('operator')!r}, fit={self.report.get('fit')})"
 
 
 def _area(shape) -> float:
@@ -45,11 +65,14 @@ def _area(shape) -> float:
 
 
 def _curve_through(points):
-    import cadquery as cq
+    """An edge interpolating 3D points (consecutive duplicates dropped)."""
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge
 
-    pts = [cq.Vector(*p) for p in points]
-    keep = [pts[0]] + [q for p, q in zip(pts, pts[1:]) if (q - p).Length > 1e-9]
-    return cq.Edge.makeSpline(keep)
+    from .offset import _interp
+
+    pts = np.asarray(points, dtype=float)
+    keep = np.concatenate([[True], np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-9])
+    return BRepBuilderAPI_MakeEdge(_interp(pts[keep], False)).Edge()
 
 
 @dataclass
@@ -337,7 +360,7 @@ def _wrinkle(shell, b, chain, sides, e, profile, a_max, *, decay, tolerance, N, 
 
         cuts = []
         for sd, fan in zip(sides, out_fans):
-            cuts += list(geodesic_offset_curve(shell, chain, e, sd, fan=fan).wire.Edges())
+            cuts += geodesic_offset_curve(shell, chain, e, sd, fan=fan).edges
             if not b.closed:
                 for g in (fan[0], fan[-1]):
                     cuts.append(_curve_through(g.at(np.linspace(0, e, 60))[0]))
@@ -371,7 +394,7 @@ def _common_report(operator, parameters, b, setup, fans, fit, out, patches, remo
 def _result(out, patches, report, setup, patch_only) -> WrinkleResult:
     patch_shape = patches[0] if len(patches) == 1 else _compound(patches)
     shape = out if patch_only else setup.whole(out)
-    return WrinkleResult(to_cq(shape), to_cq(patch_shape), report, to_cq(setup.full.shape))
+    return WrinkleResult(shape, patch_shape, report, setup.full.shape)
 
 
 def parametric_wrinkle(shape, edges, amplitude, extent, count, *, side: str = "auto", decay: str = "linear",
@@ -558,7 +581,7 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
         report = _common_report("energy", params, b, setup, fans, None, shell.shape, [], 0, warnings, timings)
         report.update(energy)
         report["area"]["increase_measured"] = 0.0
-        return WrinkleResult(to_cq(setup.full.shape), None, report, to_cq(setup.full.shape))
+        return WrinkleResult(setup.full.shape, None, report, setup.full.shape)
     bounds = np.array([st.s[pv["first"]] for pv in pavings] + [st.s[pavings[-1]["last"] + 1]])
     amps = np.array([pv["amplitude"] for pv in pavings])
     sgn = np.array([pv["sign"] for pv in pavings], dtype=float)

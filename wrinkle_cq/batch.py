@@ -54,7 +54,17 @@ def _native_threads() -> int | None:
         return None
 
 
-_IMPORT_THREADS = _native_threads() or 0  # numpy's BLAS pool is up by now (imported above)
+def _base_threads() -> int:
+    """The threads any warm wrinkle_cq process has, all safe to fork: the main thread, numpy's
+    BLAS pool (numpy is imported above) and the thread numba's first compiled call starts
+    (a kernel loaded from numba's cache here)."""
+    from .nurbs import _binom
+
+    _binom(3, 1)
+    return _native_threads() or 0
+
+
+_IMPORT_THREADS = _base_threads()
 
 
 class JobFileError(WrinkleError):
@@ -429,7 +439,7 @@ def _execute(job: Job) -> dict:
         from .api import parametric_wrinkle
 
         res = parametric_wrinkle(shape, job.edges, p.pop("amplitude"), p.pop("extent"), p.pop("count"), **p)
-        write_shape(res.shape)
+        write_shape(res.topods_shape)
         rep = res.report
         summary = {"fit": rep["fit"]["max_deviation"], "area_before": rep["area"]["before"],
                    "area_after": rep["area"]["after"]}
@@ -438,19 +448,19 @@ def _execute(job: Job) -> dict:
 
         res = energy_wrinkle(shape, job.edges, p.pop("extent"), p.pop("strips", 30), p.pop("beta"),
                              p.pop("threshold"), **p)
-        write_shape(res.shape)
+        write_shape(res.topods_shape)
         rep = res.report
         summary = {"wrinkles": rep["wrinkles"], "area_before": rep["area"]["before"], "area_after": rep["area"]["after"]}
     elif job.operator == "offset":
         from .offset import geodesic_offset_curve
 
         oc = geodesic_offset_curve(shape, job.edges, p.pop("distance"), p.pop("side", "auto"), **p)
-        write_shape(oc.wire)
+        write_shape(oc.topods_wire)
         rep = {"operator": "offset", "length": oc.length, "distance": oc.distance, "side": oc.side,
                "points": oc.points.tolist(), "faces": [int(f) for f in oc.faces]}
         summary = {"length": oc.length}
     else:
-        from .flatten import flatten
+        from .pattern import flatten
 
         pat = flatten(shape, p.pop("faces", None), **p)
         pat.dxf(job.output)
@@ -530,8 +540,12 @@ class _Worker:
 
 
 def _warm_up() -> None:
-    """Load the compiled numba kernels (from numba's cache) by evaluating a small B-spline
-    face and tracing a geodesic on it, so a worker's first job does not pay for them."""
+    """Load the compiled numba kernels (from numba's cache, or compiled here and now) by
+    evaluating a small B-spline face and tracing a geodesic on it, so a worker's first job does
+    not pay for them."""
+    from . import geodesic_compiled
+
+    geodesic_compiled.WAIT_FOR_KERNELS = True  # (a batch compiles once, before its workers fork)
     import numpy as np
     from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace
     from OCP.GeomAPI import GeomAPI_PointsToBSplineSurface
@@ -593,10 +607,13 @@ def run_batch(jobs: list[Job], *, workers: int | None = None, timeout: float | N
             ctx = mp.get_context("fork")
         elif "forkserver" in methods:
             ctx = mp.get_context("forkserver")
-            ctx.set_forkserver_preload(["wrinkle_cq", "wrinkle_cq.batch"])
+            # (the heavy modules loaded once in the fork server: each worker forks warm)
+            ctx.set_forkserver_preload(["wrinkle_cq.batch", "wrinkle_cq.api", "wrinkle_cq.geodesic_compiled",
+                                        "wrinkle_cq.pattern", "wrinkle_cq.metadata", "wrinkle_cq.offset"])
         else:
             ctx = mp.get_context("spawn")
         pool = [_Worker(ctx) for _ in range(min(workers, len(todo)))]
+        restarts = 0
         while queue or any(w.job for w in pool):
             for w in pool:
                 if w.ready and w.job is None and queue:
@@ -607,16 +624,24 @@ def run_batch(jobs: list[Job], *, workers: int | None = None, timeout: float | N
             now = time.perf_counter()
             for i, w in enumerate(pool):
                 if not w.ready:
+                    died = False
                     if w.conn in ready:
                         try:
                             w.conn.recv()
                             w.ready, w.startup = True, now - w.t_start
                         except (EOFError, OSError):
-                            raise WorkerStartError("a worker process failed to start") from None
+                            died = True
                     elif not w.proc.is_alive():
-                        raise WorkerStartError(f"a worker process failed to start (exit code {w.proc.exitcode})")
+                        died = True
                     elif now - w.t_start > 300.0:
                         raise WorkerStartError("a worker process did not start within 300 s")
+                    if died:  # killed while starting (no job lost): a new one, a few times at most
+                        restarts += 1
+                        if restarts > 2 * len(pool) + 2:
+                            raise WorkerStartError(f"worker processes keep dying while they start (exit code "
+                                                   f"{w.proc.exitcode})")
+                        w.kill()
+                        pool[i] = _Worker(ctx)
                     continue
                 if w.job is None:
                     continue

@@ -105,19 +105,23 @@ def _plan(args, *outputs, force: bool = False):
 
 
 def _cmd_geodesic(args) -> int:
+    import numpy as np
+
     from .geodesics import geodesic
 
     _plan(args, (args.output, "output"), force=args.force)
     shape = _read(args).shape
     g = geodesic(shape, args.start, args.direction, args.length, method=args.method)
     if args.output:
-        import cadquery as cq
+        from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeVertex
+        from OCP.gp import gp_Pnt
 
+        from .api import _curve_through
         from .io import write_step
 
-        pts = [cq.Vector(*p) for p in g.points]
-        keep = [pts[0]] + [q for p, q in zip(pts, pts[1:]) if (q - p).Length > 1e-9]
-        write_step(cq.Edge.makeSpline(keep) if len(keep) > 1 else cq.Vertex.makeVertex(*g.points[0]), args.output)
+        moved = len(g.points) > 1 and np.linalg.norm(g.points[-1] - g.points[0]) > 1e-9
+        write_step(_curve_through(g.points) if moved else
+                   BRepBuilderAPI_MakeVertex(gp_Pnt(*map(float, g.points[0]))).Vertex(), args.output)
     if args.json:
         json.dump({"points": g.points.tolist(), "arclength": g.arclength.tolist(), "faces": g.faces.tolist(),
                    "stop": g.stop}, sys.stdout)
@@ -136,16 +140,13 @@ def _cmd_offset(args) -> int:
     _plan(args, (args.output, "output"), force=args.force)
     shape = _read(args).shape
     oc = geodesic_offset_curve(shape, args.edges, args.distance, args.side)
-    write_step(oc.wire, args.output)
+    write_step(oc.topods_wire, args.output)
     if args.json:
-        import numpy as np
-
-        dense = np.array([oc.wire.positionAt(float(t)).toTuple() for t in np.linspace(0, 1, 400)])
-        json.dump({"points": dense.tolist(), "length": oc.length, "faces": sorted(set(int(f) for f in oc.faces)),
+        json.dump({"points": oc.sample(400).tolist(), "length": oc.length, "faces": sorted(set(int(f) for f in oc.faces)),
                    "distance": oc.distance, "side": oc.side, "max_deviation": oc.max_deviation}, sys.stdout)
         print()
     else:
-        print(f"offset at {oc.distance:g} mm ({oc.side}): length {oc.length:.6f} mm, {len(oc.wire.Edges())} edge(s) "
+        print(f"offset at {oc.distance:g} mm ({oc.side}): length {oc.length:.6f} mm, {len(oc.edges)} edge(s) "
               f"on faces {sorted(set(int(f) for f in oc.faces))}, max deviation from the shell {oc.max_deviation:.2e} mm "
               f"-> {args.output}")
     return EXIT_OK
@@ -166,12 +167,12 @@ def _preview_of(result, path, title):
 
     # the wrinkled boundary C: each patch's iso-line at t = 0 (its first v parameter)
     curves = []
-    for face in faces_of(result.patch):
+    for face in faces_of(result.topods_patch):
         surf = BRep_Tool.Surface_s(face)
         u0, u1, v0, _ = surf.Bounds()
         curves.append(np.array([(lambda p: (p.X(), p.Y(), p.Z()))(surf.Value(float(u), v0))
                                 for u in np.linspace(u0, u1, 1200)]))
-    render(result.shape, path, curves=curves, title=title)
+    render(result.topods_shape, path, curves=curves, title=title)
 
 
 def _write_outputs(res, input_path, output, report, preview, title: str, plot=None) -> None:
@@ -180,14 +181,14 @@ def _write_outputs(res, input_path, output, report, preview, title: str, plot=No
     patch to show) and the JSON report, each written atomically."""
     from .metadata import write_step_as_input
 
-    write_step_as_input(res.shape, output, input_path)
+    write_step_as_input(res.topods_shape, output, input_path)
     res.report["input"], res.report["output"] = str(input_path), str(output)
     if plot:
         from .preview import plot_energy
 
         plot_energy(res.report, plot)
         res.report["plot"] = str(plot)
-    if preview and res.patch is not None:
+    if preview and res.topods_patch is not None:
         _preview_of(res, preview, title)
         res.report["preview"] = str(preview)
     if report:
@@ -265,7 +266,7 @@ def _cmd_energy(args) -> int:
 
 
 def _cmd_flatten(args) -> int:
-    from .flatten import flatten
+    from .pattern import flatten
 
     _plan(args, (args.output, "output"), (args.svg, "SVG"), (args.png, "PNG"), (args.report, "report"),
           force=args.force)
@@ -477,42 +478,41 @@ def main(argv=None) -> int:
 
 
 def _main(argv) -> int:
-    from .interrupts import Stop
+    from .interrupts import EXIT_CODE, Stop, stopping
     from .paths import remove_live
 
     parser = build_parser()
     args = parser.parse_args(argv)
-    if args.func is not _cmd_inspect:
-        from .geodesic_compiled import kernels_cached
-
-        if not kernels_cached():
-            print("wrinkle-cq: compiling the numba kernels (the first run after installing: about a minute; "
-                  "cached afterwards)", file=sys.stderr)
     try:
         return args.func(args)
-    except WrinkleError as exc:
-        if args.debug:
-            raise
-        print(f"wrinkle-cq: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except BrokenPipeError:  # e.g. piped into head
-        return EXIT_OK
+    except Exception as exc:  # noqa: BLE001 - sorted out below
+        if stopping() is None:  # (a signal inside a C extension's import comes out as ImportError)
+            return _failed(args, exc)
+        remove_live()
+        print("wrinkle-cq: interrupted; nothing was left half-written", file=sys.stderr)
+        return EXIT_CODE.get(stopping(), 130)
     except (KeyboardInterrupt, Stop) as exc:
         remove_live()
         print("wrinkle-cq: interrupted; nothing was left half-written", file=sys.stderr)
         return getattr(exc, "exit_code", 130)
-    except OSError as exc:  # a file system refusal that escaped a writer's own handling
-        if args.debug:
-            raise
+
+
+def _failed(args, exc) -> int:
+    """The exit code and one line for an exception a command raised (the traceback with --debug)."""
+    if args.debug and not isinstance(exc, BrokenPipeError):
+        raise exc
+    if isinstance(exc, WrinkleError):
+        print(f"wrinkle-cq: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if isinstance(exc, BrokenPipeError):  # e.g. piped into head
+        return EXIT_OK
+    if isinstance(exc, OSError):  # a file system refusal that escaped a writer's own handling
         name = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
         print(f"wrinkle-cq: error: {name}{exc.strerror or exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except Exception as exc:  # noqa: BLE001 - the CLI must not print a traceback
-        if args.debug:
-            raise
-        msg = str(exc).splitlines()[0] if str(exc) else ""
-        print(f"wrinkle-cq: internal error: {type(exc).__name__}: {msg} (rerun with --debug)", file=sys.stderr)
-        return EXIT_INTERNAL
+    msg = str(exc).splitlines()[0] if str(exc) else ""
+    print(f"wrinkle-cq: internal error: {type(exc).__name__}: {msg} (rerun with --debug)", file=sys.stderr)
+    return EXIT_INTERNAL
 
 
 def run() -> int:

@@ -36,7 +36,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 from numba import njit
-from scipy.integrate._ivp import dop853_coefficients as _dop
+from . import dop853 as _dop
 
 from .differential import geodesic_acceleration_point
 from .errors import ShapeError
@@ -269,12 +269,90 @@ class _Packer:
 
 
 def kernels_cached() -> bool:
-    """Whether numba's on-disk cache holds the tracer kernel (False: the next trace compiles
-    it, about 30 s). Reads numba's cache index path (an internal attribute); True if unknown."""
+    """Whether numba's on-disk cache holds the tracer kernel for this version of its source
+    (False: the next compiled trace would compile it, about 30 s). Reads numba's cache index
+    (internal attributes); True if they are not there."""
     try:
-        return os.path.exists(trace_kernel._cache._cache_file._index_path)
+        return bool(trace_kernel._cache._cache_file._load_index())
     except AttributeError:
         return True
+    except Exception:  # noqa: BLE001 - an unreadable index: numba will rebuild it
+        return False
+
+
+WAIT_FOR_KERNELS = os.environ.get("WRINKLE_CQ_COMPILE", "") == "wait"  # compile in this process, now
+
+
+def _lock_path() -> str:
+    try:
+        folder = os.path.dirname(trace_kernel._cache._cache_file._index_path)
+    except AttributeError:
+        import tempfile
+
+        folder = tempfile.gettempdir()
+    return os.path.join(folder, ".wrinkle_cq-compiling")
+
+
+_said: list = []  # the one notice per process
+
+
+def compile_in_background() -> bool:
+    """Start compiling the tracer kernel into numba's cache in a detached process (once: a lock
+    file beside the cache, stale after 10 minutes or when its process is gone), so that this
+    run goes on with the numpy tracer (the same algorithm) and the next runs load the kernel in
+    a fraction of a second. Returns True when a compilation is under way."""
+    import subprocess
+    import sys
+    import time
+
+    lock = _lock_path()
+    try:
+        with open(lock) as fh:
+            pid, started = fh.read().split()
+        alive = os.path.exists(f"/proc/{int(pid)}") if os.path.isdir("/proc") else True
+        if alive and time.time() - float(started) < 600:
+            return True
+    except (OSError, ValueError):
+        pass
+    if not _said:
+        _said.append(True)
+        print("wrinkle_cq: compiling the geodesic kernel in the background (once after installing, about a minute on "
+              "2 cores); until it is ready geodesics are traced by the numpy tracer (the same steps, slower)",
+              file=sys.stderr)
+    try:
+        proc = subprocess.Popen([sys.executable, "-c", "import wrinkle_cq.geodesic_compiled as g; g._compile_and_unlock()"],
+                                stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                start_new_session=True, env={**os.environ, "WRINKLE_CQ_COMPILE": "wait"})
+        with open(lock, "w") as fh:
+            fh.write(f"{proc.pid} {time.time()}")
+    except OSError:
+        return False
+    return True
+
+
+def compile_now() -> None:
+    """Compile (or load from numba's cache) the tracer kernel in this process: one geodesic on a
+    small B-spline face through the compiled path."""
+    import numpy as np
+
+    from .geodesics import _Tracer
+    from .shell import Shell
+
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace
+    from OCP.GeomAPI import GeomAPI_PointsToBSplineSurface
+    from OCP.TColgp import TColgp_Array2OfPnt
+    from OCP.gp import gp_Pnt
+
+    arr = TColgp_Array2OfPnt(1, 5, 1, 5)
+    for i in range(5):
+        for j in range(5):
+            arr.SetValue(i + 1, j + 1, gp_Pnt(10.0 * i, 10.0 * j, 0.2 * i * j))
+    shell = Shell(BRepBuilderAPI_MakeFace(GeomAPI_PointsToBSplineSurface(arr).Surface(), 1e-7).Face())
+    fs = shell.surface(0)
+    tracer = _Tracer(shell, 1e-9, 5.0)
+    d = fs.sample([0.5], [0.5]).su
+    trace(shell, np.array([0]), np.array([[0.5, 0.5]]), d / np.linalg.norm(d), np.array([5.0]), tracer.tol,
+          tracer.max_step)
 
 
 def shell_arrays(shell) -> ShellArrays:
@@ -1099,3 +1177,17 @@ def trace(shell, faces, uv, d3, lengths, tol: float, max_step: float, cap: int =
         todo = todo[status[todo] == OVERFLOW]
         fresh = False
     return pieces, status, (face, y, s, es, te)
+
+
+
+def _compile_and_unlock() -> None:
+    """The background compiler's body (:func:`compile_in_background`). It runs this module
+    imported by name, not as ``__main__``: numba keys its cache on the classes of the
+    arguments, and ``__main__.ShellArrays`` would be another class than the one every run uses."""
+    try:
+        compile_now()
+    finally:
+        try:
+            os.remove(_lock_path())
+        except OSError:
+            pass

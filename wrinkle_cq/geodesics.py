@@ -35,7 +35,7 @@ import numpy as np
 from OCP.BRep import BRep_Tool
 from OCP.gp import gp_Pnt2d, gp_Vec2d
 from OCP.TopAbs import TopAbs_REVERSED
-from scipy.integrate._ivp import dop853_coefficients as _dop
+from . import dop853 as _dop
 
 from . import differential as dg
 from .errors import GeometryError, ParameterError
@@ -452,6 +452,12 @@ class _Tracer:
         if not self.compiled or G == 0:
             return self.trace_numpy(faces, uv, d3, L)
         from . import geodesic_compiled as gc
+
+        if not gc.WAIT_FOR_KERNELS and not gc.kernels_cached():
+            # the first run after installing: the kernel compiles in the background (about a
+            # minute, once) while this run traces with the numpy tracer, the same algorithm
+            gc.compile_in_background()
+            return self.trace_numpy(faces, uv, d3, L)
 
         fast_face = gc.shell_arrays(self.shell).f_fast
         out: list = [None] * G

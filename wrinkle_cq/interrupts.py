@@ -2,7 +2,9 @@
 
 :func:`install` replaces the SIGINT and SIGTERM handlers (main thread only): the first signal
 raises :class:`Stop` where the program is (so ``finally`` blocks run: temporary files are
-removed, a batch reports what finished); every later signal is ignored, so a user pressing
+removed, a batch reports what finished) -- or, while a module is being imported, 20 ms later,
+once the import is over (raising into a native module's initialisation can crash the
+interpreter); every later signal is ignored, so a user pressing
 Ctrl-C three times, or two SIGTERMs at once, cannot cut the clean-up short. :func:`restore`
 puts the previous handlers back (when the stop is over).
 """
@@ -31,9 +33,36 @@ class Stop(BaseException):
 _state = {"installed": 0, "stopping": None, "old": None}
 
 
+def _importing(frame) -> bool:
+    """True while the main thread is inside an import (the frames of importlib's bootstrap)."""
+    while frame is not None:
+        if frame.f_code.co_filename.startswith("<frozen importlib._bootstrap"):
+            return True
+        frame = frame.f_back
+    return False
+
+
+def _redeliver(signum: int) -> None:
+    import os
+
+    if _state["installed"] == 0:  # the handlers were taken away meanwhile: nothing to stop
+        return
+    try:
+        os.kill(os.getpid(), signum)
+    except OSError:
+        pass
+
+
 def _handler(signum, frame):
     if _state["stopping"] is not None:
         return  # a stop is under way: later signals are ignored
+    if _importing(frame):
+        # an exception raised into a native module's initialisation (VTK's, for one) can crash
+        # the interpreter: the signal is delivered again 20 ms later, until the import is over
+        t = threading.Timer(0.02, _redeliver, (signum,))
+        t.daemon = True
+        t.start()
+        return
     _state["stopping"] = signum
     raise Stop(signum)
 

@@ -324,8 +324,21 @@ def _writer_failed(kind: str, tmp) -> OSError:
     return OSError(errno.ENOSPC if disk_full(tmp) else errno.EIO, f"OCCT's {kind} writer failed")
 
 
-def write_step(shape: Any, path: str | os.PathLike, *, unit: str = "MM") -> Path:
-    """Write ``shape`` to STEP (AP214, mm by default), atomically.
+def name_products(writer, name: str) -> None:
+    """Name every product of a ``STEPControl_Writer``'s transferred model ``name`` (name and
+    id; OCCT's translator would append a per-process transfer counter to its own)."""
+    from OCP.TCollection import TCollection_HAsciiString
+
+    model = writer.WS().Model()
+    for i in range(1, model.NbEntities() + 1):
+        ent = model.Value(i)
+        if type(ent).__name__ == "StepBasic_Product":
+            ent.SetName(TCollection_HAsciiString(name))
+            ent.SetId(TCollection_HAsciiString(name))
+
+
+def write_step(shape: Any, path: str | os.PathLike, *, unit: str = "MM", name: str | None = None) -> Path:
+    """Write ``shape`` to STEP (AP214, mm by default; ``name``: the product's name), atomically.
 
     The file appears complete at ``path`` or not at all.
     """
@@ -334,12 +347,15 @@ def write_step(shape: Any, path: str | os.PathLike, *, unit: str = "MM") -> Path
     def _write(tmp: str) -> None:
         Interface_Static.SetCVal_s("write.step.unit", unit)
         Interface_Static.SetCVal_s("write.step.schema", "AP214IS")
-        writer = STEPControl_Writer()
-        status = writer.Transfer(topo, STEPControl_AsIs)
-        if status != IFSelect_RetDone:
-            raise OutputFileError(f"{path}: the shape could not be translated to STEP")
-        if writer.Write(tmp) != IFSelect_RetDone:
-            raise _writer_failed("STEP", tmp)
+        with quiet_occt():
+            writer = STEPControl_Writer()
+            status = writer.Transfer(topo, STEPControl_AsIs)
+            if status != IFSelect_RetDone:
+                raise OutputFileError(f"{path}: the shape could not be translated to STEP")
+            if name:  # the product's name (as the input had it)
+                name_products(writer, name)
+            if writer.Write(tmp) != IFSelect_RetDone:
+                raise _writer_failed("STEP", tmp)
 
     return write_atomic(path, _write)
 

@@ -73,9 +73,31 @@ def _name_of(label) -> str | None:
     return str(attr.Get().ToExtString())
 
 
+def _plain_metadata(p: Path) -> Metadata | None:
+    """The metadata of a STEP file that styles and names no face, read from its text (a tenth
+    of the time of XCAF): one product's name, millimetres. None when the file has anything
+    more (colours, face names, several products, another unit): XCAF reads those."""
+    import re
+
+    try:
+        data = p.read_bytes()
+    except OSError:
+        return None
+    if b"STYLED_ITEM" in data or b"COLOUR" in data or b"CONVERSION_BASED_UNIT" in data:
+        return None
+    if re.search(rb"ADVANCED_FACE\s*\(\s*'[^']", data) or b"SI_UNIT(.MILLI.,.METRE.)" not in data.replace(b" ", b""):
+        return None
+    products = re.findall(rb"=\s*PRODUCT\s*\(\s*'((?:[^']|'')*)'", data)
+    if len(products) != 1:
+        return None
+    name = products[0].replace(b"''", b"'").decode("latin-1") or None
+    return Metadata(name=name, unit="MM", faces=[])
+
+
 def read_metadata(path) -> Metadata:
     """Names, colours and the length unit of a STEP file (an empty :class:`Metadata` for files
-    without them, or for IGES/BREP)."""
+    without them, or for IGES/BREP). Files that style no face are read from their text
+    (:func:`_plain_metadata`), the others with XCAF."""
     from OCP.STEPControl import STEPControl_Reader
     from OCP.TColStd import TColStd_SequenceOfAsciiString
 
@@ -86,6 +108,9 @@ def read_metadata(path) -> Metadata:
     p = Path(path)
     if p.suffix.lower() not in (".step", ".stp"):
         return Metadata()
+    plain = _plain_metadata(p)
+    if plain is not None:
+        return plain
     meta = Metadata()
     with quiet_occt(), readable_alias(p) as name:
         plain = STEPControl_Reader()
@@ -191,15 +216,16 @@ def write_step_with_metadata(shape, path, meta: Metadata, *, tol: float = 1e-6) 
 
         STEPCAFControl_Controller.Init_s()
         Interface_Static.SetIVal_s("write.stepcaf.subshapes.name", 1)  # face names too
-        w = STEPCAFControl_Writer()
-        w.SetColorMode(True)
-        w.SetNameMode(True)
-        if not w.Transfer(doc, STEPControl_AsIs):
-            raise OutputFileError(f"{path}: the shape could not be translated to STEP")
-        if w.Write(tmp) != IFSelect_RetDone:
-            from .io import _writer_failed
+        from .io import _writer_failed, quiet_occt
 
-            raise _writer_failed("STEP", tmp)
+        with quiet_occt():
+            w = STEPCAFControl_Writer()
+            w.SetColorMode(True)
+            w.SetNameMode(True)
+            if not w.Transfer(doc, STEPControl_AsIs):
+                raise OutputFileError(f"{path}: the shape could not be translated to STEP")
+            if w.Write(tmp) != IFSelect_RetDone:
+                raise _writer_failed("STEP", tmp)
 
     try:
         return write_atomic(path, _write)
@@ -214,8 +240,8 @@ def write_step_as_input(shape, path, input_path, meta: Metadata | None = None) -
     from .io import write_step
 
     meta = read_metadata(input_path) if meta is None else meta
-    if meta.empty:
-        write_step(shape, path)
+    if not any(f.name or f.color for f in meta.faces):  # a name and a unit: the plain writer says them
+        write_step(shape, path, unit=meta.unit, name=meta.name)
     else:
         write_step_with_metadata(shape, path, meta)
     return meta

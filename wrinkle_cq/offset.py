@@ -26,13 +26,15 @@ from .geodesics import _Tracer, _check_length, _shell_of, fold_distance
 
 @dataclass
 class OffsetCurve:
-    """A geodesic offset: ``wire`` (CadQuery Wire of B-spline edges, one per face run),
-    ``points`` (n, 3) the traced end points in order along C, ``faces`` (n,) their faces,
-    ``s`` (n,) their arc lengths on C, ``length`` mm of the wire, ``distance``, ``side``,
-    ``max_deviation`` the largest distance (mm) of the wire from the shell at chord midpoints,
-    ``fold_distance`` of the fan (None: no fold)."""
+    """A geodesic offset: ``topods_wire`` (the OCCT wire of B-spline edges, one per face run;
+    ``wire`` is it as a CadQuery Wire), ``edges`` its edges, ``points`` (n, 3) the traced end
+    points in order along C, ``faces`` (n,) their faces, ``s`` (n,) their arc lengths on C,
+    ``length`` mm of the wire, ``distance``, ``side``, ``max_deviation`` the largest distance
+    (mm) of the wire from the shell at chord midpoints, ``fold_distance`` of the fan (None: no
+    fold)."""
 
-    wire: Any
+    topods_wire: Any
+    edges: list
     points: np.ndarray
     faces: np.ndarray
     s: np.ndarray
@@ -41,6 +43,27 @@ class OffsetCurve:
     side: str
     max_deviation: float
     fold_distance: float | None
+
+    @property
+    def wire(self):
+        """The offset as a CadQuery ``Wire`` (imports CadQuery)."""
+        import cadquery as cq
+
+        return cq.Wire(self.topods_wire)
+
+    def sample(self, n: int = 400) -> np.ndarray:
+        """``n`` points (n, 3) along the wire, equispaced in each edge's parameter, edges in order."""
+        from OCP.BRepAdaptor import BRepAdaptor_Curve
+
+        from .surface import CurveEvaluator
+
+        per = max(2, int(np.ceil(n / len(self.edges))))
+        out = []
+        for e in self.edges:
+            ad = BRepAdaptor_Curve(e)
+            ts = np.linspace(ad.FirstParameter(), ad.LastParameter(), per)
+            out.append(CurveEvaluator(ad).derivatives(ts, 0)[0])
+        return np.concatenate(out)
 
 
 def _interp(points: np.ndarray, closed: bool):
@@ -60,8 +83,6 @@ def geodesic_offset_curve(shape, edges: Sequence[Any], distance, side: str = "au
     :class:`OffsetCurve` (the wire and the traced points). ``spacing`` is the largest
     distance (mm) between traced end points before fitting. ``fan``: a fan already traced
     from the same chain to this distance on this side (its end points are reused)."""
-    import cadquery as cq
-
     shell = _shell_of(shape)
     d = _check_length(distance, "distance")
     if d <= 0:
@@ -144,18 +165,25 @@ def geodesic_offset_curve(shape, edges: Sequence[Any], distance, side: str = "au
         mk.Add(e)
     if not mk.IsDone():
         raise GeometryError("the offset edges do not join into one wire")
-    wire = cq.Wire(mk.Wire())
-    # deviation from the shell at parameter midpoints
-    dev = 0.0
-    for e in wire.Edges():
-        ts = np.linspace(0.02, 0.98, 25)
-        mids = np.array([e.positionAt(float(t), mode="parameter").toTuple() for t in ts])
+    wire = mk.Wire()
+    # deviation from the shell at parameter midpoints, and the length
+    from OCP.BRepAdaptor import BRepAdaptor_Curve
+    from OCP.GCPnts import GCPnts_AbscissaPoint
+
+    from .surface import CurveEvaluator
+
+    dev, length = 0.0, 0.0
+    for e in edges_out:
+        ad = BRepAdaptor_Curve(e)
+        t0, t1 = ad.FirstParameter(), ad.LastParameter()
+        mids = CurveEvaluator(ad).derivatives(t0 + np.linspace(0.02, 0.98, 25) * (t1 - t0), 0)[0]
         best = np.full(len(mids), np.inf)
         for fv in np.unique(faces):
             pr = shell.surface(int(fv)).project(mids)
             best = np.minimum(best, np.where(pr.inside, pr.distance, np.inf))
         dev = max(dev, float(np.max(best)))
-    return OffsetCurve(wire, pts, faces, s, float(wire.Length()), d, side, dev, fold)
+        length += GCPnts_AbscissaPoint.Length_s(ad)
+    return OffsetCurve(wire, edges_out, pts, faces, s, float(length), d, side, dev, fold)
 
 
 def geodesic_offset(shape, edges: Sequence[Any], distance, side: str = "auto", **kw):

@@ -1,14 +1,27 @@
 """CadQuery ``Workplane`` methods (cadquery-plugins convention): importing ``wrinkle_cq``
-registers ``Workplane.wrinkle``, ``Workplane.wrinkleEnergy`` and ``Workplane.flatten`` and never replaces a method of that name that is not ours,
-so re-imports (CQ-editor re-runs scripts) are harmless."""
+registers ``Workplane.wrinkle``, ``Workplane.wrinkleEnergy`` and ``Workplane.flatten`` and never
+replaces a method of that name that is not ours, so re-imports (CQ-editor re-runs scripts) are
+harmless.
+
+Importing ``wrinkle_cq`` does not import CadQuery (a second, with VTK): when CadQuery is loaded
+already the methods are registered at once, otherwise the moment it is (:func:`install`, an
+import hook), and again every time CadQuery is loaded anew (CQ-editor's "Reload CQ" imports a
+fresh ``cadquery`` whose ``Workplane`` has none of them).
+"""
 
 from __future__ import annotations
 
-import cadquery as cq
+import importlib.abc
+import importlib.util
+import sys
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import cadquery as cq
 
 
 def wrinkle(self, amplitude: float, extent: float, count: float, side: str = "auto", decay: str = "linear",
-            tolerance: float = 0.01, patch_only: bool = False, **kw) -> cq.Workplane:
+            tolerance: float = 0.01, patch_only: bool = False, **kw) -> "cq.Workplane":
     """Parametric wrinkles (paper section 3) along the edges selected on the stack.
 
     The solid or shell the edges belong to is taken from the Workplane's context
@@ -34,7 +47,7 @@ def wrinkle(self, amplitude: float, extent: float, count: float, side: str = "au
 
 
 def wrinkleEnergy(self, extent: float, strips: int = 30, beta: float | None = None, threshold: float | None = None,
-                  sign: str = "alternate", side: str = "auto", **kw) -> cq.Workplane:
+                  sign: str = "alternate", side: str = "auto", **kw) -> "cq.Workplane":
     """Surface-energy wrinkles (paper section 4) along the edges selected on the stack: strips
     by geodesics, Gauss-Bonnet K*, least-material paving, one half-wave per paving; see
     :func:`wrinkle_cq.api.energy_wrinkle`. Returns a new Workplane with the wrinkled shape
@@ -53,19 +66,21 @@ def wrinkleEnergy(self, extent: float, strips: int = 30, beta: float | None = No
     return self.newObject([res.shape])
 
 
-def flatten(self, cut=None, **kw) -> cq.Workplane:
+def flatten(self, cut=None, **kw) -> "cq.Workplane":
     """Flat cutting pattern of the faces selected on the stack (or of the whole shape on it):
     a new Workplane holding the outline as closed polyline wires in the XY plane (mm); the
-    :class:`wrinkle_cq.flatten.Pattern` (DXF export, distortion report) is its ``pattern``
-    attribute. See :func:`wrinkle_cq.flatten.flatten`.
+    :class:`wrinkle_cq.pattern.Pattern` (DXF export, distortion report) is its ``pattern``
+    attribute. See :func:`wrinkle_cq.pattern.flatten`.
 
     Example::
 
         wp = cq.Workplane().add(wq.to_cq(wq.read_step("fixtures/step/shoe_upper.step"))).flatten(cut="auto")
         wp.pattern.dxf("upper.dxf")
     """
+    import cadquery as cq
+
     from .errors import ShapeError
-    from .flatten import flatten as _flatten
+    from .pattern import flatten as _flatten
     from .io import faces_of
 
     sel = [o for o in self.vals() if isinstance(o, cq.Face)]
@@ -91,6 +106,8 @@ def flatten(self, cut=None, **kw) -> cq.Workplane:
 def _edges_and_base(wp, name):
     """The edges selected on the stack and the shape they belong to (the Workplane's solid,
     or the first parent object holding faces)."""
+    import cadquery as cq
+
     from .errors import ShapeError
 
     self = wp
@@ -113,9 +130,91 @@ def _edges_and_base(wp, name):
     return edges, base
 
 
-def register() -> None:
-    """Attach the methods to ``cq.Workplane`` (idempotent)."""
+def register(cq=None) -> None:
+    """Attach the methods to ``cq.Workplane`` (idempotent; ``cq``: the cadquery module, default
+    the one loaded)."""
+    if cq is None:
+        import cadquery as cq
     for name, fn in (("wrinkle", wrinkle), ("wrinkleEnergy", wrinkleEnergy), ("flatten", flatten)):
         current = getattr(cq.Workplane, name, None)
         if current is None or getattr(current, "__module__", "") == __name__:
             setattr(cq.Workplane, name, fn)
+
+
+# compiled third-party packages a host may unload but that cannot be loaded twice in one process
+# (numpy 2's submodules refuse to; scipy's Cython modules come back bound to the old scipy)
+_KEPT = ("numpy", "scipy", "numba", "llvmlite", "igl", "ezdxf", "matplotlib", "mpl_toolkits", "PIL", "vtk",
+         "vtkmodules", "contourpy", "kiwisolver", "tqdm", "dask", "distributed", "pygeodesic")
+_KEEP: dict = {}  # module name -> the module object, kept across a host's unloading
+
+
+class _Loaded(importlib.abc.Loader):
+    """Hands back a module already loaded once (nothing runs again)."""
+
+    def __init__(self, module):
+        self.module = module
+
+    def create_module(self, spec):
+        return self.module
+
+    def exec_module(self, module):
+        pass
+
+
+class _ImportHook(importlib.abc.MetaPathFinder):
+    """An import hook for hosts such as CQ-editor.
+
+    * when ``cadquery`` is imported (the first time, or again: CQ-editor's "Reload CQ"),
+      :func:`register` runs right after its module has executed;
+    * the compiled packages in ``_KEPT`` that a host deleted from ``sys.modules`` (CQ-editor's
+      "Reload imported modules" deletes every module first imported during a run) come back as
+      the very module objects they were, instead of being loaded a second time, which numpy 2
+      refuses and which leaves scipy's compiled modules bound to a scipy that is gone.
+    """
+
+    busy = False
+    wrinkle_cq_hook = True  # (found again by this mark when wrinkle_cq itself is re-imported)
+
+    def find_spec(self, fullname, path=None, target=None):
+        top = fullname.partition(".")[0]
+        if self.busy or (fullname != "cadquery" and top not in _KEPT):
+            return None
+        if fullname in _KEEP:
+            return importlib.util.spec_from_loader(fullname, _Loaded(_KEEP[fullname]))
+        self.busy = True
+        try:
+            spec = importlib.util.find_spec(fullname)
+        finally:
+            self.busy = False
+        if spec is None or spec.loader is None or not hasattr(spec.loader, "exec_module"):
+            return spec
+        run = spec.loader.exec_module
+
+        def exec_module(module):
+            run(module)
+            if fullname == "cadquery":
+                register(module)
+            else:
+                _KEEP[fullname] = module
+
+        spec.loader.exec_module = exec_module
+        return spec
+
+
+def install() -> None:
+    """Install the import hook (once per process: it outlives re-imports of wrinkle_cq, and so
+    does what it keeps) and register now if CadQuery is loaded."""
+    global _KEEP
+    old = [f for f in sys.meta_path if getattr(f, "wrinkle_cq_hook", False)]
+    if old:  # wrinkle_cq was imported before (and unloaded by a host): keep its hook's memory
+        _KEEP = old[0].keep
+        sys.meta_path[:] = [f for f in sys.meta_path if f not in old]
+    hook = _ImportHook()
+    hook.keep = _KEEP
+    sys.meta_path.insert(0, hook)
+    for name, mod in list(sys.modules.items()):  # what is loaded already is kept too
+        if name.partition(".")[0] in _KEPT and isinstance(mod, type(sys)):
+            _KEEP.setdefault(name, mod)
+    cq = sys.modules.get("cadquery")
+    if cq is not None and hasattr(cq, "Workplane"):
+        register(cq)

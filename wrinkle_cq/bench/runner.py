@@ -41,7 +41,8 @@ def table(rows: list[dict]) -> str:
 
 
 def main(argv=None) -> int:
-    from . import batch_bench, energy_bench, flatten_bench, geodesic_bench, parametric_bench, pave_bench, surface_bench  # noqa: F401,E501
+    from . import (batch_bench, energy_bench, flatten_bench, geodesic_bench, parametric_bench, pave_bench,  # noqa: F401
+                   startup_bench, surface_bench)
 
     p = argparse.ArgumentParser(prog="python -m wrinkle_cq.bench")
     p.add_argument("names", nargs="*", help=f"benchmarks to run (default all): {', '.join(sorted(BENCHMARKS))}")

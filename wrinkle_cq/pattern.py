@@ -246,11 +246,11 @@ def flatten(shape, faces: Sequence[int] | None = None, *, deflection: float | No
 
     if isinstance(shape, WrinkleResult):
         res = shape
-        shape = res.shape
+        shape = res.topods_shape
         reference = list(reference) + _result_references(res)
         patch_only = bool(res.report.get("parameters", {}).get("patch_only"))
         if smooth is None and getattr(res, "source", None) is not None and faces is None and not patch_only:
-            smooth = res.source  # the whole wrinkled shell against the whole smooth one
+            smooth = res.topods_source  # the whole wrinkled shell against the whole smooth one
     shell = shape if isinstance(shape, Shell) else _shell_of(shape)
     if faces is None and len(shell.components) > 1:
         bodies = "; ".join(f"{c[0]}..{c[-1]}" if c == list(range(c[0], c[-1] + 1)) else ",".join(map(str, c))
