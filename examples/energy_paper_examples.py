@@ -6,9 +6,10 @@ this file). The paper does not give its beta: 0.05 on the mold, 0.01 on the last
 last's long pavings would need amplitudes above its 7.25 mm radius of curvature near the
 heel, which the operator refuses as self-intersecting).
 
-* Fig. 13, the ellipsoid mold: C = the free rim loop (edges 2, 5, 8, 11), e = 15 mm, 30 strips,
+* Fig. 13, the ellipsoid mold: C = the free rim loop (``freeBoundary()``; edges 2, 5, 8, 11), e = 15 mm, 30 strips,
   threshold 0.1.
-* Figs. 14-16, the shoe last: C = the feather line (edges 0, 1), the rim between the last's
+* Figs. 14-16, the shoe last: C = the feather line (``chain()`` through the edge nearest a point
+  on it: edges 0, 1), the rim between the last's
   sides and its bottom, both sides of it (the leather wraps over it), 31 geodesics per side =
   30 strips, thresholds 0.2 and 0.1 (Fig. 16) and 0.05 (Fig. 14's lower value).
 
@@ -39,10 +40,10 @@ if "show_object" not in globals():  # plain Python: write the result instead of 
 FIX = Path(__file__).resolve().parent.parent / "fixtures" / "step"
 
 
-def run(name, edges, extent, threshold, beta=0.05, **kw):
-    shape = wq.to_cq(wq.read_step(FIX / f"{name}.step"))
-    sel = [cq.Edge(wq.edges_of(shape)[i]) for i in edges]
-    r = wq.energy_wrinkle(shape, sel, extent, 30, beta=beta, threshold=threshold, **kw)
+def run(name, select, extent, threshold, beta=0.05, **kw):
+    """Energy wrinkles along the chain ``select`` picks on the fixture ``name`` (a Workplane)."""
+    wp = select(cq.Workplane().add(wq.read_step(FIX / f"{name}.step")))
+    r = wp.wrinkleEnergy(extent, 30, beta=beta, threshold=threshold, **kw)
     rep = r.report
     print(f"{name} threshold {threshold:g}: total K* {sum(s['K'] for s in rep['strips']):.3f}, "
           f"{len(rep['pavings'])} pavings = {rep['wrinkles']:g} wrinkles, extra material predicted "
@@ -50,6 +51,15 @@ def run(name, edges, extent, threshold, beta=0.05, **kw):
     return r
 
 
-show_object(run("ellipsoid_mold", [2, 5, 8, 11], 15.0, 0.1).shape, name="ellipsoid_energy_wrinkles")
+def rim(wp):  # the mold's only free chain
+    return wp.freeBoundary()
+
+
+def feather_line(wp):  # the edge nearest a point on the feather line, grown to its smooth loop
+    return wp.edges(cq.selectors.NearestToPointSelector((150.0, 37.0, 4.0))).chain()
+
+
+show_object(run("ellipsoid_mold", rim, 15.0, 0.1).val(), name="ellipsoid_energy_wrinkles")
 for thr in (0.2, 0.1, 0.05):
-    show_object(run("shoe_last", [0, 1], 15.0, thr, beta=0.01, side="both").shape, name=f"last_rim_threshold_{thr:g}")
+    show_object(run("shoe_last", feather_line, 15.0, thr, beta=0.01, side="both").val(),
+                name=f"last_rim_threshold_{thr:g}")

@@ -15,8 +15,12 @@ if "show_object" not in globals():  # plain Python: write the result instead of 
         wq.write_step(obj, Path(__file__).with_name(f"{name or 'result'}.step"))
 
 HERE = Path(__file__).resolve().parent
-shape = wq.to_cq(wq.read_step(HERE.parent / "fixtures" / "step" / "shoe_upper.step"))
-top_line = [cq.Edge(wq.edges_of(shape)[i]) for i in (3, 6, 9, 11)]  # as `wrinkle-cq inspect` lists them
+upper = wq.read_step(HERE.parent / "fixtures" / "step" / "shoe_upper.step")  # a CadQuery shape
 
-result = cq.Workplane().add(shape).newObject(top_line).wrinkle(amplitude=2.0, extent=10.0, count=10)
+result = (cq.Workplane().add(upper)
+          .freeBoundary(">Z")  # the top line: the higher of the upper's two free chains (no edge indices)
+          .wrinkle(amplitude=2.0, extent=10.0, count=10))
+fit = result.report["fit"]  # the Workplane carries the report, as --report writes it
+print(f"top line {result.report['boundary']['length']:.1f} mm, fit {fit['max_deviation']:.2e} mm "
+      f"(tolerance {fit['tolerance']} mm)")
 show_object(result.val(), name="upper_wrinkled")

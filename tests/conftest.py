@@ -32,7 +32,7 @@ def fixture_shapes():
     """Every fixture STEP file, read once: {name: TopoDS_Shape}."""
     import wrinkle_cq as wq
 
-    return {name: wq.read_step(fixture_path(name)) for name in FIXTURE_NAMES}
+    return {name: wq.read_step(fixture_path(name)).wrapped for name in FIXTURE_NAMES}
 
 
 # hypothesis: a short default run for CI, `pytest --hypothesis-profile=long` for 1,000 examples

@@ -113,7 +113,7 @@ def test_cli_energy(tmp_path):
     assert set(data["strips"][0]) >= {"K", "K_quadrature", "LG", "LO"}
     assert set(data["pavings"][0]) >= {"first", "last", "K", "LG", "LO", "amplitude", "sign"}
     assert plot.read_bytes()[:4] == b"\x89PNG"
-    assert BRepCheck_Analyzer(wq.read_step(out)).IsValid()
+    assert BRepCheck_Analyzer(wq.read_step(out).wrapped).IsValid()
 
 
 @pytest.mark.parametrize("flag,value,msg", [

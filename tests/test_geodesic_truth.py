@@ -93,7 +93,7 @@ def test_fan_distances_match_exact_polyhedral_geodesics():
     """On the shoe last, the fan's end points lie at geodesic distance e from C: the exact
     polyhedral distance (MMP, pygeodesic) from the mesh's C converges to e at O(h^2)."""
     pgd = pytest.importorskip("pygeodesic.geodesic")
-    shape = wq.read_step(fixture_path("shoe_last"))
+    shape = wq.read_step(fixture_path("shoe_last")).wrapped
     shell = wq.Shell(shape)
     e = 30.0
     fan = geodesic_fan(shell, [0, 1], e, count=24, side="left", tol=1e-10)

@@ -21,7 +21,7 @@ from conftest import external
 def _bbox(shape):
     b = Bnd_Box()
     b.SetGap(0.0)
-    BRepBndLib.Add_s(shape, b, False)
+    BRepBndLib.Add_s(wq.as_topods(shape), b, False)
     return np.array(b.Get())
 
 
@@ -61,7 +61,7 @@ def test_brep_and_iges(tmp_path):
 
 
 def test_indices_are_mapshapes_order_and_stable(box_step):
-    a, b = wq.read_step(box_step), wq.read_step(box_step)
+    a, b = wq.read_step(box_step).wrapped, wq.read_step(box_step).wrapped
     for kind, getter in ((TopAbs_FACE, wq.faces_of), (TopAbs_EDGE, wq.edges_of)):
         m = TopTools_IndexedMapOfShape()
         TopExp.MapShapes_s(a, kind, m)

@@ -179,7 +179,7 @@ def test_edges_from_two_bodies_are_refused():
 def test_lofted_periodic_last_gets_the_fig9_wrinkles(tmp_path):
     """Done-when: a lofted last whose surface arrives u-periodic from STEP gets the paper's Fig. 9
     wrinkles (n = 10, e = 10 mm, a = 2 mm along its opening): a valid output, fit <= 0.01 mm."""
-    shape = wq.read_step(fixture_path("lofted_last"))
+    shape = wq.read_step(fixture_path("lofted_last")).wrapped
     fs = wq.Shell(shape).surface(0)
     assert fs.u_period and fs.evaluator.bspline.uperiod
     r = wq.parametric_wrinkle(shape, [2], 2.0, 10.0, 10)
@@ -215,7 +215,7 @@ def test_fan_and_offset_across_the_periodic_seam_match_polyhedral_geodesics():
             out[k] = best[1]
         return out
 
-    shape = wq.read_step(fixture_path("lofted_last"))
+    shape = wq.read_step(fixture_path("lofted_last")).wrapped
     shell = wq.Shell(shape)
     e = 25.0
     fan = wq.geodesic_fan(shell, [2], e, count=40, tol=1e-10)

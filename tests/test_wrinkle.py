@@ -95,7 +95,7 @@ def test_round_trip_and_whole_shells(tmp_path):
         assert len(kept) >= shell.n_faces - 1
         assert all(any(k.shape == p.shape and np.allclose(k, p) for p in poles) for k in kept)
         out = wq.write_step(r.shape, tmp_path / f"{name}.step")
-        back = wq.read_step(out)
+        back = wq.read_step(out).wrapped
         assert BRepCheck_Analyzer(back).IsValid() and len(wq.faces_of(back)) == shell.n_faces
         assert wq.Shell(back).face_area(0) > 0
         from wrinkle_cq.api import _area

@@ -46,6 +46,7 @@ _SUBMODULES = {
     "api", "batch", "bench", "boundary", "cli", "differential", "dop853", "energy", "errors",
     "geodesic_compiled", "geodesic_euler", "geodesic_kernels", "geodesics", "inspection", "interrupts", "io",
     "metadata", "nurbs", "offset", "parametric", "paths", "pattern", "plugin", "poles", "preview", "rebuild", "region",
+    "selectors",
     "sewing", "shell", "splice", "strips", "surface", "validation",
 }
 

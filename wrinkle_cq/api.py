@@ -263,7 +263,7 @@ def _crease_blend(reg, bisector):
 
 
 def _wrinkle(shell, b, chain, sides, e, profile, a_max, *, decay, tolerance, N, M, patch_only, method,
-             fans=None, timings, warnings, raise_on_fit=True, fit=None, pieces=None):
+             fans=None, timings, warnings, raise_on_fit=True, fit=None, pieces=None, samples_hint=""):
     """The shared back end of both operators: displace the region of each side by
     ``profile(s) * decay(t/e) * N`` (``profile`` maps arc lengths on C (mm) to a signed
     amplitude (mm), ``a_max`` its largest magnitude), fit one B-spline patch per side, check it
@@ -339,7 +339,8 @@ def _wrinkle(shell, b, chain, sides, e, profile, a_max, *, decay, tolerance, N, 
         return None
     if dev > tolerance:
         raise GeometryError(f"the fitted patch deviates {dev:.3g} mm from the wrinkle at check points "
-                            f"(tolerance {tolerance} mm): use more samples or a larger tolerance")
+                            f"(tolerance {tolerance} mm): raise {samples_hint or 'the samples'}, or the "
+                            f"tolerance")
     if pieces is not None:  # one C2 face per piece between the kinks (sewing C0 faces is fragile)
         surfs = [pc for sf in surfs for pc in pieces(sf)]
     patches = [BRepBuilderAPI_MakeFace(sf, 1e-7).Face() for sf in surfs]
@@ -436,7 +437,9 @@ def parametric_wrinkle(shape, edges, amplitude, extent, count, *, side: str = "a
     N = max(N, int(np.ceil(b.length / max(wavelength / samples_per_wave, 0.25))))
     out, patches, fans, fit, removed = _wrinkle(
         shell, b, chain, sides, e, lambda s: a * wave(s, b.length, n, phase), a, decay=decay, tolerance=tolerance,
-        N=N, M=M, patch_only=patch_only, method=method, timings=timings, warnings=warnings)
+        N=N, M=M, patch_only=patch_only, method=method, timings=timings, warnings=warnings,
+        samples_hint=f"samples_per_wave (now {samples_per_wave}, along C) or samples_t (now {M}, along the "
+                     f"geodesics)")
     timings["total"] = time.perf_counter() - t0
     params = {"amplitude": a, "extent": e, "count": n, "side": side, "decay": decay, "phase": phase,
               "tolerance": tolerance, "samples": [N, M], "patch_only": patch_only}
@@ -600,7 +603,9 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
         res = _wrinkle(shell, b, chain, sides, e, lambda x: _half_waves(x, b.length, b.closed, bounds, amps, sgn),
                        float(amps.max()), decay=decay, tolerance=tolerance, N=Nr, M=M, patch_only=patch_only,
                        method=method, fans=fans if level == 0 else None, timings=timings, warnings=warnings,
-                       raise_on_fit=level == 2, fit=fit_breaks, pieces=lambda sf: split_at_breaks(sf, bounds))
+                       raise_on_fit=level == 2, fit=fit_breaks, pieces=lambda sf: split_at_breaks(sf, bounds),
+                       samples_hint=f"samples_t (now {M}, along the geodesics; along C the samples were doubled "
+                                    f"twice already)")
         if res is not None:
             break
     params["samples"] = [Nr, M]

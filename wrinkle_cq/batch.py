@@ -417,7 +417,7 @@ def run_job(job: Job | dict) -> JobResult:
 
 
 def _execute(job: Job) -> dict:
-    from .io import read_shape
+    from .io import read_model
 
     from .paths import plan
 
@@ -425,7 +425,7 @@ def _execute(job: Job) -> dict:
     # output folders are made as needed (templates); only regular files are replaced
     plan([(job.output, "output"), (job.report, "report"), (_sidecar(job.output), "sidecar")],
          [(job.input, "input")], make_folders=True)
-    shape = read_shape(job.input, sew_tolerance=job.sew_tolerance)
+    shape = read_model(job.input, sew_tolerance=job.sew_tolerance).shape
     meta = None
 
     def write_shape(result_shape):

@@ -196,18 +196,20 @@ def _write_outputs(res, input_path, output, report, preview, title: str, plot=No
 
 
 def _run_parametric(input_path, output, edges, amplitude, extent, count, side="auto", decay="linear",
-                    tolerance=0.01, patch_only=False, report=None, preview=None, force=False, sew_tolerance=None):
+                    tolerance=0.01, patch_only=False, report=None, preview=None, force=False, sew_tolerance=None,
+                    samples_per_wave=16, samples_t=None):
     """The parametric job: read, wrinkle, write STEP (+ report, preview). Returns the result."""
     from pathlib import Path as _P
 
     from .api import parametric_wrinkle
-    from .io import read_shape
+    from .io import read_model
     from .paths import plan
 
     plan([(output, "output"), (report, "report"), (preview, "preview")], [(input_path, "input")], force=force)
-    shape = read_shape(input_path, sew_tolerance=sew_tolerance)
+    shape = read_model(input_path, sew_tolerance=sew_tolerance).shape
     res = parametric_wrinkle(shape, edges, amplitude, extent, count, side=side, decay=decay,
-                             tolerance=tolerance, patch_only=patch_only)
+                             tolerance=tolerance, patch_only=patch_only, samples_per_wave=samples_per_wave,
+                             samples_t=samples_t)
     _write_outputs(res, input_path, output, report, preview,
                    f"{_P(input_path).name}: n={count:g} wrinkles, extent e={extent:g} mm, "
                    f"amplitude a={amplitude:g} mm (red: the boundary curve C)")
@@ -217,7 +219,7 @@ def _run_parametric(input_path, output, edges, amplitude, extent, count, side="a
 def _cmd_parametric(args) -> int:
     res = _run_parametric(args.input, args.output, args.edges, args.amplitude, args.extent, args.count,
                           args.side, args.decay, args.tolerance, args.patch_only, args.report, args.preview, args.force,
-                          args.sew_tolerance)
+                          args.sew_tolerance, args.samples_per_wave, args.samples_t)
     r = res.report
     for w in r["warnings"]:
         print(f"wrinkle-cq: warning: {w}", file=sys.stderr)
@@ -229,19 +231,19 @@ def _cmd_parametric(args) -> int:
 
 def _run_energy(input_path, output, edges, extent, strips, beta, threshold, *, side="auto", sign="alternate",
                 solver="dp", kstar="gauss-bonnet", decay="linear", tolerance=0.01, patch_only=False, report=None,
-                plot=None, preview=None, force=False, sew_tolerance=None):
+                plot=None, preview=None, force=False, sew_tolerance=None, samples_t=None):
     """The energy job: read, wrinkle (paper §4), write STEP (+ report, plot, preview)."""
     from pathlib import Path as _P
 
     from .api import energy_wrinkle
-    from .io import read_shape
+    from .io import read_model
     from .paths import plan
 
     plan([(output, "output"), (report, "report"), (plot, "plot"), (preview, "preview")], [(input_path, "input")],
          force=force)
-    shape = read_shape(input_path, sew_tolerance=sew_tolerance)
+    shape = read_model(input_path, sew_tolerance=sew_tolerance).shape
     res = energy_wrinkle(shape, edges, extent, strips, beta, threshold, side=side, sign=sign, solver=solver,
-                         kstar=kstar, decay=decay, tolerance=tolerance, patch_only=patch_only)
+                         kstar=kstar, decay=decay, tolerance=tolerance, patch_only=patch_only, samples_t=samples_t)
     _write_outputs(res, input_path, output, report, preview,
                    f"{_P(input_path).name}: {res.report['wrinkles']:g} wrinkles "
                    f"({len(res.report['pavings'])} pavings), extent {extent:g} mm", plot=plot)
@@ -252,7 +254,8 @@ def _cmd_energy(args) -> int:
     res = _run_energy(args.input, args.output, args.edges, args.extent, args.strips, args.beta, args.threshold,
                       side=args.side, sign=args.sign, solver=args.solver, kstar=args.kstar, decay=args.decay,
                       tolerance=args.tolerance, patch_only=args.patch_only, report=args.report, plot=args.plot,
-                      preview=args.preview, force=args.force, sew_tolerance=args.sew_tolerance)
+                      preview=args.preview, force=args.force, sew_tolerance=args.sew_tolerance,
+                      samples_t=args.samples_t)
     r = res.report
     for w in r["warnings"]:
         print(f"wrinkle-cq: warning: {w}", file=sys.stderr)
@@ -372,6 +375,8 @@ def _wrinkle_args(p) -> None:
     p.add_argument("--side", choices=["auto", "left", "right", "both"], default="auto")
     p.add_argument("--decay", choices=["linear", "smooth"], default="linear")
     p.add_argument("--tolerance", type=_number("tolerance"), default=0.01, help="fit tolerance, mm")
+    p.add_argument("--samples-t", type=_number("samples_t"), default=None, metavar="M",
+                   help="samples along each geodesic for the rebuild (default: one per mm, at least 11)")
     p.add_argument("--patch-only", action="store_true", help="write the wrinkled patch alone")
     p.add_argument("--report", help="report JSON")
     p.add_argument("--preview", help="preview PNG of the wrinkled shape")
@@ -412,6 +417,8 @@ def build_parser() -> argparse.ArgumentParser:
     _wrinkle_args(par)
     par.add_argument("--amplitude", type=_number("amplitude"), required=True, help="a, mm")
     par.add_argument("--count", type=_number("count"), required=True, help="n, number of wrinkles along the chain")
+    par.add_argument("--samples-per-wave", type=_number("samples_per_wave"), default=16, metavar="K",
+                     help="samples along C per wavelength for the rebuild (default 16)")
     par.set_defaults(func=_cmd_parametric)
 
     en = sub.add_parser("energy", help="surface-energy wrinkles: strips, Gauss-Bonnet, paving (paper section 4)")
@@ -497,12 +504,23 @@ def _main(argv) -> int:
         return getattr(exc, "exit_code", 130)
 
 
+_OPTION_NAMES = {"samples_per_wave (now": "--samples-per-wave (now", "samples_t (now": "--samples-t (now",
+                 "or the tolerance": "or --tolerance", "raise the tolerance": "raise --tolerance"}
+
+
+def _option_names(msg: str) -> str:
+    """An API error message with the parameters it names spelt as this command line's options."""
+    for api, opt in _OPTION_NAMES.items():
+        msg = msg.replace(api, opt)
+    return msg
+
+
 def _failed(args, exc) -> int:
     """The exit code and one line for an exception a command raised (the traceback with --debug)."""
     if args.debug and not isinstance(exc, BrokenPipeError):
         raise exc
     if isinstance(exc, WrinkleError):
-        print(f"wrinkle-cq: error: {exc}", file=sys.stderr)
+        print(f"wrinkle-cq: error: {_option_names(str(exc))}", file=sys.stderr)
         return EXIT_BAD_INPUT
     if isinstance(exc, BrokenPipeError):  # e.g. piped into head
         return EXIT_OK

@@ -18,7 +18,7 @@ import contextlib
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from OCP.BRep import BRep_Builder
 from OCP.BRepTools import BRepTools
@@ -33,6 +33,9 @@ from OCP.TopoDS import TopoDS, TopoDS_Edge, TopoDS_Face, TopoDS_Shape
 from OCP.TopTools import TopTools_IndexedMapOfShape
 
 from .errors import InputFileError, OutputFileError, ShapeError
+
+if TYPE_CHECKING:
+    import cadquery as cq
 
 STEP_SUFFIXES = (".step", ".stp")
 IGES_SUFFIXES = (".iges", ".igs")
@@ -80,11 +83,14 @@ def make_compound(shapes) -> TopoDS_Shape:
     return comp
 
 
-def to_cq(shape: TopoDS_Shape):
-    """Wrap a raw shape as the matching CadQuery ``Shape`` subclass."""
+def to_cq(shape: Any):
+    """The matching CadQuery ``Shape`` subclass of a raw ``TopoDS_Shape`` (a CadQuery shape is
+    returned as it is; a Workplane or build123d shape gives its ``TopoDS_Shape``'s)."""
     import cadquery as cq
 
-    return cq.Shape.cast(shape)
+    if isinstance(shape, cq.Shape):
+        return shape
+    return cq.Shape.cast(as_topods(shape))
 
 
 # --------------------------------------------------------------------------- indices
@@ -94,6 +100,20 @@ def _indexed(shape: TopoDS_Shape, kind) -> TopTools_IndexedMapOfShape:
     m = TopTools_IndexedMapOfShape()
     TopExp.MapShapes_s(shape, kind, m)
     return m
+
+
+def list_items(shapes) -> list:
+    """The items of a ``TopTools_ListOfShape`` as a Python list. (Iterating one from Python costs
+    ~0.2 ms a list in OCP 7.9, seconds for a model's edge-to-face map; most lists hold one or
+    two shapes, read here by ``First``/``Last``.)"""
+    n = shapes.Size()
+    if n == 0:
+        return []
+    if n == 1:
+        return [shapes.First()]
+    if n == 2:
+        return [shapes.First(), shapes.Last()]
+    return list(shapes)
 
 
 def faces_of(shape: Any) -> list[TopoDS_Face]:
@@ -264,33 +284,36 @@ def read_model(path: str | os.PathLike, *, sew_tolerance: float | None = None, f
     return Model(shape, p, kind, report)
 
 
-def read_step(path: str | os.PathLike, *, sew_tolerance: float | None = None) -> TopoDS_Shape:
-    """Read a STEP file into one ``TopoDS_Shape`` (lengths in mm; loose faces sewn, see
-    :func:`read_model`)."""
-    return read_model(path, sew_tolerance=sew_tolerance, format="step").shape
+def read_step(path: str | os.PathLike, *, sew_tolerance: float | None = None) -> "cq.Shape":
+    """Read a STEP file into one CadQuery shape (lengths in mm; loose faces sewn, see
+    :func:`read_model`; ``.wrapped`` is the ``TopoDS_Shape``, as :attr:`Model.shape` is)."""
+    return to_cq(read_model(path, sew_tolerance=sew_tolerance, format="step").shape)
 
 
-def read_iges(path: str | os.PathLike, *, sew_tolerance: float | None = None) -> TopoDS_Shape:
-    """Read an IGES file (``IGESControl_Reader``) into one ``TopoDS_Shape`` (mm; loose faces
+def read_iges(path: str | os.PathLike, *, sew_tolerance: float | None = None) -> "cq.Shape":
+    """Read an IGES file (``IGESControl_Reader``) into one CadQuery shape (mm; loose faces
     sewn, see :func:`read_model`)."""
-    return read_model(path, sew_tolerance=sew_tolerance, format="iges").shape
+    return to_cq(read_model(path, sew_tolerance=sew_tolerance, format="iges").shape)
 
 
-def read_brep(path: str | os.PathLike, *, sew_tolerance: float | None = None) -> TopoDS_Shape:
-    """Read an OCCT ``.brep`` file (BREP has no unit: taken as mm; loose faces sewn)."""
-    return read_model(path, sew_tolerance=sew_tolerance, format="brep").shape
+def read_brep(path: str | os.PathLike, *, sew_tolerance: float | None = None) -> "cq.Shape":
+    """Read an OCCT ``.brep`` file into one CadQuery shape (BREP has no unit: taken as mm;
+    loose faces sewn)."""
+    return to_cq(read_model(path, sew_tolerance=sew_tolerance, format="brep").shape)
 
 
-def read_shape(path: str | os.PathLike, *, sew_tolerance: float | None = None) -> TopoDS_Shape:
-    """Read STEP, IGES or BREP by content (suffix as a fallback) into a shape in mm, loose
-    faces sewn (:func:`read_model`; ``sew_tolerance=0`` keeps the file as it is).
+def read_shape(path: str | os.PathLike, *, sew_tolerance: float | None = None) -> "cq.Shape":
+    """Read STEP, IGES or BREP by content (suffix as a fallback) into a CadQuery shape in mm
+    (``cq.Workplane().add(shape)`` works; ``.wrapped`` is the ``TopoDS_Shape``), loose faces
+    sewn (:func:`read_model`; ``sew_tolerance=0`` keeps the file as it is). The command line
+    and the batch read with :func:`read_model`, which does not load CadQuery.
 
     Raises
     ------
     InputFileError
         Missing, empty, unreadable, unknown or truncated file; or a file with no faces.
     """
-    return read_model(path, sew_tolerance=sew_tolerance).shape
+    return to_cq(read_model(path, sew_tolerance=sew_tolerance).shape)
 
 
 # --------------------------------------------------------------------------- writing

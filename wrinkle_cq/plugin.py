@@ -1,5 +1,7 @@
 """CadQuery ``Workplane`` methods (cadquery-plugins convention): importing ``wrinkle_cq``
-registers ``Workplane.wrinkle``, ``Workplane.wrinkleEnergy`` and ``Workplane.flatten`` and never
+registers ``Workplane.wrinkle``, ``Workplane.wrinkleEnergy`` and ``Workplane.flatten`` (the
+results carry their report), and the selections ``Workplane.freeBoundary`` and
+``Workplane.chain`` (C without edge indices), and never
 replaces a method of that name that is not ours, so re-imports (CQ-editor re-runs scripts) are
 harmless.
 
@@ -34,7 +36,7 @@ def wrinkle(self, amplitude: float, extent: float, count: float, side: str = "au
         import cadquery as cq
         import wrinkle_cq as wq
 
-        shape = wq.to_cq(wq.read_step("fixtures/step/shoe_upper.step"))
+        shape = wq.read_step("fixtures/step/shoe_upper.step")
         top = [cq.Edge(wq.edges_of(shape)[i]) for i in (3, 6, 9, 11)]  # indices as `inspect` lists
         wrinkled = cq.Workplane().add(shape).newObject(top).wrinkle(2.0, 10.0, 10)
     """
@@ -43,7 +45,7 @@ def wrinkle(self, amplitude: float, extent: float, count: float, side: str = "au
     edges, base = _edges_and_base(self, "wrinkle")
     res = parametric_wrinkle(base, edges, amplitude, extent, count, side=side, decay=decay,
                              tolerance=tolerance, patch_only=patch_only, **kw)
-    return self.newObject([res.shape])
+    return _with_result(self, res)
 
 
 def wrinkleEnergy(self, extent: float, strips: int = 30, beta: float | None = None, threshold: float | None = None,
@@ -55,7 +57,7 @@ def wrinkleEnergy(self, extent: float, strips: int = 30, beta: float | None = No
 
     Example::
 
-        mold = wq.to_cq(wq.read_step("fixtures/step/ellipsoid_mold.step"))
+        mold = wq.read_step("fixtures/step/ellipsoid_mold.step")
         rim = [cq.Edge(wq.edges_of(mold)[i]) for i in (2, 5, 8, 11)]
         wrinkled = cq.Workplane().add(mold).newObject(rim).wrinkleEnergy(15.0, 30, beta=0.05, threshold=0.1)
     """
@@ -63,7 +65,74 @@ def wrinkleEnergy(self, extent: float, strips: int = 30, beta: float | None = No
 
     edges, base = _edges_and_base(self, "wrinkleEnergy")
     res = energy_wrinkle(base, edges, extent, strips, beta, threshold, sign=sign, side=side, **kw)
-    return self.newObject([res.shape])
+    return _with_result(self, res)
+
+
+def _with_result(wp, res) -> "cq.Workplane":
+    """A new Workplane holding the result's shape, carrying the :class:`~wrinkle_cq.api.WrinkleResult`
+    as ``result`` and its report (a dict, as ``--report`` writes it) as ``report``."""
+    out = wp.newObject([res.shape])
+    out.result = res
+    out.report = res.report
+    return out
+
+
+def freeBoundary(self, which=None) -> "cq.Workplane":
+    """Select a free boundary chain of the shape on the stack (or of the Workplane's solid): a new
+    Workplane holding its edges, ready for ``.wrinkle()``/``.wrinkleEnergy()``.
+
+    ``which``: None -- every free edge; an int -- that chain of ``wrinkle-cq inspect``'s list;
+    ``">Z"``, ``"<X"``, ``">-Y"`` -- the chain whose centroid lies farthest along (``>``) or against
+    (``<``) the axis; a point ``(x, y, z)`` in mm -- the chain passing nearest to it. See
+    :func:`wrinkle_cq.selectors.free_chain`.
+
+    Example::
+
+        upper = wq.read_step("fixtures/step/shoe_upper.step")
+        top_line = cq.Workplane().add(upper).freeBoundary(">Z")     # the top line, not the lasting margin
+        wrinkled = top_line.wrinkle(amplitude=2.0, extent=10.0, count=10)
+    """
+    from .selectors import free_chain
+
+    base = _base_shape(self, "freeBoundary", stack=True)
+    return _select_chains(self, base, free_chain(_shell(base), which))
+
+
+def chain(self, max_turn: float = 5.0) -> "cq.Workplane":
+    """Grow the edges selected on the stack to the whole chain through them: the free chain of
+    a free edge, or the interior edges continuing them smoothly (tangents turning by at most
+    ``max_turn`` degrees, where the continuation is unique). See
+    :func:`wrinkle_cq.selectors.chain_through`.
+
+    Example::
+
+        cq.Workplane().add(upper).edges(cq.selectors.NearestToPointSelector((0, 40, 60))).chain()
+    """
+    from .selectors import chain_through
+
+    edges, base = _edges_and_base(self, "chain")
+    return _select_chains(self, base, [chain_through(_shell(base), edges, max_turn)])
+
+
+def _shell(base):
+    from .shell import Shell
+
+    return Shell(base)
+
+
+def _select_chains(wp, base, chains) -> "cq.Workplane":
+    """A new Workplane holding the chains' edges (in chain order) of ``base``, with ``base`` on
+    the parent chain so that ``.wrinkle()`` finds it."""
+    import cadquery as cq
+
+    from .io import edges_of
+
+    all_edges = edges_of(base)
+    if wp.vals() and not any(isinstance(v, cq.Edge) for v in wp.vals()):
+        parent = wp
+    else:  # (edges were selected: keep the shape itself one step up)
+        parent = wp.newObject([base])
+    return parent.newObject([cq.Edge(all_edges[e]) for c in chains for e in c.edges])
 
 
 def flatten(self, cut=None, **kw) -> "cq.Workplane":
@@ -74,7 +143,7 @@ def flatten(self, cut=None, **kw) -> "cq.Workplane":
 
     Example::
 
-        wp = cq.Workplane().add(wq.to_cq(wq.read_step("fixtures/step/shoe_upper.step"))).flatten(cut="auto")
+        wp = cq.Workplane().add(wq.read_step("fixtures/step/shoe_upper.step")).flatten(cut="auto")
         wp.pattern.dxf("upper.dxf")
     """
     import cadquery as cq
@@ -110,24 +179,39 @@ def _edges_and_base(wp, name):
 
     from .errors import ShapeError
 
-    self = wp
-    edges = [o for o in self.vals() if isinstance(o, cq.Edge)]
+    edges = [o for o in wp.vals() if isinstance(o, cq.Edge)]
     if not edges:
-        raise ShapeError(f"select the boundary edges first (e.g. .edges(...)) before .{name}()")
-    base = None
-    try:
-        base = self.findSolid(searchStack=False, searchParents=True)
-    except ValueError:
-        base = None
+        raise ShapeError(f"select the boundary edges first (e.g. .edges(...) or .freeBoundary()) before .{name}()")
+    return edges, _base_shape(wp, name, stack=False)
+
+
+def _base_shape(wp, name, stack: bool):
+    """The shape with faces that the Workplane works on: on the stack (``stack``), the
+    Workplane's solid, or the first parent object holding faces."""
+    import cadquery as cq
+
+    from .errors import ShapeError
+
+    def with_faces(obj):
+        shapes = [v for v in obj.vals() if isinstance(v, cq.Shape) and not isinstance(v, (cq.Edge, cq.Wire))
+                  and v.Faces()]
+        return shapes[0] if shapes else None
+
+    base = with_faces(wp) if stack else None
     if base is None:
-        obj = self.parent
-        while obj is not None and base is None:
-            shapes = [v for v in obj.vals() if isinstance(v, cq.Shape) and v.Faces()]
-            base = shapes[0] if shapes else None
-            obj = obj.parent
+        try:
+            base = wp.findSolid(searchStack=False, searchParents=True)
+        except ValueError:
+            base = None
+    obj = wp.parent
+    while base is None and obj is not None:
+        base = with_faces(obj)
+        obj = obj.parent
     if base is None:
-        raise ShapeError("no shape with faces found on the Workplane to wrinkle")
-    return edges, base
+        raw = [v for v in wp.vals() if type(v).__module__.startswith("OCP")]
+        hint = " (it holds a raw OCP shape: add wq.to_cq(shape) instead)" if raw else ""
+        raise ShapeError(f"no shape with faces found on the Workplane for .{name}(){hint}")
+    return base
 
 
 def register(cq=None) -> None:
@@ -135,7 +219,8 @@ def register(cq=None) -> None:
     the one loaded)."""
     if cq is None:
         import cadquery as cq
-    for name, fn in (("wrinkle", wrinkle), ("wrinkleEnergy", wrinkleEnergy), ("flatten", flatten)):
+    for name, fn in (("wrinkle", wrinkle), ("wrinkleEnergy", wrinkleEnergy), ("flatten", flatten),
+                     ("freeBoundary", freeBoundary), ("chain", chain)):
         current = getattr(cq.Workplane, name, None)
         if current is None or getattr(current, "__module__", "") == __name__:
             setattr(cq.Workplane, name, fn)

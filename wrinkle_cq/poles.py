@@ -43,6 +43,7 @@ from OCP.TopAbs import TopAbs_FACE, TopAbs_VERTEX
 from OCP.TopExp import TopExp
 from OCP.TopoDS import TopoDS
 from OCP.TopTools import TopTools_IndexedDataMapOfShapeListOfShape
+from .io import list_items
 
 RADIUS_REL = 1e-4  # the pole ball's radius as a fraction of the shell's size (bounding-box diagonal)
 
@@ -100,7 +101,7 @@ def shell_poles(shell) -> Poles:
             continue
         if key not in by_vertex:
             p = BRep_Tool.Pnt_s(v)
-            faces = sorted({shell.face_index(TopoDS.Face_s(f)) for f in anc.FindFromIndex(key)})
+            faces = sorted({shell.face_index(TopoDS.Face_s(f)) for f in list_items(anc.FindFromIndex(key))})
             by_vertex[key] = Pole(np.array([p.X(), p.Y(), p.Z()]), faces, {})
         for fi in shell.edge_faces[ei]:
             by_vertex[key].edges.setdefault(fi, []).append(ei)

@@ -55,7 +55,7 @@ def fit_patch(grid: np.ndarray, tolerance: float = 0.01, closed: bool = False, m
     else:
         raise ParameterError(f"method must be 'interpolate' or 'approximate', got {method!r}")
     if not approx.IsDone():
-        raise GeometryError(f"no B-spline surface fits the grid within {tolerance} mm")
+        raise GeometryError(f"no B-spline surface fits the grid within {tolerance} mm: raise the tolerance")
     return approx.Surface()
 
 

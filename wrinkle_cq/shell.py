@@ -32,7 +32,7 @@ from OCP.TopoDS import TopoDS, TopoDS_Edge, TopoDS_Face
 from OCP.TopTools import TopTools_IndexedDataMapOfShapeListOfShape, TopTools_IndexedMapOfShape
 
 from .errors import IndexOutOfRangeError, ShapeError
-from .io import as_topods
+from .io import as_topods, list_items
 from .surface import FaceSurface
 
 
@@ -92,7 +92,7 @@ class Shell:
             idx = anc.FindIndex(e)
             found = set()
             if idx:
-                for f in anc.FindFromIndex(idx):
+                for f in list_items(anc.FindFromIndex(idx)):
                     found.add(self._fmap.FindIndex(f) - 1)
             self.edge_faces.append(sorted(found))
         self.face_edges: list[list[int]] = [[] for _ in self.faces]

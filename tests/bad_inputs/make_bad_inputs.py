@@ -47,7 +47,7 @@ def main(out: Path = HERE) -> None:
     circ = BRepBuilderAPI_MakeEdge(gp_Circ(gp_Ax2(gp_Pnt(0, 0, 0), gp_Dir(0, 0, 1)), 20.0)).Edge()
     line = BRepBuilderAPI_MakeEdge(gp_Pnt(0, 0, 0), gp_Pnt(50, 0, 0)).Edge()
     write_step(_compound([circ, line]), out / "curves_only.step")
-    shell = read_step(ROOT / "fixtures" / "step" / "sphere_cap.step")
+    shell = read_step(ROOT / "fixtures" / "step" / "sphere_cap.step").wrapped
     # three square faces sharing the edge x = 0..50 on the x axis: a non-manifold edge
     faces = []
     for ang in (0.0, 2.0, 4.0):
