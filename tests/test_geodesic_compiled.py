@@ -15,7 +15,7 @@ import wrinkle_cq as wq
 from wrinkle_cq import geodesic_compiled as gc
 from wrinkle_cq.boundary import Boundary
 from wrinkle_cq.geodesics import _Tracer, geodesic, sample_fan
-from wrinkle_cq.nurbs import _scratch
+from wrinkle_cq.nurbs_kernels import _scratch
 
 PACKED = ["ellipsoid_mold", "patchwork", "shoe_last", "shoe_upper"]
 

@@ -5,7 +5,7 @@ evaluation, shell topology, geodesics (one, or a fan in lockstep) and geodesic
 offset curves; the wrinkle operators build on these.
 
 The names below are loaded when first used (PEP 562): ``import wrinkle_cq`` costs a few
-milliseconds and a command loads only what it uses (OCCT, numpy, numba; VTK and matplotlib
+milliseconds and a command loads only what it uses (OCCT, numpy, numba; Pillow and matplotlib
 only to draw, libigl and ezdxf only to flatten, dask only when asked). ``cq.Workplane.wrinkle``,
 ``wrinkleEnergy`` and ``flatten`` are registered as soon as CadQuery is loaded
 (:mod:`wrinkle_cq.plugin`).
@@ -45,7 +45,7 @@ _EXPORTS = {
 _SUBMODULES = {
     "api", "batch", "bench", "boundary", "cli", "differential", "dop853", "energy", "errors",
     "geodesic_compiled", "geodesic_euler", "geodesic_kernels", "geodesics", "inspection", "interrupts", "io",
-    "metadata", "nurbs", "offset", "parametric", "paths", "pattern", "plugin", "poles", "preview", "rebuild", "region",
+    "metadata", "nurbs", "nurbs_kernels", "offset", "parametric", "paths", "pattern", "plugin", "poles", "preview", "rebuild", "region",
     "selectors",
     "sewing", "shell", "splice", "strips", "surface", "validation",
 }

@@ -58,7 +58,7 @@ def _base_threads() -> int:
     """The threads any warm wrinkle_cq process has, all safe to fork: the main thread, numpy's
     BLAS pool (numpy is imported above) and the thread numba's first compiled call starts
     (a kernel loaded from numba's cache here)."""
-    from .nurbs import _binom
+    from .nurbs_kernels import _binom
 
     _binom(3, 1)
     return _native_threads() or 0
@@ -495,7 +495,19 @@ def _run_job_one_thread(job: dict) -> "JobResult":
     from . import geodesic_compiled
 
     geodesic_compiled.THREADS = 1
+    _one_numba_thread()
     return run_job(job)
+
+
+def _one_numba_thread() -> None:
+    """Numba's parallel surface kernel on this worker's own core only (the pool's processes
+    are the parallelism; threads of each would fight for the same cores)."""
+    try:
+        import numba
+
+        numba.set_num_threads(1)
+    except (ImportError, ValueError, RuntimeError):
+        pass
 
 
 def _worker_loop(conn) -> None:
@@ -506,6 +518,7 @@ def _worker_loop(conn) -> None:
     from . import geodesic_compiled
 
     geodesic_compiled.THREADS = 1  # the pool already spreads the jobs over the cores
+    _one_numba_thread()
     conn.send({"ready": True})
     while True:
         try:

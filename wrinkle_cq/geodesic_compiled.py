@@ -40,7 +40,7 @@ from . import dop853 as _dop
 
 from .differential import geodesic_acceleration_point
 from .errors import ShapeError
-from .nurbs import _basis_ders, _point_derivs, _scratch, _span
+from .nurbs_kernels import _basis_ders, _point_derivs, _scratch, _span
 
 _NS = _dop.N_STAGES  # 12
 _NX = _dop.N_STAGES_EXTENDED  # 16

@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit
 
 from .differential import geodesic_acceleration_point
-from .nurbs import _point_derivs, _scratch
+from .nurbs_kernels import _point_derivs, _scratch
 
 
 @njit(cache=True, error_model="numpy")

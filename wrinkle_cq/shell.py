@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Any, Iterable, Sequence
+from typing import TYPE_CHECKING, Any, Iterable, Sequence
 
 import numpy as np
 from OCP.BRep import BRep_Tool
@@ -33,7 +33,9 @@ from OCP.TopTools import TopTools_IndexedDataMapOfShapeListOfShape, TopTools_Ind
 
 from .errors import IndexOutOfRangeError, ShapeError
 from .io import as_topods, list_items
-from .surface import FaceSurface
+
+if TYPE_CHECKING:
+    from .surface import FaceSurface
 
 
 def _xyz(p) -> np.ndarray:
@@ -99,7 +101,7 @@ class Shell:
         for ei, fl in enumerate(self.edge_faces):
             for fi in fl:
                 self.face_edges[fi].append(ei)
-        self._surfaces: dict[int, FaceSurface] = {}
+        self._surfaces: dict = {}  # face index -> FaceSurface
 
     # -- lookup ----------------------------------------------------------------------
 
@@ -135,10 +137,12 @@ class Shell:
             raise IndexOutOfRangeError(f"edge index {i} out of range (the shape has {self.n_edges} edges: 0..{self.n_edges - 1})")
         return int(i)
 
-    def surface(self, face_index: int) -> FaceSurface:
-        """The cached :class:`FaceSurface` of a face."""
+    def surface(self, face_index: int) -> "FaceSurface":
+        """The cached :class:`~wrinkle_cq.surface.FaceSurface` of a face."""
         fi = self.check_face(face_index)
         if fi not in self._surfaces:
+            from .surface import FaceSurface
+
             self._surfaces[fi] = FaceSurface(self.faces[fi])
         return self._surfaces[fi]
 
@@ -170,20 +174,22 @@ class Shell:
     def components(self) -> list[list[int]]:
         """Connected components: lists of face indices joined through shared edges (a shell,
         a solid's boundary, or a sewn group of faces), each sorted, ordered by first face."""
-        from scipy.sparse import coo_matrix
-        from scipy.sparse.csgraph import connected_components
+        root = list(range(self.n_faces))  # union-find over the faces, joined by shared edges
 
-        rows, cols = [], []
+        def find(i: int) -> int:
+            while root[i] != i:
+                root[i] = root[root[i]]
+                i = root[i]
+            return i
+
         for fl in self.edge_faces:
             for a, b in zip(fl[:-1], fl[1:]):
-                rows.append(a)
-                cols.append(b)
-        n = self.n_faces
-        graph = coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n))
-        _, label = connected_components(graph, directed=False)
+                ra, rb = find(a), find(b)
+                if ra != rb:
+                    root[max(ra, rb)] = min(ra, rb)
         groups: dict[int, list[int]] = {}
-        for fi, lab in enumerate(label):
-            groups.setdefault(int(lab), []).append(fi)
+        for fi in range(self.n_faces):
+            groups.setdefault(find(fi), []).append(fi)
         return sorted(groups.values(), key=lambda g: g[0])
 
     def component_of(self, faces) -> list[int]:

@@ -70,6 +70,7 @@ def bench_startup() -> list[dict]:
     rows = []
     floor1 = _run(_py("import OCP.BRep, OCP.STEPControl, numpy"))
     floor2 = _run(_py("import OCP.BRep, OCP.STEPControl, numpy, numba, vtk"))
+    floor3 = _run(_py("import OCP.BRep, OCP.STEPControl, numpy, numba"))  # (what the demo really imports)
     _run(_cli("demo", "--out", tempfile.mkdtemp()), repeat=1)  # (make sure the kernels are cached)
     ins = _run(_cli("inspect", FIXTURES / "shoe_upper.step"))
     rows.append(_row("inspect (whole process)", ins[0], floor1[0], "import OCP + numpy", "<= 1.5x time",
@@ -78,6 +79,9 @@ def bench_startup() -> list[dict]:
         warm = _run(_cli("demo", "--out", out))
     rows.append(_row("warm demo (whole process)", warm[0], floor2[0], "import OCP+numpy+numba+VTK", "<= 2x time",
                      warm[1], floor2[1], "<= +150 MB"))
+    rows[-1]["note"] += (f"; the demo imports no VTK (previews are drawn in numpy): against import OCP+numpy+numba "
+                         f"({floor3[0]:.2f} s, {floor3[1]:.0f} MB) {warm[0] / floor3[0]:.2f}x time, "
+                         f"{warm[1] - floor3[1]:+.0f} MB")
     with tempfile.TemporaryDirectory() as out, tempfile.TemporaryDirectory() as cache:
         cold = _run(_cli("demo", "--out", out), env={"NUMBA_CACHE_DIR": cache}, repeat=1)
         _stop_background_compilers()  # (the cold run's compiler writes into the temporary cache)
