@@ -2,9 +2,15 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
+
+# the tests exercise the compiled kernels themselves: on a fresh machine they are compiled in the
+# test process (and in the commands the tests start) instead of in the background while the
+# numpy tracer stands in (tests/test_geodesic_compiled.py checks that first-run path)
+os.environ.setdefault("WRINKLE_CQ_COMPILE", "wait")
 
 ROOT = Path(__file__).resolve().parents[1]
 FIXTURES = ROOT / "fixtures" / "step"

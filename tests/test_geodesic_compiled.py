@@ -294,3 +294,35 @@ def test_periodic_faces_are_packed_and_traced_across_the_seam(tmp_path):
         assert a.stop == b.stop == c.stop
         assert np.linalg.norm(a.end - b.end) <= 1e-7
         assert np.linalg.norm(a.end - c.end) <= 1e-7 and np.linalg.norm(b.end - c.end) <= 1e-7
+
+
+def test_a_cold_cache_says_so_once_and_traces_with_numpy_meanwhile(tmp_path):
+    """First run after installing (an empty numba cache): one line says the kernel compiles in
+    the background, the command does not wait for it and gives the warm run's answer (the numpy
+    tracer is the same algorithm); the background compiler is stopped here at once."""
+    import json
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    from conftest import fixture_path
+
+    args = [sys.executable, "-m", "wrinkle_cq_launcher", "geodesic", str(fixture_path("shoe_last")), "--start",
+            "150,36.8,3.9", "--direction", "0,0,1", "--length", "40", "--json"]
+    warm = subprocess.run(args, capture_output=True, text=True, timeout=300)
+    env = {k: v for k, v in os.environ.items() if k != "WRINKLE_CQ_COMPILE"}  # (the suite sets "wait")
+    env["NUMBA_CACHE_DIR"] = str(tmp_path / "cache")
+    cold = subprocess.run(args, capture_output=True, text=True, timeout=300, env=env)
+    try:
+        assert warm.returncode == cold.returncode == 0, cold.stderr
+        assert cold.stderr.count("compiling the geodesic kernel in the background") == 1
+        assert cold.stderr.count("\n") == 1 and "compiling" not in warm.stderr
+        a, b = json.loads(warm.stdout), json.loads(cold.stdout)
+        assert len(a["points"]) == len(b["points"]) and np.linalg.norm(np.subtract(a["points"][-1], b["points"][-1])) <= 1e-7
+    finally:
+        for lock in tmp_path.rglob(".wrinkle_cq-compiling"):
+            try:
+                os.killpg(int(lock.read_text().split()[0]), signal.SIGKILL)
+            except (OSError, ValueError):
+                pass

@@ -20,7 +20,6 @@ Conventions
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 
 def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -79,28 +78,3 @@ def christoffel(su, sv, suu, suv, svv) -> np.ndarray:
     sl = np.stack([su, sv], axis=-2)  # (n, 2, 3)
     proj = np.einsum("...ijc,...lc->...lij", sij, sl)  # (n, l, i, j) = S_ij . S_l
     return np.einsum("...kl,...lij->...kij", inv, proj)
-
-
-@njit(cache=True, error_model="numpy")
-def geodesic_acceleration_point(su, sv, suu, suv, svv, p, q):
-    """``(-Gamma^u_ij x_i' x_j', -Gamma^v_ij x_i' x_j')`` at one point (vectors of length 3):
-    the uv acceleration of the geodesic with uv velocity (p, q) (compiled)."""
-    E = su[0] * su[0] + su[1] * su[1] + su[2] * su[2]
-    F = su[0] * sv[0] + su[1] * sv[1] + su[2] * sv[2]
-    G = sv[0] * sv[0] + sv[1] * sv[1] + sv[2] * sv[2]
-    det = E * G - F * F
-    # acceleration of the 3D curve with zero uv acceleration: S_ij x_i' x_j'
-    ax = suu[0] * p * p + 2.0 * suv[0] * p * q + svv[0] * q * q
-    ay = suu[1] * p * p + 2.0 * suv[1] * p * q + svv[1] * q * q
-    az = suu[2] * p * p + 2.0 * suv[2] * p * q + svv[2] * q * q
-    au = ax * su[0] + ay * su[1] + az * su[2]
-    av = ax * sv[0] + ay * sv[1] + az * sv[2]
-    return -(G * au - F * av) / det, -(E * av - F * au) / det
-
-
-@njit(cache=True, error_model="numpy")
-def geodesic_acceleration(su, sv, suu, suv, svv, p, q, out):
-    """``out[:, k] = -Gamma^k_ij x_i' x_j'`` for uv velocities (p, q) (n,): the geodesic
-    equation's right-hand side (compiled; the same formula as :func:`christoffel`)."""
-    for m in range(p.shape[0]):
-        out[m, 0], out[m, 1] = geodesic_acceleration_point(su[m], sv[m], suu[m], suv[m], svv[m], p[m], q[m])

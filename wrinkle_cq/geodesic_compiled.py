@@ -38,7 +38,7 @@ import numpy as np
 from numba import njit
 from . import dop853 as _dop
 
-from .differential import geodesic_acceleration_point
+from .geodesic_kernels import geodesic_acceleration_point
 from .errors import ShapeError
 from .nurbs_kernels import _basis_ders, _point_derivs, _scratch, _span
 
@@ -316,9 +316,13 @@ def compile_in_background() -> bool:
         pass
     if not _said:
         _said.append(True)
-        print("wrinkle_cq: compiling the geodesic kernel in the background (once after installing, about a minute on "
-              "2 cores); until it is ready geodesics are traced by the numpy tracer (the same steps, slower)",
-              file=sys.stderr)
+        # a logging warning: one line on stderr from the command line (Python's last-resort
+        # handler), a line in CQ-editor's log viewer (it redirects logging there)
+        import logging
+
+        logging.getLogger("wrinkle_cq").warning(
+            "wrinkle_cq: compiling the geodesic kernel in the background (once after installing, about 40 s on "
+            "2 cores); until it is ready geodesics are traced by the numpy tracer (the same steps, slower)")
     try:
         proc = subprocess.Popen([sys.executable, "-c", "import wrinkle_cq.geodesic_compiled as g; g._compile_and_unlock()"],
                                 stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,

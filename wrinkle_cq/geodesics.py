@@ -39,7 +39,7 @@ from . import dop853 as _dop
 
 from . import differential as dg
 from .errors import GeometryError, ParameterError
-from .geodesic_kernels import bspline_stages
+from .geodesic_kernels import bspline_stages, geodesic_acceleration
 from .poles import hop, shell_poles, step_limit
 from .shell import Shell
 
@@ -303,7 +303,7 @@ class _Tracer:
             else:
                 D = fs.derivatives(y[m, 0], y[m, 1], 2, us[m], vs[m])
             a = np.empty((D.shape[2], 2))
-            dg.geodesic_acceleration(D[1, 0], D[0, 1], D[2, 0], D[1, 1], D[0, 2],
+            geodesic_acceleration(D[1, 0], D[0, 1], D[2, 0], D[1, 1], D[0, 2],
                                      np.ascontiguousarray(y[m, 2]), np.ascontiguousarray(y[m, 3]), a)
             acc[m] = a
             P[m], Su[m], Sv[m] = D[0, 0], D[1, 0], D[0, 1]
