@@ -186,9 +186,11 @@ def test_sigterm_leaves_no_partial_files_and_reports(tmp_path):
     jf = _write(tmp_path / "jobs.toml", lines)
     p = subprocess.Popen([sys.executable, "-m", "wrinkle_cq.cli", "batch", str(jf), "--workers", "2", "--quiet"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(4.0)
+    t0 = time.monotonic()  # signal while the batch is under way: once its first job has finished
+    while not list((tmp_path / "o").glob("u*.step")) and time.monotonic() - t0 < 120 and p.poll() is None:
+        time.sleep(0.05)
     p.send_signal(signal.SIGTERM)
-    out, err = p.communicate(timeout=60)
+    out, err = p.communicate(timeout=120)
     assert p.returncode == 1 and "interrupted" in err
     rep = json.loads((tmp_path / "batch-report.json").read_text())
     assert len(rep) == 6 and any(r["status"] == "interrupted" for r in rep)
