@@ -29,7 +29,7 @@ __version__ = "0.1.0"
 
 # public name -> the module that defines it
 _EXPORTS = {
-    **{n: ".io" for n in ("as_topods", "edges_of", "faces_of", "read_brep", "read_iges", "read_shape", "read_step",
+    **{n: ".io" for n in ("as_topods", "edges_of", "faces_of", "read_3dm", "read_brep", "read_iges", "read_shape", "read_step",
                           "write_brep", "write_step", "to_cq")},
     "Boundary": ".boundary",
     **{n: ".geodesics" for n in ("Fan", "Geodesic", "geodesic", "geodesic_fan")},
@@ -46,7 +46,7 @@ _SUBMODULES = {
     "api", "batch", "bench", "boundary", "cli", "differential", "dop853", "energy", "errors",
     "geodesic_compiled", "geodesic_euler", "geodesic_kernels", "geodesics", "inspection", "interrupts", "io",
     "metadata", "nurbs", "nurbs_kernels", "offset", "parametric", "paths", "pattern", "plugin", "poles", "preview", "rebuild", "region",
-    "selectors",
+    "rhino", "selectors",
     "sewing", "shell", "splice", "strips", "surface", "validation",
 }
 
@@ -68,7 +68,7 @@ def __dir__():
 __all__ = [
     "WrinkleError", "InputFileError", "OutputFileError", "ShapeError", "IndexOutOfRangeError",
     "ParameterError", "GeometryError",
-    "read_step", "read_iges", "read_brep", "read_shape", "write_step", "write_brep",
+    "read_step", "read_iges", "read_brep", "read_3dm", "read_shape", "write_step", "write_brep",
     "as_topods", "faces_of", "edges_of",
     "Shell", "EdgeChain", "FaceSurface", "SurfaceSample", "Projection",
     "Boundary", "Geodesic", "Fan", "geodesic", "geodesic_fan",

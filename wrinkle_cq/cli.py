@@ -358,7 +358,7 @@ def _cmd_demo(args) -> int:
     return EXIT_OK
 
 
-def _input_arg(p, help_text: str = "STEP, IGES or BREP file") -> None:
+def _input_arg(p, help_text: str = "STEP, IGES, BREP or Rhino .3dm file") -> None:
     """The input model and how loose faces are sewn on read (every command that reads one)."""
     p.add_argument("input", help=help_text)
     p.add_argument("--sew-tolerance", type=_number("sew_tolerance"), default=None, metavar="T",

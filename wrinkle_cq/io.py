@@ -40,6 +40,7 @@ if TYPE_CHECKING:
 STEP_SUFFIXES = (".step", ".stp")
 IGES_SUFFIXES = (".iges", ".igs")
 BREP_SUFFIXES = (".brep", ".brp")
+RHINO_SUFFIXES = (".3dm",)
 
 
 # --------------------------------------------------------------------------- shapes
@@ -168,6 +169,8 @@ def _sniff(path: Path) -> str:
         return "brep"
     if len(head) >= 80 and head[72:73] == b"S" and head[73:80].strip().isdigit():
         return "iges"
+    if head.startswith(b"3D Geometry File Format "):  # openNURBS (Rhino)
+        return "3dm"
     suffix = path.suffix.lower()
     if suffix in STEP_SUFFIXES:
         return "step"
@@ -175,6 +178,8 @@ def _sniff(path: Path) -> str:
         return "iges"
     if suffix in BREP_SUFFIXES:
         return "brep"
+    if suffix in RHINO_SUFFIXES:
+        return "3dm"
     return "unknown"
 
 
@@ -244,7 +249,15 @@ def _read_brep_raw(path: Path) -> TopoDS_Shape:
     return shape
 
 
-_RAW_READERS = {"step": _read_step_raw, "iges": _read_iges_raw, "brep": _read_brep_raw}
+def _read_3dm_raw(path: Path) -> TopoDS_Shape:
+    from .paths import readable_alias
+    from .rhino import read_3dm_raw
+
+    with readable_alias(path) as name:
+        return read_3dm_raw(Path(name))
+
+
+_RAW_READERS = {"step": _read_step_raw, "iges": _read_iges_raw, "brep": _read_brep_raw, "3dm": _read_3dm_raw}
 
 
 @dataclass
@@ -279,7 +292,7 @@ def read_model(path: str | os.PathLike, *, sew_tolerance: float | None = None, f
     _check_file(p)
     kind = format or _sniff(p)
     if kind not in _RAW_READERS:
-        raise InputFileError(f"{path}: unknown file format (expected STEP, IGES or BREP)")
+        raise InputFileError(f"{path}: unknown file format (expected STEP, IGES, BREP or Rhino .3dm)")
     shape, report = sew(_RAW_READERS[kind](p), tol)
     return Model(shape, p, kind, report)
 
@@ -300,6 +313,12 @@ def read_brep(path: str | os.PathLike, *, sew_tolerance: float | None = None) ->
     """Read an OCCT ``.brep`` file into one CadQuery shape (BREP has no unit: taken as mm;
     loose faces sewn)."""
     return to_cq(read_model(path, sew_tolerance=sew_tolerance, format="brep").shape)
+
+
+def read_3dm(path: str | os.PathLike, *, sew_tolerance: float | None = None) -> "cq.Shape":
+    """Read a Rhino ``.3dm`` file's surfaces and Breps into one CadQuery shape (mm from the
+    model's unit; separate objects sewn; see :mod:`wrinkle_cq.rhino` for what is exact)."""
+    return to_cq(read_model(path, sew_tolerance=sew_tolerance, format="3dm").shape)
 
 
 def read_shape(path: str | os.PathLike, *, sew_tolerance: float | None = None) -> "cq.Shape":

@@ -1,0 +1,137 @@
+"""Rhino .3dm in (issue 17, reading): files this project makes itself with rhino3dm -- a
+periodic rational surface, a trimmed face, two named objects on layers, a model in inches --
+read back and evaluated against rhino3dm's own PointAt."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import wrinkle_cq as wq
+
+r = pytest.importorskip("rhino3dm")
+
+
+def _periodic_rational_surface(R=20.0, h=40.0, n=8):
+    """A u-periodic, rational, cubic x linear NURBS surface: a wavy closed band (the shape of a
+    last's upper band), weights != 1 so that it is truly rational."""
+    p = 3
+    ns = r.NurbsSurface.Create(3, True, p + 1, 2, n + p, 2)
+    ns.KnotsU.CreatePeriodicKnots(1.0)
+    ns.KnotsV.CreateUniformKnots(1.0)
+    for i in range(n + p):
+        a = 2 * math.pi * (i % n) / n
+        rad = R * (1.0 + 0.15 * math.cos(3 * a))
+        w = 1.0 + 0.3 * math.sin(a) ** 2
+        for j in range(2):
+            x, y, z = rad * math.cos(a), 0.8 * rad * math.sin(a), h * j + 2.0 * math.sin(2 * a)
+            ns.Points[i, j] = r.Point4d(w * x, w * y, w * z, w)
+    assert ns.IsValid and ns.IsPeriodic(0) and ns.IsRational
+    return ns
+
+
+def _write(model, path):
+    assert model.Write(str(path), 7)
+    return path
+
+
+def _rhino_points(ns, m=9):
+    (u0, u1), (v0, v1) = (ns.Domain(0).T0, ns.Domain(0).T1), (ns.Domain(1).T0, ns.Domain(1).T1)
+    uv = [(u, v) for u in np.linspace(u0, u1, m) for v in np.linspace(v0, v1, m)]
+    return np.array(uv), np.array([[p.X, p.Y, p.Z] for p in (ns.PointAt(u, v) for u, v in uv)])
+
+
+def test_periodic_rational_surface_is_exact(tmp_path):
+    ns = _periodic_rational_surface()
+    m = r.File3dm()
+    m.Settings.ModelUnitSystem = r.UnitSystem.Millimeters
+    m.Objects.AddSurface(ns)
+    path = _write(m, tmp_path / "band.3dm")
+    shape = wq.read_3dm(path)
+    shell = wq.Shell(shape)
+    assert shell.n_faces == 1
+    uv, want = _rhino_points(ns)
+    got = shell.surface(0).point(uv[:, 0], uv[:, 1])
+    assert np.abs(got - want).max() <= 1e-9
+    # the closed band: its two free edges are the two rims, as read (a seam joins the rest)
+    assert len(shell.chains()) == 2
+
+
+def test_trimmed_face_and_two_named_objects_on_layers(tmp_path):
+    m = r.File3dm()
+    m.Settings.ModelUnitSystem = r.UnitSystem.Millimeters
+    for name in ("Last Upper R", "Last Sole R"):
+        layer = r.Layer()
+        layer.Name = name
+        m.Layers.Add(layer)
+    disc = r.Brep.CreateTrimmedPlane(r.Plane.WorldXY(), r.Circle(r.Point3d(0, 0, 0), 10.0).ToNurbsCurve())
+    att = r.ObjectAttributes()
+    att.Name, att.LayerIndex = "disc", 1
+    m.Objects.AddBrep(disc, att)
+    att2 = r.ObjectAttributes()
+    att2.Name, att2.LayerIndex = "band", 0
+    m.Objects.AddSurface(_periodic_rational_surface(), att2)
+    path = _write(m, tmp_path / "two.3dm")
+    model = wq.io.read_model(path)
+    shell = wq.Shell(model.shape)
+    assert shell.n_faces == 2 and len(shell.components) == 2  # far apart: sewing joins nothing
+    from OCP.BRepCheck import BRepCheck_Analyzer
+    from OCP.BRepGProp import BRepGProp
+    from OCP.GProp import GProp_GProps
+
+    assert BRepCheck_Analyzer(model.shape).IsValid()
+    areas = []
+    for i in range(2):
+        props = GProp_GProps()
+        BRepGProp.SurfaceProperties_s(shell.faces[i], props, 1e-10)  # (adaptive: exact to 1e-10)
+        areas.append(props.Mass())
+    i = int(np.argmin(areas))
+    assert areas[i] == pytest.approx(math.pi * 100.0, rel=1e-9)  # the disc trimmed by a circle of r = 10
+    # its trim is the circle: boundary points at r = 10 to 1e-7 mm (the pcurves' projection)
+    info = [shell.edge_info(e) for e in shell.face_edges[i]]
+    assert all(abs(np.hypot(*ei.midpoint[:2]) - 10.0) <= 1e-7 for ei in info)
+    fs = shell.surface(i)
+    pr = fs.project(np.array([[9.9, 0.0, 0.0], [0.0, -9.9, 0.0], [7.2, 7.2, 0.0]]))
+    assert list(pr.inside) == [True, True, False]  # (7.2, 7.2) is 10.18 mm from the centre
+
+
+def test_model_unit_is_honoured(tmp_path):
+    ns = _periodic_rational_surface()
+    m = r.File3dm()
+    m.Settings.ModelUnitSystem = r.UnitSystem.Inches
+    m.Objects.AddSurface(ns)
+    shell = wq.Shell(wq.read_shape(_write(m, tmp_path / "inch.3dm")))  # by content, not by suffix
+    uv, want = _rhino_points(ns)
+    assert np.abs(shell.surface(0).point(uv[:, 0], uv[:, 1]) - 25.4 * want).max() <= 1e-9 * 25.4 * 40
+
+
+def test_3dm_on_the_command_line_inspect_and_wrinkle(tmp_path):
+    m = r.File3dm()
+    m.Objects.AddSurface(_periodic_rational_surface())
+    path = _write(m, tmp_path / "band.3dm")
+    ins = subprocess.run([sys.executable, "-m", "wrinkle_cq.cli", "inspect", str(path), "--json"],
+                         capture_output=True, text=True)
+    assert ins.returncode == 0, ins.stderr
+    import json
+
+    info = json.loads(ins.stdout)
+    assert info["faces"][0]["type"] == "nurbs" and len(info["free_chains"]) == 2
+    top = max(info["free_chains"], key=lambda c: np.mean([info["edges"][e]["midpoint"][2] for e in c["edges"]]))
+    out = tmp_path / "w.step"
+    run = subprocess.run([sys.executable, "-m", "wrinkle_cq.cli", "parametric", str(path), "-o", str(out),
+                          "--edges", ",".join(map(str, top["edges"])), "--amplitude", "1", "--extent", "8",
+                          "--count", "6"], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    assert wq.Shell(wq.read_step(out)).n_faces >= 2
+
+
+def test_a_3dm_without_surfaces_is_a_clear_error(tmp_path):
+    m = r.File3dm()
+    m.Objects.AddPoint(r.Point3d(1, 2, 3))
+    path = _write(m, tmp_path / "points.3dm")
+    with pytest.raises(wq.InputFileError, match="no surfaces or Breps"):
+        wq.read_3dm(path)
