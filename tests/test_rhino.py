@@ -135,3 +135,42 @@ def test_a_3dm_without_surfaces_is_a_clear_error(tmp_path):
     path = _write(m, tmp_path / "points.3dm")
     with pytest.raises(wq.InputFileError, match="no surfaces or Breps"):
         wq.read_3dm(path)
+
+
+def test_names_and_colours_of_objects_survive_a_wrinkle(tmp_path):
+    """Object names (or the layer's path) and display colours (the object's own, or its layer's)
+    become the output STEP's face names and colours, as a STEP input's would."""
+    import json
+
+    from wrinkle_cq.metadata import read_metadata
+
+    m = r.File3dm()
+    layer = r.Layer()
+    layer.Name, layer.Color = "Uppers", (200, 30, 30, 255)
+    m.Layers.Add(layer)
+    band = r.ObjectAttributes()
+    band.Name, band.LayerIndex = "Last Upper R", 0  # colour from its layer
+    m.Objects.AddSurface(_periodic_rational_surface(), band)
+    disc = r.ObjectAttributes()
+    disc.Name, disc.LayerIndex = "disc", 0
+    disc.ColorSource, disc.ObjectColor = r.ObjectColorSource.ColorFromObject, (20, 40, 220, 255)
+    m.Objects.AddBrep(r.Brep.CreateTrimmedPlane(r.Plane(r.Point3d(0, 0, 200), r.Vector3d(0, 0, 1)),
+                                                r.Circle(r.Point3d(0, 0, 200), 10.0).ToNurbsCurve()), disc)
+    path = _write(m, tmp_path / "named.3dm")
+    meta = read_metadata(path)
+    assert [f.name for f in meta.faces] == ["Last Upper R", "disc"]
+    assert np.allclose(meta.faces[0].color, (200 / 255, 30 / 255, 30 / 255))
+    assert np.allclose(meta.faces[1].color, (20 / 255, 40 / 255, 220 / 255))
+    info = json.loads(subprocess.run([sys.executable, "-m", "wrinkle_cq.cli", "inspect", str(path), "--json"],
+                                     capture_output=True, text=True, check=True).stdout)
+    band_chains = [c for c in info["free_chains"] if all(info["edges"][e]["midpoint"][2] < 100 for e in c["edges"])]
+    top = max(band_chains, key=lambda c: np.mean([info["edges"][e]["midpoint"][2] for e in c["edges"]]))
+    out = tmp_path / "w.step"
+    run = subprocess.run([sys.executable, "-m", "wrinkle_cq.cli", "parametric", str(path), "-o", str(out),
+                          "--edges", ",".join(map(str, top["edges"])), "--amplitude", "1", "--extent", "8",
+                          "--count", "6"], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    names = {f.name for f in read_metadata(out).faces}
+    assert names - {None} == {"Last Upper R", "disc"}  # (the wrinkled patch is new: it lies on no input face)
+    blue = [f for f in read_metadata(out).faces if f.name == "disc"]
+    assert len(blue) == 1 and np.allclose(blue[0].color, (20 / 255, 40 / 255, 220 / 255), atol=1e-3)

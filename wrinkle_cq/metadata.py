@@ -94,9 +94,18 @@ def _plain_metadata(p: Path) -> Metadata | None:
     return Metadata(name=name, unit="MM", faces=[])
 
 
+def _is_3dm(p: Path) -> bool:
+    try:
+        with open(p, "rb") as fh:
+            return fh.read(24) == b"3D Geometry File Format "
+    except OSError:
+        return False
+
+
 def read_metadata(path) -> Metadata:
-    """Names, colours and the length unit of a STEP file (an empty :class:`Metadata` for files
-    without them, or for IGES/BREP). Files that style no face are read from their text
+    """Names, colours and the length unit of a STEP file, or the objects' names and colours of a
+    Rhino .3dm (:func:`wrinkle_cq.rhino.read_3dm_metadata`); an empty :class:`Metadata` for files
+    without them, or for IGES/BREP. Files that style no face are read from their text
     (:func:`_plain_metadata`), the others with XCAF."""
     from OCP.STEPControl import STEPControl_Reader
     from OCP.TColStd import TColStd_SequenceOfAsciiString
@@ -106,6 +115,10 @@ def read_metadata(path) -> Metadata:
     from .paths import readable_alias
 
     p = Path(path)
+    if p.suffix.lower() == ".3dm" or _is_3dm(p):
+        from .rhino import read_3dm_metadata
+
+        return read_3dm_metadata(p)
     if p.suffix.lower() not in (".step", ".stp"):
         return Metadata()
     plain = _plain_metadata(p)

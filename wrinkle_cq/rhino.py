@@ -197,6 +197,70 @@ def _brep_faces(brep, tol: float) -> list:
     return [_trimmed_face(brep, fi, tol) for fi in range(len(brep.Faces))]
 
 
+def _objects(path: Path):
+    """The file's model and, per object holding B-rep geometry, ``(faces, attributes)`` (faces in
+    file units, in the file's order)."""
+    try:
+        import rhino3dm
+    except ImportError:  # pragma: no cover - a dependency
+        raise InputFileError(f"{path}: reading .3dm needs rhino3dm (pip install rhino3dm)") from None
+    model = rhino3dm.File3dm.Read(str(path))
+    if model is None:
+        raise InputFileError(f"{path}: not a readable Rhino .3dm file")
+    tol = float(model.Settings.ModelAbsoluteTolerance or 0.0) or 1e-3
+    out, skipped = [], 0
+    for obj in model.Objects:
+        geo = obj.Geometry
+        if isinstance(geo, rhino3dm.Extrusion):
+            geo = geo.ToBrep(True)
+        if isinstance(geo, rhino3dm.Brep):
+            out.append((_brep_faces(geo, tol), obj.Attributes))
+        elif isinstance(geo, rhino3dm.Surface):
+            out.append(([_face_of_surface(bspline_surface(geo.ToNurbsSurface()), False, tol)], obj.Attributes))
+        else:
+            skipped += 1
+    if not out:
+        raise InputFileError(f"{path}: the file holds no surfaces or Breps ({skipped} other object(s))")
+    return model, out
+
+
+def _to_mm(shape, model):
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_Transform
+    from OCP.gp import gp_Trsf
+
+    unit = str(model.Settings.ModelUnitSystem).split(".")[-1]
+    if unit not in _MM_PER_UNIT:
+        raise InputFileError(f"unsupported Rhino model unit {unit!r}")
+    if _MM_PER_UNIT[unit] == 1.0:
+        return shape
+    t = gp_Trsf()
+    t.SetScaleFactor(_MM_PER_UNIT[unit])
+    return BRepBuilderAPI_Transform(shape, t, True).Shape()
+
+
+def read_3dm_metadata(path: Path):
+    """Names and colours of a ``.3dm`` file's objects as face metadata
+    (:class:`wrinkle_cq.metadata.Metadata`, the same that STEP files give): each face gets its
+    object's name (or, without one, its layer's full path) and its object's display colour
+    (the object's own, or its layer's). Faces in mm, as :func:`read_3dm_raw` reads them."""
+    from OCP.TopoDS import TopoDS
+
+    from .metadata import FaceMeta, Metadata
+
+    model, objects = _objects(path)
+    layers = {i: model.Layers[i] for i in range(len(model.Layers))}
+    meta = Metadata()
+    for faces, att in objects:
+        layer = layers.get(att.LayerIndex)
+        name = att.Name or (layer.FullPath if layer is not None else None) or None
+        src = str(att.ColorSource).split(".")[-1]
+        rgba = att.ObjectColor if src == "ColorFromObject" or layer is None else layer.Color
+        colour = tuple(c / 255.0 for c in rgba[:3])
+        for f in faces:
+            meta.faces.append(FaceMeta(TopoDS.Face_s(_to_mm(f, model)), name, colour))
+    return meta
+
+
 def read_3dm_raw(path: Path):
     """The surfaces and Breps of a ``.3dm`` file as one compound of faces (mm; not yet sewn).
 
@@ -206,46 +270,17 @@ def read_3dm_raw(path: Path):
         Unreadable file, or one with no surfaces or Breps (meshes, curves and points are not
         read: a wrinkle needs B-rep faces).
     """
-    try:
-        import rhino3dm
-    except ImportError:  # pragma: no cover - a dependency
-        raise InputFileError(f"{path}: reading .3dm needs rhino3dm (pip install rhino3dm)") from None
     from OCP.BRep import BRep_Builder
-    from OCP.BRepBuilderAPI import BRepBuilderAPI_Transform
-    from OCP.gp import gp_Trsf
     from OCP.TopoDS import TopoDS_Compound
 
-    model = rhino3dm.File3dm.Read(str(path))
-    if model is None:
-        raise InputFileError(f"{path}: not a readable Rhino .3dm file")
-    unit = str(model.Settings.ModelUnitSystem).split(".")[-1]
-    if unit not in _MM_PER_UNIT:
-        raise InputFileError(f"{path}: unsupported model unit {unit!r}")
-    tol = float(model.Settings.ModelAbsoluteTolerance or 0.0) or 1e-3
-    faces, skipped = [], 0
-    for obj in model.Objects:
-        geo = obj.Geometry
-        if isinstance(geo, rhino3dm.Extrusion):
-            geo = geo.ToBrep(True)
-        if isinstance(geo, rhino3dm.Brep):
-            faces += _brep_faces(geo, tol)
-        elif isinstance(geo, rhino3dm.Surface):
-            faces.append(_face_of_surface(bspline_surface(geo.ToNurbsSurface()), False, tol))
-        else:
-            skipped += 1
-    if not faces:
-        raise InputFileError(f"{path}: the file holds no surfaces or Breps ({skipped} other object(s))")
+    model, objects = _objects(path)
     comp = TopoDS_Compound()
     b = BRep_Builder()
     b.MakeCompound(comp)
-    for f in faces:
-        b.Add(comp, f)
-    scale = _MM_PER_UNIT[unit]
-    if scale != 1.0:
-        t = gp_Trsf()
-        t.SetScaleFactor(scale)
-        return BRepBuilderAPI_Transform(comp, t, True).Shape()
-    return comp
+    for faces, _ in objects:
+        for f in faces:
+            b.Add(comp, f)
+    return _to_mm(comp, model)
 
 
 def mm_per_unit(unit: str) -> float:
@@ -253,4 +288,4 @@ def mm_per_unit(unit: str) -> float:
     return _MM_PER_UNIT[unit]
 
 
-__all__ = ["bspline_curve", "bspline_surface", "mm_per_unit", "occt_knots", "read_3dm_raw"]
+__all__ = ["bspline_curve", "bspline_surface", "mm_per_unit", "occt_knots", "read_3dm_metadata", "read_3dm_raw"]
