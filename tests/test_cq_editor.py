@@ -14,6 +14,7 @@ import pytest
 from conftest import ROOT
 
 CASES = [("wrinkle_shoe_upper.py", False), ("wrinkle_shoe_upper.py", True), ("energy_paper_examples.py", False)]
+# (examples/rhino_upper.py uses the same Workplane methods; it runs once in test_wrinkle.py)
 
 
 @pytest.mark.parametrize("script,reload_cq", CASES, ids=[f"{s}{'-reload-cq' if r else ''}" for s, r in CASES])

@@ -174,3 +174,45 @@ def test_names_and_colours_of_objects_survive_a_wrinkle(tmp_path):
     assert names - {None} == {"Last Upper R", "disc"}  # (the wrinkled patch is new: it lies on no input face)
     blue = [f for f in read_metadata(out).faces if f.name == "disc"]
     assert len(blue) == 1 and np.allclose(blue[0].color, (20 / 255, 40 / 255, 220 / 255), atol=1e-3)
+
+
+def test_write_3dm_round_trips_exactly_and_keeps_names(tmp_path):
+    """.3dm -> OCCT -> .3dm: the written surface equals the original at sample points to 1e-9 mm
+    (evaluated by rhino3dm itself), with the object's name and colour kept."""
+    from wrinkle_cq.rhino import write_3dm
+
+    ns = _periodic_rational_surface()
+    m = r.File3dm()
+    att = r.ObjectAttributes()
+    att.Name, att.ColorSource, att.ObjectColor = "Last Upper R", r.ObjectColorSource.ColorFromObject, (10, 200, 30, 255)
+    m.Objects.AddSurface(ns, att)
+    src = _write(m, tmp_path / "in.3dm")
+    out = write_3dm(wq.read_3dm(src), tmp_path / "out.3dm", src)
+    back = r.File3dm.Read(str(out))
+    assert len(back.Objects) == 1 and back.Objects[0].Attributes.Name == "Last Upper R"
+    assert tuple(back.Objects[0].Attributes.ObjectColor)[:3] == (10, 200, 30)
+    face = back.Objects[0].Geometry.Faces[0]
+    uv, want = _rhino_points(ns)
+    got = np.array([[p.X, p.Y, p.Z] for p in (face.PointAt(u, v) for u, v in uv)])
+    assert np.abs(got - want).max() <= 1e-9
+
+
+def test_wrinkled_patch_to_3dm_and_a_trimmed_result_refused(tmp_path):
+    from conftest import fixture_path
+
+    args = [sys.executable, "-m", "wrinkle_cq.cli", "parametric", str(fixture_path("shoe_upper")), "--edges", "3,6,9,11",
+            "--amplitude", "2", "--extent", "10", "--count", "10"]
+    run = subprocess.run(args + ["-o", str(tmp_path / "patch.3dm"), "--patch-only"], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    ref = wq.parametric_wrinkle(wq.read_step(fixture_path("shoe_upper")), [3, 6, 9, 11], 2.0, 10.0, 10,
+                                patch_only=True)
+    back = wq.Shell(wq.read_3dm(tmp_path / "patch.3dm"))
+    fs, rs = back.surface(0), wq.Shell(ref.patch).surface(0)
+    u0, u1, v0, v1 = rs.uv_bounds
+    u, v = np.meshgrid(np.linspace(u0, u1, 15), np.linspace(v0, v1, 7))
+    pts = rs.point(u.ravel(), v.ravel())
+    assert np.abs(fs.project(pts).distance).max() <= 1e-9 and back.n_faces == 1
+    assert back.face_area(0) == pytest.approx(wq.Shell(ref.patch).face_area(0), rel=1e-9)
+    full = subprocess.run(args + ["-o", str(tmp_path / "full.3dm")], capture_output=True, text=True)
+    assert full.returncode == 2 and full.stderr.count("\n") == 1 and "trimmed" in full.stderr
+    assert not (tmp_path / "full.3dm").exists()

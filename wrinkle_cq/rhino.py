@@ -1,4 +1,4 @@
-"""Rhino ``.3dm`` files in (``rhino3dm``, McNeel's openNURBS bindings, MIT; wheels on the package
+"""Rhino ``.3dm`` files in and out (``rhino3dm``, McNeel's openNURBS bindings, MIT; wheels on the package
 registry): footwear lasts and uppers straight from the designer's own files.
 
 What is exact and what is within tolerance
@@ -19,6 +19,9 @@ What is exact and what is within tolerance
 * Each Rhino object is one shell or face; separate objects are sewn as any loose faces are
   (:func:`wrinkle_cq.sewing.sew`, in :func:`wrinkle_cq.io.read_model`).
 * Lengths are converted to mm from the model's unit system.
+* Out (:func:`write_3dm`): faces bounded by their surface's uv box are written exactly, one
+  Brep each; rhino3dm cannot build a trimmed face on a curved surface, so shapes with one are
+  refused before anything is written.
 """
 
 from __future__ import annotations
@@ -283,9 +286,98 @@ def read_3dm_raw(path: Path):
     return _to_mm(comp, model)
 
 
+# --------------------------------------------------------------------------- writing
+
+
+def nurbs_surface(bs):
+    """A ``Geom_BSplineSurface`` (non-periodic) as the same rhino3dm ``NurbsSurface`` (exact:
+    OCCT's flat knot vector less its first and last knot, homogeneous control points)."""
+    import rhino3dm
+
+    rational = bs.IsURational() or bs.IsVRational()
+    nu, nv = bs.NbUPoles(), bs.NbVPoles()
+    ns = rhino3dm.NurbsSurface.Create(3, rational, bs.UDegree() + 1, bs.VDegree() + 1, nu, nv)
+    for i in range(nu):
+        for j in range(nv):
+            p = bs.Pole(i + 1, j + 1)
+            w = bs.Weight(i + 1, j + 1) if rational else 1.0
+            ns.Points[i, j] = rhino3dm.Point4d(w * p.X(), w * p.Y(), w * p.Z(), w)
+    for knots, seq in ((ns.KnotsU, bs.UKnotSequence()), (ns.KnotsV, bs.VKnotSequence())):
+        flat = [seq.Value(k) for k in range(seq.Lower(), seq.Upper() + 1)]
+        for k, x in enumerate(flat[1:-1]):
+            knots[k] = x
+    return ns
+
+
+def _face_bspline(face):
+    """The B-spline of a face's surface over its uv box (exact: OCCT's conversion of the
+    rectangular trim, which cuts a B-spline by knot insertion), not periodic."""
+    from OCP.BRep import BRep_Tool
+    from OCP.BRepTools import BRepTools
+    from OCP.Geom import Geom_RectangularTrimmedSurface
+    from OCP.GeomConvert import GeomConvert
+
+    u0, u1, v0, v1 = BRepTools.UVBounds_s(face)
+    bs = GeomConvert.SurfaceToBSplineSurface_s(Geom_RectangularTrimmedSurface(BRep_Tool.Surface_s(face), u0, u1, v0, v1))
+    if bs.IsUPeriodic():
+        bs.SetUNotPeriodic()
+    if bs.IsVPeriodic():
+        bs.SetVNotPeriodic()
+    return bs
+
+
+def write_3dm(shape, path, input_path=None) -> "Path":
+    """Write ``shape``'s faces to a Rhino ``.3dm`` (mm), one Brep per face, atomically.
+
+    Faces bounded by their surface's uv box (a wrinkle patch, an untrimmed last) are written
+    exactly: the surface as a B-spline cut to that box (conversion and knot insertion), then
+    Rhino's NURBS form (:func:`nurbs_surface`). rhino3dm has no way to build a trimmed face on
+    a curved surface, so a shape with one is refused (:class:`~wrinkle_cq.errors.ShapeError`)
+    before anything is written. Names and colours of the input's faces (a STEP or .3dm
+    ``input_path``) go to the faces that lie on them (:mod:`wrinkle_cq.metadata`).
+    """
+    import rhino3dm
+    from OCP.TopAbs import TopAbs_REVERSED
+
+    from .errors import OutputFileError, ShapeError
+    from .io import as_topods, faces_of, write_atomic
+    from .metadata import _parent_face, read_metadata
+    from .surface import FaceSurface
+
+    faces = faces_of(as_topods(shape))
+    trimmed = [i for i, f in enumerate(faces) if not FaceSurface(f).is_rectangle]
+    if trimmed:
+        raise ShapeError(f"{len(trimmed)} of the {len(faces)} faces (first: face {trimmed[0]}) are trimmed: rhino3dm "
+                         f"writes only untrimmed faces to .3dm; write STEP, or the wrinkled patch alone (--patch-only)")
+    meta = read_metadata(input_path) if input_path is not None else None
+    model = rhino3dm.File3dm()
+    model.Settings.ModelUnitSystem = rhino3dm.UnitSystem.Millimeters
+    for f in faces:
+        brep = rhino3dm.Brep.CreateFromSurface(nurbs_surface(_face_bspline(f)))
+        if brep is None:
+            raise ShapeError("a face's surface could not be made into a Rhino Brep")
+        if f.Orientation() == TopAbs_REVERSED:
+            brep.Flip()
+        att = rhino3dm.ObjectAttributes()
+        src = _parent_face(f, meta, 1e-6) if meta is not None and meta.faces else None
+        if src is not None and src.name:
+            att.Name = src.name
+        if src is not None and src.color:
+            att.ColorSource = rhino3dm.ObjectColorSource.ColorFromObject
+            att.ObjectColor = tuple(int(round(255 * c)) for c in src.color) + (255,)
+        model.Objects.AddBrep(brep, att)
+
+    def _write(tmp: str) -> None:
+        if not model.Write(tmp, 7):
+            raise OutputFileError(f"{path}: the .3dm could not be written")
+
+    return write_atomic(path, _write)
+
+
 def mm_per_unit(unit: str) -> float:
     """Millimetres per Rhino model unit (``"Millimeters"``, ``"Inches"``, ...)."""
     return _MM_PER_UNIT[unit]
 
 
-__all__ = ["bspline_curve", "bspline_surface", "mm_per_unit", "occt_knots", "read_3dm_metadata", "read_3dm_raw"]
+__all__ = ["bspline_curve", "bspline_surface", "mm_per_unit", "nurbs_surface", "occt_knots", "read_3dm_metadata",
+           "read_3dm_raw", "write_3dm"]
