@@ -431,14 +431,9 @@ def _execute(job: Job) -> dict:
     def write_shape(result_shape):
         # names, colours and the length unit of the input survive where it has them (XCAF)
         nonlocal meta
-        if str(job.output).lower().endswith(".3dm"):  # (Rhino: untrimmed faces only, see rhino.write_3dm)
-            from .rhino import write_3dm
+        from .metadata import write_result
 
-            write_3dm(result_shape, job.output, job.input)
-            return
-        from .metadata import write_step_as_input
-
-        meta = write_step_as_input(result_shape, job.output, job.input, meta)
+        meta = write_result(result_shape, job.output, job.input, meta)
 
     if job.operator == "parametric":
         from .api import parametric_wrinkle

@@ -179,14 +179,9 @@ def _write_outputs(res, input_path, output, report, preview, title: str, plot=No
     """An operator's outputs (their paths already checked by :func:`_plan`): the STEP file (with
     the input's names, colours and unit), then the energy plot, the preview (when there is a
     patch to show) and the JSON report, each written atomically."""
-    if str(output).lower().endswith(".3dm"):
-        from .rhino import write_3dm
+    from .metadata import write_result
 
-        write_3dm(res.topods_shape, output, input_path)
-    else:
-        from .metadata import write_step_as_input
-
-        write_step_as_input(res.topods_shape, output, input_path)
+    write_result(res.topods_shape, output, input_path)
     res.report["input"], res.report["output"] = str(input_path), str(output)
     if plot:
         from .preview import plot_energy

@@ -94,14 +94,6 @@ def _plain_metadata(p: Path) -> Metadata | None:
     return Metadata(name=name, unit="MM", faces=[])
 
 
-def _is_3dm(p: Path) -> bool:
-    try:
-        with open(p, "rb") as fh:
-            return fh.read(24) == b"3D Geometry File Format "
-    except OSError:
-        return False
-
-
 def read_metadata(path) -> Metadata:
     """Names, colours and the length unit of a STEP file, or the objects' names and colours of a
     Rhino .3dm (:func:`wrinkle_cq.rhino.read_3dm_metadata`); an empty :class:`Metadata` for files
@@ -114,8 +106,14 @@ def read_metadata(path) -> Metadata:
 
     from .paths import readable_alias
 
+    from .io import _sniff
+
     p = Path(path)
-    if p.suffix.lower() == ".3dm" or _is_3dm(p):
+    try:
+        kind = _sniff(p)
+    except OSError:
+        kind = None
+    if kind == "3dm":
         from .rhino import read_3dm_metadata
 
         return read_3dm_metadata(p)
@@ -244,6 +242,18 @@ def write_step_with_metadata(shape, path, meta: Metadata, *, tol: float = 1e-6) 
         return write_atomic(path, _write)
     finally:
         Interface_Static.SetCVal_s("write.step.unit", "MM")
+
+
+def write_result(shape, path, input_path, meta: Metadata | None = None) -> Metadata | None:
+    """Write an operator's result by the output's suffix: Rhino ``.3dm``
+    (:func:`wrinkle_cq.rhino.write_3dm`) or STEP the way its input was
+    (:func:`write_step_as_input`, whose :class:`Metadata` is returned for the next write)."""
+    if str(path).lower().endswith(".3dm"):
+        from .rhino import write_3dm
+
+        write_3dm(shape, path, input_path)
+        return meta
+    return write_step_as_input(shape, path, input_path, meta)
 
 
 def write_step_as_input(shape, path, input_path, meta: Metadata | None = None) -> Metadata:
