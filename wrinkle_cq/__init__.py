@@ -32,6 +32,8 @@ _EXPORTS = {
     **{n: ".io" for n in ("as_topods", "edges_of", "faces_of", "read_3dm", "read_brep", "read_iges", "read_shape", "read_step",
                           "write_brep", "write_step", "to_cq")},
     "Boundary": ".boundary",
+    **{n: ".curves" for n in ("CurveFile", "Section", "Through", "read_curve", "spline_through")},
+    **{n: ".imprint" for n in ("Imprint", "imprint")},
     **{n: ".geodesics" for n in ("Fan", "Geodesic", "geodesic", "geodesic_fan")},
     **{n: ".offset" for n in ("OffsetCurve", "geodesic_offset", "geodesic_offset_curve")},
     **{n: ".shell" for n in ("EdgeChain", "Shell")},
@@ -46,7 +48,7 @@ _SUBMODULES = {
     "api", "batch", "bench", "boundary", "cli", "differential", "dop853", "energy", "errors",
     "geodesic_compiled", "geodesic_euler", "geodesic_kernels", "geodesics", "inspection", "interrupts", "io",
     "metadata", "nurbs", "nurbs_kernels", "offset", "parametric", "paths", "pattern", "plugin", "poles", "preview", "rebuild", "region",
-    "rhino", "selectors",
+    "rhino", "selectors", "curves", "imprint",
     "sewing", "shell", "splice", "strips", "surface", "validation",
 }
 
@@ -71,7 +73,8 @@ __all__ = [
     "read_step", "read_iges", "read_brep", "read_3dm", "read_shape", "write_step", "write_brep",
     "as_topods", "faces_of", "edges_of",
     "Shell", "EdgeChain", "FaceSurface", "SurfaceSample", "Projection",
-    "Boundary", "Geodesic", "Fan", "geodesic", "geodesic_fan",
+    "Boundary", "Section", "Through", "CurveFile", "read_curve", "spline_through", "Imprint", "imprint",
+    "Geodesic", "Fan", "geodesic", "geodesic_fan",
     "OffsetCurve", "geodesic_offset", "geodesic_offset_curve",
     "WrinkleResult", "parametric_wrinkle", "energy_wrinkle", "to_cq", "Paving", "pave", "sine_amplitude", "Strips",
     "Pattern", "flatten",

@@ -20,7 +20,8 @@ from OCP.GProp import GProp_GProps
 from .errors import GeometryError, ParameterError, ShapeError
 from .geodesics import Fan, _Tracer, _shell_of
 from .io import to_cq
-from .parametric import DECAYS, check_parameters, displace, positive, wave
+from .parametric import DECAYS, check_parameters, displace, positive
+from .parametric import taper as taper_window
 from .rebuild import fit_patch, fit_patch_breaks, max_deviation, split_at_breaks
 from .region import region_from_fan
 from .strips import cell_areas
@@ -77,10 +78,12 @@ def _curve_through(points):
 
 @dataclass
 class _Setup:
-    """What both operators start from: ``full`` (the shell of the whole input), ``shell`` (the
-    connected component holding C, the one that is wrinkled; ``full`` itself when the input is
-    one connected shell), ``b`` the boundary on it, ``chain`` C's edges in ``shell``'s indices,
-    ``input_chain`` the same in the input's indices (as ``inspect`` lists them), ``sides``."""
+    """What both operators start from: ``full`` (the shell of the whole input, with C imprinted
+    when C was given as a curve), ``shell`` (the connected component holding C, the one that is
+    wrinkled; ``full`` itself when the input is one connected shell), ``b`` the boundary on it,
+    ``chain`` C's edges in ``shell``'s indices (empty for a curve kept on the surface),
+    ``input_chain`` the same in the input's indices (as ``inspect`` lists them), ``sides``, and
+    ``curve`` (how a curve C was given and imprinted, for the report; None for edges)."""
 
     full: Any
     shell: Any
@@ -88,6 +91,7 @@ class _Setup:
     chain: list
     input_chain: list
     sides: list
+    curve: dict | None = None
 
     def whole(self, out):
         """The input with the wrinkled component ``out`` in place of the component, every other
@@ -98,18 +102,29 @@ class _Setup:
 
         return replace_faces(self.full.shape, self.shell.faces, out)
 
+    def open_ends_inside(self) -> tuple[bool, bool]:
+        """For an open C given as a curve: whether each end lies inside the surface (not on the
+        free boundary): the ends where the wrinkles fade out by default."""
+        if self.curve is None or self.b.closed:
+            return (False, False)
+        return tuple(not f for f in self.curve["ends_on_free_boundary"])
+
 
 def _boundary_faces(b) -> list[int]:
     """Faces C lies on (the faces of its edges, or those a projected curve landed on)."""
     if hasattr(b, "chain"):
         return sorted({f for e in b.chain.edges for f in b.shell.edge_faces[e]})
-    return sorted({int(f) for f in b._faces})
+    return b.faces
 
 
-def _setup(shape, edges, side, decay, tolerance, method) -> _Setup:
+def _setup(shape, edges, side, decay, tolerance, method, curve_tolerance=1.0, patch_only=False,
+           extent=None) -> _Setup:
     """Shell, boundary, chain and the sides to trace (shared checks); on an input of several
-    shells or solids, the connected component that holds C."""
-    from .boundary import Boundary, make_boundary
+    shells or solids, the connected component that holds C. ``edges`` may also be a curve
+    (:func:`~wrinkle_cq.curves.curve_spec`): it is imprinted first, and ``side="auto"`` then
+    means both sides."""
+    from .boundary import Boundary, ProjectedBoundary
+    from .imprint import boundary_on
     from .shell import EdgeChain
 
     full = _shell_of(shape)
@@ -120,34 +135,38 @@ def _setup(shape, edges, side, decay, tolerance, method) -> _Setup:
     positive("tolerance", tolerance)
     if full.n_faces == 0:
         raise ShapeError("the shape has no faces")
-    b = make_boundary(full, edges)
-    input_chain = [int(e) for e in b.chain.edges] if hasattr(b, "chain") else []
+    full, b, curve = boundary_on(full, edges, curve_tolerance, None if extent is None else positive("extent", extent))
+    spec = curve
+    if curve is not None and side == "auto":
+        side = "both"
+    input_chain = [int(e) for e in b.chain.edges] if isinstance(b, Boundary) and spec is None else []
     comp = full.component_of(_boundary_faces(b))
     shell = full
     if len(comp) < full.n_faces:  # several bodies: wrinkle the one C is on
         shell = full.subshell(comp)
-        if hasattr(b, "chain"):
+        if isinstance(b, Boundary):
             sub = EdgeChain(tuple(shell.edge_index(full.edges[e]) for e in b.chain.edges), b.chain.forward,
                             b.chain.closed)
             b = Boundary(shell, chain=sub)
         else:
-            b = make_boundary(shell, edges)
+            b = ProjectedBoundary(shell, b.wire, max_distance=1e-3)
     _check_shell(shell)
-    chain = list(b.chain.edges) if hasattr(b, "chain") else []
+    chain = list(b.chain.edges) if isinstance(b, Boundary) else []
     interior = [ei for ei in chain if len(shell.edge_faces[ei]) > 1]
     name = {c: i for c, i in zip(chain, input_chain)}
-    if hasattr(b, "chain"):
+    if isinstance(b, Boundary):
         b.check_smooth(name)
-    if interior and side != "both":
+    what = "the curve" if spec is not None else f"edge {name.get(interior[0], interior[0])}" if interior else ""
+    if (interior or isinstance(b, ProjectedBoundary)) and side != "both" \
+            and not (patch_only and spec is not None):
+        where = f" (faces {[comp[f] for f in shell.edge_faces[interior[0]]]})" if interior and spec is None else ""
         raise ParameterError(
-            f"edge {name[interior[0]]} is interior (faces {[comp[f] for f in shell.edge_faces[interior[0]]]}): a "
-            "one-sided wrinkle there would tear the surface; use side='both'")
-    if side == "both" and not interior:
+            f"{what} is interior{where}: a one-sided wrinkle there would tear the surface; use side='both'"
+            + (" (or patch_only for a one-sided patch)" if spec is not None else ""))
+    if side == "both" and not interior and not isinstance(b, ProjectedBoundary):
         raise ParameterError("side='both' is for interior curves; this boundary is a free edge: use side='auto'")
-    if side == "both" and not chain:
-        raise ParameterError("side='both' needs C as edges of the shell (a projected curve does not cut it)")
     sides = ["left", "right"] if side == "both" else [side]
-    return _Setup(full, shell, b, chain, input_chain, sides)
+    return _Setup(full, shell, b, chain, input_chain, sides, curve)
 
 
 def _check_shell(shell) -> None:
@@ -280,7 +299,7 @@ def _wrinkle(shell, b, chain, sides, e, profile, a_max, *, decay, tolerance, N, 
     s = b.equispaced(N)
     ds = b.length / N if b.closed else b.length / (N - 1)
     s_mid = (s + 0.5 * ds)[: N if b.closed else N - 1]
-    out_fans, surfs, devs, nchk, region_area = [], [], [], 0, 0.0
+    out_fans, surfs, devs, nchk, region_area, fit_methods = [], [], [], 0, 0.0, []
     bisector = {}
     if len(sides) == 2:  # both sides of an interior C: one displacement direction on C itself
         for key, sv in (("grid", s), ("check", s_mid)):
@@ -329,7 +348,23 @@ def _wrinkle(shell, b, chain, sides, e, profile, a_max, *, decay, tolerance, N, 
         else:
             guess = _interpolation_guess(surf, len(s_mid), M, b.closed)
         # only points that could fail the tolerance need the slow exact recheck
-        devs.append(max_deviation(surf, chk, guess, recheck_above=0.5 * tolerance))
+        dev_side = max_deviation(surf, chk, guess, recheck_above=0.5 * tolerance)
+        if dev_side > tolerance and fit is None and not b.closed:
+            # OCCT's grid interpolation (GeomAPI_PointsToBSplineSurface) can overshoot 1 mm in
+            # an end span of a smooth, regular grid (seen beside C's ends on the bundled upper);
+            # the not-a-knot interpolant at the grid's own (s, t) then fits it: take the better
+            alt = fit_patch_breaks(grid, np.asarray(reg.s, dtype=float), np.asarray(reg.t, dtype=float),
+                                   np.array([reg.s[0], reg.s[-1]], dtype=float))
+            guess2 = np.column_stack([np.repeat(reg_mid.s, reg_mid.tt.shape[1]), reg_mid.tt.ravel()])
+            dev_alt = max_deviation(alt, chk, guess2, recheck_above=0.5 * tolerance)
+            if dev_alt < dev_side:
+                surf, dev_side = alt, dev_alt
+                fit_methods.append("not-a-knot (s, t)")
+            else:
+                fit_methods.append("interpolate")
+        else:
+            fit_methods.append("(s, t) breaks" if fit is not None else "interpolate")
+        devs.append(dev_side)
         nchk += len(chk)
         timings[f"check {sd}"] = time.perf_counter() - t3
         out_fans.append(fan)
@@ -361,13 +396,15 @@ def _wrinkle(shell, b, chain, sides, e, profile, a_max, *, decay, tolerance, N, 
 
         cuts = []
         for sd, fan in zip(sides, out_fans):
-            cuts += geodesic_offset_curve(shell, chain, e, sd, fan=fan).edges
+            cuts += geodesic_offset_curve(shell, b, e, sd, fan=fan).edges
             if not b.closed:
                 for g in (fan[0], fan[-1]):
                     cuts.append(_curve_through(g.at(np.linspace(0, e, 60))[0]))
-        out, removed = splice(shell, chain, cuts, patches, tolerance, region_area=region_area)
+        # a curve kept on the surface (not an edge): the region is found from points of C
+        seeds = None if chain else b.sample(np.linspace(0.1, 0.9, 5) * b.length).point
+        out, removed = splice(shell, chain, cuts, patches, tolerance, region_area=region_area, seed_points=seeds)
     timings["splice+sew"] = time.perf_counter() - t4
-    fit = {"max_deviation": dev, "tolerance": tolerance, "check_points": int(nchk),
+    fit = {"max_deviation": dev, "tolerance": tolerance, "check_points": int(nchk), "method": fit_methods,
            "poles": [[sf.NbUPoles(), sf.NbVPoles()] for sf in surfs]}
     return out, patches, out_fans, fit, removed
 
@@ -379,7 +416,8 @@ def _common_report(operator, parameters, b, setup, fans, fit, out, patches, remo
     return {
         "operator": operator,
         "parameters": parameters,
-        "boundary": {"length": b.length, "edges": setup.input_chain, "closed": b.closed},
+        "boundary": {"length": b.length, "edges": setup.input_chain, "closed": b.closed,
+                     **({"curve": setup.curve} if setup.curve is not None else {})},
         "geodesics": [{"s": float(si), "side": f.side, "points": g.points.tolist(), "arclength": g.arclength.tolist(),
                        "faces": [int(x) for x in g.faces], "stop": g.stop} for f in fans for si, g in zip(f.s, f)],
         "fit": fit,
@@ -400,32 +438,53 @@ def _result(out, patches, report, setup, patch_only) -> WrinkleResult:
 
 def parametric_wrinkle(shape, edges, amplitude, extent, count, *, side: str = "auto", decay: str = "linear",
                        phase: float = 0.0, tolerance: float = 0.01, samples_per_wave: int = 16,
-                       samples_t: int | None = None, patch_only: bool = False, method: str = "rk") -> WrinkleResult:
-    """Wrinkles ``w = decay(t/e) a sin(2 pi n s / L + phase) N`` along the edge chain ``edges``.
+                       samples_t: int | None = None, patch_only: bool = False, method: str = "rk",
+                       curve_tolerance: float = 1.0, taper: float | None = None, amplitude_variation: float = 0.0,
+                       spacing_variation: float = 0.0, seed: int = 0) -> WrinkleResult:
+    """Wrinkles ``w = decay(t/e) a sin(2 pi n s / L + phase) N`` along C.
 
     Parameters
     ----------
     shape : CadQuery/build123d/OCP shape with the faces carrying C
-    edges : edge indices (``wrinkle-cq inspect``), edge objects, or a curve to project
+    edges : C: edge indices (``wrinkle-cq inspect``) or edge objects of the shape; or a curve
+        (an edge or wire not of the shape, a STEP/IGES/BREP file of curves,
+        :class:`~wrinkle_cq.curves.Through` points, a :class:`~wrinkle_cq.curves.Section`),
+        projected onto the shape and imprinted (:mod:`wrinkle_cq.imprint`)
     amplitude, extent : a and e in mm (> 0); count : n, wrinkles along C (integer on a loop)
-    side : ``auto`` (into the surface from a free edge), ``left``, ``right``, or ``both`` (an
-        interior curve: wrinkles on both sides, two patches sewn along C)
+    side : ``auto`` (into the surface from a free edge; both sides for a curve), ``left``,
+        ``right``, or ``both`` (an interior curve: wrinkles on both sides, two patches sewn
+        along C)
     decay : ``linear`` (the paper) or ``smooth`` (C2, meets the surface tangentially)
     tolerance : mm; the fitted patch must be within it at check points not used for fitting
     samples_per_wave : samples along C per wavelength L/n (>= 16 by default)
     patch_only : return the patch face alone instead of the spliced shell
     method : geodesics by ``rk`` (lockstep DOP853) or the paper's ``euler`` (baseline, for benchmarks)
+    curve_tolerance : mm; a curve C farther than this from the shell is refused
+    taper : mm, the length at each open end of C over which the wrinkles fade in
+        (:func:`~wrinkle_cq.parametric.taper`: value, slope and curvature 0 at the end). None
+        (default): one wavelength L/n at an end that lies inside the surface (a curve that
+        stops short of the free boundary), none at an end on the free boundary
+    amplitude_variation, spacing_variation : per-wrinkle random variation of the amplitude
+        (fraction, <= 0.9) and of the wavelength (fraction, <= 0.5), drawn with ``seed``
+        (:class:`~wrinkle_cq.parametric.WaveProfile`); listed wrinkle by wrinkle in the report
 
     Returns
     -------
     WrinkleResult
     """
+    from .parametric import WaveProfile
+    from .validation import check_number
+
     t0 = time.perf_counter()
     timings: dict = {}
     warnings: list[str] = []
-    setup = _setup(shape, edges, side, decay, tolerance, method)
+    setup = _setup(shape, edges, side, decay, tolerance, method, curve_tolerance, patch_only, extent)
     shell, b, chain, sides = setup.shell, setup.b, setup.chain, setup.sides
     a, e, n = check_parameters(amplitude, extent, count, b.closed)
+    tapers = _tapers(setup, taper, b.length / n)
+    profile = WaveProfile(b.length, n, a, b.closed, phase, tapers, check_number("amplitude_variation",
+                          amplitude_variation), check_number("spacing_variation", spacing_variation),
+                          check_number("seed", seed))
     wavelength = b.length / n
     samples_per_wave = _count("samples_per_wave", samples_per_wave, 2)
     M = _count("samples_t", samples_t, 2) if samples_t else max(11, int(np.ceil(e / 1.0)) + 1)
@@ -436,15 +495,31 @@ def parametric_wrinkle(shape, edges, amplitude, extent, count, *, side: str = "a
     N = int(np.ceil(samples_per_wave * n)) + (0 if b.closed else 1)
     N = max(N, int(np.ceil(b.length / max(wavelength / samples_per_wave, 0.25))))
     out, patches, fans, fit, removed = _wrinkle(
-        shell, b, chain, sides, e, lambda s: a * wave(s, b.length, n, phase), a, decay=decay, tolerance=tolerance,
+        shell, b, chain, sides, e, profile, profile.max_amplitude, decay=decay, tolerance=tolerance,
         N=N, M=M, patch_only=patch_only, method=method, timings=timings, warnings=warnings,
         samples_hint=f"samples_per_wave (now {samples_per_wave}, along C) or samples_t (now {M}, along the "
                      f"geodesics)")
     timings["total"] = time.perf_counter() - t0
     params = {"amplitude": a, "extent": e, "count": n, "side": side, "decay": decay, "phase": phase,
-              "tolerance": tolerance, "samples": [N, M], "patch_only": patch_only}
+              "tolerance": tolerance, "samples": [N, M], "patch_only": patch_only, **profile.report()}
     report = _common_report("parametric", params, b, setup, fans, fit, out, patches, removed, warnings, timings)
     return _result(out, patches, report, setup, patch_only)
+
+
+def _tapers(setup, taper, default: float) -> tuple[float, float]:
+    """Taper lengths (mm) at C's two ends: ``taper`` at both ends of an open C, or (None) the
+    ``default`` at each end that lies inside the surface (capped at L/2), 0 elsewhere."""
+    b = setup.b
+    if taper is not None:
+        from .validation import check_number
+
+        lam = check_number("taper", taper)
+        if b.closed and lam > 0:
+            raise ParameterError("taper is for the ends of an open C; this C is a closed loop")
+        return (0.0, 0.0) if b.closed else (lam, lam)
+    inside = setup.open_ends_inside()
+    lam = min(default, 0.5 * b.length)
+    return tuple(lam if k else 0.0 for k in inside)
 
 
 def _compound(shapes):
@@ -469,7 +544,8 @@ def _half_waves(s, L, closed, bounds, amps, signs):
 def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = None, threshold: float | None = None,
                    *, side: str = "auto", sign: str = "alternate", solver: str = "dp", kstar: str = "gauss-bonnet",
                    decay: str = "linear", tolerance: float = 0.01, sub: int = 8, samples_t: int | None = None,
-                   patch_only: bool = False, method: str = "rk") -> WrinkleResult:
+                   patch_only: bool = False, method: str = "rk", curve_tolerance: float = 1.0,
+                   taper: float | None = None) -> WrinkleResult:
     """Surface-energy wrinkles (paper §4): how many wrinkles a flat, inelastic sheet forms over
     the region of extent ``extent`` (mm) beside C, and how tall.
 
@@ -497,7 +573,10 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
         sign across the strip; Gauss-Bonnet needs only points and tangents on the strip's
         boundary, so it does not depend on the faces' parametrisations or second derivatives.
     sub : geodesics per strip (even; refine the polylines and the rebuild grid)
-    decay, tolerance, patch_only, method : as in :func:`parametric_wrinkle`
+    decay, tolerance, patch_only, method, curve_tolerance : as in :func:`parametric_wrinkle`;
+        ``edges`` too takes any curve
+    taper : mm at each open end of C (as in :func:`parametric_wrinkle`); None (default): the
+        first (last) paving's length at an end inside the surface, none on the free boundary
 
     Returns
     -------
@@ -523,7 +602,7 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
     if int(sub) != sub or sub < 2 or sub % 2:
         raise ParameterError(f"sub must be an even integer >= 2, got {sub}")
     sub = int(sub)
-    setup = _setup(shape, edges, side, decay, tolerance, method)
+    setup = _setup(shape, edges, side, decay, tolerance, method, curve_tolerance, patch_only, e)
     shell, b, chain, sides = setup.shell, setup.b, setup.chain, setup.sides
     M = _count("samples_t", samples_t, 3) if samples_t else max(11, int(np.ceil(e / 1.0)) + 1)
     M += 1 - M % 2  # odd: the strips' quadrature halves the grid (Richardson)
@@ -588,6 +667,15 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
     bounds = np.array([st.s[pv["first"]] for pv in pavings] + [st.s[pavings[-1]["last"] + 1]])
     amps = np.array([pv["amplitude"] for pv in pavings])
     sgn = np.array([pv["sign"] for pv in pavings], dtype=float)
+    tapers = _tapers(setup, taper, 0.0)
+    if taper is None:  # an end inside the surface: fade over the paving there
+        tapers = tuple(float(bounds[1] - bounds[0]) if k == 0 else float(bounds[-1] - bounds[-2]) if t else 0.0
+                       for k, t in enumerate(setup.open_ends_inside()))
+    params["taper"] = list(tapers)
+
+    def profile(x):
+        v = _half_waves(x, b.length, b.closed, bounds, amps, sgn)
+        return v if b.closed else v * taper_window(np.asarray(x, dtype=float), b.length, tapers)
     # the half-waves meet with a kink where neighbouring pavings differ: the patch is C0 there
     # (knots of multiplicity 3 at the paving ends) and C2 elsewhere; refine the grid along C
     # (x2, up to x4) if the check points still miss the tolerance
@@ -600,7 +688,7 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
     res = None
     for level in range(3):
         Nr = strips * q * 2 ** level + (0 if b.closed else 1)
-        res = _wrinkle(shell, b, chain, sides, e, lambda x: _half_waves(x, b.length, b.closed, bounds, amps, sgn),
+        res = _wrinkle(shell, b, chain, sides, e, profile,
                        float(amps.max()), decay=decay, tolerance=tolerance, N=Nr, M=M, patch_only=patch_only,
                        method=method, fans=fans if level == 0 else None, timings=timings, warnings=warnings,
                        raise_on_fit=level == 2, fit=fit_breaks, pieces=lambda sf: split_at_breaks(sf, bounds),

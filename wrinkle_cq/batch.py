@@ -10,7 +10,10 @@ A job file (TOML, parsed with ``tomllib``) holds one job (its keys at the top le
     name = "fig9"                                  # optional; default "<stem>-<n>"
     input = "fixtures/step/*.step"                 # a path or a glob, relative to this file
     operator = "parametric"                        # parametric | energy | offset | flatten
-    edges = [3, 6, 9, 11]                          # edge indices (not for flatten)
+    edges = [3, 6, 9, 11]                          # edge indices (not for flatten), or one of:
+    # curve = "vamp_line.step"                     #   a curve file (relative to this file)
+    # through = [[x, y, z], [x, y, z], ...]        #   points a spline passes through
+    # section = { point = [x, y, z], normal = [nx, ny, nz] }   # a plane section
     output = "out/{stem}_wrinkled.step"            # a file, or a folder ending in "/"
     report = "out/{stem}.json"                     # optional per-job report
     parameters = { amplitude = 2.0, extent = 10.0, count = 10 }
@@ -78,13 +81,15 @@ class WorkerStartError(WrinkleError):
 OPERATORS: dict[str, dict[str, Any]] = {
     "parametric": {"required": ("amplitude", "extent", "count"),
                    "optional": ("side", "decay", "phase", "tolerance", "samples_per_wave", "samples_t", "patch_only",
-                                "method"),
+                                "method", "curve_tolerance", "taper", "amplitude_variation", "spacing_variation",
+                                "seed"),
                    "edges": True, "suffix": ".step"},
     "energy": {"required": ("extent", "beta", "threshold"),
                "optional": ("strips", "side", "sign", "solver", "kstar", "decay", "tolerance", "sub", "samples_t",
-                            "patch_only", "method"),
+                            "patch_only", "method", "curve_tolerance", "taper"),
                "edges": True, "suffix": ".step"},
-    "offset": {"required": ("distance",), "optional": ("side", "spacing"), "edges": True, "suffix": ".step"},
+    "offset": {"required": ("distance",), "optional": ("side", "spacing", "curve_tolerance"), "edges": True,
+               "suffix": ".step"},
     "flatten": {"required": (), "optional": ("faces", "cut", "deflection", "angle", "iterations"), "edges": False,
                 "suffix": ".dxf"},
 }
@@ -94,7 +99,8 @@ INTEGER = {"strips": 1, "samples_per_wave": 2, "samples_t": 2, "sub": 2, "iterat
 CHOICES = {"side": ("auto", "left", "right", "both"), "decay": ("linear", "smooth"),
            "sign": ("alternate", "outward", "inward"), "solver": ("dp", "milp", "anneal"),
            "kstar": ("gauss-bonnet", "quadrature", "absolute"), "method": ("rk", "euler")}
-JOB_KEYS = {"name", "input", "operator", "edges", "output", "report", "parameters", "sew_tolerance"}
+CURVE_KEYS = ("edges", "curve", "through", "section")  # the ways to give C: exactly one
+JOB_KEYS = {"name", "input", "operator", *CURVE_KEYS, "output", "report", "parameters", "sew_tolerance"}
 
 
 @dataclass
@@ -110,12 +116,27 @@ class Job:
     report: Path | None = None
     index: int = 0
     sew_tolerance: float | None = None  # mm; None: relative to the model (wrinkle_cq.sewing); 0: no sewing
+    curve: dict | None = None  # C as a curve instead of edges: {"curve": path} | {"through": [...]} | {"section": {...}}
 
     def to_dict(self) -> dict:
         return {"name": self.name, "input": str(self.input), "operator": self.operator, "edges": self.edges,
                 "output": str(self.output), "parameters": self.parameters,
                 "report": None if self.report is None else str(self.report), "index": self.index,
-                "sew_tolerance": self.sew_tolerance}
+                "sew_tolerance": self.sew_tolerance, "curve": self.curve}
+
+    @property
+    def c(self):
+        """C as the operators take it: the edge indices, or the curve spec."""
+        from .curves import CurveFile, Section, Through
+
+        if not self.curve:
+            return self.edges
+        if "curve" in self.curve:
+            return CurveFile(self.curve["curve"])
+        if "through" in self.curve:
+            return Through(tuple(map(tuple, self.curve["through"])))
+        sec = self.curve["section"]
+        return Section(tuple(sec["point"]), tuple(sec["normal"]))
 
 
 @dataclass
@@ -135,6 +156,31 @@ class JobResult:
 def _bad(src, job, fld, msg):
     where = f"{src}: job {job!r}" + (f", field {fld!r}" if fld else "")
     return JobFileError(f"{where}: {msg}")
+
+
+def _check_curve(src, jname, key, v, base: Path) -> dict:
+    """A job's C given as ``curve`` (a path, relative to the job file), ``through`` (a list of
+    [x, y, z]) or ``section`` ({point, normal}), checked; as stored in :attr:`Job.curve`."""
+    def triple(x):
+        return (isinstance(x, list) and len(x) == 3
+                and all(isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c) for c in x))
+
+    if key == "curve":
+        if not isinstance(v, str) or not v.strip():
+            raise _bad(src, jname, "curve", f"must be the path of a STEP/IGES/BREP curve file, got {v!r}")
+        p = Path(v) if os.path.isabs(v) else base / v
+        if not p.is_file():
+            raise _bad(src, jname, "curve", f"{p} does not exist")
+        return {"curve": str(p)}
+    if key == "through":
+        if not (isinstance(v, list) and len(v) >= 2 and all(triple(x) for x in v)):
+            raise _bad(src, jname, "through", f"must be a list of at least 2 points [x, y, z] (mm), got {v!r}")
+        return {"through": [[float(c) for c in x] for x in v]}
+    if not (isinstance(v, dict) and set(v) == {"point", "normal"} and triple(v["point"]) and triple(v["normal"])
+            and any(v["normal"])):
+        raise _bad(src, jname, "section", f"must be {{ point = [x, y, z], normal = [nx, ny, nz] }} (normal not zero), "
+                                          f"got {v!r}")
+    return {"section": {"point": [float(c) for c in v["point"]], "normal": [float(c) for c in v["normal"]]}}
 
 
 def _check_value(src, jname, key, v):
@@ -247,12 +293,20 @@ def load_jobs(path) -> list[Job]:
             if not isinstance(merged.get(key), str) or not merged[key].strip():
                 raise _bad(src, jname, key, "is required (a path)")
         edges = merged.get("edges")
+        given = [k for k in CURVE_KEYS if merged.get(k) is not None]
+        curve = None
         if spec["edges"]:
-            if not (isinstance(edges, list) and edges and all(isinstance(e, int) and not isinstance(e, bool)
-                                                              and e >= 0 for e in edges)):
-                raise _bad(src, jname, "edges", f"must be a non-empty list of edge indices, got {edges!r}")
-        elif edges is not None:
-            raise _bad(src, jname, "edges", f"is not used by the {op} operator (use parameters.faces)")
+            if len(given) != 1:
+                raise _bad(src, jname, "edges", f"give C exactly one way: one of {', '.join(CURVE_KEYS)} "
+                                                f"({'none' if not given else ', '.join(given)} given)")
+            if given == ["edges"]:
+                if not (isinstance(edges, list) and edges and all(isinstance(e, int) and not isinstance(e, bool)
+                                                                  and e >= 0 for e in edges)):
+                    raise _bad(src, jname, "edges", f"must be a non-empty list of edge indices, got {edges!r}")
+            else:
+                curve = _check_curve(src, jname, given[0], merged[given[0]], base)
+        elif given:
+            raise _bad(src, jname, given[0], f"is not used by the {op} operator (use parameters.faces)")
         sew_tol = merged.get("sew_tolerance")
         if sew_tol is not None:
             if isinstance(sew_tol, bool) or not isinstance(sew_tol, (int, float)) or not math.isfinite(sew_tol) \
@@ -306,9 +360,11 @@ def load_jobs(path) -> list[Job]:
             if rep_p is not None and len(inputs) > 1 and "{stem}" not in rep:
                 raise _bad(src, jname, "report", f"{len(inputs)} inputs need {{stem}} in the report path")
             name = str(j.get("name", stem)) + (f"-{stem}" if len(inputs) > 1 and "name" in j else "")
-            jobs.append(Job(name, Path(inp), op, list(edges or []), out_p, dict(params), rep_p, len(jobs), sew_tol))
+            jobs.append(Job(name, Path(inp), op, list(edges or []), out_p, dict(params), rep_p, len(jobs), sew_tol,
+                            curve))
     # no job may write what another job reads or writes (outputs, reports and their sidecars)
     reads = {identity(jb.input): jb.name for jb in jobs}
+    reads.update({identity(jb.curve["curve"]): jb.name for jb in jobs if jb.curve and "curve" in jb.curve})
     reads[identity(src)] = "the job file"
     written: dict = {}
     for jb in jobs:
@@ -340,8 +396,12 @@ def fingerprint(job: Job) -> str:
     with open(job.input, "rb") as fh:
         for chunk in iter(lambda: fh.read(1 << 20), b""):
             h.update(chunk)
+    if job.curve and "curve" in job.curve:  # a curve file: its bytes too
+        with open(job.curve["curve"], "rb") as fh:
+            h.update(hashlib.sha256(fh.read()).digest())
     h.update(json.dumps({"operator": job.operator, "edges": job.edges, "parameters": job.parameters,
-                         "sew_tolerance": job.sew_tolerance, "version": __version__}, sort_keys=True).encode())
+                         "sew_tolerance": job.sew_tolerance, "version": __version__,
+                         **({"curve": job.curve} if job.curve else {})}, sort_keys=True).encode())
     return h.hexdigest()
 
 
@@ -424,7 +484,8 @@ def _execute(job: Job) -> dict:
     p = dict(job.parameters)
     # output folders are made as needed (templates); only regular files are replaced
     plan([(job.output, "output"), (job.report, "report"), (_sidecar(job.output), "sidecar")],
-         [(job.input, "input")], make_folders=True)
+         [(job.input, "input")] + ([(job.curve["curve"], "curve")] if job.curve and "curve" in job.curve else []),
+         make_folders=True)
     shape = read_model(job.input, sew_tolerance=job.sew_tolerance).shape
     meta = None
 
@@ -438,7 +499,7 @@ def _execute(job: Job) -> dict:
     if job.operator == "parametric":
         from .api import parametric_wrinkle
 
-        res = parametric_wrinkle(shape, job.edges, p.pop("amplitude"), p.pop("extent"), p.pop("count"), **p)
+        res = parametric_wrinkle(shape, job.c, p.pop("amplitude"), p.pop("extent"), p.pop("count"), **p)
         write_shape(res.topods_shape)
         rep = res.report
         summary = {"fit": rep["fit"]["max_deviation"], "area_before": rep["area"]["before"],
@@ -446,7 +507,7 @@ def _execute(job: Job) -> dict:
     elif job.operator == "energy":
         from .api import energy_wrinkle
 
-        res = energy_wrinkle(shape, job.edges, p.pop("extent"), p.pop("strips", 30), p.pop("beta"),
+        res = energy_wrinkle(shape, job.c, p.pop("extent"), p.pop("strips", 30), p.pop("beta"),
                              p.pop("threshold"), **p)
         write_shape(res.topods_shape)
         rep = res.report
@@ -454,7 +515,7 @@ def _execute(job: Job) -> dict:
     elif job.operator == "offset":
         from .offset import geodesic_offset_curve
 
-        oc = geodesic_offset_curve(shape, job.edges, p.pop("distance"), p.pop("side", "auto"), **p)
+        oc = geodesic_offset_curve(shape, job.c, p.pop("distance"), p.pop("side", "auto"), **p)
         write_shape(oc.topods_wire)
         rep = {"operator": "offset", "length": oc.length, "distance": oc.distance, "side": oc.side,
                "points": oc.points.tolist(), "faces": [int(f) for f in oc.faces]}

@@ -318,11 +318,13 @@ class ProjectedBoundary:
     shell. Same interface as :class:`Boundary`.
 
     The curve is sampled every ``spacing`` mm (at least 64 points), each sample projected
-    onto the nearest face (inside its trim; at most ``max_distance`` mm away), and a B-spline
-    interpolates the projections; points of C at arc length ``s`` are taken on that spline
-    and projected back onto the shell (Newton from the neighbouring sample), so they lie on
-    the surface exactly. Tangents are the spline's, projected into the tangent plane. There is
-    no automatic side (C is interior): use ``left`` or ``right``.
+    onto the nearest face (inside its trim; at most ``max_distance`` mm away,
+    :func:`~wrinkle_cq.imprint.nearest_on_shell`), and a B-spline interpolates the
+    projections; points of C at arc length ``s`` are taken on that spline and projected back
+    onto the shell (Newton from the neighbouring sample), so they lie on the surface exactly.
+    Tangents are the spline's, projected into the tangent plane. There is no automatic side
+    (C is interior): ``left``, ``right`` (one-sided patches) or both, each traced on the face C
+    lies on. Used for a curve that ends inside a face (:mod:`wrinkle_cq.imprint`).
     """
 
     def __init__(self, shell: Shell, curve: Any, spacing: float = 0.5, max_distance: float = 1.0):
@@ -333,13 +335,16 @@ class ProjectedBoundary:
         from OCP.TopAbs import TopAbs_EDGE, TopAbs_WIRE
         from OCP.TopoDS import TopoDS
 
+        from .imprint import nearest_on_shell
+
         self.shell = shell
         topo = getattr(curve, "wrapped", curve)
         if topo.ShapeType() == TopAbs_EDGE:
             topo = BRepBuilderAPI_MakeWire(TopoDS.Edge_s(topo)).Wire()
         elif topo.ShapeType() != TopAbs_WIRE:
             raise ShapeError("a boundary curve must be an edge or a wire")
-        ad = BRepAdaptor_CompCurve(TopoDS.Wire_s(topo))
+        self.wire = TopoDS.Wire_s(topo)
+        ad = BRepAdaptor_CompCurve(self.wire)
         total = GCPnts_AbscissaPoint.Length_s(ad)
         if total <= 0:
             raise ShapeError("the boundary curve has zero length")
@@ -349,7 +354,10 @@ class ProjectedBoundary:
         ss = np.linspace(0.0, total, n + 1)[: n if self.closed else n + 1]
         pts = np.array([_xyz(ad.Value(GCPnts_AbscissaPoint(ad, float(si), ad.FirstParameter()).Parameter()))
                         if si > 0 else p0 for si in ss])
-        self._faces, self._uv, proj = self._project(pts, None, max_distance)
+        self._faces, self._uv, proj, dist = nearest_on_shell(shell, pts)
+        if np.any(~np.isfinite(dist)) or dist.max() > max_distance:
+            worst = float(np.max(dist))
+            raise ShapeError(f"the boundary curve is {worst:.4g} mm from the shell (at most {max_distance} mm allowed)")
         arr = TColgp_HArray1OfPnt(1, len(proj))
         for i, p in enumerate(proj):
             arr.SetValue(i + 1, gp_Pnt(*map(float, p)))
@@ -365,19 +373,10 @@ class ProjectedBoundary:
         self._s_samples = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(proj, axis=0), axis=1))])
         self._s_samples *= self.length / max(self._s_samples[-1] + (np.linalg.norm(proj[0] - proj[-1]) if self.closed else 0.0), 1e-300)
 
-    def _project(self, pts, guess_faces, max_distance):
-        faces = np.full(len(pts), -1)
-        uv = np.zeros((len(pts), 2))
-        best = np.full(len(pts), np.inf)
-        foot = np.zeros_like(pts)
-        for fi in range(self.shell.n_faces):
-            pr = self.shell.surface(fi).project(pts)
-            better = pr.inside & (pr.distance < best)
-            faces[better], uv[better], best[better], foot[better] = fi, pr.uv[better], pr.distance[better], pr.point[better]
-        if np.any(~np.isfinite(best)) or best.max() > max_distance:
-            worst = float(np.max(np.where(np.isfinite(best), best, np.inf)))
-            raise ShapeError(f"the boundary curve is {worst:.4g} mm from the shell (at most {max_distance} mm allowed)")
-        return faces, uv, foot
+    @property
+    def faces(self) -> list[int]:
+        """The faces C lies on."""
+        return sorted({int(f) for f in self._faces})
 
     def equispaced(self, count: int) -> np.ndarray:
         return Boundary.equispaced(self, count)
@@ -392,13 +391,11 @@ class ProjectedBoundary:
             t = GCPnts_AbscissaPoint(ad, float(si), ad.FirstParameter()).Parameter() if si > 0 else ad.FirstParameter()
             ad.D1(t, p, d1)
             pts[i], tans[i] = _xyz(p), _xyz(d1)
-        faces = np.empty(s.size, dtype=int)
-        uv = np.empty((s.size, 2))
+        from .imprint import nearest_on_shell
+
         near = np.clip(np.searchsorted(self._s_samples, s), 0, len(self._faces) - 1)
-        for fi in np.unique(self._faces[near]):
-            m = self._faces[near] == fi
-            pr = self.shell.surface(int(fi)).project(pts[m], self._uv[near[m]])
-            faces[m], uv[m], pts[m] = fi, pr.uv, pr.point
+        # every face C lies on is tried (a point near a face seam may lie on the neighbour)
+        faces, uv, pts, _ = nearest_on_shell(self.shell, pts, self.faces, (self._faces[near], self._uv[near]))
         self._last = (faces, uv)
         return BoundarySample(s, pts, tans / np.linalg.norm(tans, axis=1)[:, None], near, faces, np.zeros(s.size))
 
@@ -420,10 +417,13 @@ class ProjectedBoundary:
 
 def make_boundary(shell: Shell, edges: Any):
     """:class:`Boundary` for edge indices / edges of the shell, :class:`ProjectedBoundary`
-    for a curve or wire that is not part of it (CadQuery ``Edge``/``Wire``, OCP shapes)."""
+    for a curve or wire that is not part of it (CadQuery ``Edge``/``Wire``, OCP shapes); a
+    boundary already made is returned as it is."""
     from OCP.TopAbs import TopAbs_EDGE, TopAbs_WIRE
     from OCP.TopoDS import TopoDS_Shape
 
+    if isinstance(edges, (Boundary, ProjectedBoundary)):
+        return edges
     topo = getattr(edges, "wrapped", edges)
     if isinstance(topo, TopoDS_Shape):
         if topo.ShapeType() == TopAbs_EDGE and shell._emap.FindIndex(topo):

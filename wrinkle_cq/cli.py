@@ -72,6 +72,57 @@ def _indices(text: str):
     return out
 
 
+def _through(text: str):
+    from .curves import parse_points
+
+    try:
+        return parse_points(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _section(text: str):
+    from .curves import parse_section
+
+    try:
+        return parse_section(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _curve_arg(p, what: str = "C") -> None:
+    """Exactly one of --edges/--curve/--through/--section: the curve C (and --curve-tolerance)."""
+    g = p.add_mutually_exclusive_group(required=True)
+    g.add_argument("--edges", type=_indices, metavar="I,J,...", help=f"{what} as edges of the shell (indices as "
+                   "'inspect' lists them)")
+    g.add_argument("--curve", metavar="FILE", help=f"{what} as the curve(s) in a STEP/IGES/BREP file (chained), "
+                   "projected onto the shell along its normals and imprinted")
+    g.add_argument("--through", type=_through, metavar="X,Y,Z;X,Y,Z;...",
+                   help=f"{what} as the spline through these points (a loop when the first and last coincide)")
+    g.add_argument("--section", type=_section, metavar="PX,PY,PZ;NX,NY,NZ",
+                   help=f"{what} where the plane through P with normal N cuts the shell (the loop nearest P)")
+    p.add_argument("--curve-tolerance", type=_number("curve_tolerance"), default=1.0, metavar="D",
+                   help="largest distance (mm) of a --curve/--through curve from the shell (default 1)")
+
+
+def _c_of(args):
+    """C as the operators take it: edge indices, or a curve spec (:mod:`wrinkle_cq.curves`)."""
+    from .curves import CurveFile
+
+    if args.edges is not None:
+        return args.edges
+    if args.curve is not None:
+        return CurveFile(args.curve)
+    return args.through if args.through is not None else args.section
+
+
+def _curve_inputs(c) -> list:
+    """The curve file among the inputs (for the path plan: never written over)."""
+    from .curves import CurveFile
+
+    return [(c.path, "curve")] if isinstance(c, CurveFile) else []
+
+
 def _cut(text: str):
     """``--cut``: 'auto' or edge indices."""
     return "auto" if text.strip() == "auto" else _indices(text)
@@ -96,12 +147,13 @@ def _number(name: str):
     return parse
 
 
-def _plan(args, *outputs, force: bool = False):
+def _plan(args, *outputs, force: bool = False, extra_inputs=()):
     """Check every path of a command before any work (wrinkle_cq.paths.plan): ``outputs`` are
-    (path, what) pairs, the first one the primary output (``--force`` lets it be the input)."""
+    (path, what) pairs, the first one the primary output (``--force`` lets it be the input);
+    ``extra_inputs`` other files read (a curve file)."""
     from .paths import plan
 
-    return plan(list(outputs), [(args.input, "input")], force=force)
+    return plan(list(outputs), [(args.input, "input")] + list(extra_inputs), force=force)
 
 
 def _cmd_geodesic(args) -> int:
@@ -137,9 +189,10 @@ def _cmd_offset(args) -> int:
     from .io import write_step
     from .offset import geodesic_offset_curve
 
-    _plan(args, (args.output, "output"), force=args.force)
+    c = _c_of(args)
+    _plan(args, (args.output, "output"), force=args.force, extra_inputs=_curve_inputs(c))
     shape = _read(args).shape
-    oc = geodesic_offset_curve(shape, args.edges, args.distance, args.side)
+    oc = geodesic_offset_curve(shape, c, args.distance, args.side, curve_tolerance=args.curve_tolerance)
     write_step(oc.topods_wire, args.output)
     if args.json:
         json.dump({"points": oc.sample(400).tolist(), "length": oc.length, "faces": sorted(set(int(f) for f in oc.faces)),
@@ -197,19 +250,23 @@ def _write_outputs(res, input_path, output, report, preview, title: str, plot=No
 
 def _run_parametric(input_path, output, edges, amplitude, extent, count, side="auto", decay="linear",
                     tolerance=0.01, patch_only=False, report=None, preview=None, force=False, sew_tolerance=None,
-                    samples_per_wave=16, samples_t=None):
-    """The parametric job: read, wrinkle, write STEP (+ report, preview). Returns the result."""
+                    samples_per_wave=16, samples_t=None, curve_tolerance=1.0, taper=None, amplitude_variation=0.0,
+                    spacing_variation=0.0, seed=0):
+    """The parametric job: read, wrinkle, write STEP (+ report, preview). Returns the result.
+    ``edges``: C, as edge indices or a curve (:mod:`wrinkle_cq.curves`)."""
     from pathlib import Path as _P
 
     from .api import parametric_wrinkle
     from .io import read_model
     from .paths import plan
 
-    plan([(output, "output"), (report, "report"), (preview, "preview")], [(input_path, "input")], force=force)
+    plan([(output, "output"), (report, "report"), (preview, "preview")],
+         [(input_path, "input")] + _curve_inputs(edges), force=force)
     shape = read_model(input_path, sew_tolerance=sew_tolerance).shape
     res = parametric_wrinkle(shape, edges, amplitude, extent, count, side=side, decay=decay,
                              tolerance=tolerance, patch_only=patch_only, samples_per_wave=samples_per_wave,
-                             samples_t=samples_t)
+                             samples_t=samples_t, curve_tolerance=curve_tolerance, taper=taper,
+                             amplitude_variation=amplitude_variation, spacing_variation=spacing_variation, seed=seed)
     _write_outputs(res, input_path, output, report, preview,
                    f"{_P(input_path).name}: n={count:g} wrinkles, extent e={extent:g} mm, "
                    f"amplitude a={amplitude:g} mm (red: the boundary curve C)")
@@ -217,9 +274,10 @@ def _run_parametric(input_path, output, edges, amplitude, extent, count, side="a
 
 
 def _cmd_parametric(args) -> int:
-    res = _run_parametric(args.input, args.output, args.edges, args.amplitude, args.extent, args.count,
+    res = _run_parametric(args.input, args.output, _c_of(args), args.amplitude, args.extent, args.count,
                           args.side, args.decay, args.tolerance, args.patch_only, args.report, args.preview, args.force,
-                          args.sew_tolerance, args.samples_per_wave, args.samples_t)
+                          args.sew_tolerance, args.samples_per_wave, args.samples_t, args.curve_tolerance, args.taper,
+                          args.amplitude_variation, args.spacing_variation, args.seed)
     r = res.report
     for w in r["warnings"]:
         print(f"wrinkle-cq: warning: {w}", file=sys.stderr)
@@ -231,7 +289,8 @@ def _cmd_parametric(args) -> int:
 
 def _run_energy(input_path, output, edges, extent, strips, beta, threshold, *, side="auto", sign="alternate",
                 solver="dp", kstar="gauss-bonnet", decay="linear", tolerance=0.01, patch_only=False, report=None,
-                plot=None, preview=None, force=False, sew_tolerance=None, samples_t=None):
+                plot=None, preview=None, force=False, sew_tolerance=None, samples_t=None, curve_tolerance=1.0,
+                taper=None):
     """The energy job: read, wrinkle (paper §4), write STEP (+ report, plot, preview)."""
     from pathlib import Path as _P
 
@@ -239,11 +298,12 @@ def _run_energy(input_path, output, edges, extent, strips, beta, threshold, *, s
     from .io import read_model
     from .paths import plan
 
-    plan([(output, "output"), (report, "report"), (plot, "plot"), (preview, "preview")], [(input_path, "input")],
-         force=force)
+    plan([(output, "output"), (report, "report"), (plot, "plot"), (preview, "preview")],
+         [(input_path, "input")] + _curve_inputs(edges), force=force)
     shape = read_model(input_path, sew_tolerance=sew_tolerance).shape
     res = energy_wrinkle(shape, edges, extent, strips, beta, threshold, side=side, sign=sign, solver=solver,
-                         kstar=kstar, decay=decay, tolerance=tolerance, patch_only=patch_only, samples_t=samples_t)
+                         kstar=kstar, decay=decay, tolerance=tolerance, patch_only=patch_only, samples_t=samples_t,
+                         curve_tolerance=curve_tolerance, taper=taper)
     _write_outputs(res, input_path, output, report, preview,
                    f"{_P(input_path).name}: {res.report['wrinkles']:g} wrinkles "
                    f"({len(res.report['pavings'])} pavings), extent {extent:g} mm", plot=plot)
@@ -251,11 +311,11 @@ def _run_energy(input_path, output, edges, extent, strips, beta, threshold, *, s
 
 
 def _cmd_energy(args) -> int:
-    res = _run_energy(args.input, args.output, args.edges, args.extent, args.strips, args.beta, args.threshold,
+    res = _run_energy(args.input, args.output, _c_of(args), args.extent, args.strips, args.beta, args.threshold,
                       side=args.side, sign=args.sign, solver=args.solver, kstar=args.kstar, decay=args.decay,
                       tolerance=args.tolerance, patch_only=args.patch_only, report=args.report, plot=args.plot,
                       preview=args.preview, force=args.force, sew_tolerance=args.sew_tolerance,
-                      samples_t=args.samples_t)
+                      samples_t=args.samples_t, curve_tolerance=args.curve_tolerance, taper=args.taper)
     r = res.report
     for w in r["warnings"]:
         print(f"wrinkle-cq: warning: {w}", file=sys.stderr)
@@ -370,7 +430,10 @@ def _wrinkle_args(p) -> None:
     patch-only, report, preview, force)."""
     _input_arg(p)
     p.add_argument("-o", "--output", required=True, help="STEP file for the wrinkled shape")
-    p.add_argument("--edges", type=_indices, required=True, metavar="I,J,...")
+    _curve_arg(p)
+    p.add_argument("--taper", type=_number("taper"), default=None, metavar="MM",
+                   help="fade the wrinkles in over this length at each open end of C (default: one wavelength "
+                        "at an end inside the surface)")
     p.add_argument("--extent", type=_number("extent"), required=True, help="e, geodesic distance in mm")
     p.add_argument("--side", choices=["auto", "left", "right", "both"], default="auto")
     p.add_argument("--decay", choices=["linear", "smooth"], default="linear")
@@ -403,9 +466,9 @@ def build_parser() -> argparse.ArgumentParser:
     geo.add_argument("--force", action="store_true", help="allow overwriting the input file")
     geo.set_defaults(func=_cmd_geodesic)
 
-    off = sub.add_parser("offset", help="geodesic offset curve of an edge chain")
+    off = sub.add_parser("offset", help="geodesic offset curve of an edge chain or a curve on the shell")
     _input_arg(off)
-    off.add_argument("--edges", type=_indices, required=True, metavar="I,J,...")
+    _curve_arg(off, "the curve to offset")
     off.add_argument("--distance", type=_number("distance"), required=True, help="geodesic distance in mm")
     off.add_argument("--side", choices=["auto", "left", "right"], default="auto")
     off.add_argument("-o", "--output", required=True, help="STEP file for the offset curve")
@@ -419,6 +482,11 @@ def build_parser() -> argparse.ArgumentParser:
     par.add_argument("--count", type=_number("count"), required=True, help="n, number of wrinkles along the chain")
     par.add_argument("--samples-per-wave", type=_number("samples_per_wave"), default=16, metavar="K",
                      help="samples along C per wavelength for the rebuild (default 16)")
+    par.add_argument("--amplitude-variation", type=_number("amplitude_variation"), default=0.0, metavar="F",
+                     help="random per-wrinkle amplitude variation, a fraction (default 0)")
+    par.add_argument("--spacing-variation", type=_number("spacing_variation"), default=0.0, metavar="F",
+                     help="random per-wrinkle wavelength variation, a fraction (default 0)")
+    par.add_argument("--seed", type=_number("seed"), default=0, help="seed of the random variation (default 0)")
     par.set_defaults(func=_cmd_parametric)
 
     en = sub.add_parser("energy", help="surface-energy wrinkles: strips, Gauss-Bonnet, paving (paper section 4)")

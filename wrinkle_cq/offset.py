@@ -19,7 +19,6 @@ from OCP.GeomAPI import GeomAPI_Interpolate
 from OCP.gp import gp_Pnt
 from OCP.TColgp import TColgp_HArray1OfPnt
 
-from .boundary import make_boundary
 from .errors import GeometryError, ParameterError
 from .geodesics import _Tracer, _check_length, _shell_of, fold_distance
 
@@ -66,6 +65,23 @@ class OffsetCurve:
         return np.concatenate(out)
 
 
+def _off_seam_start(shell, face: int, uv: np.ndarray) -> int:
+    """Index of the point (of a closed offset on one face) farthest in parameter from the
+    face's periodic seam(s): 0 on a face that is not periodic. A closed cut curve whose own
+    start vertex sits on the seam leaves a zero-length edge there when it is split in, which
+    sewing cannot close."""
+    from OCP.BRepAdaptor import BRepAdaptor_Surface
+
+    ad = BRepAdaptor_Surface(shell.faces[face])
+    score = np.full(len(uv), np.inf)
+    for k, periodic, first, period in ((0, ad.IsUPeriodic(), ad.FirstUParameter, ad.UPeriod),
+                                       (1, ad.IsVPeriodic(), ad.FirstVParameter, ad.VPeriod)):
+        if periodic:
+            x = np.mod(uv[:, k] - first(), period())
+            score = np.minimum(score, np.minimum(x, period() - x))
+    return int(np.argmax(score)) if np.all(np.isfinite(score)) else 0
+
+
 def _interp(points: np.ndarray, closed: bool):
     arr = TColgp_HArray1OfPnt(1, len(points))
     for i, p in enumerate(points):
@@ -78,16 +94,22 @@ def _interp(points: np.ndarray, closed: bool):
 
 
 def geodesic_offset_curve(shape, edges: Sequence[Any], distance, side: str = "auto", *, spacing: float = 1.0,
-                          tol: float = 1e-9, fan=None) -> OffsetCurve:
+                          tol: float = 1e-9, fan=None, curve_tolerance: float = 1.0) -> OffsetCurve:
     """The geodesic offset of an edge chain at ``distance`` mm into ``side``, as an
     :class:`OffsetCurve` (the wire and the traced points). ``spacing`` is the largest
     distance (mm) between traced end points before fitting. ``fan``: a fan already traced
-    from the same chain to this distance on this side (its end points are reused)."""
+    from the same chain to this distance on this side (its end points are reused).
+
+    ``edges`` may also be a curve (:mod:`wrinkle_cq.curves`: an edge or wire, a curve file,
+    points, a section), put on the shell by :func:`~wrinkle_cq.imprint.boundary_on` (at most
+    ``curve_tolerance`` mm away); it is interior, so ``side`` must be ``left`` or ``right``."""
+    from .imprint import boundary_on
+
     shell = _shell_of(shape)
     d = _check_length(distance, "distance")
     if d <= 0:
         raise ParameterError(f"distance must be > 0 mm, got {distance}")
-    b = make_boundary(shell, edges)
+    shell, b, _ = boundary_on(shell, edges, curve_tolerance, d)
     if hasattr(b, "chain"):
         b.check_smooth()
     count = int(np.clip(np.ceil(b.length / spacing), 16, 4096)) + (0 if b.closed else 1)
@@ -157,6 +179,8 @@ def geodesic_offset_curve(shape, edges: Sequence[Any], distance, side: str = "au
             seq.append(cross[ids[-1]])
         closed_run = b.closed and len(runs) == 1 and not cross
         seq = np.array(seq)
+        if closed_run:  # start the periodic curve away from the face's own periodic seam
+            seq = np.roll(seq, -_off_seam_start(shell, int(faces[0]), np.array([g.uv[-1] for g in geos])), axis=0)
         keep = np.concatenate([[True], np.linalg.norm(np.diff(seq, axis=0), axis=1) > 1e-9])
         curve = _interp(seq[keep], closed_run)
         edges_out.append(BRepBuilderAPI_MakeEdge(curve).Edge())

@@ -8,11 +8,23 @@ with ``decay(x) = 1 - x`` (the paper's linear decay) or the C2 ``smooth`` profil
 ``1 - (10 x^3 - 15 x^4 + 6 x^5)``, whose first and second derivatives vanish at x = 1, so the
 wrinkled surface meets the untouched one tangentially (and with equal curvature).
 Units: a, e, s, L in mm; N the oriented unit normal of the face.
+
+Along C the amplitude may vary (:class:`WaveProfile`): a **taper** of length ``lambda`` mm at
+an open end multiplies the wave by ``S(d / lambda)``, d the arc length from that end and
+``S(x) = 10 x^3 - 15 x^4 + 6 x^5`` (1 beyond x = 1), so the displacement and its first and
+second derivatives along C vanish at the end (the wrinkles fade out). A **random variation**
+(as Maya's wrinkle deformer calls it) gives wrinkle k its own amplitude ``a (1 + va u_k)`` and
+length ``L/n (1 + vs w_k)`` (u_k, w_k uniform in [-1, 1] from ``seed``, lengths rescaled to
+add up to L); the phase is the monotone C1 interpolant (PCHIP) of 2 pi k at the wrinkles' ends
+and the amplitude the PCHIP of a_k at their middles (periodic on a loop), so the profile stays
+smooth and each wrinkle is one full wave.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from dataclasses import dataclass
 
 from .errors import ParameterError
 
@@ -70,3 +82,95 @@ def displace(region, profile: np.ndarray, kind: str = "linear") -> np.ndarray:
     any signed profile along C (mm, one value per geodesic ``region.s``)."""
     w = np.asarray(profile, dtype=float)[:, None] * decay(region.tt / region.extent, kind)
     return w[..., None] * region.normals
+
+
+def smoothstep(x) -> np.ndarray:
+    """``10 x^3 - 15 x^4 + 6 x^5`` on [0, 1] (0 below, 1 above): value, slope and curvature
+    0 at x = 0, 1/0/0 at x = 1."""
+    x = np.clip(np.asarray(x, dtype=float), 0.0, 1.0)
+    return x**3 * (10.0 - 15.0 * x + 6.0 * x * x)
+
+
+def taper(s, L: float, lengths=(0.0, 0.0)) -> np.ndarray:
+    """The taper window along an open C of length ``L`` mm: ``S(s / l0) S((L - s) / l1)``
+    (:func:`smoothstep`; 1 where a taper length is 0)."""
+    s = np.asarray(s, dtype=float)
+    w = np.ones_like(s)
+    for d, lam in ((s, lengths[0]), (L - s, lengths[1])):
+        if lam > 0:
+            w = w * smoothstep(d / lam)
+    return w
+
+
+@dataclass
+class WaveProfile:
+    """The signed amplitude along C (mm) of the parametric operator (module docstring):
+    ``A(s) sin(phi(s) + phase) taper(s)``; without variation ``A = a``, ``phi = 2 pi n s / L``.
+
+    ``wrinkles``: per wrinkle, its arc-length span [s0, s1] (mm) and amplitude (mm)."""
+
+    L: float
+    count: float
+    amplitude: float
+    closed: bool
+    phase: float = 0.0
+    tapers: tuple = (0.0, 0.0)
+    amplitude_variation: float = 0.0
+    spacing_variation: float = 0.0
+    seed: int = 0
+
+    def __post_init__(self):
+        from scipy.interpolate import PchipInterpolator
+
+        n, L = self.count, self.L
+        if self.closed and any(t > 0 for t in self.tapers):
+            raise ParameterError("taper is for the ends of an open C; a closed loop has none")
+        if sum(self.tapers) > L + 1e-9:
+            raise ParameterError(f"the tapers ({self.tapers[0]:g} + {self.tapers[1]:g} mm) are longer than C "
+                                 f"({L:.4g} mm)")
+        self.varied = self.amplitude_variation > 0 or self.spacing_variation > 0
+        if not self.varied:
+            return
+        k = int(np.ceil(n - 1e-9))
+        if k < 2:
+            raise ParameterError(f"a random variation needs at least 2 wrinkles along C, got count {n:g}")
+        rng = np.random.default_rng(self.seed)
+        u, w = rng.uniform(-1.0, 1.0, k), rng.uniform(-1.0, 1.0, k)
+        amps = self.amplitude * (1.0 + self.amplitude_variation * u)
+        full = L / n  # a fractional count: the last wrinkle is cut short by C's end
+        lens = full * (1.0 + self.spacing_variation * w)
+        lens *= (L * k / n) / lens.sum()
+        ends = np.concatenate([[0.0], np.cumsum(lens)])
+        self.bounds, self.amps = ends, amps
+        if self.closed:  # periodic data: PCHIP over a wrapped copy is periodic and C1 at the seam
+            ext = np.concatenate([ends[-3:-1] - L, ends, ends[1:3] + L])
+            ph = 2.0 * np.pi * np.concatenate([np.arange(-2, 0), np.arange(k + 1), np.arange(k + 1, k + 3)])
+            mid = 0.5 * (ext[:-1] + ext[1:])
+            am = np.concatenate([amps[-2:], amps, amps[:2]])
+        else:
+            ext, ph = ends, 2.0 * np.pi * np.arange(k + 1)
+            mid = np.concatenate([[0.0], 0.5 * (ends[:-1] + ends[1:]), [ends[-1]]])
+            am = np.concatenate([amps[:1], amps, amps[-1:]])
+        self._phi = PchipInterpolator(ext, ph, extrapolate=True)
+        self._amp = PchipInterpolator(mid, am, extrapolate=True)
+
+    @property
+    def max_amplitude(self) -> float:
+        return float(np.max(self.amps)) if self.varied else self.amplitude
+
+    def __call__(self, s) -> np.ndarray:
+        s = np.asarray(s, dtype=float)
+        x = np.mod(s, self.L) if self.closed else s
+        if self.varied:
+            v = self._amp(x) * np.sin(self._phi(x) + self.phase)
+        else:
+            v = self.amplitude * wave(x, self.L, self.count, self.phase)
+        return v if self.closed else v * taper(x, self.L, self.tapers)
+
+    def report(self) -> dict:
+        out = {"taper": list(self.tapers), "amplitude_variation": self.amplitude_variation,
+               "spacing_variation": self.spacing_variation, "seed": self.seed}
+        if self.varied:
+            out["wrinkles"] = [{"s0": float(a), "s1": float(b), "amplitude": float(c)}
+                               for a, b, c in zip(self.bounds[:-1], self.bounds[1:], self.amps)]
+        return out

@@ -23,13 +23,19 @@ if TYPE_CHECKING:
 
 
 def wrinkle(self, amplitude: float, extent: float, count: float, side: str = "auto", decay: str = "linear",
-            tolerance: float = 0.01, patch_only: bool = False, **kw) -> "cq.Workplane":
-    """Parametric wrinkles (paper section 3) along the edges selected on the stack.
+            tolerance: float = 0.01, patch_only: bool = False, curve=None, **kw) -> "cq.Workplane":
+    """Parametric wrinkles (paper section 3) along the edges selected on the stack, or along
+    ``curve``.
 
     The solid or shell the edges belong to is taken from the Workplane's context
     (``findSolid``), or from the first parent object holding faces; the result is a new
     Workplane holding the wrinkled shape (``newObject``). ``amplitude``, ``extent`` in mm,
     ``count`` wrinkles along the chain; see :func:`wrinkle_cq.api.parametric_wrinkle`.
+
+    C may also be a curve that is not an edge of the shape (projected and imprinted, wrinkled
+    on both sides): ``curve=`` a CadQuery/build123d edge or wire, a STEP/IGES/BREP file of
+    curves, ``wq.Through(points)`` or ``wq.Section(point, normal)``; or edges/wires on the
+    stack that are not the shape's (``.add(cq.Edge.makeSpline(...))``).
 
     Example::
 
@@ -42,18 +48,18 @@ def wrinkle(self, amplitude: float, extent: float, count: float, side: str = "au
     """
     from .api import parametric_wrinkle
 
-    edges, base = _edges_and_base(self, "wrinkle")
+    edges, base = _edges_and_base(self, "wrinkle", curve)
     res = parametric_wrinkle(base, edges, amplitude, extent, count, side=side, decay=decay,
                              tolerance=tolerance, patch_only=patch_only, **kw)
     return _with_result(self, res)
 
 
 def wrinkleEnergy(self, extent: float, strips: int = 30, beta: float | None = None, threshold: float | None = None,
-                  sign: str = "alternate", side: str = "auto", **kw) -> "cq.Workplane":
+                  sign: str = "alternate", side: str = "auto", curve=None, **kw) -> "cq.Workplane":
     """Surface-energy wrinkles (paper section 4) along the edges selected on the stack: strips
     by geodesics, Gauss-Bonnet K*, least-material paving, one half-wave per paving; see
     :func:`wrinkle_cq.api.energy_wrinkle`. Returns a new Workplane with the wrinkled shape
-    (the input shape when no paving reaches the threshold).
+    (the input shape when no paving reaches the threshold). ``curve``: as in :func:`wrinkle`.
 
     Example::
 
@@ -63,7 +69,7 @@ def wrinkleEnergy(self, extent: float, strips: int = 30, beta: float | None = No
     """
     from .api import energy_wrinkle
 
-    edges, base = _edges_and_base(self, "wrinkleEnergy")
+    edges, base = _edges_and_base(self, "wrinkleEnergy", curve)
     res = energy_wrinkle(base, edges, extent, strips, beta, threshold, sign=sign, side=side, **kw)
     return _with_result(self, res)
 
@@ -172,17 +178,38 @@ def flatten(self, cut=None, **kw) -> "cq.Workplane":
     return out
 
 
-def _edges_and_base(wp, name):
-    """The edges selected on the stack and the shape they belong to (the Workplane's solid,
-    or the first parent object holding faces)."""
+def _edges_and_base(wp, name, curve=None):
+    """C and the shape it is on (the Workplane's solid, or the first parent object holding
+    faces; with ``curve``, the shape on the stack first). C: ``curve`` when given; else the
+    edges selected on the stack, or, when they (or wires on the stack) are not the shape's, the
+    curve they make (:func:`wrinkle_cq.curves.curve_spec`)."""
     import cadquery as cq
 
     from .errors import ShapeError
 
+    if curve is not None:
+        try:
+            base = _base_shape(wp, name, stack=True)
+        except ShapeError:
+            base = _base_shape(wp, name, stack=False)
+        return curve, base
     edges = [o for o in wp.vals() if isinstance(o, cq.Edge)]
-    if not edges:
-        raise ShapeError(f"select the boundary edges first (e.g. .edges(...) or .freeBoundary()) before .{name}()")
-    return edges, _base_shape(wp, name, stack=False)
+    wires = [o for o in wp.vals() if isinstance(o, cq.Wire)]
+    if not edges and not wires:
+        raise ShapeError(f"select the boundary edges first (e.g. .edges(...) or .freeBoundary()), or pass curve=, "
+                         f"before .{name}()")
+    base = _base_shape(wp, name, stack=False)
+    from .io import as_topods, edges_of
+
+    mine = [e for e in edges_of(as_topods(base)) if any(e.IsSame(x.wrapped) for x in edges)]
+    if wires or (edges and not mine):  # a curve of the user's, not edges of the shape
+        from .curves import chain_wire
+
+        if wires and not edges:
+            return wires[0], base
+        return cq.Wire(chain_wire([x.wrapped for x in edges] + [e for w in wires for e in edges_of(w.wrapped)],
+                                  "the curve")), base
+    return edges, base
 
 
 def _base_shape(wp, name, stack: bool):

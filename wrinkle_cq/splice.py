@@ -57,11 +57,13 @@ def region_faces(split: Shell, seeds: list[int], cut_edges: set[int]) -> list[in
 
 
 def splice(shell: Shell, boundary_edges: list[int], cut_edges_shapes: list, patch_faces, tolerance: float,
-           region_area: float | None = None):
+           region_area: float | None = None, seed_points=None):
     """The shell with the region (the faces on C's side of the cut) replaced by the patch
     face(s) (one, or a list: both sides of an interior C). ``region_area`` (mm², the area of
     the unwrinkled region): when given, a cut that does not close (the faces to drop cover
-    more than 1.2 x that area) is refused instead of dropping untouched faces.
+    more than 1.2 x that area) is refused instead of dropping untouched faces. ``seed_points``
+    ((n, 3) mm, on C): the region's faces are also those holding these points (C given as a
+    curve on the surface rather than edges).
 
     Returns ``(shape, removed)``: the sewn shape and the number of (split) faces removed.
     """
@@ -93,6 +95,11 @@ def splice(shell: Shell, boundary_edges: list[int], cut_edges_shapes: list, patc
             k = split._emap.FindIndex(x)
             if k:
                 cuts.add(k - 1)
+    if seed_points is not None:
+        from .imprint import nearest_on_shell
+
+        fs, _, _, dist = nearest_on_shell(split, seed_points)
+        seeds.update(int(f) for f, d in zip(fs, dist) if d <= max(1e-4, tolerance))
     if not seeds:
         raise GeometryError("the boundary curve was lost while cutting the region out of the shell")
     inside = region_faces(split, sorted(seeds), cuts)

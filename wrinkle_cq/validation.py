@@ -34,6 +34,11 @@ RANGES: dict[str, tuple] = {
     "samples_t": (2.0, 1e5, True, True, ""),
     "sub": (2.0, 1e4, True, True, ""),
     "iterations": (0.0, 1e6, True, True, ""),
+    "curve_tolerance": (0.0, 1e4, False, False, "mm"),
+    "taper": (0.0, 1e5, True, False, "mm"),
+    "amplitude_variation": (0.0, 0.9, True, False, ""),
+    "spacing_variation": (0.0, 0.5, True, False, ""),
+    "seed": (0.0, 2.0**63 - 1, True, True, ""),
 }
 
 

@@ -1,0 +1,344 @@
+"""A curve C put onto the shell: projected along the normals, measured, and imprinted.
+
+:func:`imprint` takes any wire (:mod:`wrinkle_cq.curves`) and returns the shell with C's edges
+in it, so that C is an edge chain like any other (``side="both"``, the whole-shell splice):
+
+1. **Distance.** C is sampled every 0.5 mm (at least 200 points) and each sample's nearest
+   point on the shell found (inside the trims, :meth:`FaceSurface.project`); the largest
+   distance is reported and a curve farther than ``max_distance`` mm is refused, naming it.
+2. **Projection** along the normals (``BRepOffsetAPI_NormalProjection``, 3D tolerance 1e-6
+   mm): edges lying on the faces, with pcurves. A curve already on the shell (a plane section,
+   distance below 1e-6 mm) is used as it is.
+3. **Imprint** (``BRepAlgoAPI_Splitter``, the projected edges as tools): faces are split
+   along C, so C becomes edges shared by two faces. That needs C to cut its faces: a closed
+   loop, or an open curve whose two ends lie on the free boundary. An open curve that ends
+   inside a face cannot split it (OCCT keeps such an edge INTERNAL to the face); it stays a
+   curve on the surface (:class:`~wrinkle_cq.boundary.ProjectedBoundary`, points exact on
+   the surface) and the splice cuts the region out along its own closed outline.
+4. **Ends on the free boundary.** The geodesic orthogonal to C at an end on the free boundary
+   runs along the boundary; unless C meets it at exactly 90 deg and the boundary is itself a
+   geodesic there (a cylinder's rim), it leaves the surface at once on one side, and the
+   region cannot be cut out there. Given the ``extent`` e, the two geodesics from each such
+   end are traced; if one stops short of e, the end is pulled back along C by the least
+   ``d`` (from ``1.2 e |cot theta| + 0.02 e``, theta the angle between C and the boundary,
+   doubled until both reach e) and then counts as an end inside the surface (the wrinkles
+   fade out there). The report lists the angles and the lengths cut.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import GeometryError, ShapeError
+
+SAMPLE_SPACING = 0.5  # mm between the samples that measure C's distance from the shell
+ON_SURFACE = 1e-6  # mm: a curve this close is on the shell already (not projected again)
+END_ON_BOUNDARY = 1e-4  # mm: an end of C this close to a free edge lies on the free boundary
+
+
+@dataclass
+class Imprint:
+    """C on the shell. ``shape``: the shell with C's edges in it (the input's shape when C is
+    not imprinted), ``edges``: C's edges in ``shape`` (empty when not imprinted), ``curve``:
+    C on the surface as a wire (projected), ``distance``: the largest distance (mm) of the
+    given curve from the shell before projecting, ``imprinted``, ``closed``, ``ends_free``:
+    for an open C, whether each end lies on the free boundary."""
+
+    shape: object
+    edges: list
+    curve: object
+    distance: float
+    imprinted: bool
+    closed: bool
+    ends_free: tuple = (False, False)
+    faces_split: int = 0
+    notes: list = field(default_factory=list)
+    end_angles: tuple = (None, None)  # deg, where an end meets the free boundary
+    pulled_back: tuple = (0.0, 0.0)  # mm cut off each end (oblique ends)
+
+    def report(self) -> dict:
+        return {"distance": self.distance, "imprinted": self.imprinted, "closed": self.closed,
+                "ends_on_free_boundary": list(self.ends_free), "edges": len(self.edges),
+                "faces_split": self.faces_split, "end_angles": list(self.end_angles),
+                "pulled_back": list(self.pulled_back), "notes": list(self.notes)}
+
+
+def wire_points(wire, spacing: float = SAMPLE_SPACING, least: int = 200):
+    """Points (n, 3) mm along a wire, about ``spacing`` mm apart by arc length (at least
+    ``least``), both ends included; and its length (mm)."""
+    from OCP.BRepAdaptor import BRepAdaptor_CompCurve
+    from OCP.GCPnts import GCPnts_AbscissaPoint, GCPnts_UniformAbscissa
+
+    ad = BRepAdaptor_CompCurve(wire)
+    length = GCPnts_AbscissaPoint.Length_s(ad)
+    if not length > 0:
+        raise ShapeError("the curve has zero length")
+    n = max(least, int(np.ceil(length / spacing)) + 1)
+    ua = GCPnts_UniformAbscissa(ad, n, 1e-9)
+    if not ua.IsDone():
+        raise ShapeError("the curve could not be sampled")
+    pts = np.array([(lambda p: (p.X(), p.Y(), p.Z()))(ad.Value(ua.Parameter(i))) for i in range(1, ua.NbPoints() + 1)])
+    return pts, float(length)
+
+
+def nearest_on_shell(shell, pts, faces_to_try=None, guess=None):
+    """For each point (n, 3): the nearest point of the shell inside a face's trim (of the
+    faces ``faces_to_try``, default all). Returns ``(faces (n,), uv (n, 2), foot (n, 3),
+    distance (n,))``; distance is inf where no face's projection lands inside its trim.
+    ``guess``: ``(faces (n,), uv (n, 2))`` start values where a point's face is tried."""
+    pts = np.asarray(pts, dtype=float)
+    faces = np.full(len(pts), -1)
+    uv = np.zeros((len(pts), 2))
+    best = np.full(len(pts), np.inf)
+    foot = np.zeros_like(pts)
+    for fi in (range(shell.n_faces) if faces_to_try is None else faces_to_try):
+        surf = shell.surface(fi)
+        m = np.zeros(len(pts), dtype=bool) if guess is None else guess[0] == fi  # Newton from the guess there
+        for sel, start in ((m, None if guess is None else guess[1][m]), (~m, None)):
+            if not sel.any():
+                continue
+            pr = surf.project(pts[sel], start)
+            better = np.zeros(len(pts), dtype=bool)
+            better[sel] = pr.inside & (pr.distance < best[sel])
+            b = better[sel]
+            faces[better], uv[better], best[better], foot[better] = fi, pr.uv[b], pr.distance[b], pr.point[b]
+    return faces, uv, foot, best
+
+
+def _project(shape, wire, max_distance: float):
+    """C projected along the shell's normals: its edges on the faces (with pcurves)."""
+    from OCP.BRepOffsetAPI import BRepOffsetAPI_NormalProjection
+    from OCP.GeomAbs import GeomAbs_C2
+
+    from .io import edges_of
+
+    npj = BRepOffsetAPI_NormalProjection(shape)
+    npj.Add(wire)
+    npj.SetParams(ON_SURFACE, ON_SURFACE, GeomAbs_C2, 14, 64)
+    npj.SetMaxDistance(2.0 * max_distance + 1e-3)
+    npj.Build()
+    edges = edges_of(npj.Shape()) if npj.IsDone() else []
+    if not edges:
+        raise GeometryError("the curve could not be projected onto the shell along its normals")
+    return edges
+
+
+def _is_closed(pts, length) -> bool:
+    return bool(np.linalg.norm(pts[0] - pts[-1]) <= 1e-7 * max(1.0, length))
+
+
+def imprint(shell, wire, max_distance: float = 1.0, extent: float | None = None) -> Imprint:
+    """C (``wire``, mm) projected onto ``shell`` and imprinted into it (module docstring);
+    ``extent`` (mm): pull oblique ends on the free boundary back (step 4; None: leave them).
+
+    Raises
+    ------
+    GeometryError
+        C farther than ``max_distance`` mm from the shell (the message names the distance and
+        where), or off the shell's faces altogether; a projection or split that fails.
+    """
+    from OCP.BRepAlgoAPI import BRepAlgoAPI_Splitter
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeVertex
+    from OCP.BRepExtrema import BRepExtrema_DistShapeShape
+    from OCP.gp import gp_Pnt
+    from OCP.TopTools import TopTools_ListOfShape
+
+    from .curves import chain_wire
+    from .io import make_compound
+    from .shell import Shell
+
+    pts, length = wire_points(wire)
+    closed = _is_closed(pts, length)
+    _, _, _, dist = nearest_on_shell(shell, pts)
+    if not np.all(np.isfinite(dist)):
+        i = int(np.flatnonzero(~np.isfinite(dist))[0])
+        raise GeometryError(f"the curve leaves the shell: at ({pts[i][0]:.3f}, {pts[i][1]:.3f}, {pts[i][2]:.3f}) "
+                            "no face lies beneath it (its projection falls outside every face's trim)")
+    worst = int(np.argmax(dist))
+    d = float(dist[worst])
+    if d > max_distance:
+        p = pts[worst]
+        raise GeometryError(f"the curve is {d:.4g} mm from the shell at ({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}), more than "
+                            f"the {max_distance:g} mm allowed (curve_tolerance, --curve-tolerance)")
+    from .io import edges_of
+
+    on = d <= ON_SURFACE
+    edges = edges_of(wire) if on else _project(shell.shape, wire, max_distance)
+    curve = wire if on else chain_wire(edges, "the projected curve", tol=1e-5)
+    ends_free, angles, cut = (False, False), [None, None], [0.0, 0.0]
+    if not closed:
+        free = [shell.edges[ei] for ei in shell.free_edges]
+        ends_free = []
+        for k, p in enumerate((pts[0], pts[-1])):
+            if not free:
+                ends_free.append(False)
+                continue
+            q, tan = _end_point(curve, p)
+            ds = BRepExtrema_DistShapeShape(BRepBuilderAPI_MakeVertex(gp_Pnt(*map(float, q))).Vertex(),
+                                            make_compound(free))
+            on = bool(ds.IsDone() and ds.Value() <= END_ON_BOUNDARY)
+            ends_free.append(on)
+            if on:
+                angles[k] = _boundary_angle(ds, tan)
+        ends_free = tuple(ends_free)
+    notes = []
+    if extent is not None and not closed and any(ends_free):
+        ends = list(ends_free)
+        for k in (0, 1):
+            if ends_free[k]:
+                cut[k] = _pull_back(shell, curve, k, extent, angles[k])
+            if cut[k] > 0:
+                ends[k] = False
+                notes.append(f"C meets the free boundary at {angles[k]:.1f} deg at its {('start', 'end')[k]}: it "
+                             f"ends {cut[k]:.2f} mm short of it there (a geodesic orthogonal to C would leave the "
+                             "surface before the extent), the wrinkles fading out")
+        if any(cut):
+            curve = _cut_ends(curve, cut)
+            ends_free = tuple(ends)
+    angles = tuple(angles)
+    if not (closed or all(ends_free)):
+        notes.append("an end of C lies inside a face: C is kept as a curve on the surface (not imprinted)")
+        return Imprint(shell.shape, [], curve, d, False, closed, ends_free, notes=notes, end_angles=angles,
+                       pulled_back=tuple(cut))
+    sp = BRepAlgoAPI_Splitter()
+    args, tools = TopTools_ListOfShape(), TopTools_ListOfShape()
+    args.Append(shell.shape)
+    for e in edges:
+        tools.Append(e)
+    sp.SetArguments(args)
+    sp.SetTools(tools)
+    sp.SetFuzzyValue(10.0 * ON_SURFACE)
+    sp.Build()
+    if not sp.IsDone():
+        raise GeometryError("the curve could not be imprinted into the shell (splitter failed)")
+    out = Shell(sp.Shape())
+    chain = []
+    for e in edges:
+        mod = sp.Modified(e)
+        for x in (list(mod) if mod.Size() else [e]):
+            k = out._emap.FindIndex(x)
+            if k:
+                chain.append(out.edges[k - 1])
+    lonely = [out.edge_index(x) for x in chain if len(out.edge_faces[out.edge_index(x)]) != 2]
+    if not chain or lonely:
+        raise GeometryError("imprinting the curve did not split the faces along it (an edge of C has "
+                            f"{len(out.edge_faces[lonely[0]]) if lonely else 0} face(s), not 2)")
+    return Imprint(out.shape, chain, curve, d, True, closed, ends_free, faces_split=out.n_faces - shell.n_faces,
+                   end_angles=angles)
+
+
+def boundary_on(shell, edges, curve_tolerance: float = 1.0, extent: float | None = None):
+    """C on ``shell`` from any of the ways to give it (:mod:`wrinkle_cq.curves`): edges of the
+    shell as a :class:`~wrinkle_cq.boundary.Boundary` of the shell itself; a curve (edge or
+    wire not of the shell, curve file, points, section) resolved, projected and imprinted
+    (:func:`imprint`, at most ``curve_tolerance`` mm away).
+
+    Returns ``(shell, boundary, curve)``: the shell C is on (a new one when C was imprinted),
+    the boundary, and the report entry for a curve (None for edges)."""
+    from OCP.TopAbs import TopAbs_EDGE
+    from OCP.TopoDS import TopoDS_Shape
+
+    from .boundary import Boundary, ProjectedBoundary, make_boundary
+    from .curves import curve_spec, describe, resolve
+    from .shell import Shell
+    from .validation import check_number
+
+    spec = curve_spec(edges)
+    if spec is None or (isinstance(spec, TopoDS_Shape) and spec.ShapeType() == TopAbs_EDGE
+                        and shell._emap.FindIndex(spec)):
+        return shell, make_boundary(shell, edges), None
+    tol = check_number("curve_tolerance", curve_tolerance)
+    imp = imprint(shell, resolve(spec, shell.shape), tol, extent)
+    curve = {**describe(spec), **imp.report()}
+    if imp.imprinted:
+        out = Shell(imp.shape)
+        return out, Boundary(out, imp.edges), curve
+    return shell, ProjectedBoundary(shell, imp.curve, max_distance=max(tol, 1e-3)), curve
+
+
+def _end_point(curve, p):
+    """The end of the (projected) ``curve`` nearest ``p`` (an end of the given curve) and the
+    unit tangent there."""
+    from OCP.BRepAdaptor import BRepAdaptor_CompCurve
+    from OCP.gp import gp_Pnt, gp_Vec
+
+    ad = BRepAdaptor_CompCurve(curve)
+    out = []
+    for t in (ad.FirstParameter(), ad.LastParameter()):
+        q, v = gp_Pnt(), gp_Vec()
+        ad.D1(t, q, v)
+        out.append((np.array([q.X(), q.Y(), q.Z()]), np.array([v.X(), v.Y(), v.Z()]) / max(v.Magnitude(), 1e-300)))
+    return min(out, key=lambda qt: float(np.linalg.norm(qt[0] - p)))
+
+
+def _boundary_angle(ds, tangent) -> float | None:
+    """The angle (deg, 0..90) between C's end tangent and the free edge nearest the end
+    (``BRepExtrema_DistShapeShape`` solution on that edge)."""
+    from OCP.BRepAdaptor import BRepAdaptor_Curve
+    from OCP.BRepExtrema import BRepExtrema_IsOnEdge
+    from OCP.gp import gp_Pnt, gp_Vec
+    from OCP.TopoDS import TopoDS
+
+    for i in range(1, ds.NbSolution() + 1):
+        if ds.SupportTypeShape2(i) != BRepExtrema_IsOnEdge:
+            continue
+        ad = BRepAdaptor_Curve(TopoDS.Edge_s(ds.SupportOnShape2(i)))
+        t = ds.ParOnEdgeS2(i)
+        t = float(t[0] if isinstance(t, tuple) else t)
+        q, v = gp_Pnt(), gp_Vec()
+        ad.D1(t, q, v)
+        e = np.array([v.X(), v.Y(), v.Z()]) / max(v.Magnitude(), 1e-300)
+        return float(np.degrees(np.arccos(min(1.0, abs(float(e @ tangent))))))
+    return None
+
+
+def _pull_back(shell, curve, k: int, extent: float, angle) -> float:
+    """How far (mm) end ``k`` (0: start, 1: end) of ``curve`` must move back along it for both
+    geodesics orthogonal to it there to reach ``extent`` on the surface (0: as it is)."""
+    from .boundary import ProjectedBoundary
+    from .geodesics import _Tracer
+
+    pb = ProjectedBoundary(shell, curve, max_distance=1e-3)
+    tracer = _Tracer(shell, 1e-9, 5.0)
+
+    def reaches(d: float) -> bool:
+        sv = np.array([d if k == 0 else pb.length - d])
+        for side in ("left", "right"):
+            fr = pb.start_frames(sv, side)
+            g = tracer.trace(fr.face, fr.uv, fr.direction, np.full(1, extent))[0]
+            if g.length < extent - 1e-9:
+                return False
+        return True
+
+    if reaches(0.0):
+        return 0.0
+    th = np.radians(angle if angle is not None else 90.0)
+    d = 1.2 * extent * abs(np.cos(th) / max(np.sin(th), 1e-3)) + 0.02 * extent
+    while d < pb.length / 3:
+        if reaches(d):
+            return float(d)
+        d *= 2.0
+    raise GeometryError(f"the geodesics orthogonal to C near its {('start', 'end')[k]} on the free boundary leave "
+                        f"the surface before the extent {extent:g} mm however far the end is pulled back (up to "
+                        f"{pb.length / 3:.3g} mm); use a smaller extent")
+
+
+def _cut_ends(curve, cut):
+    """``curve`` (on the surface) less ``cut[0]`` mm at its start and ``cut[1]`` at its end: the
+    spline through its points every 0.1 mm in between (the boundary built on it projects its
+    samples back onto the surface)."""
+    from .curves import as_wire, spline_through
+
+    pts, length = wire_points(curve, 0.1)
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+    keep = (s >= cut[0]) & (s <= s[-1] - cut[1])
+    if keep.sum() < 4:
+        raise GeometryError(f"C ({length:.3g} mm) meets the free boundary so obliquely that nothing is left of it "
+                            f"once its ends are pulled back by {cut[0]:.3g} and {cut[1]:.3g} mm; draw C closer to "
+                            "right angles with the boundary")
+    return as_wire(spline_through(pts[keep]))
+
+
+__all__ = ["Imprint", "boundary_on", "imprint", "nearest_on_shell", "wire_points"]
