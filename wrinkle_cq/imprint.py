@@ -8,7 +8,11 @@ in it, so that C is an edge chain like any other (``side="both"``, the whole-she
    distance is reported and a curve farther than ``max_distance`` mm is refused, naming it.
 2. **Projection** along the normals (``BRepOffsetAPI_NormalProjection``, 3D tolerance 1e-6
    mm): edges lying on the faces, with pcurves. A curve already on the shell (a plane section,
-   distance below 1e-6 mm) is used as it is.
+   distance below 1e-4 mm) is used as it is. NormalProjection can drop a piece of a long curve
+   (seen: one face's part of a loop around the bundled upper); when the projected length is
+   not that of the curve of nearest points (to 0.5 %), C is instead the C2 spline through the
+   nearest points every 0.2 mm (within ~1e-4 mm of the surface on these models; the splitter's
+   fuzzy value covers it).
 3. **Imprint** (``BRepAlgoAPI_Splitter``, the projected edges as tools): faces are split
    along C, so C becomes edges shared by two faces. That needs C to cut its faces: a closed
    loop, or an open curve whose two ends lie on the free boundary. An open curve that ends
@@ -34,7 +38,8 @@ import numpy as np
 from .errors import GeometryError, ShapeError
 
 SAMPLE_SPACING = 0.5  # mm between the samples that measure C's distance from the shell
-ON_SURFACE = 1e-6  # mm: a curve this close is on the shell already (not projected again)
+ON_SURFACE = 1e-6  # mm: tolerance of the normal projection
+ON_SHELL = 1e-4  # mm: a curve this close is on the shell already (a section; not projected again)
 END_ON_BOUNDARY = 1e-4  # mm: an end of C this close to a free edge lies on the free boundary
 
 
@@ -164,8 +169,11 @@ def imprint(shell, wire, max_distance: float = 1.0, extent: float | None = None)
                             f"the {max_distance:g} mm allowed (curve_tolerance, --curve-tolerance)")
     from .io import edges_of
 
-    on = d <= ON_SURFACE
+    on = d <= ON_SHELL
     edges = edges_of(wire) if on else _project(shell.shape, wire, max_distance)
+    fuzzy = max(10.0 * ON_SURFACE, 2.0 * d) if on else 10.0 * ON_SURFACE
+    if not on and not _same_length(edges, _feet_length(shell, wire)):
+        edges, fuzzy = _spline_of_feet(shell, wire)
     curve = wire if on else chain_wire(edges, "the projected curve", tol=1e-5)
     ends_free, angles, cut = (False, False), [None, None], [0.0, 0.0]
     if not closed:
@@ -209,7 +217,7 @@ def imprint(shell, wire, max_distance: float = 1.0, extent: float | None = None)
         tools.Append(e)
     sp.SetArguments(args)
     sp.SetTools(tools)
-    sp.SetFuzzyValue(10.0 * ON_SURFACE)
+    sp.SetFuzzyValue(fuzzy)
     sp.Build()
     if not sp.IsDone():
         raise GeometryError("the curve could not be imprinted into the shell (splitter failed)")
@@ -222,6 +230,9 @@ def imprint(shell, wire, max_distance: float = 1.0, extent: float | None = None)
             if k:
                 chain.append(out.edges[k - 1])
     lonely = [out.edge_index(x) for x in chain if len(out.edge_faces[out.edge_index(x)]) != 2]
+    if not _same_length(chain, sum(_length(e) for e in edges)):
+        raise GeometryError("imprinting the curve lost part of it (its edges in the shell are "
+                            f"{sum(_length(e) for e in chain):.3f} mm long, the curve {sum(_length(e) for e in edges):.3f})")
     if not chain or lonely:
         raise GeometryError("imprinting the curve did not split the faces along it (an edge of C has "
                             f"{len(out.edge_faces[lonely[0]]) if lonely else 0} face(s), not 2)")
@@ -256,6 +267,39 @@ def boundary_on(shell, edges, curve_tolerance: float = 1.0, extent: float | None
         out = Shell(imp.shape)
         return out, Boundary(out, imp.edges), curve
     return shell, ProjectedBoundary(shell, imp.curve, max_distance=max(tol, 1e-3)), curve
+
+
+def _length(edge) -> float:
+    from OCP.BRepAdaptor import BRepAdaptor_Curve
+    from OCP.GCPnts import GCPnts_AbscissaPoint
+
+    return float(GCPnts_AbscissaPoint.Length_s(BRepAdaptor_Curve(edge)))
+
+
+def _same_length(edges, length: float, rel: float = 5e-3) -> bool:
+    return abs(sum(_length(e) for e in edges) - length) <= rel * length
+
+
+def _feet_length(shell, wire) -> float:
+    """Length (mm) of the polyline through the nearest shell points of C sampled every 0.2 mm."""
+    pts, _ = wire_points(wire, 0.2)
+    foot = nearest_on_shell(shell, pts)[2]
+    return float(np.linalg.norm(np.diff(foot, axis=0), axis=1).sum())
+
+
+def _spline_of_feet(shell, wire):
+    """C projected as the C2 spline through its nearest shell points every 0.2 mm; returns its
+    edge (list) and a splitter fuzzy value covering its largest distance from the shell."""
+    from .curves import as_wire, spline_through
+
+    pts, length = wire_points(wire, 0.2)
+    foot = nearest_on_shell(shell, pts)[2]
+    if _is_closed(pts, length):
+        foot[-1] = foot[0]
+    edge = spline_through(foot)
+    mids, _ = wire_points(as_wire(edge), 0.1)
+    dev = float(np.max(nearest_on_shell(shell, mids)[3]))
+    return [edge], max(10.0 * ON_SURFACE, 2.0 * dev)
 
 
 def _end_point(curve, p):

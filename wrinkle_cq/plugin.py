@@ -198,8 +198,12 @@ def _edges_and_base(wp, name, curve=None):
     if not edges and not wires:
         raise ShapeError(f"select the boundary edges first (e.g. .edges(...) or .freeBoundary()), or pass curve=, "
                          f"before .{name}()")
-    base = _base_shape(wp, name, stack=False)
     from .io import as_topods, edges_of
+
+    try:
+        base = _base_shape(wp, name, stack=False)
+    except ShapeError:  # a curve added beside the shape on the same stack
+        base = _base_shape(wp, name, stack=True)
 
     mine = [e for e in edges_of(as_topods(base)) if any(e.IsSame(x.wrapped) for x in edges)]
     if wires or (edges and not mine):  # a curve of the user's, not edges of the shape
