@@ -313,3 +313,31 @@ def test_workplane_curve_keyword(cap):
     wp2 = cq.Workplane().add(cap).add(spline).wrinkle(A, E, N)
     assert wp2.report["boundary"]["curve"]["kind"] == "curve"
     assert wp2.report["fit"]["max_deviation"] <= 0.01
+
+
+def test_open_curve_from_free_boundary_to_free_boundary_is_imprinted():
+    """A generator of the cylinder (the plane through the axis): it meets both rims at right
+    angles and the rims are geodesics, so its ends stay on the free boundary; imprinted, both
+    sides, no taper, one valid shell with the same free boundary length as before."""
+    from OCP.BRepCheck import BRepCheck_Analyzer
+
+    from wrinkle_cq.shell import Shell
+
+    cyl = wq.read_shape(ROOT / "fixtures" / "step" / "cylinder.step")
+    res = wq.parametric_wrinkle(cyl, Section((-30.0, 0.0, 40.0), (0.0, 1.0, 0.0)), 1.0, 10.0, 3)
+    cur = res.report["boundary"]["curve"]
+    assert cur["imprinted"] and cur["ends_on_free_boundary"] == [True, True] and cur["pulled_back"] == [0.0, 0.0]
+    assert cur["end_angles"] == pytest.approx([90.0, 90.0], abs=1e-6)
+    assert res.report["parameters"]["taper"] == [0.0, 0.0]
+    assert res.report["boundary"]["length"] == pytest.approx(80.0, abs=1e-6)
+    assert BRepCheck_Analyzer(res.topods_shape).IsValid() and len(Shell(res.topods_shape).components) == 1
+
+
+def test_energy_operator_along_a_section(cap):
+    """The energy operator takes a curve too (the latitude section, both sides)."""
+    res = wq.energy_wrinkle(cap, Section((0, 0, Z0), (0, 0, 1)), 8.0, 12, beta=0.05, threshold=0.001)
+    rep = res.report
+    assert rep["boundary"]["curve"]["imprinted"] and len(rep["strips"]) == 12
+    # K* of a strip pair (both sides) is its Gaussian curvature integral, K = 1/R^2 on the sphere
+    assert sum(s["K_gauss_bonnet"] for s in rep["strips"]) == pytest.approx(sum(s["area"] for s in rep["strips"]) / R**2,
+                                                                            rel=1e-6)
