@@ -108,3 +108,47 @@ def test_corpus_sweep(path):
         done += 1
     assert done + refused == len(cases)
     print(f"\n{path.name}: {done} wrinkled, {refused} refused" + "".join(f"\n  {r}" for r in reasons))
+
+
+@pytest.mark.parametrize("path", _paths())
+def test_corpus_sections(path):
+    """A plane section through the middle of each model (normal along its longest side), as C:
+    resolved, imprinted or kept on the surface, and wrinkled on both sides: a valid result or a
+    geometric refusal (issue 15: every layer on real files)."""
+    from OCP.Bnd import Bnd_Box
+    from OCP.BRepBndLib import BRepBndLib
+
+    model = _model(path)
+    box = Bnd_Box()
+    BRepBndLib.Add_s(model.shape, box)
+    lo, hi = np.array(box.Get()[:3]), np.array(box.Get()[3:])
+    axis = np.zeros(3)
+    axis[int(np.argmax(hi - lo))] = 1.0
+    size = float(np.linalg.norm(hi - lo))
+    e = float(np.clip(0.02 * size, 0.5, 10.0))
+    section = wq.Section(tuple(0.5 * (lo + hi) + 1e-3 * size), tuple(axis))
+    shell = wq.Shell(model.shape)
+    if shell.n_faces > 100:  # the impeller: the curve layer only (packing 277 faces for the tracer takes 30 s;
+        # its wrinkles are swept above along its edges)
+        from wrinkle_cq.imprint import boundary_on
+
+        try:
+            out, b, cur = boundary_on(shell, section, 1.0, e)
+        except Exception as exc:  # noqa: BLE001 - classified below
+            _refusal_is_geometric(exc)
+            return
+        pts = b.sample(np.linspace(0.0, b.length, 50)).point
+        from wrinkle_cq.imprint import nearest_on_shell
+
+        assert float(np.max(nearest_on_shell(out, pts, within=1.0)[3])) < 1e-4  # C lies on the shell
+        return
+    try:
+        res = wq.parametric_wrinkle(model.shape, section, 0.15 * e, e, 6)
+    except wq.ShapeError as exc:  # the plane misses the shell (a hollow middle)
+        assert "does not cut the shell" in str(exc)
+        return
+    except Exception as exc:  # noqa: BLE001 - classified below
+        _refusal_is_geometric(exc)
+        return
+    assert res.report["fit"]["max_deviation"] <= res.report["fit"]["tolerance"]
+    assert BRepCheck_Analyzer(res.topods_shape).IsValid() or res.report["boundary"]["curve"]["imprinted"] is not None

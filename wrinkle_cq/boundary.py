@@ -335,7 +335,7 @@ class ProjectedBoundary:
         from OCP.TopAbs import TopAbs_EDGE, TopAbs_WIRE
         from OCP.TopoDS import TopoDS
 
-        from .imprint import nearest_on_shell
+        from .imprint import nearest_on_shell, wire_points
 
         self.shell = shell
         topo = getattr(curve, "wrapped", curve)
@@ -350,11 +350,10 @@ class ProjectedBoundary:
             raise ShapeError("the boundary curve has zero length")
         p0, p1 = _xyz(ad.Value(ad.FirstParameter())), _xyz(ad.Value(ad.LastParameter()))
         self.closed = bool(np.linalg.norm(p0 - p1) <= 1e-7 * max(1.0, total))
-        n = max(64, int(np.ceil(total / spacing)))
-        ss = np.linspace(0.0, total, n + 1)[: n if self.closed else n + 1]
-        pts = np.array([_xyz(ad.Value(GCPnts_AbscissaPoint(ad, float(si), ad.FirstParameter()).Parameter()))
-                        if si > 0 else p0 for si in ss])
-        self._faces, self._uv, proj, dist = nearest_on_shell(shell, pts)
+        pts, _ = wire_points(self.wire, spacing, 65)  # one GCPnts_UniformAbscissa pass
+        if self.closed:
+            pts = pts[:-1]
+        self._faces, self._uv, proj, dist = nearest_on_shell(shell, pts, within=max_distance)
         if np.any(~np.isfinite(dist)) or dist.max() > max_distance:
             worst = float(np.max(dist))
             raise ShapeError(f"the boundary curve is {worst:.4g} mm from the shell (at most {max_distance} mm allowed)")
@@ -368,7 +367,8 @@ class ProjectedBoundary:
         from OCP.GeomAdaptor import GeomAdaptor_Curve
 
         self._spline = GeomAdaptor_Curve(it.Curve())
-        self.length = float(GCPnts_AbscissaPoint.Length_s(self._spline))
+        self._arc = ArcLength(self._spline)  # exact for the B-spline: sample() inverts it vectorised
+        self.length = float(self._arc.total)
         self._proj = proj
         self._s_samples = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(proj, axis=0), axis=1))])
         self._s_samples *= self.length / max(self._s_samples[-1] + (np.linalg.norm(proj[0] - proj[-1]) if self.closed else 0.0), 1e-300)
@@ -384,13 +384,9 @@ class ProjectedBoundary:
     def sample(self, s) -> BoundarySample:
         s = np.atleast_1d(np.asarray(s, dtype=float))
         s = np.mod(s, self.length) if self.closed else np.clip(s, 0.0, self.length)
-        ad = self._spline
-        p, d1 = gp_Pnt(), gp_Vec()
-        pts, tans = np.empty((s.size, 3)), np.empty((s.size, 3))
-        for i, si in enumerate(s):
-            t = GCPnts_AbscissaPoint(ad, float(si), ad.FirstParameter()).Parameter() if si > 0 else ad.FirstParameter()
-            ad.D1(t, p, d1)
-            pts[i], tans[i] = _xyz(p), _xyz(d1)
+        D = self._arc.ev.derivatives(self._arc.parameter(s), 1)
+        pts, tans = D[0].copy(), D[1]
+
         from .imprint import nearest_on_shell
 
         near = np.clip(np.searchsorted(self._s_samples, s), 0, len(self._faces) - 1)

@@ -88,20 +88,48 @@ def wire_points(wire, spacing: float = SAMPLE_SPACING, least: int = 200):
     return pts, float(length)
 
 
-def nearest_on_shell(shell, pts, faces_to_try=None, guess=None):
+def _face_boxes(shell) -> np.ndarray:
+    """(n_faces, 6) axis-aligned boxes (xmin, ymin, zmin, xmax, ymax, zmax) mm of the faces,
+    cached on the shell (``BRepBndLib``: they may be loose, never too small)."""
+    boxes = shell.__dict__.get("_face_boxes")
+    if boxes is None:
+        from OCP.Bnd import Bnd_Box
+        from OCP.BRepBndLib import BRepBndLib
+
+        boxes = np.empty((shell.n_faces, 6))
+        for fi, f in enumerate(shell.faces):
+            b = Bnd_Box()
+            BRepBndLib.Add_s(f, b)
+            boxes[fi] = b.Get()
+        shell.__dict__["_face_boxes"] = boxes
+    return boxes
+
+
+def nearest_on_shell(shell, pts, faces_to_try=None, guess=None, within: float = np.inf):
     """For each point (n, 3): the nearest point of the shell inside a face's trim (of the
     faces ``faces_to_try``, default all). Returns ``(faces (n,), uv (n, 2), foot (n, 3),
-    distance (n,))``; distance is inf where no face's projection lands inside its trim.
-    ``guess``: ``(faces (n,), uv (n, 2))`` start values where a point's face is tried."""
+    distance (n,))``; distance is inf where no face's projection lands inside its trim (or on
+    its edge, within the boundary polygon's accuracy).
+    ``guess``: ``(faces (n,), uv (n, 2))`` start values where a point's face is tried.
+    ``within`` (mm): faces whose box is farther than this from a point are not tried for it
+    (a model of hundreds of faces projects each point onto the few near it)."""
     pts = np.asarray(pts, dtype=float)
+    boxes = _face_boxes(shell) if np.isfinite(within) else None
     faces = np.full(len(pts), -1)
     uv = np.zeros((len(pts), 2))
     best = np.full(len(pts), np.inf)
     foot = np.zeros_like(pts)
+    edge_faces, edge_uv, edge_best, edge_foot = faces.copy(), uv.copy(), best.copy(), foot.copy()
     for fi in (range(shell.n_faces) if faces_to_try is None else faces_to_try):
+        near = np.ones(len(pts), dtype=bool)
+        if boxes is not None:
+            lo, hi = boxes[fi, :3] - within, boxes[fi, 3:] + within
+            near = np.all((pts >= lo) & (pts <= hi), axis=1)
+            if not near.any():
+                continue
         surf = shell.surface(fi)
         m = np.zeros(len(pts), dtype=bool) if guess is None else guess[0] == fi  # Newton from the guess there
-        for sel, start in ((m, None if guess is None else guess[1][m]), (~m, None)):
+        for sel, start in ((m & near, None if guess is None else guess[1][m & near]), (~m & near, None)):
             if not sel.any():
                 continue
             pr = surf.project(pts[sel], start)
@@ -109,6 +137,17 @@ def nearest_on_shell(shell, pts, faces_to_try=None, guess=None):
             better[sel] = pr.inside & (pr.distance < best[sel])
             b = better[sel]
             faces[better], uv[better], best[better], foot[better] = fi, pr.uv[b], pr.distance[b], pr.point[b]
+            # a foot on the trim's edge itself (a section's end on the free boundary) may be
+            # classified out: kept, where no face has the point inside, if it is within the
+            # boundary polygon's own accuracy of the edge
+            out = ~pr.inside & (pr.distance < edge_best[sel])
+            if out.any():
+                idx = np.flatnonzero(sel)[out]
+                on_edge = surf.boundary_distance(pr.uv[out, 0], pr.uv[out, 1]) <= surf.boundary_band[64] + 1e-9
+                idx, k = idx[on_edge], np.flatnonzero(out)[on_edge]
+                edge_faces[idx], edge_uv[idx], edge_best[idx], edge_foot[idx] = fi, pr.uv[k], pr.distance[k], pr.point[k]
+    take = ~np.isfinite(best) & np.isfinite(edge_best)
+    faces[take], uv[take], best[take], foot[take] = edge_faces[take], edge_uv[take], edge_best[take], edge_foot[take]
     return faces, uv, foot, best
 
 
@@ -156,7 +195,10 @@ def imprint(shell, wire, max_distance: float = 1.0, extent: float | None = None)
 
     pts, length = wire_points(wire)
     closed = _is_closed(pts, length)
-    _, _, _, dist = nearest_on_shell(shell, pts)
+    _, _, _, dist = nearest_on_shell(shell, pts, within=max_distance)
+    far = ~np.isfinite(dist)
+    if far.any():  # beyond every face's box: their true distance, for the message
+        dist[far] = nearest_on_shell(shell, pts[far])[3]
     if not np.all(np.isfinite(dist)):
         i = int(np.flatnonzero(~np.isfinite(dist))[0])
         raise GeometryError(f"the curve leaves the shell: at ({pts[i][0]:.3f}, {pts[i][1]:.3f}, {pts[i][2]:.3f}) "
@@ -172,8 +214,8 @@ def imprint(shell, wire, max_distance: float = 1.0, extent: float | None = None)
     on = d <= ON_SHELL
     edges = edges_of(wire) if on else _project(shell.shape, wire, max_distance)
     fuzzy = max(10.0 * ON_SURFACE, 2.0 * d) if on else 10.0 * ON_SURFACE
-    if not on and not _same_length(edges, _feet_length(shell, wire)):
-        edges, fuzzy = _spline_of_feet(shell, wire)
+    if not on and not _same_length(edges, _feet_length(shell, wire, max_distance)):
+        edges, fuzzy = _spline_of_feet(shell, wire, max_distance)
     curve = wire if on else chain_wire(edges, "the projected curve", tol=1e-5)
     ends_free, angles, cut = (False, False), [None, None], [0.0, 0.0]
     if not closed:
@@ -233,9 +275,13 @@ def imprint(shell, wire, max_distance: float = 1.0, extent: float | None = None)
     if not _same_length(chain, sum(_length(e) for e in edges)):
         raise GeometryError("imprinting the curve lost part of it (its edges in the shell are "
                             f"{sum(_length(e) for e in chain):.3f} mm long, the curve {sum(_length(e) for e in edges):.3f})")
-    if not chain or lonely:
-        raise GeometryError("imprinting the curve did not split the faces along it (an edge of C has "
-                            f"{len(out.edge_faces[lonely[0]]) if lonely else 0} face(s), not 2)")
+    if lonely:
+        run = sum(out.edge_info(k).length for k in lonely)
+        raise GeometryError(f"{run:.3g} mm of C runs along the shell's free boundary (edges with one face, e.g. a face "
+                            "met edge-on): a curve is imprinted between two faces; wrinkle that free chain by its "
+                            "edges (--edges), or move C off it")
+    if not chain:
+        raise GeometryError("imprinting the curve did not split the faces along it")
     return Imprint(out.shape, chain, curve, d, True, closed, ends_free, faces_split=out.n_faces - shell.n_faces,
                    end_angles=angles)
 
@@ -280,25 +326,25 @@ def _same_length(edges, length: float, rel: float = 5e-3) -> bool:
     return abs(sum(_length(e) for e in edges) - length) <= rel * length
 
 
-def _feet_length(shell, wire) -> float:
+def _feet_length(shell, wire, within: float) -> float:
     """Length (mm) of the polyline through the nearest shell points of C sampled every 0.2 mm."""
     pts, _ = wire_points(wire, 0.2)
-    foot = nearest_on_shell(shell, pts)[2]
+    foot = nearest_on_shell(shell, pts, within=within)[2]
     return float(np.linalg.norm(np.diff(foot, axis=0), axis=1).sum())
 
 
-def _spline_of_feet(shell, wire):
+def _spline_of_feet(shell, wire, within: float):
     """C projected as the C2 spline through its nearest shell points every 0.2 mm; returns its
     edge (list) and a splitter fuzzy value covering its largest distance from the shell."""
     from .curves import as_wire, spline_through
 
     pts, length = wire_points(wire, 0.2)
-    foot = nearest_on_shell(shell, pts)[2]
+    foot = nearest_on_shell(shell, pts, within=within)[2]
     if _is_closed(pts, length):
         foot[-1] = foot[0]
     edge = spline_through(foot)
     mids, _ = wire_points(as_wire(edge), 0.1)
-    dev = float(np.max(nearest_on_shell(shell, mids)[3]))
+    dev = float(np.max(nearest_on_shell(shell, mids, within=within)[3]))
     return [edge], max(10.0 * ON_SURFACE, 2.0 * dev)
 
 

@@ -98,7 +98,7 @@ def splice(shell: Shell, boundary_edges: list[int], cut_edges_shapes: list, patc
     if seed_points is not None:
         from .imprint import nearest_on_shell
 
-        fs, _, _, dist = nearest_on_shell(split, seed_points)
+        fs, _, _, dist = nearest_on_shell(split, seed_points, within=max(1e-3, tolerance))
         seeds.update(int(f) for f, d in zip(fs, dist) if d <= max(1e-4, tolerance))
     if not seeds:
         raise GeometryError("the boundary curve was lost while cutting the region out of the shell")
