@@ -2,8 +2,8 @@
 
 The upper is first written as ``shoe_upper.3dm`` beside this file (as a designer's Rhino file
 would hold it: one named object), then read back like any .3dm, wrinkled along its top line,
-and the wrinkled patch is written to ``upper_wrinkle_patch.3dm`` (rhino3dm can write untrimmed
-faces only: the patch, exact; the whole spliced upper goes to STEP). Runs unmodified in
+and the whole wrinkled upper -- the wrinkle patch spliced into the trimmed upper, one Rhino
+polysurface with its faces joined -- is written to ``upper_wrinkled.3dm``. Runs unmodified in
 CQ-editor (``show_object`` shows the result) and as plain Python.
 """
 
@@ -24,8 +24,8 @@ write_3dm(wq.read_step(HERE.parent / "fixtures" / "step" / "shoe_upper.step"), l
 
 upper = wq.read_3dm(last_3dm)  # a CadQuery shape, in mm from the file's unit
 top_line = cq.Workplane().add(upper).freeBoundary(">Z")
-patch = top_line.wrinkle(amplitude=2.0, extent=10.0, count=10, patch_only=True)
-write_3dm(patch.val(), HERE / "upper_wrinkle_patch.3dm", last_3dm)  # back to Rhino, exact
-wrinkled = top_line.wrinkle(amplitude=2.0, extent=10.0, count=10)  # the whole upper (trimmed faces: STEP)
-print(f"fit {wrinkled.report['fit']['max_deviation']:.2e} mm; patch written to upper_wrinkle_patch.3dm")
+wrinkled = top_line.wrinkle(amplitude=2.0, extent=10.0, count=10)  # the whole upper, wrinkle spliced in
+write_3dm(wrinkled.val(), HERE / "upper_wrinkled.3dm", last_3dm)  # back to Rhino: trimmed faces and all
+print(f"fit {wrinkled.report['fit']['max_deviation']:.2e} mm; {len(wq.faces_of(wrinkled.val()))} faces "
+      f"written to upper_wrinkled.3dm")
 show_object(wrinkled.val(), name="upper_from_rhino_wrinkled")

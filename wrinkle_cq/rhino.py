@@ -13,20 +13,33 @@ What is exact and what is within tolerance
 * A Brep face whose trims are its surface's own boundary (``Brep.IsSurface``: an untrimmed
   surface, the case of a last's upper) becomes the surface's face with its natural bounds:
   exact.
-* A trimmed face is bounded by its edges' 3D curves (converted exactly) and pcurves that
-  project them onto the surface (``GeomProjLib.Curve2d``, same parameter, to 1e-7 mm):
-  rhino3dm does not expose the trims' own 2D curves.
+* A trimmed face is bounded by its trims' own 2D curves, exact, read from the Brep's openNURBS
+  record (:func:`wrinkle_cq.opennurbs.parse_brep`; rhino3dm does not expose them), with 3D edge
+  curves built on the surface from them (to 1e-7 mm); a seam's two trims make one seam edge, a
+  singular trim (a pole) a degenerated edge. Where the record uses its curves in parts
+  (proxy sub-domains: not in files this project writes), the face is bounded by its edges'
+  3D curves, exact, with pcurves projected onto the surface (``GeomProjLib.Curve2d``, same
+  parameter, to 1e-7 mm), which needs the edges on the surface to that precision.
 * Each Rhino object is one shell or face; separate objects are sewn as any loose faces are
-  (:func:`wrinkle_cq.sewing.sew`, in :func:`wrinkle_cq.io.read_model`).
+  (:func:`wrinkle_cq.sewing.sew`, in :func:`wrinkle_cq.io.read_model`); so are the faces of one
+  trimmed Brep, whose shared edges are read once per face.
 * Lengths are converted to mm from the model's unit system.
-* Out (:func:`write_3dm`): faces bounded by their surface's uv box are written exactly, one
-  Brep each; rhino3dm cannot build a trimmed face on a curved surface, so shapes with one are
-  refused before anything is written.
+* Out (:func:`write_3dm`): every face, trimmed or not, exactly: its B-spline surface as it is
+  (any other surface converted by ``BRepBuilderAPI_NurbsConvert``, exact geometry with the
+  pcurves that OCCT recomputes for it), its pcurves and edge curves converted exactly
+  (:func:`nurbs_curve`), the ends of consecutive pcurves moved together to openNURBS' 1e-10
+  (OCCT's meet within the vertex tolerance), each edge's OCCT tolerance (at least its
+  vertices') written as its Rhino tolerance; a degenerated edge on a collapsed side of the
+  surface (a pole) is a singular trim, one inside the surface (a sliver of a file, within its
+  vertex's tolerance) is left out of its loop. The faces of a connected shell are one Brep
+  with shared (mated) edges.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
+
+import numpy as np
 
 from .errors import InputFileError
 
@@ -100,24 +113,46 @@ def bspline_surface(ns):
     return Geom_BSplineSurface(poles, *args)
 
 
-def bspline_curve(nc):
-    """A rhino3dm ``NurbsCurve`` (3D) as the same ``Geom_BSplineCurve`` (exact)."""
-    from OCP.Geom import Geom_BSplineCurve
-    from OCP.gp import gp_Pnt
-    from OCP.TColgp import TColgp_Array1OfPnt
-
+def _nurbs_curve_data(nc, dim: int):
+    """Poles (Cartesian, ``dim`` coordinates), weights, OCCT knots and multiplicities and the
+    degree of a rhino3dm ``NurbsCurve`` (homogeneous control points divided out)."""
+    if not hasattr(nc, "Points"):
+        nc = nc.ToNurbsCurve()
     p, n = nc.Degree, len(nc.Points)
-    poles = TColgp_Array1OfPnt(1, n)
-    weights = []
+    pts, weights = [], []
     for i in range(n):
         q = nc.Points[i]
         w = q.W if nc.IsRational else 1.0
-        poles.SetValue(i + 1, gp_Pnt(q.X / w, q.Y / w, q.Z / w))
+        pts.append((q.X / w, q.Y / w, q.Z / w)[:dim])
         weights.append(w)
     k, m = occt_knots(nc.Knots, p)
-    if nc.IsRational:
-        return Geom_BSplineCurve(poles, _real_array(weights), _real_array(k), _int_array(m), p, False)
-    return Geom_BSplineCurve(poles, _real_array(k), _int_array(m), p, False)
+    return pts, (weights if nc.IsRational else None), k, m, p
+
+
+def _bspline_of(nc, dim: int):
+    """A rhino3dm ``NurbsCurve`` as the same OCCT B-spline curve (exact): ``Geom_BSplineCurve``
+    (dim 3) or ``Geom2d_BSplineCurve`` (dim 2, its z dropped)."""
+    if dim == 3:
+        from OCP.Geom import Geom_BSplineCurve as Curve
+        from OCP.gp import gp_Pnt as Pnt
+        from OCP.TColgp import TColgp_Array1OfPnt as Array
+    else:
+        from OCP.Geom2d import Geom2d_BSplineCurve as Curve
+        from OCP.gp import gp_Pnt2d as Pnt
+        from OCP.TColgp import TColgp_Array1OfPnt2d as Array
+
+    pts, weights, k, m, p = _nurbs_curve_data(nc, dim)
+    poles = Array(1, len(pts))
+    for i, q in enumerate(pts):
+        poles.SetValue(i + 1, Pnt(*q))
+    if weights is not None:
+        return Curve(poles, _real_array(weights), _real_array(k), _int_array(m), p, False)
+    return Curve(poles, _real_array(k), _int_array(m), p, False)
+
+
+def bspline_curve(nc):
+    """A rhino3dm ``NurbsCurve`` (3D) as the same ``Geom_BSplineCurve`` (exact)."""
+    return _bspline_of(nc, 3)
 
 
 def _face_of_surface(surf, reversed_: bool, tol: float):
@@ -167,6 +202,94 @@ def _trimmed_face(brep, fi: int, tol: float):
     return TopoDS.Face_s(out.Reversed()) if face.OrientationIsReversed else out
 
 
+def _face_from_trims(tables, fi: int, surf, tol: float):
+    """Face ``fi`` of a Brep's parsed tables (:func:`wrinkle_cq.opennurbs.parse_brep`) on
+    ``surf``: bounded by its trims' own 2D curves (exact), each edge's 3D curve built on the
+    surface from its 2D curve (``BRepLib.BuildCurve3d``, to 1e-7 mm); a seam's two trims one
+    seam edge (the second pcurve the first moved onto the other side), a singular trim a
+    degenerated edge. Edges are the face's own (mated edges are joined by sewing)."""
+    from OCP.BRep import BRep_Builder
+    from OCP.BRepLib import BRepLib
+    from OCP.gp import gp_Vec2d
+    from OCP.TopAbs import TopAbs_FORWARD, TopAbs_REVERSED
+    from OCP.TopLoc import TopLoc_Location
+    from OCP.TopoDS import TopoDS, TopoDS_Edge, TopoDS_Face, TopoDS_Vertex, TopoDS_Wire
+
+    b = BRep_Builder()
+    face = TopoDS_Face()
+    b.MakeFace(face, surf, TopLoc_Location(), _PCURVE_PRECISION)
+    vertices: dict = {}
+
+    def vertex(i, uv):
+        if i not in vertices:
+            vertices[i] = TopoDS_Vertex()
+            b.MakeVertex(vertices[i], surf.Value(uv.X(), uv.Y()), _PCURVE_PRECISION)
+        return vertices[i]
+
+    wires = []
+    for li in tables.faces[fi].loops:
+        wire = TopoDS_Wire()
+        b.MakeWire(wire)
+        seams: dict = {}  # Rhino edge -> (OCCT edge, its first trim's pcurve)
+        for ti in tables.loops[li].trims:
+            tr = tables.trims[ti]
+            c2 = _curve2d(tables.curves2d[tr.curve])
+            a, z = c2.Value(c2.FirstParameter()), c2.Value(c2.LastParameter())
+            if tr.edge in seams:  # a seam's second trim: the same edge, reversed, its other pcurve
+                edge, first = seams.pop(tr.edge)
+                start = first.Value(first.FirstParameter())
+                other = first.Translated(gp_Vec2d(z.X() - start.X(), z.Y() - start.Y()))
+                b.UpdateEdge(edge, first, other, face, _PCURVE_PRECISION)
+                b.Add(wire, edge.Oriented(TopAbs_REVERSED))
+                continue
+            edge = TopoDS_Edge()
+            b.MakeEdge(edge)
+            b.UpdateEdge(edge, c2, face, _PCURVE_PRECISION)
+            b.Range(edge, face, c2.FirstParameter(), c2.LastParameter())
+            e = tables.edges[tr.edge] if tr.edge >= 0 else None
+            v0 = tr.vertex if e is None else (e.v1 if tr.reversed else e.v0)
+            v1 = tr.vertex if e is None else (e.v0 if tr.reversed else e.v1)
+            b.Add(edge, vertex(v0, a).Oriented(TopAbs_FORWARD))
+            b.Add(edge, vertex(v1, z).Oriented(TopAbs_REVERSED))
+            if e is None:
+                b.Degenerated(edge, True)
+            elif [tables.trims[t].edge for t in tables.loops[li].trims].count(tr.edge) == 2:
+                seams[tr.edge] = (edge, c2)
+            b.Add(wire, edge)
+        wires.append(wire)
+    for w in wires:
+        b.Add(face, w)
+    BRepLib.BuildCurves3d_s(face, 1e-7)
+    BRepLib.UpdateTolerances_s(face)
+    return TopoDS.Face_s(face.Reversed()) if tables.faces[fi].reversed else face
+
+
+def _curve2d(nc):
+    """A 2D rhino3dm ``NurbsCurve`` as the same ``Geom2d_BSplineCurve`` (exact)."""
+    return _bspline_of(nc, 2)
+
+
+def _tables(brep):
+    """The Brep's parsed tables when its trims and edges use their curves whole and in their
+    own direction (the layout :func:`wrinkle_cq.opennurbs.parse_brep` describes, which this
+    module writes), else None."""
+    from . import opennurbs
+
+    try:
+        t = opennurbs.parse_brep(brep)
+    except (ValueError, KeyError, IndexError):
+        return None
+    ex = t.extra
+    for raw, c in zip(ex["trim_raw"], [t.curves2d[tr.curve] for tr in t.trims]):
+        if raw["proxy_reversed"] or list(raw["proxy_domain"]) != [c.Domain.T0, c.Domain.T1]:
+            return None
+    for raw, e in zip(ex["edge_raw"], t.edges):
+        c = t.curves3d[e.curve]
+        if raw["proxy_reversed"] or list(raw["proxy_domain"]) != [c.Domain.T0, c.Domain.T1]:
+            return None
+    return t
+
+
 def _bounded_face(surf, outer, inner, tol: float):
     """The face of ``surf`` inside ``outer`` and outside ``inner``, pcurves computed and the
     wires fixed by ``ShapeFix_Face`` within ``tol``."""
@@ -197,7 +320,11 @@ def _brep_faces(brep, tol: float) -> list:
         face = brep.Faces[0]
         return [_face_of_surface(bspline_surface(face.UnderlyingSurface().ToNurbsSurface()),
                                  face.OrientationIsReversed, tol)]
-    return [_trimmed_face(brep, fi, tol) for fi in range(len(brep.Faces))]
+    tables = _tables(brep)
+    if tables is None:
+        return [_trimmed_face(brep, fi, tol) for fi in range(len(brep.Faces))]
+    return [_face_from_trims(tables, fi, bspline_surface(brep.Faces[fi].UnderlyingSurface().ToNurbsSurface()), tol)
+            for fi in range(len(brep.Faces))]
 
 
 def _objects(path: Path):
@@ -246,13 +373,19 @@ def read_3dm_metadata(path: Path):
     (:class:`wrinkle_cq.metadata.Metadata`, the same that STEP files give): each face gets its
     object's name (or, without one, its layer's full path) and its object's display colour
     (the object's own, or its layer's). Faces in mm, as :func:`read_3dm_raw` reads them."""
+    return _metadata(path)[0]
+
+
+def _metadata(path: Path):
+    """:func:`read_3dm_metadata`'s ``Metadata``, the rhino3dm model, and the layer index of
+    each face's object (``{id(FaceMeta): index}``)."""
     from OCP.TopoDS import TopoDS
 
     from .metadata import FaceMeta, Metadata
 
     model, objects = _objects(path)
     layers = {i: model.Layers[i] for i in range(len(model.Layers))}
-    meta = Metadata()
+    meta, layer_of = Metadata(), {}
     for faces, att in objects:
         layer = layers.get(att.LayerIndex)
         name = att.Name or (layer.FullPath if layer is not None else None) or None
@@ -261,7 +394,9 @@ def read_3dm_metadata(path: Path):
         colour = tuple(c / 255.0 for c in rgba[:3])
         for f in faces:
             meta.faces.append(FaceMeta(TopoDS.Face_s(_to_mm(f, model)), name, colour))
-    return meta
+            if layer is not None:
+                layer_of[id(meta.faces[-1])] = att.LayerIndex
+    return meta, model, layer_of
 
 
 def read_3dm_raw(path: Path):
@@ -309,63 +444,403 @@ def nurbs_surface(bs):
     return ns
 
 
-def _face_bspline(face):
-    """The B-spline of a face's surface over its uv box (exact: OCCT's conversion of the
-    rectangular trim, which cuts a B-spline by knot insertion), not periodic."""
-    from OCP.BRep import BRep_Tool
-    from OCP.BRepTools import BRepTools
-    from OCP.Geom import Geom_RectangularTrimmedSurface
+def nurbs_curve(bc):
+    """An OCCT B-spline curve (``Geom_BSplineCurve``, or ``Geom2d_BSplineCurve`` for a 2D one)
+    as the same rhino3dm ``NurbsCurve`` of dimension 3 (or 2), exact: OCCT's flat knot vector
+    less its first and last knot, homogeneous control points. A periodic curve is written in
+    its non-periodic form over the same domain."""
+    import rhino3dm
+    from OCP.Geom2d import Geom2d_BSplineCurve
+
+    two = isinstance(bc, Geom2d_BSplineCurve)
+    if bc.IsPeriodic():
+        bc = bc.Copy()
+        bc.SetNotPeriodic()
+    rational = bc.IsRational()  # (weights are read only then: see nurbs_surface)
+    n = bc.NbPoles()
+    nc = rhino3dm.NurbsCurve(2 if two else 3, rational, bc.Degree() + 1, n)
+    for i in range(n):
+        p = bc.Pole(i + 1)
+        w = bc.Weight(i + 1) if rational else 1.0
+        nc.Points[i] = rhino3dm.Point4d(w * p.X(), w * p.Y(), 0.0 if two else w * p.Z(), w)
+    seq = bc.KnotSequence()
+    for k in range(seq.Lower() + 1, seq.Upper()):
+        nc.Knots[k - seq.Lower() - 1] = seq.Value(k)
+    return nc
+
+
+def _segment(curve, first: float, last: float):
+    """``curve`` (2D or 3D) over ``[first, last]`` as a non-periodic B-spline: OCCT's exact
+    conversion (knot insertion for a B-spline; rational arcs for a conic)."""
+    from OCP.Geom import Geom_TrimmedCurve
+    from OCP.Geom2d import Geom2d_Curve, Geom2d_TrimmedCurve
+    from OCP.Geom2dConvert import Geom2dConvert
     from OCP.GeomConvert import GeomConvert
 
-    u0, u1, v0, v1 = BRepTools.UVBounds_s(face)
-    bs = GeomConvert.SurfaceToBSplineSurface_s(Geom_RectangularTrimmedSurface(BRep_Tool.Surface_s(face), u0, u1, v0, v1))
-    if bs.IsUPeriodic():
-        bs.SetUNotPeriodic()
-    if bs.IsVPeriodic():
-        bs.SetVNotPeriodic()
+    if isinstance(curve, Geom2d_Curve):
+        bs = Geom2dConvert.CurveToBSplineCurve_s(Geom2d_TrimmedCurve(curve, first, last))
+    else:
+        bs = GeomConvert.CurveToBSplineCurve_s(Geom_TrimmedCurve(curve, first, last))
+    if bs.IsPeriodic():
+        bs.SetNotPeriodic()
     return bs
 
 
-def write_3dm(shape, path, input_path=None) -> "Path":
-    """Write ``shape``'s faces to a Rhino ``.3dm`` (mm), one Brep per face, atomically.
+def _nurbs_face(face):
+    """``(nf, bs, original, shift)``: the face with a B-spline surface and pcurves, FORWARD
+    (the face itself when its surface is a ``Geom_BSplineSurface``, else
+    ``BRepBuilderAPI_NurbsConvert``'s, which reparameterises the surface and recomputes the
+    pcurves); ``bs`` its surface, non-periodic and covering the face's uv box (a periodic
+    direction is cut at a knot inserted at the box's start when the face crosses the surface's
+    seam: exact); ``original(edge)`` the input edge an edge of ``nf`` came from; ``shift`` the
+    (du, dv) to add to pcurves (whole periods) so that they lie in ``bs``'s domain."""
+    from OCP.BRep import BRep_Tool
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_NurbsConvert
+    from OCP.BRepTools import BRepTools
+    from OCP.Geom import Geom_BSplineSurface
+    from OCP.TopAbs import TopAbs_EDGE, TopAbs_FORWARD
+    from OCP.TopExp import TopExp
+    from OCP.TopoDS import TopoDS
+    from OCP.TopTools import TopTools_IndexedMapOfShape
 
-    Faces bounded by their surface's uv box (a wrinkle patch, an untrimmed last) are written
-    exactly: the surface as a B-spline cut to that box (conversion and knot insertion), then
-    Rhino's NURBS form (:func:`nurbs_surface`). rhino3dm has no way to build a trimmed face on
-    a curved surface, so a shape with one is refused (:class:`~wrinkle_cq.errors.ShapeError`)
-    before anything is written. Names and colours of the input's faces (a STEP or .3dm
-    ``input_path``) go to the faces that lie on them (:mod:`wrinkle_cq.metadata`).
+    if isinstance(BRep_Tool.Surface_s(face), Geom_BSplineSurface):
+        nf = TopoDS.Face_s(face.Oriented(TopAbs_FORWARD))
+
+        def original(e):
+            return e
+    else:
+        mk = BRepBuilderAPI_NurbsConvert(face, True)
+        nf = TopoDS.Face_s(mk.Shape().Oriented(TopAbs_FORWARD))
+        edges = TopTools_IndexedMapOfShape()
+        TopExp.MapShapes_s(face, TopAbs_EDGE, edges)
+        back = {}
+        converted = TopTools_IndexedMapOfShape()
+        for i in range(1, edges.Extent() + 1):
+            back[converted.Add(mk.ModifiedShape(edges.FindKey(i)))] = TopoDS.Edge_s(edges.FindKey(i))
+
+        def original(e):
+            return back[converted.FindIndex(e)]
+    bs = BRep_Tool.Surface_s(nf).Copy()
+    box = BRepTools.UVBounds_s(nf)
+    shift = [0.0, 0.0]
+    for d in (0, 1):
+        if not (bs.IsUPeriodic() if d == 0 else bs.IsVPeriodic()):
+            continue
+        lo, hi = bs.Bounds()[2 * d:2 * d + 2]
+        period, eps = hi - lo, 1e-9 * (hi - lo)
+        a, b = box[2 * d:2 * d + 2]
+        k = np.floor((a - lo + eps) / period)
+        shift[d] = -k * period
+        a, b = a + shift[d], b + shift[d]
+        if b > hi + eps:  # the face crosses the seam: the period starting at a
+            ins, org = (bs.InsertUKnot, bs.SetUOrigin) if d == 0 else (bs.InsertVKnot, bs.SetVOrigin)
+            ins(a, 1, 0.0, True)
+            knots = [bs.UKnot(i) for i in range(1, bs.NbUKnots() + 1)] if d == 0 else \
+                [bs.VKnot(i) for i in range(1, bs.NbVKnots() + 1)]
+            org(int(np.argmin(np.abs(np.array(knots) - a))) + 1)
+        (bs.SetUNotPeriodic if d == 0 else bs.SetVNotPeriodic)()
+    return nf, bs, original, tuple(shift)
+
+
+def _close_loop(curves) -> float:
+    """Make each 2D curve of a loop end exactly where the next starts (openNURBS asks for
+    1e-10 relative; OCCT's pcurves meet within their vertices' tolerance): both end control
+    points go to the junction's midpoint, kept on the u (or v) of a curve that is an
+    isoparametric line there. Returns the largest gap closed (uv units)."""
+    import rhino3dm
+
+    ends, iso = [], []
+    for c in curves:
+        cvs = c.Points
+        p = np.array([[q.X / q.W, q.Y / q.W] for q in (cvs[i] for i in range(len(cvs)))])
+        ends.append([p[0], p[-1]])
+        iso.append([np.ptp(p[:, d]) <= 1e-12 * max(1.0, float(np.abs(p[:, d]).max())) for d in (0, 1)])
+
+    def move(c, i, target):
+        w = c.Points[i].W
+        c.Points[i] = rhino3dm.Point4d(w * target[0], w * target[1], 0.0, w)
+
+    worst = 0.0
+    for k in range(len(curves)):
+        n = (k + 1) % len(curves)
+        end, start = ends[k][1], ends[n][0]
+        gap = float(np.abs(end - start).max())
+        if gap == 0.0:
+            continue
+        worst = max(worst, gap)
+        target = 0.5 * (end + start)
+        for j, pt in ((k, end), (n, start)):
+            for d in (0, 1):
+                if iso[j][d]:
+                    target[d] = pt[d]
+        move(curves[k], len(curves[k].Points) - 1, target)
+        move(curves[n], 0, target)
+        ends[k][1], ends[n][0] = target, target
+    return worst
+
+
+def _sides():
+    from .opennurbs import Iso
+
+    return (Iso.W_iso, Iso.S_iso, Iso.E_iso, Iso.N_iso)
+
+
+class _BrepParts:
+    """The parts of one Rhino Brep (:mod:`wrinkle_cq.opennurbs`) gathered from OCCT faces: the
+    faces' shared vertices and edges become shared (mated) Rhino vertices and edges."""
+
+    def __init__(self):
+        from OCP.TopTools import TopTools_IndexedMapOfShape
+
+        from . import opennurbs as on
+
+        self.on = on
+        self.surfaces, self.curves3d, self.curves2d = [], [], []
+        self.vertices, self.edges, self.trims, self.loops, self.faces = [], [], [], [], []
+        self._vmap, self._emap = TopTools_IndexedMapOfShape(), TopTools_IndexedMapOfShape()
+
+    def vertex(self, v, tol: float = 0.0) -> int:
+        from OCP.BRep import BRep_Tool
+
+        i = self._vmap.Add(v) - 1
+        if i == len(self.vertices):
+            p = BRep_Tool.Pnt_s(v)
+            self.vertices.append(self.on.Vertex((p.X(), p.Y(), p.Z()), BRep_Tool.Tolerance_s(v)))
+        self.vertices[i].tolerance = max(self.vertices[i].tolerance, tol)
+        return i
+
+    def edge(self, e, tol: float) -> int:
+        """The Rhino edge of input edge ``e`` (its 3D curve over its range, in its FORWARD
+        direction); ``tol``: the tolerance of the edge on the face using it."""
+        from OCP.BRep import BRep_Tool
+        from OCP.BRepBuilderAPI import BRepBuilderAPI_Copy
+        from OCP.BRepLib import BRepLib
+        from OCP.TopAbs import TopAbs_FORWARD
+        from OCP.TopExp import TopExp
+        from OCP.TopoDS import TopoDS
+
+        i = self._emap.Add(e) - 1
+        if i == len(self.edges):
+            e = TopoDS.Edge_s(e.Oriented(TopAbs_FORWARD))
+            src = e
+            if BRep_Tool.Curve_s(e, 0.0, 0.0) is None:  # pcurves only: build the 3D curve on a copy
+                src = TopoDS.Edge_s(BRepBuilderAPI_Copy(e).Shape())
+                BRepLib.BuildCurve3d_s(src, 1e-7)
+            self.curves3d.append(nurbs_curve(_segment(BRep_Tool.Curve_s(src, 0.0, 0.0), *BRep_Tool.Range_s(src))))
+            v0, v1 = TopExp.FirstVertex_s(e), TopExp.LastVertex_s(e)
+            # openNURBS holds a trim's ends to the edge's within the edge's tolerance; OCCT to
+            # the vertices' (which may be larger: files with gaps)
+            etol = max(BRep_Tool.Tolerance_s(src), tol, BRep_Tool.Tolerance_s(v0), BRep_Tool.Tolerance_s(v1))
+            self.edges.append(self.on.Edge(len(self.curves3d) - 1, self.vertex(v0, etol), self.vertex(v1, etol), etol))
+        self.edges[i].tolerance = max(self.edges[i].tolerance, tol)
+        return i
+
+    def add_face(self, face) -> None:
+        """Add an OCCT face: its surface, its loops (outer first) and their trims."""
+        import rhino3dm
+        from OCP.BRep import BRep_Tool
+        from OCP.BRepTools import BRepTools, BRepTools_WireExplorer
+        from OCP.TopAbs import TopAbs_REVERSED, TopAbs_WIRE
+        from OCP.TopExp import TopExp, TopExp_Explorer
+        from OCP.TopoDS import TopoDS
+
+        on = self.on
+        nf, bs, original, (du, dv) = _nurbs_face(face)
+        self.surfaces.append(nurbs_surface(bs))
+        fi = len(self.faces)
+        outer = BRepTools.OuterWire_s(nf)
+        wires = [outer]
+        ex = TopExp_Explorer(nf, TopAbs_WIRE)
+        while ex.More():
+            if not ex.Current().IsSame(outer):
+                wires.append(TopoDS.Wire_s(ex.Current()))
+            ex.Next()
+        loops = []
+        for k, wire in enumerate(wires):
+            trims = []  # (curve2d, edge, reversed, vertex)
+            we = BRepTools_WireExplorer(wire, nf)
+            while we.More():
+                ce = we.Current()
+                rev = ce.Orientation() == TopAbs_REVERSED
+                c2 = nurbs_curve(_segment(BRep_Tool.CurveOnSurface_s(ce, nf, 0.0, 0.0), *BRep_Tool.Range_s(ce, nf)))
+                if du or dv:
+                    c2.Translate(rhino3dm.Vector3d(du, dv, 0.0))
+                if rev:
+                    c2.Reverse()
+                if BRep_Tool.Degenerated_s(ce):
+                    if on._iso(c2, self.surfaces[-1]) in _sides():
+                        trims.append((c2, -1, False, self.vertex(TopExp.FirstVertex_s(original(ce)))))
+                    # else a degenerated edge inside the surface (a file's collapsed sliver, within
+                    # its vertex's tolerance): openNURBS has singular trims only on a collapsed
+                    # side; left out, its neighbours joined (_close_loop)
+                else:
+                    trims.append((c2, self.edge(original(ce), BRep_Tool.Tolerance_s(ce)), rev, None))
+                we.Next()
+            kind = on.LoopType.outer if k == 0 else on.LoopType.inner
+            area = on.signed_area_uv([t[0] for t in trims])
+            if (area < 0) == (kind == on.LoopType.outer):  # runs the wrong way for Rhino: turn it
+                for t in trims:
+                    t[0].Reverse()
+                trims = [(c, e, not r if e >= 0 else r, v) for c, e, r, v in reversed(trims)]
+            _close_loop([t[0] for t in trims])
+            loops.append((kind, trims))
+        li0 = len(self.loops)
+        for li, (kind, trims) in enumerate(loops):
+            ids = []
+            for c2, ei, rev, vi in trims:
+                self.curves2d.append(c2)
+                self.trims.append(on.Trim(len(self.curves2d) - 1, ei, rev, li0 + li, vertex=vi))
+                ids.append(len(self.trims) - 1)
+            self.loops.append(on.Loop(fi, kind, ids))
+        self.faces.append(on.Face(len(self.surfaces) - 1, list(range(li0, li0 + len(loops))),
+                                  face.Orientation() == TopAbs_REVERSED))
+
+    def parts(self) -> tuple:
+        return (self.surfaces, self.curves3d, self.curves2d, self.vertices, self.edges, self.trims, self.loops,
+                self.faces)
+
+
+def _brep(faces):
+    """One Rhino Brep of OCCT ``faces`` (shared edges mated) and its problems: a list of lines
+    from :func:`~wrinkle_cq.opennurbs.check_parts` and rhino3dm's ``IsValidWithLog`` (empty:
+    valid)."""
+    from . import opennurbs as on
+
+    parts = _BrepParts()
+    for f in faces:
+        parts.add_face(f)
+    problems = on.check_parts(*parts.parts(), tolerance=1e-9)
+    if problems:
+        return None, problems
+    brep = on.build_brep(*parts.parts())
+    ok, log = brep.IsValidWithLog
+    return brep, ([] if ok else [line.strip() for line in str(log).splitlines() if line.strip()] or ["not valid"])
+
+
+def _connected(faces, keys) -> list[list[int]]:
+    """Indices of ``faces`` in groups: faces with equal ``keys`` joined through shared edges,
+    in the order of their first face."""
+    from OCP.TopAbs import TopAbs_EDGE
+    from OCP.TopExp import TopExp_Explorer
+    from OCP.TopTools import TopTools_IndexedMapOfShape
+
+    parent = list(range(len(faces)))
+
+    def root(i):
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    edges, first = TopTools_IndexedMapOfShape(), {}
+    for i, f in enumerate(faces):
+        ex = TopExp_Explorer(f, TopAbs_EDGE)
+        while ex.More():
+            j = first.setdefault(edges.Add(ex.Current()), i)
+            if keys[j] == keys[i] and root(j) != root(i):
+                parent[root(i)] = root(j)
+            ex.Next()
+    groups: dict[int, list[int]] = {}
+    for i in range(len(faces)):
+        groups.setdefault(root(i), []).append(i)
+    return sorted(groups.values())
+
+
+def _input_objects(model, out, scale: float) -> None:
+    """Copy ``model``'s layers (same order and ids) and its objects that are not read as faces
+    (curves, points, meshes, annotations...: all but Breps, extrusions, surfaces and block
+    instances) with their attributes into ``out``, scaled by ``scale`` (to mm)."""
+    import rhino3dm
+
+    for i in range(len(model.Layers)):
+        out.Layers.Add(model.Layers[i])
+    for obj in model.Objects:
+        geo = obj.Geometry
+        if geo is None or isinstance(geo, (rhino3dm.Brep, rhino3dm.Extrusion, rhino3dm.Surface)):
+            continue
+        if isinstance(geo, rhino3dm.InstanceReference):  # its block definition is not copied
+            continue
+        if scale != 1.0:
+            geo = geo.Duplicate()
+            geo.Transform(rhino3dm.Transform.Scale(rhino3dm.Point3d(0.0, 0.0, 0.0), scale))
+        out.Objects.Add(geo, obj.Attributes)
+
+
+def write_3dm(shape, path, input_path=None) -> "Path":
+    """Write ``shape``'s faces to a Rhino ``.3dm`` (mm, a version 7 file), atomically.
+
+    Every face is written, trimmed or not, as a Rhino Brep face (:mod:`wrinkle_cq.opennurbs`):
+    its surface a NURBS surface (a B-spline face's own, exactly; any other converted by
+    ``BRepBuilderAPI_NurbsConvert``, exactly, with the pcurves it recomputes; periodic ones in
+    their non-periodic form), its wires the loops (outer counter-clockwise in uv), each edge
+    a trim whose 2D curve is the edge's pcurve (exact conversion) and whose 3D edge curve is
+    the edge's (exact conversion), seams as seam trims, degenerated edges (poles) as singular
+    trims. The faces of each connected shell that share edges are one Brep (polysurface) with
+    the shared edges mated, split where the input's names, colours or layers differ.
+
+    ``input_path`` (STEP or .3dm): names and colours of the input's faces go to the faces that
+    lie on them (:mod:`wrinkle_cq.metadata`). From a ``.3dm`` input, the layers are copied
+    (faces on an input object keep its layer) and so is every object the reader does not turn
+    into faces (curves, points, point clouds, meshes, annotations, hatches...; block instances
+    are not), with its attributes, scaled to mm.
+
+    Raises
+    ------
+    ShapeError
+        A face that does not make a valid Rhino Brep (rhino3dm's ``IsValidWithLog``, or its
+        edges and trims not meeting its vertices), named by its index; nothing is written.
     """
     import rhino3dm
-    from OCP.TopAbs import TopAbs_REVERSED
 
     from .errors import OutputFileError, ShapeError
-    from .io import as_topods, faces_of, write_atomic
+    from .io import _sniff, as_topods, faces_of, write_atomic
     from .metadata import _parent_face, read_metadata
-    from .surface import FaceSurface
 
     faces = faces_of(as_topods(shape))
-    trimmed = [i for i, f in enumerate(faces) if not FaceSurface(f).is_rectangle]
-    if trimmed:
-        raise ShapeError(f"{len(trimmed)} of the {len(faces)} faces (first: face {trimmed[0]}) are trimmed: rhino3dm "
-                         f"writes only untrimmed faces to .3dm; write STEP, or the wrinkled patch alone (--patch-only)")
-    meta = read_metadata(input_path) if input_path is not None else None
     model = rhino3dm.File3dm()
     model.Settings.ModelUnitSystem = rhino3dm.UnitSystem.Millimeters
+    meta, layer_of = None, {}
+    if input_path is not None:
+        if _sniff(Path(input_path)) == "3dm":
+            meta, src, layer_of = _metadata(Path(input_path))
+            unit = str(src.Settings.ModelUnitSystem).split(".")[-1]
+            _input_objects(src, model, _MM_PER_UNIT.get(unit, 1.0))
+        else:
+            meta = read_metadata(input_path)
+    keys = []
     for f in faces:
-        brep = rhino3dm.Brep.CreateFromSurface(nurbs_surface(_face_bspline(f)))
-        if brep is None:
-            raise ShapeError("a face's surface could not be made into a Rhino Brep")
-        if f.Orientation() == TopAbs_REVERSED:
-            brep.Flip()
+        fm = _parent_face(f, meta, 1e-6) if meta is not None and meta.faces else None
+        keys.append((None, None, None) if fm is None else (fm.name, fm.color, layer_of.get(id(fm))))
+
+    def brep(indices):
+        try:
+            return _brep([faces[i] for i in indices])
+        except Exception as exc:  # OCCT's conversions, rhino3dm's decoding
+            return None, [f"{type(exc).__name__}: {exc}"]
+
+    written = []
+    for group in _connected(faces, keys):
+        b, problems = brep(group)
+        parts = [(b, group)]
+        if problems:  # which face? written alone, each face must be valid
+            parts = []
+            for i in group:
+                b, problems = brep([i])
+                if problems:
+                    raise ShapeError(f"face {i} cannot be written to .3dm: {problems[0]}")
+                parts.append((b, [i]))
+        written.extend(parts)
+    for b, group in written:
+        name, colour, layer = keys[group[0]]
         att = rhino3dm.ObjectAttributes()
-        src = _parent_face(f, meta, 1e-6) if meta is not None and meta.faces else None
-        if src is not None and src.name:
-            att.Name = src.name
-        if src is not None and src.color:
+        if name:
+            att.Name = name
+        if colour:
             att.ColorSource = rhino3dm.ObjectColorSource.ColorFromObject
-            att.ObjectColor = tuple(int(round(255 * c)) for c in src.color) + (255,)
-        model.Objects.AddBrep(brep, att)
+            att.ObjectColor = tuple(int(round(255 * c)) for c in colour) + (255,)
+        if layer is not None:
+            att.LayerIndex = layer
+        model.Objects.AddBrep(b, att)
 
     def _write(tmp: str) -> None:
         if not model.Write(tmp, 7):
@@ -379,5 +854,5 @@ def mm_per_unit(unit: str) -> float:
     return _MM_PER_UNIT[unit]
 
 
-__all__ = ["bspline_curve", "bspline_surface", "mm_per_unit", "nurbs_surface", "occt_knots", "read_3dm_metadata",
+__all__ = ["bspline_curve", "bspline_surface", "mm_per_unit", "nurbs_curve", "nurbs_surface", "occt_knots", "read_3dm_metadata",
            "read_3dm_raw", "write_3dm"]
