@@ -869,3 +869,15 @@ def test_check_parts_finds_problems():
     assert any("edge 0" in p for p in problems) and any("trim 0" in p for p in problems)
     with pytest.raises(ValueError, match="do not fit"):
         on.build_brep(**parts, check_tolerance=1e-9)
+
+
+def test_third_party_hull_to_3dm(tmp_path):
+    """goteborg.iges (../shared/external: loose trimmed IGES faces, sewn on read) written to .3dm
+    and read back: every Brep valid, each face's area to 1e-6, surfaces to 1e-9 mm."""
+    from conftest import external
+
+    from wrinkle_cq.io import read_model
+
+    shape = read_model(external("goteborg.iges")).shape
+    breps = _check_written(shape, tmp_path / "goteborg.3dm")
+    assert sum(len(t.faces) for t in breps) == len(wq.faces_of(shape))
