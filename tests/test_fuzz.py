@@ -1,6 +1,11 @@
 """Fuzzing the operators on the fixtures (hypothesis): every run returns a valid, sewn result
 whose displacement never exceeds the amplitude, or raises a WrinkleError -- never another
-exception. `pytest tests/test_fuzz.py --hypothesis-profile=long` runs 1,000 examples."""
+exception. A spoiled parameter (NaN, infinite, zero, negative) must be refused as a
+ParameterError naming it; a valid set may be refused only for a geometric reason (a
+GeometryError) or a parameter combination the docs name, and each case is wrinkled with a
+plain valid set (:func:`test_every_fuzz_case_wrinkles_with_a_valid_set`), so a fuzz run that
+refused everything would fail. `pytest tests/test_fuzz.py --hypothesis-profile=long` runs 1,000
+examples."""
 
 from __future__ import annotations
 
@@ -28,6 +33,24 @@ def _shape(name):
 
 
 BAD_VALUES = [math.nan, math.inf, -math.inf, 0.0, -1.0]
+ZERO_ALLOWED = {"threshold"}  # (a threshold of 0: every strip may pave)
+# refusals of a valid set of numbers for their combination (messages of api.py)
+COMBINATION = ("must be an integer on a closed", "samples would be", "exceeds the smallest radius")
+VALID = {"sphere_cap": (1.0, 5.0, 4), "cylinder": (1.0, 5.0, 4), "ellipsoid_mold": (1.0, 5.0, 8),
+         "shoe_upper": (2.0, 10.0, 10), "patchwork": (1.0, 8.0, 6)}
+
+
+def _refusal(exc, which) -> str:
+    """What a refusal says, checked: a spoiled parameter is a ParameterError naming it; with every
+    parameter valid, a GeometryError or a named combination."""
+    msg = str(exc)
+    assert "\n" not in msg
+    if which is not None:
+        assert isinstance(exc, wq.ParameterError) and which in msg, f"{which}: {type(exc).__name__}: {msg}"
+        return "spoiled parameter refused"
+    assert isinstance(exc, wq.GeometryError) or (isinstance(exc, wq.ParameterError)
+                                                 and any(k in msg for k in COMBINATION)), msg
+    return f"refused: {type(exc).__name__}"
 
 
 def spoil(params: dict, which, value):
@@ -73,8 +96,9 @@ def test_parametric_fuzz(case, amplitude, extent, count, decay, which, bad):
     try:
         r = wq.parametric_wrinkle(src, edges, p["amplitude"], p["extent"], p["count"], side=side, decay=decay)
     except wq.WrinkleError as exc:
-        event(f"refused: {type(exc).__name__}")
+        event(_refusal(exc, which))
         return
+    assert which is None, f"{which} = {bad} was not refused"
     event("wrinkled")
     _check(r, src, p["amplitude"])
 
@@ -86,14 +110,32 @@ def test_parametric_fuzz(case, amplitude, extent, count, decay, which, bad):
 def test_energy_fuzz(case, extent, strips, beta, threshold, sign, which, bad):
     name, edges, side = case
     src = _shape(name)
+    if which in ZERO_ALLOWED and bad == 0.0:
+        which = None  # a valid value after all
     p = spoil({"extent": extent, "strips": strips, "beta": beta, "threshold": threshold}, which, bad)
     try:
         r = wq.energy_wrinkle(src, edges, p["extent"], p["strips"], p["beta"], p["threshold"], side=side, sign=sign)
     except wq.WrinkleError as exc:
-        event(f"refused: {type(exc).__name__}")
+        event(_refusal(exc, which))
         return
+    assert which is None, f"{which} = {bad} was not refused"
     event("wrinkled" if r.patch is not None else "drapes (no paving)")
     if r.patch is None:  # no paving reached the threshold: the input comes back
         assert r.report["wrinkles"] == 0
         return
     _check(r, src, max(pv["amplitude"] for pv in r.report["pavings"]))
+
+
+def test_every_fuzz_case_wrinkles_with_a_valid_set():
+    """Each fuzzed case with plain valid parameters is wrinkled (both operators), so the fuzz
+    tests' refusals are not all there is."""
+    for name, edges, side in CASES:
+        src = _shape(name)
+        a, e, n = VALID[name]
+        r = wq.parametric_wrinkle(src, edges, a, e, n, side=side)
+        _check(r, src, a)
+        r = wq.energy_wrinkle(src, edges, 8.0, 12, 0.05, 0.05, side=side)
+        if r.patch is not None:
+            _check(r, src, max(pv["amplitude"] for pv in r.report["pavings"]))
+        else:
+            assert r.report["wrinkles"] == 0 and r.report["warnings"]

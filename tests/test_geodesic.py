@@ -230,10 +230,10 @@ def test_fan_from_a_3d_curve_projected_onto_the_shell():
 
 def test_compiled_stages_match_the_per_point_rhs(fixture_shapes):
     """The compiled Runge-Kutta stages (B-spline faces) against the numpy RHS path."""
-    from wrinkle_cq.geodesics import _AX, _Tracer
+    from wrinkle_cq.geodesics import _AX, Tracer
 
     shell = wq.Shell(fixture_shapes["shoe_last"])
-    tr = _Tracer(shell, 1e-9, 5.0)
+    tr = Tracer(shell, 1e-9, 5.0)
     rng = np.random.default_rng(5)
     fi = 1
     u0, u1, v0, v1 = shell.surface(fi).uv_bounds

@@ -14,7 +14,7 @@ from OCP.gp import gp_Pnt2d, gp_Vec2d
 import wrinkle_cq as wq
 from wrinkle_cq import geodesic_compiled as gc
 from wrinkle_cq.boundary import Boundary
-from wrinkle_cq.geodesics import _Tracer, geodesic, sample_fan
+from wrinkle_cq.geodesics import Tracer, geodesic, sample_fan
 from wrinkle_cq.nurbs_kernels import _scratch
 
 PACKED = ["ellipsoid_mold", "patchwork", "shoe_last", "shoe_upper"]
@@ -108,8 +108,8 @@ def test_compiled_fan_matches_numpy_lockstep(fixture_shapes, name, edges, side, 
         edges = shell.free_edges[:1] if name == "shoe_upper" else _shoe_last_edges(shell)
     fr = _fan_frames(shell, edges, 24, side)
     L = np.full(len(fr.face), length)
-    fast = _Tracer(shell, 1e-9, 5.0, compiled=True).trace(fr.face, fr.uv, fr.direction, L)
-    ref = _Tracer(shell, 1e-9, 5.0, compiled=False).trace(fr.face, fr.uv, fr.direction, L)
+    fast = Tracer(shell, 1e-9, 5.0, compiled=True).trace(fr.face, fr.uv, fr.direction, L)
+    ref = Tracer(shell, 1e-9, 5.0, compiled=False).trace(fr.face, fr.uv, fr.direction, L)
     for a, b in zip(fast, ref):
         assert a.stop == b.stop
         assert np.linalg.norm(a.end - b.end) <= 1e-8
@@ -160,14 +160,14 @@ def test_handoff_across_a_cylindrical_fillet_closed_form():
     d = np.array([1.0, 1.0, 0.0]) / np.sqrt(2)
     g = geodesic(box, (0, -8, 10), d, np.sqrt(2) * (7 + arc + 2), tol=1e-12)
     assert np.linalg.norm(g.end - np.array([10.0, -8 + 7 + arc + 2, 5.0])) <= 1e-9
-    ref = _Tracer(shell, 1e-12, 5.0, compiled=False).trace(g.faces[:1], g.uv[:1], d[None], [g.length])[0]
+    ref = Tracer(shell, 1e-12, 5.0, compiled=False).trace(g.faces[:1], g.uv[:1], d[None], [g.length])[0]
     assert np.linalg.norm(ref.end - g.end) <= 1e-10
 
 
 def test_sample_fan_matches_per_geodesic_interpolation(fixture_shapes):
     shell = wq.Shell(fixture_shapes["shoe_last"])
     fr = _fan_frames(shell, _shoe_last_edges(shell), 12, "left")
-    geos = _Tracer(shell, 1e-9, 5.0).trace(fr.face, fr.uv, fr.direction, np.linspace(20, 60, 12))
+    geos = Tracer(shell, 1e-9, 5.0).trace(fr.face, fr.uv, fr.direction, np.linspace(20, 60, 12))
     t = np.linspace(0, 70, 97)
     P, T, N = sample_fan(geos, t)
     for k, g in enumerate(geos):
@@ -196,8 +196,8 @@ def test_random_geodesics_match_numpy_lockstep(fixture_shapes, name):
         d -= (d @ n) * n
         F.append(f), UV.append((u, v)), D.append(d / np.linalg.norm(d))
     L = rng.uniform(10, 300, len(F))
-    fast = _Tracer(shell, 1e-9, 5.0, compiled=True).trace(np.array(F), np.array(UV), np.array(D), L)
-    ref = _Tracer(shell, 1e-9, 5.0, compiled=False).trace(np.array(F), np.array(UV), np.array(D), L)
+    fast = Tracer(shell, 1e-9, 5.0, compiled=True).trace(np.array(F), np.array(UV), np.array(D), L)
+    ref = Tracer(shell, 1e-9, 5.0, compiled=False).trace(np.array(F), np.array(UV), np.array(D), L)
     assert sum(np.count_nonzero(np.diff(g.faces)) for g in ref) >= 10
     for a, b in zip(fast, ref):
         assert a.stop == b.stop
@@ -219,7 +219,7 @@ def test_crossing_a_circular_edge_lands_on_the_circle():
     fi, uv, _, _ = wq.geodesics.project_to_shell(shell, (3.573396622862417, -1.862503233490135, 10.0))
     d = np.array([[-0.10117607337423014, 0.9948685351223912, 0.0]])
     for compiled in (True, False):
-        g = _Tracer(shell, 1e-9, 5.0, compiled=compiled).trace(np.array([fi]), uv[None], d, [8.0])[0]
+        g = Tracer(shell, 1e-9, 5.0, compiled=compiled).trace(np.array([fi]), uv[None], d, [8.0])[0]
         j = np.flatnonzero(np.diff(g.faces))[0]
         assert np.hypot(*g.points[j, :2]) == pytest.approx(5.0, abs=1e-9)
         assert np.linalg.norm(g.points[j + 1] - g.points[j]) <= 1e-9
@@ -239,7 +239,7 @@ def test_fans_on_a_filleted_nurbs_box_never_jump():
             continue
         L = np.full(9, 40.0)
         for compiled in (True, False):
-            for g in _Tracer(shell, 1e-9, 5.0, compiled=compiled).trace(fr.face, fr.uv, fr.direction, L):
+            for g in Tracer(shell, 1e-9, 5.0, compiled=compiled).trace(fr.face, fr.uv, fr.direction, L):
                 chord = np.linalg.norm(np.diff(g.points, axis=0), axis=1)
                 assert np.all(chord <= np.diff(g.arclength) + 1e-6), (e, compiled, chord.max())
                 count += 1
@@ -251,10 +251,10 @@ def test_a_geodesic_along_an_edge_leaves_through_its_vertex_without_a_jump():
     end vertex (review finding: the pcurve distance past the edge's end is to its tangent line,
     zero all along it, so the crossing was accepted 1.5 mm early and the point jumped)."""
     shell = wq.Shell(_nurbs(cq.Workplane().box(20, 16, 12).edges("|Z").fillet(3).val().wrapped))
-    side = _Tracer(shell, 1e-9, 5.0).trace(np.array([0]), wq.geodesics.project_to_shell(shell, (-10, 0, 6))[1][None],
+    side = Tracer(shell, 1e-9, 5.0).trace(np.array([0]), wq.geodesics.project_to_shell(shell, (-10, 0, 6))[1][None],
                                             np.array([[0, 1.0, 0]]), [12.0])[0]
     for compiled in (True, False):
-        g = _Tracer(shell, 1e-9, 5.0, compiled=compiled).trace(np.array([1]), np.array([[0.0, 8.0]]),
+        g = Tracer(shell, 1e-9, 5.0, compiled=compiled).trace(np.array([1]), np.array([[0.0, 8.0]]),
                                                                 np.array([[0.0, 1.0, 0.0]]), [12.0])[0]
         chord = np.linalg.norm(np.diff(g.points, axis=0), axis=1)
         assert np.all(chord <= np.diff(g.arclength) + 1e-6)
@@ -285,9 +285,9 @@ def test_periodic_faces_are_packed_and_traced_across_the_seam(tmp_path):
     ang = rng.uniform(-0.3, 0.3, n)[:, None]
     d = np.cos(ang) * t + np.sin(ang) * np.cross(smp.normal, t)
     f0, L = np.zeros(n, dtype=int), np.full(n, 200.0)
-    fast = _Tracer(shell, 1e-9, 5.0).trace(f0, uv, d, L)
-    ref = _Tracer(shell, 1e-9, 5.0, compiled=False).trace(f0, uv, d, L)
-    tight = _Tracer(shell, 1e-13, 1.0, compiled=False).trace(f0, uv, d, L)
+    fast = Tracer(shell, 1e-9, 5.0).trace(f0, uv, d, L)
+    ref = Tracer(shell, 1e-9, 5.0, compiled=False).trace(f0, uv, d, L)
+    tight = Tracer(shell, 1e-13, 1.0, compiled=False).trace(f0, uv, d, L)
     crossed = sum(np.any(np.abs(np.diff(g.uv[:, 0])) > 0.5 * fs.u_period) for g in ref)
     assert crossed >= 10  # most of them go round the seam
     for a, b, c in zip(fast, ref, tight):

@@ -13,18 +13,18 @@ from OCP.gp import gp_Ax3
 
 import wrinkle_cq as wq
 from wrinkle_cq.boundary import make_boundary
-from wrinkle_cq.geodesics import Fan, _Tracer, _shell_of
+from wrinkle_cq.geodesics import Fan, Tracer, shell_of
 from wrinkle_cq.strips import gauss_bonnet, signed_angle, strips_from_fan
 
 from conftest import fixture_path
 
 
 def _strips(shape, edges, e, strips, sub, side="auto", M=None):
-    shell = _shell_of(shape)
+    shell = shell_of(shape)
     b = make_boundary(shell, edges)
     s = b.equispaced(strips * sub + (0 if b.closed else 1))
     fr = b.start_frames(s, side)
-    fan = Fan(_Tracer(shell, 1e-10, 5.0).trace(fr.face, fr.uv, fr.direction, np.full(len(s), e)), s=s, boundary=b)
+    fan = Fan(Tracer(shell, 1e-10, 5.0).trace(fr.face, fr.uv, fr.direction, np.full(len(s), e)), s=s, boundary=b)
     return strips_from_fan(fan, fr, strips, sub, e, M or 2 * sub + 1)
 
 

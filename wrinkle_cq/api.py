@@ -18,13 +18,14 @@ from OCP.BRepGProp import BRepGProp
 from OCP.GProp import GProp_GProps
 
 from .errors import GeometryError, ParameterError, ShapeError
-from .geodesics import Fan, _Tracer, _shell_of
+from .geodesics import Fan, Tracer, shell_of
 from .io import to_cq
-from .parametric import DECAYS, check_parameters, displace, positive
+from .parametric import DECAYS, check_parameters, displace
 from .parametric import taper as taper_window
 from .rebuild import fit_patch, fit_patch_breaks, max_deviation, split_at_breaks
 from .region import region_from_fan
 from .strips import cell_areas
+from .validation import check_count, positive
 
 
 class WrinkleResult:
@@ -127,7 +128,7 @@ def _setup(shape, edges, side, decay, tolerance, method, curve_tolerance=1.0, pa
     from .imprint import boundary_on
     from .shell import EdgeChain
 
-    full = _shell_of(shape)
+    full = shell_of(shape)
     if decay not in DECAYS:
         raise ParameterError(f"decay must be one of {', '.join(DECAYS)}, got {decay!r}")
     if method not in ("rk", "euler"):
@@ -187,15 +188,6 @@ def _check_shell(shell) -> None:
     if nm:
         raise ShapeError(f"edge {nm[0]} is shared by {len(shell.edge_faces[nm[0]])} faces (non-manifold): the "
                          "wrinkle operators need a manifold shell; split the model into manifold shells")
-
-
-def _count(name, v, least: int) -> int:
-    from .validation import check_number
-
-    n = int(check_number(name, v))
-    if n < least:
-        raise ParameterError(f"{name} must be an integer >= {least}, got {v}")
-    return n
 
 
 def _check_memory(N: int, M: int, sides: int) -> None:
@@ -295,7 +287,7 @@ def _wrinkle(shell, b, chain, sides, e, profile, a_max, *, decay, tolerance, N, 
     Returns (out, patches, fans, fit report, faces removed), or None when the fit misses the
     tolerance and not ``raise_on_fit`` (the caller refines the grid)."""
     _check_memory(N, M, len(sides))
-    tracer = _Tracer(shell, 1e-9, 5.0)
+    tracer = Tracer(shell, 1e-9, 5.0)
     s = b.equispaced(N)
     ds = b.length / N if b.closed else b.length / (N - 1)
     s_mid = (s + 0.5 * ds)[: N if b.closed else N - 1]
@@ -486,8 +478,8 @@ def parametric_wrinkle(shape, edges, amplitude, extent, count, *, side: str = "a
                           amplitude_variation), check_number("spacing_variation", spacing_variation),
                           check_number("seed", seed))
     wavelength = b.length / n
-    samples_per_wave = _count("samples_per_wave", samples_per_wave, 2)
-    M = _count("samples_t", samples_t, 2) if samples_t else max(11, int(np.ceil(e / 1.0)) + 1)
+    samples_per_wave = check_count("samples_per_wave", samples_per_wave, 2)
+    M = check_count("samples_t", samples_t, 2) if samples_t else max(11, int(np.ceil(e / 1.0)) + 1)
     if wavelength / samples_per_wave <= tolerance:
         raise ParameterError(f"count {n:g} gives a wavelength of {wavelength:.4g} mm: its {samples_per_wave} samples "
                              f"would be {wavelength / samples_per_wave:.3g} mm apart, below the tolerance {tolerance} "
@@ -594,7 +586,7 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
     if beta is None or threshold is None:
         raise ParameterError("beta (material coefficient) and threshold (least K* of a paving) are required")
     beta, threshold = positive("beta", beta), positive("threshold", threshold, allow_zero=True)
-    strips = _count("strips", strips, 1)
+    strips = check_count("strips", strips, 1)
     if sign not in SIGNS:
         raise ParameterError(f"sign must be one of {', '.join(SIGNS)}, got {sign!r}")
     if kstar not in KSTARS:
@@ -604,14 +596,14 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
     sub = int(sub)
     setup = _setup(shape, edges, side, decay, tolerance, method, curve_tolerance, patch_only, e)
     shell, b, chain, sides = setup.shell, setup.b, setup.chain, setup.sides
-    M = _count("samples_t", samples_t, 3) if samples_t else max(11, int(np.ceil(e / 1.0)) + 1)
+    M = check_count("samples_t", samples_t, 3) if samples_t else max(11, int(np.ceil(e / 1.0)) + 1)
     M += 1 - M % 2  # odd: the strips' quadrature halves the grid (Richardson)
     # one fan per side serves the strips and, when dense enough along C, the rebuild grid
     q = max(sub, 2 * int(np.ceil(b.length / strips / 2.0 / 2.0)))  # <= 2 mm along C
     N = strips * q + (0 if b.closed else 1)
     _check_memory(N, M, len(sides))
     s = b.equispaced(N)
-    tracer = _Tracer(shell, 1e-9, 5.0)
+    tracer = Tracer(shell, 1e-9, 5.0)
     fans, per_side = [], []
     for sd in sides:
         t1 = time.perf_counter()

@@ -1,6 +1,6 @@
 """Compiled tracing of geodesics across the B-spline and plane faces of a shell.
 
-The fast path of ``method="rk"`` (:class:`wrinkle_cq.geodesics._Tracer`): the same
+The fast path of ``method="rk"`` (:class:`wrinkle_cq.geodesics.Tracer`): the same
 algorithm as the lockstep numpy tracer in :mod:`wrinkle_cq.geodesics`, step for step,
 compiled with numba and run over the geodesics of a fan on all cores:
 
@@ -339,7 +339,7 @@ def compile_now() -> None:
     small B-spline face through the compiled path."""
     import numpy as np
 
-    from .geodesics import _Tracer
+    from .geodesics import Tracer
     from .shell import Shell
 
     from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace
@@ -353,7 +353,7 @@ def compile_now() -> None:
             arr.SetValue(i + 1, j + 1, gp_Pnt(10.0 * i, 10.0 * j, 0.2 * i * j))
     shell = Shell(BRepBuilderAPI_MakeFace(GeomAPI_PointsToBSplineSurface(arr).Surface(), 1e-7).Face())
     fs = shell.surface(0)
-    tracer = _Tracer(shell, 1e-9, 5.0)
+    tracer = Tracer(shell, 1e-9, 5.0)
     d = fs.sample([0.5], [0.5]).su
     trace(shell, np.array([0]), np.array([[0.5, 0.5]]), d / np.linalg.norm(d), np.array([5.0]), tracer.tol,
           tracer.max_step)

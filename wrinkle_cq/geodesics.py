@@ -42,6 +42,7 @@ from .errors import GeometryError, ParameterError
 from .geodesic_kernels import bspline_stages, geodesic_acceleration
 from .poles import hop, shell_poles, step_limit
 from .shell import Shell
+from .validation import check_length
 
 _NS = _dop.N_STAGES  # 12
 _A = np.ascontiguousarray(_dop.A[:_NS, :_NS])
@@ -259,7 +260,7 @@ def _root_on_dense(F, y0, comp, target, iters: int = 60):
     return np.where(np.abs(g(lo)) <= np.abs(g(hi)), lo, hi)
 
 
-class _Tracer:
+class Tracer:
     """Lockstep DOP853 integration of many geodesics on one shell.
 
     Every step of a geodesic on a B-spline face evaluates the polynomial piece of
@@ -1007,13 +1008,7 @@ class Fan(list):
             setattr(self, key, val)
 
 
-def _check_length(length, name: str = "length") -> float:
-    from .validation import check_number
-
-    return float(check_number(name, length))
-
-
-def _shell_of(shape) -> Shell:
+def shell_of(shape) -> Shell:
     return shape if isinstance(shape, Shell) else Shell(shape)
 
 
@@ -1052,8 +1047,8 @@ def geodesic(shape, start, direction, length, method: str = "rk", *, tol: float 
     -------
     Geodesic, with ``stop`` = ``"length"`` or ``"free-boundary"`` (where it left the shell).
     """
-    shell = _shell_of(shape)
-    L = _check_length(length)
+    shell = shell_of(shape)
+    L = check_length(length)
     fi, uv, P, _ = project_to_shell(shell, start)
     d = np.asarray(direction, dtype=float).reshape(3)
     if not np.all(np.isfinite(d)) or np.linalg.norm(d) == 0:
@@ -1064,7 +1059,7 @@ def geodesic(shape, start, direction, length, method: str = "rk", *, tol: float 
         raise ParameterError("direction is parallel to the surface normal at the start: no tangent direction")
     dt /= np.linalg.norm(dt)
     if method == "rk":
-        return _Tracer(shell, tol, max_step).trace(np.array([fi]), uv[None, :], dt[None, :], np.array([L]))[0]
+        return Tracer(shell, tol, max_step).trace(np.array([fi]), uv[None, :], dt[None, :], np.array([L]))[0]
     if method == "euler":
         from .geodesic_euler import trace_euler
 
@@ -1082,8 +1077,8 @@ def geodesic_fan(shape, edges: Sequence[Any], length, count: int = 64, side: str
     """
     from .boundary import make_boundary
 
-    shell = _shell_of(shape)
-    L = _check_length(length)
+    shell = shell_of(shape)
+    L = check_length(length)
     try:
         count = int(count)
     except (TypeError, ValueError):
@@ -1093,7 +1088,7 @@ def geodesic_fan(shape, edges: Sequence[Any], length, count: int = 64, side: str
     b = make_boundary(shell, edges)
     frames = b.start_frames(b.equispaced(count), side)
     if method == "rk":
-        geos = _Tracer(shell, tol, max_step).trace(frames.face, frames.uv, frames.direction, np.full(count, L))
+        geos = Tracer(shell, tol, max_step).trace(frames.face, frames.uv, frames.direction, np.full(count, L))
     elif method == "euler":
         from .geodesic_euler import trace_euler
 

@@ -388,10 +388,10 @@ def _pull_back(shell, curve, k: int, extent: float, angle) -> float:
     """How far (mm) end ``k`` (0: start, 1: end) of ``curve`` must move back along it for both
     geodesics orthogonal to it there to reach ``extent`` on the surface (0: as it is)."""
     from .boundary import ProjectedBoundary
-    from .geodesics import _Tracer
+    from .geodesics import Tracer
 
     pb = ProjectedBoundary(shell, curve, max_distance=1e-3)
-    tracer = _Tracer(shell, 1e-9, 5.0)
+    tracer = Tracer(shell, 1e-9, 5.0)
 
     def reaches(d: float) -> bool:
         sv = np.array([d if k == 0 else pb.length - d])

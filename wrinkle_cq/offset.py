@@ -20,7 +20,8 @@ from OCP.gp import gp_Pnt
 from OCP.TColgp import TColgp_HArray1OfPnt
 
 from .errors import GeometryError, ParameterError
-from .geodesics import _Tracer, _check_length, _shell_of, fold_distance
+from .geodesics import Tracer, fold_distance, shell_of
+from .validation import check_length
 
 
 @dataclass
@@ -105,15 +106,15 @@ def geodesic_offset_curve(shape, edges: Sequence[Any], distance, side: str = "au
     ``curve_tolerance`` mm away); it is interior, so ``side`` must be ``left`` or ``right``."""
     from .imprint import boundary_on
 
-    shell = _shell_of(shape)
-    d = _check_length(distance, "distance")
+    shell = shell_of(shape)
+    d = check_length(distance, "distance")
     if d <= 0:
         raise ParameterError(f"distance must be > 0 mm, got {distance}")
     shell, b, _ = boundary_on(shell, edges, curve_tolerance, d)
     if hasattr(b, "chain"):
         b.check_smooth()
     count = int(np.clip(np.ceil(b.length / spacing), 16, 4096)) + (0 if b.closed else 1)
-    tracer = _Tracer(shell, tol, 5.0)
+    tracer = Tracer(shell, tol, 5.0)
 
     def trace(svals):
         fr = b.start_frames(np.asarray(svals, dtype=float), side)

@@ -27,6 +27,7 @@ import numpy as np
 from dataclasses import dataclass
 
 from .errors import ParameterError
+from .validation import positive
 
 DECAYS = ("linear", "smooth")
 
@@ -39,22 +40,6 @@ def decay(x, kind: str = "linear") -> np.ndarray:
     if kind == "smooth":
         return 1.0 - x**3 * (10.0 - 15.0 * x + 6.0 * x * x)
     raise ParameterError(f"decay must be one of {', '.join(DECAYS)}, got {kind!r}")
-
-
-def positive(name: str, v, allow_zero: bool = False) -> float:
-    """``v`` as a finite float > 0 (>= 0 with ``allow_zero``), within ``name``'s range where
-    :mod:`wrinkle_cq.validation` has one, or a ParameterError naming it and its range."""
-    from .validation import RANGES, check_number
-
-    if name in RANGES:
-        return float(check_number(name, v))
-    try:
-        f = float(v)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be a number, got {v!r}") from None
-    if not np.isfinite(f) or f < 0 or (f == 0 and not allow_zero):
-        raise ParameterError(f"{name} must be a finite number {'>= 0' if allow_zero else '> 0'}, got {v}")
-    return f
 
 
 def check_parameters(amplitude, extent, count, closed: bool) -> tuple[float, float, float]:

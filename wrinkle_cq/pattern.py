@@ -241,7 +241,7 @@ def flatten(shape, faces: Sequence[int] | None = None, *, deflection: float | No
     import igl
 
     from .api import WrinkleResult
-    from .geodesics import _shell_of
+    from .geodesics import shell_of
     from .shell import Shell
 
     if isinstance(shape, WrinkleResult):
@@ -251,7 +251,7 @@ def flatten(shape, faces: Sequence[int] | None = None, *, deflection: float | No
         patch_only = bool(res.report.get("parameters", {}).get("patch_only"))
         if smooth is None and getattr(res, "source", None) is not None and faces is None and not patch_only:
             smooth = res.topods_source  # the whole wrinkled shell against the whole smooth one
-    shell = shape if isinstance(shape, Shell) else _shell_of(shape)
+    shell = shape if isinstance(shape, Shell) else shell_of(shape)
     if faces is None and len(shell.components) > 1:
         bodies = "; ".join(f"{c[0]}..{c[-1]}" if c == list(range(c[0], c[-1] + 1)) else ",".join(map(str, c))
                            for c in shell.components[:6])

@@ -61,3 +61,30 @@ def check_number(name: str, value):
             or (integer and v != int(v)):
         raise ParameterError(f"{name} must be {describe_range(name)}, got {value}")
     return int(v) if integer else v
+
+
+def positive(name: str, v, allow_zero: bool = False) -> float:
+    """``v`` as a finite float > 0 (>= 0 with ``allow_zero``), within ``name``'s range where
+    :data:`RANGES` has one, or a ParameterError naming it and its range."""
+    if name in RANGES:
+        return float(check_number(name, v))
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a number, got {v!r}") from None
+    if not math.isfinite(f) or f < 0 or (f == 0 and not allow_zero):
+        raise ParameterError(f"{name} must be a finite number {'>= 0' if allow_zero else '> 0'}, got {v}")
+    return f
+
+
+def check_count(name: str, v, least: int) -> int:
+    """``v`` as an integer >= ``least`` within ``name``'s range, or a ParameterError."""
+    n = int(check_number(name, v))
+    if n < least:
+        raise ParameterError(f"{name} must be an integer >= {least}, got {v}")
+    return n
+
+
+def check_length(length, name: str = "length") -> float:
+    """A length (mm) within ``name``'s range, as a float."""
+    return float(check_number(name, length))

@@ -30,7 +30,7 @@ def shoe_last_boundary(shell):
 def bench_geodesics(count: int = 256, length: float = 100.0) -> list[dict]:
     import wrinkle_cq as wq
     from wrinkle_cq.boundary import Boundary
-    from wrinkle_cq.geodesics import _Tracer, geodesic_fan
+    from wrinkle_cq.geodesics import Tracer, geodesic_fan
     from wrinkle_cq.geodesic_euler import trace_euler
 
     shell = wq.Shell(wq.read_step(FIXTURES / "shoe_last.step"))
@@ -43,14 +43,14 @@ def bench_geodesics(count: int = 256, length: float = 100.0) -> list[dict]:
             side = cand
     frames = b.start_frames(b.equispaced(count), side)
     geodesic_fan(shell, edges, 5.0, count=4, side=side)  # warm the compiled kernels (both tracers)
-    _Tracer(shell, 1e-9, 5.0, compiled=False).trace(frames.face[:4], frames.uv[:4], frames.direction[:4], np.full(4, 5.0))
+    Tracer(shell, 1e-9, 5.0, compiled=False).trace(frames.face[:4], frames.uv[:4], frames.direction[:4], np.full(4, 5.0))
     t = time.perf_counter()
-    ref = _Tracer(shell, 1e-13, 5.0).trace(frames.face, frames.uv, frames.direction, np.full(count, length))
+    ref = Tracer(shell, 1e-13, 5.0).trace(frames.face, frames.uv, frames.direction, np.full(count, length))
     t_ref = time.perf_counter() - t
     rows = []
     step = 0.1
     t = time.perf_counter()
-    numpy_fan = _Tracer(shell, 1e-9, 5.0, compiled=False).trace(frames.face, frames.uv, frames.direction,
+    numpy_fan = Tracer(shell, 1e-9, 5.0, compiled=False).trace(frames.face, frames.uv, frames.direction,
                                                                np.full(count, length))
     t_np = time.perf_counter() - t
     err_np = max(float(np.linalg.norm(g.end - r.end)) for g, r in zip(numpy_fan, ref))
@@ -91,11 +91,11 @@ def bench_geodesics(count: int = 256, length: float = 100.0) -> list[dict]:
 
 def t_trace(shell, frames, length) -> float:
     """Best of five: the compiled tracer alone on the fan's start frames."""
-    from wrinkle_cq.geodesics import _Tracer
+    from wrinkle_cq.geodesics import Tracer
 
     best = np.inf
     for _ in range(5):
         t = time.perf_counter()
-        _Tracer(shell, 1e-9, 5.0).trace(frames.face, frames.uv, frames.direction, np.full(len(frames.face), length))
+        Tracer(shell, 1e-9, 5.0).trace(frames.face, frames.uv, frames.direction, np.full(len(frames.face), length))
         best = min(best, time.perf_counter() - t)
     return best
