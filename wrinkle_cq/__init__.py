@@ -34,7 +34,8 @@ _EXPORTS = {
     "Boundary": ".boundary",
     **{n: ".curves" for n in ("CurveFile", "Section", "Through", "read_curve", "spline_through")},
     **{n: ".imprint" for n in ("Imprint", "imprint")},
-    **{n: ".geodesics" for n in ("Fan", "Geodesic", "geodesic", "geodesic_fan")},
+    **{n: ".fan" for n in ("Fan", "Geodesic")},
+    **{n: ".geodesics" for n in ("geodesic", "geodesic_fan")},
     **{n: ".offset" for n in ("OffsetCurve", "geodesic_offset", "geodesic_offset_curve")},
     **{n: ".shell" for n in ("EdgeChain", "Shell")},
     **{n: ".surface" for n in ("FaceSurface", "Projection", "SurfaceSample")},
@@ -48,7 +49,7 @@ _SUBMODULES = {
     "api", "batch", "bench", "boundary", "cli", "differential", "dop853", "energy", "errors",
     "geodesic_compiled", "geodesic_euler", "geodesic_kernels", "geodesics", "inspection", "interrupts", "io",
     "metadata", "nurbs", "nurbs_kernels", "offset", "parametric", "paths", "pattern", "plugin", "poles", "preview", "rebuild", "region",
-    "rhino", "selectors", "curves", "imprint",
+    "rhino", "selectors", "curves", "imprint", "fan", "seams", "opennurbs",
     "sewing", "shell", "splice", "strips", "surface", "validation",
 }
 

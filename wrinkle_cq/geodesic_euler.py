@@ -5,7 +5,7 @@ onto the face with Newton (``ShapeAnalysis_Surface.NextValueOfUV`` from the prev
 uv), halve the step while the projection distance exceeds ``proj_tol``; the next
 direction is the previous chord projected into the new tangent plane,
 ``-N x (N x (C_i - C_{i-1}))``. Leaving the face: bisection of the step to the
-boundary, then :func:`wrinkle_cq.geodesics.cross_edge` (paper Fig. 7).
+boundary, then :func:`wrinkle_cq.seams.cross_edge` (paper Fig. 7).
 
 This method is **first order**: the end-point error falls linearly with the step.
 It runs per point with OCP calls in a Python loop — it is the reference for speed
@@ -22,6 +22,8 @@ from OCP.gp import gp_Pnt, gp_Pnt2d, gp_Vec
 from OCP.ShapeAnalysis import ShapeAnalysis_Surface
 from OCP.TopAbs import TopAbs_IN, TopAbs_ON, TopAbs_REVERSED
 
+from .fan import STOP_FREE, STOP_LENGTH, Geodesic
+from .seams import cross_edge, first_crossing, pcurve_foot
 from .shell import Shell
 
 
@@ -59,7 +61,6 @@ def trace_euler(shell: Shell, fi: int, uv, d, length: float, step: float = 0.1, 
     ``step`` is the largest step (mm); ``proj_tol`` the projection distance above which
     the step is halved (default ``step / 100``).
     """
-    from .geodesics import STOP_FREE, STOP_LENGTH, Geodesic, cross_edge, _first_crossing, _pcurve_foot
 
     proj_tol = step / 100.0 if proj_tol is None else proj_tol
     ops = {}
@@ -121,13 +122,13 @@ def trace_euler(shell: Shell, fi: int, uv, d, length: float, step: float = 0.1, 
             # which edge: the boundary chord nearest the point, then its pcurve
             a_seg, b_seg, e_seg, ta, tb, edges = o.fs.boundary_segments()
             uw = np.array(o.fs.wrap_uv(np.array([uv[0]]), np.array([uv[1]]))).ravel()
-            seg, _, mu = _first_crossing(uw, uw + 1e-9 * (uw - uw), a_seg, b_seg)
+            seg, _, mu = first_crossing(uw, uw + 1e-9 * (uw - uw), a_seg, b_seg)
             edge = edges[e_seg[seg]]
             from OCP.BRep import BRep_Tool as BT
 
             c2 = BT.CurveOnSurface_s(edge, o.fs.face, 0.0, 0.0)
             first, last = BT.Range_s(edge, o.fs.face)
-            t, _, _ = _pcurve_foot(c2, uw, ta[seg] + mu * (tb[seg] - ta[seg]), first, last)
+            t, _, _ = pcurve_foot(c2, uw, ta[seg] + mu * (tb[seg] - ta[seg]), first, last)
             crossed = cross_edge(shell, f, uv, d, edge, t)
             if crossed is None:
                 stop = STOP_FREE

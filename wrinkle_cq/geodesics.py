@@ -28,13 +28,10 @@ On a C1 seam this is the exact continuation; on a G0 seam it unfolds the seam.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any, Sequence
 
 import numpy as np
 from OCP.BRep import BRep_Tool
-from OCP.gp import gp_Pnt2d, gp_Vec2d
-from OCP.TopAbs import TopAbs_REVERSED
 from . import dop853 as _dop
 
 from . import differential as dg
@@ -43,6 +40,8 @@ from .geodesic_kernels import bspline_stages, geodesic_acceleration
 from .poles import hop, shell_poles, step_limit
 from .shell import Shell
 from .validation import check_length
+from .fan import STOP_FREE, STOP_LENGTH, STOP_SINGULAR, Fan, Geodesic, fold_distance, sample_fan  # noqa: F401 (public here too)
+from .seams import chord_intersections, cross_edge, first_crossing, metric_solve, pcurve_foot
 
 _NS = _dop.N_STAGES  # 12
 _A = np.ascontiguousarray(_dop.A[:_NS, :_NS])
@@ -50,108 +49,6 @@ _B = np.ascontiguousarray(_dop.B)
 _E3 = np.ascontiguousarray(_dop.E3)
 _E5 = np.ascontiguousarray(_dop.E5)
 _AX = np.ascontiguousarray(_dop.A)  # (16, 16): the 12 stages, f(y1), and the 3 dense-output stages
-
-STOP_LENGTH = "length"
-STOP_FREE = "free-boundary"
-STOP_SINGULAR = "singular"
-
-
-@dataclass
-class Geodesic:
-    """A traced geodesic.
-
-    Attributes
-    ----------
-    points : (k, 3) mm, the accepted steps (first = start, last = end)
-    arclength : (k,) mm from the start
-    uv : (k, 2) parameters on ``faces[i]``
-    faces : (k,) face index of each point (a seam point is recorded on both faces)
-    tangents : (k, 3) unit tangent
-    normals : (k, 3) unit surface normal (oriented by the face, see :mod:`wrinkle_cq.surface`)
-    stop : ``"length"`` | ``"free-boundary"`` | ``"singular"`` (a degenerate point stopped it)
-    """
-
-    points: np.ndarray
-    arclength: np.ndarray
-    uv: np.ndarray
-    faces: np.ndarray
-    tangents: np.ndarray
-    normals: np.ndarray
-    stop: str
-
-    @property
-    def length(self) -> float:
-        return float(self.arclength[-1])
-
-    @property
-    def end(self) -> np.ndarray:
-        return self.points[-1]
-
-    def normals_at(self, s) -> np.ndarray:
-        """Unit normals at arc lengths ``s`` (linear between steps, renormalised)."""
-        s = np.clip(np.atleast_1d(np.asarray(s, dtype=float)), 0.0, self.length)
-        n = np.column_stack([np.interp(s, self.arclength, self.normals[:, c]) for c in range(3)])
-        return n / np.maximum(np.linalg.norm(n, axis=1), 1e-300)[:, None]
-
-    def at(self, s) -> tuple[np.ndarray, np.ndarray]:
-        """Points and unit tangents at arc lengths ``s`` (cubic Hermite between steps; clipped
-        to the traced length)."""
-        s = np.clip(np.atleast_1d(np.asarray(s, dtype=float)), 0.0, self.length)
-        a = self.arclength
-        if len(a) == 1:
-            return np.repeat(self.points, s.size, axis=0), np.repeat(self.tangents, s.size, axis=0)
-        i = np.clip(np.searchsorted(a, s, side="right") - 1, 0, len(a) - 2)
-        return _hermite(a, self.points, self.tangents, i, s)
-
-
-def _hermite(a, P, T, i, s):
-    """Cubic Hermite interpolation of points P with unit tangents T at arc lengths a, on the
-    pieces i..i+1, at arc lengths s: points and unit tangents."""
-    a0 = a[i]
-    h = a[i + 1] - a0
-    h = np.where(h > 0, h, 1.0)
-    x = (s - a0) / h
-    x2 = x * x
-    x3 = x2 * x
-    p0, dp = P[i], P[i + 1] - P[i]
-    m0, m1 = T[i] * h[..., None], T[i + 1] * h[..., None]
-    # h00 p0 + h01 p1 = p0 + h01 (p1 - p0); h00' p0 + h01' p1 = h01' (p1 - p0)
-    pts = p0 + (3 * x2 - 2 * x3)[..., None] * dp + (x3 - 2 * x2 + x)[..., None] * m0 + (x3 - x2)[..., None] * m1
-    d = ((6 * x - 6 * x2)[..., None] * dp + (3 * x2 - 4 * x + 1)[..., None] * m0 + (3 * x2 - 2 * x)[..., None] * m1)
-    d /= np.maximum(np.sqrt(np.einsum("...i,...i->...", d, d)), 1e-300)[..., None]
-    return pts, d
-
-
-def sample_fan(geos: Sequence["Geodesic"], t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Points, unit tangents (as :meth:`Geodesic.at`) and unit normals (as
-    :meth:`Geodesic.normals_at`) of every geodesic at the same arc lengths t (clipped to
-    each one's length), in one vectorised pass: three arrays (G, len(t), 3)."""
-    t = np.asarray(t, dtype=float)
-    G = len(geos)
-    lens = np.array([len(g.arclength) for g in geos])
-    off = np.concatenate([[0], np.cumsum(lens)])
-    a = np.concatenate([g.arclength for g in geos])
-    P = np.concatenate([g.points for g in geos])
-    T = np.concatenate([g.tangents for g in geos])
-    N = np.concatenate([g.normals for g in geos])
-    s = np.clip(t[None, :], 0.0, np.array([g.length for g in geos])[:, None])  # (G, n)
-    # one sorted key for all geodesics: arc length plus the geodesic's number times a stride
-    stride = 2.0 * (max(float(a.max(initial=0.0)), float(t.max(initial=0.0))) + 1.0)
-    owner = np.repeat(np.arange(G), lens)
-    i = np.searchsorted(a + owner * stride, s + np.arange(G)[:, None] * stride, side="right") - 1
-    i = np.clip(i, off[:-1, None], np.maximum(off[1:, None] - 2, off[:-1, None]))
-    single = (lens == 1)[:, None]
-    j = np.where(single, i, i + 1)
-    pts, tan = _hermite(np.append(a, 0.0), np.vstack([P, P[-1:]]), np.vstack([T, T[-1:]]), i, s)
-    if np.any(single):
-        pts = np.where(single[..., None], P[i], pts)
-        tan = np.where(single[..., None], T[i], tan)
-    h = a[j] - a[i]
-    w = np.where(h > 0, (s - a[i]) / np.where(h > 0, h, 1.0), 0.0)[..., None]
-    nrm = N[i] + w * (N[j] - N[i])
-    nrm /= np.maximum(np.sqrt(np.einsum("...i,...i->...", nrm, nrm)), 1e-300)[..., None]
-    return pts, tan, nrm
-
 
 # =============================================================================== helpers
 
@@ -183,35 +80,6 @@ class _Log:
         cuts = np.searchsorted(geo, np.arange(G + 1))
         return [Geodesic(P[a:b], s[a:b], uv[a:b], faces[a:b], T[a:b], N[a:b], str(stop[i]))
                 for i, (a, b) in enumerate(zip(cuts[:-1], cuts[1:]))]
-
-
-def _metric_solve(su, sv, d):
-    """uv vector (n, 2) whose image ``Su a + Sv b`` is the tangential part of 3D ``d``."""
-    E, F, G = dg.first_fundamental_form(su, sv)
-    r1, r2 = dg.dot(su, d), dg.dot(sv, d)
-    det = E * G - F * F
-    return np.column_stack([(G * r1 - F * r2) / det, (E * r2 - F * r1) / det])
-
-
-def _pcurve_foot(c2, uv, t0, first, last, iters: int = 30):
-    """Parameter t of the pcurve point nearest uv (Newton from t0), its point and derivative."""
-    t = float(np.clip(t0, first, last))
-    p, d1, d2 = gp_Pnt2d(), gp_Vec2d(), gp_Vec2d()
-    for _ in range(iters):
-        c2.D2(t, p, d1, d2)
-        r = np.array([p.X() - uv[0], p.Y() - uv[1]])
-        t1 = np.array([d1.X(), d1.Y()])
-        g = r @ t1
-        hess = t1 @ t1 + r @ np.array([d2.X(), d2.Y()])
-        if hess <= 0:
-            hess = t1 @ t1
-        t_new = float(np.clip(t - g / max(hess, 1e-300), first, last))
-        if abs(t_new - t) <= 1e-15 * max(1.0, abs(t)):
-            t = t_new
-            break
-        t = t_new
-    c2.D1(t, p, d1)
-    return t, np.array([p.X(), p.Y()]), np.array([d1.X(), d1.Y()])
 
 
 def _dense(F, y0, theta):
@@ -570,7 +438,7 @@ class Tracer:
         y[:, :2] = uv
         ones = np.ones(G, dtype=int)
         _, P, Su, Sv = self.rhs(f, y, ones, ones)
-        y[:, 2:] = _metric_solve(Su, Sv, d3)
+        y[:, 2:] = metric_solve(Su, Sv, d3)
         k = np.empty_like(y)
         self.restart(np.arange(G), f, y, k, Su, Sv)
         L = np.asarray(lengths, dtype=float)
@@ -740,7 +608,7 @@ class Tracer:
         gi, uvg, d2, length = res
         D = self._surf(gi).derivatives(uvg[:1], uvg[1:], 1)
         with np.errstate(invalid="ignore", divide="ignore"):
-            vel = _metric_solve(D[1, 0], D[0, 1], d2[None])[0]
+            vel = metric_solve(D[1, 0], D[0, 1], d2[None])[0]
         if not np.all(np.isfinite(vel)):  # (landed on a degenerate point after all)
             return False
         f[i] = gi
@@ -758,7 +626,7 @@ class Tracer:
         """The boundary edge a step p0 -> p1 (uv) leaves the face through: among the edges the
         chord crosses, the first one that p1 lies outside of (robust when p0 is on several
         edges, at a vertex). Returns (edge, pcurve, first, last, t guess, inside sign)."""
-        lam, mu, ok = _chord_intersections(p0, p1, a_seg, b_seg)
+        lam, mu, ok = chord_intersections(p0, p1, a_seg, b_seg)
         ok = np.flatnonzero(ok)
         order = ok[np.argsort(lam[ok])] if ok.size else np.array([], dtype=int)
         fallback = None
@@ -768,7 +636,7 @@ class Tracer:
             first, last = BRep_Tool.Range_s(edge, fs.face)
             t0 = ta_seg[seg] + float(np.clip(mu[seg], 0, 1)) * (tb_seg[seg] - ta_seg[seg])
             side_in = self.shell.interior_side(self.shell.edge_index(edge), fv, edge.Orientation())
-            t, q, dq = _pcurve_foot(c2, p1, t0, first, last)
+            t, q, dq = pcurve_foot(c2, p1, t0, first, last)
             outside = side_in * (dq[0] * (p1[1] - q[1]) - dq[1] * (p1[0] - q[0])) < 0
             cand = (edge, c2, first, last, t0, side_in)
             if outside:
@@ -776,7 +644,7 @@ class Tracer:
             fallback = fallback or cand
         if fallback is not None:
             return fallback
-        seg, _, m = _first_crossing(p0, p1, a_seg, b_seg)
+        seg, _, m = first_crossing(p0, p1, a_seg, b_seg)
         edge = edges[e_seg[seg]]
         c2 = BRep_Tool.CurveOnSurface_s(edge, fs.face, 0.0, 0.0)
         first, last = BRep_Tool.Range_s(edge, fs.face)
@@ -804,7 +672,7 @@ class Tracer:
 
             def phi(th, t_guess):
                 uvj = _dense(Fj, yj, np.array([th]))[0, :2] + shift[j]
-                t, q, dq = _pcurve_foot(c2, uvj, t_guess, first, last)
+                t, q, dq = pcurve_foot(c2, uvj, t_guess, first, last)
                 return (dq[0] * (uvj[1] - q[1]) - dq[1] * (uvj[0] - q[0])) / max(np.linalg.norm(dq), 1e-300), t
 
             f_lo, t_lo = phi(0.0, t0)
@@ -837,7 +705,7 @@ class Tracer:
                 # accepted only if the landing is on the edge itself: past an end of the edge the
                 # signed distance is to the end's tangent line (zero along a collinear neighbour)
                 uvl = _dense(Fj, yj, np.array([lo]))[0, :2] + shift[j]
-                tl, ql, _ = _pcurve_foot(c2, uvl, t_best, first, last)
+                tl, ql, _ = pcurve_foot(c2, uvl, t_best, first, last)
                 landed = first < tl < last or np.linalg.norm(uvl - ql) <= 1e3 * uvtol
                 if landed:
                     thetas[j] = lo
@@ -853,7 +721,7 @@ class Tracer:
                     else:
                         hi = mid
                 uvj = _dense(Fj, yj, np.array([lo]))[0, :2] + shift[j]
-                t, _, _ = _pcurve_foot(c2, uvj, t0, first, last)
+                t, _, _ = pcurve_foot(c2, uvj, t0, first, last)
                 thetas[j] = lo
                 infos.append((edge, t))
         return thetas, infos
@@ -868,7 +736,7 @@ class Tracer:
         f[i] = gi
         y[i, :2] = uvg
         D = self._surf(gi).derivatives(uvg[:1], uvg[1:], 1)
-        y[i, 2:] = _metric_solve(D[1, 0], D[0, 1], d2[None])[0]
+        y[i, 2:] = metric_solve(D[1, 0], D[0, 1], d2[None])[0]
         ii = np.array([i])
         self.restart(ii, f, y, k, Su, Sv)
         logs.add(ii, f[ii], y[ii], D[0, 0], Su[ii], Sv[ii], s[ii])
@@ -876,136 +744,7 @@ class Tracer:
         return True
 
 
-def cross_edge(shell: Shell, fi: int, uv, d1, edge, t):
-    """Carry a geodesic across a boundary edge of face ``fi`` (paper Fig. 7).
-
-    Parameters
-    ----------
-    uv : (2,) the crossing point on face fi (on the edge); d1 : (3,) unit incoming direction;
-    edge : the face's oriented ``TopoDS_Edge``; t : edge parameter of the crossing point.
-
-    Returns
-    -------
-    ``(gi, uv_g, d2)``: the neighbour face, the point's uv on it (the neighbour's pcurve at
-    t, refined by Newton projection of the 3D point) and the outgoing unit direction
-    ``d2 = (d1.t) t + sqrt(1 - (d1.t)^2) b2``; ``None`` at a free edge.
-    """
-    ei = shell.edge_index(edge)
-    nbrs = shell.neighbours(fi, ei)
-    if not nbrs:
-        return None
-    fs_f = shell.surface(fi)
-    uv = np.asarray(uv, dtype=float)
-    Df = fs_f.derivatives(uv[:1], uv[1:], 1)
-    P = Df[0, 0, 0]
-    c2f = BRep_Tool.CurveOnSurface_s(edge, fs_f.face, 0.0, 0.0)
-    q, dq = gp_Pnt2d(), gp_Vec2d()
-    c2f.D1(t, q, dq)
-    T = dq.X() * Df[1, 0, 0] + dq.Y() * Df[0, 1, 0]
-    T /= np.linalg.norm(T)
-    d1 = np.asarray(d1, dtype=float)
-    b1 = d1 - np.dot(d1, T) * T  # the part of d1 leaving face fi across the edge
-    b1 /= max(np.linalg.norm(b1), 1e-300)
-    best = None
-    for gi in nbrs:  # several at a non-manifold edge: the smoothest continuation wins
-        uvg, b2 = _into_neighbour(shell, fi, gi, ei, edge, t, P, T)
-        score = float(np.dot(b1, b2))
-        if best is None or score > best[0]:
-            best = (score, gi, uvg, b2)
-    _, gi, uvg, b2 = best
-    tc = float(np.clip(np.dot(d1, T), -1.0, 1.0))
-    d2 = tc * T + np.sqrt(max(0.0, 1.0 - tc * tc)) * b2
-    return gi, uvg, d2 / np.linalg.norm(d2)
-
-
-def _into_neighbour(shell: Shell, fi: int, gi: int, ei: int, edge, t: float, P, T):
-    """uv of the seam point P on face gi and the unit vector of gi's tangent plane,
-    orthogonal to the edge tangent T, that points into gi."""
-    fs_g = shell.surface(gi)
-    orient = None
-    if gi == fi:  # seam of a periodic face: the other pcurve of the same edge
-        from OCP.TopAbs import TopAbs_FORWARD
-
-        orient = TopAbs_REVERSED if edge.Orientation() == TopAbs_FORWARD else TopAbs_FORWARD
-    c2g, _, _ = shell.pcurve(ei, gi, orient)
-    q, dq = gp_Pnt2d(), gp_Vec2d()
-    c2g.D1(t, q, dq)
-    uvg = fs_g.project(P[None, :], np.array([[q.X(), q.Y()]]), classify=False).uv[0]
-    D = fs_g.derivatives(uvg[:1], uvg[1:], 1)
-    sug, svg = D[1, 0, 0], D[0, 1, 0]
-    n2 = np.cross(sug, svg)
-    n2 /= np.linalg.norm(n2)
-    b2 = np.cross(n2, T)
-    b2 /= np.linalg.norm(b2)
-    # b2 must head into the neighbour: compare with the pcurve's inward normal in uv
-    inward = shell.interior_side(ei, gi, orient) * np.array([-dq.Y(), dq.X()])
-    duv = _metric_solve(sug[None], svg[None], b2[None])[0]
-    if np.dot(duv, inward) < 0:
-        b2 = -b2
-    return uvg, b2
-
-
-def _chord_intersections(p0, p1, a, b):
-    """Intersections of the uv segment p0 -> p1 with chords (a_i, b_i): ``lam`` along p0p1,
-    ``mu`` along each chord, and whether they meet (both in [0, 1], 1e-9 slack)."""
-    d = p1 - p0
-    e = b - a
-    den = d[0] * e[:, 1] - d[1] * e[:, 0]
-    w = a - p0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        lam = (w[:, 0] * e[:, 1] - w[:, 1] * e[:, 0]) / den
-        mu = (w[:, 0] * d[1] - w[:, 1] * d[0]) / den
-    ok = np.isfinite(lam) & (lam >= -1e-9) & (lam <= 1 + 1e-9) & (mu >= -1e-9) & (mu <= 1 + 1e-9)
-    return lam, mu, ok
-
-
-def _first_crossing(p0, p1, a, b):
-    """First chord segment (a_i, b_i) crossed by p0 -> p1: (index, lambda on p0p1, mu on the chord)."""
-    lam, mu, ok = _chord_intersections(p0, p1, a, b)
-    # a step that starts on the boundary (just crossed a seam) crosses the edge it starts on at
-    # lambda ~ 0: prefer a crossing further along
-    later = ok & (lam > 1e-7)
-    if np.any(later):
-        ok = later
-    if not np.any(ok):
-        # the chord may miss the polygon near a vertex: take the nearest chord to p1
-        dist = _point_segment_distance(p1, a, b)
-        j = int(np.argmin(dist))
-        ab = b[j] - a[j]
-        muj = float(np.clip(np.dot(p1 - a[j], ab) / max(np.dot(ab, ab), 1e-300), 0, 1))
-        return j, 1.0, muj
-    j = np.flatnonzero(ok)[np.argmin(lam[ok])]
-    return int(j), float(lam[j]), float(np.clip(mu[j], 0, 1))
-
-
-def _point_segment_distance(p, a, b):
-    ab = b - a
-    t = np.clip(np.einsum("ij,ij->i", p - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300), 0, 1)
-    return np.linalg.norm(a + t[:, None] * ab - p, axis=1)
-
-
 # =============================================================================== public API
-
-
-class Fan(list):
-    """Geodesics of a fan (a list of :class:`Geodesic`) with the fold found among them.
-
-    ``fold_distance`` is the arc length (mm) at which two neighbouring geodesics first
-    cross (the offset curve folds at a focal point), or ``None``; ``fold_pair`` the
-    indices of that pair; ``s`` the arc lengths on C of the starts; ``side`` the side
-    traced; ``boundary`` the :class:`~wrinkle_cq.boundary.Boundary`.
-    """
-
-    fold_distance: float | None = None
-    fold_pair: tuple[int, int] | None = None
-    side: str = "auto"
-    boundary: Any = None
-
-    def __init__(self, geodesics=(), **kw):
-        self.s = np.empty(0)
-        list.__init__(self, geodesics)
-        for key, val in kw.items():
-            setattr(self, key, val)
 
 
 def shell_of(shape) -> Shell:
@@ -1099,33 +838,3 @@ def geodesic_fan(shape, edges: Sequence[Any], length, count: int = 64, side: str
     return Fan(geos, fold_distance=fold, fold_pair=pair, s=frames.s, side=side, boundary=b)
 
 
-def fold_distance(geos: Sequence[Geodesic], closed: bool = False, samples: int = 400):
-    """First arc length where neighbouring geodesics cross (their order across the fan flips).
-
-    For neighbours i, i+1 the sign of ``((P_{i+1}(t) - P_i(t)) x T_i(t)) . N_i(t)`` is
-    followed along t (N the surface normal on geodesic i); a change of sign is a fold,
-    located by linear interpolation between samples.
-    Returns ``(distance, (i, i+1))`` or ``(None, None)``.
-    """
-    n = len(geos)
-    if n < 2:
-        return None, None
-    tmax = min(g.length for g in geos)
-    if tmax <= 0:
-        return None, None
-    t = np.linspace(0.0, tmax, samples)
-    P, T, N = sample_fan(geos, t)
-    i = np.arange(n - 1 if not (closed and n > 2) else n)
-    j = (i + 1) % n
-    sgn = np.einsum("psc,psc->ps", np.cross(P[j] - P[i], T[i]), N[i])  # (pairs, samples)
-    ref = np.sign(sgn[:, 1]) if samples > 1 else np.zeros(len(i))
-    flipped = (np.sign(sgn[:, 1:]) == -ref[:, None]) & (ref[:, None] != 0)
-    has = np.flatnonzero(flipped.any(axis=1))
-    best, best_pair = None, None
-    if has.size:
-        q = np.argmax(flipped[has], axis=1) + 1  # first flip of each pair that folds
-        a, bb = sgn[has, q - 1], sgn[has, q]
-        tf = t[q - 1] + (t[q] - t[q - 1]) * a / (a - bb)
-        k = int(np.argmin(tf))
-        best, best_pair = float(tf[k]), (int(i[has[k]]), int(j[has[k]]))
-    return best, best_pair
