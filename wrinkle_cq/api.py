@@ -113,7 +113,9 @@ class _Setup:
 
 def _boundary_faces(b) -> list[int]:
     """Faces C lies on (the faces of its edges, or those a projected curve landed on)."""
-    if hasattr(b, "chain"):
+    from .boundary import Boundary
+
+    if isinstance(b, Boundary):
         return sorted({f for e in b.chain.edges for f in b.shell.edge_faces[e]})
     return b.faces
 

@@ -33,6 +33,18 @@ def _xyz(p) -> np.ndarray:
     return np.array([p.X(), p.Y(), p.Z()], dtype=float)
 
 
+def equispaced(length: float, closed: bool, count: int) -> np.ndarray:
+    """``count`` arc lengths (mm) equispaced on a curve of ``length``: both ends for an open
+    curve, the end omitted for a closed loop (it is the start)."""
+    if count < 1:
+        raise ParameterError(f"count must be >= 1, got {count}")
+    if closed:
+        return np.arange(count) * (length / count)
+    if count == 1:
+        return np.array([0.5 * length])
+    return np.linspace(0.0, length, count)
+
+
 @dataclass
 class BoundarySample:
     """Points of C at arc lengths ``s``: point (n,3) mm, tangent T (n,3), chain position
@@ -189,15 +201,8 @@ class Boundary:
                 f"of it separately, or round the corner (at most {CORNER_DEG:g} deg)")
 
     def equispaced(self, count: int) -> np.ndarray:
-        """``count`` arc lengths, equispaced; both ends for an open chain, the end omitted
-        for a closed loop (it is the start)."""
-        if count < 1:
-            raise ParameterError(f"count must be >= 1, got {count}")
-        if self.closed:
-            return np.arange(count) * (self.length / count)
-        if count == 1:
-            return np.array([0.5 * self.length])
-        return np.linspace(0.0, self.length, count)
+        """``count`` arc lengths, equispaced (:func:`equispaced`)."""
+        return equispaced(self.length, self.closed, count)
 
     def _arc_lengths(self, s):
         s = np.atleast_1d(np.asarray(s, dtype=float))
@@ -379,9 +384,16 @@ class ProjectedBoundary:
         return sorted({int(f) for f in self._faces})
 
     def equispaced(self, count: int) -> np.ndarray:
-        return Boundary.equispaced(self, count)
+        """``count`` arc lengths, equispaced (:func:`equispaced`)."""
+        return equispaced(self.length, self.closed, count)
 
     def sample(self, s) -> BoundarySample:
+        """Points (on the shell) and unit tangents of C at arc lengths ``s``; ``edge`` holds the
+        face each point lies on."""
+        return self._on_shell(s)[0]
+
+    def _on_shell(self, s):
+        """:meth:`sample` with the faces and uv of the points."""
         s = np.atleast_1d(np.asarray(s, dtype=float))
         s = np.mod(s, self.length) if self.closed else np.clip(s, 0.0, self.length)
         D = self._arc.ev.derivatives(self._arc.parameter(s), 1)
@@ -392,14 +404,13 @@ class ProjectedBoundary:
         near = np.clip(np.searchsorted(self._s_samples, s), 0, len(self._faces) - 1)
         # every face C lies on is tried (a point near a face seam may lie on the neighbour)
         faces, uv, pts, _ = nearest_on_shell(self.shell, pts, self.faces, (self._faces[near], self._uv[near]))
-        self._last = (faces, uv)
-        return BoundarySample(s, pts, tans / np.linalg.norm(tans, axis=1)[:, None], near, faces, np.zeros(s.size))
+        return BoundarySample(s, pts, tans / np.linalg.norm(tans, axis=1)[:, None], near, faces, np.zeros(s.size)), \
+            faces, uv
 
     def start_frames(self, s, side: str = "left") -> StartFrame:
         if side not in ("left", "right"):
             raise ParameterError("a projected curve lies inside the surface: choose side='left' or 'right'")
-        b = self.sample(s)
-        faces, uv = self._last
+        b, faces, uv = self._on_shell(s)
         normal = np.empty((len(faces), 3))
         for fi in np.unique(faces):
             m = faces == fi
@@ -422,7 +433,7 @@ def make_boundary(shell: Shell, edges: Any):
         return edges
     topo = getattr(edges, "wrapped", edges)
     if isinstance(topo, TopoDS_Shape):
-        if topo.ShapeType() == TopAbs_EDGE and shell._emap.FindIndex(topo):
+        if topo.ShapeType() == TopAbs_EDGE and shell.find_edge(topo) is not None:
             return Boundary(shell, [topo])
         if topo.ShapeType() in (TopAbs_EDGE, TopAbs_WIRE):
             return ProjectedBoundary(shell, topo)

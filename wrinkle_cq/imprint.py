@@ -268,9 +268,9 @@ def imprint(shell, wire, max_distance: float = 1.0, extent: float | None = None)
     for e in edges:
         mod = sp.Modified(e)
         for x in (list(mod) if mod.Size() else [e]):
-            k = out._emap.FindIndex(x)
-            if k:
-                chain.append(out.edges[k - 1])
+            k = out.find_edge(x)
+            if k is not None:
+                chain.append(out.edges[k])
     lonely = [out.edge_index(x) for x in chain if len(out.edge_faces[out.edge_index(x)]) != 2]
     if not _same_length(chain, sum(_length(e) for e in edges)):
         raise GeometryError("imprinting the curve lost part of it (its edges in the shell are "
@@ -304,7 +304,7 @@ def boundary_on(shell, edges, curve_tolerance: float = 1.0, extent: float | None
 
     spec = curve_spec(edges)
     if spec is None or (isinstance(spec, TopoDS_Shape) and spec.ShapeType() == TopAbs_EDGE
-                        and shell._emap.FindIndex(spec)):
+                        and shell.find_edge(spec) is not None):
         return shell, make_boundary(shell, edges), None
     tol = check_number("curve_tolerance", curve_tolerance)
     imp = imprint(shell, resolve(spec, shell.shape), tol, extent)

@@ -20,6 +20,7 @@ from OCP.gp import gp_Pnt
 from OCP.TColgp import TColgp_HArray1OfPnt
 
 from .errors import GeometryError, ParameterError
+from .boundary import Boundary
 from .geodesics import Tracer, fold_distance, shell_of
 from .validation import check_length
 
@@ -111,7 +112,7 @@ def geodesic_offset_curve(shape, edges: Sequence[Any], distance, side: str = "au
     if d <= 0:
         raise ParameterError(f"distance must be > 0 mm, got {distance}")
     shell, b, _ = boundary_on(shell, edges, curve_tolerance, d)
-    if hasattr(b, "chain"):
+    if isinstance(b, Boundary):
         b.check_smooth()
     count = int(np.clip(np.ceil(b.length / spacing), 16, 4096)) + (0 if b.closed else 1)
     tracer = Tracer(shell, tol, 5.0)

@@ -122,10 +122,15 @@ class Shell:
 
     def edge_index(self, edge) -> int:
         """Index of an edge of this shell (raises :class:`ShapeError` for a foreign edge)."""
-        i = self._emap.FindIndex(getattr(edge, "wrapped", edge))
-        if i == 0:
+        i = self.find_edge(edge)
+        if i is None:
             raise ShapeError("the edge does not belong to this shape")
-        return i - 1
+        return i
+
+    def find_edge(self, edge) -> int | None:
+        """Index of an edge of this shell, or None for an edge that is not one of them."""
+        i = self._emap.FindIndex(getattr(edge, "wrapped", edge))
+        return i - 1 if i else None
 
     def check_face(self, i: int) -> int:
         if not isinstance(i, (int, np.integer)) or not 0 <= i < self.n_faces:

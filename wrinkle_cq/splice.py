@@ -85,16 +85,16 @@ def splice(shell: Shell, boundary_edges: list[int], cut_edges_shapes: list, patc
         e0 = shell.edges[ei]
         mod = sp.Modified(e0)
         for x in (list(mod) if mod.Size() else [e0]):
-            k = split._emap.FindIndex(x)
-            if k:
-                seeds.update(split.edge_faces[k - 1])
+            k = split.find_edge(x)
+            if k is not None:
+                seeds.update(split.edge_faces[k])
     for e in cut_edges_shapes:
         e0 = getattr(e, "wrapped", e)
         mod = sp.Modified(e0)
         for x in (list(mod) if mod.Size() else [e0]):
-            k = split._emap.FindIndex(x)
-            if k:
-                cuts.add(k - 1)
+            k = split.find_edge(x)
+            if k is not None:
+                cuts.add(k)
     if seed_points is not None:
         from .imprint import nearest_on_shell
 
