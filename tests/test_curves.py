@@ -6,9 +6,11 @@ theta0 on both sides is, at longitude phi and latitude theta (t = R (theta - the
 
     r(phi, theta) = R + max(0, 1 - |t|/e) a sin(n phi' + phase)
 
-(phi' the longitude measured from C's start in C's direction). The phase and direction depend
-on where and which way the curve starts; they are fitted (two numbers), the amplitude and the
-form are not. Tolerance 0.03 mm (the issue's).
+(phi' the longitude measured from C's start in C's direction). For points and a curve file
+the start and the direction are the user's (longitude 0, counter-clockwise): nothing is fitted.
+A plane section starts wherever OCCT's section does: its phase and direction are fitted (two
+numbers), the amplitude and the form are not. The taper window is written out here,
+``S(x) = 10 x^3 - 15 x^4 + 6 x^5``. Tolerance 0.03 mm (the issue's).
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ import pytest
 import wrinkle_cq as wq
 from wrinkle_cq.curves import Section, Through, parse_points, parse_section
 from wrinkle_cq.errors import GeometryError, ParameterError
-from wrinkle_cq.parametric import WaveProfile, smoothstep, taper
+from wrinkle_cq.parametric import WaveProfile, smoothstep
 
 ROOT = Path(__file__).resolve().parents[1]
 CAP = ROOT / "fixtures" / "step" / "sphere_cap.step"
@@ -52,8 +54,16 @@ def _surface_points(shape, per=36):
     return np.concatenate(pts)
 
 
-def _closed_form_residual(shape, a, e, n, taper_fn=None):
-    """Largest |r - R - w| over the result, with w the closed form (phase, direction fitted)."""
+def _S(x):
+    """The taper's smoothstep, written out (the truth, not the package's function)."""
+    x = np.clip(x, 0.0, 1.0)
+    return 10 * x**3 - 15 * x**4 + 6 * x**5
+
+
+def _closed_form_residual(shape, a, e, n, window=None, phase0=None):
+    """Largest |r - R - w| over the result, w the closed form ``max(0, 1 - |t|/e) a sin(n phi +
+    phase)`` (times ``window(phi)``). ``phase0``: the known phase (direction counter-clockwise);
+    None: phase and direction fitted (a section)."""
     P = _surface_points(shape)
     r = np.linalg.norm(P, axis=1)
     theta = np.arcsin(np.clip(P[:, 2] / r, -1, 1))
@@ -61,15 +71,16 @@ def _closed_form_residual(shape, a, e, n, taper_fn=None):
     t = R * (theta - LAT)
     dec = np.maximum(0.0, 1.0 - np.abs(t) / e)
     w = r - R
+    win = dec if window is None else dec * window(phi)
+    if phase0 is not None:
+        return float(np.max(np.abs(w - a * win * np.sin(n * phi + phase0))))
     best = np.inf
     for sgn in (1.0, -1.0):
         x = sgn * n * phi
-        win = dec if taper_fn is None else dec * taper_fn(phi, sgn)
         M = np.column_stack([win * np.sin(x), win * np.cos(x)])
         coef, *_ = np.linalg.lstsq(M, w, rcond=None)
         psi = np.arctan2(coef[1], coef[0])
-        res = np.abs(w - a * win * np.sin(x + psi))
-        best = min(best, float(res.max()))
+        best = min(best, float(np.max(np.abs(w - a * win * np.sin(x + psi)))))
     return best
 
 
@@ -102,7 +113,16 @@ def test_latitude_both_sides_matches_closed_form(cap, circle_step, how):
     from OCP.BRepCheck import BRepCheck_Analyzer
 
     assert BRepCheck_Analyzer(res.topods_shape).IsValid()
-    assert _closed_form_residual(res.topods_shape, A, E, N) < 0.03
+    # points and the file start at longitude 0 and run counter-clockwise: the phase is known
+    assert _closed_form_residual(res.topods_shape, A, E, N, phase0=None if how == "section" else 0.0) < 0.03
+
+
+def test_a_loop_starts_where_the_users_curve_does(cap):
+    """A loop of points starting at longitude 1 rad: imprinted, its edge starts at the face's
+    seam, but the wave starts at the user's first point: sin(n (phi - 1))."""
+    res = wq.parametric_wrinkle(cap, Through(_circle(a0=1.0, a1=1.0 + 2 * np.pi)), A, E, N)
+    assert res.report["boundary"]["curve"]["start_offset"] > 0
+    assert _closed_form_residual(res.topods_shape, A, E, N, phase0=-N * 1.0) < 0.03
 
 
 def test_auto_side_of_a_curve_is_both(cap):
@@ -117,7 +137,7 @@ def test_curve_off_the_surface_is_refused_naming_the_distance(cap):
     res = wq.parametric_wrinkle(cap, Through(_circle(r=R0 + 5 * np.cos(LAT), z=Z0 + 5 * np.sin(LAT))), A, E, N,
                                 curve_tolerance=6.0)
     assert res.report["boundary"]["curve"]["distance"] == pytest.approx(5.0, abs=1e-3)
-    assert _closed_form_residual(res.topods_shape, A, E, N) < 0.03
+    assert _closed_form_residual(res.topods_shape, A, E, N, phase0=0.0) < 0.03
 
 
 def test_section_missing_the_shell_is_refused(cap):
@@ -139,20 +159,26 @@ def test_open_curve_ending_inside_a_face_fades_out(cap):
     lam = L / n
     assert rep["parameters"]["taper"] == pytest.approx([lam, lam])
 
-    def window(phi, sgn):  # C runs from a0 towards a1 (sgn = +1 is that direction)
-        s = np.clip(np.mod(phi - a0, 2 * np.pi), 0, np.pi) * R0
-        return np.where((np.mod(phi - a0, 2 * np.pi) <= np.pi), taper(s, L, (lam, lam)), 0.0)
+    def window(phi):  # C runs from a0 to a1 counter-clockwise; nothing beyond its end geodesics
+        d = np.mod(phi - a0, 2 * np.pi)
+        s = np.clip(d, 0, np.pi) * R0
+        return np.where(d <= np.pi, _S(s / lam) * _S((L - s) / lam), 0.0)
 
-    assert _closed_form_residual(res.topods_shape, A, E, n * 2, window) < 0.03  # n waves on half a circle
+    # n waves on half a circle: sin(2 pi n s / L) = sin(2 n (phi - a0)); start and direction known
+    assert _closed_form_residual(res.topods_shape, A, E, n * 2, window, phase0=-2 * n * a0) < 0.03
     from OCP.BRepCheck import BRepCheck_Analyzer
 
     assert BRepCheck_Analyzer(res.topods_shape).IsValid()
 
 
 def test_taper_window_value_and_slope_vanish_at_the_ends():
+    from wrinkle_cq.parametric import taper
+
     L, lam = 100.0, 20.0
     s = np.array([0.0, 1e-4, lam, 50.0, L - lam, L - 1e-4, L])
     w = taper(s, L, (lam, lam))
+    assert np.allclose(taper(np.linspace(0, L, 101), L, (lam, lam)),
+                       _S(np.linspace(0, L, 101) / lam) * _S((L - np.linspace(0, L, 101)) / lam), atol=1e-15)
     assert w[0] == 0 and w[-1] == 0 and w[2] == 1 and w[3] == 1 and w[4] == 1
     assert w[1] < 1e-10 and w[5] < 1e-10  # ~ 10 (1e-4/20)^3: value and slope (and curvature) 0
     h = 1e-6
@@ -187,30 +213,16 @@ def test_random_variation_is_seeded_and_reported(cap):
 
 
 def test_offset_of_a_latitude_section_is_the_latitude_closed_form(cap):
+    """The section runs counter-clockwise seen from +z on the outward-facing cap, so its left
+    (N x T) is north: the left offset is the latitude theta + d/R, the right one theta - d/R."""
     d = 6.0
-    for side in ("left", "right"):
+    for side, sg in (("left", 1.0), ("right", -1.0)):
         oc = wq.geodesic_offset_curve(cap, Section((0, 0, Z0), (0, 0, 1)), d, side)
-        lengths = [2 * np.pi * R * np.cos(LAT + sg * d / R) for sg in (1, -1)]
-        assert min(abs(oc.length - x) for x in lengths) < 1e-3
+        assert oc.length == pytest.approx(2 * np.pi * R * np.cos(LAT + sg * d / R), abs=1e-3)
         z = oc.sample(200)[:, 2]
-        assert np.ptp(z) < 1e-4  # a circle of latitude
-
-
-def test_open_curve_across_two_faces_of_the_upper_is_one_valid_shell():
-    """A vamp line (the plane x = 200 across the toe): from lasting margin to lasting margin
-    over two faces; its ends meet the margin obliquely and are pulled back (reported)."""
-    from OCP.BRepCheck import BRepCheck_Analyzer
-
-    from wrinkle_cq.shell import Shell
-
-    up = wq.read_shape(UPPER)
-    res = wq.parametric_wrinkle(up, Section((200, 0, 60), (1, 0, 0)), 1.5, 8.0, 5, side="both")
-    cur = res.report["boundary"]["curve"]
-    assert cur["end_angles"][0] is not None and all(x > 0 for x in cur["pulled_back"])
-    assert res.report["fit"]["max_deviation"] <= 0.01
-    out = Shell(res.topods_shape)
-    assert BRepCheck_Analyzer(res.topods_shape).IsValid() and len(out.components) == 1
-    assert len(out.free_edges) and res.report["area"]["after"] > res.report["area"]["before"]
+        assert np.max(np.abs(z - R * np.sin(LAT + sg * d / R))) < 1e-4  # that circle of latitude
+    with pytest.raises(ParameterError, match="choose side='left' or 'right'"):
+        wq.geodesic_offset_curve(cap, Section((0, 0, Z0), (0, 0, 1)), d)
 
 
 def test_loop_around_the_upper_crosses_every_face():
@@ -341,3 +353,58 @@ def test_energy_operator_along_a_section(cap):
     # K* of a strip pair (both sides) is its Gaussian curvature integral, K = 1/R^2 on the sphere
     assert sum(s["K_gauss_bonnet"] for s in rep["strips"]) == pytest.approx(sum(s["area"] for s in rep["strips"]) / R**2,
                                                                             rel=1e-6)
+
+
+def test_review_cases_refused_or_wrinkled_clearly(cap, tmp_path):
+    """Cases an independent review found: an end on a corner of the free boundary (pulled
+    back, not a crash or a hang), a curve along a periodic seam (kept on the surface), a loop
+    whose ends miss each other by a hair, a curve file holding faces, a C of the wrong type."""
+    from OCP.BRepCheck import BRepCheck_Analyzer
+
+    def sph(lon, lat):
+        return (R * np.cos(lat) * np.cos(lon), R * np.cos(lat) * np.sin(lon), R * np.sin(lat))
+
+    res = wq.parametric_wrinkle(cap, Through([sph(0.5 * x, 0.5 * x) for x in np.linspace(0, 1, 41)]), 1.0, 5.0, 4)
+    assert res.report["boundary"]["curve"]["pulled_back"][0] > 0  # the seam/rim corner at (50, 0, 0)
+    assert BRepCheck_Analyzer(res.topods_shape).IsValid()
+    cyl = wq.read_shape(ROOT / "fixtures" / "step" / "cylinder.step")
+    res = wq.parametric_wrinkle(cyl, Section((30.0, 0.0, 40.0), (0.0, 1.0, 0.0)), 1.0, 10.0, 3)  # on the seam
+    assert not res.report["boundary"]["curve"]["imprinted"] and BRepCheck_Analyzer(res.topods_shape).IsValid()
+    pts = _circle()
+    near = pts[:-1] + [(pts[-1][0], pts[-1][1] + 1e-4, pts[-1][2])]  # closes within 1e-3 mm: a loop
+    assert wq.parametric_wrinkle(cap, Through(near), A, E, N).report["boundary"]["closed"]
+    gap = pts[:-1] + [(R0 * np.cos(-0.002), R0 * np.sin(-0.002), Z0)]  # 0.09 mm short: refused early
+    with pytest.raises(GeometryError, match=r"two ends are 0\.0\d+ mm apart"):
+        wq.parametric_wrinkle(cap, Through(gap), A, E, N)
+    with pytest.raises(wq.InputFileError, match="holds faces"):
+        wq.parametric_wrinkle(cap, CAP, A, E, N)
+    with pytest.raises(ParameterError, match="C must be edge indices"):
+        wq.parametric_wrinkle(cap, 42, A, E, N)
+
+
+def test_force_never_overwrites_the_curve_file(tmp_path, circle_step):
+    before = circle_step.read_bytes()
+    r = _cli("parametric", CAP, "-o", circle_step, "--curve", circle_step, "--amplitude", A, "--extent", E,
+             "--count", N, "--force")
+    assert r.returncode == 2 and "would overwrite the curve" in r.stderr and circle_step.read_bytes() == before
+
+
+def test_vamp_example_fit_and_fallback():
+    """The example's vamp wrinkle (a = 2, e = 10, n = 6, smooth decay; the plane x = 200 across
+    the toe, from lasting margin to lasting margin over two faces): OCCT's grid interpolation
+    overshoots beside C's ends there and the (s, t) not-a-knot fit is taken (reported); half a
+    wavelength of taper at the pulled-back ends."""
+    from OCP.BRepCheck import BRepCheck_Analyzer
+
+    from wrinkle_cq.shell import Shell
+
+    up = wq.read_shape(UPPER)
+    res = wq.parametric_wrinkle(up, Section((200, 0, 60), (1, 0, 0)), 2.0, 10.0, 6, decay="smooth")
+    rep = res.report
+    cur = rep["boundary"]["curve"]
+    assert cur["end_angles"][0] is not None and all(x > 0 for x in cur["pulled_back"])  # the margin, obliquely
+    assert rep["fit"]["max_deviation"] <= 0.01 and "not-a-knot (s, t)" in rep["fit"]["method"]
+    assert rep["parameters"]["taper"] == pytest.approx([0.5 * rep["boundary"]["length"] / 6] * 2)
+    out = Shell(res.topods_shape)  # the vamp example's output is one valid shell
+    assert BRepCheck_Analyzer(res.topods_shape).IsValid() and len(out.components) == 1
+    assert rep["area"]["after"] > rep["area"]["before"]

@@ -139,10 +139,10 @@ def _setup(shape, edges, side, decay, tolerance, method, curve_tolerance=1.0, pa
     if full.n_faces == 0:
         raise ShapeError("the shape has no faces")
     full, b, curve = boundary_on(full, edges, curve_tolerance, None if extent is None else positive("extent", extent))
-    spec = curve
-    if curve is not None and side == "auto":
+    given_as_curve = curve is not None
+    if given_as_curve and side == "auto":
         side = "both"
-    input_chain = [int(e) for e in b.chain.edges] if isinstance(b, Boundary) and spec is None else []
+    input_chain = [int(e) for e in b.chain.edges] if isinstance(b, Boundary) and not given_as_curve else []
     comp = full.component_of(_boundary_faces(b))
     shell = full
     if len(comp) < full.n_faces:  # several bodies: wrinkle the one C is on
@@ -159,13 +159,13 @@ def _setup(shape, edges, side, decay, tolerance, method, curve_tolerance=1.0, pa
     name = {c: i for c, i in zip(chain, input_chain)}
     if isinstance(b, Boundary):
         b.check_smooth(name)
-    what = "the curve" if spec is not None else f"edge {name.get(interior[0], interior[0])}" if interior else ""
+    what = "the curve" if given_as_curve else f"edge {name.get(interior[0], interior[0])}" if interior else ""
     if (interior or isinstance(b, ProjectedBoundary)) and side != "both" \
-            and not (patch_only and spec is not None):
-        where = f" (faces {[comp[f] for f in shell.edge_faces[interior[0]]]})" if interior and spec is None else ""
+            and not (patch_only and given_as_curve):
+        where = f" (faces {[comp[f] for f in shell.edge_faces[interior[0]]]})" if interior and not given_as_curve else ""
         raise ParameterError(
             f"{what} is interior{where}: a one-sided wrinkle there would tear the surface; use side='both'"
-            + (" (or patch_only for a one-sided patch)" if spec is not None else ""))
+            + (" (or patch_only for a one-sided patch)" if given_as_curve else ""))
     if side == "both" and not interior and not isinstance(b, ProjectedBoundary):
         raise ParameterError("side='both' is for interior curves; this boundary is a free edge: use side='auto'")
     sides = ["left", "right"] if side == "both" else [side]
@@ -457,7 +457,8 @@ def parametric_wrinkle(shape, edges, amplitude, extent, count, *, side: str = "a
     taper : mm, the length at each open end of C over which the wrinkles fade in
         (:func:`~wrinkle_cq.parametric.taper`: value, slope and curvature 0 at the end). None
         (default): one wavelength L/n at an end that lies inside the surface (a curve that
-        stops short of the free boundary), none at an end on the free boundary
+        stops short of the free boundary), half a wavelength at an end pulled back off the free
+        boundary (:mod:`wrinkle_cq.imprint`), none at an end on the free boundary
     amplitude_variation, spacing_variation : per-wrinkle random variation of the amplitude
         (fraction, <= 0.9) and of the wavelength (fraction, <= 0.5), drawn with ``seed``
         (:class:`~wrinkle_cq.parametric.WaveProfile`); listed wrinkle by wrinkle in the report
@@ -476,9 +477,14 @@ def parametric_wrinkle(shape, edges, amplitude, extent, count, *, side: str = "a
     shell, b, chain, sides = setup.shell, setup.b, setup.chain, setup.sides
     a, e, n = check_parameters(amplitude, extent, count, b.closed)
     tapers = _tapers(setup, taper, b.length / n)
-    profile = WaveProfile(b.length, n, a, b.closed, phase, tapers, check_number("amplitude_variation",
-                          amplitude_variation), check_number("spacing_variation", spacing_variation),
-                          check_number("seed", seed))
+    wave_ = WaveProfile(b.length, n, a, b.closed, phase, tapers, check_number("amplitude_variation",
+                        amplitude_variation), check_number("spacing_variation", spacing_variation),
+                        check_number("seed", seed))
+    # a loop given as a curve: the wave starts where the user's curve does, not at the chain's vertex
+    s0 = setup.curve.get("start_offset", 0.0) if setup.curve else 0.0
+
+    def profile(x):
+        return wave_(np.asarray(x, dtype=float) - s0)
     wavelength = b.length / n
     samples_per_wave = check_count("samples_per_wave", samples_per_wave, 2)
     M = check_count("samples_t", samples_t, 2) if samples_t else max(11, int(np.ceil(e / 1.0)) + 1)
@@ -489,20 +495,21 @@ def parametric_wrinkle(shape, edges, amplitude, extent, count, *, side: str = "a
     N = int(np.ceil(samples_per_wave * n)) + (0 if b.closed else 1)
     N = max(N, int(np.ceil(b.length / max(wavelength / samples_per_wave, 0.25))))
     out, patches, fans, fit, removed = _wrinkle(
-        shell, b, chain, sides, e, profile, profile.max_amplitude, decay=decay, tolerance=tolerance,
+        shell, b, chain, sides, e, profile, wave_.max_amplitude, decay=decay, tolerance=tolerance,
         N=N, M=M, patch_only=patch_only, method=method, timings=timings, warnings=warnings,
         samples_hint=f"samples_per_wave (now {samples_per_wave}, along C) or samples_t (now {M}, along the "
                      f"geodesics)")
     timings["total"] = time.perf_counter() - t0
     params = {"amplitude": a, "extent": e, "count": n, "side": side, "decay": decay, "phase": phase,
-              "tolerance": tolerance, "samples": [N, M], "patch_only": patch_only, **profile.report()}
+              "tolerance": tolerance, "samples": [N, M], "patch_only": patch_only, **wave_.report(s0)}
     report = _common_report("parametric", params, b, setup, fans, fit, out, patches, removed, warnings, timings)
     return _result(out, patches, report, setup, patch_only)
 
 
 def _tapers(setup, taper, default: float) -> tuple[float, float]:
     """Taper lengths (mm) at C's two ends: ``taper`` at both ends of an open C, or (None) the
-    ``default`` at each end that lies inside the surface (capped at L/2), 0 elsewhere."""
+    ``default`` at each end that lies inside the surface (half of it at an end pulled back off
+    the free boundary; capped at L/2), 0 elsewhere."""
     b = setup.b
     if taper is not None:
         from .validation import check_number
@@ -512,8 +519,9 @@ def _tapers(setup, taper, default: float) -> tuple[float, float]:
             raise ParameterError("taper is for the ends of an open C; this C is a closed loop")
         return (0.0, 0.0) if b.closed else (lam, lam)
     inside = setup.open_ends_inside()
-    lam = min(default, 0.5 * b.length)
-    return tuple(lam if k else 0.0 for k in inside)
+    pulled = setup.curve.get("pulled_back", (0.0, 0.0)) if setup.curve else (0.0, 0.0)
+    # an end pulled back off the free boundary fades over half the default (it is nearly there)
+    return tuple(min(default * (0.5 if p > 0 else 1.0), 0.5 * b.length) if k else 0.0 for k, p in zip(inside, pulled))
 
 
 def _compound(shapes):

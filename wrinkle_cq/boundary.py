@@ -22,7 +22,7 @@ from OCP.GCPnts import GCPnts_AbscissaPoint
 from OCP.gp import gp_Pnt, gp_Vec
 
 from .errors import ParameterError, ShapeError
-from .shell import EdgeChain, Shell
+from .shell import EdgeChain, Shell, nearest_on_shell
 
 SIDES = ("auto", "left", "right")
 TOL = 1e-12  # relative tolerance of OCCT's arc-length integration where it is used
@@ -340,7 +340,7 @@ class ProjectedBoundary:
         from OCP.TopAbs import TopAbs_EDGE, TopAbs_WIRE
         from OCP.TopoDS import TopoDS
 
-        from .imprint import nearest_on_shell, wire_points
+        from .curves import is_loop, wire_points
 
         self.shell = shell
         topo = getattr(curve, "wrapped", curve)
@@ -354,7 +354,7 @@ class ProjectedBoundary:
         if total <= 0:
             raise ShapeError("the boundary curve has zero length")
         p0, p1 = _xyz(ad.Value(ad.FirstParameter())), _xyz(ad.Value(ad.LastParameter()))
-        self.closed = bool(np.linalg.norm(p0 - p1) <= 1e-7 * max(1.0, total))
+        self.closed = is_loop(p0, p1)
         pts, _ = wire_points(self.wire, spacing, 65)  # one GCPnts_UniformAbscissa pass
         if self.closed:
             pts = pts[:-1]
@@ -398,8 +398,6 @@ class ProjectedBoundary:
         s = np.mod(s, self.length) if self.closed else np.clip(s, 0.0, self.length)
         D = self._arc.ev.derivatives(self._arc.parameter(s), 1)
         pts, tans = D[0].copy(), D[1]
-
-        from .imprint import nearest_on_shell
 
         near = np.clip(np.searchsorted(self._s_samples, s), 0, len(self._faces) - 1)
         # every face C lies on is tried (a point near a face seam may lie on the neighbour)

@@ -29,8 +29,8 @@ from .errors import InputFileError, ParameterError, ShapeError
 if TYPE_CHECKING:
     from OCP.TopoDS import TopoDS_Edge, TopoDS_Wire
 
-# consecutive points closer than this (mm) are one point; first == last within it: a loop
-POINT_TOL = 1e-6
+POINT_TOL = 1e-6  # mm: consecutive points closer than this are one point
+LOOP_TOL = 1e-3  # mm: a first and a last point this close make a loop (coordinates typed to 3 decimals)
 
 
 @dataclass(frozen=True)
@@ -51,7 +51,7 @@ class Section:
 @dataclass(frozen=True)
 class Through:
     """C as the spline through ``points`` ((n, 3) mm, n >= 2; a loop when the first and the
-    last coincide within 1e-6 mm)."""
+    last coincide within 1e-3 mm)."""
 
     points: tuple
 
@@ -67,6 +67,12 @@ class CurveFile:
     """C as the edges or wires of a STEP, IGES or BREP file (:func:`read_curve`)."""
 
     path: str
+
+
+def is_loop(first, last) -> bool:
+    """Whether a curve from ``first`` to ``last`` (points, mm) is a loop: they coincide within
+    :data:`LOOP_TOL`. The one closedness test for curves given by the user."""
+    return bool(np.linalg.norm(np.asarray(first, dtype=float) - np.asarray(last, dtype=float)) <= LOOP_TOL)
 
 
 def _vector(name: str, v) -> np.ndarray:
@@ -110,15 +116,21 @@ def curve_spec(obj: Any):
         return obj
     if isinstance(obj, (str, os.PathLike)):
         return CurveFile(os.fspath(obj))
+    from .boundary import Boundary, ProjectedBoundary
+
+    if isinstance(obj, (list, tuple, range, np.ndarray, Boundary, ProjectedBoundary)):
+        return None  # edge indices or edges of the shape, or a boundary already made
     topo = getattr(obj, "wrapped", obj)
     if isinstance(topo, TopoDS_Shape) and topo.ShapeType() in (TopAbs_EDGE, TopAbs_WIRE, TopAbs_COMPOUND):
         return topo
-    return None
+    raise ParameterError(f"C must be edge indices or edges of the shape, a curve (an edge, a wire or a curve file), "
+                         f"wq.Through(points) or wq.Section(point, normal); got {type(obj).__name__}")
 
 
 def spline_through(points) -> "TopoDS_Edge":
     """The C2 cubic interpolating ``points`` (GeomAPI_Interpolate, chord-length parameters;
-    periodic when the first and the last point coincide). Repeated points are dropped."""
+    periodic when the first and the last point coincide within 1e-3 mm). Repeated points are
+    dropped."""
     from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge
     from OCP.GeomAPI import GeomAPI_Interpolate
     from OCP.gp import gp_Pnt
@@ -127,7 +139,7 @@ def spline_through(points) -> "TopoDS_Edge":
     pts = np.asarray(points, dtype=float)
     keep = np.concatenate([[True], np.linalg.norm(np.diff(pts, axis=0), axis=1) > POINT_TOL])
     pts = pts[keep]
-    closed = len(pts) > 2 and np.linalg.norm(pts[0] - pts[-1]) <= POINT_TOL
+    closed = len(pts) > 2 and is_loop(pts[0], pts[-1])
     if closed:
         pts = pts[:-1]
     if len(pts) < (3 if closed else 2):
@@ -182,20 +194,20 @@ def as_wire(curve) -> "TopoDS_Wire":
 def read_curve(path) -> "TopoDS_Wire":
     """The curve in a STEP, IGES or BREP file (its edges chained into one wire, mm).
 
-    Raises :class:`~wrinkle_cq.errors.InputFileError` for a file that cannot be read or
-    holds no edges, :class:`~wrinkle_cq.errors.ShapeError` for several separate curves."""
-    from .io import _RAW_READERS, _check_file, _sniff, edges_of
+    Raises :class:`~wrinkle_cq.errors.InputFileError` for a file that cannot be read, holds no
+    edges, or holds faces (a surface model, not curves), :class:`~wrinkle_cq.errors.ShapeError`
+    for several separate curves."""
+    from .io import edges_of, faces_of, read_raw
     from .paths import show
 
-    p = Path(path)
-    _check_file(p)
-    kind = _sniff(p)
-    if kind not in ("step", "iges", "brep"):
-        raise InputFileError(f"{show(p)}: a curve file must be STEP, IGES or BREP")
-    edges = edges_of(_RAW_READERS[kind](p))
+    shape, _ = read_raw(path, ("step", "iges", "brep"))
+    if faces_of(shape):
+        raise InputFileError(f"{show(Path(path))}: the file holds faces (a surface model), not curves: give the "
+                             "curve alone (edges or wires)")
+    edges = edges_of(shape)
     if not edges:
-        raise InputFileError(f"{show(p)}: the file holds no edges or wires")
-    return chain_wire(edges, show(p))
+        raise InputFileError(f"{show(Path(path))}: the file holds no edges or wires")
+    return chain_wire(edges, show(Path(path)))
 
 
 def plane_section(shape, section: Section) -> "TopoDS_Wire":
@@ -224,7 +236,7 @@ def plane_section(shape, section: Section) -> "TopoDS_Wire":
     for e in edges:
         seq.Append(e)
     wires = TopTools_HSequenceOfShape()
-    ShapeAnalysis_FreeBounds.ConnectEdgesToWires_s(seq, 1e-6, False, wires)
+    ShapeAnalysis_FreeBounds.ConnectEdgesToWires_s(seq, LOOP_TOL, False, wires)
     vtx = BRepBuilderAPI_MakeVertex(gp_Pnt(*section.point)).Vertex()
     best, wire = np.inf, None
     for i in range(1, wires.Length() + 1):
@@ -233,6 +245,24 @@ def plane_section(shape, section: Section) -> "TopoDS_Wire":
         if d < best:
             best, wire = d, TopoDS.Wire_s(wires.Value(i))
     return wire
+
+
+def wire_points(wire, spacing: float = 0.5, least: int = 200):
+    """Points (n, 3) mm along a wire, about ``spacing`` mm apart by arc length (at least
+    ``least``), both ends included; and its length (mm)."""
+    from OCP.BRepAdaptor import BRepAdaptor_CompCurve
+    from OCP.GCPnts import GCPnts_AbscissaPoint, GCPnts_UniformAbscissa
+
+    ad = BRepAdaptor_CompCurve(wire)
+    length = GCPnts_AbscissaPoint.Length_s(ad)
+    if not length > 0:
+        raise ShapeError("the curve has zero length")
+    n = max(least, int(np.ceil(length / spacing)) + 1)
+    ua = GCPnts_UniformAbscissa(ad, n, 1e-9)
+    if not ua.IsDone():
+        raise ShapeError("the curve could not be sampled")
+    pts = np.array([(lambda p: (p.X(), p.Y(), p.Z()))(ad.Value(ua.Parameter(i))) for i in range(1, ua.NbPoints() + 1)])
+    return pts, float(length)
 
 
 def resolve(spec, shape) -> "TopoDS_Wire":
@@ -257,5 +287,5 @@ def describe(spec) -> dict:
     return {"kind": "curve"}
 
 
-__all__ = ["CurveFile", "Section", "Through", "as_wire", "chain_wire", "curve_spec", "parse_points", "parse_section",
-           "plane_section", "read_curve", "resolve", "spline_through"]
+__all__ = ["CurveFile", "Section", "Through", "as_wire", "chain_wire", "curve_spec", "is_loop", "parse_points", "parse_section",
+           "plane_section", "read_curve", "resolve", "spline_through", "wire_points"]

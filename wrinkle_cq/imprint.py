@@ -35,9 +35,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import GeometryError, ShapeError
+from .errors import GeometryError
 
-SAMPLE_SPACING = 0.5  # mm between the samples that measure C's distance from the shell
+from .curves import is_loop, wire_points
+from .shell import nearest_on_shell
+
 ON_SURFACE = 1e-6  # mm: tolerance of the normal projection
 ON_SHELL = 1e-4  # mm: a curve this close is on the shell already (a section; not projected again)
 END_ON_BOUNDARY = 1e-4  # mm: an end of C this close to a free edge lies on the free boundary
@@ -62,6 +64,7 @@ class Imprint:
     notes: list = field(default_factory=list)
     end_angles: tuple = (None, None)  # deg, where an end meets the free boundary
     pulled_back: tuple = (0.0, 0.0)  # mm cut off each end (oblique ends)
+    start: object = None  # (3,) mm: where the given curve starts, on the shell
 
     def report(self) -> dict:
         return {"distance": self.distance, "imprinted": self.imprinted, "closed": self.closed,
@@ -69,86 +72,20 @@ class Imprint:
                 "faces_split": self.faces_split, "end_angles": list(self.end_angles),
                 "pulled_back": list(self.pulled_back), "notes": list(self.notes)}
 
-
-def wire_points(wire, spacing: float = SAMPLE_SPACING, least: int = 200):
-    """Points (n, 3) mm along a wire, about ``spacing`` mm apart by arc length (at least
-    ``least``), both ends included; and its length (mm)."""
-    from OCP.BRepAdaptor import BRepAdaptor_CompCurve
-    from OCP.GCPnts import GCPnts_AbscissaPoint, GCPnts_UniformAbscissa
-
-    ad = BRepAdaptor_CompCurve(wire)
-    length = GCPnts_AbscissaPoint.Length_s(ad)
-    if not length > 0:
-        raise ShapeError("the curve has zero length")
-    n = max(least, int(np.ceil(length / spacing)) + 1)
-    ua = GCPnts_UniformAbscissa(ad, n, 1e-9)
-    if not ua.IsDone():
-        raise ShapeError("the curve could not be sampled")
-    pts = np.array([(lambda p: (p.X(), p.Y(), p.Z()))(ad.Value(ua.Parameter(i))) for i in range(1, ua.NbPoints() + 1)])
-    return pts, float(length)
-
-
-def _face_boxes(shell) -> np.ndarray:
-    """(n_faces, 6) axis-aligned boxes (xmin, ymin, zmin, xmax, ymax, zmax) mm of the faces,
-    cached on the shell (``BRepBndLib``: they may be loose, never too small)."""
-    boxes = shell.__dict__.get("_face_boxes")
-    if boxes is None:
-        from OCP.Bnd import Bnd_Box
-        from OCP.BRepBndLib import BRepBndLib
-
-        boxes = np.empty((shell.n_faces, 6))
-        for fi, f in enumerate(shell.faces):
-            b = Bnd_Box()
-            BRepBndLib.Add_s(f, b)
-            boxes[fi] = b.Get()
-        shell.__dict__["_face_boxes"] = boxes
-    return boxes
-
-
-def nearest_on_shell(shell, pts, faces_to_try=None, guess=None, within: float = np.inf):
-    """For each point (n, 3): the nearest point of the shell inside a face's trim (of the
-    faces ``faces_to_try``, default all). Returns ``(faces (n,), uv (n, 2), foot (n, 3),
-    distance (n,))``; distance is inf where no face's projection lands inside its trim (or on
-    its edge, within the boundary polygon's accuracy).
-    ``guess``: ``(faces (n,), uv (n, 2))`` start values where a point's face is tried.
-    ``within`` (mm): faces whose box is farther than this from a point are not tried for it
-    (a model of hundreds of faces projects each point onto the few near it)."""
-    pts = np.asarray(pts, dtype=float)
-    boxes = _face_boxes(shell) if np.isfinite(within) else None
-    faces = np.full(len(pts), -1)
-    uv = np.zeros((len(pts), 2))
-    best = np.full(len(pts), np.inf)
-    foot = np.zeros_like(pts)
-    edge_faces, edge_uv, edge_best, edge_foot = faces.copy(), uv.copy(), best.copy(), foot.copy()
-    for fi in (range(shell.n_faces) if faces_to_try is None else faces_to_try):
-        near = np.ones(len(pts), dtype=bool)
-        if boxes is not None:
-            lo, hi = boxes[fi, :3] - within, boxes[fi, 3:] + within
-            near = np.all((pts >= lo) & (pts <= hi), axis=1)
-            if not near.any():
-                continue
-        surf = shell.surface(fi)
-        m = np.zeros(len(pts), dtype=bool) if guess is None else guess[0] == fi  # Newton from the guess there
-        for sel, start in ((m & near, None if guess is None else guess[1][m & near]), (~m & near, None)):
-            if not sel.any():
-                continue
-            pr = surf.project(pts[sel], start)
-            better = np.zeros(len(pts), dtype=bool)
-            better[sel] = pr.inside & (pr.distance < best[sel])
-            b = better[sel]
-            faces[better], uv[better], best[better], foot[better] = fi, pr.uv[b], pr.distance[b], pr.point[b]
-            # a foot on the trim's edge itself (a section's end on the free boundary) may be
-            # classified out: kept, where no face has the point inside, if it is within the
-            # boundary polygon's own accuracy of the edge
-            out = ~pr.inside & (pr.distance < edge_best[sel])
-            if out.any():
-                idx = np.flatnonzero(sel)[out]
-                on_edge = surf.boundary_distance(pr.uv[out, 0], pr.uv[out, 1]) <= surf.boundary_band[64] + 1e-9
-                idx, k = idx[on_edge], np.flatnonzero(out)[on_edge]
-                edge_faces[idx], edge_uv[idx], edge_best[idx], edge_foot[idx] = fi, pr.uv[k], pr.distance[k], pr.point[k]
-    take = ~np.isfinite(best) & np.isfinite(edge_best)
-    faces[take], uv[take], best[take], foot[take] = edge_faces[take], edge_uv[take], edge_best[take], edge_foot[take]
-    return faces, uv, foot, best
+    def start_offset(self, b) -> float:
+        """Arc length (mm) on the boundary ``b`` of the point where the given curve starts: the
+        imprinted chain of a loop starts wherever the splitter put its vertex (a face's seam),
+        the wave must start where the user's curve does. Nearest of samples every <= 0.5 mm,
+        then Newton on ``(C(s) - P) . T(s) = 0``."""
+        if self.start is None:
+            return 0.0
+        p = np.asarray(self.start, dtype=float)
+        sv = b.equispaced(max(64, int(np.ceil(b.length / 0.5))))
+        s0 = float(sv[int(np.argmin(np.linalg.norm(b.sample(sv).point - p, axis=1)))])
+        for _ in range(4):
+            smp = b.sample(np.array([s0]))
+            s0 = float(s0 - (smp.point[0] - p) @ smp.tangent[0])
+        return float(np.mod(s0, b.length)) if b.closed else float(np.clip(s0, 0.0, b.length))
 
 
 def _project(shape, wire, max_distance: float):
@@ -167,10 +104,6 @@ def _project(shape, wire, max_distance: float):
     if not edges:
         raise GeometryError("the curve could not be projected onto the shell along its normals")
     return edges
-
-
-def _is_closed(pts, length) -> bool:
-    return bool(np.linalg.norm(pts[0] - pts[-1]) <= 1e-7 * max(1.0, length))
 
 
 def imprint(shell, wire, max_distance: float = 1.0, extent: float | None = None) -> Imprint:
@@ -194,8 +127,12 @@ def imprint(shell, wire, max_distance: float = 1.0, extent: float | None = None)
     from .shell import Shell
 
     pts, length = wire_points(wire)
-    closed = _is_closed(pts, length)
-    _, _, _, dist = nearest_on_shell(shell, pts, within=max_distance)
+    closed = is_loop(pts[0], pts[-1])
+    gap = float(np.linalg.norm(pts[0] - pts[-1]))
+    if not closed and gap < min(1.0, 0.01 * length):
+        raise GeometryError(f"C's two ends are {gap:.3g} mm apart: close the loop (the same first and last point) "
+                            "or leave a real gap between its ends")
+    _, _, foot0, dist = nearest_on_shell(shell, pts, within=max_distance)
     far = ~np.isfinite(dist)
     if far.any():  # beyond every face's box: their true distance, for the message
         dist[far] = nearest_on_shell(shell, pts[far])[3]
@@ -214,10 +151,12 @@ def imprint(shell, wire, max_distance: float = 1.0, extent: float | None = None)
     on = d <= ON_SHELL
     edges = edges_of(wire) if on else _project(shell.shape, wire, max_distance)
     fuzzy = max(10.0 * ON_SURFACE, 2.0 * d) if on else 10.0 * ON_SURFACE
+    if closed:  # a loop whose ends miss by up to LOOP_TOL (section edges within their tolerance): joined
+        fuzzy = max(fuzzy, 2.0 * gap)
     if not on and not _same_length(edges, _feet_length(shell, wire, max_distance)):
         edges, fuzzy = _spline_of_feet(shell, wire, max_distance)
     curve = wire if on else chain_wire(edges, "the projected curve", tol=1e-5)
-    ends_free, angles, cut = (False, False), [None, None], [0.0, 0.0]
+    ends_free, angles, cut, corner = (False, False), [None, None], [0.0, 0.0], [False, False]
     if not closed:
         free = [shell.edges[ei] for ei in shell.free_edges]
         ends_free = []
@@ -231,17 +170,18 @@ def imprint(shell, wire, max_distance: float = 1.0, extent: float | None = None)
             on = bool(ds.IsDone() and ds.Value() <= END_ON_BOUNDARY)
             ends_free.append(on)
             if on:
-                angles[k] = _boundary_angle(ds, tan)
+                angles[k], corner[k] = _boundary_angle(ds, tan, shell)
         ends_free = tuple(ends_free)
     notes = []
     if extent is not None and not closed and any(ends_free):
         ends = list(ends_free)
         for k in (0, 1):
             if ends_free[k]:
-                cut[k] = _pull_back(shell, curve, k, extent, angles[k])
+                cut[k] = _pull_back(shell, curve, k, extent, angles[k], at_corner=corner[k])
             if cut[k] > 0:
                 ends[k] = False
-                notes.append(f"C meets the free boundary at {angles[k]:.1f} deg at its {('start', 'end')[k]}: it "
+                where = "a corner of the free boundary" if corner[k] else "the free boundary"
+                notes.append(f"C meets {where} at {angles[k]:.1f} deg at its {('start', 'end')[k]}: it "
                              f"ends {cut[k]:.2f} mm short of it there (a geodesic orthogonal to C would leave the "
                              "surface before the extent), the wrinkles fading out")
         if any(cut):
@@ -275,6 +215,10 @@ def imprint(shell, wire, max_distance: float = 1.0, extent: float | None = None)
     if not _same_length(chain, sum(_length(e) for e in edges)):
         raise GeometryError("imprinting the curve lost part of it (its edges in the shell are "
                             f"{sum(_length(e) for e in chain):.3f} mm long, the curve {sum(_length(e) for e in edges):.3f})")
+    if lonely and all(out.is_seam(k) for k in lonely):  # C on a face's own periodic seam: nothing to split
+        notes.append("C runs along a face's periodic seam: it is kept as a curve on the surface (not imprinted)")
+        return Imprint(shell.shape, [], curve, d, False, closed, ends_free, notes=notes, end_angles=angles,
+                       start=foot0[0])
     if lonely:
         run = sum(out.edge_info(k).length for k in lonely)
         raise GeometryError(f"{run:.3g} mm of C runs along the shell's free boundary (edges with one face, e.g. a face "
@@ -283,7 +227,7 @@ def imprint(shell, wire, max_distance: float = 1.0, extent: float | None = None)
     if not chain:
         raise GeometryError("imprinting the curve did not split the faces along it")
     return Imprint(out.shape, chain, curve, d, True, closed, ends_free, faces_split=out.n_faces - shell.n_faces,
-                   end_angles=angles)
+                   end_angles=angles, start=foot0[0])
 
 
 def boundary_on(shell, edges, curve_tolerance: float = 1.0, extent: float | None = None):
@@ -311,7 +255,9 @@ def boundary_on(shell, edges, curve_tolerance: float = 1.0, extent: float | None
     curve = {**describe(spec), **imp.report()}
     if imp.imprinted:
         out = Shell(imp.shape)
-        return out, Boundary(out, imp.edges), curve
+        b = Boundary(out, imp.edges)
+        curve["start_offset"] = imp.start_offset(b) if b.closed else 0.0
+        return out, b, curve
     return shell, ProjectedBoundary(shell, imp.curve, max_distance=max(tol, 1e-3)), curve
 
 
@@ -340,7 +286,7 @@ def _spline_of_feet(shell, wire, within: float):
 
     pts, length = wire_points(wire, 0.2)
     foot = nearest_on_shell(shell, pts, within=within)[2]
-    if _is_closed(pts, length):
+    if is_loop(pts[0], pts[-1]):
         foot[-1] = foot[0]
     edge = spline_through(foot)
     mids, _ = wire_points(as_wire(edge), 0.1)
@@ -363,30 +309,45 @@ def _end_point(curve, p):
     return min(out, key=lambda qt: float(np.linalg.norm(qt[0] - p)))
 
 
-def _boundary_angle(ds, tangent) -> float | None:
-    """The angle (deg, 0..90) between C's end tangent and the free edge nearest the end
-    (``BRepExtrema_DistShapeShape`` solution on that edge)."""
+def _boundary_angle(ds, tangent, shell) -> tuple[float, bool]:
+    """The angle (deg, 0..90) between C's end tangent and the free boundary at the end
+    (``BRepExtrema_DistShapeShape`` solution on a free edge), and whether the end is a vertex of
+    the free boundary (a corner: then the smallest angle with the free edges meeting there)."""
     from OCP.BRepAdaptor import BRepAdaptor_Curve
-    from OCP.BRepExtrema import BRepExtrema_IsOnEdge
+    from OCP.BRepExtrema import BRepExtrema_IsOnEdge, BRepExtrema_IsVertex
     from OCP.gp import gp_Pnt, gp_Vec
     from OCP.TopoDS import TopoDS
 
-    for i in range(1, ds.NbSolution() + 1):
-        if ds.SupportTypeShape2(i) != BRepExtrema_IsOnEdge:
-            continue
-        ad = BRepAdaptor_Curve(TopoDS.Edge_s(ds.SupportOnShape2(i)))
-        t = ds.ParOnEdgeS2(i)
-        t = float(t[0] if isinstance(t, tuple) else t)
+    def angle_with(edge, t) -> float:
+        ad = BRepAdaptor_Curve(edge)
         q, v = gp_Pnt(), gp_Vec()
-        ad.D1(t, q, v)
+        ad.D1(float(t), q, v)
         e = np.array([v.X(), v.Y(), v.Z()]) / max(v.Magnitude(), 1e-300)
         return float(np.degrees(np.arccos(min(1.0, abs(float(e @ tangent))))))
-    return None
+
+    for i in range(1, ds.NbSolution() + 1):
+        if ds.SupportTypeShape2(i) == BRepExtrema_IsOnEdge:
+            t = ds.ParOnEdgeS2(i)
+            return angle_with(TopoDS.Edge_s(ds.SupportOnShape2(i)), t[0] if isinstance(t, tuple) else t), False
+    for i in range(1, ds.NbSolution() + 1):
+        if ds.SupportTypeShape2(i) == BRepExtrema_IsVertex:
+            p = ds.PointOnShape2(i)
+            found = []
+            for ei in shell.free_edges:
+                e = shell.edges[ei]
+                ad = BRepAdaptor_Curve(e)
+                for t in (ad.FirstParameter(), ad.LastParameter()):
+                    if ad.Value(t).Distance(p) <= END_ON_BOUNDARY:
+                        found.append(angle_with(e, t))
+            return (min(found) if found else 90.0), True
+    return 90.0, False
 
 
-def _pull_back(shell, curve, k: int, extent: float, angle) -> float:
+def _pull_back(shell, curve, k: int, extent: float, angle, at_corner: bool = False) -> float:
     """How far (mm) end ``k`` (0: start, 1: end) of ``curve`` must move back along it for both
-    geodesics orthogonal to it there to reach ``extent`` on the surface (0: as it is)."""
+    geodesics orthogonal to it there to reach ``extent`` on the surface (0: as it is). An end
+    on a corner of the free boundary is always pulled back: a geodesic from the corner runs
+    along the boundary (and the numpy tracer's trim events do not settle there)."""
     from .boundary import ProjectedBoundary
     from .geodesics import Tracer
 
@@ -402,7 +363,7 @@ def _pull_back(shell, curve, k: int, extent: float, angle) -> float:
                 return False
         return True
 
-    if reaches(0.0):
+    if not at_corner and reaches(0.0):
         return 0.0
     th = np.radians(angle if angle is not None else 90.0)
     d = 1.2 * extent * abs(np.cos(th) / max(np.sin(th), 1e-3)) + 0.02 * extent
@@ -431,4 +392,4 @@ def _cut_ends(curve, cut):
     return as_wire(spline_through(pts[keep]))
 
 
-__all__ = ["Imprint", "boundary_on", "imprint", "nearest_on_shell", "wire_points"]
+__all__ = ["Imprint", "boundary_on", "imprint"]

@@ -260,6 +260,21 @@ def _read_3dm_raw(path: Path) -> TopoDS_Shape:
 _RAW_READERS = {"step": _read_step_raw, "iges": _read_iges_raw, "brep": _read_brep_raw, "3dm": _read_3dm_raw}
 
 
+def read_raw(path: str | os.PathLike, kinds=None) -> tuple[TopoDS_Shape, str]:
+    """The shape in a file as it is (no sewing, mm) and its format; ``kinds``: the formats
+    accepted (default all). InputFileError for a missing, empty, unreadable or unaccepted file."""
+    from .paths import show
+
+    p = Path(path)
+    _check_file(p)
+    kind = _sniff(p)
+    if kind not in _RAW_READERS or (kinds is not None and kind not in kinds):
+        names = {"step": "STEP", "iges": "IGES", "brep": "BREP", "3dm": "Rhino .3dm"}
+        want = ", ".join(names[k] for k in (kinds or _RAW_READERS))
+        raise InputFileError(f"{show(p)}: unknown file format (expected {want})")
+    return _RAW_READERS[kind](p), kind
+
+
 @dataclass
 class Model:
     """A shape as read: ``shape`` (mm, loose faces sewn), ``path``, ``format`` ("step", "iges",

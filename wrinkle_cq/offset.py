@@ -111,7 +111,10 @@ def geodesic_offset_curve(shape, edges: Sequence[Any], distance, side: str = "au
     d = check_length(distance, "distance")
     if d <= 0:
         raise ParameterError(f"distance must be > 0 mm, got {distance}")
-    shell, b, _ = boundary_on(shell, edges, curve_tolerance, d)
+    shell, b, curve = boundary_on(shell, edges, curve_tolerance, d)
+    if curve is not None and side == "auto":
+        raise ParameterError("the curve lies inside the surface (it has surface on both sides): choose "
+                             "side='left' or 'right'")
     if isinstance(b, Boundary):
         b.check_smooth()
     count = int(np.clip(np.ceil(b.length / spacing), 16, 4096)) + (0 if b.closed else 1)

@@ -152,10 +152,15 @@ class WaveProfile:
             v = self.amplitude * wave(x, self.L, self.count, self.phase)
         return v if self.closed else v * taper(x, self.L, self.tapers)
 
-    def report(self) -> dict:
+    def report(self, offset: float = 0.0) -> dict:
+        """The profile's parameters; with variation, each wrinkle's span (arc lengths on C, mm,
+        shifted by ``offset``: where the wave starts on C) and amplitude (mm)."""
         out = {"taper": list(self.tapers), "amplitude_variation": self.amplitude_variation,
                "spacing_variation": self.spacing_variation, "seed": self.seed}
         if self.varied:
-            out["wrinkles"] = [{"s0": float(a), "s1": float(b), "amplitude": float(c)}
+            def on_c(x):  # (on a loop a span may run across s = 0: then s1 < s0)
+                return float(x) if not offset else float(np.mod(x + offset, self.L)) if self.closed else float(x + offset)
+
+            out["wrinkles"] = [{"s0": on_c(a), "s1": on_c(b), "amplitude": float(c)}
                                for a, b, c in zip(self.bounds[:-1], self.bounds[1:], self.amps)]
         return out

@@ -124,7 +124,8 @@ class Plan:
 def plan(outputs, inputs=(), *, force: bool = False, make_folders: bool = False) -> Plan:
     """Check every path a command will write (``outputs``: (path, what) pairs, None skipped)
     against each other and against what it reads (``inputs``: (path, what) pairs), before any
-    work. ``force`` lets the *first* output be an input (``--force``); nothing else may be."""
+    work. ``force`` lets the *first* output be the *first* input (``--force``: the model);
+    nothing else may be (a curve file, a job file, another output)."""
     outs = [(p, w) for p, w in outputs if p is not None]
     ins = [(p, w) for p, w in inputs if p is not None]
     for p, w in outs:
@@ -136,9 +137,9 @@ def plan(outputs, inputs=(), *, force: bool = False, make_folders: bool = False)
             q, v = seen[key]
             raise OutputFileError(f"{show(p)}: the {w} and the {v} ({show(q)}) are the same file")
         seen[key] = (p, w)
-        for q, v in ins:
-            if Path(q).exists() and identity(q) == key and not (force and k == 0):
-                hint = " (use --force to allow it)" if k == 0 else ""
+        for j, (q, v) in enumerate(ins):
+            if Path(q).exists() and identity(q) == key and not (force and k == 0 and j == 0):
+                hint = " (use --force to allow it)" if k == 0 and j == 0 else ""
                 raise OutputFileError(f"{show(p)}: the {w} would overwrite the {v}{hint}")
     return Plan(outs, ins)
 

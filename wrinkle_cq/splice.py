@@ -15,7 +15,7 @@ from OCP.BRepCheck import BRepCheck_Analyzer
 from OCP.TopTools import TopTools_ListOfShape
 
 from .errors import GeometryError
-from .shell import Shell
+from .shell import Shell, nearest_on_shell
 
 
 def _free_length(sh: Shell) -> float:
@@ -96,8 +96,6 @@ def splice(shell: Shell, boundary_edges: list[int], cut_edges_shapes: list, patc
             if k is not None:
                 cuts.add(k)
     if seed_points is not None:
-        from .imprint import nearest_on_shell
-
         fs, _, _, dist = nearest_on_shell(split, seed_points, within=max(1e-3, tolerance))
         seeds.update(int(f) for f, d in zip(fs, dist) if d <= max(1e-4, tolerance))
     if not seeds:

@@ -38,7 +38,7 @@ RANGES: dict[str, tuple] = {
     "taper": (0.0, 1e5, True, False, "mm"),
     "amplitude_variation": (0.0, 0.9, True, False, ""),
     "spacing_variation": (0.0, 0.5, True, False, ""),
-    "seed": (0.0, 2.0**63 - 1, True, True, ""),
+    "seed": (0.0, 2.0**53, True, True, ""),  # (integers exact in a float)
 }
 
 
