@@ -6,8 +6,9 @@ wrinkle on an edge chain of the same length.
   wrinkle given by the edges of that loop in the shell already imprinted (written to STEP
   and read back, so both rows read, wrinkle and write the same geometry);
 * the vamp flex line (a section from margin to margin, ends pulled back, kept on the surface)
-  beside the same wrinkle along the same curve on the surface given as a wire (no section, no
-  distance check, no pull-back: what the curve handling adds).
+  beside the same wrinkle (same taper) along the same curve on the surface given as a wire (no
+  section, no pull-back: what that curve handling adds). A curve that ends inside a face has
+  no edge-chain twin (it cannot be imprinted), hence this baseline.
 """
 
 from __future__ import annotations
@@ -23,11 +24,11 @@ VAMP = ((200.0, 0.0, 60.0), (1.0, 0.0, 0.0))
 LOOP = ((140.0, 0.0, 37.2), (0.094, 0.0, 1.0))
 
 
-def _job(src: Path, out: Path, c, amplitude, extent, count) -> tuple[float, dict]:
+def _job(src: Path, out: Path, c, amplitude, extent, count, **kw) -> tuple[float, dict]:
     import wrinkle_cq as wq
 
     t0 = time.perf_counter()
-    res = wq.parametric_wrinkle(wq.read_step(src), c, amplitude, extent, count, side="both")
+    res = wq.parametric_wrinkle(wq.read_step(src), c, amplitude, extent, count, side="both", **kw)
     wq.write_step(res.topods_shape, out)
     return time.perf_counter() - t0, res.report
 
@@ -69,7 +70,9 @@ def bench_curve() -> list[dict]:
         params = (1.5, 8.0, 5)
         t_curve, r_curve = min((_job(src, tmp / "c.step", Section(*VAMP), *params) for _ in range(2)),
                                key=lambda x: x[0])
-        t_wire, r_wire = min((_job(src, tmp / "d.step", imp_v.curve, *params) for _ in range(2)), key=lambda x: x[0])
+        taper = r_curve["parameters"]["taper"][0]  # the same wrinkle: the taper the section run chose
+        t_wire, r_wire = min((_job(src, tmp / "d.step", imp_v.curve, *params, taper=taper) for _ in range(2)),
+                             key=lambda x: x[0])
         rows.append({
             "name": "vamp flex line (section)", "size": round(r_curve["boundary"]["length"], 1),
             "ours_s": t_curve, "baseline": "same curve as a wire", "baseline_s": t_wire, "ratio": t_wire / t_curve,
