@@ -14,6 +14,15 @@ error estimators; ``C`` (16,) the nodes; ``D`` (4, 16) the dense output's higher
 
 import numpy as np
 
+# the step policy both tracers follow (named once): new step h * clip(SAFETY err^EXPONENT, ...)
+SAFETY = 0.9
+EXPONENT = -1.0 / 8.0  # 1 / (order + 1) of the 7th-order error estimate
+FAC_NO_ERROR = 10.0  # the factor when the error estimate is 0 (or not finite)
+REJECT_MIN, REJECT_MAX = 0.1, 0.9  # a rejected step shrinks by a factor in this range
+ACCEPT_MIN, ACCEPT_MAX = 0.2, 10.0  # an accepted step's successor changes by a factor in this range
+H_MIN = 1e-10  # mm: a step that must shrink below this stops the geodesic (a singular point)
+MAX_STEPS = 200000  # steps of one geodesic (or of one lockstep fan) before tracing gives up
+
 N_STAGES = 12
 N_STAGES_EXTENDED = 16
 INTERPOLATOR_POWER = 7

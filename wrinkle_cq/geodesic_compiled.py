@@ -52,7 +52,10 @@ _DD = np.ascontiguousarray(_dop.D, dtype=float)  # (4, 16)
 
 # statuses of a traced geodesic
 RUNNING, DONE, FREE, SINGULAR, HANDOFF, OVERFLOW, TOO_MANY, POLE = 0, 1, 2, 3, 4, 5, 6, 7
-MAX_STEPS = 200000
+MAX_STEPS = _dop.MAX_STEPS
+_SAFETY, _EXPONENT, _FAC0 = _dop.SAFETY, _dop.EXPONENT, _dop.FAC_NO_ERROR  # (numba: global constants)
+_REJ_MIN, _REJ_MAX, _ACC_MIN, _ACC_MAX, _H_MIN = (_dop.REJECT_MIN, _dop.REJECT_MAX, _dop.ACCEPT_MIN, _dop.ACCEPT_MAX,
+                                                  _dop.H_MIN)
 THREADS: int | None = None  # threads per fan (None: the cores this process may use); batch workers set 1
 _MAXCAND = 8
 
@@ -1015,14 +1018,14 @@ def _trace_one(S, tol, max_step, fresh, m, face, y, s, h, hint, L, d3, status, e
         err = abs(hi) * n5 / np.sqrt(max(n5 + 0.01 * n3, 1e-300)) / tol
         finite = np.isfinite(y1[0]) and np.isfinite(y1[1]) and np.isfinite(y1[2]) and np.isfinite(y1[3])
         ok = np.isfinite(err) and err <= 1.0 and finite
-        fac = 0.9 * max(err, 1e-300) ** (-1.0 / 8.0) if (np.isfinite(err) and err > 0) else 10.0
+        fac = _SAFETY * max(err, 1e-300) ** _EXPONENT if (np.isfinite(err) and err > 0) else _FAC0
         if not ok:
-            hm = hi * min(max(fac, 0.1), 0.9)
-            if hm < 1e-10:
+            hm = hi * min(max(fac, _REJ_MIN), _REJ_MAX)
+            if hm < _H_MIN:
                 st = SINGULAR
             continue
         hv[0], hv[1] = 0, 0
-        h_next = hi * min(max(fac, 0.2), 10.0)
+        h_next = hi * min(max(fac, _ACC_MIN), _ACC_MAX)
         out_u = y1[0] < box[0] or y1[0] > box[1]
         out_v = y1[1] < box[2] or y1[1] > box[3]
         if rect:

@@ -452,7 +452,7 @@ class Tracer:
         n_iter = 0
         while np.any(active):
             n_iter += 1
-            if n_iter > 200000:
+            if n_iter > _dop.MAX_STEPS:
                 raise GeometryError("geodesic tracing did not finish (too many steps)")
             idx = np.flatnonzero(active)
             hi = np.minimum(np.minimum(h[idx], L[idx] - s[idx]), self.max_step)
@@ -461,11 +461,12 @@ class Tracer:
             spu, spv, box = self.spans(f[idx], y[idx], self.hint[idx])
             y1, err, K, P1, Su1, Sv1 = self.step(f[idx], y[idx], hi, k[idx], Su[idx], Sv[idx], spu, spv)
             ok = np.isfinite(err) & (err <= 1.0) & np.all(np.isfinite(y1), axis=1)
-            fac = np.where(np.isfinite(err) & (err > 0), 0.9 * np.power(np.maximum(err, 1e-300), -1.0 / 8.0), 10.0)
+            fac = np.where(np.isfinite(err) & (err > 0), _dop.SAFETY * np.power(np.maximum(err, 1e-300), _dop.EXPONENT),
+                           _dop.FAC_NO_ERROR)
             rej = idx[~ok]
             if rej.size:
-                h[rej] = hi[~ok] * np.clip(fac[~ok], 0.1, 0.9)
-                for i in rej[h[rej] < 1e-10]:
+                h[rej] = hi[~ok] * np.clip(fac[~ok], _dop.REJECT_MIN, _dop.REJECT_MAX)
+                for i in rej[h[rej] < _dop.H_MIN]:
                     stop[i], active[i] = STOP_SINGULAR, False
             acc = np.flatnonzero(ok)
             if acc.size == 0:
@@ -473,7 +474,7 @@ class Tracer:
             ia = idx[acc]
             self.hint[ia] = 0
             ya = y1[acc]
-            h_next = hi[acc] * np.clip(fac[acc], 0.2, 10.0)
+            h_next = hi[acc] * np.clip(fac[acc], _dop.ACCEPT_MIN, _dop.ACCEPT_MAX)
             # events: leaving the knot span (u or v), leaving the trim
             bx = box[acc]
             out_u = (ya[:, 0] < bx[:, 0]) | (ya[:, 0] > bx[:, 1])
