@@ -25,6 +25,7 @@ from .parametric import taper as taper_window
 from .rebuild import fit_patch, fit_patch_breaks, max_deviation, split_at_breaks
 from .region import region_from_fan
 from .strips import cell_areas
+from .curves import edge_through
 from .validation import check_count, positive
 
 
@@ -64,17 +65,6 @@ def _area(shape) -> float:
     props = GProp_GProps()
     BRepGProp.SurfaceProperties_s(getattr(shape, "wrapped", shape), props)
     return float(props.Mass())
-
-
-def _curve_through(points):
-    """An edge interpolating 3D points (consecutive duplicates dropped)."""
-    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge
-
-    from .offset import _interp
-
-    pts = np.asarray(points, dtype=float)
-    keep = np.concatenate([[True], np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-9])
-    return BRepBuilderAPI_MakeEdge(_interp(pts[keep], False)).Edge()
 
 
 @dataclass
@@ -393,7 +383,7 @@ def _wrinkle(shell, b, chain, sides, e, profile, a_max, *, decay, tolerance, N, 
             cuts += geodesic_offset_curve(shell, b, e, sd, fan=fan).edges
             if not b.closed:
                 for g in (fan[0], fan[-1]):
-                    cuts.append(_curve_through(g.at(np.linspace(0, e, 60))[0]))
+                    cuts.append(edge_through(g.at(np.linspace(0, e, 60))[0]))
         # a curve kept on the surface (not an edge): the region is found from points of C
         seeds = None if chain else b.sample(np.linspace(0.1, 0.9, 5) * b.length).point
         out, removed = splice(shell, chain, cuts, patches, tolerance, region_area=region_area, seed_points=seeds)

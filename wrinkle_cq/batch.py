@@ -371,7 +371,7 @@ def load_jobs(path) -> list[Job]:
         for kind, target in (("output", jb.output), ("report", jb.report)):
             if target is None:
                 continue
-            for t in (identity(target), identity(_sidecar(Path(target)))):
+            for t in (identity(target), identity(sidecar(Path(target)))):
                 if t in reads:
                     whose = reads[t] if reads[t] == "the job file" else f"the input of job {reads[t]!r}"
                     raise _bad(src, jb.name, kind, f"{target} would overwrite {whose}")
@@ -405,7 +405,7 @@ def fingerprint(job: Job) -> str:
     return h.hexdigest()
 
 
-def _sidecar(output: Path) -> Path:
+def sidecar(output: Path) -> Path:
     return output.with_name(output.name + ".wq.json")
 
 
@@ -429,7 +429,7 @@ def is_up_to_date(job: Job, fp: str | None = None) -> bool:
     this very job wrote them: the sidecar records the job's fingerprint, and the size and sha256
     of the output and of the report at its path. A truncated, emptied or edited output, a
     deleted report or a report path that changed all mean: redo the job."""
-    side = _sidecar(job.output)
+    side = sidecar(job.output)
     try:
         data = json.loads(side.read_text())
     except (OSError, ValueError):
@@ -451,14 +451,14 @@ def run_job(job: Job | dict) -> JobResult:
     try:
         # a sidecar certifies its output: it goes first, and comes back only after the output
         try:
-            os.remove(_sidecar(job.output))
+            os.remove(sidecar(job.output))
         except FileNotFoundError:
             pass
         summary = _execute(job)
         fp = fingerprint(job)
         from .paths import write_text
 
-        write_text(_sidecar(job.output), json.dumps(
+        write_text(sidecar(job.output), json.dumps(
             {"fingerprint": fp, "output": _file_record(job.output),
              "report": None if job.report is None else _file_record(job.report), "job": job.to_dict()}, indent=1),
             what="sidecar")
@@ -483,7 +483,7 @@ def _execute(job: Job) -> dict:
 
     p = dict(job.parameters)
     # output folders are made as needed (templates); only regular files are replaced
-    plan([(job.output, "output"), (job.report, "report"), (_sidecar(job.output), "sidecar")],
+    plan([(job.output, "output"), (job.report, "report"), (sidecar(job.output), "sidecar")],
          [(job.input, "input")] + ([(job.curve["curve"], "curve")] if job.curve and "curve" in job.curve else []),
          make_folders=True)
     shape = read_model(job.input, sew_tolerance=job.sew_tolerance).shape
@@ -539,7 +539,7 @@ def _remove_partials(job: Job) -> None:
     """Temporary files a killed job may have left (``wrinkle_cq.paths.partials``)."""
     from .paths import partials
 
-    for target in [job.output, _sidecar(job.output)] + ([job.report] if job.report else []):
+    for target in [job.output, sidecar(job.output)] + ([job.report] if job.report else []):
         for tmp in partials(target):
             try:
                 os.remove(tmp)

@@ -168,11 +168,11 @@ def _cmd_geodesic(args) -> int:
         from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeVertex
         from OCP.gp import gp_Pnt
 
-        from .api import _curve_through
+        from .curves import edge_through
         from .io import write_step
 
         moved = len(g.points) > 1 and np.linalg.norm(g.points[-1] - g.points[0]) > 1e-9
-        write_step(_curve_through(g.points) if moved else
+        write_step(edge_through(g.points) if moved else
                    BRepBuilderAPI_MakeVertex(gp_Pnt(*map(float, g.points[0]))).Vertex(), args.output)
     if args.json:
         json.dump({"points": g.points.tolist(), "arclength": g.arclength.tolist(), "faces": g.faces.tolist(),
@@ -353,14 +353,14 @@ def _plan_batch_report(report, job_file, jobs) -> None:
     reports, sidecars), nor the job file; its folder must be there. Checked before any job runs."""
     from pathlib import Path
 
-    from .batch import _sidecar
+    from .batch import sidecar
     from .errors import OutputFileError
     from .paths import identity, plan
 
     plan([(report, "batch report")], [(job_file, "job file")] + [(jb.input, f"input of job {jb.name!r}") for jb in jobs])
     key = identity(report)
     for jb in jobs:
-        for t, what in ((jb.output, "output"), (jb.report, "report"), (_sidecar(Path(jb.output)), "sidecar")):
+        for t, what in ((jb.output, "output"), (jb.report, "report"), (sidecar(Path(jb.output)), "sidecar")):
             if t is not None and identity(t) == key:
                 raise OutputFileError(f"{report}: the batch report would be the {what} of job {jb.name!r}")
 

@@ -127,14 +127,30 @@ def curve_spec(obj: Any):
                          f"wq.Through(points) or wq.Section(point, normal); got {type(obj).__name__}")
 
 
-def spline_through(points) -> "TopoDS_Edge":
-    """The C2 cubic interpolating ``points`` (GeomAPI_Interpolate, chord-length parameters;
-    periodic when the first and the last point coincide within 1e-3 mm). Repeated points are
-    dropped."""
-    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge
+def interpolate(points, closed: bool = False, tol: float = 1e-9, error=None):
+    """The C2 cubic ``Geom_BSplineCurve`` through ``points`` ((n, 3) mm, chord-length
+    parameters; periodic when ``closed``), by ``GeomAPI_Interpolate`` at tolerance ``tol`` mm.
+    ``error``: the WrinkleError to raise when it cannot (default a GeometryError)."""
     from OCP.GeomAPI import GeomAPI_Interpolate
     from OCP.gp import gp_Pnt
     from OCP.TColgp import TColgp_HArray1OfPnt
+
+    from .errors import GeometryError
+
+    arr = TColgp_HArray1OfPnt(1, len(points))
+    for i, p in enumerate(points):
+        arr.SetValue(i + 1, gp_Pnt(*map(float, p)))
+    it = GeomAPI_Interpolate(arr, bool(closed), tol)
+    it.Perform()
+    if not it.IsDone():
+        raise error or GeometryError(f"no smooth curve passes through these {len(points)} points")
+    return it.Curve()
+
+
+def spline_through(points) -> "TopoDS_Edge":
+    """The C2 cubic interpolating ``points`` (:func:`interpolate`; periodic when the first and
+    the last point coincide within 1e-3 mm). Repeated points are dropped."""
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge
 
     pts = np.asarray(points, dtype=float)
     keep = np.concatenate([[True], np.linalg.norm(np.diff(pts, axis=0), axis=1) > POINT_TOL])
@@ -145,14 +161,18 @@ def spline_through(points) -> "TopoDS_Edge":
     if len(pts) < (3 if closed else 2):
         raise ParameterError(f"a curve through points needs at least {3 if closed else 2} distinct points "
                              f"({'a loop' if closed else 'open'}), got {len(pts)}")
-    arr = TColgp_HArray1OfPnt(1, len(pts))
-    for i, p in enumerate(pts):
-        arr.SetValue(i + 1, gp_Pnt(*map(float, p)))
-    it = GeomAPI_Interpolate(arr, bool(closed), POINT_TOL)
-    it.Perform()
-    if not it.IsDone():
-        raise ParameterError("no spline passes through these points (are some of them repeated?)")
-    return BRepBuilderAPI_MakeEdge(it.Curve()).Edge()
+    err = ParameterError("no spline passes through these points (are some of them repeated?)")
+    return BRepBuilderAPI_MakeEdge(interpolate(pts, closed, POINT_TOL, err)).Edge()
+
+
+def edge_through(points) -> "TopoDS_Edge":
+    """An open edge interpolating 3D points (mm; consecutive duplicates dropped): a traced
+    geodesic as a curve (:func:`interpolate`, never periodic)."""
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge
+
+    pts = np.asarray(points, dtype=float)
+    pts = pts[np.concatenate([[True], np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-9])]
+    return BRepBuilderAPI_MakeEdge(interpolate(pts)).Edge()
 
 
 def chain_wire(edges, what: str, tol: float = 1e-4) -> "TopoDS_Wire":
@@ -287,5 +307,5 @@ def describe(spec) -> dict:
     return {"kind": "curve"}
 
 
-__all__ = ["CurveFile", "Section", "Through", "as_wire", "chain_wire", "curve_spec", "is_loop", "parse_points", "parse_section",
+__all__ = ["CurveFile", "Section", "Through", "as_wire", "chain_wire", "curve_spec", "edge_through", "interpolate", "is_loop", "parse_points", "parse_section",
            "plane_section", "read_curve", "resolve", "spline_through", "wire_points"]

@@ -158,7 +158,7 @@ def _check_file(path: Path) -> None:
         raise InputFileError(f"{show(path)}: cannot be read ({exc.strerror})") from None
 
 
-def _sniff(path: Path) -> str:
+def sniff(path: Path) -> str:
     """Guess the format from the first bytes, falling back to the suffix."""
     with open(path, "rb") as fh:
         head = fh.read(2048)
@@ -203,7 +203,7 @@ def quiet_occt():
             messenger.AddPrinter(p)
 
 
-def _set_mm() -> None:
+def set_mm() -> None:
     # importStep and other readers change this global; set it on every read.
     Interface_Static.SetCVal_s("xstep.cascade.unit", "MM")
 
@@ -211,7 +211,7 @@ def _set_mm() -> None:
 def _read_xstep(reader, path: Path, kind: str) -> TopoDS_Shape:
     from .paths import readable_alias, show
 
-    _set_mm()
+    set_mm()
     with quiet_occt(), readable_alias(path) as name:
         status = reader.ReadFile(name)
         if status != IFSelect_RetDone:
@@ -267,7 +267,7 @@ def read_raw(path: str | os.PathLike, kinds=None) -> tuple[TopoDS_Shape, str]:
 
     p = Path(path)
     _check_file(p)
-    kind = _sniff(p)
+    kind = sniff(p)
     if kind not in _RAW_READERS or (kinds is not None and kind not in kinds):
         names = {"step": "STEP", "iges": "IGES", "brep": "BREP", "3dm": "Rhino .3dm"}
         want = ", ".join(names[k] for k in (kinds or _RAW_READERS))
@@ -305,7 +305,7 @@ def read_model(path: str | os.PathLike, *, sew_tolerance: float | None = None, f
     tol = check_tolerance(sew_tolerance)
     p = Path(path)
     _check_file(p)
-    kind = format or _sniff(p)
+    kind = format or sniff(p)
     if kind not in _RAW_READERS:
         raise InputFileError(f"{path}: unknown file format (expected STEP, IGES, BREP or Rhino .3dm)")
     shape, report = sew(_RAW_READERS[kind](p), tol)

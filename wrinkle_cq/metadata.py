@@ -102,15 +102,15 @@ def read_metadata(path) -> Metadata:
     from OCP.STEPControl import STEPControl_Reader
     from OCP.TColStd import TColStd_SequenceOfAsciiString
 
-    from .io import _set_mm, faces_of, quiet_occt
+    from .io import set_mm, faces_of, quiet_occt
 
     from .paths import readable_alias
 
-    from .io import _sniff
+    from .io import sniff
 
     p = Path(path)
     try:
-        kind = _sniff(p)
+        kind = sniff(p)
     except OSError:
         kind = None
     if kind == "3dm":
@@ -130,7 +130,7 @@ def read_metadata(path) -> Metadata:
             plain.FileUnits(lengths, angles, solid)
             if lengths.Length() > 0:
                 meta.unit = _UNITS.get(lengths.Value(1).ToCString().strip().lower(), "MM")
-        _set_mm()
+        set_mm()
         from OCP.STEPCAFControl import STEPCAFControl_Controller
 
         STEPCAFControl_Controller.Init_s()
@@ -176,7 +176,7 @@ def _centroid(face) -> np.ndarray:
     return np.array([c.X(), c.Y(), c.Z()])
 
 
-def _parent_face(face, meta: Metadata, tol: float):
+def parent_face(face, meta: Metadata, tol: float):
     """The input face this output face lies on (its centroid on the input face, inside its
     trim), or None."""
     from .surface import FaceSurface
@@ -206,7 +206,7 @@ def write_step_with_metadata(shape, path, meta: Metadata, *, tol: float = 1e-6) 
         TDataStd_Name.Set_s(label, TCollection_ExtendedString(meta.name))
     kept = 0
     for face in faces_of(topo):
-        fm = _parent_face(face, meta, tol) if meta.faces else None
+        fm = parent_face(face, meta, tol) if meta.faces else None
         if fm is None or (fm.color is None and fm.name is None):
             continue
         sub = st.AddSubShape(label, face)

@@ -15,12 +15,10 @@ from typing import Any, Sequence
 
 import numpy as np
 from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge, BRepBuilderAPI_MakeWire
-from OCP.GeomAPI import GeomAPI_Interpolate
-from OCP.gp import gp_Pnt
-from OCP.TColgp import TColgp_HArray1OfPnt
 
 from .errors import GeometryError, ParameterError
 from .boundary import Boundary
+from .curves import interpolate
 from .geodesics import Tracer, fold_distance, shell_of
 from .validation import check_length
 
@@ -82,17 +80,6 @@ def _off_seam_start(shell, face: int, uv: np.ndarray) -> int:
             x = np.mod(uv[:, k] - first(), period())
             score = np.minimum(score, np.minimum(x, period() - x))
     return int(np.argmax(score)) if np.all(np.isfinite(score)) else 0
-
-
-def _interp(points: np.ndarray, closed: bool):
-    arr = TColgp_HArray1OfPnt(1, len(points))
-    for i, p in enumerate(points):
-        arr.SetValue(i + 1, gp_Pnt(*map(float, p)))
-    it = GeomAPI_Interpolate(arr, closed, 1e-9)
-    it.Perform()
-    if not it.IsDone():
-        raise GeometryError("could not interpolate the offset curve through the traced points")
-    return it.Curve()
 
 
 def geodesic_offset_curve(shape, edges: Sequence[Any], distance, side: str = "auto", *, spacing: float = 1.0,
@@ -187,7 +174,7 @@ def geodesic_offset_curve(shape, edges: Sequence[Any], distance, side: str = "au
         if closed_run:  # start the periodic curve away from the face's own periodic seam
             seq = np.roll(seq, -_off_seam_start(shell, int(faces[0]), np.array([g.uv[-1] for g in geos])), axis=0)
         keep = np.concatenate([[True], np.linalg.norm(np.diff(seq, axis=0), axis=1) > 1e-9])
-        curve = _interp(seq[keep], closed_run)
+        curve = interpolate(seq[keep], closed_run)
         edges_out.append(BRepBuilderAPI_MakeEdge(curve).Edge())
     mk = BRepBuilderAPI_MakeWire()
     for e in edges_out:

@@ -793,15 +793,15 @@ def write_3dm(shape, path, input_path=None) -> "Path":
     import rhino3dm
 
     from .errors import OutputFileError, ShapeError
-    from .io import _sniff, as_topods, faces_of, write_atomic
-    from .metadata import _parent_face, read_metadata
+    from .io import sniff, as_topods, faces_of, write_atomic
+    from .metadata import parent_face, read_metadata
 
     faces = faces_of(as_topods(shape))
     model = rhino3dm.File3dm()
     model.Settings.ModelUnitSystem = rhino3dm.UnitSystem.Millimeters
     meta, layer_of = None, {}
     if input_path is not None:
-        if _sniff(Path(input_path)) == "3dm":
+        if sniff(Path(input_path)) == "3dm":
             meta, src, layer_of = _metadata(Path(input_path))
             unit = str(src.Settings.ModelUnitSystem).split(".")[-1]
             _input_objects(src, model, _MM_PER_UNIT.get(unit, 1.0))
@@ -809,7 +809,7 @@ def write_3dm(shape, path, input_path=None) -> "Path":
             meta = read_metadata(input_path)
     keys = []
     for f in faces:
-        fm = _parent_face(f, meta, 1e-6) if meta is not None and meta.faces else None
+        fm = parent_face(f, meta, 1e-6) if meta is not None and meta.faces else None
         keys.append((None, None, None) if fm is None else (fm.name, fm.color, layer_of.get(id(fm))))
 
     def brep(indices):
