@@ -116,15 +116,13 @@ def imprint(shell, wire, max_distance: float = 1.0, extent: float | None = None)
         C farther than ``max_distance`` mm from the shell (the message names the distance and
         where), or off the shell's faces altogether; a projection or split that fails.
     """
-    from OCP.BRepAlgoAPI import BRepAlgoAPI_Splitter
     from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeVertex
     from OCP.BRepExtrema import BRepExtrema_DistShapeShape
     from OCP.gp import gp_Pnt
-    from OCP.TopTools import TopTools_ListOfShape
 
     from .curves import chain_wire
     from .io import make_compound
-    from .shell import Shell
+    from .splice import Split
 
     pts, length = wire_points(wire)
     closed = is_loop(pts[0], pts[-1])
@@ -192,25 +190,9 @@ def imprint(shell, wire, max_distance: float = 1.0, extent: float | None = None)
         notes.append("an end of C lies inside a face: C is kept as a curve on the surface (not imprinted)")
         return Imprint(shell.shape, [], curve, d, False, closed, ends_free, notes=notes, end_angles=angles,
                        pulled_back=tuple(cut))
-    sp = BRepAlgoAPI_Splitter()
-    args, tools = TopTools_ListOfShape(), TopTools_ListOfShape()
-    args.Append(shell.shape)
-    for e in edges:
-        tools.Append(e)
-    sp.SetArguments(args)
-    sp.SetTools(tools)
-    sp.SetFuzzyValue(fuzzy)
-    sp.Build()
-    if not sp.IsDone():
-        raise GeometryError("the curve could not be imprinted into the shell (splitter failed)")
-    out = Shell(sp.Shape())
-    chain = []
-    for e in edges:
-        mod = sp.Modified(e)
-        for x in (list(mod) if mod.Size() else [e]):
-            k = out.find_edge(x)
-            if k is not None:
-                chain.append(out.edges[k])
+    split = Split(shell.shape, edges, fuzzy, "the curve could not be imprinted into the shell")
+    out = split.shell
+    chain = [out.edges[k] for e in edges for k in split.images(e)]
     lonely = [out.edge_index(x) for x in chain if len(out.edge_faces[out.edge_index(x)]) != 2]
     if not _same_length(chain, sum(_length(e) for e in edges)):
         raise GeometryError("imprinting the curve lost part of it (its edges in the shell are "

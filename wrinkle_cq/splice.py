@@ -56,6 +56,33 @@ def region_faces(split: Shell, seeds: list[int], cut_edges: set[int]) -> list[in
     return sorted(seen)
 
 
+class Split:
+    """A shape split along edges (``BRepAlgoAPI_Splitter``, the edges as tools, ``fuzzy`` mm):
+    ``shell`` the result, :meth:`images` the result's edge indices of an input or tool edge."""
+
+    def __init__(self, shape, tools, fuzzy: float, what: str):
+        sp = BRepAlgoAPI_Splitter()
+        args, tl = TopTools_ListOfShape(), TopTools_ListOfShape()
+        args.Append(shape)
+        for e in tools:
+            tl.Append(getattr(e, "wrapped", e))
+        sp.SetArguments(args)
+        sp.SetTools(tl)
+        sp.SetFuzzyValue(fuzzy)
+        sp.Build()
+        if not sp.IsDone():
+            raise GeometryError(f"{what} (splitter failed)")
+        self._sp = sp
+        self.shell = Shell(sp.Shape())
+
+    def images(self, edge) -> list[int]:
+        """Indices in :attr:`shell` of the pieces of ``edge`` (itself when it was not split)."""
+        e0 = getattr(edge, "wrapped", edge)
+        mod = self._sp.Modified(e0)
+        found = (self.shell.find_edge(x) for x in (list(mod) if mod.Size() else [e0]))
+        return [k for k in found if k is not None]
+
+
 def splice(shell: Shell, boundary_edges: list[int], cut_edges_shapes: list, patch_faces, tolerance: float,
            region_area: float | None = None, seed_points=None):
     """The shell with the region (the faces on C's side of the cut) replaced by the patch
@@ -67,34 +94,12 @@ def splice(shell: Shell, boundary_edges: list[int], cut_edges_shapes: list, patc
 
     Returns ``(shape, removed)``: the sewn shape and the number of (split) faces removed.
     """
-    sp = BRepAlgoAPI_Splitter()
-    args, tools = TopTools_ListOfShape(), TopTools_ListOfShape()
-    args.Append(shell.shape)
-    for e in cut_edges_shapes:
-        tools.Append(getattr(e, "wrapped", e))
-    sp.SetArguments(args)
-    sp.SetTools(tools)
-    sp.SetFuzzyValue(max(1e-6, 0.1 * tolerance))
-    sp.Build()
-    if not sp.IsDone():
-        raise GeometryError("could not cut the wrinkle region out of the shell (splitter failed)")
-    split = Shell(sp.Shape())
+    cut = Split(shell.shape, cut_edges_shapes, max(1e-6, 0.1 * tolerance),
+                "could not cut the wrinkle region out of the shell")
+    split = cut.shell
     # C's edges in the split shell: the seeds of the region
-    seeds, cuts = set(), set()
-    for ei in boundary_edges:
-        e0 = shell.edges[ei]
-        mod = sp.Modified(e0)
-        for x in (list(mod) if mod.Size() else [e0]):
-            k = split.find_edge(x)
-            if k is not None:
-                seeds.update(split.edge_faces[k])
-    for e in cut_edges_shapes:
-        e0 = getattr(e, "wrapped", e)
-        mod = sp.Modified(e0)
-        for x in (list(mod) if mod.Size() else [e0]):
-            k = split.find_edge(x)
-            if k is not None:
-                cuts.add(k)
+    seeds = {f for ei in boundary_edges for k in cut.images(shell.edges[ei]) for f in split.edge_faces[k]}
+    cuts = {k for e in cut_edges_shapes for k in cut.images(e)}
     if seed_points is not None:
         fs, _, _, dist = nearest_on_shell(split, seed_points, within=max(1e-3, tolerance))
         seeds.update(int(f) for f, d in zip(fs, dist) if d <= max(1e-4, tolerance))
