@@ -151,8 +151,10 @@ def imprint(shell, wire, max_distance: float = 1.0, extent: float | None = None)
     fuzzy = max(10.0 * ON_SURFACE, 2.0 * d) if on else 10.0 * ON_SURFACE
     if closed:  # a loop whose ends miss by up to LOOP_TOL (section edges within their tolerance): joined
         fuzzy = max(fuzzy, 2.0 * gap)
-    if not on and not _same_length(edges, _feet_length(shell, wire, max_distance)):
-        edges, fuzzy = _spline_of_feet(shell, wire, max_distance)
+    if not on:
+        feet = _feet(shell, wire, max_distance)
+        if not _same_length(edges, float(np.linalg.norm(np.diff(feet, axis=0), axis=1).sum())):
+            edges, fuzzy = _spline_of_feet(shell, feet, max_distance)
     curve = wire if on else chain_wire(edges, "the projected curve", tol=1e-5)
     ends_free, angles, cut, corner = (False, False), [None, None], [0.0, 0.0], [False, False]
     if not closed:
@@ -254,23 +256,23 @@ def _same_length(edges, length: float, rel: float = 5e-3) -> bool:
     return abs(sum(_length(e) for e in edges) - length) <= rel * length
 
 
-def _feet_length(shell, wire, within: float) -> float:
-    """Length (mm) of the polyline through the nearest shell points of C sampled every 0.2 mm."""
+def _feet(shell, wire, within: float) -> np.ndarray:
+    """The nearest shell points (n, 3) mm of C sampled every 0.2 mm (the last one the first's
+    on a loop)."""
     pts, _ = wire_points(wire, 0.2)
-    foot = nearest_on_shell(shell, pts, within=within)[2]
-    return float(np.linalg.norm(np.diff(foot, axis=0), axis=1).sum())
-
-
-def _spline_of_feet(shell, wire, within: float):
-    """C projected as the C2 spline through its nearest shell points every 0.2 mm; returns its
-    edge (list) and a splitter fuzzy value covering its largest distance from the shell."""
-    from .curves import as_wire, spline_through
-
-    pts, length = wire_points(wire, 0.2)
     foot = nearest_on_shell(shell, pts, within=within)[2]
     if is_loop(pts[0], pts[-1]):
         foot[-1] = foot[0]
-    edge = spline_through(foot)
+    return foot
+
+
+def _spline_of_feet(shell, feet, within: float):
+    """C projected as the C2 spline through its nearest shell points ``feet`` (:func:`_feet`);
+    returns its edge (list) and a splitter fuzzy value covering its largest distance from the
+    shell."""
+    from .curves import as_wire, spline_through
+
+    edge = spline_through(feet)
     mids, _ = wire_points(as_wire(edge), 0.1)
     dev = float(np.max(nearest_on_shell(shell, mids, within=within)[3]))
     return [edge], max(10.0 * ON_SURFACE, 2.0 * dev)
