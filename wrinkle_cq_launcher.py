@@ -20,7 +20,7 @@ def _starting(signum, frame):
 def main() -> int:
     signal.signal(signal.SIGINT, _starting)
     signal.signal(signal.SIGTERM, _starting)
-    from wrinkle_cq.cli import run
+    from wrinkle_cq.apps.cli import run
 
     return run()
 

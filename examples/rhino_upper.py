@@ -12,7 +12,7 @@ from pathlib import Path
 import cadquery as cq
 
 import wrinkle_cq as wq
-from wrinkle_cq.rhino import write_3dm
+from wrinkle_cq.io.rhino import write_3dm
 
 if "show_object" not in globals():  # plain Python: write the result instead of showing it
     def show_object(obj, name=None, options=None):

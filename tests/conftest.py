@@ -59,6 +59,6 @@ def _compiled_kernels():
     """Compile the numba kernels (or load them from numba's cache) once, before any test: the
     tests that start worker processes or the CLI under a timer then load them from the cache
     instead of compiling them (about 30 s on a fresh clone)."""
-    from wrinkle_cq.batch import _warm_up
+    from wrinkle_cq.apps.batch import _warm_up
 
     _warm_up()

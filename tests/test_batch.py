@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from wrinkle_cq.batch import Job, JobFileError, is_up_to_date, load_jobs, run_batch, run_job
+from wrinkle_cq.apps.batch import Job, JobFileError, is_up_to_date, load_jobs, run_batch, run_job
 
 from conftest import fixture_path
 
@@ -35,7 +35,7 @@ def _case_job(c, out_dir, i):
 
 
 def _cli(*args, **kw):
-    return subprocess.run([sys.executable, "-m", "wrinkle_cq.cli", *map(str, args)], capture_output=True, text=True, **kw)
+    return subprocess.run([sys.executable, "-m", "wrinkle_cq", *map(str, args)], capture_output=True, text=True, **kw)
 
 
 def _write(path, text):
@@ -184,7 +184,7 @@ def test_sigterm_leaves_no_partial_files_and_reports(tmp_path):
                       f'edges = [3, 6, 9, 11]\noutput = "o/u{i}.step"\n'
                       'parameters = { amplitude = 2.0, extent = 10.0, count = 10 }\n' for i in range(6))
     jf = _write(tmp_path / "jobs.toml", lines)
-    p = subprocess.Popen([sys.executable, "-m", "wrinkle_cq.cli", "batch", str(jf), "--workers", "2", "--quiet"],
+    p = subprocess.Popen([sys.executable, "-m", "wrinkle_cq", "batch", str(jf), "--workers", "2", "--quiet"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     t0 = time.monotonic()  # signal while the batch is under way: once its first job has finished
     while not list((tmp_path / "o").glob("u*.step")) and time.monotonic() - t0 < 120 and p.poll() is None:
@@ -202,7 +202,7 @@ def test_sigterm_leaves_no_partial_files_and_reports(tmp_path):
 
 def test_dask_local_cluster(tmp_path):
     distributed = pytest.importorskip("distributed")
-    from wrinkle_cq.batch import run_dask
+    from wrinkle_cq.apps.batch import run_dask
 
     jobs = [Job("cap", fixture_path("sphere_cap"), "parametric", [1], tmp_path / "cap.step",
                 {"amplitude": 1.0, "extent": 5.0, "count": 4}, index=0),
@@ -218,9 +218,9 @@ def test_names_colours_and_unit_survive(tmp_path):
     """An inch STEP file with a named shape and named, coloured faces: the wrinkled output keeps
     them on every face outside the region (pieces of cut faces included), the patch gets none."""
     import wrinkle_cq as wq
-    from wrinkle_cq.api import _area
-    from wrinkle_cq.io import faces_of
-    from wrinkle_cq.metadata import FaceMeta, Metadata, read_metadata, write_step_with_metadata
+    from wrinkle_cq.wrinkle.operators import _area
+    from wrinkle_cq.geometry.topology import faces_of
+    from wrinkle_cq.io.metadata import FaceMeta, Metadata, read_metadata, write_step_with_metadata
 
     up = wq.read_step(fixture_path("shoe_upper"))
     colours = [(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0), (1.0, 1.0, 0.0)]

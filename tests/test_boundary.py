@@ -9,7 +9,7 @@ import cadquery as cq
 from scipy.special import ellipeinc
 
 import wrinkle_cq as wq
-from wrinkle_cq.boundary import Boundary
+from wrinkle_cq.geometry.boundary import Boundary
 
 from conftest import fixture_path
 

@@ -10,6 +10,7 @@ import cadquery as cq
 import pytest
 
 import wrinkle_cq as wq
+from wrinkle_cq.apps.selectors import chain_through
 from conftest import IGES_FIXTURES, fixture_path
 
 UPPER = fixture_path("shoe_upper")
@@ -73,10 +74,10 @@ def test_chain_grows_an_edge_to_its_smooth_loop_or_free_chain():
     feather = cq.Workplane().add(last).edges(cq.selectors.NearestToPointSelector((150.0, 37.0, 4.0))).chain()
     assert set(_indices(feather, last)) == {0, 1}  # the feather line: the two edges of one smooth loop
     shell = wq.Shell(last)
-    c = wq.selectors.chain_through(shell, [0])
+    c = chain_through(shell, [0])
     assert c.closed and set(c.edges) == {0, 1}
     # an edge whose neighbours turn away by more than 5 degrees stays alone
-    assert wq.selectors.chain_through(shell, [3]).edges == (3,)
+    assert chain_through(shell, [3]).edges == (3,)
     upper = wq.read_step(UPPER)
     one = cq.Workplane().add(upper).edges(cq.selectors.NearestToPointSelector(
         tuple(wq.Shell(upper).edge_info(9).midpoint))).chain()
@@ -106,7 +107,7 @@ def test_a_fit_error_names_the_parameters_to_change(tmp_path):
         wq.parametric_wrinkle(upper, sorted(TOP_LINE), 2.0, 10.0, 10, tolerance=1e-4, samples_per_wave=4)
     msg = str(ei.value)
     assert "samples_per_wave (now 4" in msg and "samples_t (now 11" in msg and "tolerance" in msg
-    r = subprocess.run([sys.executable, "-m", "wrinkle_cq.cli", "parametric", str(UPPER), "-o", str(tmp_path / "o.step"),
+    r = subprocess.run([sys.executable, "-m", "wrinkle_cq", "parametric", str(UPPER), "-o", str(tmp_path / "o.step"),
                         "--edges", "3,6,9,11", "--amplitude", "2", "--extent", "10", "--count", "10",
                         "--tolerance", "1e-4", "--samples-per-wave", "4"], capture_output=True, text=True)
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and not list(tmp_path.iterdir())

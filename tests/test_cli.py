@@ -12,7 +12,7 @@ from conftest import external, fixture_path
 
 
 def run(*args):
-    return subprocess.run([sys.executable, "-m", "wrinkle_cq.cli", *map(str, args)], capture_output=True, text=True)
+    return subprocess.run([sys.executable, "-m", "wrinkle_cq", *map(str, args)], capture_output=True, text=True)
 
 
 def test_inspect_json_schema():

@@ -11,9 +11,9 @@ import pytest
 from OCP.BRepCheck import BRepCheck_Analyzer
 
 import wrinkle_cq as wq
-from wrinkle_cq.inspection import describe
-from wrinkle_cq.io import read_model
-from wrinkle_cq.sewing import model_size
+from wrinkle_cq.io.inspection import describe
+from wrinkle_cq.io.shapes import read_model
+from wrinkle_cq.geometry.sewing import model_size
 from conftest import EXTERNAL, FIXTURE_NAMES, IGES_FIXTURES, fixture_path
 
 FILES = [fixture_path(n) for n in FIXTURE_NAMES] + sorted(IGES_FIXTURES.glob("*.igs"))
@@ -130,7 +130,7 @@ def test_corpus_sections(path):
     shell = wq.Shell(model.shape)
     if shell.n_faces > 100:  # the impeller: the curve layer only (packing 277 faces for the tracer takes 30 s;
         # its wrinkles are swept above along its edges)
-        from wrinkle_cq.imprint import boundary_on
+        from wrinkle_cq.wrinkle.imprint import boundary_on
 
         try:
             out, b, cur = boundary_on(shell, section, 1.0, e)
@@ -138,7 +138,7 @@ def test_corpus_sections(path):
             _refusal_is_geometric(exc)
             return
         pts = b.sample(np.linspace(0.0, b.length, 50)).point
-        from wrinkle_cq.shell import nearest_on_shell
+        from wrinkle_cq.geometry.shell import nearest_on_shell
 
         assert float(np.max(nearest_on_shell(out, pts, within=1.0)[3])) < 1e-4  # C lies on the shell
         return

@@ -24,9 +24,9 @@ import numpy as np
 import pytest
 
 import wrinkle_cq as wq
-from wrinkle_cq.curves import Section, Through, parse_points, parse_section
+from wrinkle_cq.geometry.curves import Section, Through, parse_points, parse_section
 from wrinkle_cq.errors import GeometryError, ParameterError
-from wrinkle_cq.parametric import WaveProfile, smoothstep
+from wrinkle_cq.wrinkle.parametric import WaveProfile, smoothstep
 
 ROOT = Path(__file__).resolve().parents[1]
 CAP = ROOT / "fixtures" / "step" / "sphere_cap.step"
@@ -172,7 +172,7 @@ def test_open_curve_ending_inside_a_face_fades_out(cap):
 
 
 def test_taper_window_value_and_slope_vanish_at_the_ends():
-    from wrinkle_cq.parametric import taper
+    from wrinkle_cq.wrinkle.parametric import taper
 
     L, lam = 100.0, 20.0
     s = np.array([0.0, 1e-4, lam, 50.0, L - lam, L - 1e-4, L])
@@ -230,7 +230,7 @@ def test_loop_around_the_upper_crosses_every_face():
     four faces' seams: imprinted, wrinkled on both sides, one valid shell."""
     from OCP.BRepCheck import BRepCheck_Analyzer
 
-    from wrinkle_cq.shell import Shell
+    from wrinkle_cq.geometry.shell import Shell
 
     up = wq.read_shape(UPPER)
     res = wq.parametric_wrinkle(up, LOOP, 1.0, 5.0, 24)
@@ -256,7 +256,7 @@ def test_parsers():
 
 
 def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "wrinkle_cq.cli", *map(str, args)], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "wrinkle_cq", *map(str, args)], capture_output=True, text=True,
                           cwd=ROOT)
 
 
@@ -286,7 +286,7 @@ def test_cli_section_through_and_curve(tmp_path, circle_step):
 
 
 def test_job_file_with_section_and_curve(tmp_path, circle_step):
-    from wrinkle_cq.batch import load_jobs, run_batch
+    from wrinkle_cq.apps.batch import load_jobs, run_batch
 
     jf = tmp_path / "jobs.toml"
     jf.write_text(f"""
@@ -333,7 +333,7 @@ def test_open_curve_from_free_boundary_to_free_boundary_is_imprinted():
     sides, no taper, one valid shell with the same free boundary length as before."""
     from OCP.BRepCheck import BRepCheck_Analyzer
 
-    from wrinkle_cq.shell import Shell
+    from wrinkle_cq.geometry.shell import Shell
 
     cyl = wq.read_shape(ROOT / "fixtures" / "step" / "cylinder.step")
     res = wq.parametric_wrinkle(cyl, Section((-30.0, 0.0, 40.0), (0.0, 1.0, 0.0)), 1.0, 10.0, 3)
@@ -396,7 +396,7 @@ def test_vamp_example_fit_and_fallback():
     wavelength of taper at the pulled-back ends."""
     from OCP.BRepCheck import BRepCheck_Analyzer
 
-    from wrinkle_cq.shell import Shell
+    from wrinkle_cq.geometry.shell import Shell
 
     up = wq.read_shape(UPPER)
     res = wq.parametric_wrinkle(up, Section((200, 0, 60), (1, 0, 0)), 2.0, 10.0, 6, decay="smooth")

@@ -9,7 +9,7 @@ import pytest
 from scipy.integrate import quad
 
 import wrinkle_cq as wq
-from wrinkle_cq.energy import half_wave_length, pave, segment_cost, sine_amplitude
+from wrinkle_cq.wrinkle.energy import half_wave_length, pave, segment_cost, sine_amplitude
 
 
 def _instance(n, seed):

@@ -13,7 +13,8 @@ import pytest
 from OCP.BRepCheck import BRepCheck_Analyzer
 
 import wrinkle_cq as wq
-from wrinkle_cq.splice import _free_length
+from wrinkle_cq.wrinkle.energy import half_wave_length
+from wrinkle_cq.wrinkle.splice import _free_length
 
 from conftest import fixture_path
 
@@ -41,7 +42,7 @@ def test_ellipsoid_end_to_end(mold_result):
     assert [p["sign"] for p in rep["pavings"]] == [(-1) ** i for i in range(len(segs))]
     assert rep["wrinkles"] == len(segs) / 2
     for p in rep["pavings"]:  # the half-wave's arc length is the paper's L'_G
-        assert wq.energy.half_wave_length(p["LG"], p["amplitude"]) == pytest.approx(
+        assert half_wave_length(p["LG"], p["amplitude"]) == pytest.approx(
             0.05 * p["K"] * (p["LG"] + p["LO"]) + p["LG"], rel=1e-10)
     # Gauss-Bonnet and quadrature agree on every strip
     for s in rep["strips"]:
@@ -100,7 +101,7 @@ def test_workplane_method_matches_the_function(mold_result):
 
 
 def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "wrinkle_cq.cli", *map(str, args)], capture_output=True, text=True)
+    return subprocess.run([sys.executable, "-m", "wrinkle_cq", *map(str, args)], capture_output=True, text=True)
 
 
 def test_cli_energy(tmp_path):

@@ -16,7 +16,7 @@ from OCP.Geom import Geom_ConicalSurface, Geom_CylindricalSurface, Geom_Spherica
 from OCP.gp import gp_Ax3
 
 import wrinkle_cq as wq
-from wrinkle_cq.pattern import flatten
+from wrinkle_cq.pattern.flatten import flatten
 
 from conftest import fixture_path
 
@@ -140,7 +140,7 @@ def test_cut_along_a_named_seam_and_the_workplane_method():
 
 def test_cli_flatten(tmp_path):
     out, rep = tmp_path / "p.dxf", tmp_path / "r.json"
-    run = lambda *a: subprocess.run([sys.executable, "-m", "wrinkle_cq.cli", *map(str, a)],  # noqa: E731
+    run = lambda *a: subprocess.run([sys.executable, "-m", "wrinkle_cq", *map(str, a)],  # noqa: E731
                                     capture_output=True, text=True)
     ok = run("flatten", fixture_path("shoe_upper"), "--cut", "auto", "-o", out, "--report", rep, "--png", tmp_path / "p.png")
     assert ok.returncode == 0, ok.stderr

@@ -17,7 +17,7 @@ from OCP.BRep import BRep_Tool
 from OCP.BRepCheck import BRepCheck_Analyzer
 
 import wrinkle_cq as wq
-from wrinkle_cq.splice import _free_length
+from wrinkle_cq.wrinkle.splice import _free_length
 
 from conftest import fixture_path
 

@@ -13,7 +13,7 @@ from OCP.gp import gp_Ax1, gp_Ax2, gp_Ax3, gp_Dir, gp_Elips, gp_Pnt
 from OCP.TopTools import TopTools_ListOfShape
 
 import wrinkle_cq as wq
-from wrinkle_cq.geodesics import geodesic, geodesic_fan
+from wrinkle_cq.geodesics.tracer import geodesic, geodesic_fan
 
 TIGHT = 1e-12  # local error per step (mm) for the closed-form checks
 
@@ -230,7 +230,7 @@ def test_fan_from_a_3d_curve_projected_onto_the_shell():
 
 def test_compiled_stages_match_the_per_point_rhs(fixture_shapes):
     """The compiled Runge-Kutta stages (B-spline faces) against the numpy RHS path."""
-    from wrinkle_cq.geodesics import _AX, Tracer
+    from wrinkle_cq.geodesics.tracer import _AX, Tracer
 
     shell = wq.Shell(fixture_shapes["shoe_last"])
     tr = Tracer(shell, 1e-9, 5.0)
@@ -261,7 +261,7 @@ def test_dop853_coefficients_are_scipys():
     the very numbers of SciPy's implementation."""
     from scipy.integrate._ivp import dop853_coefficients as ref
 
-    from wrinkle_cq import dop853
+    from wrinkle_cq.geodesics import dop853
 
     for k in ("A", "B", "C", "D", "E3", "E5"):
         assert np.array_equal(getattr(dop853, k), getattr(ref, k)), k

@@ -12,10 +12,11 @@ from OCP.BRep import BRep_Tool
 from OCP.gp import gp_Pnt2d, gp_Vec2d
 
 import wrinkle_cq as wq
-from wrinkle_cq import geodesic_compiled as gc
-from wrinkle_cq.boundary import Boundary
-from wrinkle_cq.geodesics import Tracer, geodesic, sample_fan
-from wrinkle_cq.nurbs_kernels import _scratch
+from wrinkle_cq.geodesics import compiled as gc
+from wrinkle_cq.geometry.boundary import Boundary
+from wrinkle_cq.geodesics.fan import sample_fan
+from wrinkle_cq.geodesics.tracer import Tracer, geodesic, project_to_shell
+from wrinkle_cq.geometry.nurbs_kernels import alloc_scratch
 
 PACKED = ["ellipsoid_mold", "patchwork", "shoe_last", "shoe_upper"]
 
@@ -34,7 +35,7 @@ def test_packed_surfaces_and_pcurves_are_exact(fixture_shapes, name):
     assert S.f_fast.all()  # these fixtures are all B-spline or plane faces
     rng = np.random.default_rng(1)
     D = np.zeros((3, 3, 3))
-    sc = _scratch(S.maxdeg, S.maxdeg, 2)
+    sc = alloc_scratch(S.maxdeg, S.maxdeg, 2)
     for f in range(shell.n_faces):
         fs = shell.surface(f)
         u0, u1, v0, v1 = fs.uv_bounds
@@ -149,7 +150,7 @@ def test_handoff_across_a_cylindrical_fillet_closed_form():
     box = cq.Workplane().box(20, 20, 20).edges("|Y and >Z and >X").fillet(3).val()
     shell = wq.Shell(box)
     S = gc.shell_arrays(shell)
-    top = gc.shell_arrays(shell).f_fast[wq.geodesics.project_to_shell(shell, (0, 0, 10))[0]]
+    top = gc.shell_arrays(shell).f_fast[project_to_shell(shell, (0, 0, 10))[0]]
     slow = {shell.surface(f).kind for f in range(shell.n_faces) if not S.f_fast[f]}
     assert top and slow == {"Cylinder", "Plane"}  # the fillet, and the two planes its arcs trim
     arc = 1.5 * np.pi
@@ -216,7 +217,7 @@ def test_crossing_a_circular_edge_lands_on_the_circle():
     the circle and the geodesic does not jump onto the wall (found in review: the feet were seeded
     from the step's start, which on the closed edge went to the far end)."""
     shell = wq.Shell(_nurbs(cq.Workplane().cylinder(20, 5).val().wrapped))
-    fi, uv, _, _ = wq.geodesics.project_to_shell(shell, (3.573396622862417, -1.862503233490135, 10.0))
+    fi, uv, _, _ = project_to_shell(shell, (3.573396622862417, -1.862503233490135, 10.0))
     d = np.array([[-0.10117607337423014, 0.9948685351223912, 0.0]])
     for compiled in (True, False):
         g = Tracer(shell, 1e-9, 5.0, compiled=compiled).trace(np.array([fi]), uv[None], d, [8.0])[0]
@@ -251,7 +252,7 @@ def test_a_geodesic_along_an_edge_leaves_through_its_vertex_without_a_jump():
     end vertex (review finding: the pcurve distance past the edge's end is to its tangent line,
     zero all along it, so the crossing was accepted 1.5 mm early and the point jumped)."""
     shell = wq.Shell(_nurbs(cq.Workplane().box(20, 16, 12).edges("|Z").fillet(3).val().wrapped))
-    side = Tracer(shell, 1e-9, 5.0).trace(np.array([0]), wq.geodesics.project_to_shell(shell, (-10, 0, 6))[1][None],
+    side = Tracer(shell, 1e-9, 5.0).trace(np.array([0]), project_to_shell(shell, (-10, 0, 6))[1][None],
                                             np.array([[0, 1.0, 0]]), [12.0])[0]
     for compiled in (True, False):
         g = Tracer(shell, 1e-9, 5.0, compiled=compiled).trace(np.array([1]), np.array([[0.0, 8.0]]),

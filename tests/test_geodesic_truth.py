@@ -15,7 +15,7 @@ from OCP.TopLoc import TopLoc_Location
 from scipy.spatial import cKDTree
 
 import wrinkle_cq as wq
-from wrinkle_cq.geodesics import geodesic, geodesic_fan, project_to_shell
+from wrinkle_cq.geodesics.tracer import geodesic, geodesic_fan, project_to_shell
 from conftest import ROOT, fixture_path
 
 

@@ -25,7 +25,7 @@ WRINKLE = ["--edges", "1", "--amplitude", "1", "--extent", "5", "--count", "4"]
 
 
 def _cli(*args, cwd=None, timeout=300):
-    return subprocess.run([sys.executable, "-m", "wrinkle_cq.cli", *[os.fsencode(str(a)) if isinstance(a, Path) else a
+    return subprocess.run([sys.executable, "-m", "wrinkle_cq", *[os.fsencode(str(a)) if isinstance(a, Path) else a
                                                                      for a in args]],
                           capture_output=True, cwd=cwd, timeout=timeout)
 
@@ -160,11 +160,11 @@ def test_file_names_that_are_not_utf8(tmp_path):
     out = d + b"/r\xe9sultat.step"
     rep = d + b"/r\xe9port.json"
     shutil.copyfile(CAP, os.fsdecode(src))
-    r = subprocess.run([sys.executable, "-m", "wrinkle_cq.cli", "parametric", src, "-o", out, *WRINKLE, "--report",
+    r = subprocess.run([sys.executable, "-m", "wrinkle_cq", "parametric", src, "-o", out, *WRINKLE, "--report",
                         rep], capture_output=True, timeout=300)
     assert r.returncode == 0, r.stderr.decode("utf-8", "replace")
     assert os.path.getsize(out) > 1000 and json.loads(open(rep, "rb").read())["fit"]["max_deviation"] <= 0.01
-    r = subprocess.run([sys.executable, "-m", "wrinkle_cq.cli", "inspect", src], capture_output=True, timeout=300)
+    r = subprocess.run([sys.executable, "-m", "wrinkle_cq", "inspect", src], capture_output=True, timeout=300)
     assert r.returncode == 0 and b"1 faces" in r.stdout
     assert not _tmp_files(tmp_path)
 
@@ -190,7 +190,7 @@ def test_numbers_out_of_range_are_refused_with_the_range(tmp_path, args, say):
 
 
 def test_job_file_templates_and_numbers_are_bounded(tmp_path):
-    from wrinkle_cq.batch import JobFileError, load_jobs
+    from wrinkle_cq.apps.batch import JobFileError, load_jobs
 
     for body, say in (('output = "{index:>300000000}.step"', "too wide"),
                       ('output = "' + "x" * 300 + '.step"', "bytes long"),
@@ -278,7 +278,7 @@ def _batch_of(tmp_path, n=6):
 @pytest.mark.parametrize("burst", ["two-sigterms", "sigints-10ms"])
 def test_repeated_signals_cannot_abort_the_clean_stop(tmp_path, burst):
     jf = _batch_of(tmp_path, n=12)
-    p = subprocess.Popen([sys.executable, "-m", "wrinkle_cq.cli", "batch", str(jf), "--workers", "2", "--quiet"],
+    p = subprocess.Popen([sys.executable, "-m", "wrinkle_cq", "batch", str(jf), "--workers", "2", "--quiet"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     t0 = time.monotonic()  # signal while the batch is under way: once its first job has finished
     while not list((tmp_path / "o").glob("u*.step")) and time.monotonic() - t0 < 120 and p.poll() is None:
@@ -340,7 +340,7 @@ def test_sigterm_on_a_single_command_leaves_no_temporary_file(tmp_path):
 
 @pytest.mark.parametrize("spoil", ["truncate", "empty", "edit", "delete-report", "move-report"])
 def test_skip_existing_redoes_a_spoiled_output(tmp_path, spoil):
-    from wrinkle_cq.batch import is_up_to_date, load_jobs
+    from wrinkle_cq.apps.batch import is_up_to_date, load_jobs
 
     inp = _copy(tmp_path)
     body = (f'input = "{inp}"\noperator = "parametric"\nedges = [1]\noutput = "o.step"\nreport = "{{r}}"\n'

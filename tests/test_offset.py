@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import wrinkle_cq as wq
-from wrinkle_cq.offset import geodesic_offset, geodesic_offset_curve
+from wrinkle_cq.wrinkle.offset import geodesic_offset, geodesic_offset_curve
 from conftest import fixture_path
 
 R = 50.0
@@ -58,7 +58,7 @@ def test_offset_errors(fixture_shapes):
 
 
 def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "wrinkle_cq.cli", *map(str, args)], capture_output=True, text=True)
+    return subprocess.run([sys.executable, "-m", "wrinkle_cq", *map(str, args)], capture_output=True, text=True)
 
 
 def test_cli_geodesic_and_offset(tmp_path):

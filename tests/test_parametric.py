@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 import wrinkle_cq as wq
-from wrinkle_cq.parametric import decay, displacement, wave
-from wrinkle_cq.rebuild import fit_patch, max_deviation
-from wrinkle_cq.region import region_from_fan
+from wrinkle_cq.wrinkle.parametric import decay, displacement, wave
+from wrinkle_cq.wrinkle.rebuild import fit_patch, max_deviation
+from wrinkle_cq.wrinkle.region import region_from_fan
 
 R, E, A, NW = 50.0, 20.0, 2.0, 10
 

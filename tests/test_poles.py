@@ -10,8 +10,8 @@ import cadquery as cq
 from OCP.BRepBuilderAPI import BRepBuilderAPI_NurbsConvert
 
 import wrinkle_cq as wq
-from wrinkle_cq.geodesics import Tracer, project_to_shell
-from wrinkle_cq.poles import shell_poles
+from wrinkle_cq.geodesics.tracer import Tracer, project_to_shell
+from wrinkle_cq.geodesics.poles import shell_poles
 
 R = 50.0
 

@@ -12,7 +12,7 @@ from OCP.BRepPrimAPI import BRepPrimAPI_MakeSphere
 from OCP.gp import gp_Pnt
 from PIL import Image
 
-from wrinkle_cq import preview as pv
+from wrinkle_cq.apps import preview as pv
 
 
 def _sphere(c=(0.0, 0.0, 0.0), r=10.0):

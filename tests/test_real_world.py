@@ -12,14 +12,14 @@ import pytest
 from OCP.BRepCheck import BRepCheck_Analyzer
 
 import wrinkle_cq as wq
-from wrinkle_cq.io import read_model
+from wrinkle_cq.io.shapes import read_model
 from conftest import IGES_FIXTURES, ROOT, external, fixture_path
 
 LOOSE = IGES_FIXTURES / "loose_upper.igs"
 
 
 def _cli(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "wrinkle_cq.cli", *map(str, args)], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "wrinkle_cq", *map(str, args)], capture_output=True, text=True,
                           cwd=cwd, timeout=600)
 
 
@@ -147,8 +147,8 @@ def test_two_body_file_keeps_its_second_body_untouched(tmp_path):
 def test_two_bodies_keep_names_and_colours_in_a_batch(tmp_path):
     """The batch's metadata path on a two-body file: the untouched box keeps its face names and
     colours, and so do the cap's faces outside the wrinkle region."""
-    from wrinkle_cq.batch import Job, run_job
-    from wrinkle_cq.metadata import FaceMeta, Metadata, read_metadata, write_step_with_metadata
+    from wrinkle_cq.apps.batch import Job, run_job
+    from wrinkle_cq.io.metadata import FaceMeta, Metadata, read_metadata, write_step_with_metadata
 
     shape = wq.read_step(fixture_path("two_bodies"))
     src = tmp_path / "named.step"
@@ -287,7 +287,7 @@ def test_flatten_takes_the_faces_of_one_body():
 
 
 def test_job_files_take_a_sew_tolerance(tmp_path):
-    from wrinkle_cq.batch import JobFileError, load_jobs
+    from wrinkle_cq.apps.batch import JobFileError, load_jobs
 
     body = f'input = "{LOOSE}"\noperator = "flatten"\noutput = "p.dxf"\nsew_tolerance = {{}}\n'
     (tmp_path / "a.toml").write_text(body.format(0.05))
@@ -304,7 +304,7 @@ def test_periodic_edges_evaluate_in_every_period():
     from OCP.GeomAdaptor import GeomAdaptor_Curve
     from OCP.gp import gp_Pnt, gp_Vec
 
-    from wrinkle_cq.surface import CurveEvaluator
+    from wrinkle_cq.geometry.surface import CurveEvaluator
 
     c = ps.ring(10.0, 40.0, 20.0)
     assert c.IsPeriodic()

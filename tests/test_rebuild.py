@@ -3,7 +3,9 @@
 import numpy as np
 import pytest
 
-from wrinkle_cq.rebuild import fit_patch, fit_patch_breaks, max_deviation, max_deviation_reference, split_at_breaks
+from wrinkle_cq.wrinkle.rebuild import (
+    fit_patch, fit_patch_breaks, max_deviation, max_deviation_reference, split_at_breaks,
+)
 
 
 def _kinked(U, V):

@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 import wrinkle_cq as wq
-from wrinkle_cq import opennurbs as on
-from wrinkle_cq.opennurbs import Edge, Face, Iso, Loop, LoopType, Trim, TrimType, Vertex
+from wrinkle_cq.io import opennurbs as on
+from wrinkle_cq.io.opennurbs import Edge, Face, Iso, Loop, LoopType, Trim, TrimType, Vertex
 
 r = pytest.importorskip("rhino3dm")
 
@@ -81,7 +81,7 @@ def test_trimmed_face_and_two_named_objects_on_layers(tmp_path):
     att2.Name, att2.LayerIndex = "band", 0
     m.Objects.AddSurface(_periodic_rational_surface(), att2)
     path = _write(m, tmp_path / "two.3dm")
-    model = wq.io.read_model(path)
+    model = wq.read_model(path)
     shell = wq.Shell(model.shape)
     assert shell.n_faces == 2 and len(shell.components) == 2  # far apart: sewing joins nothing
     from OCP.BRepCheck import BRepCheck_Analyzer
@@ -118,7 +118,7 @@ def test_3dm_on_the_command_line_inspect_and_wrinkle(tmp_path):
     m = r.File3dm()
     m.Objects.AddSurface(_periodic_rational_surface())
     path = _write(m, tmp_path / "band.3dm")
-    ins = subprocess.run([sys.executable, "-m", "wrinkle_cq.cli", "inspect", str(path), "--json"],
+    ins = subprocess.run([sys.executable, "-m", "wrinkle_cq", "inspect", str(path), "--json"],
                          capture_output=True, text=True)
     assert ins.returncode == 0, ins.stderr
     import json
@@ -127,7 +127,7 @@ def test_3dm_on_the_command_line_inspect_and_wrinkle(tmp_path):
     assert info["faces"][0]["type"] == "nurbs" and len(info["free_chains"]) == 2
     top = max(info["free_chains"], key=lambda c: np.mean([info["edges"][e]["midpoint"][2] for e in c["edges"]]))
     out = tmp_path / "w.step"
-    run = subprocess.run([sys.executable, "-m", "wrinkle_cq.cli", "parametric", str(path), "-o", str(out),
+    run = subprocess.run([sys.executable, "-m", "wrinkle_cq", "parametric", str(path), "-o", str(out),
                           "--edges", ",".join(map(str, top["edges"])), "--amplitude", "1", "--extent", "8",
                           "--count", "6"], capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
@@ -147,7 +147,7 @@ def test_names_and_colours_of_objects_survive_a_wrinkle(tmp_path):
     become the output STEP's face names and colours, as a STEP input's would."""
     import json
 
-    from wrinkle_cq.metadata import read_metadata
+    from wrinkle_cq.io.metadata import read_metadata
 
     m = r.File3dm()
     layer = r.Layer()
@@ -166,12 +166,12 @@ def test_names_and_colours_of_objects_survive_a_wrinkle(tmp_path):
     assert [f.name for f in meta.faces] == ["Last Upper R", "disc"]
     assert np.allclose(meta.faces[0].color, (200 / 255, 30 / 255, 30 / 255))
     assert np.allclose(meta.faces[1].color, (20 / 255, 40 / 255, 220 / 255))
-    info = json.loads(subprocess.run([sys.executable, "-m", "wrinkle_cq.cli", "inspect", str(path), "--json"],
+    info = json.loads(subprocess.run([sys.executable, "-m", "wrinkle_cq", "inspect", str(path), "--json"],
                                      capture_output=True, text=True, check=True).stdout)
     band_chains = [c for c in info["free_chains"] if all(info["edges"][e]["midpoint"][2] < 100 for e in c["edges"])]
     top = max(band_chains, key=lambda c: np.mean([info["edges"][e]["midpoint"][2] for e in c["edges"]]))
     out = tmp_path / "w.step"
-    run = subprocess.run([sys.executable, "-m", "wrinkle_cq.cli", "parametric", str(path), "-o", str(out),
+    run = subprocess.run([sys.executable, "-m", "wrinkle_cq", "parametric", str(path), "-o", str(out),
                           "--edges", ",".join(map(str, top["edges"])), "--amplitude", "1", "--extent", "8",
                           "--count", "6"], capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
@@ -184,7 +184,7 @@ def test_names_and_colours_of_objects_survive_a_wrinkle(tmp_path):
 def test_write_3dm_round_trips_exactly_and_keeps_names(tmp_path):
     """.3dm -> OCCT -> .3dm: the written surface equals the original at sample points to 1e-9 mm
     (evaluated by rhino3dm itself), with the object's name and colour kept."""
-    from wrinkle_cq.rhino import write_3dm
+    from wrinkle_cq.io.rhino import write_3dm
 
     ns = _periodic_rational_surface()
     m = r.File3dm()
@@ -205,7 +205,7 @@ def test_write_3dm_round_trips_exactly_and_keeps_names(tmp_path):
 def test_wrinkled_patch_and_the_whole_result_to_3dm(tmp_path):
     from conftest import fixture_path
 
-    args = [sys.executable, "-m", "wrinkle_cq.cli", "parametric", str(fixture_path("shoe_upper")), "--edges", "3,6,9,11",
+    args = [sys.executable, "-m", "wrinkle_cq", "parametric", str(fixture_path("shoe_upper")), "--edges", "3,6,9,11",
             "--amplitude", "2", "--extent", "10", "--count", "10"]
     run = subprocess.run(args + ["-o", str(tmp_path / "patch.3dm"), "--patch-only"], capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
@@ -266,8 +266,8 @@ def _check_written(shape, path):
     from OCP.gp import gp_Pnt
     from OCP.TopAbs import TopAbs_REVERSED
 
-    from wrinkle_cq import opennurbs
-    from wrinkle_cq.rhino import _nurbs_face, write_3dm
+    from wrinkle_cq.io import opennurbs
+    from wrinkle_cq.io.rhino import _nurbs_face, write_3dm
 
     out = write_3dm(shape, path)
     breps = [o.Geometry for o in r.File3dm.Read(str(out)).Objects]
@@ -350,7 +350,7 @@ def test_a_face_that_makes_no_valid_brep_is_refused_in_one_line(tmp_path):
     from OCP.gp import gp_Pln, gp_Pnt
     from OCP.TopoDS import TopoDS_Wire
 
-    from wrinkle_cq.rhino import write_3dm
+    from wrinkle_cq.io.rhino import write_3dm
 
     b, w = BRep_Builder(), TopoDS_Wire()
     b.MakeWire(w)
@@ -366,7 +366,7 @@ def test_write_3dm_keeps_the_inputs_other_objects_and_layers(tmp_path):
     """A .3dm input in inches with a surface on layer "Uppers", a curve on "Lines" and a point on
     "Marks::Toe" (a sublayer): the output (mm) holds the curve and the point, scaled to mm, on
     the same layers, and the face on its object's layer."""
-    from wrinkle_cq.rhino import write_3dm
+    from wrinkle_cq.io.rhino import write_3dm
 
     m = r.File3dm()
     m.Settings.ModelUnitSystem = r.UnitSystem.Inches
@@ -453,19 +453,19 @@ def uv_line(p, q):
 
 
 def occ_surface(ns):
-    from wrinkle_cq.rhino import bspline_surface
+    from wrinkle_cq.io.rhino import bspline_surface
 
     return bspline_surface(ns)
 
 
 def occ_curve2d(nc):
-    from wrinkle_cq.rhino import _curve2d
+    from wrinkle_cq.io.rhino import _curve2d
 
     return _curve2d(nc)
 
 
 def rhino_curve3d(bs):
-    from wrinkle_cq.rhino import nurbs_curve
+    from wrinkle_cq.io.rhino import nurbs_curve
 
     nc = nurbs_curve(bs)
     assert nc.IsValid
@@ -562,7 +562,7 @@ def sample_consistency(brep_tables, n=200):
     edge curve (OCCT projection onto the edge's curve, converted exactly)."""
     from OCP.GeomAPI import GeomAPI_ProjectPointOnCurve
     from OCP.gp import gp_Pnt
-    from wrinkle_cq.rhino import bspline_curve
+    from wrinkle_cq.io.rhino import bspline_curve
 
     t = brep_tables
     worst = 0.0
@@ -833,7 +833,7 @@ def test_project_reader_areas(tmp_path):
     """The .3dm read by wrinkle_cq.rhino.read_3dm_raw (faces from our edges' 3D curves, pcurves
     projected): face areas equal those of the same trimmed surfaces built in OCCT from the 2D
     curves, to 1e-6 relative."""
-    from wrinkle_cq.rhino import read_3dm_raw
+    from wrinkle_cq.io.rhino import read_3dm_raw
 
     disk, ns, c2 = disk_brep()
     holed, ns_h, sides2d, hole_ccw = holed_brep()
@@ -876,7 +876,7 @@ def test_third_party_hull_to_3dm(tmp_path):
     and read back: every Brep valid, each face's area to 1e-6, surfaces to 1e-9 mm."""
     from conftest import external
 
-    from wrinkle_cq.io import read_model
+    from wrinkle_cq.io.shapes import read_model
 
     shape = read_model(external("goteborg.iges")).shape
     breps = _check_written(shape, tmp_path / "goteborg.3dm")

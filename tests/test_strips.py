@@ -12,9 +12,10 @@ from OCP.Geom import Geom_ToroidalSurface
 from OCP.gp import gp_Ax3
 
 import wrinkle_cq as wq
-from wrinkle_cq.boundary import make_boundary
-from wrinkle_cq.geodesics import Fan, Tracer, shell_of
-from wrinkle_cq.strips import gauss_bonnet, signed_angle, strips_from_fan
+from wrinkle_cq.geometry.boundary import make_boundary
+from wrinkle_cq.geodesics.fan import Fan
+from wrinkle_cq.geodesics.tracer import Tracer, shell_of
+from wrinkle_cq.wrinkle.strips import gauss_bonnet, signed_angle, strips_from_fan
 
 from conftest import fixture_path
 

@@ -16,7 +16,7 @@ from OCP.TColgp import TColgp_Array2OfPnt
 from OCP.TopAbs import TopAbs_IN, TopAbs_ON, TopAbs_OUT
 
 import wrinkle_cq as wq
-from wrinkle_cq.surface import FaceSurface
+from wrinkle_cq.geometry.surface import FaceSurface
 from conftest import FIXTURE_NAMES
 
 # Documented accuracy (docs/architecture.md): positions to 1e-9 mm, derivatives to

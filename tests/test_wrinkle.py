@@ -13,7 +13,7 @@ import pytest
 from OCP.BRepCheck import BRepCheck_Analyzer
 
 import wrinkle_cq as wq
-from wrinkle_cq.rebuild import max_deviation
+from wrinkle_cq.wrinkle.rebuild import max_deviation
 from conftest import ROOT, fixture_path
 
 R, A, E, NW = 50.0, 2.0, 20.0, 10
@@ -98,7 +98,7 @@ def test_round_trip_and_whole_shells(tmp_path):
         back = wq.read_step(out).wrapped
         assert BRepCheck_Analyzer(back).IsValid() and len(wq.faces_of(back)) == shell.n_faces
         assert wq.Shell(back).face_area(0) > 0
-        from wrinkle_cq.api import _area
+        from wrinkle_cq.wrinkle.operators import _area
 
         assert _area(back) == pytest.approx(r.report["area"]["after"], rel=1e-6)
         assert r.report["area"]["after"] > r.report["area"]["before"]  # wrinkles need more material
@@ -112,12 +112,12 @@ def test_workplane_cli_and_python_agree(tmp_path):
     wp = cq.Workplane().add(shape).newObject(top).wrinkle(2.0, 10.0, 10)
     assert wp.val().Area() == pytest.approx(py.shape.Area(), rel=1e-9)
     out = tmp_path / "w.step"
-    r = subprocess.run([sys.executable, "-m", "wrinkle_cq.cli", "parametric", str(fixture_path("shoe_upper")), "-o", str(out),
+    r = subprocess.run([sys.executable, "-m", "wrinkle_cq", "parametric", str(fixture_path("shoe_upper")), "-o", str(out),
                         "--edges", "3,6,9,11", "--amplitude", "2", "--extent", "10", "--count", "10",
                         "--report", str(tmp_path / "r.json"), "--preview", str(tmp_path / "p.png")],
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    from wrinkle_cq.api import _area
+    from wrinkle_cq.wrinkle.operators import _area
 
     assert _area(wq.read_step(out)) == pytest.approx(py.report["area"]["after"], rel=1e-6)
     rep = json.loads((tmp_path / "r.json").read_text())
@@ -135,7 +135,7 @@ def test_cli_bad_input(tmp_path, args, message):
     for k, v in zip(args[::2], args[1::2]):
         base[k] = v
     out = tmp_path / "o.step"
-    cmd = [sys.executable, "-m", "wrinkle_cq.cli", "parametric", str(fixture_path("shoe_upper")), "-o", str(out)]
+    cmd = [sys.executable, "-m", "wrinkle_cq", "parametric", str(fixture_path("shoe_upper")), "-o", str(out)]
     for k, v in base.items():
         cmd += [k, v]
     r = subprocess.run(cmd, capture_output=True, text=True)
@@ -151,11 +151,11 @@ def test_cli_refuses_to_overwrite_input_and_unwritable_output(tmp_path):
     src = tmp_path / "in.step"
     src.write_bytes(fixture_path("sphere_cap").read_bytes())
     common = ["--edges", "1", "--amplitude", "2", "--extent", "10", "--count", "10"]
-    r = subprocess.run([sys.executable, "-m", "wrinkle_cq.cli", "parametric", str(src), "-o", str(src), *common],
+    r = subprocess.run([sys.executable, "-m", "wrinkle_cq", "parametric", str(src), "-o", str(src), *common],
                        capture_output=True, text=True)
     assert r.returncode == 2 and "overwrite the input" in r.stderr
     assert src.read_bytes() == fixture_path("sphere_cap").read_bytes()
-    r = subprocess.run([sys.executable, "-m", "wrinkle_cq.cli", "parametric", str(src), "-o", str(tmp_path / "no" / "x.step"),
+    r = subprocess.run([sys.executable, "-m", "wrinkle_cq", "parametric", str(src), "-o", str(tmp_path / "no" / "x.step"),
                         *common], capture_output=True, text=True)
     assert r.returncode == 2 and "does not exist" in r.stderr
 
@@ -185,7 +185,7 @@ def test_interior_curve_both_sides(tmp_path):
     with pytest.raises(wq.ParameterError, match="free edge"):
         wq.parametric_wrinkle(wq.read_step(fixture_path("sphere_cap")), [1], 1.0, 5.0, 4, side="both")
     out = tmp_path / "p.png"
-    from wrinkle_cq.cli import _preview_of
+    from wrinkle_cq.apps.cli import _preview_of
 
     _preview_of(r, out, "both sides")
     assert out.read_bytes()[:4] == b"\x89PNG"

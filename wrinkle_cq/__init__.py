@@ -8,7 +8,7 @@ The names below are loaded when first used (PEP 562): ``import wrinkle_cq`` cost
 milliseconds and a command loads only what it uses (OCCT, numpy, numba; Pillow and matplotlib
 only to draw, libigl and ezdxf only to flatten, dask only when asked). ``cq.Workplane.wrinkle``,
 ``wrinkleEnergy`` and ``flatten`` are registered as soon as CadQuery is loaded
-(:mod:`wrinkle_cq.plugin`).
+(:mod:`wrinkle_cq.apps.plugin`).
 """
 
 from __future__ import annotations
@@ -16,12 +16,7 @@ from __future__ import annotations
 import importlib
 
 from .errors import (
-    GeometryError,
-    IndexOutOfRangeError,
-    InputFileError,
-    OutputFileError,
-    ParameterError,
-    ShapeError,
+    GeometryError, IndexOutOfRangeError, InputFileError, OutputFileError, ParameterError, ShapeError,
     WrinkleError,
 )
 
@@ -29,29 +24,26 @@ __version__ = "0.1.0"
 
 # public name -> the module that defines it
 _EXPORTS = {
-    **{n: ".io" for n in ("as_topods", "edges_of", "faces_of", "read_3dm", "read_brep", "read_iges", "read_shape", "read_step",
-                          "write_brep", "write_step", "to_cq")},
-    "Boundary": ".boundary",
-    **{n: ".curves" for n in ("CurveFile", "Section", "Through", "read_curve", "spline_through")},
-    **{n: ".imprint" for n in ("Imprint", "imprint")},
-    **{n: ".fan" for n in ("Fan", "Geodesic")},
-    **{n: ".geodesics" for n in ("geodesic", "geodesic_fan")},
-    **{n: ".offset" for n in ("OffsetCurve", "geodesic_offset", "geodesic_offset_curve")},
-    **{n: ".shell" for n in ("EdgeChain", "Shell")},
-    **{n: ".surface" for n in ("FaceSurface", "Projection", "SurfaceSample")},
-    **{n: ".api" for n in ("WrinkleResult", "energy_wrinkle", "parametric_wrinkle")},
-    **{n: ".energy" for n in ("Paving", "pave", "sine_amplitude")},
-    "Strips": ".strips",
-    **{n: ".pattern" for n in ("Pattern", "flatten")},  # (the module is not "flatten": a submodule
-    # of that name would shadow the function once imported)
+    **{n: ".geometry.topology" for n in ("as_topods", "edges_of", "faces_of", "to_cq")},
+    **{n: ".io.shapes" for n in ("Model", "read_3dm", "read_brep", "read_curve", "read_iges", "read_model", "read_shape",
+                                 "read_step", "write_brep", "write_step")},
+    "write_3dm": ".io.rhino",
+    "Boundary": ".geometry.boundary",
+    **{n: ".geometry.curves" for n in ("CurveFile", "Section", "Through", "spline_through")},
+    **{n: ".geometry.shell" for n in ("EdgeChain", "Shell")},
+    **{n: ".geometry.surface" for n in ("FaceSurface", "Projection", "SurfaceSample")},
+    **{n: ".geodesics.fan" for n in ("Fan", "Geodesic")},
+    **{n: ".geodesics.tracer" for n in ("geodesic", "geodesic_fan")},
+    **{n: ".wrinkle.imprint" for n in ("Imprint", "imprint")},
+    **{n: ".wrinkle.offset" for n in ("OffsetCurve", "geodesic_offset", "geodesic_offset_curve")},
+    **{n: ".wrinkle.operators" for n in ("WrinkleResult", "energy_wrinkle", "parametric_wrinkle")},
+    **{n: ".wrinkle.energy" for n in ("Paving", "pave", "sine_amplitude")},
+    "Strips": ".wrinkle.strips",
+    **{n: ".pattern.flatten" for n in ("Pattern", "flatten")},
+    **{n: ".apps.batch" for n in ("load_jobs", "run_batch")},
 }
-_SUBMODULES = {
-    "api", "batch", "bench", "boundary", "cli", "differential", "dop853", "energy", "errors",
-    "geodesic_compiled", "geodesic_euler", "geodesic_kernels", "geodesics", "inspection", "interrupts", "io",
-    "metadata", "nurbs", "nurbs_kernels", "offset", "parametric", "paths", "pattern", "plugin", "poles", "preview", "rebuild", "region",
-    "rhino", "selectors", "curves", "imprint", "fan", "seams", "opennurbs",
-    "sewing", "shell", "splice", "strips", "surface", "validation",
-}
+# the layers (subpackages) and the base modules, loaded when first used
+_SUBMODULES = {"apps", "bench", "errors", "geodesics", "geometry", "io", "pattern", "validation", "wrinkle"}
 
 
 def __getattr__(name: str):
@@ -71,16 +63,17 @@ def __dir__():
 __all__ = [
     "WrinkleError", "InputFileError", "OutputFileError", "ShapeError", "IndexOutOfRangeError",
     "ParameterError", "GeometryError",
-    "read_step", "read_iges", "read_brep", "read_3dm", "read_shape", "write_step", "write_brep",
+    "read_step", "read_iges", "read_brep", "read_3dm", "read_shape", "read_model", "Model", "read_curve",
+    "write_step", "write_brep", "write_3dm",
     "as_topods", "faces_of", "edges_of",
     "Shell", "EdgeChain", "FaceSurface", "SurfaceSample", "Projection",
-    "Boundary", "Section", "Through", "CurveFile", "read_curve", "spline_through", "Imprint", "imprint",
+    "Boundary", "Section", "Through", "CurveFile", "spline_through", "Imprint", "imprint",
     "Geodesic", "Fan", "geodesic", "geodesic_fan",
     "OffsetCurve", "geodesic_offset", "geodesic_offset_curve",
     "WrinkleResult", "parametric_wrinkle", "energy_wrinkle", "to_cq", "Paving", "pave", "sine_amplitude", "Strips",
-    "Pattern", "flatten",
+    "Pattern", "flatten", "load_jobs", "run_batch",
 ]
 
-from . import plugin as _plugin  # noqa: E402 - registers the Workplane methods when CadQuery loads
+from .apps import plugin as _plugin  # noqa: E402 - registers the Workplane methods when CadQuery loads
 
 _plugin.install()

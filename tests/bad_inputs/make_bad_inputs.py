@@ -24,7 +24,8 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
 sys.path.insert(0, str(ROOT))
 
-from wrinkle_cq.io import make_compound as _compound, read_step, write_step  # noqa: E402
+from wrinkle_cq.geometry.topology import make_compound as _compound  # noqa: E402
+from wrinkle_cq.io.shapes import read_step, write_step  # noqa: E402
 
 
 def _moved(shape, trsf):

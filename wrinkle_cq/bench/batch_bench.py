@@ -12,7 +12,7 @@ from .runner import register
 
 
 def _jobs(out: Path):
-    from wrinkle_cq.batch import Job
+    from ..apps.batch import Job
 
     kinds = [
         ("shoe_upper", "parametric", [3, 6, 9, 11], {"amplitude": 2.0, "extent": 10.0, "count": 10}),
@@ -30,7 +30,7 @@ def _jobs(out: Path):
 
 @register("batch")
 def bench_batch() -> list[dict]:
-    from wrinkle_cq.batch import run_batch
+    from ..apps.batch import run_batch
 
     times, startup, per_job = {}, {}, {}
     for workers in (1, 2):

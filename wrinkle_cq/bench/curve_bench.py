@@ -36,9 +36,10 @@ def _job(src: Path, out: Path, c, amplitude, extent, count, **kw) -> tuple[float
 @register("curve")
 def bench_curve() -> list[dict]:
     import wrinkle_cq as wq
-    from wrinkle_cq.curves import Section, resolve
-    from wrinkle_cq.imprint import imprint
-    from wrinkle_cq.shell import Shell
+    from ..geometry.curves import Section
+    from ..wrinkle.imprint import resolve
+    from ..wrinkle.imprint import imprint
+    from ..geometry.shell import Shell
 
     src = FIXTURES / "shoe_upper.step"
     wq.parametric_wrinkle(wq.read_step(FIXTURES / "sphere_cap.step"), [1], 1.0, 5.0, 4)  # warm the kernels

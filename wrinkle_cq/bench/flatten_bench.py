@@ -12,7 +12,7 @@ from .runner import register
 @register("flatten")
 def bench_flatten() -> list[dict]:
     import wrinkle_cq as wq
-    from wrinkle_cq.pattern import flatten
+    from ..pattern.flatten import flatten
 
     shape = wq.read_step(FIXTURES / "shoe_upper.step")
     flatten(shape, cut="auto", deflection=0.5)  # warm up

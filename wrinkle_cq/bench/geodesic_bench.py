@@ -29,9 +29,9 @@ def shoe_last_boundary(shell):
 @register("geodesics")
 def bench_geodesics(count: int = 256, length: float = 100.0) -> list[dict]:
     import wrinkle_cq as wq
-    from wrinkle_cq.boundary import Boundary
-    from wrinkle_cq.geodesics import Tracer, geodesic_fan
-    from wrinkle_cq.geodesic_euler import trace_euler
+    from ..geometry.boundary import Boundary
+    from ..geodesics.tracer import Tracer, geodesic_fan
+    from ..geodesics.euler import trace_euler
 
     shell = wq.Shell(wq.read_step(FIXTURES / "shoe_last.step"))
     bottom, edges = shoe_last_boundary(shell)
@@ -91,7 +91,7 @@ def bench_geodesics(count: int = 256, length: float = 100.0) -> list[dict]:
 
 def t_trace(shell, frames, length) -> float:
     """Best of five: the compiled tracer alone on the fan's start frames."""
-    from wrinkle_cq.geodesics import Tracer
+    from ..geodesics.tracer import Tracer
 
     best = np.inf
     for _ in range(5):

@@ -12,7 +12,7 @@ from .runner import register
 
 @register("pave")
 def bench_pave() -> list[dict]:
-    from wrinkle_cq.energy import pave
+    from ..wrinkle.energy import pave
 
     rows = []
     for n in (30, 200, 1000, 10_000):

@@ -41,9 +41,10 @@ def table(rows: list[dict]) -> str:
 
 
 def main(argv=None) -> int:
-    from . import (batch_bench, curve_bench, energy_bench, flatten_bench, geodesic_bench, parametric_bench,  # noqa: F401
-                   pave_bench,
-                   startup_bench, surface_bench)
+    from . import (
+        batch_bench, curve_bench, energy_bench, flatten_bench, geodesic_bench, parametric_bench, pave_bench,
+        startup_bench, surface_bench,
+    )
 
     p = argparse.ArgumentParser(prog="python -m wrinkle_cq.bench")
     p.add_argument("names", nargs="*", help=f"benchmarks to run (default all): {', '.join(sorted(BENCHMARKS))}")

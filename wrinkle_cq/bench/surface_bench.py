@@ -18,7 +18,7 @@ def _ocp_loop(fs, u, v):
 @register("surface")
 def bench_surface() -> list[dict]:
     import wrinkle_cq as wq
-    from wrinkle_cq.surface import FaceSurface
+    from ..geometry.surface import FaceSurface
 
     shape = wq.read_step(FIXTURES / "shoe_last.step")
     faces = [FaceSurface(f) for f in wq.faces_of(shape)]

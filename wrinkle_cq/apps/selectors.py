@@ -1,0 +1,197 @@
+"""Picking the boundary curve C without edge indices.
+
+Two choices a designer makes by eye, as functions of a :class:`~wrinkle_cq.shell.Shell` that
+return an :class:`~wrinkle_cq.shell.EdgeChain` (edge indices), and as the ``cq.Workplane``
+methods ``freeBoundary`` and ``chain`` (:mod:`wrinkle_cq.plugin`):
+
+* :func:`free_chain` -- one of the shape's free boundary chains (the top line, the lasting
+  margin), chosen by its index as ``wrinkle-cq inspect`` lists them, by the extreme of its
+  centroid along an axis (CadQuery's ``">Z"``/``"<Y"``), or by the point it passes nearest;
+* :func:`chain_through` -- the whole chain an edge belongs to: the free chain of a free edge, or,
+  for an interior edge, the edges that continue it smoothly (turning by at most
+  :data:`SMOOTH_DEG` at each vertex, and only where the continuation is unique).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+import numpy as np
+
+from ..errors import IndexOutOfRangeError, ParameterError, ShapeError
+from ..geometry.shell import EdgeChain, Shell
+
+SMOOTH_DEG = 5.0  # an edge continues another when the tangent turns by at most this (deg)
+_AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
+
+
+def _chain_points(shell: Shell, chain: EdgeChain, per_edge: int = 32) -> tuple[np.ndarray, np.ndarray]:
+    """Points (k, 3) mm along a chain and their weights (the edge length each stands for)."""
+    from OCP.BRepAdaptor import BRepAdaptor_Curve
+    from OCP.GCPnts import GCPnts_AbscissaPoint
+
+    pts, w = [], []
+    for e in chain.edges:
+        ad = BRepAdaptor_Curve(shell.edges[e])
+        t = np.linspace(ad.FirstParameter(), ad.LastParameter(), per_edge)
+        length = GCPnts_AbscissaPoint.Length_s(ad)
+        for ti in t:
+            p = ad.Value(float(ti))
+            pts.append((p.X(), p.Y(), p.Z()))
+            w.append(length / per_edge)
+    return np.asarray(pts), np.asarray(w)
+
+
+def _direction(which: str) -> np.ndarray:
+    """CadQuery's direction strings: ``">Z"`` (largest along +Z), ``"<X"``, ``">-Y"``..."""
+    s = which.strip().upper()
+    if len(s) < 2 or s[0] not in "<>":
+        raise ParameterError(f"free chain {which!r}: expected an index, a direction such as '>Z' or '<X', or a point (x, y, z)")
+    sign = 1.0 if s[0] == ">" else -1.0
+    axis = s[1:]
+    if axis.startswith("-"):
+        sign, axis = -sign, axis[1:]
+    if axis not in _AXES:
+        raise ParameterError(f"free chain {which!r}: the axis must be X, Y or Z")
+    return sign * np.asarray(_AXES[axis])
+
+
+def free_chain(shell: Shell, which: Any = None) -> list[EdgeChain]:
+    """The free boundary chain(s) of ``shell`` picked by ``which``.
+
+    Parameters
+    ----------
+    shell : the shape's :class:`~wrinkle_cq.shell.Shell`
+    which : None -- every free chain (in ``inspect``'s order); an int -- that chain of
+        ``inspect``'s list; ``">Z"``, ``"<X"``, ``">-Y"`` ... -- the chain whose centroid (the
+        length-weighted mean of its points) is farthest along (``>``) or against (``<``) the
+        axis; a point ``(x, y, z)`` in mm -- the chain passing nearest to it.
+
+    Returns
+    -------
+    list of EdgeChain (one, unless ``which`` is None)
+
+    Raises
+    ------
+    ShapeError : the shape has no free boundary, or two chains tie for a direction
+    IndexOutOfRangeError, ParameterError : a bad ``which``
+    """
+    chains = shell.chains()
+    if not chains:
+        raise ShapeError("the shape has no free boundary (it is closed): select the edges of C instead")
+    if which is None:
+        return chains
+    if isinstance(which, (bool, np.bool_)):
+        raise ParameterError(f"free chain {which!r}: expected an index, a direction such as '>Z', or a point")
+    if isinstance(which, (int, np.integer)):
+        if not 0 <= which < len(chains):
+            raise IndexOutOfRangeError(f"free chain {which} out of range (the shape has {len(chains)} free chain(s): "
+                                       f"0..{len(chains) - 1})")
+        return [chains[int(which)]]
+    samples = [_chain_points(shell, c) for c in chains]
+    if isinstance(which, str):
+        d = _direction(which)
+        score = np.array([float(np.average(p @ d, weights=w)) for p, w in samples])
+        order = np.argsort(-score)
+        size = max(float(np.ptp(np.vstack([p for p, _ in samples]), axis=0).max()), 1e-9)
+        if len(chains) > 1 and score[order[0]] - score[order[1]] <= 1e-6 * size:
+            a, b = chains[order[0]], chains[order[1]]
+            raise ShapeError(f"free chains with edges {list(a.edges)} and {list(b.edges)} are equally far along "
+                             f"{which!r}: pick one by index or by a point")
+        return [chains[int(order[0])]]
+    try:
+        p = np.asarray(which, dtype=float).reshape(3)
+    except (TypeError, ValueError):
+        raise ParameterError(f"free chain {which!r}: expected an index, a direction such as '>Z', or a point (x, y, z)") from None
+    if not np.all(np.isfinite(p)):
+        raise ParameterError(f"free chain point {which!r} is not finite")
+    dist = [float(np.min(np.linalg.norm(pts - p, axis=1))) for pts, _ in samples]
+    return [chains[int(np.argmin(dist))]]
+
+
+def _end_tangents(shell: Shell, ei: int) -> tuple[np.ndarray, np.ndarray]:
+    """Unit tangents of edge ``ei`` at its first and last vertex, both pointing along the edge
+    from first to last (the forward orientation of :meth:`Shell.vertices`)."""
+    from OCP.BRepAdaptor import BRepAdaptor_Curve
+    from OCP.gp import gp_Pnt, gp_Vec
+    from OCP.TopAbs import TopAbs_FORWARD
+    from OCP.TopoDS import TopoDS
+
+    ad = BRepAdaptor_Curve(TopoDS.Edge_s(shell.edges[ei].Oriented(TopAbs_FORWARD)))
+    out = []
+    for t in (ad.FirstParameter(), ad.LastParameter()):
+        p, v = gp_Pnt(), gp_Vec()
+        ad.D1(t, p, v)
+        d = np.array([v.X(), v.Y(), v.Z()])
+        out.append(d / max(np.linalg.norm(d), 1e-300))
+    return out[0], out[1]
+
+
+def chain_through(shell: Shell, edges: Sequence[Any], max_turn: float = SMOOTH_DEG) -> EdgeChain:
+    """The whole chain that ``edges`` (indices or edge objects, one connected chain) belong to.
+
+    Free edges grow to their free chain (:meth:`Shell.chains`). Interior edges grow at each end
+    vertex by the one edge there that continues the chain with a tangent turning by at most
+    ``max_turn`` degrees; growth stops at a vertex with no such edge or more than one (a
+    branch), at a free or degenerated edge, or when the chain closes.
+    """
+    start = shell.chain(edges)
+    free = [e for e in start.edges if shell.is_free(e)]
+    if free and len(free) != len(start.edges):
+        raise ShapeError(f"edges {sorted(start.edges)} mix free and interior edges: select one kind")
+    if free:
+        return next(c for c in shell.chains() if start.edges[0] in c.edges)
+    if start.closed:
+        return start
+    at: dict[int, list[int]] = {}
+    for e in range(shell.n_edges):
+        if not shell.is_degenerated(e):
+            for v in set(shell.vertices(e)):
+                at.setdefault(v, []).append(e)
+    cos_max = np.cos(np.radians(max_turn))
+    seq, fwd = list(start.edges), list(start.forward)
+
+    def out_tangent(e: int, forward: bool, at_end: bool) -> np.ndarray:
+        t0, t1 = _end_tangents(shell, e)
+        t = (t1 if at_end == forward else t0)
+        return t if forward else -t
+
+    def grow(at_tail: bool) -> bool:
+        e, f = (seq[-1], fwd[-1]) if at_tail else (seq[0], fwd[0])
+        v0, v1 = shell.vertices(e)
+        v = (v1 if f else v0) if at_tail else (v0 if f else v1)
+        t = out_tangent(e, f, at_tail)  # the chain's direction at that end
+        cands = []
+        for c in at.get(v, []):
+            if c in seq or shell.is_free(c) or shell.is_seam(c):
+                continue
+            c0, c1 = shell.vertices(c)
+            cf = (c0 == v) if at_tail else (c1 == v)  # traversal direction along the chain
+            tc = out_tangent(c, cf, not at_tail)
+            if float(t @ tc) >= cos_max:
+                cands.append((c, cf))
+        if len(cands) != 1:
+            return False
+        c, cf = cands[0]
+        if at_tail:
+            seq.append(c)
+            fwd.append(cf)
+        else:
+            seq.insert(0, c)
+            fwd.insert(0, cf)
+        return True
+
+    while grow(True):
+        pass
+    closed = len(seq) > 1 and _shared_end(shell, seq, fwd)
+    if not closed:
+        while grow(False):
+            pass
+    return EdgeChain(tuple(seq), tuple(fwd), closed)
+
+
+def _shared_end(shell: Shell, seq, fwd) -> bool:
+    """True when the chain's last vertex is its first (a loop)."""
+    a0, a1 = shell.vertices(seq[0])
+    b0, b1 = shell.vertices(seq[-1])
+    return (a0 if fwd[0] else a1) == (b1 if fwd[-1] else b0)

@@ -1,0 +1,147 @@
+"""The paper's geodesic algorithm (§3, Figs. 5-7), kept as the baseline.
+
+Step ``h`` along the current direction in the tangent plane, project the point back
+onto the face with Newton (``ShapeAnalysis_Surface.NextValueOfUV`` from the previous
+uv), halve the step while the projection distance exceeds ``proj_tol``; the next
+direction is the previous chord projected into the new tangent plane,
+``-N x (N x (C_i - C_{i-1}))``. Leaving the face: bisection of the step to the
+boundary, then :func:`wrinkle_cq.seams.cross_edge` (paper Fig. 7).
+
+This method is **first order**: the end-point error falls linearly with the step.
+It runs per point with OCP calls in a Python loop — it is the reference for speed
+comparisons, not for accuracy (use ``method="rk"``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from OCP.BRep import BRep_Tool
+from OCP.BRepAdaptor import BRepAdaptor_Surface
+from OCP.BRepTopAdaptor import BRepTopAdaptor_FClass2d
+from OCP.gp import gp_Pnt, gp_Pnt2d, gp_Vec
+from OCP.ShapeAnalysis import ShapeAnalysis_Surface
+from OCP.TopAbs import TopAbs_IN, TopAbs_ON, TopAbs_REVERSED
+
+from .fan import STOP_FREE, STOP_LENGTH, Geodesic
+from .seams import cross_edge, first_crossing, pcurve_foot
+from ..geometry.shell import Shell
+
+
+class _FaceOps:
+    """Per-point OCP operations on one face (what the paper's implementation calls)."""
+
+    def __init__(self, shell: Shell, fi: int):
+        face = shell.faces[fi]
+        self.fs = shell.surface(fi)
+        self.sas = ShapeAnalysis_Surface(BRep_Tool.Surface_s(face))
+        self.ad = BRepAdaptor_Surface(face)
+        self.cls = BRepTopAdaptor_FClass2d(face, 1e-9)
+        self.flip = face.Orientation() == TopAbs_REVERSED
+        self._p, self._du, self._dv = gp_Pnt(), gp_Vec(), gp_Vec()
+
+    def project(self, uv, Q, tol):
+        r = self.sas.NextValueOfUV(gp_Pnt2d(float(uv[0]), float(uv[1])), gp_Pnt(*map(float, Q)), tol, -1.0)
+        return np.array([r.X(), r.Y()])
+
+    def point_normal(self, uv):
+        self.ad.D1(float(uv[0]), float(uv[1]), self._p, self._du, self._dv)
+        n = np.cross([self._du.X(), self._du.Y(), self._du.Z()], [self._dv.X(), self._dv.Y(), self._dv.Z()])
+        n /= np.linalg.norm(n)
+        return np.array([self._p.X(), self._p.Y(), self._p.Z()]), -n if self.flip else n
+
+    def inside(self, uv):
+        u, v = self.fs.wrap_uv(np.array([uv[0]]), np.array([uv[1]]))
+        return self.cls.Perform(gp_Pnt2d(float(u[0]), float(v[0]))) in (TopAbs_IN, TopAbs_ON)
+
+
+def trace_euler(shell: Shell, fi: int, uv, d, length: float, step: float = 0.1, proj_tol: float | None = None,
+                min_step: float = 1e-7):
+    """One geodesic by the paper's first-order algorithm; returns a :class:`~wrinkle_cq.geodesics.Geodesic`.
+
+    ``step`` is the largest step (mm); ``proj_tol`` the projection distance above which
+    the step is halved (default ``step / 100``).
+    """
+
+    proj_tol = step / 100.0 if proj_tol is None else proj_tol
+    ops = {}
+
+    def get(f):
+        if f not in ops:
+            ops[f] = _FaceOps(shell, f)
+        return ops[f]
+
+    f = int(fi)
+    uv = np.asarray(uv, dtype=float).copy()
+    P, N = get(f).point_normal(uv)
+    d = np.asarray(d, dtype=float)
+    d = d - np.dot(d, N) * N
+    d /= np.linalg.norm(d)
+    rec = [(f, uv.copy(), P.copy(), d.copy(), N.copy(), 0.0)]
+    s, stop = 0.0, STOP_LENGTH
+    while s < length - 1e-12:
+        o = get(f)
+        h = min(step, length - s)
+        while True:
+            Q = P + h * d
+            uvq = o.project(uv, Q, 1e-12)
+            Pq, Nq = o.point_normal(uvq)
+            if np.linalg.norm(Pq - Q) <= proj_tol or h <= min_step:
+                break
+            h *= 0.5
+
+        def on_face(uvx, Px, Qx):
+            # inside the trim and off its boundary: a projection clamped onto the surface's
+            # own edge counts as having left the face
+            if not o.inside(uvx):
+                return False
+            u0, u1, v0, v1 = o.fs.uv_bounds
+            return o.fs.boundary_distance(uvx[0], uvx[1])[0] > 1e-12 * max(u1 - u0, v1 - v0)
+
+        if not on_face(uvq, Pq, Q):
+            # bisection of the step to the boundary
+            lo, hi = 0.0, h
+            best = (uv.copy(), P.copy(), N.copy())
+            for _ in range(48):
+                mid = 0.5 * (lo + hi)
+                Qm = P + mid * d
+                uvm = o.project(uv, Qm, 1e-12)
+                Pm, Nm = o.point_normal(uvm)
+                if on_face(uvm, Pm, Qm):
+                    lo = mid
+                    best = (uvm, Pm, Nm)
+                else:
+                    hi = mid
+            uvb, Pb, Nb = best
+            s += float(np.linalg.norm(Pb - P))
+            chord = Pb - P
+            if np.linalg.norm(chord) > 0:
+                d = chord - np.dot(chord, Nb) * Nb
+                d /= np.linalg.norm(d)
+            P, uv, N = Pb, uvb, Nb
+            rec.append((f, uv.copy(), P.copy(), d.copy(), N.copy(), s))
+            # which edge: the boundary chord nearest the point, then its pcurve
+            a_seg, b_seg, e_seg, ta, tb, edges = o.fs.boundary_segments()
+            uw = np.array(o.fs.wrap_uv(np.array([uv[0]]), np.array([uv[1]]))).ravel()
+            seg, _, mu = first_crossing(uw, uw + 1e-9 * (uw - uw), a_seg, b_seg)
+            edge = edges[e_seg[seg]]
+            from OCP.BRep import BRep_Tool as BT
+
+            c2 = BT.CurveOnSurface_s(edge, o.fs.face, 0.0, 0.0)
+            first, last = BT.Range_s(edge, o.fs.face)
+            t, _, _ = pcurve_foot(c2, uw, ta[seg] + mu * (tb[seg] - ta[seg]), first, last)
+            crossed = cross_edge(shell, f, uv, d, edge, t)
+            if crossed is None:
+                stop = STOP_FREE
+                break
+            f, uv, d = crossed[0], crossed[1].copy(), crossed[2]
+            P, N = get(f).point_normal(uv)
+            rec.append((f, uv.copy(), P.copy(), d.copy(), N.copy(), s))
+            continue
+        chord = Pq - P
+        s += float(np.linalg.norm(chord))
+        d = chord - np.dot(chord, Nq) * Nq
+        d /= np.linalg.norm(d)
+        P, uv, N = Pq, uvq, Nq
+        rec.append((f, uv.copy(), P.copy(), d.copy(), N.copy(), s))
+    return Geodesic(np.array([r[2] for r in rec]), np.array([r[5] for r in rec]), np.array([r[1] for r in rec]),
+                    np.array([r[0] for r in rec]), np.array([r[3] for r in rec]), np.array([r[4] for r in rec]), stop)

@@ -1,0 +1,9 @@
+"""Geometry: one trimmed face, the shell, the curve C (mm; OCP at the edges, numpy inside).
+
+Exact vectorised evaluation of every surface kind (``surface``, ``nurbs``, ``nurbs_kernels``),
+differential quantities (``differential``), shapes and their indices (``topology``), the shell's
+topology and nearest points (``shell``), sewing and orienting loose faces (``sewing``), the
+curve C by arc length (``boundary``) and curves built from what a designer has (``curves``).
+
+Imports nothing of the package above it: only ``wrinkle_cq.errors`` and ``wrinkle_cq.validation``.
+"""

@@ -1,0 +1,205 @@
+"""Geodesic offset curves: the curve at geodesic distance ``d`` from an edge chain.
+
+The offset is the locus of the end points of the fan of geodesics that leave the
+chain orthogonally (paper §3/§4: the "offset curve" that bounds the wrinkle region).
+It is returned as B-spline edges through densely traced end points, one edge per
+face it crosses: where the offset passes from one face to the next, the crossing
+point is found by bisection along C (the end point of the geodesic from C(s*) lies
+on the seam), so consecutive edges meet exactly on the seam.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge, BRepBuilderAPI_MakeWire
+
+from ..errors import GeometryError, ParameterError
+from ..geodesics.fan import fold_distance
+from ..geodesics.tracer import Tracer, shell_of
+from ..geometry.boundary import Boundary
+from ..geometry.curves import interpolate
+from ..geometry.surface import CurveEvaluator
+from ..validation import check_length
+from .imprint import boundary_on
+
+
+@dataclass
+class OffsetCurve:
+    """A geodesic offset: ``topods_wire`` (the OCCT wire of B-spline edges, one per face run;
+    ``wire`` is it as a CadQuery Wire), ``edges`` its edges, ``points`` (n, 3) the traced end
+    points in order along C, ``faces`` (n,) their faces, ``s`` (n,) their arc lengths on C,
+    ``length`` mm of the wire, ``distance``, ``side``, ``max_deviation`` the largest distance
+    (mm) of the wire from the shell at chord midpoints, ``fold_distance`` of the fan (None: no
+    fold)."""
+
+    topods_wire: Any
+    edges: list
+    points: np.ndarray
+    faces: np.ndarray
+    s: np.ndarray
+    length: float
+    distance: float
+    side: str
+    max_deviation: float
+    fold_distance: float | None
+
+    @property
+    def wire(self):
+        """The offset as a CadQuery ``Wire`` (imports CadQuery)."""
+        import cadquery as cq
+
+        return cq.Wire(self.topods_wire)
+
+    def sample(self, n: int = 400) -> np.ndarray:
+        """``n`` points (n, 3) along the wire, equispaced in each edge's parameter, edges in order."""
+        from OCP.BRepAdaptor import BRepAdaptor_Curve
+
+        per = max(2, int(np.ceil(n / len(self.edges))))
+        out = []
+        for e in self.edges:
+            ad = BRepAdaptor_Curve(e)
+            ts = np.linspace(ad.FirstParameter(), ad.LastParameter(), per)
+            out.append(CurveEvaluator(ad).derivatives(ts, 0)[0])
+        return np.concatenate(out)
+
+
+def _off_seam_start(shell, face: int, uv: np.ndarray) -> int:
+    """Index of the point (of a closed offset on one face) farthest in parameter from the
+    face's periodic seam(s): 0 on a face that is not periodic. A closed cut curve whose own
+    start vertex sits on the seam leaves a zero-length edge there when it is split in, which
+    sewing cannot close."""
+    from OCP.BRepAdaptor import BRepAdaptor_Surface
+
+    ad = BRepAdaptor_Surface(shell.faces[face])
+    score = np.full(len(uv), np.inf)
+    for k, periodic, first, period in ((0, ad.IsUPeriodic(), ad.FirstUParameter, ad.UPeriod),
+                                       (1, ad.IsVPeriodic(), ad.FirstVParameter, ad.VPeriod)):
+        if periodic:
+            x = np.mod(uv[:, k] - first(), period())
+            score = np.minimum(score, np.minimum(x, period() - x))
+    return int(np.argmax(score)) if np.all(np.isfinite(score)) else 0
+
+
+def geodesic_offset_curve(shape, edges: Sequence[Any], distance, side: str = "auto", *, spacing: float = 1.0,
+                          tol: float = 1e-9, fan=None, curve_tolerance: float = 1.0) -> OffsetCurve:
+    """The geodesic offset of an edge chain at ``distance`` mm into ``side``, as an
+    :class:`OffsetCurve` (the wire and the traced points). ``spacing`` is the largest
+    distance (mm) between traced end points before fitting. ``fan``: a fan already traced
+    from the same chain to this distance on this side (its end points are reused).
+
+    ``edges`` may also be a curve (:mod:`wrinkle_cq.curves`: an edge or wire, a curve file,
+    points, a section), put on the shell by :func:`~wrinkle_cq.imprint.boundary_on` (at most
+    ``curve_tolerance`` mm away); it is interior, so ``side`` must be ``left`` or ``right``."""
+    shell = shell_of(shape)
+    d = check_length(distance, "distance")
+    if d <= 0:
+        raise ParameterError(f"distance must be > 0 mm, got {distance}")
+    shell, b, curve = boundary_on(shell, edges, curve_tolerance, d)
+    if curve is not None and side == "auto":
+        raise ParameterError("the curve lies inside the surface (it has surface on both sides): choose "
+                             "side='left' or 'right'")
+    if isinstance(b, Boundary):
+        b.check_smooth()
+    count = int(np.clip(np.ceil(b.length / spacing), 16, 4096)) + (0 if b.closed else 1)
+    tracer = Tracer(shell, tol, 5.0)
+
+    def trace(svals):
+        fr = b.start_frames(np.asarray(svals, dtype=float), side)
+        return tracer.trace(fr.face, fr.uv, fr.direction, np.full(len(fr.face), d))
+
+    if fan is not None and all(abs(g.length - d) <= 1e-9 for g in fan):
+        s, geos = np.asarray(fan.s, dtype=float), list(fan)
+    else:
+        s = b.equispaced(count)
+        geos = trace(s)
+    if any(g.stop != "length" for g in geos):
+        bad = [i for i, g in enumerate(geos) if g.stop != "length"]
+        raise GeometryError(f"the offset leaves the shell: the geodesic from s = {s[bad[0]]:.4g} mm stops at "
+                            f"{geos[bad[0]].length:.4g} mm ({geos[bad[0]].stop}) before {d:.4g} mm")
+    fold, _ = fold_distance(geos, closed=b.closed)
+    if fold is not None and fold < d:
+        raise GeometryError(f"the offset at {d:.4g} mm folds: neighbouring geodesics cross at {fold:.4g} mm; "
+                            f"use a distance below {fold:.4g} mm")
+    pts = np.array([g.end for g in geos])
+    faces = np.array([g.faces[-1] for g in geos])
+    # runs of end points on one face; seam crossings by bisection on s
+    n = len(s)
+    idx_pairs = [(i, i + 1) for i in range(n - 1)] + ([(n - 1, 0)] if b.closed else [])
+    # seam crossings: bisection along C, all crossings in lockstep (one fan trace per halving)
+    pairs = [(i, j) for i, j in idx_pairs if faces[i] != faces[j]]
+    cross = {}
+    if pairs:
+        sa = np.array([s[i] for i, _ in pairs])
+        sb = np.array([s[j] if j > i else s[j] + b.length for i, j in pairs])
+        fa = np.array([faces[i] for i, _ in pairs])
+        wrap = (lambda x: np.mod(x, b.length)) if b.closed else (lambda x: x)
+        while np.max(sb - sa) > 1e-7:
+            sm = 0.5 * (sa + sb)
+            same = np.array([g.faces[-1] for g in trace(wrap(sm))]) == fa
+            sa, sb = np.where(same, sm, sa), np.where(same, sb, sm)
+        ends_a = [g.end for g in trace(wrap(sa))]
+        ends_b = [g.end for g in trace(wrap(sb))]
+        for (i, _), pa, pb in zip(pairs, ends_a, ends_b):
+            cross[i] = 0.5 * (pa + pb)
+    runs, start = [], 0
+    for i, j in idx_pairs:
+        if i in cross:
+            runs.append((start, i))
+            start = j
+    if not runs:
+        runs = [(0, n - 1)]
+    elif b.closed:
+        # the last run wraps into the first one (when the wrap pair n-1 -> 0 is itself a
+        # crossing, the runs already end at n-1 and restart at 0)
+        if (n - 1) not in cross:
+            first = runs.pop(0)
+            runs.append((start, first[1] + n))
+    else:
+        runs.append((start, n - 1))
+    edges_out = []
+    for a_, z_ in runs:
+        ids = [k % n for k in range(a_, z_ + 1)]
+        seq = [pts[k] for k in ids]
+        prev = (ids[0] - 1) % n
+        if prev in cross and (b.closed or ids[0] > 0):
+            seq.insert(0, cross[prev])
+        if ids[-1] in cross:
+            seq.append(cross[ids[-1]])
+        closed_run = b.closed and len(runs) == 1 and not cross
+        seq = np.array(seq)
+        if closed_run:  # start the periodic curve away from the face's own periodic seam
+            seq = np.roll(seq, -_off_seam_start(shell, int(faces[0]), np.array([g.uv[-1] for g in geos])), axis=0)
+        keep = np.concatenate([[True], np.linalg.norm(np.diff(seq, axis=0), axis=1) > 1e-9])
+        curve = interpolate(seq[keep], closed_run)
+        edges_out.append(BRepBuilderAPI_MakeEdge(curve).Edge())
+    mk = BRepBuilderAPI_MakeWire()
+    for e in edges_out:
+        mk.Add(e)
+    if not mk.IsDone():
+        raise GeometryError("the offset edges do not join into one wire")
+    wire = mk.Wire()
+    # deviation from the shell at parameter midpoints, and the length
+    from OCP.BRepAdaptor import BRepAdaptor_Curve
+    from OCP.GCPnts import GCPnts_AbscissaPoint
+
+    dev, length = 0.0, 0.0
+    for e in edges_out:
+        ad = BRepAdaptor_Curve(e)
+        t0, t1 = ad.FirstParameter(), ad.LastParameter()
+        mids = CurveEvaluator(ad).derivatives(t0 + np.linspace(0.02, 0.98, 25) * (t1 - t0), 0)[0]
+        best = np.full(len(mids), np.inf)
+        for fv in np.unique(faces):
+            pr = shell.surface(int(fv)).project(mids)
+            best = np.minimum(best, np.where(pr.inside, pr.distance, np.inf))
+        dev = max(dev, float(np.max(best)))
+        length += GCPnts_AbscissaPoint.Length_s(ad)
+    return OffsetCurve(wire, edges_out, pts, faces, s, float(length), d, side, dev, fold)
+
+
+def geodesic_offset(shape, edges: Sequence[Any], distance, side: str = "auto", **kw):
+    """The geodesic offset curve of an edge chain as a CadQuery ``Wire`` lying on the shell
+    (B-spline edges, split per face where it crosses seams); see :func:`geodesic_offset_curve`."""
+    return geodesic_offset_curve(shape, edges, distance, side, **kw).wire
