@@ -34,7 +34,7 @@ and edge order is the file's), ``measure_last(shape)`` measures a last.
 
 Face and edge indices quoted anywhere for these files are the order of
 ``TopExp.MapShapes_s`` on the shape read back from STEP, from 0
-(``wrinkle_cq.io.faces_of`` / ``edges_of``).
+(``wrinkle_cq.faces_of`` / ``edges_of``).
 """
 
 from __future__ import annotations
@@ -257,7 +257,7 @@ def write_step(shape, path, name: str) -> None:
 
 
 def read_step(path) -> TopoDS_Shape:
-    """Read like wrinkle_cq.io.read_step: TransferRoots, then OneShape (mm)."""
+    """Read like wrinkle_cq.read_step: TransferRoots, then OneShape (mm)."""
     Interface_Static.SetCVal_s("xstep.cascade.unit", "MM")
     r = STEPControl_Reader()
     if r.ReadFile(str(path)) != IFSelect_RetDone:
@@ -1816,7 +1816,7 @@ USAGE_TEXT = """## IGES: loose faces
 `../iges/loose_upper.igs` (written by `write_iges_faces`) holds the four faces of
 `shoe_upper.step` as an IGES surfacer writes them: each face a trimmed surface (entity 144)
 with boundary curves of its own, so that as read the faces share no edges (16 free edges, 4
-components). wrinkle_cq sews them on read (`wrinkle_cq.sewing`, tolerance 1e-4 of the model size):
+components). wrinkle_cq sews them on read (`wrinkle_cq.geometry.sewing`, tolerance 1e-4 of the model size):
 one shell again, 12 edges, the same 8 free edges (top line 3, 6, 9, 11 ... in the sewn file's
 own order; `wrinkle-cq inspect` lists them).
 
@@ -1829,7 +1829,7 @@ spec = importlib.util.spec_from_file_location("make_fixtures", path)
 mf = importlib.util.module_from_spec(spec); spec.loader.exec_module(mf)
 
 surf = mf.build_patchwork_surface()      # unsplit Geom_BSplineSurface (reference for geodesics)
-shape = mf.read_step("fixtures/step/patchwork.step")  # or wrinkle_cq.io.read_step
+shape = mf.read_step("fixtures/step/patchwork.step")  # or wrinkle_cq.read_step
 same = mf.fixture_shape("patchwork")     # built now, round-tripped through STEP: same indices
 body = mf.build_last_body_surface()      # the last's side surface (periodic in u)
 upper = mf.build_upper_surface()         # the upper's surface before it was cut into faces
@@ -1913,7 +1913,7 @@ def write_readme(path, reports) -> None:
              "millimetres, written by `STEPControl_Writer` with a fixed header.\n")
     L.append("**Indices.** Face and edge indices below are the order of `TopExp.MapShapes_s(shape, "
              "TopAbs_FACE / TopAbs_EDGE, map)` on the shape returned by `STEPControl_Reader.OneShape()` "
-             "after `TransferRoots()`, from 0 -- the same as `wrinkle_cq.io.faces_of` / `edges_of`. "
+             "after `TransferRoots()`, from 0 -- the same as `wrinkle_cq.faces_of` / `edges_of`. "
              "Edge kinds: *free* = one face (open boundary), *shared* = two faces, *seam* = the same "
              "face on both sides (closed periodic surface), *degenerate* = collapsed to a point.\n")
     L.append("| file | KB | shape | faces (types) | edges | free / shared / seam / degenerate | valid |")

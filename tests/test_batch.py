@@ -163,11 +163,20 @@ def test_a_crashed_worker_fails_one_job_not_the_batch(tmp_path):
     killed = []
 
     def killer():
-        time.sleep(1.0)
-        kids = multiprocessing.active_children()
-        if kids:
-            os.kill(kids[0].pid, signal.SIGKILL)  # as a segfault inside OCCT would
-            killed.append(kids[0].pid)
+        # the first worker, 0.3 s after it appears (past its start-up, inside its first job of
+        # about a second): the parent's warm-up before the workers start takes 0.5-1.5 s
+        seen = None
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            kids = multiprocessing.active_children()
+            if kids and seen is None:
+                seen = (kids[0], time.monotonic())
+            if seen and time.monotonic() - seen[1] >= 0.3:
+                if seen[0].is_alive():
+                    os.kill(seen[0].pid, signal.SIGKILL)  # as a segfault inside OCCT would
+                    killed.append(seen[0].pid)
+                return
+            time.sleep(0.01)
 
     th = threading.Thread(target=killer)
     th.start()
@@ -218,7 +227,7 @@ def test_names_colours_and_unit_survive(tmp_path):
     """An inch STEP file with a named shape and named, coloured faces: the wrinkled output keeps
     them on every face outside the region (pieces of cut faces included), the patch gets none."""
     import wrinkle_cq as wq
-    from wrinkle_cq.wrinkle.operators import _area
+    from wrinkle_cq.wrinkle.report import surface_area as _area
     from wrinkle_cq.geometry.topology import faces_of
     from wrinkle_cq.io.metadata import FaceMeta, Metadata, read_metadata, write_step_with_metadata
 

@@ -230,7 +230,8 @@ def test_fan_from_a_3d_curve_projected_onto_the_shell():
 
 def test_compiled_stages_match_the_per_point_rhs(fixture_shapes):
     """The compiled Runge-Kutta stages (B-spline faces) against the numpy RHS path."""
-    from wrinkle_cq.geodesics.tracer import _AX, Tracer
+    from wrinkle_cq.geodesics.lockstep import _AX
+    from wrinkle_cq.geodesics.tracer import Tracer
 
     shell = wq.Shell(fixture_shapes["shoe_last"])
     tr = Tracer(shell, 1e-9, 5.0)
@@ -257,7 +258,7 @@ def test_compiled_stages_match_the_per_point_rhs(fixture_shapes):
 
 
 def test_dop853_coefficients_are_scipys():
-    """wrinkle_cq.dop853 holds the DOP853 tableau as data (no scipy.integrate import at start-up):
+    """wrinkle_cq.geodesics.dop853 holds the DOP853 tableau as data (no scipy.integrate import at start-up):
     the very numbers of SciPy's implementation."""
     from scipy.integrate._ivp import dop853_coefficients as ref
 

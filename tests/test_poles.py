@@ -1,4 +1,4 @@
-"""Geodesics through poles (wrinkle_cq.poles): over the pole of an analytic and a NURBS sphere
+"""Geodesics through poles (wrinkle_cq.geodesics.poles): over the pole of an analytic and a NURBS sphere
 onto the opposite meridian (closed form: a great circle reaches the antipode after pi R), in
 both tracers, and a fan past the collapsed end of a loft."""
 
@@ -95,7 +95,7 @@ def _toe_loft(tmp_path):
 
 def test_through_a_lofted_collapsed_end(tmp_path):
     """A loft from a point is a cone at its tip (not smooth: the straightest rule of
-    wrinkle_cq.poles). A geodesic in the symmetry plane y = 0 goes over the tip and, by the
+    wrinkle_cq.geodesics.poles). A geodesic in the symmetry plane y = 0 goes over the tip and, by the
     x -> -x symmetry, ends at the mirror image of its start after twice its distance to the
     tip; and a fan from the rim past the tip is traced the same by both tracers (and by a
     compiled trace at tol 1e-12)."""

@@ -304,7 +304,7 @@ def test_periodic_edges_evaluate_in_every_period():
     from OCP.GeomAdaptor import GeomAdaptor_Curve
     from OCP.gp import gp_Pnt, gp_Vec
 
-    from wrinkle_cq.geometry.surface import CurveEvaluator
+    from wrinkle_cq.geometry.curve_eval import CurveEvaluator
 
     c = ps.ring(10.0, 40.0, 20.0)
     assert c.IsPeriodic()

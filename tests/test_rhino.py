@@ -1,7 +1,7 @@
 """Rhino .3dm in and out (issue 17): files this project makes itself with rhino3dm -- a
 periodic rational surface, a trimmed face, two named objects on layers, a model in inches --
 read back and evaluated against rhino3dm's own PointAt; shapes with trimmed faces (wrinkle
-results, holes, seams, poles) written and read back; and :mod:`wrinkle_cq.opennurbs`, which
+results, holes, seams, poles) written and read back; and :mod:`wrinkle_cq.io.opennurbs`, which
 builds rhino3dm Breps of any topology from openNURBS archive records."""
 
 from __future__ import annotations
@@ -401,7 +401,7 @@ def test_write_3dm_keeps_the_inputs_other_objects_and_layers(tmp_path):
     assert by_type["Point"].Geometry.Location.DistanceTo(r.Point3d(25.4, 25.4, 25.4)) <= 1e-12
 
 
-# --------------------------------------------------------------------------- wrinkle_cq.opennurbs: Breps of any topology
+# --------------------------------------------------------------------------- wrinkle_cq.io.opennurbs: Breps of any topology
 # (rhino3dm Breps with trimmed curved faces, written as openNURBS archive records and decoded)
 
 REL = 1e-6  # relative area agreement asked for
@@ -830,7 +830,7 @@ def test_bad_topology_is_reported():
 
 
 def test_project_reader_areas(tmp_path):
-    """The .3dm read by wrinkle_cq.rhino.read_3dm_raw (faces from our edges' 3D curves, pcurves
+    """The .3dm read by wrinkle_cq.io.rhino.read_3dm_raw (faces from our edges' 3D curves, pcurves
     projected): face areas equal those of the same trimmed surfaces built in OCCT from the 2D
     curves, to 1e-6 relative."""
     from wrinkle_cq.io.rhino import read_3dm_raw

@@ -27,7 +27,7 @@ a fork server that has wrinkle_cq imported, then warmed once); a crash or a hang
 down one worker, which is replaced, and its job is reported failed; ``timeout`` seconds per
 job kill a hung one. Outputs are written to temporary files and renamed when complete; a killed
 job's temporary files are removed. STEP outputs keep the input's shape name, the names and
-colours of the faces outside the wrinkle region and its length unit (:mod:`wrinkle_cq.metadata`).
+colours of the faces outside the wrinkle region and its length unit (:mod:`wrinkle_cq.io.metadata`).
 Each finished output gets a fingerprint sidecar
 ``<output>.wq.json`` (input hash + operator, edges, parameters + wrinkle_cq version), which
 ``skip_existing`` compares to skip a job that is already done and redo a stale one.
@@ -115,7 +115,7 @@ class Job:
     parameters: dict
     report: Path | None = None
     index: int = 0
-    sew_tolerance: float | None = None  # mm; None: relative to the model (wrinkle_cq.sewing); 0: no sewing
+    sew_tolerance: float | None = None  # mm; None: relative to the model (wrinkle_cq.geometry.sewing); 0: no sewing
     curve: dict | None = None  # C as a curve instead of edges: {"curve": path} | {"through": [...]} | {"section": {...}}
 
     def to_dict(self) -> dict:
@@ -248,7 +248,7 @@ def _template(src, jname, fld, text, values) -> str:
 
 def load_jobs(path) -> list[Job]:
     """Parse and validate a job file; every job expanded to one (input, output) pair. Paths are
-    compared by identity (wrinkle_cq.paths.identity: any spelling, symlinks, hard links)."""
+    compared by identity (wrinkle_cq.io.paths.identity: any spelling, symlinks, hard links)."""
     import tomllib
 
     from ..io.paths import identity
@@ -536,7 +536,7 @@ def _execute(job: Job) -> dict:
 
 
 def _remove_partials(job: Job) -> None:
-    """Temporary files a killed job may have left (``wrinkle_cq.paths.partials``)."""
+    """Temporary files a killed job may have left (``wrinkle_cq.io.paths.partials``)."""
     from ..io.paths import partials
 
     for target in [job.output, sidecar(job.output)] + ([job.report] if job.report else []):

@@ -106,7 +106,7 @@ def _curve_arg(p, what: str = "C") -> None:
 
 
 def _c_of(args):
-    """C as the operators take it: edge indices, or a curve spec (:mod:`wrinkle_cq.curves`)."""
+    """C as the operators take it: edge indices, or a curve spec (:mod:`wrinkle_cq.geometry.curves`)."""
     from ..geometry.curves import CurveFile
 
     if args.edges is not None:
@@ -148,7 +148,7 @@ def _number(name: str):
 
 
 def _plan(args, *outputs, force: bool = False, extra_inputs=()):
-    """Check every path of a command before any work (wrinkle_cq.paths.plan): ``outputs`` are
+    """Check every path of a command before any work (wrinkle_cq.io.paths.plan): ``outputs`` are
     (path, what) pairs, the first one the primary output (``--force`` lets it be the input);
     ``extra_inputs`` other files read (a curve file)."""
     from ..io.paths import plan
@@ -253,7 +253,7 @@ def _run_parametric(input_path, output, edges, amplitude, extent, count, side="a
                     samples_per_wave=16, samples_t=None, curve_tolerance=1.0, taper=None, amplitude_variation=0.0,
                     spacing_variation=0.0, seed=0):
     """The parametric job: read, wrinkle, write STEP (+ report, preview). Returns the result.
-    ``edges``: C, as edge indices or a curve (:mod:`wrinkle_cq.curves`)."""
+    ``edges``: C, as edge indices or a curve (:mod:`wrinkle_cq.geometry.curves`)."""
     from pathlib import Path as _P
 
     from ..wrinkle.operators import parametric_wrinkle

@@ -30,7 +30,7 @@ def wrinkle(self, amplitude: float, extent: float, count: float, side: str = "au
     The solid or shell the edges belong to is taken from the Workplane's context
     (``findSolid``), or from the first parent object holding faces; the result is a new
     Workplane holding the wrinkled shape (``newObject``). ``amplitude``, ``extent`` in mm,
-    ``count`` wrinkles along the chain; see :func:`wrinkle_cq.api.parametric_wrinkle`.
+    ``count`` wrinkles along the chain; see :func:`wrinkle_cq.wrinkle.operators.parametric_wrinkle`.
 
     C may also be a curve that is not an edge of the shape (projected and imprinted, wrinkled
     on both sides): ``curve=`` a CadQuery/build123d edge or wire, a STEP/IGES/BREP file of
@@ -58,7 +58,7 @@ def wrinkleEnergy(self, extent: float, strips: int = 30, beta: float | None = No
                   sign: str = "alternate", side: str = "auto", curve=None, **kw) -> "cq.Workplane":
     """Surface-energy wrinkles (paper section 4) along the edges selected on the stack: strips
     by geodesics, Gauss-Bonnet K*, least-material paving, one half-wave per paving; see
-    :func:`wrinkle_cq.api.energy_wrinkle`. Returns a new Workplane with the wrinkled shape
+    :func:`wrinkle_cq.wrinkle.operators.energy_wrinkle`. Returns a new Workplane with the wrinkled shape
     (the input shape when no paving reaches the threshold). ``curve``: as in :func:`wrinkle`.
 
     Example::
@@ -75,7 +75,7 @@ def wrinkleEnergy(self, extent: float, strips: int = 30, beta: float | None = No
 
 
 def _with_result(wp, res) -> "cq.Workplane":
-    """A new Workplane holding the result's shape, carrying the :class:`~wrinkle_cq.api.WrinkleResult`
+    """A new Workplane holding the result's shape, carrying the :class:`~wrinkle_cq.wrinkle.report.WrinkleResult`
     as ``result`` and its report (a dict, as ``--report`` writes it) as ``report``."""
     out = wp.newObject([res.shape])
     out.result = res
@@ -90,7 +90,7 @@ def freeBoundary(self, which=None) -> "cq.Workplane":
     ``which``: None -- every free edge; an int -- that chain of ``wrinkle-cq inspect``'s list;
     ``">Z"``, ``"<X"``, ``">-Y"`` -- the chain whose centroid lies farthest along (``>``) or against
     (``<``) the axis; a point ``(x, y, z)`` in mm -- the chain passing nearest to it. See
-    :func:`wrinkle_cq.selectors.free_chain`.
+    :func:`wrinkle_cq.apps.selectors.free_chain`.
 
     Example::
 
@@ -108,7 +108,7 @@ def chain(self, max_turn: float = 5.0) -> "cq.Workplane":
     """Grow the edges selected on the stack to the whole chain through them: the free chain of
     a free edge, or the interior edges continuing them smoothly (tangents turning by at most
     ``max_turn`` degrees, where the continuation is unique). See
-    :func:`wrinkle_cq.selectors.chain_through`.
+    :func:`wrinkle_cq.apps.selectors.chain_through`.
 
     Example::
 
@@ -144,7 +144,7 @@ def _select_chains(wp, base, chains) -> "cq.Workplane":
 def flatten(self, cut=None, **kw) -> "cq.Workplane":
     """Flat cutting pattern of the faces selected on the stack (or of the whole shape on it):
     a new Workplane holding the outline as closed polyline wires in the XY plane (mm); the
-    :class:`wrinkle_cq.pattern.Pattern` (DXF export, distortion report) is its ``pattern``
+    :class:`wrinkle_cq.pattern.flatten.Pattern` (DXF export, distortion report) is its ``pattern``
     attribute. See :func:`wrinkle_cq.pattern.flatten`.
 
     Example::
@@ -182,7 +182,7 @@ def _edges_and_base(wp, name, curve=None):
     """C and the shape it is on (the Workplane's solid, or the first parent object holding
     faces; with ``curve``, the shape on the stack first). C: ``curve`` when given; else the
     edges selected on the stack, or, when they (or wires on the stack) are not the shape's, the
-    curve they make (:func:`wrinkle_cq.curves.curve_spec`)."""
+    curve they make (:func:`wrinkle_cq.wrinkle.imprint.curve_spec`)."""
     import cadquery as cq
 
     from ..errors import ShapeError

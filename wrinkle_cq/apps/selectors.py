@@ -1,8 +1,8 @@
 """Picking the boundary curve C without edge indices.
 
-Two choices a designer makes by eye, as functions of a :class:`~wrinkle_cq.shell.Shell` that
-return an :class:`~wrinkle_cq.shell.EdgeChain` (edge indices), and as the ``cq.Workplane``
-methods ``freeBoundary`` and ``chain`` (:mod:`wrinkle_cq.plugin`):
+Two choices a designer makes by eye, as functions of a :class:`~wrinkle_cq.geometry.shell.Shell` that
+return an :class:`~wrinkle_cq.geometry.shell.EdgeChain` (edge indices), and as the ``cq.Workplane``
+methods ``freeBoundary`` and ``chain`` (:mod:`wrinkle_cq.apps.plugin`):
 
 * :func:`free_chain` -- one of the shape's free boundary chains (the top line, the lasting
   margin), chosen by its index as ``wrinkle-cq inspect`` lists them, by the extreme of its
@@ -61,7 +61,7 @@ def free_chain(shell: Shell, which: Any = None) -> list[EdgeChain]:
 
     Parameters
     ----------
-    shell : the shape's :class:`~wrinkle_cq.shell.Shell`
+    shell : the shape's :class:`~wrinkle_cq.geometry.shell.Shell`
     which : None -- every free chain (in ``inspect``'s order); an int -- that chain of
         ``inspect``'s list; ``">Z"``, ``"<X"``, ``">-Y"`` ... -- the chain whose centroid (the
         length-weighted mean of its points) is farthest along (``>``) or against (``<``) the

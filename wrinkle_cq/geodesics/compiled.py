@@ -1,7 +1,7 @@
 """Compiled tracing of geodesics across the B-spline and plane faces of a shell.
 
-The fast path of ``method="rk"`` (:class:`wrinkle_cq.geodesics.Tracer`): the same
-algorithm as the lockstep numpy tracer in :mod:`wrinkle_cq.geodesics`, step for step,
+The fast path of ``method="rk"`` (:class:`wrinkle_cq.geodesics.tracer.Tracer`): the same
+algorithm as the lockstep numpy tracer in :mod:`wrinkle_cq.geodesics.tracer`, step for step,
 compiled with numba and run over the geodesics of a fan on all cores:
 
 * DOP853 steps (coefficients from SciPy) with the tracer's error norm in mm and step
@@ -11,7 +11,7 @@ compiled with numba and run over the geodesics of a fan on all cores:
 * a step that leaves the face's trim is cut back to the boundary edge (Illinois on the
   signed uv distance to the edge's pcurve, bisection on the trim test at corners), and
   the geodesic moves to the neighbouring face with the direction rule of paper Fig. 7
-  (:func:`wrinkle_cq.geodesics.cross_edge`, whose per-point OCP form is the reference).
+  (:func:`wrinkle_cq.geodesics.seams.cross_edge`, whose per-point OCP form is the reference).
 
 Everything it needs is packed once per shell into flat numpy arrays (:func:`shell_arrays`):
 the faces' B-spline surfaces (a periodic direction unrolled exactly over the face's uv box,
@@ -21,7 +21,7 @@ packed exactly (analytic surfaces other than planes, conic or offset pcurves) is
 "fast": a geodesic that reaches it or a non-manifold edge is handed back to the numpy
 tracer at the exact crossing point (status ``HANDOFF``), which goes on from there; one that
 comes within the pole radius of a pole, or lands on a degenerated edge, stops with status ``POLE``: the caller
-hops over the pole (:mod:`wrinkle_cq.poles`) and starts the kernel again on the far side. The trim test is exact: an even-odd test against the boundary chords, and
+hops over the pole (:mod:`wrinkle_cq.geodesics.poles`) and starts the kernel again on the far side. The trim test is exact: an even-odd test against the boundary chords, and
 near the boundary (within the chords' sag band) the signed distance to the nearest
 edge's pcurve, with the angle-bisector pseudo-normal where the nearest point is a vertex.
 
@@ -216,7 +216,7 @@ class _Packer:
             return np.ascontiguousarray(np.concatenate(xs).astype(dtype)) if xs else np.zeros(shape, dtype=dtype)
 
         segs = list(zip(*seg)) if seg else [[], [], [], [], []]
-        poles = shell_poles(shell)  # the points each face's geodesics hop over (wrinkle_cq.poles)
+        poles = shell_poles(shell)  # the points each face's geodesics hop over (wrinkle_cq.geodesics.poles)
         f_pole_off, pole_xyz = [0], []
         for f in range(F):
             for k in poles.of_face.get(f, ()):
@@ -361,7 +361,7 @@ def compile_now() -> None:
 
 
 def shell_arrays(shell) -> ShellArrays:
-    """The packed arrays of a :class:`~wrinkle_cq.shell.Shell` (built once, cached on it)."""
+    """The packed arrays of a :class:`~wrinkle_cq.geometry.shell.Shell` (built once, cached on it)."""
     cache = shell.__dict__.setdefault("_compiled_arrays", {})
     if "arrays" not in cache:
         packer = _Packer(shell)
@@ -552,7 +552,7 @@ def _inside(S, f, u, v, C, cs):
 @njit(cache=True, error_model="numpy")
 def _pole_step_limit(S, f, P) -> float:
     """The longest step from P that stays half the pole radius outside face f's pole balls
-    (as :func:`wrinkle_cq.poles.step_limit`)."""
+    (as :func:`wrinkle_cq.geodesics.poles.step_limit`)."""
     lim = np.inf
     for k in range(S.f_pole_off[f], S.f_pole_off[f + 1]):
         dx, dy, dz = P[0] - S.pole_xyz[k, 0], P[1] - S.pole_xyz[k, 1], P[2] - S.pole_xyz[k, 2]
@@ -586,7 +586,7 @@ def _rhs(fc, y, su, sv, k, PSS, scratch, D):
 @njit(cache=True, error_model="numpy")
 def _stages(fc, y0, h, K, s_from, s_to, su, sv, ys, PSS, scratch, D):
     """Runge-Kutta stages K[s_from:s_to] (rows of (16, 4)); PSS: P, Su, Sv of the last one
-    (the loop of :func:`wrinkle_cq.geodesic_kernels.bspline_stages` for one geodesic)."""
+    (the loop of :func:`wrinkle_cq.geodesics.kernels.bspline_stages` for one geodesic)."""
     uk, vk, p, q, pw, rat = fc
     for s in range(s_from, s_to):
         for c in range(4):
@@ -663,7 +663,7 @@ def _dense_comp(F, y0, c, th):
 @njit(cache=True, error_model="numpy")
 def _root_comp(F, y0, c, target):
     """Fraction th in [0, 1] with dense(th)[c] = target (Illinois regula falsi, as
-    :func:`wrinkle_cq.geodesics._root_on_dense`)."""
+    :func:`wrinkle_cq.geodesics.events.root_on_dense`)."""
     lo, hi = 0.0, 1.0
     g_lo = _dense_comp(F, y0, c, lo) - target
     g_hi = _dense_comp(F, y0, c, hi) - target
@@ -806,7 +806,7 @@ def _trim_root(S, f, F, y0, y1, C, cs, w):
 @njit(cache=True, error_model="numpy")
 def _project(S, g, px, py, pz, u, v, scratch, D):
     """Newton projection of a 3D point onto face g's surface from (u, v), kept inside the
-    face's uv box (as :meth:`wrinkle_cq.surface.FaceSurface.project` with ``classify=False``:
+    face's uv box (as :meth:`wrinkle_cq.geometry.surface.FaceSurface.project` with ``classify=False``:
     on an edge whose two pcurves are a gap apart the foot stays on the face)."""
     fc = _face(S, g)
     u0, u1, v0, v1 = S.f_bounds[g, 0], S.f_bounds[g, 1], S.f_bounds[g, 2], S.f_bounds[g, 3]
@@ -857,7 +857,7 @@ def _unit(a):
 @njit(cache=True, error_model="numpy")
 def _transfer(S, f, e, t, y, scratch, D, C, cs):
     """Carry state y (on face f, on edge-side e at parameter t) across the edge (paper Fig. 7,
-    as :func:`wrinkle_cq.geodesics.cross_edge`): returns the neighbour face (y now on it, with
+    as :func:`wrinkle_cq.geodesics.seams.cross_edge`): returns the neighbour face (y now on it, with
     its uv velocity for unit speed along d2), -1 at a free edge, -2 to hand off, -3 at a
     degenerated edge."""
     twin = S.e_twin[e]
@@ -1131,8 +1131,10 @@ def trace(shell, faces, uv, d3, lengths, tol: float, max_step: float, cap: int =
     (default: the cores this process may use, at most 8; at least 16 geodesics per thread).
 
     Returns ``(pieces, status, state)``: per geodesic the list of recorded blocks
-    ``(faces, uv, P, T, N, s)``, the final status, and for ``HANDOFF`` the state
-    ``(face, uv, unit 3D tangent, s, edge-side, edge parameter)`` the caller goes on from.
+    ``(faces, uv, P, T, N, s)`` and the final status; ``state = (face, y, s, edge_side,
+    edge_t)`` holds, per geodesic, where it stopped: the face (G,), the ODE state y (G, 4) =
+    (u, v, u', v'), the arc length s (G,) mm, and for ``HANDOFF`` the packed edge side and the
+    edge parameter the caller crosses at (the point and tangent are the last block's).
     """
     S = shell_arrays(shell)
     G = len(faces)

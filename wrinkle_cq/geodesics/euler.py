@@ -5,7 +5,7 @@ onto the face with Newton (``ShapeAnalysis_Surface.NextValueOfUV`` from the prev
 uv), halve the step while the projection distance exceeds ``proj_tol``; the next
 direction is the previous chord projected into the new tangent plane,
 ``-N x (N x (C_i - C_{i-1}))``. Leaving the face: bisection of the step to the
-boundary, then :func:`wrinkle_cq.seams.cross_edge` (paper Fig. 7).
+boundary, then :func:`wrinkle_cq.geodesics.seams.cross_edge` (paper Fig. 7).
 
 This method is **first order**: the end-point error falls linearly with the step.
 It runs per point with OCP calls in a Python loop — it is the reference for speed
@@ -56,7 +56,7 @@ class _FaceOps:
 
 def trace_euler(shell: Shell, fi: int, uv, d, length: float, step: float = 0.1, proj_tol: float | None = None,
                 min_step: float = 1e-7):
-    """One geodesic by the paper's first-order algorithm; returns a :class:`~wrinkle_cq.geodesics.Geodesic`.
+    """One geodesic by the paper's first-order algorithm; returns a :class:`~wrinkle_cq.geodesics.fan.Geodesic`.
 
     ``step`` is the largest step (mm); ``proj_tol`` the projection distance above which
     the step is halved (default ``step / 100``).

@@ -1,7 +1,7 @@
 """Traced geodesics and fans of them: :class:`Geodesic` (the accepted steps, how it stopped),
 :class:`Fan` (geodesics from C with the fold found among them), :func:`fold_distance` and
 :func:`sample_fan` (points, tangents and normals at common arc lengths, cubic Hermite between
-steps). Pure numpy: the tracers (:mod:`wrinkle_cq.geodesics`, :mod:`wrinkle_cq.geodesic_euler`)
+steps). Pure numpy: the tracers (:mod:`wrinkle_cq.geodesics.tracer`, :mod:`wrinkle_cq.geodesics.euler`)
 make these, the operators read them.
 """
 
@@ -30,7 +30,7 @@ class Geodesic:
     uv : (k, 2) parameters on ``faces[i]``
     faces : (k,) face index of each point (a seam point is recorded on both faces)
     tangents : (k, 3) unit tangent
-    normals : (k, 3) unit surface normal (oriented by the face, see :mod:`wrinkle_cq.surface`)
+    normals : (k, 3) unit surface normal (oriented by the face, see :mod:`wrinkle_cq.geometry.surface`)
     stop : ``"length"`` | ``"free-boundary"`` | ``"singular"`` (a degenerate point stopped it)
     """
 
@@ -122,7 +122,7 @@ class Fan(list):
     ``fold_distance`` is the arc length (mm) at which two neighbouring geodesics first
     cross (the offset curve folds at a focal point), or ``None``; ``fold_pair`` the
     indices of that pair; ``s`` the arc lengths on C of the starts; ``side`` the side
-    traced; ``boundary`` the :class:`~wrinkle_cq.boundary.Boundary`.
+    traced; ``boundary`` the :class:`~wrinkle_cq.geometry.boundary.Boundary`.
     """
 
     fold_distance: float | None = None

@@ -4,8 +4,8 @@ One call evaluates Runge-Kutta stages ``s_from..s_to-1`` for every geodesic of a
 B-spline face, each stage ``K[s] = f(y0 + h sum_j A[s, j] K[j])`` with
 ``f(u, v, u', v') = (u', v', -Gamma^u_ij x_i' x_j', -Gamma^v_ij x_i' x_j')``. The surface is
 evaluated in the knot spans given per geodesic (the polynomial piece the step started in), as
-:meth:`wrinkle_cq.nurbs.BSplineSurfaceData.derivatives` does with forced spans. It is the same
-arithmetic as :meth:`wrinkle_cq.geodesics.Tracer.rhs` (which the tests compare it with),
+:meth:`wrinkle_cq.geometry.nurbs.BSplineSurfaceData.derivatives` does with forced spans. It is the same
+arithmetic as :meth:`wrinkle_cq.geodesics.tracer.Tracer.rhs` (which the tests compare it with),
 without a Python call per stage.
 """
 

@@ -84,7 +84,7 @@ class Poles:
 
 
 def shell_poles(shell) -> Poles:
-    """The poles of a :class:`~wrinkle_cq.shell.Shell` (found once, cached on it)."""
+    """The poles of a :class:`~wrinkle_cq.geometry.shell.Shell` (found once, cached on it)."""
     cache = shell.__dict__
     if "_poles" in cache:
         return cache["_poles"]

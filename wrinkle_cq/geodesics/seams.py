@@ -1,5 +1,5 @@
 """Where a geodesic meets a face's trim and carries on into the neighbour (paper Fig. 7),
-shared by both tracers (:mod:`wrinkle_cq.geodesics`, :mod:`wrinkle_cq.geodesic_euler`).
+shared by both tracers (:mod:`wrinkle_cq.geodesics.tracer`, :mod:`wrinkle_cq.geodesics.euler`).
 
 * :func:`first_crossing`: the first boundary chord a uv step p0 -> p1 crosses;
 * :func:`pcurve_foot`: the point of an edge's pcurve nearest a uv point (Newton);

@@ -24,7 +24,7 @@ from OCP.gp import gp_Pnt, gp_Vec
 from ..errors import GeometryError, ParameterError, ShapeError
 from .curves import is_loop, wire_points
 from .shell import EdgeChain, Shell, nearest_on_shell
-from .surface import CurveEvaluator
+from .curve_eval import CurveEvaluator
 
 SIDES = ("auto", "left", "right")
 TOL = 1e-12  # relative tolerance of OCCT's arc-length integration where it is used
@@ -82,7 +82,7 @@ class ArcLength:
     its two halves agree to 1e-15 of the length (adaptive), tabulated once;
     ``parameter(l)`` inverts it by Newton, ``t <- t - (length(t) - l) / |C'(t)|``, with the
     integral from the piece's start in 8 Gauss points. Converges to rounding (1e-13 relative)
-    on lines, conics and B-splines (curves :class:`~wrinkle_cq.surface.CurveEvaluator`
+    on lines, conics and B-splines (curves :class:`~wrinkle_cq.geometry.curve_eval.CurveEvaluator`
     evaluates in closed form); ``exact`` is False for other kinds (use GCPnts then).
     """
 
@@ -322,12 +322,12 @@ class ProjectedBoundary:
 
     The curve is sampled every ``spacing`` mm (at least 64 points), each sample projected
     onto the nearest face (inside its trim; at most ``max_distance`` mm away,
-    :func:`~wrinkle_cq.imprint.nearest_on_shell`), and a B-spline interpolates the
+    :func:`~wrinkle_cq.wrinkle.imprint.nearest_on_shell`), and a B-spline interpolates the
     projections; points of C at arc length ``s`` are taken on that spline and projected back
     onto the shell (Newton from the neighbouring sample), so they lie on the surface exactly.
     Tangents are the spline's, projected into the tangent plane. There is no automatic side
     (C is interior): ``left``, ``right`` (one-sided patches) or both, each traced on the face C
-    lies on. Used for a curve that ends inside a face (:mod:`wrinkle_cq.imprint`).
+    lies on. Used for a curve that ends inside a face (:mod:`wrinkle_cq.wrinkle.imprint`).
     """
 
     def __init__(self, shell: Shell, curve: Any, spacing: float = 0.5, max_distance: float = 1.0):

@@ -3,7 +3,7 @@
 Four ways to give C (exactly one per call; :func:`curve_spec` tells them apart):
 
 * edges of the shell (indices as ``inspect`` lists them, or edge objects): used as they are
-  (:class:`~wrinkle_cq.boundary.Boundary`); not handled here;
+  (:class:`~wrinkle_cq.geometry.boundary.Boundary`); not handled here;
 * a curve: a CadQuery/build123d/OCP edge or wire, or a STEP/IGES/BREP file holding edges or
   wires (:func:`read_curve`; several edges are chained end to end);
 * points a spline passes through (:class:`Through`; closed when the first and the last point
@@ -12,7 +12,7 @@ Four ways to give C (exactly one per call; :func:`curve_spec` tells them apart):
   ``normal``; of several loops, the one nearest ``point``).
 
 A curve and the points are projected onto the shell along its normals and imprinted
-(:mod:`wrinkle_cq.imprint`); a section lies on the shell already.
+(:mod:`wrinkle_cq.wrinkle.imprint`); a section lies on the shell already.
 """
 
 from __future__ import annotations

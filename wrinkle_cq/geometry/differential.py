@@ -31,7 +31,7 @@ def unit_normal(su: np.ndarray, sv: np.ndarray, flip=False) -> tuple[np.ndarray,
     """Unit normal ``Su x Sv / |Su x Sv|`` (negated where ``flip``) and ``|Su x Sv|``.
 
     Where ``|Su x Sv|`` is zero the normal is returned as zeros; callers decide
-    what a degenerate point means (see :class:`wrinkle_cq.surface.FaceSurface`).
+    what a degenerate point means (see :class:`wrinkle_cq.geometry.surface.FaceSurface`).
     """
     w = np.cross(su, sv)
     norm = np.linalg.norm(w, axis=-1)

@@ -1,7 +1,7 @@
 """Exact, vectorised evaluation of B-spline and NURBS curves and surfaces in numpy.
 
 Pure numpy on arrays of parameters; no OCP here. The compiled per-point kernels are in
-:mod:`wrinkle_cq.nurbs_kernels` (numba, imported on the first evaluation). The algorithms are those of
+:mod:`wrinkle_cq.geometry.nurbs_kernels` (numba, imported on the first evaluation). The algorithms are those of
 Piegl & Tiller, *The NURBS Book* (2nd ed., 1997): span search (A2.1), basis
 function derivatives (A2.3), and derivatives of rational curves and surfaces
 from their homogeneous form (A4.2, A4.4).

@@ -1,4 +1,4 @@
-"""Compiled (numba) per-point kernels of :mod:`wrinkle_cq.nurbs`: span search (A2.1), basis
+"""Compiled (numba) per-point kernels of :mod:`wrinkle_cq.geometry.nurbs`: span search (A2.1), basis
 function derivatives (A2.3) and derivatives of rational curves and surfaces from their
 homogeneous form (A4.2, A4.4) of Piegl & Tiller, *The NURBS Book* (2nd ed., 1997).
 

@@ -1,7 +1,7 @@
 """Topology of a shell: faces, edges, which faces share each edge, pcurves,
 free (boundary) edges and ordered chains of connected edges.
 
-Indices are those of :func:`wrinkle_cq.io.faces_of` / :func:`wrinkle_cq.io.edges_of`
+Indices are those of :func:`wrinkle_cq.geometry.topology.faces_of` / :func:`wrinkle_cq.geometry.topology.edges_of`
 (``TopExp.MapShapes_s`` order, from 0), the same in every command.
 
 Vocabulary
@@ -141,7 +141,7 @@ class Shell:
         return int(i)
 
     def surface(self, face_index: int) -> "FaceSurface":
-        """The cached :class:`~wrinkle_cq.surface.FaceSurface` of a face."""
+        """The cached :class:`~wrinkle_cq.geometry.surface.FaceSurface` of a face."""
         fi = self.check_face(face_index)
         if fi not in self._surfaces:
             self._surfaces[fi] = FaceSurface(self.faces[fi])

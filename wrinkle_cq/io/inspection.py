@@ -17,7 +17,7 @@ def describe(shape: Any, sewing=None) -> dict:
     """``{faces: [{index, type, area, trimmed, uv_bounds}], edges: [{index, length, free,
     faces, start, end, midpoint}], free_chains, shells: [{faces, free_chains, closed}],
     sewing}`` (mm, mm^2), indices as everywhere in wrinkle_cq. ``shells`` are the connected
-    components (bodies); ``sewing`` what was done on read (:class:`~wrinkle_cq.sewing.SewReport`)."""
+    components (bodies); ``sewing`` what was done on read (:class:`~wrinkle_cq.geometry.sewing.SewReport`)."""
     shell = shape if isinstance(shape, Shell) else Shell(shape)
     faces = []
     for fi in range(shell.n_faces):

@@ -100,7 +100,7 @@ def _plain_metadata(p: Path) -> Metadata | None:
 
 def read_metadata(path) -> Metadata:
     """Names, colours and the length unit of a STEP file, or the objects' names and colours of a
-    Rhino .3dm (:func:`wrinkle_cq.rhino.read_3dm_metadata`); an empty :class:`Metadata` for files
+    Rhino .3dm (:func:`wrinkle_cq.io.rhino.read_3dm_metadata`); an empty :class:`Metadata` for files
     without them, or for IGES/BREP. Files that style no face are read from their text
     (:func:`_plain_metadata`), the others with XCAF."""
     from OCP.STEPControl import STEPControl_Reader
@@ -238,7 +238,7 @@ def write_step_with_metadata(shape, path, meta: Metadata, *, tol: float = 1e-6) 
 
 def write_result(shape, path, input_path, meta: Metadata | None = None) -> Metadata | None:
     """Write an operator's result by the output's suffix: Rhino ``.3dm``
-    (:func:`wrinkle_cq.rhino.write_3dm`) or STEP the way its input was
+    (:func:`wrinkle_cq.io.rhino.write_3dm`) or STEP the way its input was
     (:func:`write_step_as_input`, whose :class:`Metadata` is returned for the next write)."""
     if str(path).lower().endswith(".3dm"):
         from .rhino import write_3dm

@@ -9,7 +9,7 @@ record. :func:`build_brep` writes that record for an ``ON_Brep`` (the topology t
 the surfaces' and curves' own records as rhino3dm encodes them) and decodes it with
 ``rhino3dm.CommonObject.Decode``; :func:`parse_brep` reads such a record into its tables.
 numpy and the standard library only; rhino3dm is imported when a Brep is built or read.
-:mod:`wrinkle_cq.rhino` converts OCCT faces to these parts (:func:`wrinkle_cq.rhino.write_3dm`).
+:mod:`wrinkle_cq.io.rhino` converts OCCT faces to these parts (:func:`wrinkle_cq.io.rhino.write_3dm`).
 
 Archive layout (openNURBS ``opennurbs_archive.cpp``, ``opennurbs_brep_io.cpp``)
 --------------------------------------------------------------------------

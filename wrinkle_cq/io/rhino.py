@@ -14,14 +14,14 @@ What is exact and what is within tolerance
   surface, the case of a last's upper) becomes the surface's face with its natural bounds:
   exact.
 * A trimmed face is bounded by its trims' own 2D curves, exact, read from the Brep's openNURBS
-  record (:func:`wrinkle_cq.opennurbs.parse_brep`; rhino3dm does not expose them), with 3D edge
+  record (:func:`wrinkle_cq.io.opennurbs.parse_brep`; rhino3dm does not expose them), with 3D edge
   curves built on the surface from them (to 1e-7 mm); a seam's two trims make one seam edge, a
   singular trim (a pole) a degenerated edge. Where the record uses its curves in parts
   (proxy sub-domains: not in files this project writes), the face is bounded by its edges'
   3D curves, exact, with pcurves projected onto the surface (``GeomProjLib.Curve2d``, same
   parameter, to 1e-7 mm), which needs the edges on the surface to that precision.
 * Each Rhino object is one shell or face; separate objects are sewn as any loose faces are
-  (:func:`wrinkle_cq.sewing.sew`, in :func:`wrinkle_cq.io.read_model`); so are the faces of one
+  (:func:`wrinkle_cq.geometry.sewing.sew`, in :func:`wrinkle_cq.io.shapes.read_model`); so are the faces of one
   trimmed Brep, whose shared edges are read once per face.
 * Lengths are converted to mm from the model's unit system.
 * Out (:func:`write_3dm`): every face, trimmed or not, exactly: its B-spline surface as it is
@@ -206,7 +206,7 @@ def _trimmed_face(brep, fi: int, tol: float):
 
 
 def _face_from_trims(tables, fi: int, surf, tol: float):
-    """Face ``fi`` of a Brep's parsed tables (:func:`wrinkle_cq.opennurbs.parse_brep`) on
+    """Face ``fi`` of a Brep's parsed tables (:func:`wrinkle_cq.io.opennurbs.parse_brep`) on
     ``surf``: bounded by its trims' own 2D curves (exact), each edge's 3D curve built on the
     surface from its 2D curve (``BRepLib.BuildCurve3d``, to 1e-7 mm); a seam's two trims one
     seam edge (the second pcurve the first moved onto the other side), a singular trim a
@@ -274,7 +274,7 @@ def _curve2d(nc):
 
 def _tables(brep):
     """The Brep's parsed tables when its trims and edges use their curves whole and in their
-    own direction (the layout :func:`wrinkle_cq.opennurbs.parse_brep` describes, which this
+    own direction (the layout :func:`wrinkle_cq.io.opennurbs.parse_brep` describes, which this
     module writes), else None."""
     from . import opennurbs
 
@@ -373,7 +373,7 @@ def _to_mm(shape, model):
 
 def read_3dm_metadata(path: Path):
     """Names and colours of a ``.3dm`` file's objects as face metadata
-    (:class:`wrinkle_cq.metadata.Metadata`, the same that STEP files give): each face gets its
+    (:class:`wrinkle_cq.io.metadata.Metadata`, the same that STEP files give): each face gets its
     object's name (or, without one, its layer's full path) and its object's display colour
     (the object's own, or its layer's). Faces in mm, as :func:`read_3dm_raw` reads them."""
     return _metadata(path)[0]
@@ -587,7 +587,7 @@ def _sides():
 
 
 class _BrepParts:
-    """The parts of one Rhino Brep (:mod:`wrinkle_cq.opennurbs`) gathered from OCCT faces: the
+    """The parts of one Rhino Brep (:mod:`wrinkle_cq.io.opennurbs`) gathered from OCCT faces: the
     faces' shared vertices and edges become shared (mated) Rhino vertices and edges."""
 
     def __init__(self):
@@ -703,7 +703,7 @@ class _BrepParts:
 
 def _brep(faces):
     """One Rhino Brep of OCCT ``faces`` (shared edges mated) and its problems: a list of lines
-    from :func:`~wrinkle_cq.opennurbs.check_parts` and rhino3dm's ``IsValidWithLog`` (empty:
+    from :func:`~wrinkle_cq.io.opennurbs.check_parts` and rhino3dm's ``IsValidWithLog`` (empty:
     valid)."""
     from . import opennurbs as on
 
@@ -770,7 +770,7 @@ def _input_objects(model, out, scale: float) -> None:
 def write_3dm(shape, path, input_path=None) -> "Path":
     """Write ``shape``'s faces to a Rhino ``.3dm`` (mm, a version 7 file), atomically.
 
-    Every face is written, trimmed or not, as a Rhino Brep face (:mod:`wrinkle_cq.opennurbs`):
+    Every face is written, trimmed or not, as a Rhino Brep face (:mod:`wrinkle_cq.io.opennurbs`):
     its surface a NURBS surface (a B-spline face's own, exactly; any other converted by
     ``BRepBuilderAPI_NurbsConvert``, exactly, with the pcurves it recomputes; periodic ones in
     their non-periodic form), its wires the loops (outer counter-clockwise in uv), each edge
@@ -780,7 +780,7 @@ def write_3dm(shape, path, input_path=None) -> "Path":
     the shared edges mated, split where the input's names, colours or layers differ.
 
     ``input_path`` (STEP or .3dm): names and colours of the input's faces go to the faces that
-    lie on them (:mod:`wrinkle_cq.metadata`). From a ``.3dm`` input, the layers are copied
+    lie on them (:mod:`wrinkle_cq.io.metadata`). From a ``.3dm`` input, the layers are copied
     (faces on an input object keep its layer) and so is every object the reader does not turn
     into faces (curves, points, point clouds, meshes, annotations, hatches...; block instances
     are not), with its attributes, scaled to mm.

@@ -180,7 +180,7 @@ def read_raw(path: str | os.PathLike, kinds=None) -> tuple[TopoDS_Shape, str]:
 @dataclass
 class Model:
     """A shape as read: ``shape`` (mm, loose faces sewn), ``path``, ``format`` ("step", "iges",
-    "brep") and ``sewing`` (:class:`~wrinkle_cq.sewing.SewReport`: the tolerance used and the
+    "brep") and ``sewing`` (:class:`~wrinkle_cq.geometry.sewing.SewReport`: the tolerance used and the
     free edges before and after)."""
 
     shape: TopoDS_Shape
@@ -191,7 +191,7 @@ class Model:
 
 def read_model(path: str | os.PathLike, *, sew_tolerance: float | None = None, format: str | None = None) -> Model:
     """Read STEP, IGES or BREP (by content, the suffix as a fallback; or ``format``) into a
-    :class:`Model` in mm, loose faces sewn (:func:`wrinkle_cq.sewing.sew`).
+    :class:`Model` in mm, loose faces sewn (:func:`wrinkle_cq.geometry.sewing.sew`).
 
     Parameters
     ----------
@@ -232,7 +232,7 @@ def read_brep(path: str | os.PathLike, *, sew_tolerance: float | None = None) ->
 
 def read_3dm(path: str | os.PathLike, *, sew_tolerance: float | None = None) -> "cq.Shape":
     """Read a Rhino ``.3dm`` file's surfaces and Breps into one CadQuery shape (mm from the
-    model's unit; separate objects sewn; see :mod:`wrinkle_cq.rhino` for what is exact)."""
+    model's unit; separate objects sewn; see :mod:`wrinkle_cq.io.rhino` for what is exact)."""
     return to_cq(read_model(path, sew_tolerance=sew_tolerance, format="3dm").shape)
 
 
@@ -255,14 +255,14 @@ def read_shape(path: str | os.PathLike, *, sew_tolerance: float | None = None) -
 
 def atomic_output(path: str | os.PathLike, *, input_paths=(), force: bool = False) -> Path:
     """Check that ``path`` can be written and is not one of ``input_paths`` (the same file by
-    identity, however spelt; allowed with ``force``): :func:`wrinkle_cq.paths.plan` for one
+    identity, however spelt; allowed with ``force``): :func:`wrinkle_cq.io.paths.plan` for one
     output. Returns the path."""
     plan([(path, "output")], [(p, "input") for p in input_paths], force=force)
     return Path(path)
 
 
 def write_atomic(path: str | os.PathLike, write_to, *, check=None) -> Path:
-    """:func:`wrinkle_cq.paths.write_atomic`: ``write_to(tmp)`` then a checked rename onto
+    """:func:`wrinkle_cq.io.paths.write_atomic`: ``write_to(tmp)`` then a checked rename onto
     ``path``; either the complete new file is in place or nothing changed."""
     return _write_atomic(path, write_to, check=check)
 

@@ -32,7 +32,7 @@ from ..geometry.shell import Shell
 from ..geometry.topology import edges_of, faces_of, make_compound
 from ..io.paths import check_png, check_tail
 from ..io.shapes import write_atomic
-from ..wrinkle.operators import WrinkleResult
+from ..wrinkle.report import WrinkleResult
 
 
 @dataclass
@@ -216,7 +216,7 @@ def flatten(shape, faces: Sequence[int] | None = None, *, deflection: float | No
 
     Parameters
     ----------
-    shape : shape (CadQuery/build123d/OCP) or a :class:`~wrinkle_cq.api.WrinkleResult` (then
+    shape : shape (CadQuery/build123d/OCP) or a :class:`~wrinkle_cq.wrinkle.report.WrinkleResult` (then
         the wrinkled shape, the wrinkle region's boundary and strip geodesics as reference lines,
         and the smooth source shape for the extra-material comparison)
     faces : face indices (``wrinkle-cq inspect``); default all faces

@@ -1,6 +1,6 @@
 """A curve C put onto the shell: projected along the normals, measured, and imprinted.
 
-:func:`imprint` takes any wire (:mod:`wrinkle_cq.curves`) and returns the shell with C's edges
+:func:`imprint` takes any wire (:mod:`wrinkle_cq.geometry.curves`) and returns the shell with C's edges
 in it, so that C is an edge chain like any other (``side="both"``, the whole-shell splice):
 
 1. **Distance.** C is sampled every 0.5 mm (at least 200 points) and each sample's nearest
@@ -17,7 +17,7 @@ in it, so that C is an edge chain like any other (``side="both"``, the whole-she
    along C, so C becomes edges shared by two faces. That needs C to cut its faces: a closed
    loop, or an open curve whose two ends lie on the free boundary. An open curve that ends
    inside a face cannot split it (OCCT keeps such an edge INTERNAL to the face); it stays a
-   curve on the surface (:class:`~wrinkle_cq.boundary.ProjectedBoundary`, points exact on
+   curve on the surface (:class:`~wrinkle_cq.geometry.boundary.ProjectedBoundary`, points exact on
    the surface) and the splice cuts the region out along its own closed outline.
 4. **Ends on the free boundary.** The geodesic orthogonal to C at an end on the free boundary
    runs along the boundary; unless C meets it at exactly 90 deg and the boundary is itself a
@@ -227,8 +227,8 @@ def imprint(shell, wire, max_distance: float = 1.0, extent: float | None = None)
 
 
 def boundary_on(shell, edges, curve_tolerance: float = 1.0, extent: float | None = None):
-    """C on ``shell`` from any of the ways to give it (:mod:`wrinkle_cq.curves`): edges of the
-    shell as a :class:`~wrinkle_cq.boundary.Boundary` of the shell itself; a curve (edge or
+    """C on ``shell`` from any of the ways to give it (:mod:`wrinkle_cq.geometry.curves`): edges of the
+    shell as a :class:`~wrinkle_cq.geometry.boundary.Boundary` of the shell itself; a curve (edge or
     wire not of the shell, curve file, points, section) resolved, projected and imprinted
     (:func:`imprint`, at most ``curve_tolerance`` mm away).
 

@@ -21,7 +21,7 @@ from ..geodesics.fan import fold_distance
 from ..geodesics.tracer import Tracer, shell_of
 from ..geometry.boundary import Boundary
 from ..geometry.curves import interpolate
-from ..geometry.surface import CurveEvaluator
+from ..geometry.curve_eval import CurveEvaluator
 from ..validation import check_length
 from .imprint import boundary_on
 
@@ -90,8 +90,8 @@ def geodesic_offset_curve(shape, edges: Sequence[Any], distance, side: str = "au
     distance (mm) between traced end points before fitting. ``fan``: a fan already traced
     from the same chain to this distance on this side (its end points are reused).
 
-    ``edges`` may also be a curve (:mod:`wrinkle_cq.curves`: an edge or wire, a curve file,
-    points, a section), put on the shell by :func:`~wrinkle_cq.imprint.boundary_on` (at most
+    ``edges`` may also be a curve (:mod:`wrinkle_cq.geometry.curves`: an edge or wire, a curve file,
+    points, a section), put on the shell by :func:`~wrinkle_cq.wrinkle.imprint.boundary_on` (at most
     ``curve_tolerance`` mm away); it is interior, so ``side`` must be ``left`` or ``right``."""
     shell = shell_of(shape)
     d = check_length(distance, "distance")

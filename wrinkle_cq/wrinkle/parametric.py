@@ -56,7 +56,7 @@ def wave(s, L: float, count: float, phase: float = 0.0) -> np.ndarray:
 
 
 def displacement(region, amplitude: float, count: float, *, phase: float = 0.0, kind: str = "linear") -> np.ndarray:
-    """Displacement vectors (N, M, 3) mm on a :class:`~wrinkle_cq.region.Region` grid (the decay
+    """Displacement vectors (N, M, 3) mm on a :class:`~wrinkle_cq.wrinkle.region.Region` grid (the decay
     at each point's own geodesic distance ``region.tt``)."""
     a, e, n = check_parameters(amplitude, region.extent, count, region.closed)
     return displace(region, a * wave(region.s, region.L, n, phase), kind)

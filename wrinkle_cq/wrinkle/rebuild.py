@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 from OCP.Approx import Approx_ParametrizationType
+from OCP.Geom import Geom_BSplineSurface
 from OCP.GeomAbs import GeomAbs_Shape
 from OCP.GeomAPI import GeomAPI_PointsToBSplineSurface, GeomAPI_ProjectPointOnSurf
 from OCP.Extrema import Extrema_ExtAlgo
@@ -78,7 +79,7 @@ def _fit_closed(grid: np.ndarray, pad: int = 4):
 
 def max_deviation(surface, points: np.ndarray, uv_guess=None, recheck_above: float = 1e-3) -> float:
     """Largest distance (mm) from ``points`` (n, 3) to ``surface``: vectorised Newton
-    projection (:meth:`~wrinkle_cq.surface.FaceSurface.project`) from ``uv_guess`` (n, 2) or
+    projection (:meth:`~wrinkle_cq.geometry.surface.FaceSurface.project`) from ``uv_guess`` (n, 2) or
     from the nearest point of a sampled grid. Every foot point lies on the surface, so the
     result is never below the true distance (a stalled Newton can only over-report); points
     farther than ``recheck_above`` mm are rechecked with the reference.
@@ -142,7 +143,6 @@ def fit_patch_breaks(grid: np.ndarray, u: np.ndarray, v: np.ndarray, breaks) -> 
     Between breaks each row interval is a not-a-knot cubic interpolant (``scipy.interpolate.
     make_interp_spline``), likewise along v; the pieces share their break rows. A closed C is
     passed with its first row repeated at the end (the surface is closed, C0 at that seam)."""
-    from OCP.Geom import Geom_BSplineSurface
     from OCP.TColStd import TColStd_Array1OfInteger, TColStd_Array1OfReal
     from scipy.interpolate import make_interp_spline
 

@@ -44,7 +44,7 @@ class Region:
 
 
 def region_from_fan(fan, extent: float, samples_t: int) -> Region:
-    """Sample a :class:`~wrinkle_cq.geodesics.Fan` at ``samples_t`` equispaced geodesic
+    """Sample a :class:`~wrinkle_cq.geodesics.fan.Fan` at ``samples_t`` equispaced geodesic
     distances from 0 to ``extent``. A geodesic that met a free boundary before the extent is
     sampled equispaced over its reach instead (:attr:`Region.tt` holds the true distances, and
     :attr:`Region.reach` how far each got), so the grid stays rectangular."""

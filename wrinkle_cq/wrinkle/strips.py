@@ -122,7 +122,7 @@ def _grid_quadrature(P: np.ndarray, K: np.ndarray):
 
 def strips_from_fan(fan, frames, strips: int, sub: int, extent: float, samples_t: int) -> Strips:
     """Measure ``strips`` strips from a fan of ``strips * sub (+1 on an open C)`` geodesics
-    traced from the start ``frames`` (a :class:`~wrinkle_cq.boundary.StartFrame`); geodesic
+    traced from the start ``frames`` (a :class:`~wrinkle_cq.geometry.boundary.StartFrame`); geodesic
     ``k * sub`` is side k of the strips, the others refine the polylines and the quadrature."""
     b = fan.boundary
     closed = bool(b.closed)
