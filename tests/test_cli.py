@@ -58,3 +58,20 @@ def test_bad_input_exit_2_one_line(tmp_path, make):
 def test_usage_error_exit_2():
     r = run("inspect")
     assert r.returncode == 2 and "Traceback" not in r.stderr
+
+
+def test_demo_runs_the_quickstart_job(tmp_path):
+    """`wrinkle-cq demo` (the README Quickstart's first command): the paper's Fig. 9 case on the
+    bundled upper, written as STEP, report and preview."""
+    import wrinkle_cq as wq
+
+    out = tmp_path / "demo"
+    r = run("demo", "--out", out)
+    assert r.returncode == 0, r.stderr
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["boundary"]["edges"] == [3, 6, 9, 11]
+    assert (rep["parameters"]["count"], rep["parameters"]["extent"], rep["parameters"]["amplitude"]) == (10, 10.0, 2.0)
+    assert rep["fit"]["max_deviation"] <= rep["fit"]["tolerance"]
+    assert (out / "preview.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    back = wq.Shell(wq.read_step(out / "shoe_upper_wrinkled.step"))
+    assert back.n_faces > 4 and not back.non_manifold_edges()

@@ -402,7 +402,7 @@ def _cmd_demo(args) -> int:
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    src = Path(__file__).resolve().parents[1] / "fixtures" / "step" / "shoe_upper.step"
+    src = Path(__file__).resolve().parents[2] / "fixtures" / "step" / "shoe_upper.step"  # the source checkout
     if not src.exists():
         from ..errors import InputFileError
 
