@@ -34,7 +34,7 @@ def _shape(name):
 
 BAD_VALUES = [math.nan, math.inf, -math.inf, 0.0, -1.0]
 ZERO_ALLOWED = {"threshold"}  # (a threshold of 0: every strip may pave)
-# refusals of a valid set of numbers for their combination (messages of api.py)
+# refusals of a valid set of numbers for their combination (messages of wrinkle/operators.py and wrinkle/checks.py)
 COMBINATION = ("must be an integer on a closed", "samples would be", "exceeds the smallest radius")
 VALID = {"sphere_cap": (1.0, 5.0, 4), "cylinder": (1.0, 5.0, 4), "ellipsoid_mold": (1.0, 5.0, 8),
          "shoe_upper": (2.0, 10.0, 10), "patchwork": (1.0, 8.0, 6)}
