@@ -13,6 +13,7 @@ from OCP.gp import gp_Pnt2d, gp_Vec2d
 
 import wrinkle_cq as wq
 from wrinkle_cq.geodesics import compiled as gc
+from wrinkle_cq.geodesics.pack import edge_side_object, shell_arrays
 from wrinkle_cq.geometry.boundary import Boundary
 from wrinkle_cq.geodesics.fan import sample_fan
 from wrinkle_cq.geodesics.tracer import Tracer, geodesic, project_to_shell
@@ -31,7 +32,7 @@ def test_packed_surfaces_and_pcurves_are_exact(fixture_shapes, name):
     """Every fast face evaluates as FaceSurface does (a plane as its bilinear B-spline), and
     every pcurve as OCCT's Geom2d curve, to rounding."""
     shell = wq.Shell(fixture_shapes[name])
-    S = gc.shell_arrays(shell)
+    S = shell_arrays(shell)
     assert S.f_fast.all()  # these fixtures are all B-spline or plane faces
     rng = np.random.default_rng(1)
     D = np.zeros((3, 3, 3))
@@ -49,7 +50,7 @@ def test_packed_surfaces_and_pcurves_are_exact(fixture_shapes, name):
     C, cs = np.zeros((3, 2)), _cs(S.maxdeg)
     p, d1, d2 = gp_Pnt2d(), gp_Vec2d(), gp_Vec2d()
     for e in range(len(S.e_deg)):
-        edge = gc.edge_side_object(shell, e)
+        edge = edge_side_object(shell, e)
         face = shell.faces[int(S.e_face[e])]
         c2 = BRep_Tool.CurveOnSurface_s(edge, face, 0.0, 0.0)
         first, last = S.e_range[e]
@@ -65,7 +66,7 @@ def test_trim_test_matches_occt_classifier(fixture_shapes, name):
     """The compiled trim test against FaceSurface.inside (polygon + BRepTopAdaptor_FClass2d near
     the boundary) on trimmed faces, with points crowded near the boundary (not within 1e-7)."""
     shell = wq.Shell(fixture_shapes[name])
-    S = gc.shell_arrays(shell)
+    S = shell_arrays(shell)
     C, cs = np.zeros((3, 2)), _cs(S.maxdeg)
     rng = np.random.default_rng(7)
     checked = 0
@@ -149,8 +150,8 @@ def test_handoff_across_a_cylindrical_fillet_closed_form():
     a quarter circle of radius 3, then down the side; obliquely, the unrolled straight line."""
     box = cq.Workplane().box(20, 20, 20).edges("|Y and >Z and >X").fillet(3).val()
     shell = wq.Shell(box)
-    S = gc.shell_arrays(shell)
-    top = gc.shell_arrays(shell).f_fast[project_to_shell(shell, (0, 0, 10))[0]]
+    S = shell_arrays(shell)
+    top = shell_arrays(shell).f_fast[project_to_shell(shell, (0, 0, 10))[0]]
     slow = {shell.surface(f).kind for f in range(shell.n_faces) if not S.f_fast[f]}
     assert top and slow == {"Cylinder", "Plane"}  # the fillet, and the two planes its arcs trim
     arc = 1.5 * np.pi
@@ -273,7 +274,7 @@ def test_periodic_faces_are_packed_and_traced_across_the_seam(tmp_path):
     import periodic_shapes as ps
 
     shell = wq.Shell(ps.loft_via_step(tmp_path))
-    S = gc.shell_arrays(shell)
+    S = shell_arrays(shell)
     assert S.f_fast.all()
     fs = shell.surface(0)
     assert fs.u_period

@@ -44,6 +44,7 @@ from ..validation import check_length
 from .euler import trace_euler
 from .fan import STOP_FREE, STOP_LENGTH, STOP_SINGULAR, Fan, Geodesic, fold_distance
 from .lockstep import Lockstep
+from .pack import edge_side_object, shell_arrays
 from .poles import hop, shell_poles
 from .seams import cross_edge
 
@@ -80,7 +81,7 @@ class Tracer(Lockstep):
             gc.compile_in_background()
             return self.trace_numpy(faces, uv, d3, L)
 
-        fast_face = gc.shell_arrays(self.shell).f_fast
+        fast_face = shell_arrays(self.shell).f_fast
         out: list = [None] * G
         heads: list = [[] for _ in range(G)]  # recorded blocks before the current segment
         s0 = np.zeros(G)  # arc length where the current segment starts
@@ -121,7 +122,7 @@ class Tracer(Lockstep):
                         rest[int(i)] = (s0[i], gi, uvg, dg_)
                     continue
                 crossed = cross_edge(self.shell, int(face[j]), blocks[1][-1], blocks[3][-1],
-                                     gc.edge_side_object(self.shell, int(es[j])), float(te[j]))
+                                     edge_side_object(self.shell, int(es[j])), float(te[j]))
                 if crossed is None:
                     out[i] = self._geodesic(heads[i], STOP_FREE)
                 else:
