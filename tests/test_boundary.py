@@ -55,3 +55,31 @@ def test_bspline_edges_match_gcpnts_at_tight_tolerance(name):
         assert np.abs(a.point - r.point).max() <= 1e-9
         assert np.abs(a.tangent - r.tangent).max() <= 1e-9
         assert np.abs(a.t - r.t).max() <= 1e-12 * max(1.0, np.abs(r.t).max())
+
+
+def test_both_kinds_of_c_are_boundary_curves_and_agree_with_the_closed_form():
+    """The latitude 30 deg of the sphere cap (R = 50 mm) given as a curve not of the shell
+    (ProjectedBoundary) lies on the sphere at z = R sin 30, with length 2 pi R cos 30; the cap's
+    rim given as its edge (Boundary) and as a wire projected onto the shell gives the same points
+    at the same arc lengths. Both are BoundaryCurves, the interface every consumer of C uses."""
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge
+    from OCP.gp import gp_Ax2, gp_Circ, gp_Dir, gp_Pnt
+
+    from wrinkle_cq.geometry.boundary import BoundaryCurve, ProjectedBoundary
+
+    R = 50.0
+    shell = wq.Shell(wq.read_step(fixture_path("sphere_cap")))
+    lat = BRepBuilderAPI_MakeEdge(gp_Circ(gp_Ax2(gp_Pnt(0, 0, R * 0.5), gp_Dir(0, 0, 1)), R * np.cos(np.pi / 6))).Edge()
+    pb = ProjectedBoundary(shell, lat)
+    assert isinstance(pb, BoundaryCurve) and pb.closed
+    assert pb.length == pytest.approx(2 * np.pi * R * np.cos(np.pi / 6), rel=1e-9)
+    p = pb.sample(pb.equispaced(200)).point
+    assert np.allclose(np.linalg.norm(p, axis=1), R, atol=1e-9) and np.allclose(p[:, 2], R * 0.5, atol=1e-6)
+
+    rim = Boundary(shell, [1])
+    assert isinstance(rim, BoundaryCurve)
+    as_wire = ProjectedBoundary(shell, shell.edges[1])  # (the edge's own direction; the chain's may be reversed)
+    assert as_wire.length == pytest.approx(rim.length, rel=1e-9)
+    s = np.linspace(0, rim.length, 97)[:-1]
+    s_wire = s if rim.chain.forward[0] else np.mod(rim.length - s, rim.length)
+    assert np.max(np.linalg.norm(as_wire.sample(s_wire).point - rim.sample(s).point, axis=1)) < 1e-6
