@@ -41,7 +41,8 @@ _EXPORTS = {
     "WrinkleResult": ".wrinkle.report",
     **{n: ".wrinkle.energy" for n in ("Paving", "pave", "sine_amplitude")},
     "Strips": ".wrinkle.strips",
-    **{n: ".pattern.flatten" for n in ("Pattern", "flatten")},
+    "Pattern": ".pattern.export",
+    "flatten": ".pattern.flatten",
     **{n: ".apps.batch" for n in ("load_jobs", "run_batch")},
 }
 # the layers (subpackages) and the base modules, loaded when first used

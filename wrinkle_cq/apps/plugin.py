@@ -144,7 +144,7 @@ def _select_chains(wp, base, chains) -> "cq.Workplane":
 def flatten(self, cut=None, **kw) -> "cq.Workplane":
     """Flat cutting pattern of the faces selected on the stack (or of the whole shape on it):
     a new Workplane holding the outline as closed polyline wires in the XY plane (mm); the
-    :class:`wrinkle_cq.pattern.flatten.Pattern` (DXF export, distortion report) is its ``pattern``
+    :class:`wrinkle_cq.pattern.export.Pattern` (DXF export, distortion report) is its ``pattern``
     attribute. See :func:`wrinkle_cq.pattern.flatten`.
 
     Example::

@@ -58,6 +58,10 @@ MAX_STEPS = _dop.MAX_STEPS
 _SAFETY, _EXPONENT, _FAC0 = _dop.SAFETY, _dop.EXPONENT, _dop.FAC_NO_ERROR  # (numba: global constants)
 _REJ_MIN, _REJ_MAX, _ACC_MIN, _ACC_MAX, _H_MIN = (_dop.REJECT_MIN, _dop.REJECT_MAX, _dop.ACCEPT_MIN, _dop.ACCEPT_MAX,
                                                   _dop.H_MIN)
+#: the per-geodesic state arrays the kernel takes, as one tuple in this order (G rows each)
+FAN_STATE = ("face", "y", "s", "h", "hint", "L", "d3", "status", "es_out", "t_out", "kst", "pst", "nst")
+#: the record buffers, one tuple: points per geodesic, then (n, cap) faces, uv, P, T, N, s
+RECORDS = ("count", "rf", "ruv", "rP", "rT", "rN", "rs")
 THREADS: int | None = None  # threads per fan (None: the cores this process may use); batch workers set 1
 _MAXCAND = 8
 
@@ -677,9 +681,10 @@ def _restart(fc, y, hint, k, PSS, box, scratch, D):
 
 
 @njit(cache=True, error_model="numpy")
-def _record(flip, f, y, PSS, s, m, n, rf, ruv, rP, rT, rN, rs):
+def _record(flip, f, y, PSS, s, m, n, rec):
     """Store point n of geodesic m: face, uv, P, unit tangent, unit normal (NaN at a degenerate point, where
     the numpy path's limit normal is filled in later), arc length."""
+    _, rf, ruv, rP, rT, rN, rs = rec
     su, sv = PSS[1], PSS[2]
     rf[m, n] = f
     ruv[m, n, 0], ruv[m, n, 1] = y[0], y[1]
@@ -699,21 +704,24 @@ def _record(flip, f, y, PSS, s, m, n, rf, ruv, rP, rT, rN, rs):
 
 
 @njit(cache=True, error_model="numpy")
-def _land(fc, flip, f, y, hint, k, PSS, PSS1, box, scratch, D, s, m, n, rf, ruv, rP, rT, rN, rs):
+def _land(fc, flip, f, y, hint, k, PSS, PSS1, box, scratch, D, s, m, n, rec):
     """A state placed on face fc (start, knot line, seam): f(y) with the spans it moves into and
     unit speed (:func:`_restart`), then point n recorded with its point evaluated by position."""
     _restart(fc, y, hint, k, PSS, box, scratch, D)
     _surface(fc, y[0], y[1], -1, -1, 0, scratch, D)
     PSS1[0] = D[0, 0]
     PSS1[1], PSS1[2] = PSS[1], PSS[2]
-    _record(flip, f, y, PSS1, s, m, n, rf, ruv, rP, rT, rN, rs)
+    _record(flip, f, y, PSS1, s, m, n, rec)
 
 
 @njit(cache=True, error_model="numpy")
-def _trace_one(S, tol, max_step, fresh, m, face, y, s, h, hint, L, d3, status, es_out, t_out, kst, pst, nst,
-               count, rf, ruv, rP, rT, rN, rs):
+def _trace_one(S, tol, max_step, fresh, m, fans, rec):
     """Trace geodesic m from its state until it ends, hands off or fills its buffer (then
-    f(y) and P, Su, Sv are kept in kst, pst, so that resuming continues bit for bit)."""
+    f(y) and P, Su, Sv are kept in kst, pst, so that resuming continues bit for bit).
+    ``fans``: the batch's state arrays (:data:`FAN_STATE`), ``rec``: its record buffers
+    (:data:`RECORDS`), both changed in place."""
+    face, y, s, h, hint, L, d3, status, es_out, t_out, kst, pst, nst = fans
+    count, rf, ruv, rP, rT, rN, rs = rec
     md = S.maxdeg
     scratch = alloc_scratch(md, md, 2)
     D = np.zeros((3, 3, 3))
@@ -743,7 +751,7 @@ def _trace_one(S, tol, max_step, fresh, m, face, y, s, h, hint, L, d3, status, e
         duv = np.empty(2)
         _metric_solve(PSS[1], PSS[2], d3[m], duv)
         yv[2], yv[3] = duv[0], duv[1]
-        _land(fc, flip, f, yv, hv, k0, PSS, PSS1, box, scratch, D, s[m], m, n, rf, ruv, rP, rT, rN, rs)
+        _land(fc, flip, f, yv, hv, k0, PSS, PSS1, box, scratch, D, s[m], m, n, rec)
         n += 1
     else:
         k0[:] = kst[m]
@@ -809,7 +817,7 @@ def _trace_one(S, tol, max_step, fresh, m, face, y, s, h, hint, L, d3, status, e
             PSS[:] = PSS1
             _normalise(yv, k0, PSS[1], PSS[2])
             sm += hi
-            _record(flip, f, yv, PSS, sm, m, n, rf, ruv, rP, rT, rN, rs)
+            _record(flip, f, yv, PSS, sm, m, n, rec)
             n += 1
             hm = h_next
             if sm < Lm - 1e-9 and _near_pole(S, f, PSS[0]):
@@ -848,7 +856,7 @@ def _trace_one(S, tol, max_step, fresh, m, face, y, s, h, hint, L, d3, status, e
                     hv[kind] = 1 if y1[kind] - yv[kind] > 0 else (-1 if y1[kind] - yv[kind] < 0 else 0)
             yv[:] = ys
             sm += theta * hi
-            _land(fc, flip, f, yv, hv, k0, PSS, PSS1, box, scratch, D, sm, m, n, rf, ruv, rP, rT, rN, rs)
+            _land(fc, flip, f, yv, hv, k0, PSS, PSS1, box, scratch, D, sm, m, n, rec)
             n += 1
             hm = max(h_next, 1e-6)
             if kind < 2 and sm < Lm - 1e-9 and _near_pole(S, f, PSS1[0]):
@@ -870,7 +878,7 @@ def _trace_one(S, tol, max_step, fresh, m, face, y, s, h, hint, L, d3, status, e
                     ub = S.f_bounds[f]
                     flip = S.f_flip[f]
                     yv[:] = yt
-                    _land(fc, flip, f, yv, hv, k0, PSS, PSS1, box, scratch, D, sm, m, n, rf, ruv, rP, rT, rN, rs)
+                    _land(fc, flip, f, yv, hv, k0, PSS, PSS1, box, scratch, D, sm, m, n, rec)
                     n += 1
         if st == RUNNING and sm >= Lm - 1e-9:
             st = DONE
@@ -886,13 +894,12 @@ def _trace_one(S, tol, max_step, fresh, m, face, y, s, h, hint, L, d3, status, e
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def trace_kernel(S, tol, max_step, fresh, face, y, s, h, hint, L, d3, status, es_out, t_out, kst, pst, nst,
-                 count, rf, ruv, rP, rT, rN, rs, start, stop):
-    """Trace geodesics start..stop-1 of a batch (states updated in place; points into the
-    buffers). Releases the GIL: :func:`trace` runs slices of the batch on several threads."""
+def trace_kernel(S, tol, max_step, fresh, fans, rec, start, stop):
+    """Trace geodesics start..stop-1 of a batch (``fans``: the state arrays, :data:`FAN_STATE`,
+    updated in place; ``rec``: the record buffers, :data:`RECORDS`). Releases the GIL:
+    :func:`trace` runs slices of the batch on several threads."""
     for m in range(start, stop):
-        _trace_one(S, tol, max_step, fresh, m, face, y, s, h, hint, L, d3, status, es_out, t_out, kst, pst, nst,
-                   count, rf, ruv, rP, rT, rN, rs)
+        _trace_one(S, tol, max_step, fresh, m, fans, rec)
 
 
 # =============================================================================== driver
@@ -939,7 +946,7 @@ def trace(shell, faces, uv, d3, lengths, tol: float, max_step: float, cap: int =
         rP, rT, rN = np.zeros((n, cap, 3)), np.zeros((n, cap, 3)), np.zeros((n, cap, 3))
         state = (face, y, s, h, hint, L, d3, status, es, te, kst, pst, nst)
         sub = [a[todo].copy() for a in state]
-        args = (S, float(tol), float(max_step), fresh, *sub, count, rf, ruv, rP, rT, rN, rs)
+        args = (S, float(tol), float(max_step), fresh, tuple(sub), (count, rf, ruv, rP, rT, rN, rs))
         nt = min(threads, n)
         if nt <= 1:
             trace_kernel(*args, 0, n)

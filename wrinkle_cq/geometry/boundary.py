@@ -1,4 +1,6 @@
-"""The boundary curve C of a wrinkle: an edge chain of the shell, parameterised by arc length.
+"""The boundary curve C of a wrinkle, parameterised by arc length: an edge chain of the shell
+(:class:`Boundary`) or a curve kept on the surface (:class:`ProjectedBoundary`); both are a
+:class:`BoundaryCurve`, the interface every consumer of C uses.
 
 Conventions (DESIGN.md)
 -----------------------
@@ -14,7 +16,7 @@ Conventions (DESIGN.md)
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any, Protocol, Sequence, runtime_checkable
 
 import numpy as np
 from OCP.BRepAdaptor import BRepAdaptor_Curve
@@ -72,6 +74,26 @@ class StartFrame:
     normal: np.ndarray
     tangent: np.ndarray
     direction: np.ndarray
+
+
+
+@runtime_checkable
+class BoundaryCurve(Protocol):
+    """What the fan, the region, the offset curve and the operators use of C (mm, arc length
+    ``s`` from C's start): implemented by :class:`Boundary` and :class:`ProjectedBoundary`."""
+
+    shell: Shell
+    length: float  #: mm
+    closed: bool  #: a loop
+
+    def equispaced(self, count: int) -> np.ndarray:
+        """``count`` equispaced arc lengths (mm) on C (:func:`equispaced`)."""
+
+    def sample(self, s) -> BoundarySample:
+        """Points and unit tangents of C at arc lengths ``s``."""
+
+    def start_frames(self, s, side: str = ...) -> StartFrame:
+        """Where geodesics orthogonal to C start at ``s``, towards ``side``."""
 
 
 class ArcLength:
@@ -423,7 +445,7 @@ def make_boundary(shell: Shell, edges: Any):
     from OCP.TopAbs import TopAbs_EDGE, TopAbs_WIRE
     from OCP.TopoDS import TopoDS_Shape
 
-    if isinstance(edges, (Boundary, ProjectedBoundary)):
+    if isinstance(edges, BoundaryCurve):
         return edges
     topo = getattr(edges, "wrapped", edges)
     if isinstance(topo, TopoDS_Shape):

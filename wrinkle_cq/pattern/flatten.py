@@ -11,12 +11,11 @@ bottom line) cannot be flattened without a cut: say where (``cut=[edge indices]`
 Distortion (per triangle): the singular values σ1 ≥ σ2 of the 2x2 map from the 3D triangle
 (in its own plane) to its flat image. Length error ``max |σ - 1|``, area error ``σ1 σ2 - 1``.
 Units: mm and mm²; the flat pattern lies in the xy plane, its outer outline counter-clockwise.
+The result is a :class:`~wrinkle_cq.pattern.export.Pattern` (DXF, SVG and PNG out).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
@@ -30,102 +29,8 @@ from ..errors import IndexOutOfRangeError, ParameterError, ShapeError
 from ..geodesics.tracer import shell_of
 from ..geometry.shell import Shell
 from ..geometry.topology import edges_of, faces_of, make_compound
-from ..io.paths import check_png, check_tail
-from ..io.shapes import write_atomic
 from ..wrinkle.report import WrinkleResult
-
-
-@dataclass
-class Pattern:
-    """A flat pattern.
-
-    Attributes
-    ----------
-    outline : closed loops (k, 2) mm in the xy plane, the outer one first (counter-clockwise)
-    edges : flat polylines (k, 2) of the B-rep edges on the pattern's boundary, by edge index
-    reference : flat polylines of reference lines (wrinkle region boundary, strip geodesics)
-    points3d (n, 3), flat (n, 2), triangles (m, 3) : the flattened mesh
-    report : the distortion report (see :func:`flatten`)
-    """
-
-    outline: list
-    edges: dict
-    reference: list
-    points3d: np.ndarray
-    flat: np.ndarray
-    triangles: np.ndarray
-    report: dict = field(default_factory=dict)
-
-    def stretch(self) -> np.ndarray:
-        """(m, 2) singular values σ1 >= σ2 of each triangle's flattening map."""
-        return triangle_stretch(self.points3d, self.flat, self.triangles)
-
-    def dxf(self, path) -> Path:
-        """Write the pattern as DXF (mm, ``$INSUNITS`` = 4): closed ``LWPOLYLINE`` outlines on
-        layer ``OUTLINE``, reference lines on layer ``REFERENCE``; atomically."""
-        import ezdxf
-
-        doc = ezdxf.new("R2010", units=4)
-        doc.header["$MEASUREMENT"] = 1
-        doc.layers.add("OUTLINE", color=7)
-        doc.layers.add("REFERENCE", color=1)
-        msp = doc.modelspace()
-        for loop in self.outline:
-            msp.add_lwpolyline([tuple(map(float, p)) for p in loop], close=True, dxfattribs={"layer": "OUTLINE"})
-        for line in self.reference:
-            msp.add_lwpolyline([tuple(map(float, p)) for p in line], close=False, dxfattribs={"layer": "REFERENCE"})
-        return write_atomic(path, lambda tmp: doc.saveas(tmp), check=check_tail(b"EOF"))
-
-    def image(self, path, title: str = "") -> Path:
-        """SVG or PNG (by the suffix) of the pattern with the per-triangle area stretch
-        ``σ1 σ2 - 1`` as a colour map (matplotlib, off-screen); atomically."""
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-        from matplotlib.collections import PolyCollection
-
-        sv = self.stretch()
-        err = sv[:, 0] * sv[:, 1] - 1.0
-        lim = max(float(np.max(np.abs(err))), 1e-6)
-        fig, ax = plt.subplots(figsize=(8, 6))
-        pc = PolyCollection(self.flat[self.triangles], array=err, cmap="coolwarm", edgecolors="none")
-        pc.set_clim(-lim, lim)
-        ax.add_collection(pc)
-        for loop in self.outline:
-            c = np.vstack([loop, loop[:1]])
-            ax.plot(c[:, 0], c[:, 1], "k-", lw=0.8)
-        for line in self.reference:
-            ax.plot(line[:, 0], line[:, 1], "-", color="#2a7", lw=0.6)
-        ax.set_aspect("equal")
-        ax.autoscale()
-        ax.set_xlabel("mm")
-        fig.colorbar(pc, ax=ax, label="area stretch σ1σ2 - 1")
-        r = self.report
-        ax.set_title(title or f"flat {r['area']['flat']:.0f} mm² vs 3D {r['area']['exact']:.0f} mm²; "
-                              f"max length error {r['length_error']['max'] * 100:.2f} %", fontsize=9)
-        fig.tight_layout()
-        fmt = "svg" if str(path).lower().endswith(".svg") else "png"
-        try:
-            return write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=120, format=fmt),
-                                check=check_png if fmt == "png" else check_tail(b"</svg>"))
-        finally:
-            plt.close(fig)
-
-
-def triangle_stretch(P: np.ndarray, U: np.ndarray, F: np.ndarray) -> np.ndarray:
-    """Singular values (m, 2), σ1 >= σ2, of the affine maps from the 3D triangles ``P[F]`` (each
-    in its own plane) to the flat triangles ``U[F]``."""
-    p0, p1, p2 = P[F[:, 0]], P[F[:, 1]], P[F[:, 2]]
-    e1, e2 = p1 - p0, p2 - p0
-    l1 = np.linalg.norm(e1, axis=1)
-    x = e1 / l1[:, None]
-    n = np.cross(e1, e2)
-    y = np.cross(n / np.linalg.norm(n, axis=1)[:, None], x)
-    X = np.stack([np.stack([l1, np.zeros_like(l1)], 1), np.stack([np.sum(e2 * x, 1), np.sum(e2 * y, 1)], 1)], 2)
-    Y = np.stack([U[F[:, 1]] - U[F[:, 0]], U[F[:, 2]] - U[F[:, 0]]], 2)
-    J = Y @ np.linalg.inv(X)
-    return np.linalg.svd(J, compute_uv=False)
+from .export import Pattern, triangle_stretch
 
 
 def _face_mesh(face):

@@ -39,7 +39,7 @@ import numpy as np
 
 from ..errors import GeometryError, ParameterError
 from ..geodesics.tracer import Tracer
-from ..geometry.boundary import Boundary, ProjectedBoundary, make_boundary
+from ..geometry.boundary import Boundary, BoundaryCurve, ProjectedBoundary, make_boundary
 from ..geometry.curves import (
     CurveFile,
     Section,
@@ -392,7 +392,7 @@ def curve_spec(obj: Any):
         return obj
     if isinstance(obj, (str, os.PathLike)):
         return CurveFile(os.fspath(obj))
-    if isinstance(obj, (list, tuple, range, np.ndarray, Boundary, ProjectedBoundary)):
+    if isinstance(obj, (list, tuple, range, np.ndarray)) or isinstance(obj, BoundaryCurve):
         return None  # edge indices or edges of the shape, or a boundary already made
     topo = getattr(obj, "wrapped", obj)
     if isinstance(topo, TopoDS_Shape) and topo.ShapeType() in (TopAbs_EDGE, TopAbs_WIRE, TopAbs_COMPOUND):
