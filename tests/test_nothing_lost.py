@@ -299,17 +299,31 @@ def test_repeated_signals_cannot_abort_the_clean_stop(tmp_path, burst):
 
 
 def test_ctrl_c_while_starting_is_one_line(tmp_path):
-    exe = shutil.which("wrinkle-cq")
+    """Ctrl-C at any moment of a short command: one line and exit 130, or the command had
+    finished (exit 0; a Ctrl-C during the interpreter's shutdown is ignored, not a death by
+    SIGINT)."""
+    # the console script pip installed beside this interpreter (on PATH there may be a pyenv shim,
+    # a shell script that execs pyenv first: a signal in its first 0.1 s kills the shell)
+    exe = Path(sys.executable).parent / "wrinkle-cq"
+    if not exe.is_file():
+        exe = shutil.which("wrinkle-cq")
     if exe is None:
         pytest.skip("the wrinkle-cq console script is not installed (pip install -e .)")
-    for delay in (0.05, 0.3, 0.8):
-        p = subprocess.Popen([exe, "inspect", str(CAP)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        time.sleep(delay)
-        p.send_signal(signal.SIGINT)
-        out, err = p.communicate(timeout=60)
+    for delay in (0.05, 0.3, 0.8, 1.0):
+        for _ in range(5):
+            p = subprocess.Popen([str(exe), "inspect", str(CAP)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                 text=True)
+            time.sleep(delay)
+            p.send_signal(signal.SIGINT)
+            out, err = p.communicate(timeout=60)
+            # at 0.05 s the interpreter may not have reached the launcher yet (still importing
+            # site: no handler of ours can exist): try again; later a signal death is a failure
+            before_launcher = (p.returncode == -signal.SIGINT and err == "") or "init_import_site" in err
+            if not (delay < 0.1 and before_launcher):
+                break
         if p.returncode == 0:  # (it had finished already)
             continue
-        assert p.returncode == 130, err
+        assert p.returncode == 130, (p.returncode, err)
         assert err.count("\n") == 1 and "Traceback" not in err, err
 
 

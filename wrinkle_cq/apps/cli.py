@@ -604,8 +604,11 @@ def _failed(args, exc) -> int:
 def run() -> int:
     """The process's entry (the console script, ``python -m wrinkle_cq``): :func:`main`, and
     after a stop the process ends at once with its exit code (signals still arriving then would
-    otherwise turn Python's own shutdown into a death by SIGINT)."""
+    otherwise turn Python's own shutdown into a death by SIGINT). After a command that finished,
+    a Ctrl-C during the interpreter's shutdown (a few hundred ms with OCCT loaded, when Python
+    has put the default handler back) is ignored: the work is done and its exit code stands."""
     import os
+    import signal
 
     from .interrupts import stopping
 
@@ -614,6 +617,7 @@ def run() -> int:
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(code)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # (left as it is by Python's shutdown)
     return code
 
 
