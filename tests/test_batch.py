@@ -227,7 +227,7 @@ def test_names_colours_and_unit_survive(tmp_path):
     """An inch STEP file with a named shape and named, coloured faces: the wrinkled output keeps
     them on every face outside the region (pieces of cut faces included), the patch gets none."""
     import wrinkle_cq as wq
-    from wrinkle_cq.wrinkle.report import surface_area as _area
+    from wrinkle_cq.geometry.shell import surface_area as _area
     from wrinkle_cq.geometry.topology import faces_of
     from wrinkle_cq.io.metadata import FaceMeta, Metadata, read_metadata, write_step_with_metadata
 

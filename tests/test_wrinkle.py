@@ -98,7 +98,7 @@ def test_round_trip_and_whole_shells(tmp_path):
         back = wq.read_step(out).wrapped
         assert BRepCheck_Analyzer(back).IsValid() and len(wq.faces_of(back)) == shell.n_faces
         assert wq.Shell(back).face_area(0) > 0
-        from wrinkle_cq.wrinkle.report import surface_area as _area
+        from wrinkle_cq.geometry.shell import surface_area as _area
 
         assert _area(back) == pytest.approx(r.report["area"]["after"], rel=1e-6)
         assert r.report["area"]["after"] > r.report["area"]["before"]  # wrinkles need more material
@@ -117,7 +117,7 @@ def test_workplane_cli_and_python_agree(tmp_path):
                         "--report", str(tmp_path / "r.json"), "--preview", str(tmp_path / "p.png")],
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    from wrinkle_cq.wrinkle.report import surface_area as _area
+    from wrinkle_cq.geometry.shell import surface_area as _area
 
     assert _area(wq.read_step(out)) == pytest.approx(py.report["area"]["after"], rel=1e-6)
     rep = json.loads((tmp_path / "r.json").read_text())

@@ -10,11 +10,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from OCP.BRep import BRep_Tool
 from OCP.BRepMesh import BRepMesh_IncrementalMesh
 from OCP.TopAbs import TopAbs_REVERSED
-from OCP.TopLoc import TopLoc_Location
 
+from ..geometry.tessellation import face_triangulation
 from ..geometry.topology import as_topods, faces_of
 from ..io.shapes import write_atomic
 
@@ -23,13 +22,10 @@ def _triangles(shape, deflection: float):
     BRepMesh_IncrementalMesh(shape, deflection, False, 0.1, True)
     pts, tris, off = [], [], 0
     for f in faces_of(shape):
-        loc = TopLoc_Location()
-        tri = BRep_Tool.Triangulation_s(f, loc)
-        if tri is None:
+        mesh = face_triangulation(f)
+        if mesh is None:
             continue
-        tr = loc.Transformation()
-        nodes = np.array([[p.X(), p.Y(), p.Z()] for p in (tri.Node(i).Transformed(tr) for i in range(1, tri.NbNodes() + 1))])
-        idx = np.array([tri.Triangle(i).Get() for i in range(1, tri.NbTriangles() + 1)]) - 1
+        nodes, idx = mesh[:2]
         if f.Orientation() == TopAbs_REVERSED:
             idx = idx[:, ::-1]
         pts.append(nodes)

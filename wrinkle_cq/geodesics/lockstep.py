@@ -28,7 +28,6 @@ from .poles import hop, shell_poles, step_limit
 from .seams import cross_edge, metric_solve
 
 _NS = _dop.N_STAGES  # 12
-_A = np.ascontiguousarray(_dop.A[:_NS, :_NS])
 _B = np.ascontiguousarray(_dop.B)
 _E3 = np.ascontiguousarray(_dop.E3)
 _E5 = np.ascontiguousarray(_dop.E5)
@@ -55,10 +54,7 @@ class _Log:
         P = np.concatenate([b[3] for b in self.blocks])[order]
         T = np.concatenate([b[4] for b in self.blocks])[order]
         s = np.concatenate([b[5] for b in self.blocks])[order]
-        N = np.empty_like(P)
-        for fv in np.unique(faces):
-            m = faces == fv
-            N[m] = tracer._surf(int(fv)).sample(uv[m, 0], uv[m, 1]).normal
+        N = tracer.normals(faces, uv)
         cuts = np.searchsorted(geo, np.arange(G + 1))
         return [Geodesic(P[a:b], s[a:b], uv[a:b], faces[a:b], T[a:b], N[a:b], str(stop[i]))
                 for i, (a, b) in enumerate(zip(cuts[:-1], cuts[1:]))]
@@ -128,6 +124,15 @@ class Lockstep:
         if fs is None:
             fs = self._surfaces[f] = self.shell.surface(f)
         return fs
+
+    def normals(self, faces, uv) -> np.ndarray:
+        """Unit normals (n, 3) at uv (n, 2) on faces (n,), one vectorised call per face (the limit
+        normal at a degenerate point, :meth:`FaceSurface.sample`)."""
+        N = np.empty((len(faces), 3))
+        for fv in np.unique(faces):
+            m = faces == fv
+            N[m] = self._surf(int(fv)).sample(uv[m, 0], uv[m, 1]).normal
+        return N
 
     # -- right-hand side ------------------------------------------------------------
 

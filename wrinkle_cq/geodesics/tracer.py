@@ -169,9 +169,8 @@ class Tracer(Lockstep):
         :meth:`FaceSurface.sample` (its limit normal), in place."""
         faces, uv, N = blocks[0], blocks[1], blocks[4]
         bad = np.flatnonzero(~np.isfinite(N[:, 0]))
-        for fv in np.unique(faces[bad]):
-            m = bad[faces[bad] == fv]
-            N[m] = self._surf(int(fv)).sample(uv[m, 0], uv[m, 1]).normal
+        if bad.size:
+            N[bad] = self.normals(faces[bad], uv[bad])
 
     @staticmethod
     def _geodesic(heads, stop: str) -> Geodesic:

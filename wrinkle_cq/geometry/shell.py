@@ -296,9 +296,8 @@ class Shell:
         return EdgeInfo(ei, float(length), list(self.edge_faces[ei]), self.is_free(ei), self.is_seam(ei), deg, start, end, mid)
 
     def face_area(self, fi: int) -> float:
-        props = GProp_GProps()
-        BRepGProp.SurfaceProperties_s(self.faces[self.check_face(fi)], props)
-        return float(props.Mass())
+        """The area of face ``fi`` (mm²)."""
+        return surface_area(self.faces[self.check_face(fi)])
 
     # -- chains ------------------------------------------------------------------------
 
@@ -385,6 +384,13 @@ class Shell:
         pa = [self.vertex_point(v) for e in a.edges for v in self.vertices(e)]
         pb = [self.vertex_point(v) for e in b.edges for v in self.vertices(e)]
         return float(min(np.linalg.norm(p - q) for p in pa for q in pb))
+
+
+def surface_area(shape) -> float:
+    """The area of a shape's faces (mm²; a CadQuery shape or a ``TopoDS_Shape``)."""
+    props = GProp_GProps()
+    BRepGProp.SurfaceProperties_s(getattr(shape, "wrapped", shape), props)
+    return float(props.Mass())
 
 
 def face_boxes(shell) -> np.ndarray:

@@ -23,25 +23,21 @@ from OCP.BRep import BRep_Tool
 from OCP.BRepBuilderAPI import BRepBuilderAPI_Copy
 from OCP.BRepMesh import BRepMesh_IncrementalMesh
 from OCP.TopAbs import TopAbs_REVERSED
-from OCP.TopLoc import TopLoc_Location
 
 from ..errors import IndexOutOfRangeError, ParameterError, ShapeError
 from ..geodesics.tracer import shell_of
 from ..geometry.shell import Shell
+from ..geometry.tessellation import face_triangulation
 from ..geometry.topology import edges_of, faces_of, make_compound
 from ..wrinkle.report import WrinkleResult
 from .export import Pattern, triangle_stretch
 
 
 def _face_mesh(face):
-    loc = TopLoc_Location()
-    tri = BRep_Tool.Triangulation_s(face, loc)
-    if tri is None:
+    mesh = face_triangulation(face)
+    if mesh is None:
         raise ShapeError("a face could not be tessellated")
-    trsf = loc.Transformation()
-    nodes = np.array([(lambda p: (p.X(), p.Y(), p.Z()))(tri.Node(i).Transformed(trsf))
-                      for i in range(1, tri.NbNodes() + 1)])
-    tris = np.array([tri.Triangle(i).Get() for i in range(1, tri.NbTriangles() + 1)], dtype=np.int64) - 1
+    nodes, tris, tri, loc = mesh
     if face.Orientation() == TopAbs_REVERSED:
         tris = tris[:, [0, 2, 1]]
     return nodes, tris, tri, loc

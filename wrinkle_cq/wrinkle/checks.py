@@ -50,11 +50,11 @@ def check_memory(N: int, M: int, sides: int) -> None:
                              "samples_per_wave) or a shorter boundary")
 
 
-def checked_fan(geos, s, sd, b, e, patch_only, warnings, closed):
+def checked_fan(geos, s, sd, b, e, patch_only, warnings):
     """A fan with its fold distance; refuses an extent past the fold, and (unless
     ``patch_only``) geodesics that meet a free boundary before the extent."""
     fan = Fan(geos, s=s, side=sd, boundary=b)
-    fan.fold_distance, fan.fold_pair = fold_distance(fan, closed=closed)
+    fan.fold_distance, fan.fold_pair = fold_distance(fan, closed=b.closed)
     if fan.fold_distance is not None and fan.fold_distance < e:
         limit = np.floor(fan.fold_distance * 10) / 10
         i, j = fan.fold_pair

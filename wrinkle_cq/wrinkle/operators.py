@@ -209,7 +209,7 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
     for sd in sides:
         t1 = time.perf_counter()
         frames = b.start_frames(s, sd)
-        fan = checked_fan(trace_fan(shell, tracer, method, frames, e), s, sd, b, e, False, log.warnings, b.closed)
+        fan = checked_fan(trace_fan(shell, tracer, method, frames, e), s, sd, b, e, False, log.warnings)
         log.timings[f"fan {sd}"] = time.perf_counter() - t1
         t2 = time.perf_counter()
         per_side.append(strips_from_fan(fan, frames, strips, q, e, M))

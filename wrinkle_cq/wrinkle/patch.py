@@ -184,7 +184,7 @@ def build(setup, wave: Wave, grid: Grid, opts: FitOptions, log: Log, *, fans=Non
         else:
             t0s = time.perf_counter()
             fan = checked_fan(trace_fan(shell, tracer, opts.method, b.start_frames(s, sd), e), s, sd, b, e,
-                              opts.patch_only, log.warnings, b.closed)
+                              opts.patch_only, log.warnings)
             timings[f"fan {sd}"] = time.perf_counter() - t0s
         t1 = time.perf_counter()
         reg = region_from_fan(fan, e, M)

@@ -4,9 +4,7 @@
 
 from __future__ import annotations
 
-from OCP.BRepGProp import BRepGProp
-from OCP.GProp import GProp_GProps
-
+from ..geometry.shell import surface_area
 from ..geometry.topology import as_topods, make_compound, to_cq
 
 
@@ -38,13 +36,6 @@ class WrinkleResult:
 
     def __repr__(self):
         return f"WrinkleResult(operator={self.report.get('operator')!r}, fit={self.report.get('fit')})"
-
-
-def surface_area(shape) -> float:
-    """The area of a shape's faces (mm²)."""
-    props = GProp_GProps()
-    BRepGProp.SurfaceProperties_s(getattr(shape, "wrapped", shape), props)
-    return float(props.Mass())
 
 
 def common_report(operator: str, parameters: dict, setup, spliced, timings: dict, warnings: list) -> dict:
