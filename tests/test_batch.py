@@ -18,6 +18,7 @@ import pytest
 from wrinkle_cq.apps.batch import Job, JobFileError, is_up_to_date, load_jobs, run_batch, run_job
 
 from conftest import fixture_path
+from exchange_compare import differences
 
 ROOT = Path(__file__).resolve().parents[1]
 BAD = ROOT / "tests" / "bad_inputs"
@@ -44,22 +45,21 @@ def _write(path, text):
 
 
 def test_the_corpus_is_reproducible_and_large_enough(tmp_path):
-    """The committed files are what the script makes (up to the STEP header's time stamp)."""
+    """The committed files are what the script makes: STEP files as what they are (structure
+    exactly, reals to 1e-9 of the file's size, no time stamp: tests/exchange_compare.py), the
+    others byte for byte."""
     assert len(CASES) >= 30
     r = subprocess.run([sys.executable, str(BAD / "make_bad_inputs.py"), str(tmp_path)], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-
-    def body(p):
-        data = p.read_bytes()
-        return b"\n".join(ln for ln in data.split(b"\n") if not ln.startswith(b"FILE_NAME")) if p.suffix == ".step" \
-            else data
-
     made = sorted(p.name for p in tmp_path.iterdir())
     assert made == sorted(p.name for p in BAD.iterdir() if p.name not in ("make_bad_inputs.py", "cases.toml",
                                                                             "__pycache__"))
     for name in made:
         if (tmp_path / name).is_file():
-            assert body(tmp_path / name) == body(BAD / name), name
+            if name.endswith(".step"):
+                assert differences(tmp_path / name, BAD / name) is None
+            else:
+                assert (tmp_path / name).read_bytes() == (BAD / name).read_bytes(), name
 
 
 @pytest.mark.parametrize("i", range(len(CASES)), ids=[c["name"] for c in CASES])
