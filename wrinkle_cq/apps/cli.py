@@ -42,8 +42,10 @@ def _read(args):
 def _cmd_inspect(args) -> int:
     from ..io.inspection import describe, format_table
 
+    from ..io.metadata import read_metadata
+
     model = _read(args)
-    info = describe(model.shape, sewing=model.sewing)
+    info = describe(model.shape, sewing=model.sewing, meta=read_metadata(args.input))
     if args.json:
         json.dump(info, sys.stdout, indent=1)
         sys.stdout.write("\n")
@@ -573,7 +575,8 @@ def _main(argv) -> int:
 
 
 _OPTION_NAMES = {"samples_per_wave (now": "--samples-per-wave (now", "samples_t (now": "--samples-t (now",
-                 "or the tolerance": "or --tolerance", "raise the tolerance": "raise --tolerance"}
+                 "or the tolerance": "or --tolerance", "raise the tolerance": "raise --tolerance",
+                 "lower the amplitude or count": "lower --amplitude or --count"}
 
 
 def _option_names(msg: str) -> str:

@@ -5,7 +5,40 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from ..geometry.shell import Shell
+
+
+def _centroids_areas(faces) -> tuple[np.ndarray, np.ndarray]:
+    from OCP.BRepGProp import BRepGProp
+    from OCP.GProp import GProp_GProps
+
+    c, a = [], []
+    for f in faces:
+        props = GProp_GProps()
+        BRepGProp.SurfaceProperties_s(f, props)
+        p = props.CentreOfMass()
+        c.append((p.X(), p.Y(), p.Z()))
+        a.append(props.Mass())
+    return np.asarray(c, dtype=float).reshape(-1, 3), np.asarray(a, dtype=float)
+
+
+def face_metadata(shell: Shell, meta) -> list:
+    """The input file's :class:`~wrinkle_cq.io.metadata.FaceMeta` of each face of ``shell`` as read
+    (the same face, sewn or not: same area to 1e-6 and centroid within 1e-6 of the model's size),
+    or None. Cheap (one OCCT area integral per face) so that ``inspect`` stays light."""
+    if meta is None or not meta.faces:
+        return [None] * shell.n_faces
+    c_in, a_in = _centroids_areas([fm.face for fm in meta.faces])
+    c_out, a_out = _centroids_areas(shell.faces)
+    size = max(float(np.ptp(np.vstack([c_in, c_out]), axis=0).max()), 1.0)
+    out = []
+    for c, a in zip(c_out, a_out):
+        d = np.linalg.norm(c_in - c, axis=1)
+        ok = (d <= 1e-6 * size) & (np.abs(a_in - a) <= 1e-6 * max(a, 1e-12))
+        out.append(meta.faces[int(np.flatnonzero(ok)[0])] if ok.any() else None)
+    return out
 
 
 def is_trimmed(shell: Shell, fi: int) -> bool:
@@ -13,15 +46,20 @@ def is_trimmed(shell: Shell, fi: int) -> bool:
     return not shell.surface(fi).is_rectangle
 
 
-def describe(shape: Any, sewing=None) -> dict:
-    """``{faces: [{index, type, area, trimmed, uv_bounds}], edges: [{index, length, free,
-    faces, start, end, midpoint}], free_chains, shells: [{faces, free_chains, closed}],
-    sewing}`` (mm, mm^2), indices as everywhere in wrinkle_cq. ``shells`` are the connected
-    components (bodies); ``sewing`` what was done on read (:class:`~wrinkle_cq.geometry.sewing.SewReport`)."""
+def describe(shape: Any, sewing=None, meta=None) -> dict:
+    """``{faces: [{index, type, area, trimmed, uv_bounds, name, layer, color}], edges: [{index,
+    length, free, faces, start, end, midpoint}], free_chains, shells: [{faces, free_chains,
+    closed, names}], sewing}`` (mm, mm^2), indices as everywhere in wrinkle_cq. ``shells`` are the
+    connected components (bodies); ``sewing`` what was done on read
+    (:class:`~wrinkle_cq.geometry.sewing.SewReport`); ``meta`` the file's
+    :class:`~wrinkle_cq.io.metadata.Metadata`: each face's object (or face) name, layer and colour
+    (r, g, b in 0..1), None where the file has none."""
     shell = shape if isinstance(shape, Shell) else Shell(shape)
+    owners = face_metadata(shell, meta)
     faces = []
     for fi in range(shell.n_faces):
         surf = shell.surface(fi)
+        fm = owners[fi]
         faces.append({
             "index": fi,
             "type": surf.type_name,
@@ -29,6 +67,9 @@ def describe(shape: Any, sewing=None) -> dict:
             "trimmed": is_trimmed(shell, fi),
             "uv_bounds": [float(x) for x in surf.uv_bounds],
             "reversed": surf.reversed,
+            "name": None if fm is None else fm.name,
+            "layer": None if fm is None else fm.layer,
+            "color": None if fm is None or fm.color is None else [round(float(c), 6) for c in fm.color],
         })
     edges = []
     for ei in range(shell.n_edges):
@@ -49,7 +90,8 @@ def describe(shape: Any, sewing=None) -> dict:
     for comp in shell.components:
         own = set(comp)
         mine = [c for c in chains if own & set(shell.edge_faces[c["edges"][0]])]
-        shells.append({"faces": comp, "free_chains": [c["edges"] for c in mine], "closed": not mine})
+        names = sorted({faces[f]["name"] for f in comp if faces[f]["name"]})
+        shells.append({"faces": comp, "free_chains": [c["edges"] for c in mine], "closed": not mine, "names": names})
     return {"faces": faces, "edges": edges, "free_chains": chains, "shells": shells,
             "sewing": None if sewing is None else sewing.to_dict()}
 
@@ -82,14 +124,22 @@ def format_table(info: dict, title: str = "") -> str:
         for k, sh in enumerate(shells):
             fl = sh["faces"]
             span = f"{fl[0]}..{fl[-1]}" if fl == list(range(fl[0], fl[-1] + 1)) else ",".join(map(str, fl))
-            lines.append(f"  shell {k}: faces {span} ({len(fl)}), "
+            named = f" {', '.join(repr(n) for n in sh['names'])}" if sh.get("names") else ""
+            lines.append(f"  shell {k}:{named} faces {span} ({len(fl)}), "
                          + ("closed" if sh["closed"] else f"{len(sh['free_chains'])} free chain(s)"))
     lines.append("")
-    lines.append(f"{'face':>5}  {'type':<10} {'area mm2':>12}  {'trimmed':<7}  uv bounds")
+    named = any(f.get("name") or f.get("layer") for f in info["faces"])
+    lines.append(f"{'face':>5}  {'type':<10} {'area mm2':>12}  {'trimmed':<7}  uv bounds"
+                 + ("                                  name / layer / colour" if named else ""))
     for f in info["faces"]:
         u0, u1, v0, v1 = f["uv_bounds"]
-        lines.append(f"{f['index']:>5}  {f['type']:<10} {f['area']:>12.3f}  {('yes' if f['trimmed'] else 'no'):<7}  "
-                     f"u [{u0:.6g}, {u1:.6g}]  v [{v0:.6g}, {v1:.6g}]")
+        row = (f"{f['index']:>5}  {f['type']:<10} {f['area']:>12.3f}  {('yes' if f['trimmed'] else 'no'):<7}  "
+               f"u [{u0:.6g}, {u1:.6g}]  v [{v0:.6g}, {v1:.6g}]")
+        if named:
+            col = f.get("color")
+            rgb = "" if col is None else " #" + "".join(f"{int(round(255 * c)):02x}" for c in col)
+            row = f"{row:<72}  {f.get('name') or '-'} / {f.get('layer') or '-'} /{rgb or ' -'}"
+        lines.append(row)
     lines.append("")
     lines.append(f"{'edge':>5}  {'length mm':>10}  {'kind':<10} {'faces':<10} {'start':<33} {'end':<33} midpoint")
     for e in info["edges"]:

@@ -5,7 +5,8 @@ file's length unit with ``STEPCAFControl_Reader``. :func:`write_step_with_metada
 result with ``STEPCAFControl_Writer`` in that unit, the shape named as before, and every output
 face that lies on an input face (untouched, or a piece of one the wrinkle region was cut out of,
 matched by a point of it, the foot of its centroid, lying on that face) given the input face's name and colour. The wrinkle
-patch faces lie on no input face and get none.
+patch faces lie on no input face: they take the name and colour of the face they were cut from, the
+neighbour they share the most edge length with (:func:`face_owners`).
 """
 
 from __future__ import annotations
@@ -45,6 +46,13 @@ class FaceMeta:
     face: Any  # TopoDS_Face of the input (mm)
     name: str | None
     color: tuple | None  # (r, g, b) in 0..1
+    layer: str | None = None  # the layer's full path (.3dm)
+    source: int | None = None  # the index of the face's object in the file's object table (.3dm)
+
+    @property
+    def key(self) -> tuple:
+        """What tells this face's owner apart: faces with equal keys belong to one object."""
+        return (self.source, self.name, self.color, self.layer)
 
 
 @dataclass
@@ -188,6 +196,65 @@ def parent_face(face, meta: Metadata, tol: float):
     return arg if best <= tol else None
 
 
+def _edge_faces(faces) -> dict:
+    """``{edge index: [(face index, edge length mm)]}`` over the edges of ``faces`` (shared edges
+    by identity, as sewing leaves them)."""
+    from OCP.BRepGProp import BRepGProp as _G
+    from OCP.TopAbs import TopAbs_EDGE
+    from OCP.TopExp import TopExp_Explorer
+    from OCP.TopTools import TopTools_IndexedMapOfShape
+
+    emap, out, lengths = TopTools_IndexedMapOfShape(), {}, {}
+    for i, f in enumerate(faces):
+        ex = TopExp_Explorer(f, TopAbs_EDGE)
+        while ex.More():
+            k = emap.Add(ex.Current())
+            if k not in lengths:
+                props = GProp_GProps()
+                _G.LinearProperties_s(ex.Current(), props)
+                lengths[k] = props.Mass()
+            if all(j != i for j, _ in out.get(k, [])):
+                out.setdefault(k, []).append((i, lengths[k]))
+            ex.Next()
+    return out
+
+
+def face_owners(faces, meta: Metadata | None, tol: float = 1e-6) -> list:
+    """The input face (:class:`FaceMeta`) each output face belongs to: the one it lies on
+    (:func:`parent_face`); a face that lies on none (the wrinkled patch) belongs to the owner of
+    the neighbours it shares the most edge length with (repeated, so a patch of several faces is
+    reached from its border), and stays None only when it touches no owned face. So the patch
+    takes the name, colour and object of the face it was cut from."""
+    faces = list(faces)
+    if meta is None or not meta.faces:
+        return [None] * len(faces)
+    owners = [parent_face(f, meta, tol) for f in faces]
+    if all(o is not None for o in owners):
+        return owners
+    shared = _edge_faces(faces)
+    nbrs: dict[int, list] = {}
+    for pairs in shared.values():
+        for i, _ in pairs:
+            for j, length in pairs:
+                if j != i:
+                    nbrs.setdefault(i, []).append((j, length))
+    changed = True
+    while changed:
+        changed = False
+        for i in range(len(faces)):
+            if owners[i] is not None:
+                continue
+            votes: dict[tuple, list] = {}
+            for j, length in nbrs.get(i, []):
+                if owners[j] is not None:
+                    v = votes.setdefault(owners[j].key, [0.0, owners[j]])
+                    v[0] += length
+            if votes:
+                owners[i] = max(votes.values(), key=lambda v: v[0])[1]
+                changed = True
+    return owners
+
+
 def write_step_with_metadata(shape, path, meta: Metadata, *, tol: float = 1e-6) -> Path:
     """Write ``shape`` (mm) to STEP in ``meta.unit``, with the shape's name and the names and
     colours of the faces that lie on input faces; atomically."""
@@ -199,8 +266,8 @@ def write_step_with_metadata(shape, path, meta: Metadata, *, tol: float = 1e-6) 
     if meta.name:
         TDataStd_Name.Set_s(label, TCollection_ExtendedString(meta.name))
     kept = 0
-    for face in faces_of(topo):
-        fm = parent_face(face, meta, tol) if meta.faces else None
+    out_faces = faces_of(topo)
+    for face, fm in zip(out_faces, face_owners(out_faces, meta, tol)):
         if fm is None or (fm.color is None and fm.name is None):
             continue
         sub = st.AddSubShape(label, face)

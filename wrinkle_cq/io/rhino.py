@@ -43,7 +43,7 @@ import numpy as np
 
 from ..errors import InputFileError, OutputFileError, ShapeError
 from ..geometry.topology import as_topods, faces_of
-from .metadata import FaceMeta, Metadata, parent_face, read_metadata
+from .metadata import FaceMeta, Metadata, face_owners, read_metadata
 from .shapes import sniff, write_atomic
 
 # the model's unit -> mm
@@ -380,24 +380,51 @@ def read_3dm_metadata(path: Path):
 
 
 def _metadata(path: Path):
-    """:func:`read_3dm_metadata`'s ``Metadata``, the rhino3dm model, and the layer index of
-    each face's object (``{id(FaceMeta): index}``)."""
+    """:func:`read_3dm_metadata`'s ``Metadata`` (each face's :attr:`FaceMeta.source` the index
+    of its object in ``objects``, :attr:`FaceMeta.layer` its layer's full path), the rhino3dm
+    model, and the attributes of each object read as faces (``objects``, in the file's order)."""
     from OCP.TopoDS import TopoDS
 
     model, objects = _objects(path)
     layers = {i: model.Layers[i] for i in range(len(model.Layers))}
-    meta, layer_of = Metadata(), {}
-    for faces, att in objects:
+    meta, attributes = Metadata(), []
+    for k, (faces, att) in enumerate(objects):
+        attributes.append(att)
         layer = layers.get(att.LayerIndex)
         name = att.Name or (layer.FullPath if layer is not None else None) or None
         src = str(att.ColorSource).split(".")[-1]
         rgba = att.ObjectColor if src == "ColorFromObject" or layer is None else layer.Color
         colour = tuple(c / 255.0 for c in rgba[:3])
         for f in faces:
-            meta.faces.append(FaceMeta(TopoDS.Face_s(_to_mm(f, model)), name, colour))
-            if layer is not None:
-                layer_of[id(meta.faces[-1])] = att.LayerIndex
-    return meta, model, layer_of
+            meta.faces.append(FaceMeta(TopoDS.Face_s(_to_mm(f, model)), name, colour,
+                                       layer.FullPath if layer is not None else None, k))
+    return meta, model, attributes
+
+
+_ATTRIBUTES = ("Name", "LayerIndex", "ColorSource", "ObjectColor", "PlotColor", "PlotColorSource", "PlotWeight",
+               "PlotWeightSource", "LinetypeIndex", "LinetypeSource", "MaterialIndex", "MaterialSource", "Mode",
+               "Visible", "WireDensity", "Url", "CastsShadows", "ReceivesShadows", "DisplayOrder")
+
+
+def _copy_attributes(att, keep_id: bool):
+    """A new ``ObjectAttributes`` with ``att``'s name, layer, colour and its source (by layer
+    stays by layer), plot, linetype and material settings, user text and groups; its object id
+    too when ``keep_id`` (the first Brep written for that object)."""
+    import rhino3dm
+
+    out = rhino3dm.ObjectAttributes()
+    for name in _ATTRIBUTES:
+        try:
+            setattr(out, name, getattr(att, name))
+        except (AttributeError, TypeError):  # a field this rhino3dm does not expose or set
+            pass
+    for key, value in att.GetUserStrings():
+        out.SetUserString(key, value)
+    for g in att.GetGroupList() or ():
+        out.AddToGroup(g)
+    if keep_id:
+        out.Id = att.Id
+    return out
 
 
 def read_3dm_raw(path: Path):
@@ -780,10 +807,13 @@ def write_3dm(shape, path, input_path=None) -> "Path":
     the shared edges mated, split where the input's names, colours or layers differ.
 
     ``input_path`` (STEP or .3dm): names and colours of the input's faces go to the faces that
-    lie on them (:mod:`wrinkle_cq.io.metadata`). From a ``.3dm`` input, the layers are copied
-    (faces on an input object keep its layer) and so is every object the reader does not turn
-    into faces (curves, points, point clouds, meshes, annotations, hatches...; block instances
-    are not), with its attributes, scaled to mm.
+    lie on them, and the wrinkled patch, which lies on none, belongs to the face it was cut from
+    (:func:`~wrinkle_cq.io.metadata.face_owners`), so it is joined into that object's Brep. From a
+    ``.3dm`` input, each Brep written for an input object carries that object's attributes (name,
+    layer, colour and colour source, user text, groups; its id on the first Brep), the layers are
+    copied, and so is every object the reader does not turn into faces (curves, points, point
+    clouds, meshes, annotations, hatches...; block instances are not), with its attributes,
+    scaled to mm.
 
     Raises
     ------
@@ -796,18 +826,16 @@ def write_3dm(shape, path, input_path=None) -> "Path":
     faces = faces_of(as_topods(shape))
     model = rhino3dm.File3dm()
     model.Settings.ModelUnitSystem = rhino3dm.UnitSystem.Millimeters
-    meta, layer_of = None, {}
+    meta, attributes = None, []
     if input_path is not None:
         if sniff(Path(input_path)) == "3dm":
-            meta, src, layer_of = _metadata(Path(input_path))
+            meta, src, attributes = _metadata(Path(input_path))
             unit = str(src.Settings.ModelUnitSystem).split(".")[-1]
             _input_objects(src, model, _MM_PER_UNIT.get(unit, 1.0))
         else:
             meta = read_metadata(input_path)
-    keys = []
-    for f in faces:
-        fm = parent_face(f, meta, 1e-6) if meta is not None and meta.faces else None
-        keys.append((None, None, None) if fm is None else (fm.name, fm.color, layer_of.get(id(fm))))
+    owners = face_owners(faces, meta)
+    keys = [(None, None, None, None) if fm is None else fm.key for fm in owners]
 
     def brep(indices):
         try:
@@ -827,16 +855,19 @@ def write_3dm(shape, path, input_path=None) -> "Path":
                     raise ShapeError(f"face {i} cannot be written to .3dm: {problems[0]}")
                 parts.append((b, [i]))
         written.extend(parts)
+    ids_used = set()
     for b, group in written:
-        name, colour, layer = keys[group[0]]
-        att = rhino3dm.ObjectAttributes()
-        if name:
-            att.Name = name
-        if colour:
-            att.ColorSource = rhino3dm.ObjectColorSource.ColorFromObject
-            att.ObjectColor = tuple(int(round(255 * c)) for c in colour) + (255,)
-        if layer is not None:
-            att.LayerIndex = layer
+        source, name, colour, _ = keys[group[0]]
+        if source is not None:  # a .3dm object: its own attributes, its id for its first Brep
+            att = _copy_attributes(attributes[source], source not in ids_used)
+            ids_used.add(source)
+        else:
+            att = rhino3dm.ObjectAttributes()
+            if name:
+                att.Name = name
+            if colour:
+                att.ColorSource = rhino3dm.ObjectColorSource.ColorFromObject
+                att.ObjectColor = tuple(int(round(255 * c)) for c in colour) + (255,)
         model.Objects.AddBrep(b, att)
 
     def _write(tmp: str) -> None:

@@ -6,6 +6,14 @@ It is returned as B-spline edges through densely traced end points, one edge per
 face it crosses: where the offset passes from one face to the next, the crossing
 point is found by bisection along C (the end point of the geodesic from C(s*) lies
 on the seam), so consecutive edges meet exactly on the seam.
+
+Where the offset turns sharply (behind a heel, 10 mm below a top line that bends round it) the
+cubic through equispaced end points leaves the surface between them (measured on a women's
+last: 5e-3 mm, more than the splitter's fuzzy value, so the cut missed the face's closed seam
+and did not separate the region). The end points are therefore refined where needed: an
+interval of C whose traced midpoint is farther than ``accuracy`` (default
+``OFFSET_ACCURACY`` = 1e-4 mm) from the cubic through the four neighbouring end points gets that
+midpoint, until every interval passes (at most ``MAX_REFINEMENTS`` halvings).
 """
 
 from __future__ import annotations
@@ -24,6 +32,62 @@ from ..geometry.curves import interpolate
 from ..geometry.curve_eval import CurveEvaluator
 from ..validation import check_length
 from .imprint import boundary_on
+
+OFFSET_ACCURACY = 1e-4  # mm: the offset's end points are refined until a cubic through them is this close
+MAX_REFINEMENTS = 8  # halvings of an interval of C at most (1/256 of the first spacing)
+
+
+def _cubic_midpoints(s: np.ndarray, pts: np.ndarray, length: float, closed: bool) -> tuple[np.ndarray, np.ndarray]:
+    """For each interval of consecutive arc lengths ``s`` on C (with the wrap-around one on a
+    loop of ``length`` mm): its mid arc length and the point the Lagrange cubic through the four
+    neighbouring ``pts`` (in s) predicts there (an open chain's end intervals use the nearest
+    four). Returns ``(s_mid, predicted)``; ``s_mid`` of the wrap interval may exceed ``length``."""
+    n = len(s)
+    if closed:
+        ext = np.concatenate([s[-1:] - length, s, s[:2] + length])
+        P = np.concatenate([pts[-1:], pts, pts[:2]])
+        i0 = np.arange(n)  # interval (i, i+1) uses ext[i .. i+3]
+    else:
+        ext, P = s, pts
+        i0 = np.clip(np.arange(n - 1) - 1, 0, max(n - 4, 0))
+    if len(ext) < 4:
+        return np.empty(0), np.empty((0, 3))
+    lo = np.arange(n) if closed else np.arange(n - 1)
+    a = ext[lo + 1] if closed else s[lo]
+    b = ext[lo + 2] if closed else s[lo + 1]
+    x = 0.5 * (a + b)
+    idx = i0[:, None] + np.arange(4)[None, :]
+    xs = ext[idx]
+    w = np.ones((len(x), 4))
+    for j in range(4):
+        for k in range(4):
+            if k != j:
+                w[:, j] *= (x - xs[:, k]) / (xs[:, j] - xs[:, k])
+    return x, np.einsum("ij,ijk->ik", w, P[idx])
+
+
+def refine_ends(s: np.ndarray, geos: list, trace, length: float, closed: bool,
+                accuracy: float = OFFSET_ACCURACY) -> tuple[np.ndarray, list]:
+    """The arc lengths ``s`` (sorted, mm on C) and their geodesics ``geos`` with midpoints added
+    where the traced end point is farther than ``accuracy`` mm from the cubic through its four
+    neighbours (:func:`_cubic_midpoints`); ``trace(s)`` traces geodesics from C at arc lengths s."""
+    s, geos = np.asarray(s, dtype=float), list(geos)
+    for _ in range(MAX_REFINEMENTS):
+        pts = np.array([g.end for g in geos])
+        x, pred = _cubic_midpoints(s, pts, length, closed)
+        if not len(x):
+            break
+        xm = np.mod(x, length) if closed else x
+        mids = trace(xm)
+        err = np.linalg.norm(np.array([g.end for g in mids]) - pred, axis=1)
+        bad = np.flatnonzero(err > accuracy)
+        if not len(bad):
+            break
+        s_all = np.concatenate([s, xm[bad]])
+        g_all = geos + [mids[k] for k in bad]
+        order = np.argsort(s_all, kind="stable")
+        s, geos = s_all[order], [g_all[k] for k in order]
+    return s, geos
 
 
 @dataclass
@@ -75,20 +139,24 @@ def _off_seam_start(shell, face: int, uv: np.ndarray) -> int:
 
     ad = BRepAdaptor_Surface(shell.faces[face])
     score = np.full(len(uv), np.inf)
-    for k, periodic, first, period in ((0, ad.IsUPeriodic(), ad.FirstUParameter, ad.UPeriod),
-                                       (1, ad.IsVPeriodic(), ad.FirstVParameter, ad.VPeriod)):
-        if periodic:
-            x = np.mod(uv[:, k] - first(), period())
-            score = np.minimum(score, np.minimum(x, period() - x))
+    # closed counts as periodic: a u-periodic NURBS from Rhino arrives closed but not periodic
+    for k, closed, first, last in ((0, ad.IsUPeriodic() or ad.IsUClosed(), ad.FirstUParameter(), ad.LastUParameter()),
+                                   (1, ad.IsVPeriodic() or ad.IsVClosed(), ad.FirstVParameter(), ad.LastVParameter())):
+        if closed:
+            period = last - first
+            x = np.mod(uv[:, k] - first, period)
+            score = np.minimum(score, np.minimum(x, period - x))
     return int(np.argmax(score)) if np.all(np.isfinite(score)) else 0
 
 
 def geodesic_offset_curve(shape, edges: Sequence[Any], distance, side: str = "auto", *, spacing: float = 1.0,
-                          tol: float = 1e-9, fan=None, curve_tolerance: float = 1.0) -> OffsetCurve:
+                          tol: float = 1e-9, fan=None, curve_tolerance: float = 1.0,
+                          accuracy: float = OFFSET_ACCURACY) -> OffsetCurve:
     """The geodesic offset of an edge chain at ``distance`` mm into ``side``, as an
     :class:`OffsetCurve` (the wire and the traced points). ``spacing`` is the largest
     distance (mm) between traced end points before fitting. ``fan``: a fan already traced
-    from the same chain to this distance on this side (its end points are reused).
+    from the same chain to this distance on this side (its end points are reused, and refined
+    where a cubic through them is farther than ``accuracy`` mm from the offset: :func:`refine_ends`).
 
     ``edges`` may also be a curve (:mod:`wrinkle_cq.geometry.curves`: an edge or wire, a curve file,
     points, a section), put on the shell by :func:`~wrinkle_cq.wrinkle.imprint.boundary_on` (at most
@@ -115,6 +183,8 @@ def geodesic_offset_curve(shape, edges: Sequence[Any], distance, side: str = "au
     else:
         s = b.equispaced(count)
         geos = trace(s)
+    if all(g.stop == "length" for g in geos):
+        s, geos = refine_ends(s, geos, trace, b.length, b.closed, accuracy)
     if any(g.stop != "length" for g in geos):
         bad = [i for i, g in enumerate(geos) if g.stop != "length"]
         raise GeometryError(f"the offset leaves the shell: the geodesic from s = {s[bad[0]]:.4g} mm stops at "

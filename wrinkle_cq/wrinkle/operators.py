@@ -28,6 +28,44 @@ from .setup import prepare
 from .strips import strips_from_fan
 
 
+# A fit that misses the tolerance is rebuilt on a finer grid before it is refused: factors
+# (along C, along the geodesics) of the first grid, tried in this order. The bound is the last
+# one: 4x the samples along C, 2x along the geodesics (2M - 1 keeps the first grid's rows).
+REFINEMENTS = ((1, 1), (2, 1), (2, 2), (4, 2))
+
+
+def _refined_build(setup, wave, N: int, M: int, opts: FitOptions, log: Log):
+    """:func:`~wrinkle_cq.wrinkle.patch.build` on the grid N x M (N along C, M along the
+    geodesics), refined by :data:`REFINEMENTS` while the fit misses ``opts.tolerance`` (mm); a
+    finer grid than the machine's memory holds is not tried. Returns ``(spliced, (N, M) used,
+    [[N, M], ...] tried)``; a miss on the last grid is refused
+    (:class:`~wrinkle_cq.errors.GeometryError`) naming what else to change."""
+    closed, sides = setup.b.closed, len(setup.sides)
+    grids = []
+    for fc, fm in REFINEMENTS:
+        Nr, Mr = (N if closed else N - 1) * fc + (0 if closed else 1), (M - 1) * fm + 1
+        try:
+            check_memory(Nr, Mr, sides)
+        except ParameterError:
+            if not grids:
+                raise
+            break
+        grids.append((Nr, Mr, fc, fm))
+    for level, (Nr, Mr, fc, fm) in enumerate(grids):
+        last = level == len(grids) - 1
+        bound = "the finest grid this machine's memory holds" if len(grids) < len(REFINEMENTS) else \
+            f"{fc}x and {fm}x the first grid, the bound"
+        o = FitOptions(opts.tolerance, opts.patch_only, opts.method, opts.surface_fit, opts.split,
+                       samples_hint=f"raise the tolerance, or lower the amplitude or count (the samples were refined up "
+                                    f"to {Nr} along C and {Mr} along the geodesics, {bound})")
+        spliced = build(setup, wave, Grid(Nr, Mr), o, log, raise_on_fit=last)
+        if spliced is not None:
+            if level:
+                log.warnings.append(f"the fit missed the tolerance on {N} x {M} samples: refined to {Nr} x {Mr}")
+            return spliced, (Nr, Mr), [list(g[:2]) for g in grids[:level + 1]]
+    raise AssertionError("unreachable: the last grid raises on a miss")
+
+
 def parametric_wrinkle(shape, edges, amplitude, extent, count, *, side: str = "auto", decay: str = "linear",
                        phase: float = 0.0, tolerance: float = 0.01, samples_per_wave: int = 16,
                        samples_t: int | None = None, patch_only: bool = False, method: str = "rk",
@@ -88,13 +126,12 @@ def parametric_wrinkle(shape, edges, amplitude, extent, count, *, side: str = "a
                              "mm; use fewer wrinkles (or fewer samples_per_wave)")
     N = int(np.ceil(samples_per_wave * n)) + (0 if b.closed else 1)
     N = max(N, int(np.ceil(b.length / max(wavelength / samples_per_wave, 0.25))))
-    opts = FitOptions(tolerance, patch_only, method,
-                      samples_hint=f"samples_per_wave (now {samples_per_wave}, along C) or samples_t (now {M}, along "
-                                   f"the geodesics)")
-    spliced = build(setup, Wave(profile, wave_.max_amplitude, e, decay), Grid(N, M), opts, log)
+    spliced, (N, M), tried = _refined_build(setup, Wave(profile, wave_.max_amplitude, e, decay), N, M,
+                                            FitOptions(tolerance, patch_only, method), log)
     log.timings["total"] = time.perf_counter() - t0
     params = {"amplitude": a, "extent": e, "count": n, "side": side, "decay": decay, "phase": phase,
-              "tolerance": tolerance, "samples": [N, M], "patch_only": patch_only, **wave_.report(s0)}
+              "tolerance": tolerance, "samples": [N, M], "samples_tried": tried, "patch_only": patch_only,
+              **wave_.report(s0)}
     report = common_report("parametric", params, setup, spliced, log.timings, log.warnings)
     return result(spliced, report, setup, patch_only)
 
@@ -268,8 +305,8 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
 
     opts = FitOptions(tolerance, patch_only, method, surface_fit=fit_breaks,
                       split=lambda sf: split_at_breaks(sf, bounds),
-                      samples_hint=f"samples_t (now {M}, along the geodesics; along C the samples were doubled "
-                                   f"twice already)")
+                      samples_hint=f"raise samples_t (now {M}, along the geodesics; along C the samples were "
+                                   f"doubled twice already) or the tolerance")
     wave = Wave(profile, float(amps.max()), e, decay)
     spliced = None
     for level in range(3):

@@ -55,7 +55,7 @@ class FitOptions:
     ``patch_only``: the patch alone, not spliced; ``method``: the geodesics (``rk``/``euler``);
     ``surface_fit(grid, region)``: the surface through the displaced grid, parameterised by
     (s, t) (None: :func:`~wrinkle_cq.wrinkle.rebuild.fit_patch`); ``split(surface)``: the faces
-    to sew (None: one face); ``samples_hint``: what to raise when the fit misses."""
+    to sew (None: one face); ``samples_hint``: what to change when the fit misses."""
 
     tolerance: float
     patch_only: bool
@@ -219,8 +219,7 @@ def build(setup, wave: Wave, grid: Grid, opts: FitOptions, log: Log, *, fans=Non
         return None
     if dev > opts.tolerance:
         raise GeometryError(f"the fitted patch deviates {dev:.3g} mm from the wrinkle at check points "
-                            f"(tolerance {opts.tolerance} mm): raise {opts.samples_hint or 'the samples'}, or the "
-                            f"tolerance")
+                            f"(tolerance {opts.tolerance} mm): {opts.samples_hint or 'raise the samples or the tolerance'}")
     if opts.split is not None:  # one C2 face per piece between the kinks (sewing C0 faces is fragile)
         surfs = [pc for sf in surfs for pc in opts.split(sf)]
     patches = [BRepBuilderAPI_MakeFace(sf, 1e-7).Face() for sf in surfs]
