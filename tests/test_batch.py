@@ -225,7 +225,8 @@ def test_dask_local_cluster(tmp_path):
 
 def test_names_colours_and_unit_survive(tmp_path):
     """An inch STEP file with a named shape and named, coloured faces: the wrinkled output keeps
-    them on every face outside the region (pieces of cut faces included), the patch gets none."""
+    them on every face outside the region (pieces of cut faces included), and the patch takes
+    the name and colour of the face it was cut from (io.metadata.face_owners)."""
     import wrinkle_cq as wq
     from wrinkle_cq.geometry.shell import surface_area as _area
     from wrinkle_cq.geometry.topology import faces_of
@@ -244,10 +245,11 @@ def test_names_colours_and_unit_survive(tmp_path):
     assert meta.name == "Style42 upper" and meta.unit == "INCH" and "INCH" in out.read_text()
     direct = wq.parametric_wrinkle(up, [3, 6, 9, 11], 2.0, 10.0, 10)
     assert _area(wq.read_step(out)) == pytest.approx(_area(direct.shape), rel=1e-6)  # mm after the round trip
-    coloured = [f for f in meta.faces if f.color is not None]
-    patch_faces = len(direct.patch.Faces())
-    assert len(coloured) == len(meta.faces) - patch_faces >= 4
-    assert {f.color for f in coloured} == set(colours) and all(f.name.startswith("quarter") for f in coloured)
+    # every face keeps its name and colour, and the patch takes those of the face it was cut from
+    assert all(f.color is not None for f in meta.faces) and len(meta.faces) >= 4 + len(direct.patch.Faces())
+    assert {f.color for f in meta.faces} == set(colours) and all(f.name.startswith("quarter") for f in meta.faces)
+    names = {f.name: f.color for f in meta.faces}
+    assert all(names[f"quarter{i}"] == c for i, c in enumerate(colours))
 
 
 def test_jobs_cannot_overwrite_each_other(tmp_path):

@@ -99,8 +99,9 @@ INTEGER = {"strips": 1, "samples_per_wave": 2, "samples_t": 2, "sub": 2, "iterat
 CHOICES = {"side": ("auto", "left", "right", "both"), "decay": ("linear", "smooth"),
            "sign": ("alternate", "outward", "inward"), "solver": ("dp", "milp", "anneal"),
            "kstar": ("gauss-bonnet", "quadrature", "absolute"), "method": ("rk", "euler")}
-CURVE_KEYS = ("edges", "curve", "through", "section")  # the ways to give C: exactly one
-JOB_KEYS = {"name", "input", "operator", *CURVE_KEYS, "output", "report", "parameters", "sew_tolerance"}
+CURVE_KEYS = ("edges", "curve", "through", "section", "free_chain")  # the ways to give C: exactly one
+# body: the named body (Rhino object, STEP product) whose free chain is C, or whose faces flatten takes
+JOB_KEYS = {"name", "input", "operator", *CURVE_KEYS, "body", "output", "report", "parameters", "sew_tolerance"}
 
 
 @dataclass
@@ -117,12 +118,14 @@ class Job:
     index: int = 0
     sew_tolerance: float | None = None  # mm; None: relative to the model (wrinkle_cq.geometry.sewing); 0: no sewing
     curve: dict | None = None  # C as a curve instead of edges: {"curve": path} | {"through": [...]} | {"section": {...}}
+    #   | {"free_chain": which, "body": name or None} (C in words: apps.selectors.ChainSelection)
+    body: str | None = None  # flatten: the faces of the body of this name
 
     def to_dict(self) -> dict:
         return {"name": self.name, "input": str(self.input), "operator": self.operator, "edges": self.edges,
                 "output": str(self.output), "parameters": self.parameters,
                 "report": None if self.report is None else str(self.report), "index": self.index,
-                "sew_tolerance": self.sew_tolerance, "curve": self.curve}
+                "sew_tolerance": self.sew_tolerance, "curve": self.curve, "body": self.body}
 
     @property
     def c(self):
@@ -135,6 +138,11 @@ class Job:
             return CurveFile(self.curve["curve"])
         if "through" in self.curve:
             return Through(tuple(map(tuple, self.curve["through"])))
+        if "free_chain" in self.curve:
+            from .selectors import ChainSelection
+
+            w = self.curve["free_chain"]
+            return ChainSelection(tuple(w) if isinstance(w, list) else w, self.curve.get("body"))
         sec = self.curve["section"]
         return Section(tuple(sec["point"]), tuple(sec["normal"]))
 
@@ -165,6 +173,20 @@ def _check_curve(src, jname, key, v, base: Path) -> dict:
         return (isinstance(x, list) and len(x) == 3
                 and all(isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c) for c in x))
 
+    if key == "free_chain":
+        from .selectors import parse_which
+
+        if isinstance(v, str) and v.strip():
+            try:
+                return {"free_chain": parse_which(v)}
+            except WrinkleError as exc:
+                raise _bad(src, jname, "free_chain", str(exc)) from None
+        if isinstance(v, int) and not isinstance(v, bool) and v >= 0:
+            return {"free_chain": v}
+        if triple(v):
+            return {"free_chain": [float(c) for c in v]}
+        raise _bad(src, jname, "free_chain", f"must be a direction such as '>Z', a chain index or a point [x, y, z] "
+                                             f"(mm), got {v!r}")
     if key == "curve":
         if not isinstance(v, str) or not v.strip():
             raise _bad(src, jname, "curve", f"must be the path of a STEP/IGES/BREP curve file, got {v!r}")
@@ -194,8 +216,10 @@ def _check_value(src, jname, key, v):
             raise _bad(src, jname, fld, f"must be true or false, got {v!r}")
         return
     if key == "faces":
-        if not (isinstance(v, list) and all(isinstance(x, int) and x >= 0 for x in v) and v):
-            raise _bad(src, jname, fld, f"must be a non-empty list of face indices, got {v!r}")
+        def ok(x):
+            return (isinstance(x, int) and not isinstance(x, bool) and x >= 0) or (isinstance(x, str) and x.strip())
+        if not (isinstance(v, list) and v and all(ok(x) for x in v)):
+            raise _bad(src, jname, fld, f"must be a non-empty list of face indices or names, got {v!r}")
         return
     if key == "cut":
         if not (v == "auto" or (isinstance(v, list) and v and all(isinstance(x, int) and x >= 0 for x in v))):
@@ -306,7 +330,17 @@ def load_jobs(path) -> list[Job]:
             else:
                 curve = _check_curve(src, jname, given[0], merged[given[0]], base)
         elif given:
-            raise _bad(src, jname, given[0], f"is not used by the {op} operator (use parameters.faces)")
+            raise _bad(src, jname, given[0], f"is not used by the {op} operator (use parameters.faces or body)")
+        body = merged.get("body")
+        if body is not None:
+            if not isinstance(body, str) or not body.strip():
+                raise _bad(src, jname, "body", f"must be the name of a body (a Rhino object, a STEP product), got {body!r}")
+            if spec["edges"] and given != ["free_chain"]:
+                raise _bad(src, jname, "body", "picks the body whose free chain is C: give free_chain with it")
+            if not spec["edges"] and "faces" in {**defaults.get("parameters", {}), **j.get("parameters", {})}:
+                raise _bad(src, jname, "body", "and parameters.faces both pick the faces: give one")
+            if curve is not None:
+                curve["body"] = body
         sew_tol = merged.get("sew_tolerance")
         if sew_tol is not None:
             if isinstance(sew_tol, bool) or not isinstance(sew_tol, (int, float)) or not math.isfinite(sew_tol) \
@@ -361,7 +395,7 @@ def load_jobs(path) -> list[Job]:
                 raise _bad(src, jname, "report", f"{len(inputs)} inputs need {{stem}} in the report path")
             name = str(j.get("name", stem)) + (f"-{stem}" if len(inputs) > 1 and "name" in j else "")
             jobs.append(Job(name, Path(inp), op, list(edges or []), out_p, dict(params), rep_p, len(jobs), sew_tol,
-                            curve))
+                            None if curve is None else dict(curve), None if spec["edges"] else body))
     # no job may write what another job reads or writes (outputs, reports and their sidecars)
     reads = {identity(jb.input): jb.name for jb in jobs}
     reads.update({identity(jb.curve["curve"]): jb.name for jb in jobs if jb.curve and "curve" in jb.curve})
@@ -478,6 +512,7 @@ def run_job(job: Job | dict) -> JobResult:
 
 def _execute(job: Job) -> dict:
     from ..io.shapes import read_model
+    from .selectors import resolve_words
 
     from ..io.paths import plan
 
@@ -488,6 +523,8 @@ def _execute(job: Job) -> dict:
          make_folders=True)
     shape = read_model(job.input, sew_tolerance=job.sew_tolerance).shape
     meta = None
+    # C and faces given in words (a free chain by direction, a body by name) become indices here
+    c, faces = resolve_words(shape, job.input, job.c, job.body, p.pop("faces", None))
 
     def write_shape(result_shape):
         # names, colours and the length unit of the input survive where it has them (XCAF)
@@ -499,7 +536,7 @@ def _execute(job: Job) -> dict:
     if job.operator == "parametric":
         from ..wrinkle.operators import parametric_wrinkle
 
-        res = parametric_wrinkle(shape, job.c, p.pop("amplitude"), p.pop("extent"), p.pop("count"), **p)
+        res = parametric_wrinkle(shape, c, p.pop("amplitude"), p.pop("extent"), p.pop("count"), **p)
         write_shape(res.topods_shape)
         rep = res.report
         summary = {"fit": rep["fit"]["max_deviation"], "area_before": rep["area"]["before"],
@@ -507,7 +544,7 @@ def _execute(job: Job) -> dict:
     elif job.operator == "energy":
         from ..wrinkle.operators import energy_wrinkle
 
-        res = energy_wrinkle(shape, job.c, p.pop("extent"), p.pop("strips", 30), p.pop("beta"),
+        res = energy_wrinkle(shape, c, p.pop("extent"), p.pop("strips", 30), p.pop("beta"),
                              p.pop("threshold"), **p)
         write_shape(res.topods_shape)
         rep = res.report
@@ -515,7 +552,7 @@ def _execute(job: Job) -> dict:
     elif job.operator == "offset":
         from ..wrinkle.offset import geodesic_offset_curve
 
-        oc = geodesic_offset_curve(shape, job.c, p.pop("distance"), p.pop("side", "auto"), **p)
+        oc = geodesic_offset_curve(shape, c, p.pop("distance"), p.pop("side", "auto"), **p)
         write_shape(oc.topods_wire)
         rep = {"operator": "offset", "length": oc.length, "distance": oc.distance, "side": oc.side,
                "points": oc.points.tolist(), "faces": [int(f) for f in oc.faces]}
@@ -523,7 +560,7 @@ def _execute(job: Job) -> dict:
     else:
         from ..pattern.flatten import flatten
 
-        pat = flatten(shape, p.pop("faces", None), **p)
+        pat = flatten(shape, faces, **p)
         pat.dxf(job.output)
         rep = pat.report
         summary = {"flat_area": rep["area"]["flat"], "length_error_max": rep["length_error"]["max"]}

@@ -12,7 +12,7 @@ import json
 import re
 import sys
 
-from ..errors import WrinkleError
+from ..errors import ParameterError, WrinkleError
 
 EXIT_OK, EXIT_SOME_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 
@@ -74,6 +74,25 @@ def _indices(text: str):
     return out
 
 
+def _faces(text: str):
+    """``--faces``: face indices and names mixed (``3,7`` or ``"Last Upper R"``; a name stands for
+    all the faces the file gives it)."""
+    out = [int(x) if x.strip().isdigit() else x.strip() for x in text.split(",") if x.strip() != ""]
+    if not out or any(isinstance(i, int) and i > 10**9 for i in out):
+        raise argparse.ArgumentTypeError(f"expected comma-separated face indices or names, got {text!r}")
+    return out
+
+
+def _which(text: str):
+    """``--free-chain``: an index, a direction (``>Z``) or a point ``x,y,z`` (mm)."""
+    from .selectors import parse_which
+
+    try:
+        return parse_which(text)
+    except WrinkleError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def _through(text: str):
     from ..geometry.curves import parse_points
 
@@ -103,6 +122,11 @@ def _curve_arg(p, what: str = "C") -> None:
                    help=f"{what} as the spline through these points (a loop when the first and last coincide)")
     g.add_argument("--section", type=_section, metavar="PX,PY,PZ;NX,NY,NZ",
                    help=f"{what} where the plane through P with normal N cuts the shell (the loop nearest P)")
+    g.add_argument("--free-chain", type=_which, metavar="WHICH",
+                   help=f"{what} as a free boundary chain: '>Z' (farthest up; '<X', '>-Y'...), a point x,y,z it "
+                        "passes nearest, or its index as 'inspect' lists it")
+    p.add_argument("--body", metavar="NAME", help="with --free-chain: the chain of the body of this name (a Rhino "
+                                                  "object, a STEP product), e.g. 'Last Upper R'")
     p.add_argument("--curve-tolerance", type=_number("curve_tolerance"), default=1.0, metavar="D",
                    help="largest distance (mm) of a --curve/--through curve from the shell (default 1)")
 
@@ -111,6 +135,12 @@ def _c_of(args):
     """C as the operators take it: edge indices, or a curve spec (:mod:`wrinkle_cq.geometry.curves`)."""
     from ..geometry.curves import CurveFile
 
+    from .selectors import ChainSelection
+
+    if args.body is not None and args.free_chain is None:
+        raise ParameterError("--body picks the body whose free chain is C: give --free-chain with it")
+    if args.free_chain is not None:
+        return ChainSelection(args.free_chain, args.body)
     if args.edges is not None:
         return args.edges
     if args.curve is not None:
@@ -190,10 +220,12 @@ def _cmd_geodesic(args) -> int:
 def _cmd_offset(args) -> int:
     from ..io.shapes import write_step
     from ..wrinkle.offset import geodesic_offset_curve
+    from .selectors import resolve_words
 
     c = _c_of(args)
     _plan(args, (args.output, "output"), force=args.force, extra_inputs=_curve_inputs(c))
     shape = _read(args).shape
+    c, _ = resolve_words(shape, args.input, c)
     oc = geodesic_offset_curve(shape, c, args.distance, args.side, curve_tolerance=args.curve_tolerance)
     write_step(oc.topods_wire, args.output)
     if args.json:
@@ -260,11 +292,13 @@ def _run_parametric(input_path, output, edges, amplitude, extent, count, side="a
 
     from ..wrinkle.operators import parametric_wrinkle
     from ..io.shapes import read_model
+    from .selectors import resolve_words
     from ..io.paths import plan
 
     plan([(output, "output"), (report, "report"), (preview, "preview")],
          [(input_path, "input")] + _curve_inputs(edges), force=force)
     shape = read_model(input_path, sew_tolerance=sew_tolerance).shape
+    edges, _ = resolve_words(shape, input_path, edges)
     res = parametric_wrinkle(shape, edges, amplitude, extent, count, side=side, decay=decay,
                              tolerance=tolerance, patch_only=patch_only, samples_per_wave=samples_per_wave,
                              samples_t=samples_t, curve_tolerance=curve_tolerance, taper=taper,
@@ -298,11 +332,13 @@ def _run_energy(input_path, output, edges, extent, strips, beta, threshold, *, s
 
     from ..wrinkle.operators import energy_wrinkle
     from ..io.shapes import read_model
+    from .selectors import resolve_words
     from ..io.paths import plan
 
     plan([(output, "output"), (report, "report"), (plot, "plot"), (preview, "preview")],
          [(input_path, "input")] + _curve_inputs(edges), force=force)
     shape = read_model(input_path, sew_tolerance=sew_tolerance).shape
+    edges, _ = resolve_words(shape, input_path, edges)
     res = energy_wrinkle(shape, edges, extent, strips, beta, threshold, side=side, sign=sign, solver=solver,
                          kstar=kstar, decay=decay, tolerance=tolerance, patch_only=patch_only, samples_t=samples_t,
                          curve_tolerance=curve_tolerance, taper=taper)
@@ -335,8 +371,13 @@ def _cmd_flatten(args) -> int:
 
     _plan(args, (args.output, "output"), (args.svg, "SVG"), (args.png, "PNG"), (args.report, "report"),
           force=args.force)
-    cut = args.cut
-    pat = flatten(_read(args).shape, args.faces, cut=cut, deflection=args.deflection)
+    from .selectors import resolve_words
+
+    if args.body is not None and args.faces is not None:
+        raise ParameterError("--body and --faces both pick the faces: give one")
+    shape = _read(args).shape
+    _, faces = resolve_words(shape, args.input, None, args.body, args.faces)
+    pat = flatten(shape, faces, cut=args.cut, deflection=args.deflection)
     pat.dxf(args.output)
     for img in (args.svg, args.png):
         if img:
@@ -504,7 +545,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     fl = sub.add_parser("flatten", help="flat cutting pattern (DXF) of a set of faces, with a distortion report")
     _input_arg(fl)
-    fl.add_argument("--faces", type=_indices, default=None, metavar="I,J,...", help="face indices (default: all)")
+    fl.add_argument("--faces", type=_faces, default=None, metavar="I,J,...",
+                    help="face indices or names, comma-separated (default: all)")
+    fl.add_argument("--body", metavar="NAME", help="the faces of the body of this name (a Rhino object, a STEP product)")
     fl.add_argument("-o", "--output", required=True, help="DXF file for the pattern (mm)")
     fl.add_argument("--cut", type=_cut, default=None, help="'auto' or edge indices I,J to cut a set that is not a disc")
     fl.add_argument("--deflection", type=_number("deflection"), default=None, help="tessellation chord deflection, mm")

@@ -10,10 +10,16 @@ methods ``freeBoundary`` and ``chain`` (:mod:`wrinkle_cq.apps.plugin`):
 * :func:`chain_through` -- the whole chain an edge belongs to: the free chain of a free edge, or,
   for an interior edge, the edges that continue it smoothly (turning by at most
   :data:`SMOOTH_DEG` at each vertex, and only where the continuation is unique).
+
+Faces and bodies are picked by the names the file gives them (:func:`faces_named`: a Rhino
+object's name, a STEP product's or face's), and :class:`ChainSelection` holds a free chain and
+the body it lies on in words, so that one job file serves a size run whose edge indices differ
+from last to last (``free_chain = ">Z"``, ``body = "Last Upper R"``).
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any, Sequence
 
 import numpy as np
@@ -56,7 +62,7 @@ def _direction(which: str) -> np.ndarray:
     return sign * np.asarray(_AXES[axis])
 
 
-def free_chain(shell: Shell, which: Any = None) -> list[EdgeChain]:
+def free_chain(shell: Shell, which: Any = None, faces: Sequence[int] | None = None) -> list[EdgeChain]:
     """The free boundary chain(s) of ``shell`` picked by ``which``.
 
     Parameters
@@ -66,6 +72,8 @@ def free_chain(shell: Shell, which: Any = None) -> list[EdgeChain]:
         ``inspect``'s list; ``">Z"``, ``"<X"``, ``">-Y"`` ... -- the chain whose centroid (the
         length-weighted mean of its points) is farthest along (``>``) or against (``<``) the
         axis; a point ``(x, y, z)`` in mm -- the chain passing nearest to it.
+    faces : face indices: only the free chains lying on these faces are candidates (and an
+        index counts among them); None: every free chain
 
     Returns
     -------
@@ -77,6 +85,11 @@ def free_chain(shell: Shell, which: Any = None) -> list[EdgeChain]:
     IndexOutOfRangeError, ParameterError : a bad ``which``
     """
     chains = shell.chains()
+    if faces is not None:
+        on = {int(f) for f in faces}
+        chains = [c for c in chains if all(set(shell.edge_faces[e]) <= on for e in c.edges)]
+        if not chains:
+            raise ShapeError(f"faces {sorted(on)} have no free boundary of their own: select the edges of C instead")
     if not chains:
         raise ShapeError("the shape has no free boundary (it is closed): select the edges of C instead")
     if which is None:
@@ -195,3 +208,90 @@ def _shared_end(shell: Shell, seq, fwd) -> bool:
     a0, a1 = shell.vertices(seq[0])
     b0, b1 = shell.vertices(seq[-1])
     return (a0 if fwd[0] else a1) == (b1 if fwd[-1] else b0)
+
+
+def faces_named(shell: Shell, meta, name: str) -> list[int]:
+    """Indices of the faces of ``shell`` that the file names ``name`` (exactly, or ignoring case
+    and surrounding blanks when nothing matches exactly): a Rhino object's name, a STEP face's or
+    product's (``meta``: the file's :class:`~wrinkle_cq.io.metadata.Metadata`).
+
+    Raises
+    ------
+    ParameterError : no face has that name (the names the file has are listed)
+    """
+    from ..io.inspection import face_metadata
+
+    names = [None if fm is None else fm.name for fm in face_metadata(shell, meta)]
+    hits = [i for i, n in enumerate(names) if n == name]
+    if not hits:
+        key = str(name).strip().casefold()
+        hits = [i for i, n in enumerate(names) if n is not None and n.strip().casefold() == key]
+    if not hits:
+        known = sorted({n for n in names if n})
+        raise ParameterError(f"no face or body is named {name!r}" + (f" (the file has: {', '.join(repr(n) for n in known)})"
+                                                                      if known else " (the file names none)"))
+    return hits
+
+
+@dataclass(frozen=True)
+class ChainSelection:
+    """C given in words: the free chain ``which`` (as :func:`free_chain` takes it: an index, a
+    direction such as ``">Z"``, or a point in mm) of the body named ``body`` (None: of the whole
+    shape). :meth:`edges` turns it into edge indices once the shape is read."""
+
+    which: Any
+    body: str | None = None
+
+    def edges(self, shape, meta=None) -> list[int]:
+        """The chain's edge indices (as ``inspect`` lists them) on ``shape``; ``meta`` the file's
+        names (needed for ``body``)."""
+        shell = shape if isinstance(shape, Shell) else Shell(shape)
+        faces = faces_named(shell, meta, self.body) if self.body is not None else None
+        return list(free_chain(shell, self.which, faces)[0].edges)
+
+    def describe(self) -> str:
+        return f"free chain {self.which!r}" + (f" of {self.body!r}" if self.body is not None else "")
+
+
+def parse_which(text: str):
+    """A free chain as written on a command line or in a job file: ``"2"`` (an index), ``">Z"``
+    (a direction), ``"x,y,z"`` (a point, mm)."""
+    t = str(text).strip()
+    if t.lstrip("+-").isdigit():
+        return int(t)
+    if "," in t:
+        try:
+            return tuple(float(v) for v in t.split(","))
+        except ValueError:
+            raise ParameterError(f"free chain {text!r}: a point is three numbers x,y,z (mm)") from None
+    return t
+
+
+def resolve_words(shape, input_path, c=None, body: str | None = None, faces=None):
+    """C and a face list given in words, turned into indices on ``shape`` as read from
+    ``input_path`` (whose names are read only when a word needs them).
+
+    ``c``: a :class:`ChainSelection` becomes its edge indices (anything else is returned as it
+    is); ``body``: the faces of that name; ``faces``: indices and names mixed (a name stands for
+    all its faces). Returns ``(c, faces)``; ``faces`` None when neither ``body`` nor ``faces``
+    was given."""
+    needs = isinstance(c, ChainSelection) and c.body is not None or body is not None \
+        or any(isinstance(f, str) for f in faces or ())
+    if not needs and not isinstance(c, ChainSelection):
+        return c, faces
+    from ..io.metadata import read_metadata
+
+    shell = Shell(shape)
+    meta = read_metadata(input_path) if needs else None
+    if isinstance(c, ChainSelection):
+        c = c.edges(shell, meta)
+    if body is not None:
+        faces = faces_named(shell, meta, body)
+    elif faces is not None:
+        out: list[int] = []
+        for f in faces:
+            for i in (faces_named(shell, meta, f) if isinstance(f, str) else [int(f)]):
+                if i not in out:
+                    out.append(i)
+        faces = out
+    return c, faces
