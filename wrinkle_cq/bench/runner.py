@@ -43,7 +43,7 @@ def table(rows: list[dict]) -> str:
 def main(argv=None) -> int:
     from . import (
         batch_bench, curve_bench, energy_bench, flatten_bench, geodesic_bench, parametric_bench, pave_bench,
-        startup_bench, surface_bench,
+        sizerun_bench, startup_bench, surface_bench,
     )
 
     p = argparse.ArgumentParser(prog="python -m wrinkle_cq.bench")
