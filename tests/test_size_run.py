@@ -196,3 +196,25 @@ def test_one_job_file_for_the_whole_run(lasts, tmp_path):
     res = {r.name: r for r in run_batch(load_jobs(other / "jobs.toml"), workers=1)}
     assert res["last_40"].status == "done"
     assert res["cap"].status == "failed" and "no face or body is named 'Last Upper R'" in res["cap"].error
+
+
+def test_the_patch_joins_its_object_with_its_user_text_and_id(lasts, tmp_path):
+    """A wrinkled last back in Rhino: the patch is in the polysurface of the object it was cut
+    from, which keeps its user text and its id; the other objects keep theirs too."""
+    import rhino3dm
+
+    src = tmp_path / "last.3dm"
+    m = rhino3dm.File3dm.Read(str(lasts[40]))
+    m.Objects[1].Attributes.SetUserString("style", "loafer 42")
+    ids = [str(o.Attributes.Id) for o in m.Objects]
+    assert m.Write(str(src), 7)
+    out = tmp_path / "w.3dm"
+    r = subprocess.run([sys.executable, "-m", "wrinkle_cq", "parametric", str(src), "-o", str(out), "--free-chain",
+                        ">Z", "--body", "Last Upper R", "--amplitude", "2", "--extent", "10", "--count", "10"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    w = rhino3dm.File3dm.Read(str(out))
+    assert [o.Attributes.Name for o in w.Objects] == list(make_lasts.NAMES)
+    assert [str(o.Attributes.Id) for o in w.Objects] == ids
+    assert w.Objects[1].Attributes.GetUserString("style") == "loafer 42"
+    assert len(w.Objects[1].Geometry.Faces) == 2 and w.Objects[1].Geometry.IsValid
