@@ -43,6 +43,7 @@ _EXPORTS = {
     "Strips": ".wrinkle.strips",
     "Pattern": ".pattern.export",
     "flatten": ".pattern.flatten",
+    **{n: ".pattern.forme" for n in ("Forme", "forme")},
     **{n: ".apps.batch" for n in ("load_jobs", "run_batch")},
 }
 # the layers (subpackages) and the base modules, loaded when first used
@@ -74,7 +75,7 @@ __all__ = [
     "Geodesic", "Fan", "geodesic", "geodesic_fan",
     "OffsetCurve", "geodesic_offset", "geodesic_offset_curve",
     "WrinkleResult", "parametric_wrinkle", "energy_wrinkle", "to_cq", "Paving", "pave", "sine_amplitude", "Strips",
-    "Pattern", "flatten", "load_jobs", "run_batch",
+    "Pattern", "flatten", "Forme", "forme", "load_jobs", "run_batch",
 ]
 
 from .apps import plugin as _plugin  # noqa: E402 - registers the Workplane methods when CadQuery loads

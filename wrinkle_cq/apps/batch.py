@@ -92,13 +92,14 @@ OPERATORS: dict[str, dict[str, Any]] = {
                "suffix": ".step"},
     "flatten": {"required": (), "optional": ("faces", "cut", "deflection", "angle", "iterations"), "edges": False,
                 "suffix": ".dxf"},
+    "forme": {"required": (), "optional": ("faces", "centre", "foot", "deflection"), "edges": False, "suffix": ".dxf"},
 }
 POSITIVE = {"amplitude", "extent", "count", "distance", "beta", "tolerance", "deflection", "spacing", "angle"}
 NONNEGATIVE = {"threshold"}
 INTEGER = {"strips": 1, "samples_per_wave": 2, "samples_t": 2, "sub": 2, "iterations": 0}
 CHOICES = {"side": ("auto", "left", "right", "both"), "decay": ("linear", "smooth"),
            "sign": ("alternate", "outward", "inward"), "solver": ("dp", "milp", "anneal"),
-           "kstar": ("gauss-bonnet", "quadrature", "absolute"), "method": ("rk", "euler")}
+           "kstar": ("gauss-bonnet", "quadrature", "absolute"), "method": ("rk", "euler"), "foot": ("right", "left")}
 CURVE_KEYS = ("edges", "curve", "through", "section", "free_chain")  # the ways to give C: exactly one
 # body: the named body (Rhino object, STEP product) whose free chain is C, or whose faces flatten takes
 JOB_KEYS = {"name", "input", "operator", *CURVE_KEYS, "body", "output", "report", "parameters", "sew_tolerance"}
@@ -220,6 +221,15 @@ def _check_value(src, jname, key, v):
             return (isinstance(x, int) and not isinstance(x, bool) and x >= 0) or (isinstance(x, str) and x.strip())
         if not (isinstance(v, list) and v and all(ok(x) for x in v)):
             raise _bad(src, jname, fld, f"must be a non-empty list of face indices or names, got {v!r}")
+        return
+    if key == "centre":
+        def triple(x):
+            return isinstance(x, list) and len(x) == 3 and all(isinstance(c, (int, float)) and not isinstance(c, bool)
+                                                              and math.isfinite(c) for c in x)
+        if not (isinstance(v, dict) and set(v) == {"point", "normal"} and triple(v["point"]) and triple(v["normal"])
+                and any(v["normal"])):
+            raise _bad(src, jname, fld, f"must be {{ point = [x, y, z], normal = [nx, ny, nz] }} (normal not zero), "
+                                        f"got {v!r}")
         return
     if key == "cut":
         if not (v == "auto" or (isinstance(v, list) and v and all(isinstance(x, int) and x >= 0 for x in v))):
@@ -557,6 +567,14 @@ def _execute(job: Job) -> dict:
         rep = {"operator": "offset", "length": oc.length, "distance": oc.distance, "side": oc.side,
                "points": oc.points.tolist(), "faces": [int(f) for f in oc.faces]}
         summary = {"length": oc.length}
+    elif job.operator == "forme":
+        from ..pattern.forme import forme
+
+        centre = p.pop("centre", None)
+        fm = forme(shape, faces, centre=None if centre is None else (centre["point"], centre["normal"]), **p)
+        fm.dxf(job.output)
+        rep = fm.report
+        summary = {k: rep[k]["length_error"]["max"] for k in ("inside", "outside")}
     else:
         from ..pattern.flatten import flatten
 

@@ -366,28 +366,80 @@ def _cmd_energy(args) -> int:
     return EXIT_OK
 
 
-def _cmd_flatten(args) -> int:
-    from ..pattern.flatten import flatten
+def _pattern_args(p, output: str, image: str) -> None:
+    """The options flatten and forme share: the input, the faces (by index or name, or a body),
+    the DXF output, the tessellation, the SVG/PNG images and the report."""
+    _input_arg(p)
+    p.add_argument("--faces", type=_faces, default=None, metavar="I,J,...",
+                   help="face indices or names, comma-separated (default: all faces, one body)")
+    p.add_argument("--body", metavar="NAME", help="the faces of the body of this name (a Rhino object, a STEP "
+                                                  "product), e.g. 'Last Upper R'")
+    p.add_argument("-o", "--output", required=True, help=output)
+    p.add_argument("--deflection", type=_number("deflection"), default=None, help="tessellation chord deflection, mm")
+    p.add_argument("--svg", help=f"SVG of {image}")
+    p.add_argument("--png", help=f"PNG of {image}")
+    p.add_argument("--report", help="report JSON")
+    p.add_argument("--force", action="store_true", help="allow overwriting the input file")
+
+
+def _pattern_input(args):
+    """For flatten and forme: the outputs planned, the shape read and the faces picked
+    (``--faces`` indices or names, or ``--body NAME``; None: all)."""
+    from .selectors import resolve_words
 
     _plan(args, (args.output, "output"), (args.svg, "SVG"), (args.png, "PNG"), (args.report, "report"),
           force=args.force)
-    from .selectors import resolve_words
-
     if args.body is not None and args.faces is not None:
         raise ParameterError("--body and --faces both pick the faces: give one")
     shape = _read(args).shape
-    _, faces = resolve_words(shape, args.input, None, args.body, args.faces)
-    pat = flatten(shape, faces, cut=args.cut, deflection=args.deflection)
-    pat.dxf(args.output)
+    return shape, resolve_words(shape, args.input, None, args.body, args.faces)[1]
+
+
+def _write_pattern_files(args, pattern) -> dict:
+    """A Pattern's or Forme's DXF, its SVG/PNG and the JSON report, as asked; its report."""
+    pattern.dxf(args.output)
     for img in (args.svg, args.png):
         if img:
-            pat.image(img)
-    r = pat.report
+            pattern.image(img)
     if args.report:
-        _write_json(args.report, {"input": str(args.input), "output": str(args.output), **r})
+        _write_json(args.report, {"input": str(args.input), "output": str(args.output), **pattern.report})
+    return pattern.report
+
+
+def _cmd_flatten(args) -> int:
+    from ..pattern.flatten import flatten
+
+    shape, faces = _pattern_input(args)
+    pat = flatten(shape, faces, cut=args.cut, deflection=args.deflection)
+    r = _write_pattern_files(args, pat)
     print(f"flat pattern: {r['triangles']} triangles, flat {r['area']['flat']:.1f} mm2 vs 3D {r['area']['exact']:.1f} mm2 "
           f"({100 * r['area']['flat_vs_exact']:+.3f} %), length error max {100 * r['length_error']['max']:.2f} % "
           f"mean {100 * r['length_error']['mean']:.2f} % -> {args.output}")
+    return EXIT_OK
+
+
+def _centre(text: str):
+    """``--centre``: the centre plane as ``PX,PY,PZ;NX,NY,NZ`` (mm)."""
+    from ..geometry.curves import parse_section
+
+    try:
+        sec = parse_section(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc).replace("section", "centre plane")) from None
+    return (tuple(sec.point), tuple(sec.normal))
+
+
+def _cmd_forme(args) -> int:
+    from ..pattern.forme import forme
+
+    shape, faces = _pattern_input(args)
+    fm = forme(shape, faces, centre=args.centre, foot=args.foot, deflection=args.deflection)
+    r = _write_pattern_files(args, fm)
+    half = "; ".join(f"{k}: length error max {100 * r[k]['length_error']['max']:.2f} % mean "
+                     f"{100 * r[k]['length_error']['mean']:.2f} %, area {100 * r[k]['area']['flat_vs_exact']:+.2f} %"
+                     for k in ("inside", "outside"))
+    print(f"forme: {half}; mean forme {r['mean']['area']:.0f} mm2, within {max(r[k]['mean_distance']['max'] for k in ('inside', 'outside')):.2f} mm "
+          f"of each half -> {args.output}")
     return EXIT_OK
 
 
@@ -544,18 +596,16 @@ def build_parser() -> argparse.ArgumentParser:
     en.set_defaults(func=_cmd_energy)
 
     fl = sub.add_parser("flatten", help="flat cutting pattern (DXF) of a set of faces, with a distortion report")
-    _input_arg(fl)
-    fl.add_argument("--faces", type=_faces, default=None, metavar="I,J,...",
-                    help="face indices or names, comma-separated (default: all)")
-    fl.add_argument("--body", metavar="NAME", help="the faces of the body of this name (a Rhino object, a STEP product)")
-    fl.add_argument("-o", "--output", required=True, help="DXF file for the pattern (mm)")
+    _pattern_args(fl, "DXF file for the pattern (mm)", "the pattern with the stretch colour map")
     fl.add_argument("--cut", type=_cut, default=None, help="'auto' or edge indices I,J to cut a set that is not a disc")
-    fl.add_argument("--deflection", type=_number("deflection"), default=None, help="tessellation chord deflection, mm")
-    fl.add_argument("--svg", help="SVG of the pattern with the stretch colour map")
-    fl.add_argument("--png", help="PNG of the pattern with the stretch colour map")
-    fl.add_argument("--report", help="distortion report JSON")
-    fl.add_argument("--force", action="store_true", help="allow overwriting the input file")
     fl.set_defaults(func=_cmd_flatten)
+
+    fo = sub.add_parser("forme", help="the last's upper in two flat halves (inside, outside) and the mean forme (DXF)")
+    _pattern_args(fo, "DXF file (layers INSIDE, OUTSIDE, MEAN, CENTRE; mm)", "both halves with their stretch maps")
+    fo.add_argument("--centre", type=_centre, default=None, metavar="PX,PY,PZ;NX,NY,NZ",
+                    help="the centre plane (default: the rule of wrinkle_cq.pattern.forme)")
+    fo.add_argument("--foot", choices=["right", "left"], default="right", help="which half is the inside")
+    fo.set_defaults(func=_cmd_forme)
 
     run = sub.add_parser("run", help="run one job from a TOML job file")
     run.add_argument("jobs", metavar="JOB.toml")

@@ -1,5 +1,5 @@
 """CadQuery ``Workplane`` methods (cadquery-plugins convention): importing ``wrinkle_cq``
-registers ``Workplane.wrinkle``, ``Workplane.wrinkleEnergy`` and ``Workplane.flatten`` (the
+registers ``Workplane.wrinkle``, ``Workplane.wrinkleEnergy``, ``Workplane.flatten``, ``Workplane.forme`` (the
 results carry their report), and the selections ``Workplane.freeBoundary`` and
 ``Workplane.chain`` (C without edge indices), and never
 replaces a method of that name that is not ours, so re-imports (CQ-editor re-runs scripts) are
@@ -141,6 +141,27 @@ def _select_chains(wp, base, chains) -> "cq.Workplane":
     return parent.newObject([cq.Edge(all_edges[e]) for c in chains for e in c.edges])
 
 
+def _faces_on_stack(wp, what: str):
+    """The shape and face indices a pattern is made of: the faces selected on the stack (in
+    their solid's indexing), or the first shape on it with all its faces (indices None)."""
+    import cadquery as cq
+
+    from ..errors import ShapeError
+    from ..geometry.topology import faces_of
+
+    sel = [o for o in wp.vals() if isinstance(o, cq.Face)]
+    if sel:
+        base = wp.findSolid(searchStack=False, searchParents=True) if wp.parent is not None else None
+        if base is None:
+            raise ShapeError("the selected faces' shape was not found on the Workplane")
+        all_faces = faces_of(base)
+        return base, [next(i for i, f in enumerate(all_faces) if f.IsSame(s.wrapped)) for s in sel]
+    shapes = [o for o in wp.vals() if isinstance(o, cq.Shape) and o.Faces()]
+    if not shapes:
+        raise ShapeError(f"no faces on the Workplane to {what}")
+    return shapes[0], None
+
+
 def flatten(self, cut=None, **kw) -> "cq.Workplane":
     """Flat cutting pattern of the faces selected on the stack (or of the whole shape on it):
     a new Workplane holding the outline as closed polyline wires in the XY plane (mm); the
@@ -154,27 +175,30 @@ def flatten(self, cut=None, **kw) -> "cq.Workplane":
     """
     import cadquery as cq
 
-    from ..errors import ShapeError
     from ..pattern.flatten import flatten as _flatten
-    from ..geometry.topology import faces_of
 
-    sel = [o for o in self.vals() if isinstance(o, cq.Face)]
-    if sel:
-        base = self.findSolid(searchStack=False, searchParents=True) if self.parent is not None else None
-        if base is None:
-            raise ShapeError("the selected faces' shape was not found on the Workplane")
-        all_faces = faces_of(base)
-        idx = [next(i for i, f in enumerate(all_faces) if f.IsSame(s.wrapped)) for s in sel]
-    else:
-        shapes = [o for o in self.vals() if isinstance(o, cq.Shape) and o.Faces()]
-        if not shapes:
-            raise ShapeError("no faces on the Workplane to flatten")
-        base, idx = shapes[0], None
+    base, idx = _faces_on_stack(self, "flatten")
     pat = _flatten(base, idx, cut=cut, **kw)
     wires = [cq.Wire.makePolygon([cq.Vector(float(x), float(y), 0.0) for x, y in loop], close=True)
              for loop in pat.outline]
     out = self.newObject(wires)
     out.pattern = pat
+    return out
+
+
+def forme(self, **kw) -> "cq.Workplane":
+    """The forme of the last's upper on the stack (its faces, or the selected ones): a new
+    Workplane holding the mean forme's outline as a closed polyline wire in the XY plane (mm);
+    the :class:`wrinkle_cq.pattern.forme.Forme` (the two halves, DXF/SVG/PNG, the report) is its
+    ``forme`` attribute. See :func:`wrinkle_cq.pattern.forme.forme`."""
+    import cadquery as cq
+
+    from ..pattern.forme import forme as _forme
+
+    base, idx = _faces_on_stack(self, "take the forme of")
+    fm = _forme(base, idx, **kw)
+    out = self.newObject([cq.Wire.makePolygon([cq.Vector(float(x), float(y), 0.0) for x, y in fm.mean], close=True)])
+    out.forme = fm
     return out
 
 
@@ -250,7 +274,7 @@ def register(cq=None) -> None:
     the one loaded)."""
     if cq is None:
         import cadquery as cq
-    for name, fn in (("wrinkle", wrinkle), ("wrinkleEnergy", wrinkleEnergy), ("flatten", flatten),
+    for name, fn in (("wrinkle", wrinkle), ("wrinkleEnergy", wrinkleEnergy), ("flatten", flatten), ("forme", forme),
                      ("freeBoundary", freeBoundary), ("chain", chain)):
         current = getattr(cq.Workplane, name, None)
         if current is None or getattr(current, "__module__", "") == __name__:

@@ -25,27 +25,10 @@ from typing import Any, Sequence
 import numpy as np
 
 from ..errors import IndexOutOfRangeError, ParameterError, ShapeError
-from ..geometry.shell import EdgeChain, Shell
+from ..geometry.shell import EdgeChain, Shell, chain_points
 
 SMOOTH_DEG = 5.0  # an edge continues another when the tangent turns by at most this (deg)
 _AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
-
-
-def _chain_points(shell: Shell, chain: EdgeChain, per_edge: int = 32) -> tuple[np.ndarray, np.ndarray]:
-    """Points (k, 3) mm along a chain and their weights (the edge length each stands for)."""
-    from OCP.BRepAdaptor import BRepAdaptor_Curve
-    from OCP.GCPnts import GCPnts_AbscissaPoint
-
-    pts, w = [], []
-    for e in chain.edges:
-        ad = BRepAdaptor_Curve(shell.edges[e])
-        t = np.linspace(ad.FirstParameter(), ad.LastParameter(), per_edge)
-        length = GCPnts_AbscissaPoint.Length_s(ad)
-        for ti in t:
-            p = ad.Value(float(ti))
-            pts.append((p.X(), p.Y(), p.Z()))
-            w.append(length / per_edge)
-    return np.asarray(pts), np.asarray(w)
 
 
 def _direction(which: str) -> np.ndarray:
@@ -101,7 +84,7 @@ def free_chain(shell: Shell, which: Any = None, faces: Sequence[int] | None = No
             raise IndexOutOfRangeError(f"free chain {which} out of range (the shape has {len(chains)} free chain(s): "
                                        f"0..{len(chains) - 1})")
         return [chains[int(which)]]
-    samples = [_chain_points(shell, c) for c in chains]
+    samples = [chain_points(shell, c) for c in chains]
     if isinstance(which, str):
         d = _direction(which)
         score = np.array([float(np.average(p @ d, weights=w)) for p, w in samples])

@@ -386,6 +386,24 @@ class Shell:
         return float(min(np.linalg.norm(p - q) for p in pa for q in pb))
 
 
+def chain_points(shell: Shell, chain: EdgeChain, per_edge: int = 32) -> tuple[np.ndarray, np.ndarray]:
+    """Points (k, 3) mm along a chain, in the chain's order (each edge traversed as
+    ``chain.forward`` says), and their weights (the edge length each point stands for, mm)."""
+    from OCP.BRepAdaptor import BRepAdaptor_Curve
+    from OCP.GCPnts import GCPnts_AbscissaPoint
+
+    pts, w = [], []
+    for e, fwd in zip(chain.edges, chain.forward):
+        ad = BRepAdaptor_Curve(shell.edges[e])
+        t = np.linspace(ad.FirstParameter(), ad.LastParameter(), per_edge)
+        length = GCPnts_AbscissaPoint.Length_s(ad)
+        for ti in (t if fwd else t[::-1]):
+            p = ad.Value(float(ti))
+            pts.append((p.X(), p.Y(), p.Z()))
+            w.append(length / per_edge)
+    return np.asarray(pts), np.asarray(w)
+
+
 def surface_area(shape) -> float:
     """The area of a shape's faces (mm²; a CadQuery shape or a ``TopoDS_Shape``)."""
     props = GProp_GProps()

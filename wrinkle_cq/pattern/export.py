@@ -87,12 +87,20 @@ class Pattern:
         ax.set_title(title or f"flat {r['area']['flat']:.0f} mm² vs 3D {r['area']['exact']:.0f} mm²; "
                               f"max length error {r['length_error']['max'] * 100:.2f} %", fontsize=9)
         fig.tight_layout()
-        fmt = "svg" if str(path).lower().endswith(".svg") else "png"
-        try:
-            return write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=120, format=fmt),
-                                check=check_png if fmt == "png" else check_tail(b"</svg>"))
-        finally:
-            plt.close(fig)
+        return save_figure(fig, path, 120)
+
+
+def save_figure(fig, path, dpi: int) -> Path:
+    """Write a matplotlib figure as SVG or PNG (by the suffix of ``path``), atomically, checked,
+    and close it."""
+    import matplotlib.pyplot as plt
+
+    fmt = "svg" if str(path).lower().endswith(".svg") else "png"
+    try:
+        return write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=dpi, format=fmt),
+                            check=check_png if fmt == "png" else check_tail(b"</svg>"))
+    finally:
+        plt.close(fig)
 
 
 def triangle_stretch(P: np.ndarray, U: np.ndarray, F: np.ndarray) -> np.ndarray:

@@ -226,16 +226,16 @@ def flatten(shape, faces: Sequence[int] | None = None, *, deflection: float | No
         U = igl.arap_solve(U[[i0]], data, U)
     U = _orient(U, P, T)
     sv = triangle_stretch(P, U, T)
-    pattern = Pattern(_outlines(U, T), {}, [], P, U, T)
+    pattern = Pattern(outlines(U, T), {}, [], P, U, T)
     # the boundary B-rep edges' node chains, by the shell's edge index
     bchains = {}
     for ei in _boundary_edges(shell, faces):
         ci = _copy_edge_index(shell, copy, ei)
         if ci in chains:
             bchains[ei] = chains[ci]
-            pattern.edges[ei] = _map_points(P[chains[ci]], P, U, T)
+            pattern.edges[ei] = map_points(P[chains[ci]], P, U, T)
     pattern.reference = [piece for r in reference if len(r) > 1
-                         for piece in _split_at_cuts(np.asarray(r, dtype=float), _map_points(np.asarray(r, dtype=float), P, U, T))]
+                         for piece in _split_at_cuts(np.asarray(r, dtype=float), map_points(np.asarray(r, dtype=float), P, U, T))]
     pattern.report = _report(shell, faces, bchains, P, U, T, sv, U_lscm, deflection)
     for row in pattern.report["boundary_edges"]:
         fl = pattern.edges.get(row["edge"])
@@ -345,7 +345,7 @@ def _orient(U, P, T):
     return U - U.min(axis=0)
 
 
-def _outlines(U, T):
+def outlines(U, T):
     import igl
 
     loops = [U[np.asarray(lp)] for lp in igl.boundary_loop_all(T)]
@@ -366,7 +366,7 @@ def _split_at_cuts(Q, flat):
     return [p for p in np.split(flat, breaks) if len(p) > 1]
 
 
-def _map_points(Q, P, U, T):
+def map_points(Q, P, U, T):
     """Flat images of 3D points on the mesh: the nearest of a few candidate triangles (by
     centroid), barycentric coordinates of the projection into its plane."""
     from scipy.spatial import cKDTree

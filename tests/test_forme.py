@@ -1,0 +1,166 @@
+"""The forme (wrinkle_cq.pattern.forme): a developable band split in two flattens exactly, the
+mean forme of two equal halves is each of them, the DXF has the pattern maker's layers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import wrinkle_cq as wq
+from wrinkle_cq.pattern.forme import centre_plane, forme
+
+R, H = 30.0, 80.0  # fixtures/step/cylinder.step: radius and height (mm)
+
+
+@pytest.fixture(scope="module")
+def cylinder_forme(fixture_shapes):
+    return forme(fixture_shapes["cylinder"], centre=((0.0, 0.0, 0.0), (1.0, 0.0, 0.0)))
+
+
+def test_a_cylinder_band_split_in_two_flattens_to_two_rectangles(cylinder_forme):
+    r = cylinder_forme.report
+    for key in ("inside", "outside"):
+        h = r[key]
+        assert h["length_error"]["max"] <= 1e-3
+        assert h["outline"]["centre"]["3d"] == pytest.approx(2 * H, rel=1e-3)
+        for part in ("top", "feather"):  # half circumferences, laid straight
+            assert h["outline"][part]["flat"] == pytest.approx(np.pi * R, rel=1e-3)
+            assert abs(h["outline"][part]["error"]) <= 1e-3
+        assert h["mean_distance"]["max"] <= 1e-3 * H
+    # the mean of two equal rectangles is that rectangle, its area pi R H
+    assert r["mean"]["area"] == pytest.approx(np.pi * R * H, rel=1e-3)
+    assert r["mean"]["halves_spread"]["max"] <= 1e-3 * H
+    # registered: the toe point at the origin (to the mesh's spacing), the back point on +x at
+    # the diagonal's length (the toe on the feather line, the back on the top line: opposite
+    # corners of the rectangle), the half's centroid above the axis
+    diag = np.hypot(np.pi * R, H)
+    for pat in (cylinder_forme.inside, cylinder_forme.outside):
+        assert np.min(np.linalg.norm(pat.outline[0], axis=1)) <= 1e-2
+        assert np.min(np.linalg.norm(pat.outline[0] - [diag, 0.0], axis=1)) <= 1e-2
+        assert pat.flat[:, 1].mean() > 0
+
+
+def test_the_dxf_has_the_pattern_makers_layers(cylinder_forme, tmp_path):
+    import ezdxf
+
+    doc = ezdxf.readfile(cylinder_forme.dxf(tmp_path / "forme.dxf"))
+    assert doc.header["$INSUNITS"] == 4
+    by_layer = {}
+    for e in doc.modelspace():
+        by_layer.setdefault(e.dxf.layer, []).append(e)
+    assert set(by_layer) == {"INSIDE", "OUTSIDE", "MEAN", "CENTRE"}
+    assert all(e.closed for k in ("INSIDE", "OUTSIDE", "MEAN") for e in by_layer[k])
+    assert len(by_layer["CENTRE"]) == 4  # front and back centre lines of each half
+    png = cylinder_forme.image(tmp_path / "forme.png")
+    assert png.stat().st_size > 1000
+
+
+def test_the_rule_finds_a_vertical_plane_along_the_last(fixture_shapes):
+    """The lofted last (toe along +x, up +z, its upper one face): the rule's plane holds the up
+    direction, runs along the length (normal close to y) and passes through the back point."""
+    point, normal = centre_plane(fixture_shapes["lofted_last"])
+    assert abs(normal[2]) <= 0.05 and abs(normal[1]) >= 0.99
+    assert point[0] < 30.0 and point[2] > 80.0  # the back of the heel, at the top line
+
+
+def test_bad_centres_are_refused(fixture_shapes):
+    with pytest.raises(wq.ParameterError):
+        forme(fixture_shapes["cylinder"], centre=((0, 0, 0), (0, 0, 0)))
+    with pytest.raises(wq.ShapeError, match="does not cross"):
+        forme(fixture_shapes["cylinder"], centre=((0, 0, 500.0), (0, 0, 1.0)))
+    with pytest.raises(wq.ParameterError, match="foot"):
+        forme(fixture_shapes["cylinder"], foot="middle")
+
+
+@pytest.fixture(scope="module")
+def lofted_halves(fixture_shapes):
+    """The lofted last's upper cut by the rule's plane (unbalanced): the two plain patterns."""
+    from wrinkle_cq.geometry.shell import Shell
+    from wrinkle_cq.geometry.topology import make_compound
+    from wrinkle_cq.pattern.flatten import flatten
+    from wrinkle_cq.pattern.forme import _split
+
+    shell = Shell(fixture_shapes["lofted_last"])
+    point, normal = centre_plane(shell)
+    return [flatten(make_compound(h)) for h in _split(shell, [0], point, normal)]
+
+
+def test_our_arap_is_libigls(lofted_halves):
+    """Two implementations of one energy: weighted_arap with unit weights and libigl's
+    arap_solve, both from the same LSCM start run to convergence, agree on the distortion."""
+    import igl
+
+    from wrinkle_cq.pattern.arap import length_errors, weighted_arap
+
+    pat = lofted_halves[0]
+    P3, T = pat.points3d, pat.triangles
+    ours = weighted_arap(P3, T, pat.flat, iterations=200)
+    data = igl.ARAPData()
+    data.max_iter = 200
+    igl.arap_precomputation(P3, T, 2, np.array([0], dtype=np.int32), data)
+    theirs = igl.arap_solve(pat.flat[[0]], data, pat.flat.copy())
+    _, mx_o, mean_o = length_errors(P3, ours, T)
+    _, mx_t, mean_t = length_errors(P3, theirs, T)
+    assert mx_o == pytest.approx(mx_t, abs=2e-3) and mean_o == pytest.approx(mean_t, abs=2e-4)
+
+
+def test_arap_flattens_a_developable_half_isometrically(fixture_shapes):
+    """A half cylinder from a sheared start: the local-global steps reach the isometry."""
+    from wrinkle_cq.geometry.topology import make_compound
+    from wrinkle_cq.pattern.arap import length_errors, weighted_arap
+    from wrinkle_cq.pattern.flatten import flatten
+    from wrinkle_cq.geometry.shell import Shell
+    from wrinkle_cq.pattern.forme import _split
+
+    shell = Shell(fixture_shapes["cylinder"])
+    half = _split(shell, [0], np.zeros(3), np.array([1.0, 0.0, 0.0]))[0]
+    pat = flatten(make_compound(half), iterations=0)
+    start = pat.flat @ np.array([[1.0, 0.3], [0.0, 0.8]])  # sheared and squashed
+    _, mx, _ = length_errors(pat.points3d, weighted_arap(pat.points3d, pat.triangles, start, iterations=300),
+                             pat.triangles)
+    assert mx <= 1e-3
+
+
+def test_spreading_lowers_the_largest_error_and_not_the_mean(lofted_halves):
+    from wrinkle_cq.pattern.arap import length_errors, spread_distortion
+
+    for pat in lofted_halves:
+        U, info = spread_distortion(pat.points3d, pat.triangles, pat.flat)
+        _, mx, mean = length_errors(pat.points3d, U, pat.triangles)
+        assert mean <= pat.report["length_error"]["mean"] + 1e-12
+        assert mx <= pat.report["length_error"]["max"] - 0.01  # at least 1 % of length lower
+        assert info["steps"] > 0 and info["max"] == pytest.approx(mx)
+
+
+@pytest.mark.parametrize("name,faces", [("shoe_last", [1, 3]), ("lofted_last", None)])
+def test_the_forme_of_the_bundled_lasts_is_below_plain_per_half_arap(fixture_shapes, name, faces):
+    """The suite's measure of issue 25: on both bundled lasts, each half's max and mean length
+    error below the plain per-half LSCM + ARAP pattern of the same half, the mean forme within
+    the halves' spread, the inside on +y (a right last). (The rule's plane unbalanced: the
+    balancing search is a dozen more flattenings; the lofted last's run checks it.)"""
+    fm = forme(fixture_shapes[name], faces, balance=name == "lofted_last")
+    r = fm.report
+    for key in ("inside", "outside"):
+        h = r[key]
+        assert h["length_error"]["max"] < h["plain"]["length_error"]["max"]
+        assert h["length_error"]["mean"] <= h["plain"]["length_error"]["mean"] + 1e-12
+        assert abs(h["area"]["flat_vs_exact"]) <= 0.01
+        assert h["mean_distance"]["max"] <= r["mean"]["halves_spread"]["max"] + 1e-9
+    assert np.mean(fm.inside.points3d[:, 1]) > 0 > np.mean(fm.outside.points3d[:, 1])
+
+
+def test_cli_forme(tmp_path):
+    import subprocess
+    import sys
+
+    from conftest import fixture_path
+
+    out = tmp_path / "f.dxf"
+    r = subprocess.run([sys.executable, "-m", "wrinkle_cq", "forme", str(fixture_path("cylinder")), "--centre",
+                        "0,0,0;1,0,0", "-o", str(out), "--report", str(tmp_path / "f.json")],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert out.stat().st_size > 0 and "inside: length error max 0.00 %" in r.stdout
+    r = subprocess.run([sys.executable, "-m", "wrinkle_cq", "forme", str(fixture_path("cylinder")), "--centre",
+                        "0,0,500;0,0,1", "-o", str(tmp_path / "g.dxf")], capture_output=True, text=True)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and not (tmp_path / "g.dxf").exists()

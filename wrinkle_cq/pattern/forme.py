@@ -1,0 +1,481 @@
+"""The forme: a last's upper flattened as pattern makers do, in two halves, and the mean forme.
+
+The pattern maker tapes the last, cuts the tape along the centre line (down the front from the
+throat to the toe, and down the back curve from the top line to the feather line), peels off
+the inside (medial) and the outside (lateral) halves, flattens each, and averages them into the
+*mean forme*. Here:
+
+1. **Centre line**: the upper is split (``BRepAlgoAPI_Splitter``) by the centre plane, given as
+   ``centre=(point, normal)`` or found by a rule (:func:`centre_plane`, then balanced): the top
+   line is the shorter of the upper's two boundary loops, the feather line the longer; up runs
+   from the feather line's centroid to the top line's; the toe tip is the feather-line point
+   farthest from the top line's centroid, the back point the top-line point farthest from the
+   toe tip. The plane contains up, passes through the back point and runs along the feather
+   line's principal axis; it is then turned about the vertical through the back point, within
+   ``BALANCE_DEG``, until the larger of the two halves' mean length errors is least (a pattern
+   maker balances the halves; the report gives the angle). The registration points are where
+   the plane meets the feather line at the toe and the top line at the back.
+2. **Inside and outside**: with the toe pointing along +x and up along +z, a right foot's
+   inside is +y (``foot="right"``: the half on the side of ``up x (toe - back)``), a left
+   foot's the other half.
+3. **Flattening**: each half by LSCM then ARAP (:func:`~wrinkle_cq.pattern.flatten.flatten`,
+   the plain per-half pattern, whose figures the report keeps), then reweighted ARAP
+   (:func:`~wrinkle_cq.pattern.arap.spread_distortion`) that lowers the largest length error while
+   the mean stays at most the plain one's: the distortion spread over the toe and the heel instead
+   of peaking at one place. The centre line is kept as the smooth edge the flattening lays it.
+4. **Registration and mean**: each flat half is moved rigidly (the outside one mirrored) so
+   that its toe point is at the origin and its back point on the +x axis, its centroid above it; the
+   two outlines are split at these points into the front-and-top arc and the back-and-feather
+   arc, each resampled at ``MEAN_SAMPLES`` points by normalised arc length, and averaged point by
+   point: the mean forme. Its distance from each half's outline is reported (max, mean, mm).
+
+Units mm and mm²; the formes lie in the xy plane. The result is a :class:`Forme` (DXF with
+layers ``INSIDE``, ``OUTSIDE``, ``MEAN``, ``CENTRE``; SVG/PNG with the stretch map per half).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from ..errors import ParameterError, ShapeError
+from ..geodesics.tracer import shell_of
+from ..geometry.shell import Shell, chain_points
+from ..geometry.topology import faces_of, make_compound
+from ..io.paths import check_tail
+from ..io.shapes import write_atomic
+from ..wrinkle.report import WrinkleResult
+from .arap import length_errors, spread_distortion
+from .export import Pattern, save_figure, triangle_stretch
+from .flatten import flatten, map_points, outlines
+
+MEAN_SAMPLES = 400  # points per outline arc for the mean forme
+BALANCE_DEG = 3.0  # the rule's plane may turn this much (deg) about the vertical to balance the halves
+BALANCE_STEPS = 8  # golden-section steps of that search
+BALANCE_ITERATIONS = 30  # ARAP steps of the search's flattenings (flatten's default)
+FEET = ("right", "left")
+
+
+@dataclass
+class Forme:
+    """The two flat halves and the mean forme.
+
+    Attributes
+    ----------
+    inside, outside : :class:`~wrinkle_cq.pattern.export.Pattern` of each half, registered (toe
+        point at the origin, back point on +x, the half's centroid above the axis; the outside mirrored)
+    mean : (k, 2) closed outline of the mean forme (mm)
+    centre : {"inside": [polylines], "outside": [...]}: each half's centre-line edges, flat
+    report : per half the distortion, areas and outline lengths against 3D; the mean's distance
+        from each half; the centre plane and the points it was registered on
+    """
+
+    inside: Pattern
+    outside: Pattern
+    mean: np.ndarray
+    centre: dict
+    report: dict = field(default_factory=dict)
+
+    def dxf(self, path) -> Path:
+        """DXF (mm, ``$INSUNITS`` = 4): closed ``LWPOLYLINE`` outlines on layers ``INSIDE``,
+        ``OUTSIDE`` and ``MEAN``, the centre-line edges on ``CENTRE``; atomically."""
+        import ezdxf
+
+        doc = ezdxf.new("R2010", units=4)
+        doc.header["$MEASUREMENT"] = 1
+        for name, colour in (("INSIDE", 5), ("OUTSIDE", 1), ("MEAN", 7), ("CENTRE", 3)):
+            doc.layers.add(name, color=colour)
+        msp = doc.modelspace()
+        for layer, pat in (("INSIDE", self.inside), ("OUTSIDE", self.outside)):
+            for loop in pat.outline:
+                msp.add_lwpolyline([tuple(map(float, p)) for p in loop], close=True, dxfattribs={"layer": layer})
+            for line in self.centre[layer.lower()]:
+                msp.add_lwpolyline([tuple(map(float, p)) for p in line], close=False, dxfattribs={"layer": "CENTRE"})
+        msp.add_lwpolyline([tuple(map(float, p)) for p in self.mean], close=True, dxfattribs={"layer": "MEAN"})
+        return write_atomic(path, lambda tmp: doc.saveas(tmp), check=check_tail(b"EOF"))
+
+    def image(self, path) -> Path:
+        """SVG or PNG (by suffix): each half's area stretch ``σ1 σ2 - 1`` as a colour map, with
+        the mean forme's outline over both; atomically."""
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        from matplotlib.collections import PolyCollection
+
+        fig, axes = plt.subplots(1, 2, figsize=(12, 5))
+        errs = {k: (lambda sv: sv[:, 0] * sv[:, 1] - 1.0)(p.stretch()) for k, p in (("inside", self.inside),
+                                                                                   ("outside", self.outside))}
+        lim = max(max(float(np.max(np.abs(e))) for e in errs.values()), 1e-6)
+        for ax, (key, pat) in zip(axes, (("inside", self.inside), ("outside", self.outside))):
+            pc = PolyCollection(pat.flat[pat.triangles], array=errs[key], cmap="coolwarm", edgecolors="none")
+            pc.set_clim(-lim, lim)
+            ax.add_collection(pc)
+            m = np.vstack([self.mean, self.mean[:1]])
+            ax.plot(m[:, 0], m[:, 1], "k--", lw=0.7, label="mean forme")
+            for line in self.centre[key]:
+                ax.plot(line[:, 0], line[:, 1], "-", color="#2a7", lw=1.2)
+            r = self.report[key]
+            ax.set_title(f"{key}: length error max {100 * r['length_error']['max']:.1f} %, mean "
+                         f"{100 * r['length_error']['mean']:.2f} %; area {100 * r['area']['flat_vs_exact']:+.2f} %",
+                         fontsize=9)
+            ax.set_aspect("equal")
+            ax.autoscale()
+            ax.set_xlabel("mm")
+            ax.legend(loc="lower right", fontsize=8)
+        fig.colorbar(pc, ax=axes, label="area stretch σ1σ2 - 1", shrink=0.8)
+        return save_figure(fig, path, 110)
+
+
+def _boundary_loops(shell: Shell, faces: Sequence[int]):
+    """The free boundary loops of ``faces`` as dense 3D polylines (mm), with their lengths."""
+    sub = shell.subshell(faces)
+    loops = []
+    for c in sub.chains():
+        pts, w = chain_points(sub, c, per_edge=64)
+        loops.append((pts, float(w.sum())))
+    return loops
+
+
+def _top_and_feather(shell: Shell, faces) -> tuple[np.ndarray, np.ndarray]:
+    """The upper's top line (the shorter boundary loop) and feather line, as 3D polylines."""
+    loops = _boundary_loops(shell, faces)
+    if len(loops) != 2:
+        raise ShapeError(f"the upper has {len(loops)} boundary loop(s), not 2 (a top line and a feather line): "
+                         "give the faces of a last's upper")
+    (top, _), (feather, _) = sorted(loops, key=lambda lp: lp[1])
+    return top, feather
+
+
+def _crossings(loop: np.ndarray, point, normal) -> np.ndarray:
+    """Where the closed polyline ``loop`` crosses the plane (linear between its points)."""
+    d = (loop - point) @ normal
+    d2 = np.roll(d, -1)
+    i = np.flatnonzero((d <= 0) != (d2 <= 0))
+    t = d[i] / (d[i] - d2[i])
+    return loop[i] + t[:, None] * (np.roll(loop, -1, axis=0)[i] - loop[i])
+
+
+def centre_plane(shape, faces: Sequence[int] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The centre plane of a last's upper by the rule of the module docstring: ``(point,
+    normal)`` (mm), the plane containing up through the back point along the feather line's
+    principal axis, normal = unit ``up x axis`` with the axis pointing to the toe."""
+    shell = shape if isinstance(shape, Shell) else shell_of(shape)
+    faces = list(range(shell.n_faces)) if faces is None else list(faces)
+    top, feather = _top_and_feather(shell, faces)
+    up = top.mean(axis=0) - feather.mean(axis=0)
+    up /= np.linalg.norm(up)
+    toe = feather[int(np.argmax(np.linalg.norm(feather - top.mean(axis=0), axis=1)))]
+    back = top[int(np.argmax(np.linalg.norm(top - toe, axis=1)))]
+    c = feather - feather.mean(axis=0)
+    axis = np.linalg.svd(c - np.outer(c @ up, up), full_matrices=False)[2][0]
+    axis = axis if (toe - back) @ axis > 0 else -axis
+    n = np.cross(up, axis)
+    return back, n / np.linalg.norm(n)
+
+
+def _registration_points(top, feather, point, normal) -> dict:
+    """Where the centre plane meets the feather line at the toe (the crossing farthest from the
+    top line's centroid) and the top line at the back (the crossing farthest from the toe), and
+    the up direction (feather line's centroid to the top line's)."""
+    ct, cf = _crossings(top, point, normal), _crossings(feather, point, normal)
+    if len(ct) < 2 or len(cf) < 2:
+        raise ShapeError("the centre plane does not cross both the top line and the feather line twice: give a "
+                         "plane through the toe and the back of the heel")
+    toe = cf[int(np.argmax(np.linalg.norm(cf - top.mean(axis=0), axis=1)))]
+    back = ct[int(np.argmax(np.linalg.norm(ct - toe, axis=1)))]
+    up = top.mean(axis=0) - feather.mean(axis=0)
+    return {"toe": toe.tolist(), "back": back.tolist(), "up": (up / np.linalg.norm(up)).tolist()}
+
+
+def _turned(normal, up, angle):
+    """``normal`` turned by ``angle`` (rad) about ``up`` (Rodrigues; ``normal`` is orthogonal to up)."""
+    u = np.asarray(up) / np.linalg.norm(up)
+    return np.cos(angle) * normal + np.sin(angle) * np.cross(u, normal)
+
+
+def _balanced(shell, faces, point, normal, deflection):
+    """The centre plane's normal turned about the vertical through ``point`` (within
+    +-BALANCE_DEG) so that the larger of the two halves' mean length errors is least (golden
+    section on BALANCE_ITERATIONS-step ARAP flattenings). Returns (normal, {angle_deg, errors})."""
+    top, feather = _top_and_feather(shell, faces)
+    up = top.mean(axis=0) - feather.mean(axis=0)
+    up -= (up @ normal) * normal
+    memo = {}
+
+    def worst(deg):
+        if deg not in memo:
+            n = _turned(normal, up, np.radians(deg))
+            try:
+                halves = _split(shell, faces, point, n)
+                memo[deg] = max(flatten(make_compound(h), deflection=deflection, iterations=BALANCE_ITERATIONS)
+                                .report["length_error"]["mean"] for h in halves)
+            except ShapeError:
+                memo[deg] = np.inf
+        return memo[deg]
+
+    g = (np.sqrt(5.0) - 1.0) / 2.0
+    a, b = -BALANCE_DEG, BALANCE_DEG
+    c, d = b - g * (b - a), a + g * (b - a)
+    for _ in range(BALANCE_STEPS):
+        if worst(c) <= worst(d):
+            b, d = d, c
+            c = b - g * (b - a)
+        else:
+            a, c = c, d
+            d = a + g * (b - a)
+    best = min([0.0, c, d], key=worst)
+    return _turned(normal, up, np.radians(best)), {"angle_deg": float(best), "worst_mean_length_error": float(worst(best)),
+                                                    "unturned_worst_mean_length_error": float(worst(0.0))}
+
+
+def _split(shell: Shell, faces, point, normal):
+    """The faces split by the plane: (faces on the +normal side, faces on the other)."""
+    from OCP.BRepAlgoAPI import BRepAlgoAPI_Splitter
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace
+    from OCP.BRepGProp import BRepGProp
+    from OCP.GProp import GProp_GProps
+    from OCP.gp import gp_Dir, gp_Pln, gp_Pnt
+    from OCP.TopTools import TopTools_ListOfShape
+
+    from OCP.Bnd import Bnd_Box
+    from OCP.BRepBndLib import BRepBndLib
+
+    upper = make_compound([shell.faces[i] for i in faces])
+    box = Bnd_Box()
+    BRepBndLib.Add_s(upper, box)
+    size = 2.0 * np.sqrt(box.SquareExtent()) + 1.0  # the cutting plane's half width: past the upper
+    tool = BRepBuilderAPI_MakeFace(gp_Pln(gp_Pnt(*map(float, point)), gp_Dir(*map(float, normal))),
+                                   -size, size, -size, size).Face()
+    sp = BRepAlgoAPI_Splitter()
+    a, t = TopTools_ListOfShape(), TopTools_ListOfShape()
+    a.Append(upper)
+    t.Append(tool)
+    sp.SetArguments(a)
+    sp.SetTools(t)
+    sp.Build()
+    if not sp.IsDone():
+        raise ShapeError("the centre plane could not split the upper (BRepAlgoAPI_Splitter failed)")
+    plus, minus = [], []
+    for f in faces_of(sp.Shape()):
+        g = GProp_GProps()
+        BRepGProp.SurfaceProperties_s(f, g)
+        c = g.CentreOfMass()
+        (plus if (np.array([c.X(), c.Y(), c.Z()]) - point) @ normal > 0 else minus).append(f)
+    if not plus or not minus:
+        raise ShapeError("the centre plane does not cut the upper in two: give a plane through it")
+    return plus, minus
+
+
+def _register(pat: Pattern, toe3, back3, mirror: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The rigid map (optionally mirrored) putting the flat toe point at the origin, the back
+    point on +x and the half above the axis: returns (rotation 2x2, translation, flat toe/back)."""
+    tb = map_points(np.array([toe3, back3]), pat.points3d, pat.flat, pat.triangles)
+    d = tb[1] - tb[0]
+    c, s = d / np.linalg.norm(d)
+    R = np.array([[c, s], [-s, c]])
+    if mirror:
+        R = np.diag([1.0, -1.0]) @ R
+    X = (pat.flat - tb[0]) @ R.T
+    if np.mean(X[:, 1]) < 0:  # the half above the axis (mirror again)
+        R = np.diag([1.0, -1.0]) @ R
+    return R, tb[0], tb
+
+
+def _apply(pat: Pattern, R, t) -> Pattern:
+    def f(X):
+        return (np.asarray(X) - t) @ R.T
+    det = np.linalg.det(R)
+    outline = [f(lp) if det > 0 else f(lp)[::-1] for lp in pat.outline]
+    return Pattern(outline, {k: f(v) for k, v in pat.edges.items()}, [f(r) for r in pat.reference], pat.points3d,
+                   f(pat.flat), pat.triangles if det > 0 else pat.triangles[:, [0, 2, 1]], pat.report)
+
+
+def _arcs(loop: np.ndarray, a: np.ndarray, b: np.ndarray, k: int) -> np.ndarray:
+    """The closed ``loop`` (counter-clockwise) split at its points nearest ``a`` and ``b``, each of
+    the two arcs (a -> b, b -> a) resampled at ``k`` points by normalised arc length: (2k, 2)."""
+    i = int(np.argmin(np.linalg.norm(loop - a, axis=1)))
+    lp = np.roll(loop, -i, axis=0)
+    j = int(np.argmin(np.linalg.norm(lp - b, axis=1)))
+    out = []
+    for arc in (lp[: j + 1], np.vstack([lp[j:], lp[:1]])):
+        s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(arc, axis=0), axis=1))])
+        x = np.linspace(0.0, s[-1], k, endpoint=False)
+        out.append(np.column_stack([np.interp(x, s, arc[:, 0]), np.interp(x, s, arc[:, 1])]))
+    return np.vstack(out)
+
+
+def _distance(points: np.ndarray, loop: np.ndarray) -> np.ndarray:
+    """Distance (mm) of each point to the closed polyline ``loop``."""
+    a = loop
+    b = np.roll(loop, -1, axis=0)
+    ab = b - a
+    t = np.clip(np.einsum("pij,ij->pi", points[:, None, :] - a[None], ab) / np.maximum(np.sum(ab * ab, 1), 1e-300),
+                0.0, 1.0)
+    proj = a[None] + t[..., None] * ab[None]
+    return np.min(np.linalg.norm(points[:, None, :] - proj, axis=2), axis=1)
+
+
+def _where(P, T, lerr, back, toe, up) -> dict:
+    """Where the largest length error lies: its 3D point, its fraction of the length from the
+    back to the toe, of the height from the feather line to the top line, and a word."""
+    worst = int(np.argmax(lerr))
+    p = P[T[worst]].mean(axis=0)
+    axis = toe - back
+    f_len = float(np.clip((p - back) @ axis / (axis @ axis), 0.0, 1.0))
+    z = P @ up
+    f_h = float((p @ up - z.min()) / max(np.ptp(z), 1e-12))
+    word = "toe" if f_len > 0.75 else "heel" if f_len < 0.25 else "waist"
+    if f_h > 0.8:
+        word += ", near the top line"
+    elif f_h < 0.2:
+        word += ", near the feather line"
+    return {"point": p.tolist(), "length_fraction": f_len, "height_fraction": f_h, "region": word,
+            "length_error": float(lerr[worst])}
+
+
+def forme(shape, faces: Sequence[int] | None = None, *, centre: Any = None, foot: str = "right",
+          deflection: float | None = None, spread: bool = True, balance: bool = True) -> Forme:
+    """A last's upper (or a wrinkled upper) as the pattern maker's forme: two flat halves cut
+    along the centre line, inside and outside, and their mean (module docstring).
+
+    Parameters
+    ----------
+    shape : shape, or a :class:`~wrinkle_cq.wrinkle.report.WrinkleResult` (its wrinkled shape: the
+        forme then carries the wrinkles' extra material)
+    faces : the upper's face indices (default: all faces, which must be one body)
+    centre : ``(point, normal)`` of the centre plane (mm); None: :func:`centre_plane`'s rule
+    foot : ``"right"`` or ``"left"``: which half is the inside
+    deflection : tessellation chord deflection (mm), as in :func:`~wrinkle_cq.pattern.flatten.flatten`
+    spread : reweight the flattening to lower the largest length error (False: the plain
+        per-half LSCM + ARAP patterns)
+    balance : turn the rule's plane to balance the halves (no effect with ``centre`` given)
+
+    Returns
+    -------
+    Forme
+    """
+    if isinstance(shape, WrinkleResult):
+        shape = shape.topods_shape
+    if foot not in FEET:
+        raise ParameterError(f"foot must be one of {', '.join(FEET)}, got {foot!r}")
+    shell = shape if isinstance(shape, Shell) else shell_of(shape)
+    faces = list(range(shell.n_faces)) if faces is None else [int(f) for f in faces]
+    if len(shell.subshell(faces).components) > 1:
+        raise ShapeError("the faces hold more than one body: give the upper's faces (faces=[...] / --body NAME)")
+    rule = centre is None
+    if rule:
+        point, normal = centre_plane(shell, faces)
+    else:
+        try:
+            point, normal = (np.asarray(v, dtype=float).reshape(3) for v in centre)
+        except (TypeError, ValueError):
+            raise ParameterError(f"centre must be (point, normal), each x, y, z, got {centre!r}") from None
+        if not (np.all(np.isfinite(point)) and np.all(np.isfinite(normal))) or np.linalg.norm(normal) == 0:
+            raise ParameterError("the centre plane's point and normal must be finite, the normal not zero")
+        normal = normal / np.linalg.norm(normal)
+    balance = None
+    if rule and balance:  # turn the plane about the vertical through the back point until the halves balance
+        normal, balance = _balanced(shell, faces, point, normal, deflection)
+    pts = _registration_points(*_top_and_feather(shell, faces), point, normal)
+    plus, minus = _split(shell, faces, point, normal)
+    # a right foot's inside is +y with the toe along +x and up +z: the +normal side of up x (toe - back)
+    inside_f, outside_f = (plus, minus) if foot == "right" else (minus, plus)
+    halves, plain = {}, {}
+    for key, fs in (("inside", inside_f), ("outside", outside_f)):
+        pat = flatten(make_compound(fs), deflection=deflection)
+        plain[key] = {"length_error": dict(pat.report["length_error"]), "area_error": dict(pat.report["area_error"])}
+        halves[key] = _spread(pat) if spread else pat
+    toe3, back3, up = (np.asarray(pts[k]) for k in ("toe", "back", "up"))
+    report: dict = {"centre": {"point": point.tolist(), "normal": normal.tolist(), "rule": rule, **pts,
+                               "balance": balance},
+                    "foot": foot, "spread": bool(spread)}
+    reg, arcs = {}, {}
+    for key, pat in halves.items():
+        R, t, tb = _register(pat, toe3, back3, mirror=(key == "outside"))
+        reg[key] = _apply(pat, R, t)
+        arcs[key] = _arcs(reg[key].outline[0], np.zeros(2), np.array([np.linalg.norm(tb[1] - tb[0]), 0.0]),
+                          MEAN_SAMPLES)
+    mean = 0.5 * (arcs["inside"] + arcs["outside"])
+    centre_lines = {}
+    for key, pat in reg.items():
+        lines, lengths = _outline_parts(pat, point, normal, up)
+        centre_lines[key] = lines
+        P, T = pat.points3d, pat.triangles
+        lerr = np.max(np.abs(pat.stretch() - 1.0), axis=1)
+        dist = _distance(mean, pat.outline[0])
+        r = pat.report
+        report[key] = {
+            "faces": len(inside_f if key == "inside" else outside_f),
+            "area": r["area"], "length_error": r["length_error"], "area_error": r["area_error"],
+            "plain": plain[key], "spread": r.get("spread"),
+            "outline": {k: {"3d": v[0], "flat": v[1], "error": (v[1] / v[0] - 1.0) if v[0] else None}
+                        for k, v in lengths.items()},
+            "largest_distortion": _where(P, T, lerr, back3, toe3, up),
+            "mean_distance": {"max": float(dist.max()), "mean": float(dist.mean())},
+        }
+    spread = _distance(arcs["inside"], reg["outside"].outline[0])
+    report["mean"] = {"area": float(0.5 * abs(np.sum(mean[:, 0] * np.roll(mean[:, 1], -1)
+                                                     - np.roll(mean[:, 0], -1) * mean[:, 1]))),
+                      "halves_spread": {"max": float(spread.max()), "mean": float(spread.mean())}}
+    return Forme(reg["inside"], reg["outside"], mean, centre_lines, report)
+
+
+def _spread(pat: Pattern) -> Pattern:
+    """``pat`` re-flattened by :func:`~wrinkle_cq.pattern.arap.spread_distortion` (its mean length
+    error at most ``pat``'s), with its outline and distortion figures recomputed."""
+    P3, T = pat.points3d, pat.triangles
+    U, info = spread_distortion(P3, T, pat.flat)
+    sv = triangle_stretch(P3, U, T)
+    _, mx, mean = length_errors(P3, U, T)
+    a3 = 0.5 * np.linalg.norm(np.cross(P3[T[:, 1]] - P3[T[:, 0]], P3[T[:, 2]] - P3[T[:, 0]]), axis=1)
+    e1, e2 = U[T[:, 1]] - U[T[:, 0]], U[T[:, 2]] - U[T[:, 0]]
+    flat = float(np.sum(0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])))
+    aerr = sv[:, 0] * sv[:, 1] - 1.0
+    r = dict(pat.report)
+    r["area"] = {**r["area"], "flat": flat, "flat_vs_exact": flat / r["area"]["exact"] - 1.0,
+                 "flat_vs_mesh": flat / float(a3.sum()) - 1.0}
+    r["length_error"] = {"max": mx, "mean": mean}
+    r["area_error"] = {"max": float(np.max(np.abs(aerr))), "mean": float(np.sum(aerr * a3) / a3.sum())}
+    r["spread"] = {"steps": info["steps"]}
+    return Pattern(outlines(U, T), {}, [], P3, U, T, r)
+
+
+def _outline_parts(pat: Pattern, point, normal, up):
+    """The flat centre-line polylines of a half, and the lengths (3D mesh, flat; mm) of its
+    outline's parts: ``centre`` (on the plane), ``top`` and ``feather`` (the rest, above and below
+    the middle height along ``up``)."""
+    import igl
+
+    loop = np.asarray(igl.boundary_loop(np.ascontiguousarray(pat.triangles, dtype=np.int64)), dtype=np.int64)
+    P, U = pat.points3d[loop], pat.flat[loop]
+    size = max(float(np.ptp(pat.points3d, axis=0).max()), 1.0)
+    on = np.abs((P - point) @ normal) <= max(1e-4 * size, 2.0 * pat.report.get("deflection", 0.0))
+    h = P @ up
+    mid = 0.5 * (h.min() + h.max())
+    nxt = np.roll(np.arange(len(loop)), -1)
+    seg_on = on & on[nxt]
+    kinds = np.where(seg_on, "centre", np.where(0.5 * (h + h[nxt]) > mid, "top", "feather"))
+    d3 = np.linalg.norm(P[nxt] - P, axis=1)
+    d2 = np.linalg.norm(U[nxt] - U, axis=1)
+    lengths = {k: [float(d3[kinds == k].sum()), float(d2[kinds == k].sum())] for k in ("centre", "top", "feather")}
+    lines, cur = [], []
+    for i in range(len(loop)):
+        if seg_on[i]:
+            cur = cur or [U[i]]
+            cur.append(U[nxt[i]])
+        elif cur:
+            lines.append(np.array(cur))
+            cur = []
+    if cur:
+        if lines and seg_on[0]:  # the run through the loop's start
+            lines[0] = np.vstack([np.array(cur), lines[0][1:]])
+        else:
+            lines.append(np.array(cur))
+    return lines, lengths
+
+
+__all__ = ["Forme", "centre_plane", "forme"]
