@@ -164,3 +164,20 @@ def test_cli_forme(tmp_path):
     r = subprocess.run([sys.executable, "-m", "wrinkle_cq", "forme", str(fixture_path("cylinder")), "--centre",
                         "0,0,500;0,0,1", "-o", str(tmp_path / "g.dxf")], capture_output=True, text=True)
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and not (tmp_path / "g.dxf").exists()
+
+
+def test_forme_in_a_job_file(tmp_path):
+    from conftest import fixture_path
+
+    from wrinkle_cq.apps.batch import load_jobs, run_batch
+
+    (tmp_path / "jobs.toml").write_text(
+        f'[[job]]\ninput = "{fixture_path("cylinder")}"\noperator = "forme"\noutput = "out/{{stem}}_forme.dxf"\n'
+        'parameters = { centre = { point = [0, 0, 0], normal = [1, 0, 0] }, foot = "left" }\n')
+    res = run_batch(load_jobs(tmp_path / "jobs.toml"), workers=1, progress=False)
+    assert [r.status for r in res] == ["done"], res[0].error
+    assert res[0].summary["inside"] <= 1e-3 and (tmp_path / "out" / "cylinder_forme.dxf").stat().st_size > 0
+    (tmp_path / "bad.toml").write_text(f'[[job]]\ninput = "{fixture_path("cylinder")}"\noperator = "forme"\n'
+                                       'output = "o.dxf"\nparameters = { centre = [0, 0, 0] }\n')
+    with pytest.raises(wq.WrinkleError, match="centre"):
+        load_jobs(tmp_path / "bad.toml")
