@@ -55,6 +55,7 @@ from .flatten import flatten, map_points, outlines
 MEAN_SAMPLES = 400  # points per outline arc for the mean forme
 BALANCE_DEG = 3.0  # the rule's plane may turn this much (deg) about the vertical to balance the halves
 BALANCE_STEPS = 8  # golden-section steps of that search
+BALANCE_ON = "mean"  # the halves are balanced on this length error ("max" or "mean")
 BALANCE_ITERATIONS = 30  # ARAP steps of the search's flattenings (flatten's default)
 FEET = ("right", "left")
 
@@ -212,7 +213,7 @@ def _balanced(shell, faces, point, normal, deflection):
             try:
                 halves = _split(shell, faces, point, n)
                 memo[deg] = max(flatten(make_compound(h), deflection=deflection, iterations=BALANCE_ITERATIONS)
-                                .report["length_error"]["mean"] for h in halves)
+                                .report["length_error"][BALANCE_ON] for h in halves)
             except ShapeError:
                 memo[deg] = np.inf
         return memo[deg]
@@ -377,9 +378,9 @@ def forme(shape, faces: Sequence[int] | None = None, *, centre: Any = None, foot
         if not (np.all(np.isfinite(point)) and np.all(np.isfinite(normal))) or np.linalg.norm(normal) == 0:
             raise ParameterError("the centre plane's point and normal must be finite, the normal not zero")
         normal = normal / np.linalg.norm(normal)
-    balance = None
+    balanced = None
     if rule and balance:  # turn the plane about the vertical through the back point until the halves balance
-        normal, balance = _balanced(shell, faces, point, normal, deflection)
+        normal, balanced = _balanced(shell, faces, point, normal, deflection)
     pts = _registration_points(*_top_and_feather(shell, faces), point, normal)
     plus, minus = _split(shell, faces, point, normal)
     # a right foot's inside is +y with the toe along +x and up +z: the +normal side of up x (toe - back)
@@ -391,7 +392,7 @@ def forme(shape, faces: Sequence[int] | None = None, *, centre: Any = None, foot
         halves[key] = _spread(pat) if spread else pat
     toe3, back3, up = (np.asarray(pts[k]) for k in ("toe", "back", "up"))
     report: dict = {"centre": {"point": point.tolist(), "normal": normal.tolist(), "rule": rule, **pts,
-                               "balance": balance},
+                               "balance": balanced},
                     "foot": foot, "spread": bool(spread)}
     reg, arcs = {}, {}
     for key, pat in halves.items():
