@@ -82,17 +82,25 @@ def checked_fan(geos, s, sd, b, e, patch_only, warnings):
     return fan
 
 
-def check_amplitude(shell, reg, a_max: float) -> None:
-    """Refuse an amplitude ``a_max`` (mm) at or above the smallest radius of curvature in the
-    region ``reg`` (a larger bulge would make the wrinkled surface intersect itself)."""
+def curvature_limit(shell, reg) -> float:
+    """The smallest radius of curvature (mm) over the region ``reg``'s grid points (inf where
+    the region is flat): the largest amplitude that keeps the wrinkled surface from
+    intersecting itself."""
     kmax = 0.0
     for fv in np.unique(reg.faces):
         m = reg.faces == fv
         smp = shell.surface(int(fv)).sample(reg.uv[m][:, 0], reg.uv[m][:, 1])
         kmax = max(kmax, float(np.max(np.abs(smp.H) + np.sqrt(np.maximum(smp.H ** 2 - smp.K, 0.0)))))
-    if kmax > 0 and a_max >= 1.0 / kmax:
+    return 1.0 / kmax if kmax > 0 else float("inf")
+
+
+def check_amplitude(shell, reg, a_max: float) -> None:
+    """Refuse an amplitude ``a_max`` (mm) at or above the smallest radius of curvature in the
+    region ``reg`` (a larger bulge would make the wrinkled surface intersect itself)."""
+    r = curvature_limit(shell, reg)
+    if a_max >= r:
         raise GeometryError(f"amplitude {a_max:g} mm exceeds the smallest radius of curvature in the region "
-                            f"({1.0 / kmax:.2f} mm): the wrinkled surface would intersect itself")
+                            f"({r:.2f} mm): the wrinkled surface would intersect itself")
 
 
 def crease_bisectors(b, sides, stations: dict) -> dict:

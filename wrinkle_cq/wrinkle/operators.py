@@ -18,10 +18,12 @@ import numpy as np
 from ..errors import ParameterError
 from ..geodesics.tracer import Tracer
 from ..validation import check_count, check_number, positive
-from .checks import check_memory, checked_fan
+from .checks import check_memory, checked_fan, curvature_limit
 from .energy import pave, sine_amplitude
 from .parametric import WaveProfile, check_parameters, taper as taper_window
-from .patch import FitOptions, Grid, Log, Spliced, Wave, build, trace_fan
+from .material import MODELS, closed_grid, measured_increase, piece_areas, solve_amplitude, zero_pieces
+from .parametric import displace
+from .patch import FitOptions, Grid, Log, Spliced, Wave, build, side_fans, side_regions, trace_fan
 from .rebuild import fit_patch_breaks, split_at_breaks
 from .report import WrinkleResult, common_report, result
 from .setup import prepare
@@ -125,16 +127,18 @@ def _strip_sums(per_side):
 
 def _pavings(paving, Kstar, LG, LO, area, beta: float, sign: str) -> list[dict]:
     """Per paving: its strips, K*, LG, LO (mm), area (mm²), the stretched length
-    ``L'_G = beta K* (L_G + L_O) + L_G``, the amplitude of the half-wave of that arc length, its
-    sign and the predicted area increase ``beta K* area``."""
+    ``L'_G = beta K* (L_G + L_O) + L_G``, the amplitude of the half-wave of that arc length (the
+    paper's, ``amplitude_paper``; ``amplitude`` until the material-exact one replaces it), its
+    sign and the extra material it must take up, ``beta K* area`` (the target, mm²)."""
     out = []
     for p, (i, j) in enumerate(paving.segments):
         kp, lg, lo, ar = (float(np.sum(x[i:j + 1])) for x in (Kstar, LG, LO, area))
         stretched = beta * kp * (lg + lo) + lg
         sg = {"alternate": 1 if p % 2 == 0 else -1, "outward": 1, "inward": -1}[sign]
         out.append({"first": int(i), "last": int(j), "K": kp, "LG": lg, "LO": lo, "area": ar,
-                    "stretched_length": stretched, "amplitude": sine_amplitude(lg, stretched), "sign": sg,
+                    "stretched_length": stretched, "amplitude_paper": sine_amplitude(lg, stretched), "sign": sg,
                     "area_increase_predicted": beta * kp * ar})
+        out[-1]["amplitude"] = out[-1]["amplitude_paper"]
     return out
 
 
@@ -142,7 +146,7 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
                    *, side: str = "auto", sign: str = "alternate", solver: str = "dp", kstar: str = "gauss-bonnet",
                    decay: str = "linear", tolerance: float = 0.01, sub: int = 8, samples_t: int | None = None,
                    patch_only: bool = False, method: str = "rk", curve_tolerance: float = 1.0,
-                   taper: float | None = None) -> WrinkleResult:
+                   taper: float | None = None, amplitude_model: str = "material") -> WrinkleResult:
     """Surface-energy wrinkles (paper §4): how many wrinkles a flat, inelastic sheet forms over
     the region of extent ``extent`` (mm) beside C, and how tall.
 
@@ -150,9 +154,12 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
        strips; each gets ``K*`` (dimensionless), LG and LO (mm), see :mod:`wrinkle_cq.wrinkle.strips`.
     2. :func:`~wrinkle_cq.wrinkle.energy.pave` merges contiguous strips into pavings of least total
        ``F = beta K* (LG + LO)`` with ``K* >= threshold`` each.
-    3. Each paving gets one half-wave ``a_p sin(pi s / L_G,p)`` along C whose arc length is
-       ``L'_G = beta K* (L_G + L_O) + L_G`` (:func:`~wrinkle_cq.wrinkle.energy.sine_amplitude`), decaying
-       along the geodesics as in :func:`parametric_wrinkle`; then the same rebuild and splice.
+    3. Each paving gets one half-wave ``a_p sin(pi s / L_G,p)`` along C, decaying along the
+       geodesics as in :func:`parametric_wrinkle`; then the same rebuild and splice. Its
+       amplitude (``amplitude_model``): ``material`` (default) the least one whose piece of the
+       rebuilt patch grows by the paving's extra material ``beta K* A`` (mm²;
+       :mod:`~wrinkle_cq.wrinkle.material`); ``paper`` the paper's, whose half-wave along C has
+       the arc length ``L'_G = beta K* (L_G + L_O) + L_G`` (:func:`~wrinkle_cq.wrinkle.energy.sine_amplitude`).
 
     Parameters
     ----------
@@ -174,6 +181,9 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
         ``edges`` too takes any curve
     taper : mm at each open end of C (as in :func:`parametric_wrinkle`); None (default): the
         first (last) paving's length at an end inside the surface, none on the free boundary
+    amplitude_model : ``material`` or ``paper`` (step 3). Either way each paving reports its
+        target (``area_increase_predicted``), both amplitudes and ``area_increase_measured``,
+        OCCT's area of its output face(s) less that of the same spline through the unmoved grid
 
     Returns
     -------
@@ -190,6 +200,8 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
     strips = check_count("strips", strips, 1)
     if sign not in SIGNS:
         raise ParameterError(f"sign must be one of {', '.join(SIGNS)}, got {sign!r}")
+    if amplitude_model not in MODELS:
+        raise ParameterError(f"amplitude_model must be one of {', '.join(MODELS)}, got {amplitude_model!r}")
     if kstar not in KSTARS:
         raise ParameterError(f"kstar must be one of {', '.join(KSTARS)}, got {kstar!r}")
     if int(sub) != sub or sub < 2 or sub % 2:
@@ -225,8 +237,8 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
     if sign == "alternate" and b.closed and len(pavings) % 2 == 1 and len(pavings) > 1:
         log.warnings.append(f"{len(pavings)} pavings on a closed loop: the first and the last bulge to the same side")
     params = {"extent": e, "strips": strips, "beta": beta, "threshold": threshold, "side": side, "sign": sign,
-              "solver": solver, "kstar": kstar, "decay": decay, "tolerance": tolerance, "sub": sub,
-              "samples": [N, M], "patch_only": patch_only}
+              "solver": solver, "kstar": kstar, "amplitude_model": amplitude_model, "decay": decay,
+              "tolerance": tolerance, "sub": sub, "samples": [N, M], "patch_only": patch_only}
     energy = {
         "strips": [{"K": float(Kstar[k]), "K_gauss_bonnet": float(K[k]), "K_quadrature": float(Kq[k]),
                     "K_abs": float(Ka[k]), "LG": float(LG[k]), "LO": float(LO[k]), "area": float(area[k])}
@@ -243,10 +255,9 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
         report = common_report("energy", params, setup, Spliced(shell.shape, [], fans, None, 0), log.timings,
                                log.warnings)
         report.update(energy)
-        report["area"]["increase_measured"] = 0.0
+        report["area"]["increase_measured"] = report["area_increase_measured"] = 0.0
         return WrinkleResult(setup.full.shape, None, report, setup.full.shape)
     bounds = np.array([st.s[pv["first"]] for pv in pavings] + [st.s[pavings[-1]["last"] + 1]])
-    amps = np.array([pv["amplitude"] for pv in pavings])
     sgn = np.array([pv["sign"] for pv in pavings], dtype=float)
     tapers = setup.tapers(taper, 0.0)
     if taper is None:  # an end inside the surface: fade over the paving there
@@ -254,34 +265,86 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
                        for k, t in enumerate(setup.open_ends_inside()))
     params["taper"] = list(tapers)
 
-    def profile(x):
-        v = _half_waves(x, b.length, b.closed, bounds, amps, sgn)
-        return v if b.closed else v * taper_window(np.asarray(x, dtype=float), b.length, tapers)
+    def profile_of(amps):
+        def profile(x):
+            v = _half_waves(x, b.length, b.closed, bounds, amps, sgn)
+            return v if b.closed else v * taper_window(np.asarray(x, dtype=float), b.length, tapers)
+        return profile
+    unit = profile_of(np.ones(len(pavings)))  # every paving at amplitude 1 mm, with its sign
     # the half-waves meet with a kink where neighbouring pavings differ: the patch is C0 there
     # (knots of multiplicity 3 at the paving ends) and C2 elsewhere; refine the grid along C
     # (x2, up to x4) if the check points still miss the tolerance
     def fit_breaks(grid, reg):
-        u = np.asarray(reg.s, dtype=float)
-        if b.closed:
-            grid, u = np.concatenate([grid, grid[:1]], axis=0), np.append(u, b.length)
-        return fit_patch_breaks(grid, u, reg.t, bounds)
+        return fit_patch_breaks(*closed_grid(grid, reg.s, b.closed, b.length), reg.t, bounds)
 
     opts = FitOptions(tolerance, patch_only, method, surface_fit=fit_breaks,
                       split=lambda sf: split_at_breaks(sf, bounds),
                       samples_hint=f"samples_t (now {M}, along the geodesics; along C the samples were doubled "
                                    f"twice already)")
-    wave = Wave(profile, float(amps.max()), e, decay)
     spliced = None
     for level in range(3):
         Nr = strips * q * 2 ** level + (0 if b.closed else 1)
-        spliced = build(setup, wave, Grid(Nr, M), opts, log, fans=fans if level == 0 else None,
-                        raise_on_fit=level == 2)
+        fans_l = fans if level == 0 else side_fans(setup, Nr, e, method, patch_only, log)
+        t4 = time.perf_counter()
+        regs = side_regions(setup, fans_l, e, M)
+        amps = _amplitudes(amplitude_model, pavings, regs, bounds, unit, decay, setup, e)
+        log.timings["amplitudes"] = time.perf_counter() - t4
+        wave = Wave(profile_of(amps), float(amps.max()), e, decay)
+        spliced = build(setup, wave, Grid(Nr, M), opts, log, fans=fans_l, regions=regs, raise_on_fit=level == 2)
         if spliced is not None:
             break
     params["samples"] = [Nr, M]
+    _measure(pavings, spliced.patches, regs, bounds, b, amplitude_model, log.warnings)
+    energy["area_increase_measured"] = float(sum(p["area_increase_measured"] for p in pavings))
     log.timings["total"] = time.perf_counter() - t0
     report = common_report("energy", params, setup, spliced, log.timings, log.warnings)
     report.update(energy)
     if not patch_only:
         report["area"]["increase_measured"] = report["area"]["after"] - report["area"]["before"]
     return result(spliced, report, setup, patch_only)
+
+
+def _amplitudes(model: str, pavings: list, regs: list, bounds, unit, decay: str, setup, e: float) -> np.ndarray:
+    """The pavings' amplitudes (mm): the paper's, or (``material``) each one's least amplitude
+    whose piece of the rebuilt patch grows by its target ``beta K* A``
+    (:mod:`~wrinkle_cq.wrinkle.material`), below the limit ``min(0.999 x the smallest radius of
+    curvature, e)``; a paving no amplitude below it serves keeps the paper's (``reachable``
+    False). Sets ``amplitude`` (and ``reachable``, ``amplitude_limit``) in each paving."""
+    if model == "paper":
+        return np.array([pv["amplitude_paper"] for pv in pavings])
+    b = setup.b
+    pieces = [piece_areas(r.points, displace(r, unit(r.s), decay), r.s, r.t, bounds, b.closed, b.length)
+              for r in regs]
+    a_lim = min(0.999 * min(curvature_limit(setup.shell, r) for r in regs), e)
+    for p, pv in enumerate(pavings):
+        a, ok = solve_amplitude([pc[p] for pc in pieces], pv["area_increase_predicted"], a_lim)
+        pv.update(amplitude=a if ok else pv["amplitude_paper"], reachable=ok, amplitude_limit=a_lim)
+    return np.array([pv["amplitude"] for pv in pavings])
+
+
+def _measure(pavings: list, patches: list, regs: list, bounds, b, model: str, warnings: list) -> None:
+    """Each paving's ``area_increase_measured`` (mm²): OCCT's area of its output face(s) less
+    that of the same construction through the unmoved grid; one warning line naming the
+    pavings the material-exact model could not serve or that miss their target by over 2 %."""
+    before = [zero_pieces(r.points, r.s, r.t, bounds, b.closed, b.length) for r in regs]
+    inc = measured_increase(patches, before)
+    for pv, x in zip(pavings, inc):
+        pv["area_increase_measured"] = float(x)
+    if model != "material":
+        return
+    far = [p for p, pv in enumerate(pavings)
+           if not pv["reachable"] and pv["area_increase_predicted"] > 0]
+    off = [p for p, pv in enumerate(pavings) if pv["reachable"] and pv["area_increase_predicted"] > 0
+           and abs(pv["area_increase_measured"] / pv["area_increase_predicted"] - 1.0) > 0.02]
+    msg = []
+    if far:
+        msg.append(f"paving(s) {', '.join(str(p) for p in far)} (sign "
+                   f"{', '.join('+' if pavings[p]['sign'] > 0 else '-' for p in far)}) cannot take up their extra "
+                   f"material with an amplitude below {pavings[0]['amplitude_limit']:.3g} mm (the smallest radius of "
+                   "curvature, or the extent) and keep the paper's amplitude")
+    if off:
+        ratios = ", ".join(f"{p}: {pavings[p]['area_increase_measured'] / pavings[p]['area_increase_predicted']:.3f}"
+                           for p in off)
+        msg.append(f"measured / target extra material over 2 % off on paving(s) {ratios}")
+    if msg:
+        warnings.append("; ".join(msg))

@@ -108,7 +108,7 @@ def _interpolation_guess(surf, n_mid: int, M: int, closed: bool):
     return np.column_stack([np.repeat(u_mid, len(v2)), np.tile(v2, n_mid)])
 
 
-def _crease_blend(reg, bisector):
+def crease_blend(reg, bisector):
     """The region with its displacement directions blended from the bisector of the two
     sides' normals on C (t = 0) to the face normal at the extent:
     ``normalize(N(P) + (1 - t/e) (N_bis(s) - N_C(s)))``. Both patches of an interior C then
@@ -116,6 +116,27 @@ def _crease_blend(reg, bisector):
     w = (1.0 - np.clip(reg.tt / reg.extent, 0.0, 1.0))[..., None]
     d = reg.normals + w * (bisector - reg.normals[:, 0])[:, None, :]
     return replace(reg, normals=d / np.linalg.norm(d, axis=2)[..., None])
+
+
+def side_fans(setup, N: int, e: float, method: str, patch_only: bool, log: Log) -> list:
+    """One checked fan per side of C at ``N`` equispaced stations, geodesics of length ``e`` mm."""
+    b, tracer, s = setup.b, Tracer(setup.shell, 1e-9, 5.0), setup.b.equispaced(N)
+    fans = []
+    for sd in setup.sides:
+        t0 = time.perf_counter()
+        fans.append(checked_fan(trace_fan(setup.shell, tracer, method, b.start_frames(s, sd), e), s, sd, b, e,
+                                patch_only, log.warnings))
+        log.timings[f"fan {sd}"] = time.perf_counter() - t0
+    return fans
+
+
+def side_regions(setup, fans: list, e: float, M: int) -> list:
+    """The (s, t) grid of each side's fan with ``M`` samples along the geodesics; on an
+    interior C wrinkled on both sides, with the displacement directions blended from the
+    crease's bisector (:func:`crease_blend`)."""
+    regs = [region_from_fan(fan, e, M) for fan in fans]
+    bis = crease_bisectors(setup.b, setup.sides, {"grid": np.asarray(fans[0].s, dtype=float)})
+    return [crease_blend(r, bis["grid"]) for r in regs] if bis else regs
 
 
 def _st_guess(reg_mid) -> np.ndarray:
@@ -161,11 +182,12 @@ def _cut_and_splice(setup, fans, patches, e: float, tolerance: float, region_are
     return splice(shell, setup.chain, cuts, patches, tolerance, region_area=region_area, seed_points=seeds)
 
 
-def build(setup, wave: Wave, grid: Grid, opts: FitOptions, log: Log, *, fans=None,
+def build(setup, wave: Wave, grid: Grid, opts: FitOptions, log: Log, *, fans=None, regions=None,
           raise_on_fit: bool = True) -> Spliced | None:
     """Displace, fit, check and splice the wrinkle region on each of ``setup.sides``.
 
-    ``fans``: the fans already traced at ``grid.N`` stations (one per side), else traced here.
+    ``fans``: the fans already traced at ``grid.N`` stations (one per side), else traced here;
+    ``regions``: their :func:`side_regions` (else made here).
     Returns the :class:`Spliced` result, or None when the fit misses the tolerance and not
     ``raise_on_fit`` (the caller refines the grid)."""
     shell, b, sides, e, N, M = setup.shell, setup.b, setup.sides, wave.extent, grid.N, grid.M
@@ -178,20 +200,17 @@ def build(setup, wave: Wave, grid: Grid, opts: FitOptions, log: Log, *, fans=Non
     out_fans, surfs, devs, nchk, region_area, fit_methods = [], [], [], 0, 0.0, []
     # both sides of an interior C: one displacement direction on C itself
     bisector = crease_bisectors(b, sides, {"grid": s, "check": s_mid})
-    for i, sd in enumerate(sides):
-        if fans is not None:
-            fan = fans[i]
-        else:
-            t0s = time.perf_counter()
-            fan = checked_fan(trace_fan(shell, tracer, opts.method, b.start_frames(s, sd), e), s, sd, b, e,
-                              opts.patch_only, log.warnings)
-            timings[f"fan {sd}"] = time.perf_counter() - t0s
+    if fans is None:
+        fans = side_fans(setup, N, e, opts.method, opts.patch_only, log)
+    if regions is None:
         t1 = time.perf_counter()
-        reg = region_from_fan(fan, e, M)
+        regions = side_regions(setup, fans, e, M)
+        timings["region"] = time.perf_counter() - t1
+    for i, sd in enumerate(sides):
+        fan, reg = fans[i], regions[i]
+        t1 = time.perf_counter()
         check_amplitude(shell, reg, wave.a_max)
         region_area += float(cell_areas(reg.points).sum())
-        if bisector:
-            reg = _crease_blend(reg, bisector["grid"])
         displaced = reg.points + displace(reg, wave.profile(reg.s), wave.decay)
         timings[f"region+displace {sd}"] = time.perf_counter() - t1
         t2 = time.perf_counter()
@@ -206,7 +225,7 @@ def build(setup, wave: Wave, grid: Grid, opts: FitOptions, log: Log, *, fans=Non
         fan_mid = Fan(tracer.trace(frm.face, frm.uv, frm.direction, np.full(len(s_mid), e)), s=s_mid, boundary=b)
         reg_mid = region_from_fan(fan_mid, e, 2 * M - 1)
         if bisector:
-            reg_mid = _crease_blend(reg_mid, bisector["check"])
+            reg_mid = crease_blend(reg_mid, bisector["check"])
         surf, dev_side, how, n_chk = _checked_fit(surf, displaced, reg, reg_mid, wave, opts, b.closed, len(s_mid), M)
         timings[f"check {sd}"] = time.perf_counter() - t3
         fit_methods.append(how)

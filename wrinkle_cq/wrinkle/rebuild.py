@@ -134,16 +134,10 @@ def _knots_mults(t: np.ndarray):
     return vals, mults
 
 
-def fit_patch_breaks(grid: np.ndarray, u: np.ndarray, v: np.ndarray, breaks) -> "Geom_BSplineSurface":
-    """Bicubic interpolation of an (N, M, 3) grid at parameters ``u`` (N,) and ``v`` (M,) that is
-    C2 everywhere except C0 across the rows at the parameters ``breaks`` (each one of ``u``,
-    including both ends): knots of multiplicity 3 there, so a kink in the data (neighbouring
-    half-waves of different length or amplitude) is represented exactly instead of overshooting.
-
-    Between breaks each row interval is a not-a-knot cubic interpolant (``scipy.interpolate.
-    make_interp_spline``), likewise along v; the pieces share their break rows. A closed C is
-    passed with its first row repeated at the end (the surface is closed, C0 at that seam)."""
-    from OCP.TColStd import TColStd_Array1OfInteger, TColStd_Array1OfReal
+def break_spline(grid: np.ndarray, u: np.ndarray, v: np.ndarray, breaks):
+    """The bicubic tensor spline of :func:`fit_patch_breaks` as arrays: knots ``tu``, ``tv``
+    (with repeats) and coefficients ``c`` (nu, nv, 3) mm. Linear in ``grid``: the spline of a
+    sum of grids is the sum of their splines (the material-exact amplitudes rely on it)."""
     from scipy.interpolate import make_interp_spline
 
     grid = np.asarray(grid, dtype=float)
@@ -166,7 +160,14 @@ def fit_patch_breaks(grid: np.ndarray, u: np.ndarray, v: np.ndarray, breaks) -> 
             tu += list(sp.t[4:-1])  # the shared break knot keeps multiplicity 3
             cu.append(sp.c[1:])
     tu.append(float(u[-1]))
-    c = np.concatenate(cu, axis=0)  # (nu, nv, 3)
+    return np.array(tu), np.asarray(tv, dtype=float), np.concatenate(cu, axis=0)
+
+
+def spline_surface(tu: np.ndarray, tv: np.ndarray, c: np.ndarray) -> "Geom_BSplineSurface":
+    """The bicubic ``Geom_BSplineSurface`` of knots ``tu``, ``tv`` (with repeats) and poles ``c``
+    (nu, nv, 3) mm, as :func:`break_spline` gives them."""
+    from OCP.TColStd import TColStd_Array1OfInteger, TColStd_Array1OfReal
+
     nu, nv = c.shape[:2]
     poles = TColgp_Array2OfPnt(1, nu, 1, nv)
     for i in range(nu):
@@ -184,6 +185,18 @@ def fit_patch_breaks(grid: np.ndarray, u: np.ndarray, v: np.ndarray, breaks) -> 
     uk, um = arrays(tu)
     vk, vm = arrays(tv)
     return Geom_BSplineSurface(poles, uk, vk, um, vm, 3, 3)
+
+
+def fit_patch_breaks(grid: np.ndarray, u: np.ndarray, v: np.ndarray, breaks) -> "Geom_BSplineSurface":
+    """Bicubic interpolation of an (N, M, 3) grid at parameters ``u`` (N,) and ``v`` (M,) that is
+    C2 everywhere except C0 across the rows at the parameters ``breaks`` (each one of ``u``,
+    including both ends): knots of multiplicity 3 there, so a kink in the data (neighbouring
+    half-waves of different length or amplitude) is represented exactly instead of overshooting.
+
+    Between breaks each row interval is a not-a-knot cubic interpolant (``scipy.interpolate.
+    make_interp_spline``), likewise along v; the pieces share their break rows. A closed C is
+    passed with its first row repeated at the end (the surface is closed, C0 at that seam)."""
+    return spline_surface(*break_spline(grid, u, v, breaks))
 
 
 def split_at_breaks(surface, breaks) -> list:
