@@ -110,23 +110,29 @@ def piece_areas(points: np.ndarray, unit: np.ndarray, s: np.ndarray, t: np.ndarr
     return out
 
 
+def flipped(piece: PieceArea) -> PieceArea:
+    """The same piece displaced the other way (amplitude -a): ``B`` changes sign."""
+    return PieceArea(piece.A, -piece.B, piece.C, piece.w)
+
+
 def solve_amplitude(pieces: list[PieceArea], target: float, a_max: float) -> tuple[float, bool]:
     """The least amplitude a in (0, ``a_max``] (mm) whose pieces (the paving on each side of C)
-    grow by ``target`` mm² in all, and True; (nan, False) when none in that range does."""
+    grow by ``target`` mm² in all, and True; when none in that range does, the scanned one that
+    comes closest (the largest growth, 0 where every amplitude loses area) and False."""
     if target <= 0:
         return 0.0, True
     base = sum(float(pc(0.0)[0]) for pc in pieces)
 
     def gain(a):
         return sum(pc(a) for pc in pieces) - base - target
-    a = a_max * (np.arange(1, SCAN + 1) / SCAN) ** 2  # denser near 0, where outward roots lie
+    a = a_max * (np.arange(0, SCAN + 1) / SCAN) ** 2  # denser near 0, where outward roots lie
     g = gain(a)
     hit = np.flatnonzero(g >= 0.0)
     if not hit.size:
-        return float("nan"), False
+        return float(a[int(np.argmax(g))]), False
     k = int(hit[0])
-    lo = 0.0 if k == 0 else float(a[k - 1])
-    return float(brentq(lambda x: float(gain(x)[0]), lo, float(a[k]), xtol=1e-12, rtol=1e-12, maxiter=200)), True
+    return float(brentq(lambda x: float(gain(x)[0]), float(a[k - 1]), float(a[k]), xtol=1e-12, rtol=1e-12,
+                        maxiter=200)), True
 
 
 def zero_pieces(points: np.ndarray, s: np.ndarray, t: np.ndarray, bounds: np.ndarray, closed: bool,

@@ -21,7 +21,7 @@ from ..validation import check_count, check_number, positive
 from .checks import check_memory, checked_fan, curvature_limit
 from .energy import pave, sine_amplitude
 from .parametric import WaveProfile, check_parameters, taper as taper_window
-from .material import MODELS, closed_grid, measured_increase, piece_areas, solve_amplitude, zero_pieces
+from .material import MODELS, closed_grid, flipped, measured_increase, piece_areas, solve_amplitude, zero_pieces
 from .parametric import displace
 from .patch import FitOptions, Grid, Log, Spliced, Wave, build, side_fans, side_regions, trace_fan
 from .rebuild import fit_patch_breaks, split_at_breaks
@@ -265,12 +265,12 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
                        for k, t in enumerate(setup.open_ends_inside()))
     params["taper"] = list(tapers)
 
-    def profile_of(amps):
+    def profile_of(amps, signs):
         def profile(x):
-            v = _half_waves(x, b.length, b.closed, bounds, amps, sgn)
+            v = _half_waves(x, b.length, b.closed, bounds, amps, signs)
             return v if b.closed else v * taper_window(np.asarray(x, dtype=float), b.length, tapers)
         return profile
-    unit = profile_of(np.ones(len(pavings)))  # every paving at amplitude 1 mm, with its sign
+    unit = profile_of(np.ones(len(pavings)), sgn)  # every paving at amplitude 1 mm, with its sign
     # the half-waves meet with a kink where neighbouring pavings differ: the patch is C0 there
     # (knots of multiplicity 3 at the paving ends) and C2 elsewhere; refine the grid along C
     # (x2, up to x4) if the check points still miss the tolerance
@@ -287,9 +287,10 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
         fans_l = fans if level == 0 else side_fans(setup, Nr, e, method, patch_only, log)
         t4 = time.perf_counter()
         regs = side_regions(setup, fans_l, e, M)
-        amps = _amplitudes(amplitude_model, pavings, regs, bounds, unit, decay, setup, e)
+        amps, used = _amplitudes(amplitude_model, pavings, regs, bounds, unit, sgn, decay, setup, e,
+                                 sign == "alternate")
         log.timings["amplitudes"] = time.perf_counter() - t4
-        wave = Wave(profile_of(amps), float(amps.max()), e, decay)
+        wave = Wave(profile_of(amps, used), float(amps.max()), e, decay)
         spliced = build(setup, wave, Grid(Nr, M), opts, log, fans=fans_l, regions=regs, raise_on_fit=level == 2)
         if spliced is not None:
             break
@@ -304,22 +305,32 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
     return result(spliced, report, setup, patch_only)
 
 
-def _amplitudes(model: str, pavings: list, regs: list, bounds, unit, decay: str, setup, e: float) -> np.ndarray:
-    """The pavings' amplitudes (mm): the paper's, or (``material``) each one's least amplitude
-    whose piece of the rebuilt patch grows by its target ``beta K* A``
-    (:mod:`~wrinkle_cq.wrinkle.material`), below the limit ``min(0.999 x the smallest radius of
-    curvature, e)``; a paving no amplitude below it serves keeps the paper's (``reachable``
-    False). Sets ``amplitude`` (and ``reachable``, ``amplitude_limit``) in each paving."""
+def _amplitudes(model: str, pavings: list, regs: list, bounds, unit, signs, decay: str, setup, e: float,
+                alternate: bool):
+    """The pavings' amplitudes (mm) and signs: the paper's, or (``material``) each one's least
+    amplitude whose piece of the rebuilt patch grows by its target ``beta K* A``
+    (:mod:`~wrinkle_cq.wrinkle.material`) below the limit ``min(0.999 x the smallest radius of
+    curvature, e)``. With ``alternate`` signs a paving whose sign cannot take up its material
+    below the limit bulges the other way (``sign_flipped``); one no amplitude serves takes the
+    one closest to its target (``reachable`` False). Updates each paving's entries."""
     if model == "paper":
-        return np.array([pv["amplitude_paper"] for pv in pavings])
+        return np.array([pv["amplitude_paper"] for pv in pavings]), signs
     b = setup.b
     pieces = [piece_areas(r.points, displace(r, unit(r.s), decay), r.s, r.t, bounds, b.closed, b.length)
               for r in regs]
     a_lim = min(0.999 * min(curvature_limit(setup.shell, r) for r in regs), e)
+    used = np.array(signs, dtype=float)
     for p, pv in enumerate(pavings):
-        a, ok = solve_amplitude([pc[p] for pc in pieces], pv["area_increase_predicted"], a_lim)
-        pv.update(amplitude=a if ok else pv["amplitude_paper"], reachable=ok, amplitude_limit=a_lim)
-    return np.array([pv["amplitude"] for pv in pavings])
+        own = [pc[p] for pc in pieces]
+        a, ok = solve_amplitude(own, pv["area_increase_predicted"], a_lim)
+        flip = False
+        if not ok and alternate:
+            a2, ok2 = solve_amplitude([flipped(x) for x in own], pv["area_increase_predicted"], a_lim)
+            if ok2:
+                a, ok, flip = a2, True, True
+        used[p] = -signs[p] if flip else signs[p]
+        pv.update(amplitude=a, reachable=ok, sign=int(used[p]), sign_flipped=flip, amplitude_limit=a_lim)
+    return np.array([pv["amplitude"] for pv in pavings]), used
 
 
 def _measure(pavings: list, patches: list, regs: list, bounds, b, model: str, warnings: list) -> None:
@@ -332,19 +343,23 @@ def _measure(pavings: list, patches: list, regs: list, bounds, b, model: str, wa
         pv["area_increase_measured"] = float(x)
     if model != "material":
         return
-    far = [p for p, pv in enumerate(pavings)
-           if not pv["reachable"] and pv["area_increase_predicted"] > 0]
+    lim = pavings[0]["amplitude_limit"]
+    flip = [p for p, pv in enumerate(pavings) if pv["sign_flipped"]]
+    far = [p for p, pv in enumerate(pavings) if not pv["reachable"]]
     off = [p for p, pv in enumerate(pavings) if pv["reachable"] and pv["area_increase_predicted"] > 0
            and abs(pv["area_increase_measured"] / pv["area_increase_predicted"] - 1.0) > 0.02]
+
+    def ratios(ps):
+        return ", ".join(f"{p} ({pavings[p]['area_increase_measured'] / pavings[p]['area_increase_predicted']:.3g})"
+                         for p in ps)
     msg = []
+    if flip:
+        msg.append(f"paving(s) {', '.join(map(str, flip))} cannot take up their extra material on their alternating "
+                   f"side below {lim:.3g} mm (the amplitude limit) and bulge the other way")
     if far:
-        msg.append(f"paving(s) {', '.join(str(p) for p in far)} (sign "
-                   f"{', '.join('+' if pavings[p]['sign'] > 0 else '-' for p in far)}) cannot take up their extra "
-                   f"material with an amplitude below {pavings[0]['amplitude_limit']:.3g} mm (the smallest radius of "
-                   "curvature, or the extent) and keep the paper's amplitude")
+        msg.append(f"paving(s) {ratios(far)} (measured / target) cannot take up their extra material below {lim:.3g} mm "
+                   "(the smallest radius of curvature, or the extent): they take the amplitude that comes closest")
     if off:
-        ratios = ", ".join(f"{p}: {pavings[p]['area_increase_measured'] / pavings[p]['area_increase_predicted']:.3f}"
-                           for p in off)
-        msg.append(f"measured / target extra material over 2 % off on paving(s) {ratios}")
+        msg.append(f"measured / target extra material over 2 % off on paving(s) {ratios(off)}")
     if msg:
         warnings.append("; ".join(msg))
