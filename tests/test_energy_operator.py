@@ -31,9 +31,10 @@ def test_ellipsoid_end_to_end(mold_result):
     src, r = mold_result
     rep = r.report
     assert BRepCheck_Analyzer(r.shape.wrapped).IsValid()
-    # sewn: the only free boundary is the (now wrinkled, longer) rim
+    # sewn: the only free boundary is the (now wrinkled, longer) rim; it grows by 9 % (the inward
+    # half-waves, up to 7.7 mm deep, take up their material against the first-order loss -2Hw)
     grown = _free_length(wq.Shell(r.shape)) - _free_length(wq.Shell(src))
-    assert 0 < grown < 0.05 * rep["boundary"]["length"]
+    assert 0 < grown < 0.12 * rep["boundary"]["length"]
     assert rep["fit"]["max_deviation"] <= rep["fit"]["tolerance"] == 0.01
     # the pavings partition the strips, each meets the threshold, signs alternate
     segs = [(p["first"], p["last"]) for p in rep["pavings"]]
@@ -41,15 +42,15 @@ def test_ellipsoid_end_to_end(mold_result):
     assert all(p["K"] >= 0.1 - 1e-12 for p in rep["pavings"])
     assert [p["sign"] for p in rep["pavings"]] == [(-1) ** i for i in range(len(segs))]
     assert rep["wrinkles"] == len(segs) / 2
-    for p in rep["pavings"]:  # the half-wave's arc length is the paper's L'_G
-        assert half_wave_length(p["LG"], p["amplitude"]) == pytest.approx(
+    for p in rep["pavings"]:  # the paper's half-wave's arc length is L'_G
+        assert half_wave_length(p["LG"], p["amplitude_paper"]) == pytest.approx(
             0.05 * p["K"] * (p["LG"] + p["LO"]) + p["LG"], rel=1e-10)
     # Gauss-Bonnet and quadrature agree on every strip
     for s in rep["strips"]:
         assert s["K_gauss_bonnet"] == pytest.approx(s["K_quadrature"], rel=1e-4)
-    # measured extra material against the paper's prediction beta K* A (38.7 vs 41.1 mm2 measured)
+    # measured extra material against its target beta K* A (41.1 mm2; the paper's amplitudes: 38.7)
     meas, pred = rep["area"]["increase_measured"], rep["area_increase_predicted"]
-    assert meas > 0 and abs(meas / pred - 1) < 0.15
+    assert meas > 0 and abs(meas / pred - 1) < 0.02
 
 
 def test_the_displacement_never_exceeds_the_largest_amplitude(mold_result):
@@ -112,9 +113,27 @@ def test_cli_energy(tmp_path):
     data = json.loads(rep.read_text())
     assert {"strips", "pavings", "wrinkles", "area_increase_predicted"} <= set(data)
     assert set(data["strips"][0]) >= {"K", "K_quadrature", "LG", "LO"}
-    assert set(data["pavings"][0]) >= {"first", "last", "K", "LG", "LO", "amplitude", "sign"}
+    assert set(data["pavings"][0]) >= {"first", "last", "K", "LG", "LO", "amplitude", "sign", "amplitude_paper",
+                                       "area", "area_increase_predicted", "area_increase_measured"}
+    assert data["parameters"]["amplitude_model"] == "material"
+    assert f"target {data['area_increase_predicted']:.1f} mm2, measured {data['area_increase_measured']:.1f} mm2" \
+        in p.stdout
     assert plot.read_bytes()[:4] == b"\x89PNG"
     assert BRepCheck_Analyzer(wq.read_step(out).wrapped).IsValid()
+
+
+def test_cli_energy_paper_amplitude_model(tmp_path):
+    """``--amplitude-model paper``: the paper's boundary-length amplitudes, reported as such."""
+    out, rep = tmp_path / "w.step", tmp_path / "r.json"
+    p = _cli("energy", fixture_path("ellipsoid_mold"), "-o", out, "--edges", "2,5,8,11", "--extent", 15,
+             "--strips", 12, "--beta", 0.05, "--threshold", 0.2, "--amplitude-model", "paper", "--report", rep)
+    assert p.returncode == 0, p.stderr
+    data = json.loads(rep.read_text())
+    assert data["parameters"]["amplitude_model"] == "paper" and "paper amplitudes" in p.stdout
+    assert all(x["amplitude"] == x["amplitude_paper"] for x in data["pavings"])
+    bad = _cli("energy", fixture_path("ellipsoid_mold"), "-o", out, "--edges", "2,5,8,11", "--extent", 15,
+               "--beta", 0.05, "--threshold", 0.2, "--amplitude-model", "exact", "--force")
+    assert bad.returncode == 2 and "amplitude-model" in bad.stderr
 
 
 @pytest.mark.parametrize("flag,value,msg", [

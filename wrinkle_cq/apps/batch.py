@@ -86,7 +86,7 @@ OPERATORS: dict[str, dict[str, Any]] = {
                    "edges": True, "suffix": ".step"},
     "energy": {"required": ("extent", "beta", "threshold"),
                "optional": ("strips", "side", "sign", "solver", "kstar", "decay", "tolerance", "sub", "samples_t",
-                            "patch_only", "method", "curve_tolerance", "taper"),
+                            "patch_only", "method", "curve_tolerance", "taper", "amplitude_model"),
                "edges": True, "suffix": ".step"},
     "offset": {"required": ("distance",), "optional": ("side", "spacing", "curve_tolerance"), "edges": True,
                "suffix": ".step"},
@@ -98,7 +98,8 @@ NONNEGATIVE = {"threshold"}
 INTEGER = {"strips": 1, "samples_per_wave": 2, "samples_t": 2, "sub": 2, "iterations": 0}
 CHOICES = {"side": ("auto", "left", "right", "both"), "decay": ("linear", "smooth"),
            "sign": ("alternate", "outward", "inward"), "solver": ("dp", "milp", "anneal"),
-           "kstar": ("gauss-bonnet", "quadrature", "absolute"), "method": ("rk", "euler")}
+           "kstar": ("gauss-bonnet", "quadrature", "absolute"), "method": ("rk", "euler"),
+           "amplitude_model": ("material", "paper")}
 CURVE_KEYS = ("edges", "curve", "through", "section")  # the ways to give C: exactly one
 JOB_KEYS = {"name", "input", "operator", *CURVE_KEYS, "output", "report", "parameters", "sew_tolerance"}
 
@@ -511,7 +512,8 @@ def _execute(job: Job) -> dict:
                              p.pop("threshold"), **p)
         write_shape(res.topods_shape)
         rep = res.report
-        summary = {"wrinkles": rep["wrinkles"], "area_before": rep["area"]["before"], "area_after": rep["area"]["after"]}
+        summary = {"wrinkles": rep["wrinkles"], "area_before": rep["area"]["before"], "area_after": rep["area"]["after"],
+                   "material_target": rep["area_increase_predicted"], "material_measured": rep["area_increase_measured"]}
     elif job.operator == "offset":
         from ..wrinkle.offset import geodesic_offset_curve
 

@@ -290,7 +290,7 @@ def _cmd_parametric(args) -> int:
 def _run_energy(input_path, output, edges, extent, strips, beta, threshold, *, side="auto", sign="alternate",
                 solver="dp", kstar="gauss-bonnet", decay="linear", tolerance=0.01, patch_only=False, report=None,
                 plot=None, preview=None, force=False, sew_tolerance=None, samples_t=None, curve_tolerance=1.0,
-                taper=None):
+                taper=None, amplitude_model="material"):
     """The energy job: read, wrinkle (paper §4), write STEP (+ report, plot, preview)."""
     from pathlib import Path as _P
 
@@ -303,7 +303,7 @@ def _run_energy(input_path, output, edges, extent, strips, beta, threshold, *, s
     shape = read_model(input_path, sew_tolerance=sew_tolerance).shape
     res = energy_wrinkle(shape, edges, extent, strips, beta, threshold, side=side, sign=sign, solver=solver,
                          kstar=kstar, decay=decay, tolerance=tolerance, patch_only=patch_only, samples_t=samples_t,
-                         curve_tolerance=curve_tolerance, taper=taper)
+                         curve_tolerance=curve_tolerance, taper=taper, amplitude_model=amplitude_model)
     _write_outputs(res, input_path, output, report, preview,
                    f"{_P(input_path).name}: {res.report['wrinkles']:g} wrinkles "
                    f"({len(res.report['pavings'])} pavings), extent {extent:g} mm", plot=plot)
@@ -315,7 +315,8 @@ def _cmd_energy(args) -> int:
                       side=args.side, sign=args.sign, solver=args.solver, kstar=args.kstar, decay=args.decay,
                       tolerance=args.tolerance, patch_only=args.patch_only, report=args.report, plot=args.plot,
                       preview=args.preview, force=args.force, sew_tolerance=args.sew_tolerance,
-                      samples_t=args.samples_t, curve_tolerance=args.curve_tolerance, taper=args.taper)
+                      samples_t=args.samples_t, curve_tolerance=args.curve_tolerance, taper=args.taper,
+                      amplitude_model=args.amplitude_model)
     r = res.report
     for w in r["warnings"]:
         print(f"wrinkle-cq: warning: {w}", file=sys.stderr)
@@ -323,8 +324,10 @@ def _cmd_energy(args) -> int:
     print(f"energy wrinkle: {len(r['strips'])} strips, total K* {sum(x['K'] for x in r['strips']):.4g}, "
           f"{len(amps)} pavings = {r['wrinkles']:g} wrinkles"
           + (f", amplitude {min(amps):.2f}..{max(amps):.2f} mm" if amps else "")
-          + f"; extra material predicted {r['area_increase_predicted']:.1f} mm2, measured "
-          f"{r['area'].get('increase_measured', float('nan')):.1f} mm2; {r['timings']['total']:.2f} s -> {args.output}")
+          + f"; extra material target {r['area_increase_predicted']:.1f} mm2, measured "
+          f"{r['area_increase_measured']:.1f} mm2 over the pavings (whole shell "
+          f"{r['area'].get('increase_measured', float('nan')):.1f} mm2, {r['parameters']['amplitude_model']} "
+          f"amplitudes); {r['timings']['total']:.2f} s -> {args.output}")
     return EXIT_OK
 
 
@@ -497,6 +500,9 @@ def build_parser() -> argparse.ArgumentParser:
     en.add_argument("--solver", choices=["dp", "milp", "anneal"], default="dp")
     en.add_argument("--sign", choices=["alternate", "outward", "inward"], default="alternate")
     en.add_argument("--kstar", choices=["gauss-bonnet", "quadrature", "absolute"], default="gauss-bonnet")
+    en.add_argument("--amplitude-model", choices=["material", "paper"], default="material",
+                    help="material (default): each paving's amplitude takes up its extra material beta K* A exactly; "
+                         "paper: the paper's boundary-length rule")
     en.add_argument("--plot", help="PNG of K* per strip and the pavings")
     en.set_defaults(func=_cmd_energy)
 

@@ -284,7 +284,9 @@ def render(shape, path, curves=(), title: str = "", size=(1200, 560), views=((30
 
 def plot_energy(report: dict, path, title: str = "") -> None:
     """The energy operator's strips and pavings as a PNG (matplotlib, off-screen): K* per
-    strip (Gauss-Bonnet and quadrature), the threshold, each paving's span, sign and amplitude."""
+    strip (Gauss-Bonnet and quadrature), the threshold, each paving's span, sign and amplitude
+    (the paper's rule beside it), and each paving's extra material: the target ``beta K* A``
+    against the increase measured on the output (mm²), unreachable pavings marked."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -295,21 +297,40 @@ def plot_energy(report: dict, path, title: str = "") -> None:
 
     st = report["strips"]
     k = np.arange(len(st))
-    fig, (ax, bx) = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True, gridspec_kw={"height_ratios": [3, 2]})
+    fig, (ax, bx, mx) = plt.subplots(3, 1, figsize=(9, 7.5), sharex=True, gridspec_kw={"height_ratios": [3, 2, 2]})
     ax.bar(k, [x["K"] for x in st], color="#7fa7d9", label="K* per strip (used)")
     ax.plot(k, [abs(x["K_quadrature"]) for x in st], "k.", ms=4, label="|∬K dA| by quadrature")
     thr = report["parameters"]["threshold"]
     for p in report["pavings"]:
         ax.axvspan(p["first"] - 0.5, p["last"] + 0.5, color="#d95f02" if p["sign"] > 0 else "#1b9e77", alpha=0.12)
-        bx.bar(0.5 * (p["first"] + p["last"]), p["sign"] * p["amplitude"], width=p["last"] - p["first"] + 0.9,
-               color="#d95f02" if p["sign"] > 0 else "#1b9e77")
+        mid, wid = 0.5 * (p["first"] + p["last"]), p["last"] - p["first"] + 0.9
+        bx.bar(mid, p["sign"] * p["amplitude"], width=wid, color="#d95f02" if p["sign"] > 0 else "#1b9e77")
+        if "amplitude_paper" in p:
+            bx.plot([mid - 0.45 * wid, mid + 0.45 * wid], [p["sign"] * p["amplitude_paper"]] * 2, "k-", lw=1)
+        mx.bar(mid - 0.225 * wid, p["area_increase_predicted"], width=0.45 * wid, color="#7570b3")
+        mx.bar(mid + 0.225 * wid, p.get("area_increase_measured", np.nan), width=0.45 * wid,
+               color="#e7298a" if p.get("reachable", True) else "#999999")
     ax.set_ylabel("K* (dimensionless)")
     ax.set_title(title or f"{len(report['pavings'])} pavings, {report['wrinkles']:g} wrinkles "
                           f"(threshold {thr:g}, beta {report['parameters']['beta']:g})", fontsize=10)
     ax.legend(fontsize=8, loc="upper right")
     bx.axhline(0, color="k", lw=0.5)
     bx.set_ylabel("signed amplitude (mm)")
-    bx.set_xlabel("strip index along C")
+    bx.plot([], [], "k-", lw=1, label="the paper's amplitude")
+    bx.legend(fontsize=8, loc="best")
+    tgt, got = report.get("area_increase_predicted", np.nan), report.get("area_increase_measured", np.nan)
+    from matplotlib.patches import Patch
+
+    keys = [Patch(color="#7570b3", label=f"target beta K* A (total {tgt:.1f} mm²)"),
+            Patch(color="#e7298a", label=f"measured on the output by OCCT (total {got:.1f} mm²)")]
+    if report.get("unreachable"):
+        keys.append(Patch(color="#999999", label="measured, target out of reach"))
+    top = max([p["area_increase_predicted"] for p in report["pavings"]]
+              + [p.get("area_increase_measured", 0.0) for p in report["pavings"]] + [1e-9])
+    mx.set_ylim(min(0.0, *[p.get("area_increase_measured", 0.0) for p in report["pavings"]]) * 1.1, 1.45 * top)
+    mx.legend(handles=keys, fontsize=8, loc="upper right", ncol=len(keys))
+    mx.set_ylabel("extra material (mm²)")
+    mx.set_xlabel("strip index along C")
     fig.tight_layout()
     from ..io.paths import check_png
 

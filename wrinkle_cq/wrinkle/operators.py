@@ -182,8 +182,14 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
     taper : mm at each open end of C (as in :func:`parametric_wrinkle`); None (default): the
         first (last) paving's length at an end inside the surface, none on the free boundary
     amplitude_model : ``material`` or ``paper`` (step 3). Either way each paving reports its
-        target (``area_increase_predicted``), both amplitudes and ``area_increase_measured``,
-        OCCT's area of its output face(s) less that of the same spline through the unmoved grid
+        target (``area_increase_predicted``, mm²), both amplitudes (``amplitude_paper``,
+        ``amplitude``, mm) and ``area_increase_measured`` (mm²), OCCT's area of its output face(s)
+        less that of the same spline through the unmoved grid. ``material`` with ``sign=
+        "alternate"``: a paving whose side cannot take up its target below the amplitude limit
+        bulges the other way (listed in ``sign_flipped``); one neither side serves (only then,
+        or with ``outward``/``inward``) takes the amplitude closest to its target and is listed
+        in ``unreachable``; both named in one warning line. ``wrinkles`` stays the paper's count
+        (two pavings per wrinkle with alternating signs)
 
     Returns
     -------
@@ -256,6 +262,7 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
                                log.warnings)
         report.update(energy)
         report["area"]["increase_measured"] = report["area_increase_measured"] = 0.0
+        report["unreachable"], report["sign_flipped"] = [], []
         return WrinkleResult(setup.full.shape, None, report, setup.full.shape)
     bounds = np.array([st.s[pv["first"]] for pv in pavings] + [st.s[pavings[-1]["last"] + 1]])
     sgn = np.array([pv["sign"] for pv in pavings], dtype=float)
@@ -297,6 +304,8 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
     params["samples"] = [Nr, M]
     _measure(pavings, spliced.patches, regs, bounds, b, amplitude_model, log.warnings)
     energy["area_increase_measured"] = float(sum(p["area_increase_measured"] for p in pavings))
+    energy["unreachable"] = [p for p, pv in enumerate(pavings) if not pv.get("reachable", True)]
+    energy["sign_flipped"] = [p for p, pv in enumerate(pavings) if pv.get("sign_flipped", False)]
     log.timings["total"] = time.perf_counter() - t0
     report = common_report("energy", params, setup, spliced, log.timings, log.warnings)
     report.update(energy)
