@@ -14,13 +14,15 @@ heel, which the operator refuses as self-intersecting).
   30 strips, thresholds 0.2 and 0.1 (Fig. 16) and 0.05 (Fig. 14's lower value).
 
 What ours gives (measured with this script; ``wrinkles`` = pavings / 2 as the paper counts):
-the ellipsoid 22 pavings (11 wrinkles), 41.1 mm2 extra material predicted, 38.7 measured.
-The last (total K* 3.81 over both sides): 0.2 -> 11 pavings, 0.1 -> 16, 0.05 -> 18.
-On the last the measured area change (-196, +278, -151 mm2) does not follow the prediction
-(53, 34, 28 mm2): C is a sharp crease, and moving a crease along the bisector of its two
-normals changes the neighbouring faces' area at first order in the amplitude (sign by the
-paving's sign), which swamps the second-order stretch the paper's model predicts. On a
-smooth C (the mold's rim) the two agree within 6 %.
+the ellipsoid 22 pavings (11 wrinkles), 41.1 mm2 extra material targeted and 41.1 measured on
+the output's pavings. The last (total K* 3.81 over both sides): 0.2 -> 11 pavings, 0.1 -> 16,
+0.05 -> 18, taking up 52.9, 34.2 and 27.8 mm2, their targets (52.5, 33.7, 27.3 on the whole
+shell: the crease's spline), with the inward pavings (5, 8, 9) flipped outward: moving a crease
+along the bisector of its normals changes the neighbouring area at first order, and on this
+convex crease no inward amplitude below the 7.25 mm radius of curvature reaches its target.
+Those are the default, material-exact amplitudes (:mod:`wrinkle_cq.wrinkle.material`). With
+``amplitude_model="paper"`` (the paper's boundary-length rule) the ellipsoid measures 38.7 mm2
+and the last -196, +278, -151 mm2: the first-order term swamps the paper's estimate there.
 The paper got 6 and 9 pavings at 0.2 and 0.1 on its own last: the count depends on the
 last's curvature near its feather line (ours is a sharp crease with the strips' K* from both
 sides summed) and on beta, so only the trend (a higher threshold, fewer and larger wrinkles)
@@ -46,8 +48,10 @@ def run(name, select, extent, threshold, beta=0.05, **kw):
     r = wp.wrinkleEnergy(extent, 30, beta=beta, threshold=threshold, **kw)
     rep = r.report
     print(f"{name} threshold {threshold:g}: total K* {sum(s['K'] for s in rep['strips']):.3f}, "
-          f"{len(rep['pavings'])} pavings = {rep['wrinkles']:g} wrinkles, extra material predicted "
-          f"{rep['area_increase_predicted']:.1f} mm2, measured {rep['area'].get('increase_measured', 0.0):.1f} mm2")
+          f"{len(rep['pavings'])} pavings = {rep['wrinkles']:g} wrinkles, extra material target "
+          f"{rep['area_increase_predicted']:.1f} mm2, measured {rep['area_increase_measured']:.1f} mm2 over the "
+          f"pavings ({rep['area'].get('increase_measured', 0.0):.1f} on the whole shell), "
+          f"{len(rep['sign_flipped'])} flipped, {len(rep['unreachable'])} out of reach")
     return r
 
 

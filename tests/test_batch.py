@@ -96,6 +96,8 @@ def test_a_batch_with_the_bad_inputs_finishes_the_good_jobs(tmp_path):
      "parameters.wobble"),
     ('operator = "energy"\nedges = [1]\nparameters = { extent = 5.0, beta = 0.1, threshold = 0.1, strips = 0 }',
      "parameters.strips"),
+    ('operator = "energy"\nedges = [1]\nparameters = { extent = 5.0, beta = 0.1, threshold = 0.1, '
+     'amplitude_model = "exact" }', "parameters.amplitude_model"),
     ('operator = "offset"\nedges = [1]\nparameters = { distance = 5.0 }\ncolour = "red"', "colour"),
 ])
 def test_job_file_errors_name_file_job_and_field(tmp_path, body, field):

@@ -9,6 +9,10 @@ fixtures the increase OCCT measures on the output per paving is held against its
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -185,3 +189,16 @@ def test_a_bad_amplitude_model_is_refused():
     src = wq.read_step(fixture_path("ellipsoid_mold"))
     with pytest.raises(wq.ParameterError, match="amplitude_model must be one of material, paper"):
         wq.energy_wrinkle(src, [2, 5, 8, 11], 15.0, 6, beta=BETA, threshold=0.1, amplitude_model="exact")
+
+
+def test_a_job_file_takes_the_amplitude_model(tmp_path):
+    """The job key ``amplitude_model`` reaches the operator (``wrinkle-cq run``)."""
+    job = tmp_path / "j.toml"
+    job.write_text(f'input = "{fixture_path("ellipsoid_mold")}"\noperator = "energy"\nedges = [2, 5, 8, 11]\n'
+                   f'output = "{tmp_path / "o.step"}"\nreport = "{tmp_path / "r.json"}"\n'
+                   'parameters = { extent = 15.0, strips = 12, beta = 0.05, threshold = 0.2, amplitude_model = "paper" }\n')
+    p = subprocess.run([sys.executable, "-m", "wrinkle_cq", "run", str(job)], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    rep = json.loads((tmp_path / "r.json").read_text())
+    assert rep["parameters"]["amplitude_model"] == "paper"
+    assert all(x["amplitude"] == x["amplitude_paper"] for x in rep["pavings"])

@@ -21,6 +21,49 @@ grid is ``P + a D`` (D the displacement at unit amplitude), so ``S_u x S_v = A +
 per quadrature node: the area is a cheap, exact function of a, scanned then solved by
 ``brentq``. A paving's piece depends only on its own amplitude (the half-waves vanish at the
 paving ends, where the spline has its C0 breaks), so the pavings are solved one by one.
+
+Which signs can take up the material
+------------------------------------
+Write a paving's displacement ``w = sigma a f`` (``sigma = +-1`` its sign, ``f >= 0`` the
+half-wave times the decay, ``a > 0``). Its area grows by
+
+    dA(a) = sigma a I1 + a^2 I2,   I1 = integral of -2 H f dA,
+                                   I2 = integral of (K f^2 + |grad f|^2 / 2) dA
+
+(to second order; the solver uses the exact area). ``I2 > 0`` on every band met so far (the
+gradient term dominates K for wrinkles shorter than the radii of curvature). Then:
+
+* **Convex along N** (H < 0: a mold or a last seen from outside, N outward; ``I1 > 0``):
+  the outward sign (+N) gains area at once, ``a ~ target / I1`` for a small target (shallow
+  half-waves: 0.25-0.5 mm on the mold against the paper's 0.7-1.9 mm). The inward sign first
+  *loses* area, down to ``-I1^2 / (4 I2)`` at ``a = I1 / (2 I2)``, and reaches the target only
+  at ``a = (I1 + sqrt(I1^2 + 4 I2 target)) / (2 I2)``: deep dents (2.8-7.7 mm on the mold),
+  out of reach where that exceeds the limit.
+* **Concave along N** (H > 0; ``I1 < 0``): the same with the signs swapped: inward is cheap,
+  outward must first make up its loss.
+* **H = 0** (a saddle with balanced curvatures, or where the bands' H changes sign): either
+  sign, ``a ~ sqrt(target / I2)``.
+
+The limit is ``min(0.999 x the smallest radius of curvature in the region, e)`` (beyond the
+radius the displaced surface intersects itself). The default ``sign="alternate"`` keeps the
+paper's alternating signs wherever each paving reaches its target on its own side; a paving
+that cannot bulges the other way (``sign_flipped``; on a convex band that is outward) and one
+warning line names them. A paving neither side serves (where even the cheap side would have to
+go deeper than the limit) takes the scanned amplitude that comes closest (``unreachable``, named in the same
+warning). ``sign="outward"``/``"inward"`` are kept as asked: on a convex band outward always
+reaches its target, inward may not (``unreachable``). ``amplitude_model="paper"`` applies the
+paper's rule unchanged: its outward half-waves on a convex band take up more than the target
+and its inward ones less (on the mold 38.7 mm² in all against 41.1).
+
+The paving
+----------
+The paving (the DP optimum of ``F = sum beta K*_p (LG_p + LO_p)`` under ``K*_p >= threshold``)
+is chosen before any amplitude and is the same in both models. Its cost still ranks pavings by
+material: a strip of extent e between geodesics is close to a trapezoid, ``A_p ~ e (LG_p +
+LO_p) / 2``, so ``F ~ (2 / e) sum beta K*_p A_p``, the total target (on the mold ``F e / 2``
+is 40.3 mm² against 41.1), and with exact amplitudes the target is what the output takes up.
+What the cost does not see is how deep each paving must go to take it up (the sign and the
+first-order term above), nor whether it can.
 """
 
 from __future__ import annotations
