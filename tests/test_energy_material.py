@@ -10,8 +10,6 @@ fixtures the increase OCCT measures on the output per paving is held against its
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -169,6 +167,9 @@ def test_measured_extra_material_meets_its_target_per_paving(name, sign):
         assert not named
     if sign == "outward":
         assert rep["sign_flipped"] == [] and all(p["sign"] == 1 for p in pv)
+    if name == "shoe_last" and sign == "alternate":  # its convex crease: every inward paving flips
+        assert rep["sign_flipped"] == [k for k in range(len(pv)) if k % 2 == 1]
+        assert all(p["sign"] == 1 for p in pv) and rep["unreachable"] == []
 
 
 def test_the_paper_model_reproduces_the_papers_amplitudes():
@@ -183,6 +184,26 @@ def test_the_paper_model_reproduces_the_papers_amplitudes():
         assert p["sign"] == (-1) ** k
     assert rep["area"]["increase_measured"] == pytest.approx(38.7, abs=0.05)
     assert rep["area_increase_predicted"] == pytest.approx(41.1, abs=0.05)
+    # the material-exact model keeps the paving (the DP optimum) and its targets untouched
+    mat = wq.energy_wrinkle(src, [2, 5, 8, 11], 15.0, 30, beta=BETA, threshold=0.1).report
+    keep = ("first", "last", "K", "LG", "LO", "area", "area_increase_predicted", "amplitude_paper")
+    assert [{k: p[k] for k in keep} for p in mat["pavings"]] == [{k: p[k] for k in keep} for p in rep["pavings"]]
+    assert mat["paving_cost"] == rep["paving_cost"]
+
+
+def test_pavings_out_of_reach_are_named():
+    """``sign="inward"`` on the shoe last's convex crease: no inward amplitude below the limit
+    (the smallest radius of curvature) takes up the material, so every paving is listed as out of
+    reach, keeps the amplitude that comes closest (short of its target) and one warning names them."""
+    src = wq.read_step(fixture_path("shoe_last"))
+    rep = wq.energy_wrinkle(src, [0, 1], 15.0, 12, beta=BETA, threshold=0.1, side="both", sign="inward").report
+    pv = rep["pavings"]
+    assert rep["unreachable"] == list(range(len(pv))) and rep["sign_flipped"] == []
+    assert all(not p["reachable"] and p["sign"] == -1 for p in pv)
+    assert all(p["area_increase_measured"] < 0.98 * p["area_increase_predicted"] for p in pv)
+    assert all(0 <= p["amplitude"] <= p["amplitude_limit"] for p in pv)
+    named = [w for w in rep["warnings"] if "cannot take up" in w]
+    assert len(named) == 1 and "closest" in named[0] and all(str(k) in named[0] for k in range(len(pv)))
 
 
 def test_a_bad_amplitude_model_is_refused():
@@ -192,13 +213,18 @@ def test_a_bad_amplitude_model_is_refused():
 
 
 def test_a_job_file_takes_the_amplitude_model(tmp_path):
-    """The job key ``amplitude_model`` reaches the operator (``wrinkle-cq run``)."""
+    """The job key ``amplitude_model`` is checked with the job file and reaches the operator."""
+    from wrinkle_cq.apps.batch import load_jobs, run_job
+
     job = tmp_path / "j.toml"
     job.write_text(f'input = "{fixture_path("ellipsoid_mold")}"\noperator = "energy"\nedges = [2, 5, 8, 11]\n'
                    f'output = "{tmp_path / "o.step"}"\nreport = "{tmp_path / "r.json"}"\n'
                    'parameters = { extent = 15.0, strips = 12, beta = 0.05, threshold = 0.2, amplitude_model = "paper" }\n')
-    p = subprocess.run([sys.executable, "-m", "wrinkle_cq", "run", str(job)], capture_output=True, text=True)
-    assert p.returncode == 0, p.stderr
+    (j,) = load_jobs(job)
+    res = run_job(j)
+    assert res.status == "done", res.error
     rep = json.loads((tmp_path / "r.json").read_text())
+    assert (res.summary["material_target"], res.summary["material_measured"]) == \
+        (rep["area_increase_predicted"], rep["area_increase_measured"])
     assert rep["parameters"]["amplitude_model"] == "paper"
     assert all(x["amplitude"] == x["amplitude_paper"] for x in rep["pavings"])
