@@ -38,7 +38,9 @@ gradient term dominates K for wrinkles shorter than the radii of curvature). The
   half-waves: 0.25-0.5 mm on the mold against the paper's 0.7-1.9 mm). The inward sign first
   *loses* area, down to ``-I1^2 / (4 I2)`` at ``a = I1 / (2 I2)``, and reaches the target only
   at ``a = (I1 + sqrt(I1^2 + 4 I2 target)) / (2 I2)``: deep dents (2.8-7.7 mm on the mold),
-  out of reach where that exceeds the limit.
+  out of reach where that exceeds the limit. That depth does not shrink with the target: it is
+  at least ``I1 / I2`` (where the loss is made up) however little material the paving needs,
+  so an inward paving is either deep or, with ``alternate``, flipped.
 * **Concave along N** (H > 0; ``I1 < 0``): the same with the signs swapped: inward is cheap,
   outward must first make up its loss.
 * **H = 0** (a saddle with balanced curvatures, or where the bands' H changes sign): either
@@ -54,6 +56,14 @@ warning). ``sign="outward"``/``"inward"`` are kept as asked: on a convex band ou
 reaches its target, inward may not (``unreachable``). ``amplitude_model="paper"`` applies the
 paper's rule unchanged: its outward half-waves on a convex band take up more than the target
 and its inward ones less (on the mold 38.7 mm² in all against 41.1).
+
+What is measured
+----------------
+The report's ``area_increase_measured`` per paving is OCCT's area of the output faces of that
+paving less that of the same spline through the unmoved grid: the wrinkle's own increase.
+The whole shell's ``area.after - area.before`` differs from their sum by the rebuild's own
+area error (the spline through the unmoved grid against the faces it replaces), the same at
+any amplitude: on a real men's last 91.19 against 95.39 mm², and -4.21 mm² with beta 1e-9.
 
 The paving
 ----------
