@@ -110,7 +110,7 @@ def _truth_case(name):
 def test_displaced_area_against_the_closed_form(name, model):
     """Per paving, the exact area increase of the displaced surface at the amplitude the operator
     chose, against OCCT's measurement on the output (both models) and against the target
-    ``beta K* A`` (material model: within 1 %; the paper's rule misses it, by the first-order
+    ``beta K* A`` (material model: within 0.2 %, measured 1e-5; the paper's rule misses it, by the first-order
     term ``-2 H w``: its outward half-waves take up more, its inward ones less or negative)."""
     src, edges, kw, truth = _truth_case(name)
     r = wq.energy_wrinkle(src, edges, 15.0, 12, beta=BETA, threshold=0.1, amplitude_model=model, **kw)
@@ -119,9 +119,9 @@ def test_displaced_area_against_the_closed_form(name, model):
     assert rep["sign_flipped"] == [] and rep["unreachable"] == []
     for p in rep["pavings"]:
         exact = truth(p["LG"], p["sign"] * p["amplitude"])
-        assert p["area_increase_measured"] == pytest.approx(exact, rel=0.01, abs=0.01)
+        assert p["area_increase_measured"] == pytest.approx(exact, rel=2e-3, abs=0.01)
         if model == "material":
-            assert exact == pytest.approx(p["area_increase_predicted"], rel=0.01)
+            assert exact == pytest.approx(p["area_increase_predicted"], rel=2e-3)
         else:  # the paper's boundary-length amplitude, and what it really takes up
             assert p["amplitude"] == p["amplitude_paper"]
             assert (exact > p["area_increase_predicted"]) == (p["sign"] > 0)
