@@ -96,16 +96,24 @@ SCAN = 128  # amplitudes scanned before the root is bracketed
 @dataclass
 class PieceArea:
     """The area (mm²) of one piece of a displaced spline as a function of the amplitude a (mm):
-    ``sum w |A + a B + a^2 C|`` over the quadrature nodes (A, B, C (n, 3) mm², w (n,))."""
+    ``sum w |A + a B + a^2 C|`` over the quadrature nodes (A, B, C the (n, 3) coefficients of
+    ``S_u x S_v`` in a, mm²; w (n,) the weights), held as the coefficients ``q`` (5, n) of
+    ``|A + a B + a^2 C|^2 = q0 + q1 a + q2 a^2 + q3 a^3 + q4 a^4`` (mm⁴)."""
 
-    A: np.ndarray
-    B: np.ndarray
-    C: np.ndarray
+    q: np.ndarray
     w: np.ndarray
 
+    @classmethod
+    def of(cls, A: np.ndarray, B: np.ndarray, C: np.ndarray, w: np.ndarray) -> "PieceArea":
+        dot = lambda x, y: np.einsum("ij,ij->i", x, y)  # noqa: E731
+        return cls(np.array([dot(A, A), 2 * dot(A, B), dot(B, B) + 2 * dot(A, C), 2 * dot(B, C), dot(C, C)]), w)
+
     def __call__(self, a) -> np.ndarray:
-        a = np.atleast_1d(np.asarray(a, dtype=float))[:, None, None]
-        return np.sum(self.w * np.linalg.norm(self.A + a * self.B + a * a * self.C, axis=2), axis=1)
+        a = np.atleast_1d(np.asarray(a, dtype=float))[:, None]
+        sq = self.q[4] * a + self.q[3]
+        for k in (2, 1, 0):
+            sq = sq * a + self.q[k]
+        return np.sqrt(np.maximum(sq, 0.0)) @ self.w
 
 
 def _nodes(knots: np.ndarray, lo: float, hi: float, order: int):
@@ -159,13 +167,14 @@ def piece_areas(points: np.ndarray, unit: np.ndarray, s: np.ndarray, t: np.ndarr
         su1, sv1 = _tangents(cD, bu, dbu, bv, dbv)
         f = lambda x: x.reshape(-1, 3)  # noqa: E731
         A, B = np.cross(f(su0), f(sv0)), np.cross(f(su0), f(sv1)) + np.cross(f(su1), f(sv0))
-        out.append(PieceArea(A, B, np.cross(f(su1), f(sv1)), (wu[:, None] * wv[None, :]).ravel()))
+        out.append(PieceArea.of(A, B, np.cross(f(su1), f(sv1)), (wu[:, None] * wv[None, :]).ravel()))
     return out
 
 
 def flipped(piece: PieceArea) -> PieceArea:
-    """The same piece displaced the other way (amplitude -a): ``B`` changes sign."""
-    return PieceArea(piece.A, -piece.B, piece.C, piece.w)
+    """The same piece displaced the other way (amplitude -a): ``B`` changes sign, and with it
+    the odd coefficients of the squared norm."""
+    return PieceArea(piece.q * np.array([1.0, -1.0, 1.0, -1.0, 1.0])[:, None], piece.w)
 
 
 def solve_amplitude(pieces: list[PieceArea], target: float, a_max: float) -> tuple[float, bool]:
