@@ -83,14 +83,15 @@ from dataclasses import dataclass
 import numpy as np
 from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace
 from scipy.interpolate import BSpline
-from scipy.optimize import brentq
+from scipy.optimize import brentq, minimize_scalar
 
 from ..geometry.shell import surface_area
 from .rebuild import break_spline, spline_surface, split_at_breaks
 
 MODELS = ("material", "paper")
 GAUSS_ORDER = 5  # nodes per knot span and direction (converged to ~1e-9 relative on the fixtures)
-SCAN = 128  # amplitudes scanned before the root is bracketed
+SCAN = 32  # amplitudes scanned before the root is bracketed (the growth has one minimum: the first
+# sign change is the least root)
 
 
 @dataclass
@@ -177,10 +178,11 @@ def flipped(piece: PieceArea) -> PieceArea:
     return PieceArea(piece.q * np.array([1.0, -1.0, 1.0, -1.0, 1.0])[:, None], piece.w)
 
 
-def solve_amplitude(pieces: list[PieceArea], target: float, a_max: float) -> tuple[float, bool]:
+def solve_amplitude(pieces: list[PieceArea], target: float, a_max: float, refine: bool = True) -> tuple[float, bool]:
     """The least amplitude a in (0, ``a_max``] (mm) whose pieces (the paving on each side of C)
-    grow by ``target`` mm² in all, and True; when none in that range does, the scanned one that
-    comes closest (the largest growth, 0 where every amplitude loses area) and False."""
+    grow by ``target`` mm² in all, and True; when none in that range does, the one that comes
+    closest (the largest growth, 0 where every amplitude loses area; the best scanned one unless
+    ``refine``) and False."""
     if target <= 0:
         return 0.0, True
     base = sum(float(pc(0.0)[0]) for pc in pieces)
@@ -190,10 +192,16 @@ def solve_amplitude(pieces: list[PieceArea], target: float, a_max: float) -> tup
     a = a_max * (np.arange(0, SCAN + 1) / SCAN) ** 2  # denser near 0, where outward roots lie
     g = gain(a)
     hit = np.flatnonzero(g >= 0.0)
-    if not hit.size:
-        return float(a[int(np.argmax(g))]), False
+    if not hit.size:  # the largest growth: refined between the scanned neighbours of the best
+        k = int(np.argmax(g))
+        if not refine:
+            return float(a[k]), False
+        lo, hi = float(a[max(k - 1, 0)]), float(a[min(k + 1, SCAN)])
+        best = minimize_scalar(lambda x: -float(gain(x)[0]), bounds=(lo, hi), method="bounded",
+                               options={"xatol": 1e-9})
+        return (float(best.x), False) if -best.fun > g[k] else (float(a[k]), False)
     k = int(hit[0])
-    return float(brentq(lambda x: float(gain(x)[0]), float(a[k - 1]), float(a[k]), xtol=1e-12, rtol=1e-12,
+    return float(brentq(lambda x: float(gain(x)[0]), float(a[k - 1]), float(a[k]), xtol=1e-10, rtol=1e-12,
                         maxiter=200)), True
 
 

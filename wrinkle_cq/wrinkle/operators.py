@@ -331,12 +331,14 @@ def _amplitudes(model: str, pavings: list, regs: list, bounds, unit, signs, deca
     used = np.array(signs, dtype=float)
     for p, pv in enumerate(pavings):
         own = [pc[p] for pc in pieces]
-        a, ok = solve_amplitude(own, pv["area_increase_predicted"], a_lim)
+        a, ok = solve_amplitude(own, pv["area_increase_predicted"], a_lim, refine=not alternate)
         flip = False
         if not ok and alternate:
             a2, ok2 = solve_amplitude([flipped(x) for x in own], pv["area_increase_predicted"], a_lim)
             if ok2:
                 a, ok, flip = a2, True, True
+            else:  # neither side: the closest on its own side
+                a, ok = solve_amplitude(own, pv["area_increase_predicted"], a_lim)
         used[p] = -signs[p] if flip else signs[p]
         pv.update(amplitude=a, reachable=ok, sign=int(used[p]), sign_flipped=flip, amplitude_limit=a_lim)
     return np.array([pv["amplitude"] for pv in pavings]), used
