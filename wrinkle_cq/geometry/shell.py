@@ -386,10 +386,16 @@ class Shell:
         return float(min(np.linalg.norm(p - q) for p in pa for q in pb))
 
 
-def surface_area(shape) -> float:
-    """The area of a shape's faces (mm²; a CadQuery shape or a ``TopoDS_Shape``)."""
+def surface_area(shape, eps: float | None = None) -> float:
+    """The area of a shape's faces (mm²; a CadQuery shape or a ``TopoDS_Shape``): OCCT's fixed
+    Gauss rule, or with ``eps`` its adaptive integration to that relative error (a strongly
+    displaced spline face needs it: 0.7 % off by the fixed rule on the lofted last's 5 mm wrinkle,
+    1e-10 with ``eps = 1e-9``)."""
     props = GProp_GProps()
-    BRepGProp.SurfaceProperties_s(getattr(shape, "wrapped", shape), props)
+    if eps is None:
+        BRepGProp.SurfaceProperties_s(getattr(shape, "wrapped", shape), props)
+    else:
+        BRepGProp.SurfaceProperties_s(getattr(shape, "wrapped", shape), props, float(eps))
     return float(props.Mass())
 
 

@@ -60,10 +60,12 @@ and its inward ones less (on the mold 38.7 mm² in all against 41.1).
 What is measured
 ----------------
 The report's ``area_increase_measured`` per paving is OCCT's area of the output faces of that
-paving less that of the same spline through the unmoved grid: the wrinkle's own increase.
-The whole shell's ``area.after - area.before`` differs from their sum by the rebuild's own
-area error (the spline through the unmoved grid against the faces it replaces), the same at
-any amplitude: on a real men's last 91.19 against 95.39 mm², and -4.21 mm² with beta 1e-9.
+paving less that of the same spline through the unmoved grid: the wrinkle's own increase, by
+OCCT's adaptive integration (``GPROP_EPS``; its fixed Gauss rule was 0.7 % off on the lofted
+last's 5 mm dent). The whole shell's ``area.after - area.before`` (the fixed rule, as for every
+operator) can differ from their sum by that rule's error on the large faces: on a real men's
+last 91.19 against 95.39 mm² (and -4.21 mm² at zero amplitude), where the adaptive rule gives
+95.45 for the shell (0.06 at zero amplitude: the rebuild's own area error).
 
 The paving
 ----------
@@ -90,6 +92,7 @@ from .rebuild import break_spline, spline_surface, split_at_breaks
 
 MODELS = ("material", "paper")
 GAUSS_ORDER = 5  # nodes per knot span and direction (converged to ~1e-9 relative on the fixtures)
+GPROP_EPS = 1e-9  # relative error of OCCT's adaptive area integration for the measured increase
 SCAN = 32  # amplitudes scanned before the root is bracketed (the growth has one minimum: the first
 # sign change is the least root)
 
@@ -214,10 +217,10 @@ def zero_pieces(points: np.ndarray, s: np.ndarray, t: np.ndarray, bounds: np.nda
 
 
 def measured_increase(patches: list, before: list) -> np.ndarray:
-    """Per paving, the area (mm², OCCT ``BRepGProp``) of the output's piece faces ``patches``
+    """Per paving, the area (mm², OCCT ``BRepGProp``, adaptive to :data:`GPROP_EPS`) of the output's piece faces ``patches``
     less that of the same pieces through the undisplaced grid ``before`` (both lists side by
     side, pavings in order within each side)."""
     n = len(before[0])
-    after = np.array([surface_area(f) for f in patches]).reshape(-1, n)
-    base = np.array([[surface_area(f) for f in side] for side in before])
+    after = np.array([surface_area(f, GPROP_EPS) for f in patches]).reshape(-1, n)
+    base = np.array([[surface_area(f, GPROP_EPS) for f in side] for side in before])
     return (after - base).sum(axis=0)
