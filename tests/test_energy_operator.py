@@ -70,10 +70,15 @@ def test_raising_the_threshold_never_adds_pavings(mold_result):
     assert all(b <= a for a, b in zip(counts, counts[1:])) and counts[0] == 30 and counts[-1] == 1
 
 
-def test_no_feasible_paving_drapes_without_wrinkles():
+def test_no_feasible_paving_drapes_without_wrinkles(tmp_path):
+    from wrinkle_cq.apps.preview import plot_energy
+
     src = wq.read_step(fixture_path("ellipsoid_mold"))
     r = wq.energy_wrinkle(src, RIM, 15.0, 10, beta=0.05, threshold=100.0)
     assert r.patch is None and r.report["wrinkles"] == 0 and r.report["pavings"] == []
+    assert r.report["area_increase_measured"] == 0.0 and r.report["unreachable"] == r.report["sign_flipped"] == []
+    plot_energy(r.report, tmp_path / "k.png")  # the strips, no paving panel to fill
+    assert (tmp_path / "k.png").read_bytes()[:4] == b"\x89PNG"
     assert "drapes without wrinkles" in r.report["warnings"][-1]
     assert r.report["area"]["after"] == pytest.approx(r.report["area"]["before"], rel=1e-12)
 

@@ -327,7 +327,7 @@ def plot_energy(report: dict, path, title: str = "") -> None:
         keys.append(Patch(color="#999999", label="measured, target out of reach"))
     top = max([p["area_increase_predicted"] for p in report["pavings"]]
               + [p.get("area_increase_measured", 0.0) for p in report["pavings"]] + [1e-9])
-    mx.set_ylim(min(0.0, *[p.get("area_increase_measured", 0.0) for p in report["pavings"]]) * 1.1, 1.45 * top)
+    mx.set_ylim(min([0.0] + [p.get("area_increase_measured", 0.0) for p in report["pavings"]]) * 1.1, 1.45 * top)
     mx.legend(handles=keys, fontsize=8, loc="upper right", ncol=len(keys))
     mx.set_ylabel("extra material (mm²)")
     mx.set_xlabel("strip index along C")
