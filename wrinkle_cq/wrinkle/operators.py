@@ -325,7 +325,6 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
                       split=lambda sf: split_at_breaks(sf, bounds),
                       samples_hint=f"raise samples_t (now {M}, along the geodesics; along C the samples were "
                                    f"doubled twice already) or the tolerance")
-    wave = Wave(profile, float(amps.max()), e, decay)
     spliced = None
     for level in range(3):
         Nr = strips * q * 2 ** level + (0 if b.closed else 1)
