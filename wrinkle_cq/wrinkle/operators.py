@@ -23,7 +23,7 @@ from .energy import pave, sine_amplitude
 from .parametric import WaveProfile, check_parameters, taper as taper_window
 from .patch import FitOptions, Grid, Log, Spliced, Wave, build, trace_fan
 from .rebuild import fit_patch_breaks, split_at_breaks
-from .report import WrinkleResult, common_report, result
+from .report import WrinkleResult, common_report, curve_of, result
 from .setup import prepare
 from .strips import strips_from_fan
 
@@ -281,7 +281,7 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
                                log.warnings)
         report.update(energy)
         report["area"]["increase_measured"] = 0.0
-        return WrinkleResult(setup.full.shape, None, report, setup.full.shape)
+        return WrinkleResult(setup.full.shape, None, report, setup.full.shape, curve_of(setup))
     bounds = np.array([st.s[pv["first"]] for pv in pavings] + [st.s[pavings[-1]["last"] + 1]])
     amps = np.array([pv["amplitude"] for pv in pavings])
     sgn = np.array([pv["sign"] for pv in pavings], dtype=float)
