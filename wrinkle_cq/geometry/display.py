@@ -22,7 +22,6 @@ one each run).
 
 from __future__ import annotations
 
-import copyreg
 import sys
 
 from .topology import to_cq
@@ -123,8 +122,12 @@ class Viewable:
         state = self.__dict__.get("_view_state") or frozenset()
         plain = getattr(type(self), "_plain_class", type(self))
         own = {k: v for k, v in vars(self).items() if k not in state and k != "_view_state"}
-        return copyreg.__newobj__, (plain,), own, None, None
+        return _restore, (plain, own)
 
-    def __setstate__(self, state):
-        self.__dict__.update(state)
-        self.view_ready()
+
+def _restore(plain: type, state: dict):
+    """A pickled Viewable: its own attributes, an assembly again if CadQuery is loaded."""
+    obj = object.__new__(plain)
+    obj.__dict__.update(state)
+    obj.view_ready()
+    return obj

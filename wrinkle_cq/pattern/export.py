@@ -12,14 +12,25 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace, BRepBuilderAPI_MakePolygon
+from OCP.gp import gp_Pnt
 
+from ..geometry.display import Viewable
+from ..geometry.topology import make_compound
 from ..io.paths import check_png, check_tail
 from ..io.shapes import write_atomic
 
 
-@dataclass
-class Pattern:
+@dataclass(repr=False)
+class Pattern(Viewable):
     """A flat pattern.
+
+    It shows wherever a CadQuery shape does (:mod:`wrinkle_cq.geometry.display`): with CadQuery
+    loaded (after :meth:`~wrinkle_cq.geometry.display.Viewable.view_ready`, which
+    :func:`~wrinkle_cq.pattern.flatten.flatten` calls once the pattern is complete) it is a
+    ``cadquery.Assembly`` "pattern" of the parts ``piece`` (the flat piece in the xy plane, a
+    planar face bounded by the outline), ``outline`` (its loops as edges, as the DXF has them)
+    and ``reference`` (the reference lines, green). ``repr`` gives its areas and errors.
 
     Attributes
     ----------
@@ -37,6 +48,33 @@ class Pattern:
     flat: np.ndarray
     triangles: np.ndarray
     report: dict = field(default_factory=dict)
+
+    PIECE = (0.86, 0.74, 0.55)  # the flat piece: leather tan
+    OUTLINE = (0.15, 0.15, 0.15)
+
+    def view_name(self) -> str:
+        return "pattern"
+
+    def view_parts(self) -> list:
+        """The flat piece (a planar face; None when there is no outline), its outline loops
+        and the reference lines, in the xy plane (mm)."""
+        loops = [polyline(loop, closed=True) for loop in self.outline]
+        lines = [polyline(line, closed=False) for line in self.reference if len(line) > 1]
+        return [("piece", planar_face(self.outline), self.PIECE),
+                ("outline", make_compound(loops) if loops else None, self.OUTLINE),
+                ("reference", make_compound(lines) if lines else None, self.REFERENCE)]
+
+    def __repr__(self):
+        r = self.report
+        parts = [f"{len(self.outline)} loop{'s' if len(self.outline) != 1 else ''}"]
+        if "area" in r:
+            parts.append(f"flat {r['area']['flat']:.1f} mm² vs 3D {r['area']['exact']:.1f} mm²")
+        if "length_error" in r:
+            parts.append(f"length error max {100 * r['length_error']['max']:.2f} %, "
+                         f"mean {100 * r['length_error']['mean']:.2f} %")
+        if "extra_material" in r:
+            parts.append(f"extra material {r['extra_material']['mm2']:.1f} mm² ({r['extra_material']['percent']:.2f} %)")
+        return f"Pattern({'; '.join(parts)})"
 
     def stretch(self) -> np.ndarray:
         """(m, 2) singular values σ1 >= σ2 of each triangle's flattening map."""
@@ -93,6 +131,33 @@ class Pattern:
                                 check=check_png if fmt == "png" else check_tail(b"</svg>"))
         finally:
             plt.close(fig)
+
+
+def polyline(points, closed: bool):
+    """An OCCT wire through 2D points (mm, in the xy plane), closed back to the first point."""
+    poly = BRepBuilderAPI_MakePolygon()
+    for x, y in np.asarray(points, dtype=float)[:, :2]:
+        poly.Add(gp_Pnt(float(x), float(y), 0.0))
+    if closed:
+        poly.Close()
+    return poly.Wire()
+
+
+def planar_face(loops):
+    """The planar face bounded by closed 2D loops (the outer one first; the others holes), or
+    None for no loops."""
+    if not loops:
+        return None
+
+    def signed_area(p):
+        p = np.asarray(p, dtype=float)
+        return 0.5 * float(np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1]))
+
+    outer = loops[0] if signed_area(loops[0]) > 0 else loops[0][::-1]  # counter-clockwise
+    mf = BRepBuilderAPI_MakeFace(polyline(outer, closed=True), True)
+    for hole in loops[1:]:
+        mf.Add(polyline(hole if signed_area(hole) < 0 else hole[::-1], closed=True))  # clockwise
+    return mf.Face()
 
 
 def triangle_stretch(P: np.ndarray, U: np.ndarray, F: np.ndarray) -> np.ndarray:
