@@ -9,7 +9,11 @@
 
     python tests/cq_editor_replay.py SCRIPT [--runs 3] [--reload-cq]
 
-Prints one line per run (``run N ok: K objects``) and exits 1 at the first failure.
+Every shown object is then made into what CQ-editor displays (:func:`displayed`: its
+``make_AIS``/``to_compound``, cq_editor/cq_utils.py), which refuses what CQ-editor refuses.
+
+Prints one line per run (``run N ok: K objects``, then each object's displayed parts as
+``name=F faces/E edges``) and exits 1 at the first failure.
 """
 
 import argparse
@@ -40,6 +44,44 @@ def reload_cq():
         reload(mod)
 
 
+def displayed(obj) -> list:
+    """What CQ-editor 0.7 displays for a shown object (cq_editor/cq_utils.py ``make_AIS``): an
+    Assembly's XCAF document (``toCAF``, drawn by ``XCAFPrs_AISObject``) or, for anything else,
+    the compound ``to_compound`` makes (a Workplane's values, a Shape, a TopoDS_Shape; a
+    ValueError for any other type, as there). Returns ``[(part name, faces, edges)]``: the
+    assembly's components, or one unnamed compound."""
+    from OCP.TDF import TDF_LabelSequence
+    from OCP.TDataStd import TDataStd_Name
+    from OCP.TopoDS import TopoDS_Shape
+    from OCP.XCAFDoc import XCAFDoc_ShapeTool
+    from cadquery.occ_impl.assembly import toCAF
+
+    def count(shape):
+        return len(shape.Faces()), len(shape.Edges())
+
+    if isinstance(obj, cq.Assembly):
+        label, _doc = toCAF(obj)
+        comps = TDF_LabelSequence()
+        XCAFDoc_ShapeTool.GetComponents_s(label, comps)
+        parts = []
+        for i in range(1, comps.Length() + 1):
+            lab, name = comps.Value(i), TDataStd_Name()
+            lab.FindAttribute(TDataStd_Name.GetID_s(), name)
+            parts.append((name.Get().ToExtString(), *count(cq.Shape.cast(XCAFDoc_ShapeTool.GetShape_s(lab)))))
+        if obj.obj is not None or not parts:
+            parts.insert(0, (None, *count(obj.toCompound())))
+        return parts
+    if isinstance(obj, cq.Workplane):
+        vals = obj.vals()
+    elif isinstance(obj, cq.Shape):
+        vals = [obj]
+    elif isinstance(obj, TopoDS_Shape):
+        vals = [cq.Shape.cast(obj)]
+    else:
+        raise ValueError(f"Invalid type {type(obj)}")  # CQ-editor's own message
+    return [(None, *count(cq.Compound.makeCompound(vals)))]
+
+
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("script")
@@ -65,8 +107,16 @@ def main() -> int:
             traceback.print_exc()
             return 1
         valid = all(getattr(o, "isValid", lambda: True)() for o, _ in shown)
+        try:
+            parts = [displayed(o) for o, _ in shown]
+        except Exception:  # noqa: BLE001 - CQ-editor shows nothing for such an object
+            print(f"run {run} FAILED: CQ-editor cannot display an object")
+            traceback.print_exc()
+            return 1
         print(f"run {run} ok: {len(shown)} objects{'' if valid else ' (NOT VALID)'}")
-        if not shown or not valid:
+        for (_, name), ps in zip(shown, parts):
+            print(f"  {name}: " + ", ".join(f"{n or '(compound)'}={f} faces/{e} edges" for n, f, e in ps))
+        if not shown or not valid or not all(f + e for p in parts for _, f, e in p):
             return 1
     return 0
 

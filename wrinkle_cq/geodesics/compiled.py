@@ -124,6 +124,10 @@ def compile_in_background() -> bool:
         proc = subprocess.Popen([sys.executable, "-c", "import wrinkle_cq.geodesics.compiled as g; g._compile_and_unlock()"],
                                 stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                                 start_new_session=True, env={**os.environ, "WRINKLE_CQ_COMPILE": "wait"})
+        # reaped when it ends: a long-running host (CQ-editor) would keep it <defunct> until it exits
+        import threading
+
+        threading.Thread(target=proc.wait, name="wrinkle_cq compile reaper", daemon=True).start()
         with open(lock, "w") as fh:
             fh.write(f"{proc.pid} {time.time()}")
     except OSError:
