@@ -62,3 +62,15 @@ def _compiled_kernels():
     from wrinkle_cq.apps.batch import _warm_up
 
     _warm_up()
+
+
+def kill_background_compilers(folder: Path) -> None:
+    """Stop every background kernel compiler whose lock file lies under ``folder`` (a test's own
+    ``NUMBA_CACHE_DIR``): its process group, by the pid in the lock."""
+    import signal
+
+    for lock in Path(folder).rglob(".wrinkle_cq-compiling"):
+        try:
+            os.killpg(int(lock.read_text().split()[0]), signal.SIGKILL)
+        except (OSError, ValueError):
+            pass

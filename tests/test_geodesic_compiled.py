@@ -304,11 +304,10 @@ def test_a_cold_cache_says_so_once_and_traces_with_numpy_meanwhile(tmp_path):
     tracer is the same algorithm); the background compiler is stopped here at once."""
     import json
     import os
-    import signal
     import subprocess
     import sys
 
-    from conftest import fixture_path
+    from conftest import fixture_path, kill_background_compilers
 
     args = [sys.executable, "-m", "wrinkle_cq_launcher", "geodesic", str(fixture_path("shoe_last")), "--start",
             "150,36.8,3.9", "--direction", "0,0,1", "--length", "40", "--json"]
@@ -323,8 +322,4 @@ def test_a_cold_cache_says_so_once_and_traces_with_numpy_meanwhile(tmp_path):
         a, b = json.loads(warm.stdout), json.loads(cold.stdout)
         assert len(a["points"]) == len(b["points"]) and np.linalg.norm(np.subtract(a["points"][-1], b["points"][-1])) <= 1e-7
     finally:
-        for lock in tmp_path.rglob(".wrinkle_cq-compiling"):
-            try:
-                os.killpg(int(lock.read_text().split()[0]), signal.SIGKILL)
-            except (OSError, ValueError):
-                pass
+        kill_background_compilers(tmp_path)

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import os
 import pickle
-import signal
 import subprocess
 import sys
 
@@ -17,7 +16,7 @@ import pytest
 import wrinkle_cq as wq
 from wrinkle_cq.geometry.shell import surface_area
 from wrinkle_cq.geometry.topology import edges_of, faces_of
-from conftest import ROOT, fixture_path
+from conftest import ROOT, fixture_path, kill_background_compilers
 
 
 @pytest.fixture(scope="module")
@@ -190,8 +189,4 @@ def test_the_background_compiler_is_reaped_in_a_long_running_host(tmp_path):
         assert out.returncode == 0, out.stderr[-3000:]
         assert out.stdout.strip() == "reaped", out.stdout  # "Z": a zombie
     finally:
-        for lock in tmp_path.rglob(".wrinkle_cq-compiling"):
-            try:
-                os.killpg(int(lock.read_text().split()[0]), signal.SIGKILL)
-            except (OSError, ValueError):
-                pass
+        kill_background_compilers(tmp_path)
