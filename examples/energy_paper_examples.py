@@ -1,6 +1,7 @@
 """The paper's surface-energy examples (§4.3) on the bundled fixtures.
 
-Runs unmodified in CQ-editor (``show_object`` shows each result) and as plain Python
+Runs unmodified in CQ-editor (``show_object`` shows each result as its named parts, the three
+lasts side by side beside the mold) and as plain Python
 (``python examples/energy_paper_examples.py`` prints a summary and writes the STEP files beside
 this file). The paper does not give its beta: 0.05 on the mold, 0.01 on the last (at 0.05 the
 last's long pavings would need amplitudes above its 7.25 mm radius of curvature near the
@@ -35,7 +36,7 @@ import wrinkle_cq as wq
 
 if "show_object" not in globals():  # plain Python: write the result instead of showing it
     def show_object(obj, name=None, options=None):
-        wq.write_step(obj, Path(__file__).with_name(f"{name or 'result'}.step"))
+        wq.write_step(obj.shape, Path(__file__).with_name(f"{name or 'result'}.step"))
 
 FIX = Path(__file__).resolve().parent.parent / "fixtures" / "step"
 
@@ -59,7 +60,8 @@ def feather_line(wp):  # the edge nearest a point on the feather line, grown to 
     return wp.edges(cq.selectors.NearestToPointSelector((150.0, 37.0, 4.0))).chain()
 
 
-show_object(run("ellipsoid_mold", rim, 15.0, 0.1).val(), name="ellipsoid_energy_wrinkles")
-for thr in (0.2, 0.1, 0.05):
-    show_object(run("shoe_last", feather_line, 15.0, thr, beta=0.01, side="both").val(),
-                name=f"last_rim_threshold_{thr:g}")
+show_object(run("ellipsoid_mold", rim, 15.0, 0.1).result, name="ellipsoid_energy_wrinkles")
+for k, thr in enumerate((0.2, 0.1, 0.05)):  # the three lasts side by side along +y, beside the mold
+    r = run("shoe_last", feather_line, 15.0, thr, beta=0.01, side="both").result
+    r.loc = cq.Location((0.0, 150.0 * (k + 1), 0.0))
+    show_object(r, name=f"last_rim_threshold_{thr:g}")

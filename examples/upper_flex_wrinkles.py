@@ -8,9 +8,11 @@
   the plane through (140, 0, 37.2) tilted towards the heel; it crosses all four faces and is
   imprinted into them.
 
-Runs unmodified in CQ-editor (``show_object`` shows both) and as plain Python
-(``python examples/upper_flex_wrinkles.py`` writes upper_vamp_flex.step and upper_loop.step
-beside this file).
+Runs unmodified in CQ-editor (``show_object`` shows both side by side, the loop 1.3 upper
+widths along +y, each as its parts: the untouched faces, the wrinkled patch, C; untick one in
+the object tree to hide it) and as plain Python (``python examples/upper_flex_wrinkles.py``
+prints the figures and writes upper_vamp_flex.step and upper_loop.step beside this file, in
+place). In ocp_vscode: ``show(vamp.result, loop.result)``.
 """
 
 from pathlib import Path
@@ -21,7 +23,7 @@ import wrinkle_cq as wq
 
 if "show_object" not in globals():  # plain Python: write the results instead of showing them
     def show_object(obj, name=None, options=None):
-        wq.write_step(obj, Path(__file__).with_name(f"{name or 'result'}.step"))
+        wq.write_step(obj.shape, Path(__file__).with_name(f"{name or 'result'}.step"))
 
 HERE = Path(__file__).resolve().parent
 upper = wq.read_step(HERE.parent / "fixtures" / "step" / "shoe_upper.step")
@@ -33,10 +35,12 @@ vamp = cq.Workplane().add(upper).wrinkle(amplitude=2.0, extent=10.0, count=6, si
 loop = cq.Workplane().add(upper).wrinkle(amplitude=1.0, extent=5.0, count=24, curve=LOOP,
                                          amplitude_variation=0.25, spacing_variation=0.15, seed=3)
 for name, wp in (("vamp flex", vamp), ("loop", loop)):
-    rep = wp.report
-    cur = rep["boundary"]["curve"]
-    print(f"{name}: C {rep['boundary']['length']:.1f} mm ({'imprinted' if cur['imprinted'] else 'on the surface'}, "
-          f"pulled back {cur['pulled_back'][0]:.2f}/{cur['pulled_back'][1]:.2f} mm), fit "
-          f"{rep['fit']['max_deviation']:.2e} mm, taper {rep['parameters']['taper']}")
-show_object(vamp.val(), name="upper_vamp_flex")
-show_object(loop.val(), name="upper_loop")
+    cur = wp.report["boundary"]["curve"]
+    print(wp.result)  # C, fit, area, in a few rounded lines
+    print(f"  C is {'imprinted' if cur['imprinted'] else 'on the surface'}, pulled back "
+          f"{cur['pulled_back'][0]:.2f}/{cur['pulled_back'][1]:.2f} mm; taper "
+          + "/".join(f"{t:.1f}" for t in wp.report["parameters"]["taper"]) + " mm")
+# both are whole uppers: side by side, not through each other
+loop.result.loc = cq.Location((0.0, 1.3 * upper.BoundingBox().ylen, 0.0))
+show_object(vamp.result, name="upper_vamp_flex")
+show_object(loop.result, name="upper_loop")

@@ -50,7 +50,7 @@ def displayed(obj) -> list:
     the compound ``to_compound`` makes (a Workplane's values, a Shape, a TopoDS_Shape; a
     ValueError for any other type, as there). Returns ``[(part name, faces, edges)]``: the
     assembly's components, or one unnamed compound."""
-    from OCP.TDF import TDF_LabelSequence
+    from OCP.TDF import TDF_Label, TDF_LabelSequence
     from OCP.TDataStd import TDataStd_Name
     from OCP.TopoDS import TopoDS_Shape
     from OCP.XCAFDoc import XCAFDoc_ShapeTool
@@ -61,6 +61,10 @@ def displayed(obj) -> list:
 
     if isinstance(obj, cq.Assembly):
         label, _doc = toCAF(obj)
+        if XCAFDoc_ShapeTool.IsReference_s(label):  # a placed assembly (its loc): the assembly it places
+            ref = TDF_Label()
+            XCAFDoc_ShapeTool.GetReferredShape_s(label, ref)
+            label = ref
         comps = TDF_LabelSequence()
         XCAFDoc_ShapeTool.GetComponents_s(label, comps)
         parts = []
