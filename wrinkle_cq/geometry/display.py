@@ -45,7 +45,8 @@ def _assembly_class(plain: type, assembly: type) -> type:
     if made is not None and made[0] is assembly:
         return made[1]
     cls = type(plain.__name__, (plain, assembly), {"__module__": plain.__module__, "__qualname__": plain.__qualname__,
-                                                   "_plain_class": plain, "_copy": _copy_as_assembly})
+                                                   "_plain_class": plain, "_assembly_base": assembly,
+                                                   "_copy": _copy_as_assembly})
     _CLASSES[plain] = (assembly, cls)
     return cls
 
@@ -53,7 +54,7 @@ def _assembly_class(plain: type, assembly: type) -> type:
 def _copy_as_assembly(self):
     """A plain ``cadquery.Assembly`` copy (what ``Assembly.add`` puts in a parent): the Viewable's
     own constructor does not take an assembly's arguments."""
-    assembly = _CLASSES[self._plain_class][0]
+    assembly = self._assembly_base
     plain = assembly.__new__(assembly)
     plain.__dict__.update({k: v for k, v in vars(self).items() if k in self.__dict__["_view_state"]})
     return assembly._copy(plain)
@@ -111,10 +112,12 @@ class Viewable:
 
             self._become_assembly(cq)
             return getattr(self, name)
-        if state and "objects" in self.__dict__:  # an assembly: its children by name (Assembly.__getattr__)
-            for base in type(self).__mro__[1:]:
-                if "__getattr__" in vars(base) and base is not Viewable:
-                    return base.__getattr__(self, name)
+        lookup = getattr(type(self), "_assembly_base", None)
+        if state and "objects" in self.__dict__ and hasattr(lookup, "__getattr__"):
+            try:
+                return lookup.__getattr__(self, name)  # an assembly: its children by name
+            except AttributeError:
+                pass
         raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     def __reduce_ex__(self, protocol):

@@ -21,7 +21,7 @@ from ..io.paths import check_png, check_tail
 from ..io.shapes import write_atomic
 
 
-@dataclass(repr=False)
+@dataclass(repr=False, eq=False)
 class Pattern(Viewable):
     """A flat pattern.
 
@@ -30,7 +30,8 @@ class Pattern(Viewable):
     :func:`~wrinkle_cq.pattern.flatten.flatten` calls once the pattern is complete) it is a
     ``cadquery.Assembly`` "pattern" of the parts ``piece`` (the flat piece in the xy plane, a
     planar face bounded by the outline), ``outline`` (its loops as edges, as the DXF has them)
-    and ``reference`` (the reference lines, green). ``repr`` gives its areas and errors.
+    and ``reference`` (the reference lines, green). ``repr`` gives its areas and errors; two
+    patterns are equal only when they are the same object (as assemblies are).
 
     Attributes
     ----------
