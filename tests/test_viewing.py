@@ -145,6 +145,19 @@ def test_ocp_vscode_tessellates_the_named_parts(cap_result, mold_result):
     assert {k.split("/")[2] for k in pattern} == {"piece", "outline", "reference"}
 
 
+def test_a_jupyter_cell_shows_a_result_and_a_pattern(cap_result):
+    """IPython's own display formatter (what a notebook cell's last line goes through): the
+    assembly's 3D view (CadQuery's vtk.js) besides the one-line text."""
+    pytest.importorskip("IPython", reason="IPython is not installed")
+    from IPython.core.interactiveshell import InteractiveShell
+
+    formatter = InteractiveShell.instance().display_formatter
+    for obj in (cap_result, wq.flatten(cap_result, cut="auto")):
+        shown, _meta = formatter.format(obj)
+        assert shown["text/plain"] == repr(obj)
+        assert len(shown.get("application/javascript", "")) > 1000
+
+
 def test_a_result_made_before_cadquery_is_loaded_becomes_an_assembly_when_a_viewer_looks():
     """The command line never loads CadQuery; a result made so turns into an assembly the first
     time an assembly's name is looked up on it (as ocp_vscode's duck typing does)."""
