@@ -80,26 +80,37 @@ class Viewable:
         return type(self).__name__
 
     def view_ready(self) -> None:
-        """Become the assembly now if CadQuery is loaded (else when an assembly name is looked up)."""
+        """Become the assembly now if CadQuery is loaded (else when an assembly name is looked
+        up); an assembly already has its parts made again from the object as it is now (its
+        ``loc`` kept): call it after changing the object."""
         cq = sys.modules.get("cadquery")
         if cq is not None and hasattr(cq, "Assembly"):
-            self._become_assembly(cq)
+            self._become_assembly(cq, again=True)
 
-    def _become_assembly(self, cq) -> None:
-        if "_view_state" in self.__dict__:
-            return
-        assembly = cq.Assembly
+    def _become_assembly(self, cq, again: bool = False) -> None:
+        state = self.__dict__.get("_view_state")
+        if state is not None and not (again and state):
+            return  # an assembly already (or being made one)
+        assembly = cq.Assembly if state is None else self._assembly_base
         self.__dict__["_view_state"] = frozenset()  # (set first: no recursion through __getattr__)
         try:
             parts = [assembly(to_cq(shape), name=name, color=cq.Color(*rgb))
                      for name, shape, rgb in self.view_parts() if shape is not None]
             name = self.view_name()
         except BaseException:
-            del self.__dict__["_view_state"]
+            if state is None:
+                del self.__dict__["_view_state"]
+            else:
+                self.__dict__["_view_state"] = state
             raise
+        loc = None
+        if state:  # made again: the previous assembly's state goes, its location stays
+            loc = self.__dict__.get("loc")
+            for key in state:
+                self.__dict__.pop(key, None)
         before = set(self.__dict__)
         self.__class__ = _assembly_class(getattr(type(self), "_plain_class", type(self)), assembly)
-        assembly.__init__(self, None, name=name)
+        assembly.__init__(self, None, loc=loc, name=name)
         for part in parts:
             assembly.add(self, part)
         self.__dict__["_view_state"] = frozenset(set(self.__dict__) - before)

@@ -26,8 +26,8 @@ class Pattern(Viewable):
     """A flat pattern.
 
     It shows wherever a CadQuery shape does (:mod:`wrinkle_cq.geometry.display`): with CadQuery
-    loaded (after :meth:`~wrinkle_cq.geometry.display.Viewable.view_ready`, which
-    :func:`~wrinkle_cq.pattern.flatten.flatten` calls once the pattern is complete) it is a
+    loaded it is (made again by :meth:`~wrinkle_cq.geometry.display.Viewable.view_ready` after
+    changing its fields, as :func:`~wrinkle_cq.pattern.flatten.flatten` does) a
     ``cadquery.Assembly`` "pattern" of the parts ``piece`` (the flat piece in the xy plane, a
     planar face bounded by the outline), ``outline`` (its loops as edges, as the DXF has them)
     and ``reference`` (the reference lines, green). ``repr`` gives its areas and errors; two
@@ -52,6 +52,9 @@ class Pattern(Viewable):
 
     PIECE = (0.86, 0.74, 0.55)  # the flat piece: leather tan
     OUTLINE = (0.15, 0.15, 0.15)
+
+    def __post_init__(self):
+        self.view_ready()
 
     def view_name(self) -> str:
         return "pattern"

@@ -250,7 +250,7 @@ def flatten(shape, faces: Sequence[int] | None = None, *, deflection: float | No
             "mm2": extra, "percent": 100.0 * extra / sp.report["area"]["flat"],
             "smooth_flat_area": sp.report["area"]["flat"], "smooth_exact_area": sp.report["area"]["exact"],
             "exact_area_increase": pattern.report["area"]["exact"] - sp.report["area"]["exact"]}
-    pattern.view_ready()  # complete: an assembly of its parts now (CadQuery loaded)
+    pattern.view_ready()  # its parts made again, now that it is complete
     return pattern
 
 
