@@ -89,14 +89,17 @@ def test_a_pattern_shows_as_its_flat_piece(cap_result):
 
 def test_cq_editor_shows_the_named_parts_run_after_run(tmp_path):
     """CQ-editor's own display path (make_AIS / to_compound, replayed): before issue 26 a
-    WrinkleResult was refused there ("Invalid type"), and shown nothing."""
+    WrinkleResult was refused there ("Invalid type"), and shown nothing. A result, its
+    pattern and a forme (the bundled cylinder's)."""
     script = tmp_path / "show_results.py"
     script.write_text(
         "import wrinkle_cq as wq\n"
         f"cap = wq.read_step({str(fixture_path('sphere_cap'))!r})\n"
         "r = wq.parametric_wrinkle(cap, [1], 2.0, 20.0, 10)\n"
         "show_object(r, name='parametric')\n"
-        "show_object(wq.flatten(r, cut='auto'), name='pattern')\n")
+        "show_object(wq.flatten(r, cut='auto'), name='pattern')\n"
+        f"cyl = wq.read_step({str(fixture_path('cylinder'))!r})\n"
+        "show_object(wq.forme(cyl, centre=((0, 0, 0), (1, 0, 0))), name='forme')\n")
     for reload_cq in (False, True):
         out = subprocess.run([sys.executable, str(ROOT / "tests" / "cq_editor_replay.py"), str(script), "--runs", "2",
                               *(["--reload-cq"] if reload_cq else [])], capture_output=True, text=True, cwd=ROOT)
@@ -104,6 +107,7 @@ def test_cq_editor_shows_the_named_parts_run_after_run(tmp_path):
         assert out.stdout.count("  parametric: untouched=1 faces/") == 2, out.stdout
         assert out.stdout.count(", patch=1 faces/") == 2 and out.stdout.count(", C=0 faces/1 edges") == 2
         assert out.stdout.count("  pattern: piece=1 faces/") == 2 and out.stdout.count("reference=0 faces/") == 2
+        assert out.stdout.count("  forme: inside=0 faces/") == 2 and out.stdout.count(", mean=0 faces/") == 2
 
 
 def _ocp_vscode_parts(obj):
@@ -143,6 +147,8 @@ def test_ocp_vscode_tessellates_the_named_parts(cap_result, mold_result):
         assert colours == {"untouched": "#c7c7c2", "patch": "#ed7321", "C": "#1f59d9"}  # Viewable's colours
     pattern = _ocp_vscode_parts(wq.flatten(cap_result, cut="auto"))
     assert {k.split("/")[2] for k in pattern} == {"piece", "outline", "reference"}
+    fm = _ocp_vscode_parts(wq.forme(wq.read_step(fixture_path("cylinder")), centre=((0, 0, 0), (1, 0, 0))))
+    assert {k.split("/")[2] for k in fm} == {"inside", "outside", "mean", "centre"}
 
 
 def test_a_jupyter_cell_shows_a_result_and_a_pattern(cap_result):

@@ -43,13 +43,14 @@ import numpy as np
 
 from ..errors import ParameterError, ShapeError
 from ..geodesics.tracer import shell_of
+from ..geometry.display import Viewable
 from ..geometry.shell import Shell, chain_points
 from ..geometry.topology import faces_of, make_compound
 from ..io.paths import check_tail
 from ..io.shapes import write_atomic
 from ..wrinkle.report import WrinkleResult
 from .arap import length_errors, spread_distortion
-from .export import Pattern, save_figure, triangle_stretch
+from .export import Pattern, polyline, save_figure, triangle_stretch
 from .flatten import flatten, map_points, outlines
 
 MEAN_SAMPLES = 400  # points per outline arc for the mean forme
@@ -59,9 +60,13 @@ BALANCE_ITERATIONS = 30  # ARAP steps of the search's flattenings (flatten's def
 FEET = ("right", "left")
 
 
-@dataclass
-class Forme:
+@dataclass(repr=False, eq=False)
+class Forme(Viewable):
     """The two flat halves and the mean forme.
+
+    It shows wherever a CadQuery shape does (:mod:`wrinkle_cq.geometry.display`): a
+    ``cadquery.Assembly`` "forme" of the outlines ``inside`` (blue), ``outside`` (red), ``mean``
+    (black) and the ``centre`` lines (green), registered on each other in the xy plane.
 
     Attributes
     ----------
@@ -78,6 +83,29 @@ class Forme:
     mean: np.ndarray
     centre: dict
     report: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        self.view_ready()
+
+    def view_name(self) -> str:
+        return "forme"
+
+    def view_parts(self) -> list:
+        """The halves' and the mean's outlines and the centre lines (xy plane, mm)."""
+        def wires(loops, closed):
+            return make_compound([polyline(lp, closed) for lp in loops if len(lp) > 1]) if len(loops) else None
+
+        return [("inside", wires(self.inside.outline, True), (0.12, 0.35, 0.85)),
+                ("outside", wires(self.outside.outline, True), (0.85, 0.15, 0.12)),
+                ("mean", wires([self.mean], True), (0.1, 0.1, 0.1)),
+                ("centre", wires(self.centre["inside"] + self.centre["outside"], False), self.REFERENCE)]
+
+    def __repr__(self):
+        r = self.report
+        halves = "; ".join(f"{k} length error max {100 * r[k]['length_error']['max']:.1f} %"
+                           for k in ("inside", "outside") if k in r)
+        mean = f"; mean forme {r['mean']['area']:.0f} mm²" if "mean" in r and "area" in r["mean"] else ""
+        return f"Forme({halves}{mean})"
 
     def dxf(self, path) -> Path:
         """DXF (mm, ``$INSUNITS`` = 4): closed ``LWPOLYLINE`` outlines on layers ``INSIDE``,
