@@ -77,6 +77,7 @@ class WrinkleResult(Viewable):
         faces = faces_of(self.topods_shape) if self.topods_shape is not None else []
         if self.topods_patch is None:
             return _one(faces), None
+        # (while these handles live, OCP gives back the same Python object for the same surface)
         surfaces = [BRep_Tool.Surface_s(f) for f in faces_of(self.topods_patch)]
         made = [any(BRep_Tool.Surface_s(f) is s for s in surfaces) for f in faces]
         kept = [f for f, m in zip(faces, made) if not m]
