@@ -105,10 +105,11 @@ def test_a_fit_error_names_the_parameters_to_change(tmp_path):
     upper = wq.read_step(UPPER)
     with pytest.raises(wq.GeometryError) as ei:
         wq.parametric_wrinkle(upper, sorted(TOP_LINE), 2.0, 10.0, 10, tolerance=1e-4, samples_per_wave=4)
-    msg = str(ei.value)
-    assert "samples_per_wave (now 4" in msg and "samples_t (now 11" in msg and "tolerance" in msg
+    msg = str(ei.value)  # the grid was refined to its bound first (operators.REFINEMENTS): 4x along C, 2x along t
+    assert "refined up to" in msg and "21 along the geodesics" in msg and "raise the tolerance" in msg
+    assert "lower the amplitude or count" in msg
     r = subprocess.run([sys.executable, "-m", "wrinkle_cq", "parametric", str(UPPER), "-o", str(tmp_path / "o.step"),
                         "--edges", "3,6,9,11", "--amplitude", "2", "--extent", "10", "--count", "10",
                         "--tolerance", "1e-4", "--samples-per-wave", "4"], capture_output=True, text=True)
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and not list(tmp_path.iterdir())
-    assert "--samples-per-wave (now 4" in r.stderr and "--samples-t (now 11" in r.stderr and "--tolerance" in r.stderr
+    assert "raise --tolerance" in r.stderr and "lower --amplitude or --count" in r.stderr

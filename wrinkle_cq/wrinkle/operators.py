@@ -25,7 +25,7 @@ from .material import MODELS, closed_grid, flipped, measured_increase, piece_are
 from .parametric import displace
 from .patch import FitOptions, Grid, Log, Spliced, Wave, build, side_fans, side_regions, trace_fan
 from .rebuild import fit_patch_breaks, split_at_breaks
-from .report import WrinkleResult, common_report, result
+from .report import WrinkleResult, common_report, curve_of, result
 from .setup import prepare
 from .strips import strips_from_fan
 
@@ -300,7 +300,7 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
         report.update(energy)
         report["area"]["increase_measured"] = report["area_increase_measured"] = 0.0
         report["unreachable"], report["sign_flipped"] = [], []
-        return WrinkleResult(setup.full.shape, None, report, setup.full.shape)
+        return WrinkleResult(setup.full.shape, None, report, setup.full.shape, curve_of(setup))
     bounds = np.array([st.s[pv["first"]] for pv in pavings] + [st.s[pavings[-1]["last"] + 1]])
     sgn = np.array([pv["sign"] for pv in pavings], dtype=float)
     tapers = setup.tapers(taper, 0.0)
