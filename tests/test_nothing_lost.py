@@ -385,3 +385,62 @@ def test_skip_existing_redoes_a_spoiled_output(tmp_path, spoil):
     rep = json.loads((tmp_path / "batch-report.json").read_text())
     assert rep[0]["status"] == "done"  # redone, not "skipped"
     assert is_up_to_date(load_jobs(jf)[0])
+
+
+# ================================================================= issue 24: round 2
+
+
+def _dangling(link, target):
+    """A symlink ``link`` to ``target`` (relative to the link's folder), which does not exist."""
+    os.symlink(target, link)
+    assert os.path.islink(link) and not os.path.exists(link)
+    return link
+
+
+@pytest.mark.parametrize("case", ["report->output", "preview->report", "svg->dxf", "report->input-dir"])
+def test_a_dangling_link_to_another_output_is_the_same_file(tmp_path, case):
+    (tmp_path / "w").mkdir()
+    if case == "svg->dxf":
+        _dangling(tmp_path / "w" / "s.svg", "o.dxf")
+        args = ["flatten", CAP, "--cut", "auto", "-o", "w/o.dxf", "--svg", "w/s.svg"]
+    elif case == "preview->report":
+        _dangling(tmp_path / "w" / "p.png", "r.json")
+        args = ["parametric", CAP, "-o", "w/o.step", *WRINKLE, "--report", "w/r.json", "--preview", "w/p.png"]
+    elif case == "report->input-dir":  # a link through a link to a folder
+        os.symlink("w", tmp_path / "alias")
+        _dangling(tmp_path / "w" / "d.json", "../alias/o.step")
+        args = ["parametric", CAP, "-o", "w/o.step", *WRINKLE, "--report", "w/d.json"]
+    else:
+        _dangling(tmp_path / "w" / "d.json", "o.step")
+        args = ["parametric", CAP, "-o", "w/o.step", *WRINKLE, "--report", "w/d.json"]
+    err = _one_line_exit2(_cli(*args, cwd=tmp_path))
+    assert "same file" in err
+    assert sorted(p.name for p in (tmp_path / "w").iterdir() if not p.is_symlink()) == []  # nothing written
+
+
+def test_a_dangling_link_that_is_the_only_output_writes_its_target(tmp_path):
+    _dangling(tmp_path / "link.step", "real.step")
+    r = _cli("parametric", CAP, "-o", "link.step", *WRINKLE, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert os.path.islink(tmp_path / "link.step") and (tmp_path / "real.step").stat().st_size > 1000
+
+
+@pytest.mark.parametrize("case", ["job-report->job-output", "job-output->batch-report", "batch-report->job-output"])
+def test_dangling_links_in_a_batch_are_refused_before_any_job(tmp_path, case):
+    inp = _copy(tmp_path)
+    (tmp_path / "out").mkdir()
+    report = ""
+    extra = []
+    if case == "job-report->job-output":
+        _dangling(tmp_path / "out" / "r.json", "a.step")
+        report = 'report = "out/r.json"\n'
+    elif case == "job-output->batch-report":
+        _dangling(tmp_path / "out" / "a.step", "../batch-report.json")
+    else:
+        _dangling(tmp_path / "br.json", "out/a.step")
+        extra = ["--report", tmp_path / "br.json"]
+    jf = tmp_path / "jobs.toml"
+    jf.write_text(f'input = "{inp}"\noperator = "parametric"\nedges = [1]\noutput = "out/a.step"\n{report}'
+                  'parameters = { amplitude = 1.0, extent = 5.0, count = 4 }\n')
+    _one_line_exit2(_cli("batch", jf, *extra, "--quiet", "--workers", "1"))
+    assert not [p for p in tmp_path.rglob("*") if p.is_file() and p.suffix in (".step", ".json") and p != inp]

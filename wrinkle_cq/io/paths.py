@@ -64,7 +64,8 @@ def check_name(path, what: str = "output") -> Path:
 
 def identity(path) -> tuple:
     """(device, inode) of an existing file (symlinks followed); ``("new", device, inode, name)``
-    of one that does not exist yet (its resolved folder's identity and its name)."""
+    of one that does not exist yet: the path resolved through its symlinks, a dangling one
+    included (``d.json -> o.step`` is ``o.step``), as its folder's identity and its name."""
     p = Path(path)
     try:
         st = os.stat(p)
@@ -73,12 +74,12 @@ def identity(path) -> tuple:
         pass
     except OSError:
         return ("unknown", os.path.realpath(p))
-    parent = Path(os.path.realpath(p.parent if str(p.parent) else "."))
+    real = Path(os.path.realpath(p))  # (follows a dangling link to the name it would create)
     try:
-        st = os.stat(parent)
-        return ("new", st.st_dev, st.st_ino, p.name)
+        st = os.stat(real.parent)
+        return ("new", st.st_dev, st.st_ino, real.name)
     except OSError:
-        return ("new", str(parent), p.name)
+        return ("new", str(real.parent), real.name)
 
 
 def _kind(mode) -> str:
@@ -99,7 +100,7 @@ def check_output(path, what: str = "output", *, make_folder: bool = False) -> Pa
         raise OutputFileError(f"{show(p)}: cannot use this {what} path ({exc.strerror})") from None
     if st is not None and not stat.S_ISREG(st.st_mode):
         raise OutputFileError(f"{show(p)}: the {what} path is a {_kind(st.st_mode)}: only regular files are replaced")
-    target = Path(os.path.realpath(p)) if st is not None else p
+    target = Path(os.path.realpath(p)) if os.path.lexists(p) else p  # (a dangling link: where it points)
     folder = target.parent if str(target.parent) else Path(".")
     if make_folder and not folder.exists():
         try:
