@@ -1,7 +1,7 @@
 """The ``wrinkle-cq`` console script's entry point.
 
 Importing :mod:`wrinkle_cq` loads OCCT, numpy and numba (a second or two): a Ctrl-C or SIGTERM
-that arrives meanwhile would print Python's traceback of the import. This module, outside the
+(or SIGHUP) that arrives meanwhile would print Python's traceback of the import. This module, outside the
 package, is all that loads before the handlers below are in place; they end the process at once
 with one line (nothing has been written yet), and :func:`wrinkle_cq.cli.main` takes over the
 signals once the package is loaded.
@@ -20,6 +20,7 @@ def _starting(signum, frame):
 def main() -> int:
     signal.signal(signal.SIGINT, _starting)
     signal.signal(signal.SIGTERM, _starting)
+    signal.signal(signal.SIGHUP, _starting)
     from wrinkle_cq.apps.cli import run
 
     return run()

@@ -266,10 +266,13 @@ def test_energy_plot_and_batch_report_on_a_full_disk(tmp_path, small_disk):
 # ---------------------------------------------------------------------------- signals
 
 
-def _batch_of(tmp_path, n=6):
-    lines = "\n".join(f'[[job]]\nname = "u{i}"\ninput = "{fixture_path("shoe_upper")}"\noperator = "parametric"\n'
-                      f'edges = [3, 6, 9, 11]\noutput = "o/u{i}.step"\n'
-                      'parameters = { amplitude = 2.0, extent = 10.0, count = 10 }\n' for i in range(n))
+def _batch_of(tmp_path, n=6, small=False):
+    """A job file of ``n`` jobs on the shoe upper (seconds each), or on the sphere cap (``small``)."""
+    inp, edges, par = ((CAP, "[1]", "amplitude = 1.0, extent = 5.0, count = 4") if small else
+                       (fixture_path("shoe_upper"), "[3, 6, 9, 11]", "amplitude = 2.0, extent = 10.0, count = 10"))
+    lines = "\n".join(f'[[job]]\nname = "u{i}"\ninput = "{inp}"\noperator = "parametric"\n'
+                      f'edges = {edges}\noutput = "o/u{i}.step"\n'
+                      f'parameters = {{ {par} }}\n' for i in range(n))
     jf = tmp_path / "jobs.toml"
     jf.write_text(lines)
     return jf
@@ -444,3 +447,110 @@ def test_dangling_links_in_a_batch_are_refused_before_any_job(tmp_path, case):
                   'parameters = { amplitude = 1.0, extent = 5.0, count = 4 }\n')
     _one_line_exit2(_cli("batch", jf, *extra, "--quiet", "--workers", "1"))
     assert not [p for p in tmp_path.rglob("*") if p.is_file() and p.suffix in (".step", ".json") and p != inp]
+
+
+def _session(sid: int) -> list[int]:
+    """The processes of session ``sid`` still running (zombies excluded), from /proc."""
+    out = []
+    for d in os.listdir("/proc"):
+        if not d.isdigit():
+            continue
+        try:
+            fields = Path(f"/proc/{d}/stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[3]) == sid and fields[0] != "Z":  # (state, ppid, pgrp, session, ...)
+            out.append(int(d))
+    return out
+
+
+def _wait_for(cond, limit: float, step: float = 0.05) -> float | None:
+    """Seconds until ``cond()`` held, or None when it did not within ``limit`` s."""
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < limit:
+        if cond():
+            return time.monotonic() - t0
+        time.sleep(step)
+    return None
+
+
+def _start_batch(tmp_path, n=24):
+    jf = _batch_of(tmp_path, n=n, small=True)
+    p = subprocess.Popen([sys.executable, "-m", "wrinkle_cq", "batch", str(jf), "--workers", "2", "--quiet"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    # under way: the first job has finished and both workers are busy
+    assert _wait_for(lambda: list((tmp_path / "o").glob("u*.step")) or p.poll() is not None, 240) is not None
+    assert p.poll() is None, p.communicate()
+    return p
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
+def test_workers_die_within_2s_of_a_killed_parent(tmp_path):
+    p = _start_batch(tmp_path)
+    assert len(_session(p.pid)) >= 3  # the batch and its two workers
+    p.kill()
+    p.wait()
+    gone = _wait_for(lambda: not _session(p.pid), 2.0)
+    left = _session(p.pid)
+    for pid in left:  # (the test's own clean-up)
+        with contextlib.suppress(OSError):
+            os.kill(pid, signal.SIGKILL)
+    assert gone is not None, f"processes still running 2 s after the parent's death: {left}"
+    # what a killed worker was writing, the next run in that folder removes
+    r = _cli("parametric", CAP, "-o", tmp_path / "o" / "next.step", *WRINKLE)
+    assert r.returncode == 0, r.stderr
+    assert not _tmp_files(tmp_path)
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
+def test_sighup_stops_a_batch_cleanly(tmp_path):
+    p = _start_batch(tmp_path)
+    p.send_signal(signal.SIGHUP)
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == 1, (p.returncode, err)
+    assert "interrupted" in err and "job" in out
+    rep = json.loads((tmp_path / "batch-report.json").read_text())
+    assert len(rep) == 24 and any(r["status"] == "interrupted" for r in rep)
+    assert _wait_for(lambda: not _session(p.pid), 2.0) is not None
+    assert not _tmp_files(tmp_path)
+
+
+def test_sighup_on_a_single_command_is_a_clean_stop(tmp_path):
+    for delay in (3.0, 4.0):
+        d = tmp_path / f"d{delay}"
+        d.mkdir()
+        p = subprocess.Popen([sys.executable, "-m", "wrinkle_cq_launcher", "parametric", str(fixture_path("shoe_upper")),
+                              "-o", str(d / "o.step"), "--edges", "3,6,9,11", "--amplitude", "2", "--extent", "10",
+                              "--count", "10", "--report", str(d / "r.json")],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        time.sleep(delay)
+        p.send_signal(signal.SIGHUP)
+        out, err = p.communicate(timeout=120)
+        assert p.returncode in (0, 129, -signal.SIGHUP), err  # (0 / -1: it had finished)
+        assert not _tmp_files(d)
+        if p.returncode == 129:
+            assert err.count("\n") <= 1 and "Traceback" not in err
+
+
+def test_temporaries_of_a_killed_run_are_removed_by_the_next_run_in_that_folder(tmp_path):
+    from wrinkle_cq.io.paths import sweep, write_text
+
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()  # a process id that is gone
+    import hashlib
+
+    host = hashlib.sha1(socket.gethostname().encode()).hexdigest()[:8]
+    ours_dead = tmp_path / f".o.step.wq-{host}-{dead.pid}-abcd_123.tmp"
+    ours_live = tmp_path / f".o.step.wq-{host}-{os.getppid()}-abcd_123.tmp"  # (its writer still runs)
+    other_host = tmp_path / f".o.step.wq-{'0' * 8 if host != '0' * 8 else '1' * 8}-{dead.pid}-abcd_123.tmp"
+    not_ours = [tmp_path / ".o.step.wq-abcd_123.tmp", tmp_path / f".o.step.wq-{host}-{dead.pid}-abc.tmp",
+                tmp_path / "o.step.tmp"]
+    for f in [ours_dead, ours_live, other_host, *not_ours]:
+        f.write_bytes(b"partial")
+    link = tmp_path / f".p.step.wq-{host}-{dead.pid}-abcd_124.tmp"
+    os.symlink(CAP, link)  # a link with our name: not a file we wrote
+    r = _cli("parametric", CAP, "-o", "o.step", *WRINKLE, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert not ours_dead.exists()
+    assert all(f.exists() for f in [ours_live, other_host, *not_ours]) and os.path.islink(link)
+    assert sweep(tmp_path) == [] and write_text(tmp_path / "x.json", "{}").exists()

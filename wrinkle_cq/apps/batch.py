@@ -536,15 +536,13 @@ def _execute(job: Job) -> dict:
 
 
 def _remove_partials(job: Job) -> None:
-    """Temporary files a killed job may have left (``wrinkle_cq.io.paths.partials``)."""
-    from ..io.paths import partials
+    """Temporary files a killed job left (its worker is gone: :func:`wrinkle_cq.io.paths.sweep`
+    removes those of dead processes) in the folders of its output, sidecar and report."""
+    from ..io.paths import sweep
 
-    for target in [job.output, sidecar(job.output)] + ([job.report] if job.report else []):
-        for tmp in partials(target):
-            try:
-                os.remove(tmp)
-            except OSError:
-                pass
+    folders = {os.path.dirname(os.path.realpath(t)) for t in [job.output] + ([job.report] if job.report else [])}
+    for folder in folders:
+        sweep(folder)
 
 
 # ------------------------------------------------------------------------------ the pool
@@ -571,10 +569,43 @@ def _one_numba_thread() -> None:
         pass
 
 
+def _die_with_parent() -> None:
+    """End this worker when its parent dies (SIGKILL, a crash), also in the middle of a job: the
+    kernel's parent-death signal (Linux), else a thread that watches the parent's process id. A
+    fork server's child: the fork server exits when the batch does, and the signal follows.
+    What the job was writing is a temporary file the next write in that folder removes
+    (:func:`wrinkle_cq.io.paths.sweep`)."""
+    parent = os.getppid()
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        armed = libc.prctl(1, int(signal.SIGKILL), 0, 0, 0) == 0  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        armed = False
+    if os.getppid() != parent:  # (the parent died before the signal was armed)
+        os._exit(1)
+    if armed:
+        return
+    import threading
+
+    def watch():
+        while os.getppid() == parent:
+            time.sleep(0.2)
+        from ..io.paths import remove_live
+
+        remove_live()
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True).start()
+
+
 def _worker_loop(conn) -> None:
-    # the parent decides (it kills a worker when it must); a worker whose parent died sees EOF
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    # the parent decides (it kills a worker when it must, and stops cleanly on SIGINT, SIGTERM
+    # and SIGHUP, which a terminal sends to the whole process group); a worker dies with it
+    for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(s, signal.SIG_IGN)
+    _die_with_parent()
     _warm_up()  # a no-op cost when forked from a warm parent
     from ..geodesics import compiled as geodesic_compiled
 
@@ -664,7 +695,7 @@ def run_batch(jobs: list[Job], *, workers: int | None = None, timeout: float | N
     interrupted = False
     pool: list[_Worker] = []
 
-    # SIGTERM and SIGINT: the first stops the batch (workers killed, partial files removed, what
+    # SIGTERM, SIGINT and SIGHUP: the first stops the batch (workers killed, partial files removed, what
     # finished reported); later ones are ignored until the caller has written its report
     from .interrupts import Stop, install, restore
 
@@ -780,7 +811,7 @@ def run_batch(jobs: list[Job], *, workers: int | None = None, timeout: float | N
 
 
 class BatchInterrupted(Exception):
-    """Ctrl-C / SIGTERM during a batch: ``results`` has what finished and what did not."""
+    """Ctrl-C / SIGTERM / SIGHUP during a batch: ``results`` has what finished and what did not."""
 
     def __init__(self, results):
         super().__init__("the batch was interrupted")

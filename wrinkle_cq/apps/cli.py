@@ -540,12 +540,12 @@ def main(argv=None) -> int:
     from .interrupts import Stop, install, restore, stopping
     from ..io.paths import remove_live
 
-    install()  # the first SIGINT/SIGTERM stops cleanly (temporary files removed), later ones are ignored
+    install()  # the first SIGINT/SIGTERM/SIGHUP stops cleanly (temporary files removed), later ones are ignored
     try:
         return _main(argv)
     except Stop as stop:  # (outside a command: while parsing, or after its own handling)
         remove_live()
-        print("wrinkle-cq: interrupted", file=sys.stderr)
+        _say("wrinkle-cq: interrupted")
         return stop.exit_code
     finally:
         if stopping() is None:  # after a stop, later signals stay ignored until the process ends
@@ -564,12 +564,20 @@ def _main(argv) -> int:
         if stopping() is None:  # (a signal inside a C extension's import comes out as ImportError)
             return _failed(args, exc)
         remove_live()
-        print("wrinkle-cq: interrupted; nothing was left half-written", file=sys.stderr)
+        _say("wrinkle-cq: interrupted; nothing was left half-written")
         return EXIT_CODE.get(stopping(), 130)
     except (KeyboardInterrupt, Stop) as exc:
         remove_live()
-        print("wrinkle-cq: interrupted; nothing was left half-written", file=sys.stderr)
+        _say("wrinkle-cq: interrupted; nothing was left half-written")
         return getattr(exc, "exit_code", 130)
+
+
+def _say(line: str) -> None:
+    """One line on stderr after a stop, also when the terminal is gone (SIGHUP: EIO)."""
+    try:
+        print(line, file=sys.stderr)
+    except (OSError, ValueError):
+        pass
 
 
 _OPTION_NAMES = {"samples_per_wave (now": "--samples-per-wave (now", "samples_t (now": "--samples-t (now",
@@ -614,8 +622,11 @@ def run() -> int:
 
     code = main()
     if stopping() is not None:
-        sys.stdout.flush()
-        sys.stderr.flush()
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError):  # (a closed terminal)
+                pass
         os._exit(code)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # (left as it is by Python's shutdown)
     return code

@@ -1,6 +1,6 @@
-"""Ctrl-C and SIGTERM: the first one starts a clean stop, later ones cannot abort it.
+"""Ctrl-C, SIGTERM and SIGHUP: the first one starts a clean stop, later ones cannot abort it.
 
-:func:`install` replaces the SIGINT and SIGTERM handlers (main thread only): the first signal
+:func:`install` replaces the SIGINT, SIGTERM and SIGHUP (the terminal closed) handlers (main thread only): the first signal
 raises :class:`Stop` where the program is (so ``finally`` blocks run: temporary files are
 removed, a batch reports what finished) -- or, while a module is being imported, 20 ms later,
 once the import is over (raising into a native module's initialisation can crash the
@@ -14,11 +14,12 @@ from __future__ import annotations
 import signal
 import threading
 
-EXIT_CODE = {signal.SIGINT: 130, signal.SIGTERM: 143}  # 128 + the signal's number, as shells report
+SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+EXIT_CODE = {signal.SIGINT: 130, signal.SIGTERM: 143, signal.SIGHUP: 129}  # 128 + its number, as shells report
 
 
 class Stop(BaseException):
-    """The user (SIGINT) or the system (SIGTERM) asked the program to stop: a BaseException,
+    """The user (SIGINT), the system (SIGTERM) or a closed terminal (SIGHUP) asked the program to stop: a BaseException,
     like KeyboardInterrupt, so that ``except Exception`` does not swallow it."""
 
     def __init__(self, signum: int):
@@ -73,7 +74,7 @@ def install() -> bool:
     if threading.current_thread() is not threading.main_thread():
         return False
     if _state["installed"] == 0:
-        _state["old"] = (signal.signal(signal.SIGINT, _handler), signal.signal(signal.SIGTERM, _handler))
+        _state["old"] = {s: signal.signal(s, _handler) for s in SIGNALS}
         _state["stopping"] = None
     _state["installed"] += 1
     return True
@@ -85,8 +86,8 @@ def restore() -> None:
         return
     _state["installed"] -= 1
     if _state["installed"] == 0 and _state["old"] is not None:
-        signal.signal(signal.SIGINT, _state["old"][0])
-        signal.signal(signal.SIGTERM, _state["old"][1])
+        for s, old in _state["old"].items():
+            signal.signal(s, old)
         _state["old"] = None
         _state["stopping"] = None
 

@@ -10,12 +10,13 @@ output (one-line :class:`~wrinkle_cq.errors.OutputFileError`, exit 2, nothing wr
 or socket is refused; a symlink to a regular file has its target replaced (the link stays).
 
 **Atomic, checked writes** (:func:`write_atomic`): the content goes to a temporary file in the
-same folder (``.<name>.wq-XXXX.tmp``, an ASCII name, so OCCT's writers, which take UTF-8 only,
+same folder (``.<name>.wq-<host>-<pid>-XXXXXXXX.tmp``, an ASCII name, so OCCT's writers, which take UTF-8 only,
 can write it whatever the target is called), is flushed and fsync'ed, checked by the caller's ``check`` (e.g. a PNG must
 end with its IEND chunk), then renamed onto the target and the folder fsync'ed. Any ``OSError``
 (a full disk, a quota, permissions, a name the file system refuses) becomes one line naming
 the file and the cause; the temporary file is removed on every way out, a signal included
-(the CLI turns SIGTERM into an exception for that).
+(the CLI turns SIGTERM and SIGHUP into an exception for that); what a process killed outright
+(SIGKILL) left is removed by the next write in that folder (:func:`sweep`).
 
 **Names as the OS gives them.** Paths are ``str`` with surrogate escapes for bytes that are not
 UTF-8 (``os.fsdecode``); :func:`readable_alias` gives OCCT's readers an ASCII alias of such a file.
@@ -25,7 +26,10 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import hashlib
 import os
+import re
+import socket
 import stat
 import tempfile
 from dataclasses import dataclass
@@ -174,8 +178,10 @@ def write_atomic(path, write_to, *, check=None, what: str = "output") -> Path:
     out = check_output(path, what)
     target = Path(os.path.realpath(out)) if os.path.lexists(out) else out  # a symlink keeps pointing
     folder = target.parent if str(target.parent) else Path(".")
+    sweep(folder)  # what a killed run left here
     try:
-        fd, tmp = tempfile.mkstemp(prefix=_temp_prefix(target), suffix=".tmp", dir=folder)
+        fd, tmp = tempfile.mkstemp(prefix=f"{_temp_prefix(target)}{_host()}-{os.getpid()}-", suffix=".tmp",
+                                   dir=folder)
     except OSError as exc:
         raise _oserror(out, exc) from None
     _LIVE.add(tmp)
@@ -210,18 +216,46 @@ def _temp_prefix(target) -> str:
     try:
         safe = name.decode("ascii")
     except UnicodeDecodeError:
-        import hashlib
-
         safe = hashlib.sha1(name).hexdigest()[:16]
     return f".{safe[:200]}.wq-"
 
 
-def partials(target) -> list[str]:
-    """Temporary files :func:`write_atomic` may have left beside ``target`` (a killed process)."""
-    import glob
+def _host() -> str:
+    """8 hex digits naming this machine in a temporary file's name (a shared folder's other
+    machines have other process ids)."""
+    return hashlib.sha1(socket.gethostname().encode("utf-8", "replace")).hexdigest()[:8]
 
-    folder = Path(os.path.realpath(target)).parent if os.path.lexists(target) else Path(target).parent
-    return glob.glob(os.path.join(glob.escape(str(folder)), glob.escape(_temp_prefix(target)) + "*.tmp"))
+
+# .<name>.wq-<host>-<pid>-<mkstemp's 8 characters>.tmp: a name only write_atomic makes
+_OURS = re.compile(r"^\..+\.wq-([0-9a-f]{8})-([0-9]+)-[a-z0-9_]{8}\.tmp$")
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # (another user's process: alive)
+        return True
+    return True
+
+
+def sweep(folder) -> list[str]:
+    """Remove the temporary files of :func:`write_atomic` that a killed process (SIGKILL, a
+    crash, a power cut) left in ``folder``: only names this tool makes, only regular files, only
+    those of this machine whose process is gone. Returns the names removed."""
+    removed = []
+    host = _host()
+    with contextlib.suppress(OSError), os.scandir(folder) as entries:
+        for entry in entries:
+            m = _OURS.match(entry.name)
+            if m is None or m.group(1) != host or int(m.group(2)) == os.getpid() or _alive(int(m.group(2))):
+                continue
+            with contextlib.suppress(OSError):
+                if entry.is_file(follow_symlinks=False):
+                    os.unlink(entry.path)
+                    removed.append(entry.name)
+    return removed
 
 
 def write_text(path, text: str, *, what: str = "report") -> Path:
