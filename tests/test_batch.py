@@ -31,8 +31,12 @@ def _case_job(c, out_dir, i):
     inp = c["input"]
     inp = ROOT / "fixtures" / "step" / inp[4:] if inp.startswith("FIX/") else BAD / inp
     op = c.get("operator", "parametric")
-    return Job(c["name"], inp, op, c.get("edges", [1] if op != "flatten" else []),
-               out_dir / f"case{i}{'.dxf' if op == 'flatten' else '.step'}", c.get("parameters", DEFAULT[op]), index=i)
+    curve = c.get("curve")
+    if curve and "curve" in curve:
+        curve = {"curve": str(BAD / curve["curve"])}
+    return Job(c["name"], inp, op, [] if curve or op == "flatten" else c.get("edges", [1]),
+               out_dir / f"case{i}{'.dxf' if op == 'flatten' else '.step'}", c.get("parameters", DEFAULT[op]), index=i,
+               curve=curve)
 
 
 def _cli(*args, **kw):

@@ -182,11 +182,35 @@ def test_file_names_that_are_not_utf8(tmp_path):
     (["geodesic", CAP, "--start", "50,0,0", "--direction", "0,1,0", "--length", "1e9"], "<= 1e+06"),
     (["batch", "J", "--workers", "0"], "workers"),
     (["inspect", CAP, "--sew-tolerance", "-1"], "sew_tolerance"),
+    # issue 24 rows 7, 8, 17: numbers checked against the model's size
+    (["geodesic", CAP, "--start", "1e300,0,0", "--direction", "0,1,0", "--length", "5"], "not on the shell"),
+    (["geodesic", CAP, "--start", "50,0,0", "--direction", "0,0,0", "--length", "5"], "zero vector"),
+    (["geodesic", CAP, "--start", "50,0,0", "--direction", "0,1,0", "--length", "0"], "zero length"),
+    (["flatten", CAP, "-o", "X", "--deflection", "1e-300"], "times the size"),
+    (["parametric", CAP, "-o", "X", "--section", "0,0,1e300;0,0,1", "--amplitude", "1", "--extent", "5", "--count",
+      "4"], "from the model"),
+    (["parametric", CAP, "-o", "X", "--through", "1e300,0,0;0,1e300,0", "--amplitude", "1", "--extent", "5",
+      "--count", "4"], "from the model"),
 ])
 def test_numbers_out_of_range_are_refused_with_the_range(tmp_path, args, say):
     args = [tmp_path / "x.step" if a == "X" else tmp_path / "j.toml" if a == "J" else a for a in args]
     err = _one_line_exit2(_cli(*args))
     assert say in err, err
+
+
+def test_huge_and_tiny_vectors_are_normalised_not_overflowed(tmp_path):
+    """A direction or a section normal of length 1e300 or 1e-300 is the same direction as of
+    length 1 (issue 24 row 8): same geodesic, same section."""
+    from wrinkle_cq.geometry.curves import Section
+
+    for n in ((0, 0, 1e300), (0, 0, 1e-300), (0, 0, 1)):
+        assert Section((0, 0, 20), n).normal == (0.0, 0.0, 1.0)
+    assert Section((0, 0, 20), (1e300, 1e300, 0)).normal == pytest.approx((2 ** -0.5, 2 ** -0.5, 0.0), abs=1e-15)
+    runs = [_cli("geodesic", CAP, "--start", "50,0,0", "--direction", d, "--length", "5", "--json")
+            for d in ["0,1,0", "0,1e300,0", "0,1e-300,0"]]
+    assert [r.returncode for r in runs] == [0, 0, 0], [r.stderr for r in runs]
+    pts = [json.loads(r.stdout)["points"] for r in runs]
+    assert pts[1] == pts[0] and pts[2] == pts[0]
 
 
 def test_job_file_templates_and_numbers_are_bounded(tmp_path):
@@ -200,6 +224,24 @@ def test_job_file_templates_and_numbers_are_bounded(tmp_path):
         (tmp_path / "j.toml").write_text(f'input = "{CAP}"\noperator = "parametric"\nedges = [1]\n{body}\n')
         with pytest.raises(JobFileError, match=say):
             load_jobs(tmp_path / "j.toml")
+
+
+def test_a_job_curve_that_is_a_folder_or_a_fifo_gets_the_command_lines_message(tmp_path):
+    """Issue 24 row 18: what the command line says of such a curve file, a job file says too."""
+    from wrinkle_cq.apps.batch import JobFileError, load_jobs
+
+    (tmp_path / "somefolder").mkdir()
+    os.mkfifo(tmp_path / "fifo.step")
+    (tmp_path / "empty.step").write_bytes(b"")
+    for name, say in (("somefolder", "is a folder"), ("fifo.step", "not a regular file"), ("empty.step", "empty"),
+                      ("missing.step", "no such file")):
+        (tmp_path / "j.toml").write_text(f'input = "{CAP}"\noperator = "parametric"\ncurve = "{name}"\n'
+                                         'output = "o.step"\nparameters = { amplitude = 1.0, extent = 5.0, count = 4 }\n')
+        with pytest.raises(JobFileError, match=say):
+            load_jobs(tmp_path / "j.toml")
+        r = _cli("parametric", CAP, "-o", tmp_path / "o.step", "--curve", tmp_path / name, "--amplitude", "1",
+                 "--extent", "5", "--count", "4")
+        assert say in _one_line_exit2(r)
 
 
 # -------------------------------------------------------------------- full disks (tmpfs)

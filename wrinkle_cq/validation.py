@@ -88,3 +88,43 @@ def check_count(name: str, v, least: int) -> int:
 def check_length(length, name: str = "length") -> float:
     """A length (mm) within ``name``'s range, as a float."""
     return float(check_number(name, length))
+
+
+FAR = 1e3  # model sizes: a point given by the user lies at most this far from the model's box
+
+
+def unit_vector(name: str, v) -> tuple:
+    """``v`` (three finite numbers, of any length) as a unit vector, or a one-line
+    :class:`ParameterError` when it is not three finite numbers or is zero. Scaled by its
+    largest component first, so that 1e300 or 1e-300 neither overflow nor underflow."""
+    try:
+        a = [float(x) for x in v]
+    except (TypeError, ValueError):
+        raise ParameterError(f"the {name} must be three finite numbers X,Y,Z, got {v!r}") from None
+    if len(a) != 3 or not all(math.isfinite(x) for x in a):
+        raise ParameterError(f"the {name} must be three finite numbers X,Y,Z, got {v!r}")
+    m = max(abs(x) for x in a)
+    if m == 0:
+        raise ParameterError(f"the {name} is the zero vector")
+    a = [x / m for x in a]
+    n = math.sqrt(sum(x * x for x in a))
+    return tuple(x / n for x in a)
+
+
+def box_distance(p, box) -> float:
+    """Distance (mm) from a point to an axis-aligned box ``(xmin, ymin, zmin, xmax, ymax, zmax)``
+    along the axis where it is largest (a lower bound of the true distance that cannot
+    overflow)."""
+    return max(0.0, *(box[i] - float(p[i]) for i in range(3)), *(float(p[i]) - box[i + 3] for i in range(3)))
+
+
+def check_near_model(name: str, p, box) -> tuple:
+    """``p`` (mm) if it lies within :data:`FAR` model sizes of the model's ``box``, else a
+    one-line :class:`ParameterError` saying how far it is and how large the model is."""
+    size = max(math.dist(box[:3], box[3:]), 1e-9)
+    d = box_distance(p, box)
+    if not d <= FAR * size:
+        where = ", ".join(f"{float(x):.4g}" for x in p)
+        raise ParameterError(f"the {name} ({where}) lies {d:.3g} mm from the model, whose size is {size:.4g} mm "
+                             f"(at most {FAR:g} times that allowed)")
+    return tuple(float(x) for x in p)

@@ -169,8 +169,13 @@ def _check_curve(src, jname, key, v, base: Path) -> dict:
         if not isinstance(v, str) or not v.strip():
             raise _bad(src, jname, "curve", f"must be the path of a STEP/IGES/BREP curve file, got {v!r}")
         p = Path(v) if os.path.isabs(v) else base / v
-        if not p.is_file():
-            raise _bad(src, jname, "curve", f"{p} does not exist")
+        from ..errors import InputFileError
+        from ..io.shapes import check_readable
+
+        try:
+            check_readable(p)  # (the command line's messages: no such file, a folder, a FIFO, empty)
+        except InputFileError as exc:
+            raise _bad(src, jname, "curve", str(exc)) from None
         return {"curve": str(p)}
     if key == "through":
         if not (isinstance(v, list) and len(v) >= 2 and all(triple(x) for x in v)):

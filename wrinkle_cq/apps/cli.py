@@ -165,15 +165,14 @@ def _cmd_geodesic(args) -> int:
     shape = _read(args).shape
     g = geodesic(shape, args.start, args.direction, args.length, method=args.method)
     if args.output:
-        from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeVertex
-        from OCP.gp import gp_Pnt
-
+        from ..errors import GeometryError
         from ..geometry.curves import edge_through
         from ..io.shapes import write_step
 
-        moved = len(g.points) > 1 and np.linalg.norm(g.points[-1] - g.points[0]) > 1e-9
-        write_step(edge_through(g.points) if moved else
-                   BRepBuilderAPI_MakeVertex(gp_Pnt(*map(float, g.points[0]))).Vertex(), args.output)
+        if not (len(g.points) > 1 and np.linalg.norm(g.points[-1] - g.points[0]) > 1e-9):
+            raise GeometryError(f"the geodesic has zero length (stop: {g.stop} at its start): no curve to write; "
+                                f"nothing was written")
+        write_step(edge_through(g.points), args.output)
     if args.json:
         json.dump({"points": g.points.tolist(), "arclength": g.arclength.tolist(), "faces": g.faces.tolist(),
                    "stop": g.stop}, sys.stdout)

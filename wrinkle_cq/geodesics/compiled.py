@@ -905,6 +905,9 @@ def trace_kernel(S, tol, max_step, fresh, fans, rec, start, stop):
 # =============================================================================== driver
 
 
+SLICE = 256  # geodesics per call of the kernel at most (a stop waits for one call per thread)
+
+
 def trace(shell, faces, uv, d3, lengths, tol: float, max_step: float, cap: int = 512, threads: int | None = None):
     """Trace geodesics from fast faces with the compiled kernel, on ``threads`` threads
     (default: the cores this process may use, at most 8; at least 16 geodesics per thread).
@@ -948,12 +951,19 @@ def trace(shell, faces, uv, d3, lengths, tol: float, max_step: float, cap: int =
         sub = [a[todo].copy() for a in state]
         args = (S, float(tol), float(max_step), fresh, tuple(sub), (count, rf, ruv, rP, rT, rN, rs))
         nt = min(threads, n)
+        # contiguous blocks (no shared cache lines), several per thread to balance the load, of at
+        # most SLICE geodesics: between two blocks Python runs again, so a signal (the CLI's clean
+        # stop) is answered within a block's time, and blocks not yet started are dropped
+        cuts = np.unique(np.linspace(0, n, max(4 * nt, -(-n // SLICE)) + 1).astype(int))
         if nt <= 1:
-            trace_kernel(*args, 0, n)
-        else:  # contiguous blocks (no shared cache lines), several per thread to balance the load
-            cuts = np.unique(np.linspace(0, n, 4 * nt + 1).astype(int))
-            with ThreadPoolExecutor(nt) as pool:
+            for a, b in zip(cuts[:-1], cuts[1:]):
+                trace_kernel(*args, a, b)
+        else:
+            pool = ThreadPoolExecutor(nt)
+            try:
                 list(pool.map(lambda ab: trace_kernel(*args, ab[0], ab[1]), zip(cuts[:-1], cuts[1:])))
+            finally:
+                pool.shutdown(wait=True, cancel_futures=True)
         for a, b in zip(state, sub):
             a[todo] = b
         for j, i in enumerate(todo):

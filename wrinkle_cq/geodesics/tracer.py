@@ -39,8 +39,8 @@ import numpy as np
 
 from ..errors import GeometryError, ParameterError
 from ..geometry.boundary import make_boundary
-from ..geometry.shell import Shell
-from ..validation import check_length
+from ..geometry.shell import Shell, face_boxes
+from ..validation import box_distance, check_length, unit_vector
 from .euler import trace_euler
 from .fan import STOP_FREE, STOP_LENGTH, STOP_SINGULAR, Fan, Geodesic, fold_distance
 from .lockstep import Lockstep
@@ -192,6 +192,12 @@ def project_to_shell(shell: Shell, point, max_distance: float = 1.0):
     P = np.asarray(point, dtype=float).reshape(1, 3)
     if not np.all(np.isfinite(P)):
         raise ParameterError(f"start point must be finite, got {point}")
+    box = face_boxes(shell)
+    far = box_distance(P[0], np.concatenate([box[:, :3].min(axis=0), box[:, 3:].max(axis=0)]))
+    if far > max_distance:  # (no face is nearer; a point 1e300 mm away is not projected at all)
+        where = ", ".join(f"{x:.4g}" for x in P[0])
+        raise GeometryError(f"start point ({where}) is not on the shell (it lies more than {far:.4g} mm from "
+                            f"the model's box; at most {max_distance} mm allowed)")
     best = None
     for fi in range(shell.n_faces):
         pr = shell.surface(fi).project(P)
@@ -224,10 +230,10 @@ def geodesic(shape, start, direction, length, method: str = "rk", *, tol: float 
     """
     shell = shell_of(shape)
     L = check_length(length)
+    if L == 0:
+        raise ParameterError("length must be > 0 mm: a geodesic of zero length is a point, not a curve")
     fi, uv, P, _ = project_to_shell(shell, start)
-    d = np.asarray(direction, dtype=float).reshape(3)
-    if not np.all(np.isfinite(d)) or np.linalg.norm(d) == 0:
-        raise ParameterError(f"direction must be a finite non-zero vector, got {direction}")
+    d = np.array(unit_vector("direction", np.asarray(direction, dtype=float).ravel()))
     N = shell.surface(fi).normal(uv[:1], uv[1:])[0]
     dt = d - np.dot(d, N) * N
     if np.linalg.norm(dt) <= 1e-9 * np.linalg.norm(d):

@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..errors import GeometryError, ParameterError, ShapeError
+from ..validation import unit_vector
 from .topology import as_topods, edges_of
 
 if TYPE_CHECKING:
@@ -40,11 +41,9 @@ class Section:
     normal: tuple
 
     def __post_init__(self):
-        p, n = _vector("section point", self.point), _vector("section normal", self.normal)
-        if np.linalg.norm(n) == 0:
-            raise ParameterError("the section normal is the zero vector")
+        p = _vector("section point", self.point)
         object.__setattr__(self, "point", tuple(map(float, p)))
-        object.__setattr__(self, "normal", tuple(map(float, n / np.linalg.norm(n))))
+        object.__setattr__(self, "normal", unit_vector("section normal", self.normal))
 
 
 @dataclass(frozen=True)

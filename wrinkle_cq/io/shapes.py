@@ -43,7 +43,7 @@ RHINO_SUFFIXES = (".3dm",)
 # --------------------------------------------------------------------------- reading
 
 
-def _check_file(path: Path) -> None:
+def check_readable(path: Path) -> None:
     """An input that can be read: it exists, is a regular file (not a folder, FIFO or device,
     which would block or never end), is not empty and opens."""
     import stat as _stat
@@ -168,7 +168,7 @@ def read_raw(path: str | os.PathLike, kinds=None) -> tuple[TopoDS_Shape, str]:
     """The shape in a file as it is (no sewing, mm) and its format; ``kinds``: the formats
     accepted (default all). InputFileError for a missing, empty, unreadable or unaccepted file."""
     p = Path(path)
-    _check_file(p)
+    check_readable(p)
     kind = sniff(p)
     if kind not in _RAW_READERS or (kinds is not None and kind not in kinds):
         names = {"step": "STEP", "iges": "IGES", "brep": "BREP", "3dm": "Rhino .3dm"}
@@ -204,7 +204,7 @@ def read_model(path: str | os.PathLike, *, sew_tolerance: float | None = None, f
     """
     tol = check_tolerance(sew_tolerance)
     p = Path(path)
-    _check_file(p)
+    check_readable(p)
     kind = format or sniff(p)
     if kind not in _RAW_READERS:
         raise InputFileError(f"{path}: unknown file format (expected STEP, IGES, BREP or Rhino .3dm)")

@@ -111,6 +111,9 @@ def _edge_keys(chain):
     return np.minimum(a, b) * (1 << 32) + np.maximum(a, b)
 
 
+MIN_DEFLECTION = 1e-5  # the finest deflection, relative to the faces' bounding-box diagonal
+
+
 def flatten(shape, faces: Sequence[int] | None = None, *, deflection: float | None = None, angle: float = 0.2,
             cut: Any = None, reference: Sequence[np.ndarray] = (), smooth: Any = None, iterations: int = 30) -> Pattern:
     """Flatten a connected set of faces to a cutting pattern.
@@ -121,7 +124,8 @@ def flatten(shape, faces: Sequence[int] | None = None, *, deflection: float | No
         the wrinkled shape, the wrinkle region's boundary and strip geodesics as reference lines,
         and the smooth source shape for the extra-material comparison)
     faces : face indices (``wrinkle-cq inspect``); default all faces
-    deflection : tessellation chord deflection (mm); default 2e-4 x the bounding-box diagonal
+    deflection : tessellation chord deflection (mm); default 2e-4 x the bounding-box diagonal,
+        at least :data:`MIN_DEFLECTION` times it
     angle : angular deflection (rad)
     cut : where to cut a set that is not a disc: B-rep edge indices (interior edges), or ``"auto"``
     reference : 3D polylines (mm) on the faces to map onto the pattern (layer ``REFERENCE``)
@@ -157,16 +161,19 @@ def flatten(shape, faces: Sequence[int] | None = None, *, deflection: float | No
     if len(set(faces)) != len(faces) or not faces:
         raise ParameterError("faces must be distinct face indices")
     _check_connected(shell, faces)
-    if deflection is None:
-        from OCP.Bnd import Bnd_Box
-        from OCP.BRepBndLib import BRepBndLib
+    from OCP.Bnd import Bnd_Box
+    from OCP.BRepBndLib import BRepBndLib
 
-        box = Bnd_Box()
-        for f in faces:
-            BRepBndLib.Add_s(shell.faces[f], box)
-        deflection = 2e-4 * np.sqrt(box.SquareExtent())
-    if not np.isfinite(deflection) or deflection <= 0:
-        raise ParameterError(f"deflection must be > 0 mm, got {deflection}")
+    box = Bnd_Box()
+    for f in faces:
+        BRepBndLib.Add_s(shell.faces[f], box)
+    size = float(np.sqrt(box.SquareExtent()))
+    if deflection is None:
+        deflection = 2e-4 * size
+    least = max(MIN_DEFLECTION * size, 1e-6)
+    if not np.isfinite(deflection) or not deflection >= least:
+        raise ParameterError(f"deflection must be >= {least:.3g} mm ({MIN_DEFLECTION:g} times the size of these "
+                             f"faces, {size:.4g} mm), got {deflection}")
     P, T, chains, copy = _tessellate(shell, faces, deflection, angle)
     # one orientation for all faces' triangles (IGES patches often disagree): a shared edge must
     # run opposite ways in its two triangles, or it counts as boundary

@@ -54,7 +54,7 @@ from ..geometry.curves import (
 from ..geometry.shell import Shell, nearest_on_shell
 from ..geometry.topology import edges_of, make_compound
 from ..io.shapes import read_curve
-from ..validation import check_number
+from ..validation import check_near_model, check_number
 from .splice import Split
 
 if TYPE_CHECKING:
@@ -402,14 +402,32 @@ def curve_spec(obj: Any):
 
 
 def resolve(spec, shape) -> "TopoDS_Wire":
-    """The wire of a :func:`curve_spec` result on ``shape`` (the section needs the shell)."""
+    """The wire of a :func:`curve_spec` result on ``shape`` (the section needs the shell). The
+    points of a section or a spline must lie near the model (within
+    :data:`~wrinkle_cq.validation.FAR` model sizes of its box)."""
     if isinstance(spec, Section):
+        check_near_model("section point", spec.point, _box(shape))
         return plane_section(shape, spec)
     if isinstance(spec, Through):
+        box = _box(shape)
+        for p in spec.points:
+            check_near_model("through point", p, box)
         return as_wire(spline_through(spec.points))
     if isinstance(spec, CurveFile):
         return read_curve(spec.path)
     return as_wire(spec)
+
+
+def _box(shape) -> tuple:
+    """The axis-aligned box (xmin, ymin, zmin, xmax, ymax, zmax) mm of a shape."""
+    from OCP.Bnd import Bnd_Box
+    from OCP.BRepBndLib import BRepBndLib
+
+    from ..geometry.topology import as_topods
+
+    box = Bnd_Box()
+    BRepBndLib.Add_s(as_topods(shape), box)
+    return box.Get()
 
 
 def describe(spec) -> dict:
