@@ -516,6 +516,16 @@ def _wait_for(cond, limit: float, step: float = 0.05) -> float | None:
     return None
 
 
+def _ends_within(p, limit: float) -> None:
+    """Wait for ``p`` (just signalled) to end, for ``limit`` s at most (then kill it and fail)."""
+    try:
+        p.wait(timeout=limit)
+    except subprocess.TimeoutExpired:
+        p.kill()
+        p.wait()
+        pytest.fail(f"still running {limit:g} s after the signal")
+
+
 def _start_batch(tmp_path, n=24):
     jf = _batch_of(tmp_path, n=n, small=True)
     p = subprocess.Popen([sys.executable, "-m", "wrinkle_cq", "batch", str(jf), "--workers", "2", "--quiet"],
@@ -572,6 +582,55 @@ def test_sighup_on_a_single_command_is_a_clean_stop(tmp_path):
         assert not _tmp_files(d)
         if p.returncode == 129:
             assert err.count("\n") <= 1 and "Traceback" not in err
+
+
+@pytest.mark.parametrize("delay", [7.0])
+def test_sigterm_during_long_work_is_answered_within_2s(tmp_path, delay):
+    p = subprocess.Popen([sys.executable, "-m", "wrinkle_cq", "energy", str(fixture_path("ellipsoid_mold")), "-o",
+                          str(tmp_path / "e.step"), "--edges", "2,5,8,11", "--extent", "15", "--beta", "0.05",
+                          "--threshold", "0.1", "--strips", "5000"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(delay)
+    assert p.poll() is None  # (still working: minutes of it)
+    p.send_signal(signal.SIGTERM)
+    _ends_within(p, 2.0)
+    assert p.returncode == 143, p.stderr.read()
+    assert not _tmp_files(tmp_path) and not (tmp_path / "e.step").exists()
+
+
+_LONG_NATIVE = """
+import sys
+from wrinkle_cq.apps import interrupts, watchdog
+from wrinkle_cq.io.paths import write_atomic
+import wrinkle_cq as wq
+from OCP.BRepMesh import BRepMesh_IncrementalMesh
+from wrinkle_cq.geometry.topology import as_topods
+
+interrupts.install()
+assert watchdog.start()
+shape = as_topods(wq.read_step(sys.argv[1]))
+
+def write_to(tmp):
+    open(tmp, "wb").write(b"partial")
+    print("in", flush=True)
+    BRepMesh_IncrementalMesh(shape, 5e-4, False, 0.1, True)  # one native call of a minute or more
+    print("out", flush=True)
+
+write_atomic(sys.argv[2], write_to)
+"""
+
+
+def test_sigterm_inside_one_long_native_call_ends_the_process_within_2s(tmp_path):
+    """Python cannot run its handler while the main thread is inside one OCCT call: the native
+    watchdog thread ends the process (143) within about a second, removing the temporary file."""
+    p = subprocess.Popen([sys.executable, "-c", _LONG_NATIVE, str(CAP), str(tmp_path / "o.bin")],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert p.stdout.readline() == "in\n"
+    time.sleep(0.3)
+    p.send_signal(signal.SIGTERM)
+    _ends_within(p, 2.0)
+    assert p.returncode == 143 and p.stdout.read() == "" and p.stderr.read() == "wrinkle-cq: interrupted\n"
+    assert not _tmp_files(tmp_path) and not (tmp_path / "o.bin").exists()
 
 
 def test_temporaries_of_a_killed_run_are_removed_by_the_next_run_in_that_folder(tmp_path):

@@ -557,6 +557,10 @@ def _main(argv) -> int:
 
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.command not in ("inspect", "batch"):  # (a batch forks: no extra thread in its parent)
+        from .watchdog import start
+
+        start()  # a signal is answered within a second, also inside one long native call
     try:
         return args.func(args)
     except Exception as exc:  # noqa: BLE001 - sorted out below

@@ -31,7 +31,13 @@ class Stop(BaseException):
         return EXIT_CODE.get(self.signum, 130)
 
 
-_state = {"installed": 0, "stopping": None, "old": None}
+_state = {"installed": 0, "stopping": None, "old": None, "on_signal": []}
+
+
+def on_signal(callback) -> None:
+    """Call ``callback()`` first thing whenever the handler runs (the native watchdog's
+    acknowledgement: :mod:`wrinkle_cq.apps.watchdog`)."""
+    _state["on_signal"].append(callback)
 
 
 def _importing(frame) -> bool:
@@ -55,6 +61,8 @@ def _redeliver(signum: int) -> None:
 
 
 def _handler(signum, frame):
+    for cb in _state["on_signal"]:
+        cb()
     if _state["stopping"] is not None:
         return  # a stop is under way: later signals are ignored
     if _importing(frame):

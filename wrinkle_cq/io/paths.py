@@ -152,6 +152,21 @@ def plan(outputs, inputs=(), *, force: bool = False, make_folders: bool = False)
 # ------------------------------------------------------------------------------ writing
 
 _LIVE: set = set()  # temporary files being written (removed on any way out)
+_WATCHERS: list = []  # told of every change of _LIVE (the CLI's native stop: wrinkle_cq.apps.watchdog)
+
+
+def on_live_change(callback) -> None:
+    """Call ``callback(names)`` with the temporary files being written whenever they change."""
+    _WATCHERS.append(callback)
+
+
+def _live(add=None, discard=None) -> None:
+    if add is not None:
+        _LIVE.add(add)
+    if discard is not None:
+        _LIVE.discard(discard)
+    for cb in _WATCHERS:
+        cb(tuple(_LIVE))
 
 
 def _fsync_folder(folder) -> None:
@@ -184,7 +199,7 @@ def write_atomic(path, write_to, *, check=None, what: str = "output") -> Path:
                                    dir=folder)
     except OSError as exc:
         raise _oserror(out, exc) from None
-    _LIVE.add(tmp)
+    _live(add=tmp)
     try:
         os.close(fd)
         umask = os.umask(0)
@@ -198,7 +213,7 @@ def write_atomic(path, write_to, *, check=None, what: str = "output") -> Path:
         if check is not None:
             check(tmp)
         os.replace(tmp, target)
-        _LIVE.discard(tmp)
+        _live(discard=tmp)
         _fsync_folder(folder)
     except OSError as exc:
         raise _oserror(out, exc) from None
@@ -206,7 +221,7 @@ def write_atomic(path, write_to, *, check=None, what: str = "output") -> Path:
         if tmp in _LIVE:
             with contextlib.suppress(OSError):
                 os.unlink(tmp)
-            _LIVE.discard(tmp)
+            _live(discard=tmp)
     return out
 
 
@@ -306,7 +321,7 @@ def remove_live() -> None:
     for tmp in list(_LIVE):
         with contextlib.suppress(OSError):
             os.unlink(tmp)
-        _LIVE.discard(tmp)
+        _live(discard=tmp)
 
 
 @contextlib.contextmanager

@@ -52,7 +52,7 @@ from ..geometry.curves import (
     wire_points,
 )
 from ..geometry.shell import Shell, nearest_on_shell
-from ..geometry.topology import edges_of, make_compound
+from ..geometry.topology import as_topods, edges_of, make_compound
 from ..io.shapes import read_curve
 from ..validation import check_near_model, check_number
 from .splice import Split
@@ -422,8 +422,6 @@ def _box(shape) -> tuple:
     """The axis-aligned box (xmin, ymin, zmin, xmax, ymax, zmax) mm of a shape."""
     from OCP.Bnd import Bnd_Box
     from OCP.BRepBndLib import BRepBndLib
-
-    from ..geometry.topology import as_topods
 
     box = Bnd_Box()
     BRepBndLib.Add_s(as_topods(shape), box)
