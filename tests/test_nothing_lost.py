@@ -193,7 +193,8 @@ def test_file_names_that_are_not_utf8(tmp_path):
       "--count", "4"], "from the model"),
 ])
 def test_numbers_out_of_range_are_refused_with_the_range(tmp_path, args, say):
-    args = [tmp_path / "x.step" if a == "X" else tmp_path / "j.toml" if a == "J" else a for a in args]
+    out = tmp_path / ("x.dxf" if args[0] == "flatten" else "x.step")
+    args = [out if a == "X" else tmp_path / "j.toml" if a == "J" else a for a in args]
     err = _one_line_exit2(_cli(*args))
     assert say in err, err
 
@@ -655,3 +656,59 @@ def test_temporaries_of_a_killed_run_are_removed_by_the_next_run_in_that_folder(
     assert not ours_dead.exists()
     assert all(f.exists() for f in [ours_live, other_host, *not_ours]) and os.path.islink(link)
     assert sweep(tmp_path) == [] and write_text(tmp_path / "x.json", "{}").exists()
+
+
+# ------------------------------------------------------- the output's suffix decides its format
+
+
+@pytest.mark.parametrize("args", [
+    ["flatten", CAP, "--cut", "auto", "-o", "f.3dm"], ["flatten", CAP, "--cut", "auto", "-o", "f.step"],
+    ["parametric", CAP, "-o", "o.stl", *WRINKLE], ["parametric", CAP, "-o", "o.step.bak", *WRINKLE],
+    ["geodesic", CAP, "--start", "50,0,0", "--direction", "0,1,0", "--length", "5", "-o", "g.3dm"],
+    ["offset", CAP, "--edges", "1", "--distance", "5", "-o", "c.dxf"],
+])
+def test_an_output_suffix_the_command_cannot_write_is_refused_before_work(tmp_path, args):
+    err = _one_line_exit2(_cli(*args, cwd=tmp_path))
+    assert "cannot write a ." in err and "suffix deciding the format" in err
+    assert not any(tmp_path.iterdir())
+
+
+def test_a_job_output_suffix_the_operator_cannot_write_is_refused_before_any_job(tmp_path):
+    from wrinkle_cq.apps.batch import JobFileError, load_jobs
+
+    for op, out, par in (("parametric", "o.stl", "amplitude = 1.0, extent = 5.0, count = 4"), ("flatten", "f.3dm", ""),
+                         ("offset", "c.3dm", "distance = 5.0")):
+        (tmp_path / "j.toml").write_text(f'input = "{CAP}"\noperator = "{op}"\n' + ("" if op == "flatten" else
+                                         "edges = [1]\n") + f'output = "{out}"\nparameters = {{ {par} }}\n')
+        with pytest.raises(JobFileError, match="suffix deciding the format"):
+            load_jobs(tmp_path / "j.toml")
+
+
+def test_iges_and_brep_outputs_hold_what_the_step_output_holds(tmp_path):
+    """``-o o.iges`` / ``o.brep`` write IGES / BREP (not STEP under another name): read back, the
+    same faces with the same area as the STEP output of the same run (issue 24 row 13)."""
+    import wrinkle_cq as wq
+    from OCP.BRepGProp import BRepGProp
+    from OCP.GProp import GProp_GProps
+
+    from wrinkle_cq.geometry.topology import as_topods, faces_of
+    from wrinkle_cq.io.shapes import sniff
+
+    def area(shape):
+        g = GProp_GProps()
+        BRepGProp.SurfaceProperties_s(as_topods(shape), g)
+        return g.Mass()
+
+    got = {}
+    for name, kind in (("o.step", "step"), ("o.iges", "iges"), ("o.brep", "brep")):
+        r = _cli("parametric", CAP, "-o", tmp_path / name, *WRINKLE)
+        assert r.returncode == 0, r.stderr
+        assert sniff(tmp_path / name) == kind
+        shape = wq.read_shape(tmp_path / name, sew_tolerance=0)
+        got[kind] = (len(faces_of(as_topods(shape))), area(shape))
+    assert got["iges"][0] == got["brep"][0] == got["step"][0]
+    assert got["iges"][1] == pytest.approx(got["step"][1], rel=1e-6)
+    assert got["brep"][1] == pytest.approx(got["step"][1], rel=1e-9)
+    r = _cli("flatten", CAP, "--cut", "auto", "-o", tmp_path / "f.svg")
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "f.svg").read_bytes().rstrip().endswith(b"</svg>")

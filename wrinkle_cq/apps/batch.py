@@ -93,6 +93,7 @@ OPERATORS: dict[str, dict[str, Any]] = {
     "flatten": {"required": (), "optional": ("faces", "cut", "deflection", "angle", "iterations"), "edges": False,
                 "suffix": ".dxf"},
 }
+_WRITES = {"offset": "curve", "flatten": "pattern"}  # what an operator's output holds (io.shapes.OUTPUT_SUFFIXES)
 POSITIVE = {"amplitude", "extent", "count", "distance", "beta", "tolerance", "deflection", "spacing", "angle"}
 NONNEGATIVE = {"threshold"}
 INTEGER = {"strips": 1, "samples_per_wave": 2, "samples_t": 2, "sub": 2, "iterations": 0}
@@ -256,7 +257,9 @@ def load_jobs(path) -> list[Job]:
     compared by identity (wrinkle_cq.io.paths.identity: any spelling, symlinks, hard links)."""
     import tomllib
 
+    from ..errors import OutputFileError
     from ..io.paths import identity
+    from ..io.shapes import check_output_suffix
 
     src = Path(path)
     try:
@@ -359,6 +362,10 @@ def load_jobs(path) -> list[Job]:
             key = identity(out_p)
             if key in {identity(i) for i in inputs} or key == identity(src):
                 raise _bad(src, jname, "output", f"{out_p} would overwrite an input")
+            try:  # the suffix decides the format
+                check_output_suffix(out_p, _WRITES.get(op, "shape"))
+            except OutputFileError as exc:
+                raise _bad(src, jname, "output", str(exc)) from None
             if key in outputs:
                 raise _bad(src, jname, "output", f"{out_p} is also the output of job {outputs[key]!r}")
             outputs[key] = jname
@@ -529,7 +536,7 @@ def _execute(job: Job) -> dict:
         from ..pattern.flatten import flatten
 
         pat = flatten(shape, p.pop("faces", None), **p)
-        pat.dxf(job.output)
+        pat.dxf(job.output) if str(job.output).lower().endswith(".dxf") else pat.image(job.output)
         rep = pat.report
         summary = {"flat_area": rep["area"]["flat"], "length_error_max": rep["length_error"]["max"]}
     if job.report is not None:

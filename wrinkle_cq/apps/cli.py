@@ -152,8 +152,14 @@ def _plan(args, *outputs, force: bool = False, extra_inputs=()):
     (path, what) pairs, the first one the primary output (``--force`` lets it be the input);
     ``extra_inputs`` other files read (a curve file)."""
     from ..io.paths import plan
+    from ..io.shapes import check_output_suffix
 
+    if outputs and outputs[0][0] is not None:  # the output's suffix decides its format
+        check_output_suffix(outputs[0][0], _WRITES.get(args.command, "shape"))
     return plan(list(outputs), [(args.input, "input")] + list(extra_inputs), force=force)
+
+
+_WRITES = {"geodesic": "curve", "offset": "curve", "flatten": "pattern"}  # what a command's -o holds
 
 
 def _cmd_geodesic(args) -> int:
@@ -167,12 +173,12 @@ def _cmd_geodesic(args) -> int:
     if args.output:
         from ..errors import GeometryError
         from ..geometry.curves import edge_through
-        from ..io.shapes import write_step
+        from ..io.shapes import write_by_suffix
 
         if not (len(g.points) > 1 and np.linalg.norm(g.points[-1] - g.points[0]) > 1e-9):
             raise GeometryError(f"the geodesic has zero length (stop: {g.stop} at its start): no curve to write; "
                                 f"nothing was written")
-        write_step(edge_through(g.points), args.output)
+        write_by_suffix(edge_through(g.points), args.output)
     if args.json:
         json.dump({"points": g.points.tolist(), "arclength": g.arclength.tolist(), "faces": g.faces.tolist(),
                    "stop": g.stop}, sys.stdout)
@@ -185,14 +191,14 @@ def _cmd_geodesic(args) -> int:
 
 
 def _cmd_offset(args) -> int:
-    from ..io.shapes import write_step
+    from ..io.shapes import write_by_suffix
     from ..wrinkle.offset import geodesic_offset_curve
 
     c = _c_of(args)
     _plan(args, (args.output, "output"), force=args.force, extra_inputs=_curve_inputs(c))
     shape = _read(args).shape
     oc = geodesic_offset_curve(shape, c, args.distance, args.side, curve_tolerance=args.curve_tolerance)
-    write_step(oc.topods_wire, args.output)
+    write_by_suffix(oc.topods_wire, args.output)
     if args.json:
         json.dump({"points": oc.sample(400).tolist(), "length": oc.length, "faces": sorted(set(int(f) for f in oc.faces)),
                    "distance": oc.distance, "side": oc.side, "max_deviation": oc.max_deviation}, sys.stdout)
@@ -334,7 +340,7 @@ def _cmd_flatten(args) -> int:
           force=args.force)
     cut = args.cut
     pat = flatten(_read(args).shape, args.faces, cut=cut, deflection=args.deflection)
-    pat.dxf(args.output)
+    pat.dxf(args.output) if str(args.output).lower().endswith(".dxf") else pat.image(args.output)
     for img in (args.svg, args.png):
         if img:
             pat.image(img)

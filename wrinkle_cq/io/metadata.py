@@ -32,7 +32,8 @@ from ..errors import InputFileError, OutputFileError
 from ..geometry.surface import FaceSurface
 from ..geometry.topology import as_topods, faces_of
 from .paths import readable_alias
-from .shapes import quiet_occt, set_mm, sniff, write_atomic, write_step, writer_failed
+from .shapes import (STEP_SUFFIXES, check_output_suffix, quiet_occt, set_mm, sniff, write_atomic, write_by_suffix,
+                     write_step, writer_failed)
 
 # STEP unit names (as FileUnits reports them) -> write.step.unit values
 _UNITS = {"millimetre": "MM", "millimeter": "MM", "mm": "MM", "centimetre": "CM", "centimeter": "CM",
@@ -238,12 +239,16 @@ def write_step_with_metadata(shape, path, meta: Metadata, *, tol: float = 1e-6) 
 
 def write_result(shape, path, input_path, meta: Metadata | None = None) -> Metadata | None:
     """Write an operator's result by the output's suffix: Rhino ``.3dm``
-    (:func:`wrinkle_cq.io.rhino.write_3dm`) or STEP the way its input was
+    (:func:`wrinkle_cq.io.rhino.write_3dm`), IGES or BREP, or STEP the way its input was
     (:func:`write_step_as_input`, whose :class:`Metadata` is returned for the next write)."""
-    if str(path).lower().endswith(".3dm"):
+    suffix = check_output_suffix(path, "shape")
+    if suffix == ".3dm":
         from .rhino import write_3dm
 
         write_3dm(shape, path, input_path)
+        return meta
+    if suffix not in STEP_SUFFIXES:  # IGES or BREP: the geometry (names and colours are STEP's)
+        write_by_suffix(shape, path)
         return meta
     return write_step_as_input(shape, path, input_path, meta)
 

@@ -1,4 +1,5 @@
-"""Reading and writing shapes: STEP, IGES and BREP in, STEP (atomically) out.
+"""Reading and writing shapes: STEP, IGES, BREP (and .3dm) in, STEP, IGES or BREP (atomically) out,
+the output's suffix deciding.
 
 All lengths are millimetres: the file's own length unit is converted on read and
 STEP is written in mm. Loose faces (IGES from surfacers) are sewn on read
@@ -38,6 +39,22 @@ STEP_SUFFIXES = (".step", ".stp")
 IGES_SUFFIXES = (".iges", ".igs")
 BREP_SUFFIXES = (".brep", ".brp")
 RHINO_SUFFIXES = (".3dm",)
+# what each kind of output may be written as (the suffix decides the format)
+OUTPUT_SUFFIXES = {"shape": STEP_SUFFIXES + IGES_SUFFIXES + BREP_SUFFIXES + RHINO_SUFFIXES,
+                   "curve": STEP_SUFFIXES + IGES_SUFFIXES + BREP_SUFFIXES,
+                   "pattern": (".dxf", ".svg")}
+
+
+def check_output_suffix(path, kind: str) -> str:
+    """The suffix (lower case) of an output of ``kind`` (a key of :data:`OUTPUT_SUFFIXES`: an
+    operator's result, a curve, a flat pattern), or a one-line :class:`OutputFileError` before
+    any work when no writer of that kind takes it."""
+    suffix = Path(str(path)).suffix.lower()
+    if suffix not in OUTPUT_SUFFIXES[kind]:
+        what = f"a {suffix} file" if suffix else "a file without a suffix"
+        raise OutputFileError(f"{show(path)}: cannot write {what} here (a {kind} is written as "
+                              f"{', '.join(OUTPUT_SUFFIXES[kind])}, the suffix deciding the format); nothing was written")
+    return suffix
 
 
 # --------------------------------------------------------------------------- reading
@@ -309,6 +326,35 @@ def write_step(shape: Any, path: str | os.PathLike, *, unit: str = "MM", name: s
                 raise writer_failed("STEP", tmp)
 
     return write_atomic(path, _write)
+
+
+def write_iges(shape: Any, path: str | os.PathLike) -> Path:
+    """Write ``shape`` to IGES (5.3, mm, faces as BREP entities), atomically."""
+    from OCP.IGESControl import IGESControl_Writer
+
+    topo = as_topods(shape)
+
+    def _write(tmp: str) -> None:
+        with quiet_occt():
+            writer = IGESControl_Writer("MM", 1)
+            if not writer.AddShape(topo):
+                raise OutputFileError(f"{path}: the shape could not be translated to IGES")
+            writer.ComputeModel()
+            if not writer.Write(tmp):
+                raise writer_failed("IGES", tmp)
+
+    return write_atomic(path, _write)
+
+
+def write_by_suffix(shape: Any, path: str | os.PathLike) -> Path:
+    """Write ``shape`` as STEP, IGES or BREP, as the suffix of ``path`` says (see
+    :func:`check_output_suffix`)."""
+    suffix = check_output_suffix(path, "curve")
+    if suffix in IGES_SUFFIXES:
+        return write_iges(shape, path)
+    if suffix in BREP_SUFFIXES:
+        return write_brep(shape, path)
+    return write_step(shape, path)
 
 
 def write_brep(shape: Any, path: str | os.PathLike) -> Path:
