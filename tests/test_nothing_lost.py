@@ -712,3 +712,21 @@ def test_iges_and_brep_outputs_hold_what_the_step_output_holds(tmp_path):
     r = _cli("flatten", CAP, "--cut", "auto", "-o", tmp_path / "f.svg")
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "f.svg").read_bytes().rstrip().endswith(b"</svg>")
+
+
+# ------------------------------------------------------------- messages whatever the terminal
+
+
+def test_messages_escape_what_the_terminal_cannot_encode(tmp_path):
+    """``PYTHONIOENCODING=ascii`` and a name with é: the file is written and the command says so
+    with the é escaped, exit 0 (it was exit 3, UnicodeEncodeError, after writing: row 10)."""
+    env = {**os.environ, "PYTHONIOENCODING": "ascii"}
+    run = lambda *a: subprocess.run([sys.executable, "-m", "wrinkle_cq", *map(str, a)], capture_output=True,  # noqa: E731
+                                    cwd=tmp_path, env=env)
+    r = run("parametric", CAP, "-o", "é.step", *WRINKLE)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.decode("ascii").rstrip().endswith("-> \\xe9.step") and (tmp_path / "é.step").exists()
+    r = run("inspect", "é.step")
+    assert r.returncode == 0 and b"\\xe9.step" in r.stdout, r.stderr
+    err = _one_line_exit2(run("inspect", "ö.step"))
+    assert err.startswith("wrinkle-cq: error: \\xf6.step: no such file")

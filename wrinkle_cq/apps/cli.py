@@ -546,6 +546,11 @@ def main(argv=None) -> int:
     from ..io.paths import remove_live
 
     install()  # the first SIGINT/SIGTERM/SIGHUP stops cleanly (temporary files removed), later ones are ignored
+    for stream in (sys.stdout, sys.stderr):  # what the terminal cannot show is escaped (é -> \xe9), never fatal
+        try:
+            stream.reconfigure(errors="backslashreplace")
+        except (AttributeError, ValueError, OSError):  # (a replaced or closed stream)
+            pass
     try:
         return _main(argv)
     except Stop as stop:  # (outside a command: while parsing, or after its own handling)
