@@ -199,6 +199,31 @@ def test_numbers_out_of_range_are_refused_with_the_range(tmp_path, args, say):
     assert say in err, err
 
 
+@pytest.mark.parametrize("template, say", [
+    ("{stem.__class__.__base__.__subclasses__}", "no attribute"), ("{stem.__len__}", "no attribute"),
+    ("{stem!r}", "no conversions"), ("{stem[0]}", "no attribute"), ("{0}", "no attribute"), ("{}", "no attribute"),
+    ("{index:{stem}}", "holds a field"), ("{home}", "unknown field"),
+])
+def test_templates_reach_no_python_object(tmp_path, template, say):
+    """Issue 24 row 12: only {stem}, {name}, {operator}, {index}, with format specs."""
+    from wrinkle_cq.apps.batch import JobFileError, load_jobs
+
+    (tmp_path / "j.toml").write_text(f'input = "{CAP}"\noperator = "parametric"\nedges = [1]\n'
+                                     f'output = "out/{template}.step"\n'
+                                     'parameters = { amplitude = 1.0, extent = 5.0, count = 4 }\n')
+    with pytest.raises(JobFileError, match=say):
+        load_jobs(tmp_path / "j.toml")
+
+
+def test_templates_with_format_specs_still_work(tmp_path):
+    from wrinkle_cq.apps.batch import load_jobs
+
+    (tmp_path / "j.toml").write_text(f'input = "{CAP}"\noperator = "parametric"\nedges = [1]\nname = "cap"\n'
+                                     'output = "out/{stem:.6}-{name:>5}-{operator}-{index:03d}.step"\n'
+                                     'parameters = { amplitude = 1.0, extent = 5.0, count = 4 }\n')
+    assert load_jobs(tmp_path / "j.toml")[0].output == tmp_path / "out" / "sphere-  cap-parametric-000.step"
+
+
 def test_huge_and_tiny_vectors_are_normalised_not_overflowed(tmp_path):
     """A direction or a section normal of length 1e300 or 1e-300 is the same direction as of
     length 1 (issue 24 row 8): same geodesic, same section."""

@@ -230,17 +230,28 @@ def _check_value(src, jname, key, v):
 
 def _template(src, jname, fld, text, values) -> str:
     """An output or report template filled in: only {stem} {name} {operator} {index}, with format
-    specs of at most 16 characters and widths of at most 255 (a path's component)."""
+    specs of at most 16 characters and widths of at most 255 (a path's component); no attribute
+    or index access (``{stem.__class__}``, ``{stem[0]}``), no conversions (``{stem!r}``)."""
     import re
     import string
 
-    try:
-        for _, name, spec, _ in string.Formatter().parse(str(text)):
+    try:  # filled field by field: no attribute or index access, no conversion, no nested field
+        parts = []
+        for literal, name, spec, conv in string.Formatter().parse(str(text)):
+            parts.append(literal)
             if name is None:
                 continue
+            if name not in values:
+                raise ValueError(f"unknown field {{{name}}}" if name.isidentifier() else
+                                 f"{{{name}}}: only the field's name, no attribute, index or position")
+            if conv is not None:
+                raise ValueError(f"{{{name}!{conv}}}: no conversions")
+            if "{" in spec or "}" in spec:
+                raise ValueError(f"format spec {spec!r} holds a field")
             if spec and (len(spec) > 16 or any(int(w) > 255 for w in re.findall(r"\d+", spec))):
                 raise ValueError(f"format spec {spec!r} too wide")
-        out = str(text).format(**values)
+            parts.append(format(values[name], spec))
+        out = "".join(parts)
     except (KeyError, IndexError, ValueError, AttributeError, TypeError) as exc:
         raise _bad(src, jname, fld, f"bad template {text!r} ({exc}); use {{stem}}, {{name}}, {{operator}}, {{index}}")
     from ..io.paths import check_name
