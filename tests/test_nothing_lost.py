@@ -319,6 +319,20 @@ def test_flatten_outputs_on_a_full_disk(tmp_path, small_disk, what):
     assert sorted(p.name for p in mnt.iterdir()) == ["filler"]
 
 
+def test_a_full_disk_after_the_step_was_written_says_what_was_written(tmp_path, small_disk):
+    """Issue 24 row 19: the STEP on one disk, the report on a full one: the STEP stays, and the
+    message says it was written (not "nothing was written")."""
+    mnt, room = small_disk
+    room(0)
+    err = _one_line_exit2(_cli("parametric", CAP, "-o", tmp_path / "o.step", *WRINKLE, "--report", mnt / "r.json"))
+    assert "that file was not written" in err and err.rstrip().endswith("o.step was") and "nothing" not in err, err
+    assert (tmp_path / "o.step").stat().st_size > 0
+    jf, _ = _batch_file(tmp_path)
+    r = _cli("batch", jf, "--report", mnt / "batch.json", "--quiet", "--workers", "1")
+    err = _one_line_exit2(r)
+    assert "that file was not written, the outputs of the 1 job(s) done (listed above) were" in err, err
+
+
 def test_energy_plot_and_batch_report_on_a_full_disk(tmp_path, small_disk):
     mnt, room = small_disk
     room(0)
@@ -755,3 +769,26 @@ def test_messages_escape_what_the_terminal_cannot_encode(tmp_path):
     assert r.returncode == 0 and b"\\xe9.step" in r.stdout, r.stderr
     err = _one_line_exit2(run("inspect", "ö.step"))
     assert err.startswith("wrinkle-cq: error: \\xf6.step: no such file")
+
+
+# ------------------------------------------- report paths and job-file locations before work
+
+
+def test_a_job_file_from_process_substitution_is_refused_before_any_job(tmp_path):
+    """Issue 24 row 14: ``batch <(cat jobs.toml)``: the default report would go to /dev/fd,
+    which takes no files: refused before the job runs, with the option that helps."""
+    jf, _ = _batch_file(tmp_path)
+    text = jf.read_text().replace('output = "out/a.step"', f'output = "{tmp_path}/out/a.step"')
+    r = subprocess.run(["bash", "-c", f'"{sys.executable}" -m wrinkle_cq batch <(printf %s "$JOBS") --quiet '
+                                      f'--workers 1'], capture_output=True, env={**os.environ, "JOBS": text})
+    err = _one_line_exit2(r)
+    assert "takes no new files" in err and "give --report PATH" in err, err
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("cmd", ["batch", "run"])
+def test_hints_name_only_options_the_command_has(tmp_path, cmd):
+    """Issue 24 row 15: a batch report that is the job file: no "use --force" (batch has none)."""
+    jf, _ = _batch_file(tmp_path)
+    err = _one_line_exit2(_cli(cmd, jf, "--report", jf, "--quiet"))
+    assert "job file" in err and "--force" not in err, err

@@ -470,7 +470,11 @@ def run_job(job: Job | dict) -> JobResult:
     ``failed`` result with its one-line message."""
     job = job if isinstance(job, Job) else Job(**{**job, "input": Path(job["input"]), "output": Path(job["output"]),
                                                  "report": None if job.get("report") is None else Path(job["report"])})
+    from ..errors import OutputFileError
+    from ..io.paths import with_written, written_since
+
     t0 = time.perf_counter()
+    written_since(reset=True)
     try:
         # a sidecar certifies its output: it goes first, and comes back only after the output
         try:
@@ -486,6 +490,7 @@ def run_job(job: Job | dict) -> JobResult:
              "report": None if job.report is None else _file_record(job.report), "job": job.to_dict()}, indent=1),
             what="sidecar")
     except WrinkleError as exc:
+        exc = with_written(exc) if isinstance(exc, OutputFileError) else exc  # (what was written before it)
         return JobResult(job.name, "failed", str(job.output), str(exc), {"total": time.perf_counter() - t0})
     except MemoryError:
         return JobResult(job.name, "failed", str(job.output), "out of memory", {"total": time.perf_counter() - t0})
@@ -508,7 +513,7 @@ def _execute(job: Job) -> dict:
     # output folders are made as needed (templates); only regular files are replaced
     plan([(job.output, "output"), (job.report, "report"), (sidecar(job.output), "sidecar")],
          [(job.input, "input")] + ([(job.curve["curve"], "curve")] if job.curve and "curve" in job.curve else []),
-         make_folders=True)
+         make_folders=True, force_option=False)
     shape = read_model(job.input, sew_tolerance=job.sew_tolerance).shape
     meta = None
 

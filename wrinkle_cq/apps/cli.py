@@ -362,7 +362,8 @@ def _plan_batch_report(report, job_file, jobs) -> None:
     from ..errors import OutputFileError
     from ..io.paths import identity, plan
 
-    plan([(report, "batch report")], [(job_file, "job file")] + [(jb.input, f"input of job {jb.name!r}") for jb in jobs])
+    plan([(report, "batch report")], [(job_file, "job file")] + [(jb.input, f"input of job {jb.name!r}") for jb in jobs],
+         force_option=False)
     key = identity(report)
     for jb in jobs:
         for t, what in ((jb.output, "output"), (jb.report, "report"), (sidecar(Path(jb.output)), "sidecar")):
@@ -375,6 +376,7 @@ def _cmd_batch(args) -> int:
     from pathlib import Path
 
     from .batch import BatchInterrupted, load_jobs, run_batch, run_dask, summary_table, write_report
+    from ..errors import OutputFileError
 
     jobs = load_jobs(args.jobs)  # every field checked before any work (JobFileError -> exit 2)
     if args.command == "run" and len(jobs) != 1:
@@ -382,7 +384,13 @@ def _cmd_batch(args) -> int:
 
         raise JobFileError(f"{args.jobs}: 'run' takes one job, the file expands to {len(jobs)}; use 'batch'")
     report = Path(args.report) if getattr(args, "report", None) else Path(args.jobs).with_name("batch-report.json")
-    _plan_batch_report(report, args.jobs, jobs)
+    try:
+        _plan_batch_report(report, args.jobs, jobs)
+    except OutputFileError as exc:
+        if getattr(args, "report", None):
+            raise
+        raise OutputFileError(f"{exc} (the batch report goes beside the job file by default: give --report PATH)") \
+            from None
     interrupted = False
     kw = dict(timeout=getattr(args, "timeout", None), skip_existing=getattr(args, "skip_existing", False),
               progress=not args.quiet and sys.stderr.isatty())
@@ -393,7 +401,13 @@ def _cmd_batch(args) -> int:
             results = run_batch(jobs, workers=getattr(args, "workers", None) or (1 if args.command == "run" else None), **kw)
     except BatchInterrupted as exc:
         results, interrupted = exc.results, True
-    write_report(report, results, jobs)
+    try:
+        write_report(report, results, jobs)
+    except OutputFileError as exc:  # the jobs' own files stand: say so
+        print(summary_table(results))
+        done = sum(r.status == "done" for r in results)
+        raise OutputFileError(f"{str(exc).replace('; nothing was written', '')}; that file was not written, the "
+                              f"outputs of the {done} job(s) done (listed above) were") from None
     print(summary_table(results))
     print(f"report: {report}")
     if interrupted:
@@ -610,6 +624,11 @@ def _failed(args, exc) -> int:
     if args.debug and not isinstance(exc, BrokenPipeError):
         raise exc
     if isinstance(exc, WrinkleError):
+        from ..errors import OutputFileError
+        from ..io.paths import with_written
+
+        if isinstance(exc, OutputFileError):  # (what was written before it, named)
+            exc = with_written(exc)
         print(f"wrinkle-cq: error: {_option_names(str(exc))}", file=sys.stderr)
         return EXIT_BAD_INPUT
     if isinstance(exc, BrokenPipeError):  # e.g. piped into head

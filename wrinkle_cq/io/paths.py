@@ -24,6 +24,7 @@ UTF-8 (``os.fsdecode``); :func:`readable_alias` gives OCCT's readers an ASCII al
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import errno
 import hashlib
@@ -115,6 +116,13 @@ def check_output(path, what: str = "output", *, make_folder: bool = False) -> Pa
         raise OutputFileError(f"{show(p)}: folder {show(folder)} does not exist")
     if not os.access(folder, os.W_OK | os.X_OK):
         raise OutputFileError(f"{show(p)}: folder {show(folder)} is not writable")
+    try:  # (root passes os.access everywhere: a read-only mount, /proc, /dev/fd are found by trying)
+        fd, probe = tempfile.mkstemp(prefix=".wq-probe-", suffix=".tmp", dir=folder)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise OutputFileError(f"{show(p)}: folder {show(folder)} takes no new files ({exc.strerror}); "
+                              f"nothing was written") from None
     return p
 
 
@@ -126,11 +134,12 @@ class Plan:
     inputs: list
 
 
-def plan(outputs, inputs=(), *, force: bool = False, make_folders: bool = False) -> Plan:
+def plan(outputs, inputs=(), *, force: bool = False, make_folders: bool = False, force_option: bool = True) -> Plan:
     """Check every path a command will write (``outputs``: (path, what) pairs, None skipped)
     against each other and against what it reads (``inputs``: (path, what) pairs), before any
     work. ``force`` lets the *first* output be the *first* input (``--force``: the model);
-    nothing else may be (a curve file, a job file, another output)."""
+    nothing else may be (a curve file, a job file, another output). ``force_option``: the
+    command has ``--force`` (its refusal says so)."""
     outs = [(p, w) for p, w in outputs if p is not None]
     ins = [(p, w) for p, w in inputs if p is not None]
     for p, w in outs:
@@ -144,7 +153,7 @@ def plan(outputs, inputs=(), *, force: bool = False, make_folders: bool = False)
         seen[key] = (p, w)
         for j, (q, v) in enumerate(ins):
             if Path(q).exists() and identity(q) == key and not (force and k == 0 and j == 0):
-                hint = " (use --force to allow it)" if k == 0 and j == 0 else ""
+                hint = " (use --force to allow it)" if k == 0 and j == 0 and force_option else ""
                 raise OutputFileError(f"{show(p)}: the {w} would overwrite the {v}{hint}")
     return Plan(outs, ins)
 
@@ -153,6 +162,27 @@ def plan(outputs, inputs=(), *, force: bool = False, make_folders: bool = False)
 
 _LIVE: set = set()  # temporary files being written (removed on any way out)
 _WATCHERS: list = []  # told of every change of _LIVE (the CLI's native stop: wrinkle_cq.apps.watchdog)
+
+
+_WRITTEN: "collections.deque" = collections.deque(maxlen=8)  # the files write_atomic last completed
+
+
+def written_since(reset: bool = False) -> list:
+    """The files :func:`write_atomic` completed (the last 8) since the last reset; ``reset``
+    starts anew (a command's or a job's start)."""
+    if reset:
+        _WRITTEN.clear()
+    return list(_WRITTEN)
+
+
+def with_written(exc: OutputFileError) -> OutputFileError:
+    """``exc`` (a write refused) saying also which files were written before it: its "nothing
+    was written" is about its own file only."""
+    done = [show(p) for p in _WRITTEN]
+    if not done:
+        return exc
+    msg = str(exc).replace("; nothing was written", "")
+    return OutputFileError(f"{msg}; that file was not written, {', '.join(done)} {'was' if len(done) == 1 else 'were'}")
 
 
 def on_live_change(callback) -> None:
@@ -214,6 +244,7 @@ def write_atomic(path, write_to, *, check=None, what: str = "output") -> Path:
             check(tmp)
         os.replace(tmp, target)
         _live(discard=tmp)
+        _WRITTEN.append(out)
         _fsync_folder(folder)
     except OSError as exc:
         raise _oserror(out, exc) from None
