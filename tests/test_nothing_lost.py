@@ -792,3 +792,43 @@ def test_hints_name_only_options_the_command_has(tmp_path, cmd):
     jf, _ = _batch_file(tmp_path)
     err = _one_line_exit2(_cli(cmd, jf, "--report", jf, "--quiet"))
     assert "job file" in err and "--force" not in err, err
+
+
+# ------------------------------------------------------------------------ --dask addresses
+
+
+@pytest.fixture
+def http_port():
+    """A loopback HTTP server (a thread of this process) that is not a Dask scheduler."""
+    import http.server
+    import threading
+
+    srv = http.server.ThreadingHTTPServer(("127.0.0.1", 0), http.server.SimpleHTTPRequestHandler)
+    t = threading.Thread(target=srv.serve_forever, daemon=True)
+    t.start()
+    try:
+        yield srv.server_address[1]
+    finally:
+        srv.shutdown()
+        srv.server_close()
+
+
+def _closed_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.mark.parametrize("address, say", [
+    ("nonsense", "not an address"), ("http://[::1", "not an address"), ("ftp://127.0.0.1:8786", "scheme"),
+    ("tcp://127.0.0.1:99999", "not an address"), ("tcp://127.0.0.1", "not an address"),
+    ("CLOSED", "cannot connect"), ("HTTP", "no Dask scheduler answered"),
+])
+def test_dask_addresses_are_checked_before_any_work(tmp_path, http_port, address, say):
+    """Issue 24 row 9: exit 2 with the address named, nothing written (it was exit 3)."""
+    pytest.importorskip("distributed")
+    address = {"CLOSED": f"127.0.0.1:{_closed_port()}", "HTTP": f"tcp://127.0.0.1:{http_port}"}.get(address, address)
+    jf, _ = _batch_file(tmp_path)
+    err = _one_line_exit2(_cli("batch", jf, "--dask", address, "--quiet"))
+    assert say in err and "--dask" in err, err
+    assert not (tmp_path / "out").exists() and not (tmp_path / "batch-report.json").exists()

@@ -896,17 +896,69 @@ def write_report(path, results: list[JobResult], jobs: list[Job]) -> Path:
     return write_text(path, json.dumps(data, indent=1, default=float), what="batch report")
 
 
+DASK_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx")
+
+
+def check_dask_address(address: str, probe: float = 3.0) -> str:
+    """A Dask scheduler's address (``[scheme://]host:port``, scheme tcp by default) checked before
+    any work: a known scheme, a host, a port in 1..65535; for plain tcp, a scheduler must answer
+    there within ``probe`` s (it speaks first: a length-prefixed handshake), so that a closed
+    port, an HTTP server or anything else is one line naming the address. Returns the address
+    with its scheme."""
+    import socket
+    import struct
+    from urllib.parse import urlsplit
+
+    text = str(address).strip()
+    full = text if "://" in text else f"tcp://{text}"
+    try:
+        u = urlsplit(full)
+        host, port = u.hostname, u.port
+    except ValueError as exc:
+        raise ParameterError(f"--dask {text!r}: not an address [scheme://]host:port ({exc})") from None
+    if u.scheme not in DASK_SCHEMES:
+        raise ParameterError(f"--dask {text!r}: the scheme must be one of {', '.join(DASK_SCHEMES)}, got {u.scheme!r}")
+    if not host or port is None or port == 0 or u.path not in ("", "/") or u.query or u.fragment:
+        raise ParameterError(f"--dask {text!r}: not an address [scheme://]host:port (e.g. tcp://127.0.0.1:8786)")
+    if u.scheme != "tcp":
+        return full
+    try:
+        with socket.create_connection((host, port), timeout=probe) as sock:
+            sock.settimeout(probe)
+            head = b""
+            while len(head) < 16:
+                chunk = sock.recv(16 - len(head))
+                if not chunk:
+                    break
+                head += chunk
+    except socket.timeout:
+        raise ParameterError(f"--dask {full}: something listens there but no Dask scheduler answered within "
+                             f"{probe:g} s (a Dask scheduler greets first)") from None
+    except OSError as exc:
+        raise ParameterError(f"--dask {full}: cannot connect ({exc.strerror or exc})") from None
+    if len(head) < 16 or not 0 < struct.unpack("<Q", head[:8])[0] < 1 << 24:
+        raise ParameterError(f"--dask {full}: what answers there is not a Dask scheduler (it does not speak "
+                             f"Dask's protocol)")
+    return full
+
+
 def run_dask(jobs: list[Job], address: str, *, timeout: float | None = None, skip_existing: bool = False,
              progress: bool = True) -> list[JobResult]:
     """The same jobs on an existing Dask cluster (``dask.distributed``, the ``[dask]`` extra).
     The workers read and write the files, so the paths must be valid on every worker."""
+    address = check_dask_address(address)
     try:
         from distributed import Client, as_completed
     except ImportError:
         raise ParameterError("--dask needs dask.distributed: pip install 'wrinkle_cq[dask]'") from None
     results: dict[int, JobResult] = {}
+    try:
+        client = Client(address, timeout=30)
+    except (OSError, TimeoutError, ValueError, MemoryError) as exc:
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ParameterError(f"--dask {address}: cannot connect to a Dask scheduler there ({msg})") from None
     bar = _Progress(len(jobs), progress)
-    with Client(address, timeout=30) as client:
+    with client:
         threads = client.nthreads()
         if any(n != 1 for n in threads.values()):
             raise ParameterError("each Dask worker must run one thread (OCCT's STEP reading and writing is not "
