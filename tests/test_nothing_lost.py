@@ -832,3 +832,40 @@ def test_dask_addresses_are_checked_before_any_work(tmp_path, http_port, address
     err = _one_line_exit2(_cli("batch", jf, "--dask", address, "--quiet"))
     assert say in err and "--dask" in err, err
     assert not (tmp_path / "out").exists() and not (tmp_path / "batch-report.json").exists()
+
+
+# ------------------------------------------------------------------ memory under ulimit
+
+
+def _under_ulimit_v(kib: int):
+    import resource
+
+    def limit():
+        resource.setrlimit(resource.RLIMIT_AS, (kib * 1024, resource.getrlimit(resource.RLIMIT_AS)[1]))
+
+    return limit
+
+
+def test_a_grid_too_large_for_ulimit_is_refused_before_allocating(tmp_path):
+    """Issue 24 row 11: ``ulimit -v 3000000`` and ``--samples-t 8000``: exit 2 naming the soft
+    limit (the check compared with physical memory only: exit 3, MemoryError)."""
+    r = subprocess.run([sys.executable, "-m", "wrinkle_cq", "parametric", str(CAP), "-o", str(tmp_path / "o.step"),
+                        *WRINKLE, "--samples-t", "8000"], capture_output=True, preexec_fn=_under_ulimit_v(3000000))
+    err = _one_line_exit2(r)
+    assert "ulimit -v" in err and "GiB" in err, err
+    assert not any(tmp_path.iterdir())
+
+
+def test_a_memory_error_anywhere_is_exit_2_with_the_size_and_the_limit(tmp_path):
+    """A MemoryError the checks did not foresee (here numpy's, under ``ulimit -v``) is one line,
+    exit 2, with the size asked and the limit met."""
+    code = ("import sys, numpy as np\n"
+            "from wrinkle_cq.apps import cli\n"
+            "class A: debug = False\n"
+            "try:\n"
+            "    np.ones(2**40, np.uint8)\n"
+            "except MemoryError as exc:\n"
+            "    sys.exit(cli._failed(A(), exc))\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, preexec_fn=_under_ulimit_v(3000000))
+    err = _one_line_exit2(r)
+    assert "out of memory (Unable to allocate 1.00 TiB" in err and "ulimit -v" in err, err

@@ -128,3 +128,48 @@ def check_near_model(name: str, p, box) -> tuple:
         raise ParameterError(f"the {name} ({where}) lies {d:.3g} mm from the model, whose size is {size:.4g} mm "
                              f"(at most {FAR:g} times that allowed)")
     return tuple(float(x) for x in p)
+
+
+def memory_room() -> tuple[float | None, str]:
+    """The bytes this process may still allocate, and what bounds them: the machine's physical
+    memory, or the soft limits of ``ulimit -v`` (address space, less what is mapped already) and
+    ``ulimit -d`` (data). ``(None, "")`` when nothing is known."""
+    import os
+
+    room, what = None, ""
+    try:
+        room = float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+        what = f"this machine's {room / 2**30:.1f} GiB"
+    except (ValueError, OSError, AttributeError):
+        pass
+    try:
+        import resource
+
+        used = 0.0
+        try:
+            with open("/proc/self/statm") as fh:
+                used = float(fh.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
+        except (OSError, ValueError, IndexError):
+            pass
+        for lim, name in ((resource.RLIMIT_AS, "ulimit -v"), (getattr(resource, "RLIMIT_DATA", None), "ulimit -d")):
+            if lim is None:
+                continue
+            soft = resource.getrlimit(lim)[0]
+            if soft == resource.RLIM_INFINITY or soft <= 0:
+                continue
+            left = max(0.0, float(soft) - used) if name == "ulimit -v" else float(soft)
+            if room is None or left < room:
+                room = left
+                what = (f"the {left / 2**30:.2f} GiB left under {name} ({soft / 2**30:.2f} GiB, "
+                        f"{used / 2**30:.2f} GiB mapped already)" if name == "ulimit -v" else
+                        f"the {left / 2**30:.2f} GiB of {name}")
+    except ImportError:
+        pass
+    return room, what
+
+
+def out_of_memory(exc: BaseException) -> str:
+    """One line for a MemoryError: the size asked (numpy's message has it) and the limit met."""
+    asked = str(exc).splitlines()[0].strip() if str(exc) else "an allocation failed"
+    _, what = memory_room()
+    return f"out of memory ({asked}); the limit: {what or 'unknown'}; use fewer samples or a smaller region"

@@ -492,8 +492,10 @@ def run_job(job: Job | dict) -> JobResult:
     except WrinkleError as exc:
         exc = with_written(exc) if isinstance(exc, OutputFileError) else exc  # (what was written before it)
         return JobResult(job.name, "failed", str(job.output), str(exc), {"total": time.perf_counter() - t0})
-    except MemoryError:
-        return JobResult(job.name, "failed", str(job.output), "out of memory", {"total": time.perf_counter() - t0})
+    except MemoryError as exc:
+        from ..validation import out_of_memory
+
+        return JobResult(job.name, "failed", str(job.output), out_of_memory(exc), {"total": time.perf_counter() - t0})
     except OSError as exc:
         return JobResult(job.name, "failed", str(job.output), f"{exc.filename or job.output}: {exc.strerror or exc}",
                          {"total": time.perf_counter() - t0})

@@ -633,6 +633,11 @@ def _failed(args, exc) -> int:
         return EXIT_BAD_INPUT
     if isinstance(exc, BrokenPipeError):  # e.g. piped into head
         return EXIT_OK
+    if isinstance(exc, MemoryError):  # the size asked and the limit met (ulimit's too)
+        from ..validation import out_of_memory
+
+        print(f"wrinkle-cq: error: {out_of_memory(exc)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     if isinstance(exc, OSError):  # a file system refusal that escaped a writer's own handling
         name = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
         print(f"wrinkle-cq: error: {name}{exc.strerror or exc}", file=sys.stderr)

@@ -8,14 +8,13 @@ and a common displacement direction on an interior C (:func:`crease_bisectors`).
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 from OCP.Bnd import Bnd_Box
 from OCP.BRepBndLib import BRepBndLib
 
 from ..errors import GeometryError, ParameterError, ShapeError
 from ..geodesics.fan import Fan, fold_distance
+from ..validation import memory_room
 
 
 def check_shell(shell) -> None:
@@ -36,18 +35,18 @@ def check_shell(shell) -> None:
 
 
 def check_memory(N: int, M: int, sides: int) -> None:
-    """Refuse, before allocating, a grid that would not fit in the machine's memory (an
+    """Refuse, before allocating, a grid that would not fit in the memory this process may use
+    (:func:`wrinkle_cq.validation.memory_room`: the machine's, or ``ulimit``'s soft limits; an
     estimate: the region and check grids with their points, normals, uv and faces, ~2 KB a
     sample all told, counting the geodesics' logs)."""
     need = float(N) * float(M) * 3.0 * sides * 2048.0
-    try:
-        have = float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
-    except (ValueError, OSError, AttributeError):
+    have, what = memory_room()
+    if have is None:
         return
     if need > 0.8 * have:
         raise ParameterError(f"the wrinkle grid ({N} x {M} samples per side) would need about {need / 2**30:.1f} GiB, "
-                             f"more than this machine's {have / 2**30:.1f} GiB; use fewer samples (samples_t, "
-                             "samples_per_wave) or a shorter boundary")
+                             f"more than {what}; use fewer samples (samples_t, samples_per_wave) or a shorter "
+                             "boundary")
 
 
 def checked_fan(geos, s, sd, b, e, patch_only, warnings):
