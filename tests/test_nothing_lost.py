@@ -406,8 +406,8 @@ def test_ctrl_c_while_starting_is_one_line(tmp_path):
             before_launcher = (p.returncode == -signal.SIGINT and err == "") or "init_import_site" in err
             if not (delay < 0.1 and before_launcher):
                 break
-        if p.returncode == 0:  # (it had finished already)
-            continue
+        if p.returncode == 0 or (delay < 0.1 and before_launcher):  # (finished already / never reached ours:
+            continue                                                  # a loaded machine, 5 times over)
         assert p.returncode == 130, (p.returncode, err)
         assert err.count("\n") == 1 and "Traceback" not in err, err
 

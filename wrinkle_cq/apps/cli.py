@@ -582,7 +582,7 @@ def _main(argv) -> int:
 
     parser = build_parser()
     args = parser.parse_args(argv)
-    if args.command not in ("inspect", "batch"):  # (a batch forks: no extra thread in its parent)
+    if args.command not in ("inspect", "batch", "run"):  # (a batch forks: no extra thread in its parent)
         from .watchdog import start
 
         start()  # a signal is answered within a second, also inside one long native call
