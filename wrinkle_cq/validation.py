@@ -105,7 +105,7 @@ def unit_vector(name: str, v) -> tuple:
         raise ParameterError(f"the {name} must be three finite numbers X,Y,Z, got {v!r}")
     m = max(abs(x) for x in a)
     if m == 0:
-        raise ParameterError(f"the {name} is the zero vector")
+        raise ParameterError(f"the {name} must be a non-zero vector (got the zero vector)")
     a = [x / m for x in a]
     n = math.sqrt(sum(x * x for x in a))
     return tuple(x / n for x in a)
