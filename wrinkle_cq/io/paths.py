@@ -116,13 +116,19 @@ def check_output(path, what: str = "output", *, make_folder: bool = False) -> Pa
         raise OutputFileError(f"{show(p)}: folder {show(folder)} does not exist")
     if not os.access(folder, os.W_OK | os.X_OK):
         raise OutputFileError(f"{show(p)}: folder {show(folder)} is not writable")
+    probe = None
     try:  # (root passes os.access everywhere: a read-only mount, /proc, /dev/fd are found by trying)
-        fd, probe = tempfile.mkstemp(prefix=".wq-probe-", suffix=".tmp", dir=folder)
+        fd, probe = tempfile.mkstemp(prefix=f".wq-probe.wq-{_host()}-{os.getpid()}-", suffix=".tmp", dir=folder)
+        _live(add=probe)  # (a signal now: removed by the clean stop; a SIGKILL: by the next sweep)
         os.close(fd)
-        os.unlink(probe)
     except OSError as exc:
         raise OutputFileError(f"{show(p)}: folder {show(folder)} takes no new files ({exc.strerror}); "
                               f"nothing was written") from None
+    finally:
+        if probe is not None:
+            with contextlib.suppress(OSError):
+                os.unlink(probe)
+            _live(discard=probe)
     return p
 
 
