@@ -94,6 +94,8 @@ OPERATORS: dict[str, dict[str, Any]] = {
                 "suffix": ".dxf"},
     "forme": {"required": (), "optional": ("faces", "centre", "foot", "deflection"), "edges": False, "suffix": ".dxf"},
 }
+# what an operator's output holds (io.shapes.OUTPUT_SUFFIXES)
+_WRITES = {"offset": "curve", "flatten": "pattern", "forme": "pattern"}
 POSITIVE = {"amplitude", "extent", "count", "distance", "beta", "tolerance", "deflection", "spacing", "angle"}
 NONNEGATIVE = {"threshold"}
 INTEGER = {"strips": 1, "samples_per_wave": 2, "samples_t": 2, "sub": 2, "iterations": 0}
@@ -193,8 +195,13 @@ def _check_curve(src, jname, key, v, base: Path) -> dict:
         if not isinstance(v, str) or not v.strip():
             raise _bad(src, jname, "curve", f"must be the path of a STEP/IGES/BREP curve file, got {v!r}")
         p = Path(v) if os.path.isabs(v) else base / v
-        if not p.is_file():
-            raise _bad(src, jname, "curve", f"{p} does not exist")
+        from ..errors import InputFileError
+        from ..io.shapes import check_readable
+
+        try:
+            check_readable(p)  # (the command line's messages: no such file, a folder, a FIFO, empty)
+        except InputFileError as exc:
+            raise _bad(src, jname, "curve", str(exc)) from None
         return {"curve": str(p)}
     if key == "through":
         if not (isinstance(v, list) and len(v) >= 2 and all(triple(x) for x in v)):
@@ -259,17 +266,28 @@ def _check_value(src, jname, key, v):
 
 def _template(src, jname, fld, text, values) -> str:
     """An output or report template filled in: only {stem} {name} {operator} {index}, with format
-    specs of at most 16 characters and widths of at most 255 (a path's component)."""
+    specs of at most 16 characters and widths of at most 255 (a path's component); no attribute
+    or index access (``{stem.__class__}``, ``{stem[0]}``), no conversions (``{stem!r}``)."""
     import re
     import string
 
-    try:
-        for _, name, spec, _ in string.Formatter().parse(str(text)):
+    try:  # filled field by field: no attribute or index access, no conversion, no nested field
+        parts = []
+        for literal, name, spec, conv in string.Formatter().parse(str(text)):
+            parts.append(literal)
             if name is None:
                 continue
+            if name not in values:
+                raise ValueError(f"unknown field {{{name}}}" if name.isidentifier() else
+                                 f"{{{name}}}: only the field's name, no attribute, index or position")
+            if conv is not None:
+                raise ValueError(f"{{{name}!{conv}}}: no conversions")
+            if "{" in spec or "}" in spec:
+                raise ValueError(f"format spec {spec!r} holds a field")
             if spec and (len(spec) > 16 or any(int(w) > 255 for w in re.findall(r"\d+", spec))):
                 raise ValueError(f"format spec {spec!r} too wide")
-        out = str(text).format(**values)
+            parts.append(format(values[name], spec))
+        out = "".join(parts)
     except (KeyError, IndexError, ValueError, AttributeError, TypeError) as exc:
         raise _bad(src, jname, fld, f"bad template {text!r} ({exc}); use {{stem}}, {{name}}, {{operator}}, {{index}}")
     from ..io.paths import check_name
@@ -286,7 +304,9 @@ def load_jobs(path) -> list[Job]:
     compared by identity (wrinkle_cq.io.paths.identity: any spelling, symlinks, hard links)."""
     import tomllib
 
+    from ..errors import OutputFileError
     from ..io.paths import identity
+    from ..io.shapes import check_output_suffix
 
     src = Path(path)
     try:
@@ -399,6 +419,10 @@ def load_jobs(path) -> list[Job]:
             key = identity(out_p)
             if key in {identity(i) for i in inputs} or key == identity(src):
                 raise _bad(src, jname, "output", f"{out_p} would overwrite an input")
+            try:  # the suffix decides the format
+                check_output_suffix(out_p, _WRITES.get(op, "shape"))
+            except OutputFileError as exc:
+                raise _bad(src, jname, "output", str(exc)) from None
             if key in outputs:
                 raise _bad(src, jname, "output", f"{out_p} is also the output of job {outputs[key]!r}")
             outputs[key] = jname
@@ -492,7 +516,11 @@ def run_job(job: Job | dict) -> JobResult:
     ``failed`` result with its one-line message."""
     job = job if isinstance(job, Job) else Job(**{**job, "input": Path(job["input"]), "output": Path(job["output"]),
                                                  "report": None if job.get("report") is None else Path(job["report"])})
+    from ..errors import OutputFileError
+    from ..io.paths import with_written, written_since
+
     t0 = time.perf_counter()
+    written_since(reset=True)
     try:
         # a sidecar certifies its output: it goes first, and comes back only after the output
         try:
@@ -508,9 +536,12 @@ def run_job(job: Job | dict) -> JobResult:
              "report": None if job.report is None else _file_record(job.report), "job": job.to_dict()}, indent=1),
             what="sidecar")
     except WrinkleError as exc:
+        exc = with_written(exc) if isinstance(exc, OutputFileError) else exc  # (what was written before it)
         return JobResult(job.name, "failed", str(job.output), str(exc), {"total": time.perf_counter() - t0})
-    except MemoryError:
-        return JobResult(job.name, "failed", str(job.output), "out of memory", {"total": time.perf_counter() - t0})
+    except MemoryError as exc:
+        from ..validation import out_of_memory
+
+        return JobResult(job.name, "failed", str(job.output), out_of_memory(exc), {"total": time.perf_counter() - t0})
     except OSError as exc:
         return JobResult(job.name, "failed", str(job.output), f"{exc.filename or job.output}: {exc.strerror or exc}",
                          {"total": time.perf_counter() - t0})
@@ -531,7 +562,7 @@ def _execute(job: Job) -> dict:
     # output folders are made as needed (templates); only regular files are replaced
     plan([(job.output, "output"), (job.report, "report"), (sidecar(job.output), "sidecar")],
          [(job.input, "input")] + ([(job.curve["curve"], "curve")] if job.curve and "curve" in job.curve else []),
-         make_folders=True)
+         make_folders=True, force_option=False)
     shape = read_model(job.input, sew_tolerance=job.sew_tolerance).shape
     meta = None
     # C and faces given in words (a free chain by direction, a body by name) become indices here
@@ -574,14 +605,14 @@ def _execute(job: Job) -> dict:
 
         centre = p.pop("centre", None)
         fm = forme(shape, faces, centre=None if centre is None else (centre["point"], centre["normal"]), **p)
-        fm.dxf(job.output)
+        fm.dxf(job.output) if str(job.output).lower().endswith(".dxf") else fm.image(job.output)
         rep = fm.report
         summary = {k: rep[k]["length_error"]["max"] for k in ("inside", "outside")}
     else:
         from ..pattern.flatten import flatten
 
         pat = flatten(shape, faces, **p)
-        pat.dxf(job.output)
+        pat.dxf(job.output) if str(job.output).lower().endswith(".dxf") else pat.image(job.output)
         rep = pat.report
         summary = {"flat_area": rep["area"]["flat"], "length_error_max": rep["length_error"]["max"]}
     if job.report is not None:
@@ -593,15 +624,13 @@ def _execute(job: Job) -> dict:
 
 
 def _remove_partials(job: Job) -> None:
-    """Temporary files a killed job may have left (``wrinkle_cq.io.paths.partials``)."""
-    from ..io.paths import partials
+    """Temporary files a killed job left (its worker is gone: :func:`wrinkle_cq.io.paths.sweep`
+    removes those of dead processes) in the folders of its output, sidecar and report."""
+    from ..io.paths import sweep
 
-    for target in [job.output, sidecar(job.output)] + ([job.report] if job.report else []):
-        for tmp in partials(target):
-            try:
-                os.remove(tmp)
-            except OSError:
-                pass
+    folders = {os.path.dirname(os.path.realpath(t)) for t in [job.output] + ([job.report] if job.report else [])}
+    for folder in folders:
+        sweep(folder)
 
 
 # ------------------------------------------------------------------------------ the pool
@@ -628,10 +657,43 @@ def _one_numba_thread() -> None:
         pass
 
 
+def _die_with_parent() -> None:
+    """End this worker when its parent dies (SIGKILL, a crash), also in the middle of a job: the
+    kernel's parent-death signal (Linux), else a thread that watches the parent's process id. A
+    fork server's child: the fork server exits when the batch does, and the signal follows.
+    What the job was writing is a temporary file the next write in that folder removes
+    (:func:`wrinkle_cq.io.paths.sweep`)."""
+    parent = os.getppid()
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        armed = libc.prctl(1, int(signal.SIGKILL), 0, 0, 0) == 0  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        armed = False
+    if os.getppid() != parent:  # (the parent died before the signal was armed)
+        os._exit(1)
+    if armed:
+        return
+    import threading
+
+    def watch():
+        while os.getppid() == parent:
+            time.sleep(0.2)
+        from ..io.paths import remove_live
+
+        remove_live()
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True).start()
+
+
 def _worker_loop(conn) -> None:
-    # the parent decides (it kills a worker when it must); a worker whose parent died sees EOF
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    # the parent decides (it kills a worker when it must, and stops cleanly on SIGINT, SIGTERM
+    # and SIGHUP, which a terminal sends to the whole process group); a worker dies with it
+    for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(s, signal.SIG_IGN)
+    _die_with_parent()
     _warm_up()  # a no-op cost when forked from a warm parent
     from ..geodesics import compiled as geodesic_compiled
 
@@ -721,7 +783,7 @@ def run_batch(jobs: list[Job], *, workers: int | None = None, timeout: float | N
     interrupted = False
     pool: list[_Worker] = []
 
-    # SIGTERM and SIGINT: the first stops the batch (workers killed, partial files removed, what
+    # SIGTERM, SIGINT and SIGHUP: the first stops the batch (workers killed, partial files removed, what
     # finished reported); later ones are ignored until the caller has written its report
     from .interrupts import Stop, install, restore
 
@@ -837,7 +899,7 @@ def run_batch(jobs: list[Job], *, workers: int | None = None, timeout: float | N
 
 
 class BatchInterrupted(Exception):
-    """Ctrl-C / SIGTERM during a batch: ``results`` has what finished and what did not."""
+    """Ctrl-C / SIGTERM / SIGHUP during a batch: ``results`` has what finished and what did not."""
 
     def __init__(self, results):
         super().__init__("the batch was interrupted")
@@ -894,17 +956,69 @@ def write_report(path, results: list[JobResult], jobs: list[Job]) -> Path:
     return write_text(path, json.dumps(data, indent=1, default=float), what="batch report")
 
 
+DASK_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx")
+
+
+def check_dask_address(address: str, probe: float = 3.0) -> str:
+    """A Dask scheduler's address (``[scheme://]host:port``, scheme tcp by default) checked before
+    any work: a known scheme, a host, a port in 1..65535; for plain tcp, a scheduler must answer
+    there within ``probe`` s (it speaks first: a length-prefixed handshake), so that a closed
+    port, an HTTP server or anything else is one line naming the address. Returns the address
+    with its scheme."""
+    import socket
+    import struct
+    from urllib.parse import urlsplit
+
+    text = str(address).strip()
+    full = text if "://" in text else f"tcp://{text}"
+    try:
+        u = urlsplit(full)
+        host, port = u.hostname, u.port
+    except ValueError as exc:
+        raise ParameterError(f"--dask {text!r}: not an address [scheme://]host:port ({exc})") from None
+    if u.scheme not in DASK_SCHEMES:
+        raise ParameterError(f"--dask {text!r}: the scheme must be one of {', '.join(DASK_SCHEMES)}, got {u.scheme!r}")
+    if not host or port is None or port == 0 or u.path not in ("", "/") or u.query or u.fragment:
+        raise ParameterError(f"--dask {text!r}: not an address [scheme://]host:port (e.g. tcp://127.0.0.1:8786)")
+    if u.scheme != "tcp":
+        return full
+    try:
+        with socket.create_connection((host, port), timeout=probe) as sock:
+            sock.settimeout(probe)
+            head = b""
+            while len(head) < 16:
+                chunk = sock.recv(16 - len(head))
+                if not chunk:
+                    break
+                head += chunk
+    except socket.timeout:
+        raise ParameterError(f"--dask {full}: something listens there but no Dask scheduler answered within "
+                             f"{probe:g} s (a Dask scheduler greets first)") from None
+    except OSError as exc:
+        raise ParameterError(f"--dask {full}: cannot connect ({exc.strerror or exc})") from None
+    if len(head) < 16 or not 0 < struct.unpack("<Q", head[:8])[0] < 1 << 24:
+        raise ParameterError(f"--dask {full}: what answers there is not a Dask scheduler (it does not speak "
+                             f"Dask's protocol)")
+    return full
+
+
 def run_dask(jobs: list[Job], address: str, *, timeout: float | None = None, skip_existing: bool = False,
              progress: bool = True) -> list[JobResult]:
     """The same jobs on an existing Dask cluster (``dask.distributed``, the ``[dask]`` extra).
     The workers read and write the files, so the paths must be valid on every worker."""
+    address = check_dask_address(address)
     try:
         from distributed import Client, as_completed
     except ImportError:
         raise ParameterError("--dask needs dask.distributed: pip install 'wrinkle_cq[dask]'") from None
     results: dict[int, JobResult] = {}
+    try:
+        client = Client(address, timeout=30)
+    except (OSError, TimeoutError, ValueError, MemoryError) as exc:
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ParameterError(f"--dask {address}: cannot connect to a Dask scheduler there ({msg})") from None
     bar = _Progress(len(jobs), progress)
-    with Client(address, timeout=30) as client:
+    with client:
         threads = client.nthreads()
         if any(n != 1 for n in threads.values()):
             raise ParameterError("each Dask worker must run one thread (OCCT's STEP reading and writing is not "

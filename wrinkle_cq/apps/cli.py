@@ -184,8 +184,15 @@ def _plan(args, *outputs, force: bool = False, extra_inputs=()):
     (path, what) pairs, the first one the primary output (``--force`` lets it be the input);
     ``extra_inputs`` other files read (a curve file)."""
     from ..io.paths import plan
+    from ..io.shapes import check_output_suffix
 
+    if outputs and outputs[0][0] is not None:  # the output's suffix decides its format
+        check_output_suffix(outputs[0][0], _WRITES.get(args.command, "shape"))
     return plan(list(outputs), [(args.input, "input")] + list(extra_inputs), force=force)
+
+
+# what a command's -o holds (io.shapes.OUTPUT_SUFFIXES)
+_WRITES = {"geodesic": "curve", "offset": "curve", "flatten": "pattern", "forme": "pattern"}
 
 
 def _cmd_geodesic(args) -> int:
@@ -197,15 +204,14 @@ def _cmd_geodesic(args) -> int:
     shape = _read(args).shape
     g = geodesic(shape, args.start, args.direction, args.length, method=args.method)
     if args.output:
-        from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeVertex
-        from OCP.gp import gp_Pnt
-
+        from ..errors import GeometryError
         from ..geometry.curves import edge_through
-        from ..io.shapes import write_step
+        from ..io.shapes import write_by_suffix
 
-        moved = len(g.points) > 1 and np.linalg.norm(g.points[-1] - g.points[0]) > 1e-9
-        write_step(edge_through(g.points) if moved else
-                   BRepBuilderAPI_MakeVertex(gp_Pnt(*map(float, g.points[0]))).Vertex(), args.output)
+        if not (len(g.points) > 1 and np.linalg.norm(g.points[-1] - g.points[0]) > 1e-9):
+            raise GeometryError(f"the geodesic has zero length (stop: {g.stop} at its start): no curve to write; "
+                                f"nothing was written")
+        write_by_suffix(edge_through(g.points), args.output)
     if args.json:
         json.dump({"points": g.points.tolist(), "arclength": g.arclength.tolist(), "faces": g.faces.tolist(),
                    "stop": g.stop}, sys.stdout)
@@ -218,7 +224,7 @@ def _cmd_geodesic(args) -> int:
 
 
 def _cmd_offset(args) -> int:
-    from ..io.shapes import write_step
+    from ..io.shapes import write_by_suffix
     from ..wrinkle.offset import geodesic_offset_curve
     from .selectors import resolve_words
 
@@ -227,7 +233,7 @@ def _cmd_offset(args) -> int:
     shape = _read(args).shape
     c, _ = resolve_words(shape, args.input, c)
     oc = geodesic_offset_curve(shape, c, args.distance, args.side, curve_tolerance=args.curve_tolerance)
-    write_step(oc.topods_wire, args.output)
+    write_by_suffix(oc.topods_wire, args.output)
     if args.json:
         json.dump({"points": oc.sample(400).tolist(), "length": oc.length, "faces": sorted(set(int(f) for f in oc.faces)),
                    "distance": oc.distance, "side": oc.side, "max_deviation": oc.max_deviation}, sys.stdout)
@@ -399,8 +405,9 @@ def _pattern_input(args):
 
 
 def _write_pattern_files(args, pattern) -> dict:
-    """A Pattern's or Forme's DXF, its SVG/PNG and the JSON report, as asked; its report."""
-    pattern.dxf(args.output)
+    """A Pattern's or Forme's DXF (or SVG, by the output's suffix), its SVG/PNG and the JSON
+    report, as asked; its report."""
+    pattern.dxf(args.output) if str(args.output).lower().endswith(".dxf") else pattern.image(args.output)
     for img in (args.svg, args.png):
         if img:
             pattern.image(img)
@@ -455,7 +462,8 @@ def _plan_batch_report(report, job_file, jobs) -> None:
     from ..errors import OutputFileError
     from ..io.paths import identity, plan
 
-    plan([(report, "batch report")], [(job_file, "job file")] + [(jb.input, f"input of job {jb.name!r}") for jb in jobs])
+    plan([(report, "batch report")], [(job_file, "job file")] + [(jb.input, f"input of job {jb.name!r}") for jb in jobs],
+         force_option=False)
     key = identity(report)
     for jb in jobs:
         for t, what in ((jb.output, "output"), (jb.report, "report"), (sidecar(Path(jb.output)), "sidecar")):
@@ -468,6 +476,7 @@ def _cmd_batch(args) -> int:
     from pathlib import Path
 
     from .batch import BatchInterrupted, load_jobs, run_batch, run_dask, summary_table, write_report
+    from ..errors import OutputFileError
 
     jobs = load_jobs(args.jobs)  # every field checked before any work (JobFileError -> exit 2)
     if args.command == "run" and len(jobs) != 1:
@@ -475,7 +484,13 @@ def _cmd_batch(args) -> int:
 
         raise JobFileError(f"{args.jobs}: 'run' takes one job, the file expands to {len(jobs)}; use 'batch'")
     report = Path(args.report) if getattr(args, "report", None) else Path(args.jobs).with_name("batch-report.json")
-    _plan_batch_report(report, args.jobs, jobs)
+    try:
+        _plan_batch_report(report, args.jobs, jobs)
+    except OutputFileError as exc:
+        if getattr(args, "report", None):
+            raise
+        raise OutputFileError(f"{exc} (the batch report goes beside the job file by default: give --report PATH)") \
+            from None
     interrupted = False
     kw = dict(timeout=getattr(args, "timeout", None), skip_existing=getattr(args, "skip_existing", False),
               progress=not args.quiet and sys.stderr.isatty())
@@ -486,7 +501,13 @@ def _cmd_batch(args) -> int:
             results = run_batch(jobs, workers=getattr(args, "workers", None) or (1 if args.command == "run" else None), **kw)
     except BatchInterrupted as exc:
         results, interrupted = exc.results, True
-    write_report(report, results, jobs)
+    try:
+        write_report(report, results, jobs)
+    except OutputFileError as exc:  # the jobs' own files stand: say so
+        print(summary_table(results))
+        done = sum(r.status == "done" for r in results)
+        raise OutputFileError(f"{str(exc).replace('; nothing was written', '')}; that file was not written, the "
+                              f"outputs of the {done} job(s) done (listed above) were") from None
     print(summary_table(results))
     print(f"report: {report}")
     if interrupted:
@@ -641,12 +662,17 @@ def main(argv=None) -> int:
     from .interrupts import Stop, install, restore, stopping
     from ..io.paths import remove_live
 
-    install()  # the first SIGINT/SIGTERM stops cleanly (temporary files removed), later ones are ignored
+    install()  # the first SIGINT/SIGTERM/SIGHUP stops cleanly (temporary files removed), later ones are ignored
+    for stream in (sys.stdout, sys.stderr):  # what the terminal cannot show is escaped (é -> \xe9), never fatal
+        try:
+            stream.reconfigure(errors="backslashreplace")
+        except (AttributeError, ValueError, OSError):  # (a replaced or closed stream)
+            pass
     try:
         return _main(argv)
     except Stop as stop:  # (outside a command: while parsing, or after its own handling)
         remove_live()
-        print("wrinkle-cq: interrupted", file=sys.stderr)
+        _say("wrinkle-cq: interrupted")
         return stop.exit_code
     finally:
         if stopping() is None:  # after a stop, later signals stay ignored until the process ends
@@ -659,18 +685,30 @@ def _main(argv) -> int:
 
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.command not in ("inspect", "batch", "run"):  # (a batch forks: no extra thread in its parent)
+        from .watchdog import start
+
+        start()  # a signal is answered within a second, also inside one long native call
     try:
         return args.func(args)
     except Exception as exc:  # noqa: BLE001 - sorted out below
         if stopping() is None:  # (a signal inside a C extension's import comes out as ImportError)
             return _failed(args, exc)
         remove_live()
-        print("wrinkle-cq: interrupted; nothing was left half-written", file=sys.stderr)
+        _say("wrinkle-cq: interrupted; nothing was left half-written")
         return EXIT_CODE.get(stopping(), 130)
     except (KeyboardInterrupt, Stop) as exc:
         remove_live()
-        print("wrinkle-cq: interrupted; nothing was left half-written", file=sys.stderr)
+        _say("wrinkle-cq: interrupted; nothing was left half-written")
         return getattr(exc, "exit_code", 130)
+
+
+def _say(line: str) -> None:
+    """One line on stderr after a stop, also when the terminal is gone (SIGHUP: EIO)."""
+    try:
+        print(line, file=sys.stderr)
+    except (OSError, ValueError):
+        pass
 
 
 _OPTION_NAMES = {"samples_per_wave (now": "--samples-per-wave (now", "samples_t (now": "--samples-t (now",
@@ -690,10 +728,20 @@ def _failed(args, exc) -> int:
     if args.debug and not isinstance(exc, BrokenPipeError):
         raise exc
     if isinstance(exc, WrinkleError):
+        from ..errors import OutputFileError
+        from ..io.paths import with_written
+
+        if isinstance(exc, OutputFileError):  # (what was written before it, named)
+            exc = with_written(exc)
         print(f"wrinkle-cq: error: {_option_names(str(exc))}", file=sys.stderr)
         return EXIT_BAD_INPUT
     if isinstance(exc, BrokenPipeError):  # e.g. piped into head
         return EXIT_OK
+    if isinstance(exc, MemoryError):  # the size asked and the limit met (ulimit's too)
+        from ..validation import out_of_memory
+
+        print(f"wrinkle-cq: error: {out_of_memory(exc)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     if isinstance(exc, OSError):  # a file system refusal that escaped a writer's own handling
         name = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
         print(f"wrinkle-cq: error: {name}{exc.strerror or exc}", file=sys.stderr)
@@ -716,8 +764,11 @@ def run() -> int:
 
     code = main()
     if stopping() is not None:
-        sys.stdout.flush()
-        sys.stderr.flush()
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError):  # (a closed terminal)
+                pass
         os._exit(code)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # (left as it is by Python's shutdown)
     return code

@@ -10,12 +10,13 @@ output (one-line :class:`~wrinkle_cq.errors.OutputFileError`, exit 2, nothing wr
 or socket is refused; a symlink to a regular file has its target replaced (the link stays).
 
 **Atomic, checked writes** (:func:`write_atomic`): the content goes to a temporary file in the
-same folder (``.<name>.wq-XXXX.tmp``, an ASCII name, so OCCT's writers, which take UTF-8 only,
+same folder (``.<name>.wq-<host>-<pid>-XXXXXXXX.tmp``, an ASCII name, so OCCT's writers, which take UTF-8 only,
 can write it whatever the target is called), is flushed and fsync'ed, checked by the caller's ``check`` (e.g. a PNG must
 end with its IEND chunk), then renamed onto the target and the folder fsync'ed. Any ``OSError``
 (a full disk, a quota, permissions, a name the file system refuses) becomes one line naming
 the file and the cause; the temporary file is removed on every way out, a signal included
-(the CLI turns SIGTERM into an exception for that).
+(the CLI turns SIGTERM and SIGHUP into an exception for that); what a process killed outright
+(SIGKILL) left is removed by the next write in that folder (:func:`sweep`).
 
 **Names as the OS gives them.** Paths are ``str`` with surrogate escapes for bytes that are not
 UTF-8 (``os.fsdecode``); :func:`readable_alias` gives OCCT's readers an ASCII alias of such a file.
@@ -23,9 +24,13 @@ UTF-8 (``os.fsdecode``); :func:`readable_alias` gives OCCT's readers an ASCII al
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import errno
+import hashlib
 import os
+import re
+import socket
 import stat
 import tempfile
 from dataclasses import dataclass
@@ -64,7 +69,8 @@ def check_name(path, what: str = "output") -> Path:
 
 def identity(path) -> tuple:
     """(device, inode) of an existing file (symlinks followed); ``("new", device, inode, name)``
-    of one that does not exist yet (its resolved folder's identity and its name)."""
+    of one that does not exist yet: the path resolved through its symlinks, a dangling one
+    included (``d.json -> o.step`` is ``o.step``), as its folder's identity and its name."""
     p = Path(path)
     try:
         st = os.stat(p)
@@ -73,12 +79,12 @@ def identity(path) -> tuple:
         pass
     except OSError:
         return ("unknown", os.path.realpath(p))
-    parent = Path(os.path.realpath(p.parent if str(p.parent) else "."))
+    real = Path(os.path.realpath(p))  # (follows a dangling link to the name it would create)
     try:
-        st = os.stat(parent)
-        return ("new", st.st_dev, st.st_ino, p.name)
+        st = os.stat(real.parent)
+        return ("new", st.st_dev, st.st_ino, real.name)
     except OSError:
-        return ("new", str(parent), p.name)
+        return ("new", str(real.parent), real.name)
 
 
 def _kind(mode) -> str:
@@ -99,7 +105,7 @@ def check_output(path, what: str = "output", *, make_folder: bool = False) -> Pa
         raise OutputFileError(f"{show(p)}: cannot use this {what} path ({exc.strerror})") from None
     if st is not None and not stat.S_ISREG(st.st_mode):
         raise OutputFileError(f"{show(p)}: the {what} path is a {_kind(st.st_mode)}: only regular files are replaced")
-    target = Path(os.path.realpath(p)) if st is not None else p
+    target = Path(os.path.realpath(p)) if os.path.lexists(p) else p  # (a dangling link: where it points)
     folder = target.parent if str(target.parent) else Path(".")
     if make_folder and not folder.exists():
         try:
@@ -110,6 +116,19 @@ def check_output(path, what: str = "output", *, make_folder: bool = False) -> Pa
         raise OutputFileError(f"{show(p)}: folder {show(folder)} does not exist")
     if not os.access(folder, os.W_OK | os.X_OK):
         raise OutputFileError(f"{show(p)}: folder {show(folder)} is not writable")
+    probe = None
+    try:  # (root passes os.access everywhere: a read-only mount, /proc, /dev/fd are found by trying)
+        fd, probe = tempfile.mkstemp(prefix=f".wq-probe.wq-{_host()}-{os.getpid()}-", suffix=".tmp", dir=folder)
+        _live(add=probe)  # (a signal now: removed by the clean stop; a SIGKILL: by the next sweep)
+        os.close(fd)
+    except OSError as exc:
+        raise OutputFileError(f"{show(p)}: folder {show(folder)} takes no new files ({exc.strerror}); "
+                              f"nothing was written") from None
+    finally:
+        if probe is not None:
+            with contextlib.suppress(OSError):
+                os.unlink(probe)
+            _live(discard=probe)
     return p
 
 
@@ -121,11 +140,12 @@ class Plan:
     inputs: list
 
 
-def plan(outputs, inputs=(), *, force: bool = False, make_folders: bool = False) -> Plan:
+def plan(outputs, inputs=(), *, force: bool = False, make_folders: bool = False, force_option: bool = True) -> Plan:
     """Check every path a command will write (``outputs``: (path, what) pairs, None skipped)
     against each other and against what it reads (``inputs``: (path, what) pairs), before any
     work. ``force`` lets the *first* output be the *first* input (``--force``: the model);
-    nothing else may be (a curve file, a job file, another output)."""
+    nothing else may be (a curve file, a job file, another output). ``force_option``: the
+    command has ``--force`` (its refusal says so)."""
     outs = [(p, w) for p, w in outputs if p is not None]
     ins = [(p, w) for p, w in inputs if p is not None]
     for p, w in outs:
@@ -139,7 +159,7 @@ def plan(outputs, inputs=(), *, force: bool = False, make_folders: bool = False)
         seen[key] = (p, w)
         for j, (q, v) in enumerate(ins):
             if Path(q).exists() and identity(q) == key and not (force and k == 0 and j == 0):
-                hint = " (use --force to allow it)" if k == 0 and j == 0 else ""
+                hint = " (use --force to allow it)" if k == 0 and j == 0 and force_option else ""
                 raise OutputFileError(f"{show(p)}: the {w} would overwrite the {v}{hint}")
     return Plan(outs, ins)
 
@@ -147,6 +167,42 @@ def plan(outputs, inputs=(), *, force: bool = False, make_folders: bool = False)
 # ------------------------------------------------------------------------------ writing
 
 _LIVE: set = set()  # temporary files being written (removed on any way out)
+_WATCHERS: list = []  # told of every change of _LIVE (the CLI's native stop: wrinkle_cq.apps.watchdog)
+
+
+_WRITTEN: "collections.deque" = collections.deque(maxlen=8)  # the files write_atomic last completed
+
+
+def written_since(reset: bool = False) -> list:
+    """The files :func:`write_atomic` completed (the last 8) since the last reset; ``reset``
+    starts anew (a command's or a job's start)."""
+    if reset:
+        _WRITTEN.clear()
+    return list(_WRITTEN)
+
+
+def with_written(exc: OutputFileError) -> OutputFileError:
+    """``exc`` (a write refused) saying also which files were written before it: its "nothing
+    was written" is about its own file only."""
+    done = [show(p) for p in _WRITTEN]
+    if not done:
+        return exc
+    msg = str(exc).replace("; nothing was written", "")
+    return OutputFileError(f"{msg}; that file was not written, {', '.join(done)} {'was' if len(done) == 1 else 'were'}")
+
+
+def on_live_change(callback) -> None:
+    """Call ``callback(names)`` with the temporary files being written whenever they change."""
+    _WATCHERS.append(callback)
+
+
+def _live(add=None, discard=None) -> None:
+    if add is not None:
+        _LIVE.add(add)
+    if discard is not None:
+        _LIVE.discard(discard)
+    for cb in _WATCHERS:
+        cb(tuple(_LIVE))
 
 
 def _fsync_folder(folder) -> None:
@@ -173,11 +229,13 @@ def write_atomic(path, write_to, *, check=None, what: str = "output") -> Path:
     out = check_output(path, what)
     target = Path(os.path.realpath(out)) if os.path.lexists(out) else out  # a symlink keeps pointing
     folder = target.parent if str(target.parent) else Path(".")
+    sweep(folder)  # what a killed run left here
     try:
-        fd, tmp = tempfile.mkstemp(prefix=_temp_prefix(target), suffix=".tmp", dir=folder)
+        fd, tmp = tempfile.mkstemp(prefix=f"{_temp_prefix(target)}{_host()}-{os.getpid()}-", suffix=".tmp",
+                                   dir=folder)
     except OSError as exc:
         raise _oserror(out, exc) from None
-    _LIVE.add(tmp)
+    _live(add=tmp)
     try:
         os.close(fd)
         umask = os.umask(0)
@@ -191,7 +249,8 @@ def write_atomic(path, write_to, *, check=None, what: str = "output") -> Path:
         if check is not None:
             check(tmp)
         os.replace(tmp, target)
-        _LIVE.discard(tmp)
+        _live(discard=tmp)
+        _WRITTEN.append(out)
         _fsync_folder(folder)
     except OSError as exc:
         raise _oserror(out, exc) from None
@@ -199,7 +258,7 @@ def write_atomic(path, write_to, *, check=None, what: str = "output") -> Path:
         if tmp in _LIVE:
             with contextlib.suppress(OSError):
                 os.unlink(tmp)
-            _LIVE.discard(tmp)
+            _live(discard=tmp)
     return out
 
 
@@ -209,18 +268,46 @@ def _temp_prefix(target) -> str:
     try:
         safe = name.decode("ascii")
     except UnicodeDecodeError:
-        import hashlib
-
         safe = hashlib.sha1(name).hexdigest()[:16]
     return f".{safe[:200]}.wq-"
 
 
-def partials(target) -> list[str]:
-    """Temporary files :func:`write_atomic` may have left beside ``target`` (a killed process)."""
-    import glob
+def _host() -> str:
+    """8 hex digits naming this machine in a temporary file's name (a shared folder's other
+    machines have other process ids)."""
+    return hashlib.sha1(socket.gethostname().encode("utf-8", "replace")).hexdigest()[:8]
 
-    folder = Path(os.path.realpath(target)).parent if os.path.lexists(target) else Path(target).parent
-    return glob.glob(os.path.join(glob.escape(str(folder)), glob.escape(_temp_prefix(target)) + "*.tmp"))
+
+# .<name>.wq-<host>-<pid>-<mkstemp's 8 characters>.tmp: a name only write_atomic makes
+_OURS = re.compile(r"^\..+\.wq-([0-9a-f]{8})-([0-9]+)-[a-z0-9_]{8}\.tmp$")
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # (another user's process: alive)
+        return True
+    return True
+
+
+def sweep(folder) -> list[str]:
+    """Remove the temporary files of :func:`write_atomic` that a killed process (SIGKILL, a
+    crash, a power cut) left in ``folder``: only names this tool makes, only regular files, only
+    those of this machine whose process is gone. Returns the names removed."""
+    removed = []
+    host = _host()
+    with contextlib.suppress(OSError), os.scandir(folder) as entries:
+        for entry in entries:
+            m = _OURS.match(entry.name)
+            if m is None or m.group(1) != host or int(m.group(2)) == os.getpid() or _alive(int(m.group(2))):
+                continue
+            with contextlib.suppress(OSError):
+                if entry.is_file(follow_symlinks=False):
+                    os.unlink(entry.path)
+                    removed.append(entry.name)
+    return removed
 
 
 def write_text(path, text: str, *, what: str = "report") -> Path:
@@ -271,7 +358,7 @@ def remove_live() -> None:
     for tmp in list(_LIVE):
         with contextlib.suppress(OSError):
             os.unlink(tmp)
-        _LIVE.discard(tmp)
+        _live(discard=tmp)
 
 
 @contextlib.contextmanager

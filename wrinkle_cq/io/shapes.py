@@ -1,4 +1,5 @@
-"""Reading and writing shapes: STEP, IGES and BREP in, STEP (atomically) out.
+"""Reading and writing shapes: STEP, IGES, BREP (and .3dm) in, STEP, IGES or BREP (atomically) out,
+the output's suffix deciding.
 
 All lengths are millimetres: the file's own length unit is converted on read and
 STEP is written in mm. Loose faces (IGES from surfacers) are sewn on read
@@ -38,12 +39,28 @@ STEP_SUFFIXES = (".step", ".stp")
 IGES_SUFFIXES = (".iges", ".igs")
 BREP_SUFFIXES = (".brep", ".brp")
 RHINO_SUFFIXES = (".3dm",)
+# what each kind of output may be written as (the suffix decides the format)
+OUTPUT_SUFFIXES = {"shape": STEP_SUFFIXES + IGES_SUFFIXES + BREP_SUFFIXES + RHINO_SUFFIXES,
+                   "curve": STEP_SUFFIXES + IGES_SUFFIXES + BREP_SUFFIXES,
+                   "pattern": (".dxf", ".svg")}
+
+
+def check_output_suffix(path, kind: str) -> str:
+    """The suffix (lower case) of an output of ``kind`` (a key of :data:`OUTPUT_SUFFIXES`: an
+    operator's result, a curve, a flat pattern), or a one-line :class:`OutputFileError` before
+    any work when no writer of that kind takes it."""
+    suffix = Path(str(path)).suffix.lower()
+    if suffix not in OUTPUT_SUFFIXES[kind]:
+        what = f"a {suffix} file" if suffix else "a file without a suffix"
+        raise OutputFileError(f"{show(path)}: cannot write {what} here (a {kind} is written as "
+                              f"{', '.join(OUTPUT_SUFFIXES[kind])}, the suffix deciding the format); nothing was written")
+    return suffix
 
 
 # --------------------------------------------------------------------------- reading
 
 
-def _check_file(path: Path) -> None:
+def check_readable(path: Path) -> None:
     """An input that can be read: it exists, is a regular file (not a folder, FIFO or device,
     which would block or never end), is not empty and opens."""
     import stat as _stat
@@ -168,7 +185,7 @@ def read_raw(path: str | os.PathLike, kinds=None) -> tuple[TopoDS_Shape, str]:
     """The shape in a file as it is (no sewing, mm) and its format; ``kinds``: the formats
     accepted (default all). InputFileError for a missing, empty, unreadable or unaccepted file."""
     p = Path(path)
-    _check_file(p)
+    check_readable(p)
     kind = sniff(p)
     if kind not in _RAW_READERS or (kinds is not None and kind not in kinds):
         names = {"step": "STEP", "iges": "IGES", "brep": "BREP", "3dm": "Rhino .3dm"}
@@ -204,7 +221,7 @@ def read_model(path: str | os.PathLike, *, sew_tolerance: float | None = None, f
     """
     tol = check_tolerance(sew_tolerance)
     p = Path(path)
-    _check_file(p)
+    check_readable(p)
     kind = format or sniff(p)
     if kind not in _RAW_READERS:
         raise InputFileError(f"{path}: unknown file format (expected STEP, IGES, BREP or Rhino .3dm)")
@@ -309,6 +326,35 @@ def write_step(shape: Any, path: str | os.PathLike, *, unit: str = "MM", name: s
                 raise writer_failed("STEP", tmp)
 
     return write_atomic(path, _write)
+
+
+def write_iges(shape: Any, path: str | os.PathLike) -> Path:
+    """Write ``shape`` to IGES (5.3, mm, faces as BREP entities), atomically."""
+    from OCP.IGESControl import IGESControl_Writer
+
+    topo = as_topods(shape)
+
+    def _write(tmp: str) -> None:
+        with quiet_occt():
+            writer = IGESControl_Writer("MM", 1)
+            if not writer.AddShape(topo):
+                raise OutputFileError(f"{path}: the shape could not be translated to IGES")
+            writer.ComputeModel()
+            if not writer.Write(tmp):
+                raise writer_failed("IGES", tmp)
+
+    return write_atomic(path, _write)
+
+
+def write_by_suffix(shape: Any, path: str | os.PathLike) -> Path:
+    """Write ``shape`` as STEP, IGES or BREP, as the suffix of ``path`` says (see
+    :func:`check_output_suffix`)."""
+    suffix = check_output_suffix(path, "curve")
+    if suffix in IGES_SUFFIXES:
+        return write_iges(shape, path)
+    if suffix in BREP_SUFFIXES:
+        return write_brep(shape, path)
+    return write_step(shape, path)
 
 
 def write_brep(shape: Any, path: str | os.PathLike) -> Path:
