@@ -32,12 +32,13 @@ def test_a_cylinder_band_split_in_two_flattens_to_two_rectangles(cylinder_forme)
     assert r["mean"]["halves_spread"]["max"] <= 1e-3 * H
     # registered: the toe point at the origin (to the mesh's spacing), the back point on +x at
     # the diagonal's length (the toe on the feather line, the back on the top line: opposite
-    # corners of the rectangle), the half's centroid above the axis
+    # corners of the rectangle); the outside, mirrored, lies on the inside
     diag = np.hypot(np.pi * R, H)
     for pat in (cylinder_forme.inside, cylinder_forme.outside):
         assert np.min(np.linalg.norm(pat.outline[0], axis=1)) <= 1e-2
         assert np.min(np.linalg.norm(pat.outline[0] - [diag, 0.0], axis=1)) <= 1e-2
-        assert pat.flat[:, 1].mean() > 0
+    lo, hi = cylinder_forme.inside.outline[0], cylinder_forme.outside.outline[0]
+    assert np.allclose(np.sort(lo[:, 1]), np.sort(hi[:, 1]), atol=1e-3 * H)
 
 
 def test_the_dxf_has_the_pattern_makers_layers(cylinder_forme, tmp_path):

@@ -24,7 +24,8 @@ the inside (medial) and the outside (lateral) halves, flattens each, and average
    the mean stays at most the plain one's: the distortion spread over the toe and the heel instead
    of peaking at one place. The centre line is kept as the smooth edge the flattening lays it.
 4. **Registration and mean**: each flat half is moved rigidly (the outside one mirrored) so
-   that its toe point is at the origin and its back point on the +x axis, its centroid above it; the
+   that its toe point is at the origin and its back point on the +x axis (the halves are mirror
+   images, both flattened seen from outside the last, so the mirrored outside lies on the inside); the
    two outlines are split at these points into the front-and-top arc and the back-and-feather
    arc, each resampled at ``MEAN_SAMPLES`` points by normalised arc length, and averaged point by
    point: the mean forme. Its distance from each half's outline is reported (max, mean, mm).
@@ -72,7 +73,7 @@ class Forme(Viewable):
     Attributes
     ----------
     inside, outside : :class:`~wrinkle_cq.pattern.export.Pattern` of each half, registered (toe
-        point at the origin, back point on +x, the half's centroid above the axis; the outside mirrored)
+        point at the origin, back point on +x; the outside mirrored about that axis)
     mean : (k, 2) closed outline of the mean forme (mm)
     centre : {"inside": [polylines], "outside": [...]}: each half's centre-line edges, flat
     report : per half the distortion, areas and outline lengths against 3D; the mean's distance
@@ -300,16 +301,14 @@ def _split(shell: Shell, faces, point, normal):
 
 
 def _register(pat: Pattern, toe3, back3, mirror: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The rigid map (optionally mirrored) putting the flat toe point at the origin, the back
-    point on +x and the half above the axis: returns (rotation 2x2, translation, flat toe/back)."""
+    """The rigid map (mirrored about the toe-back axis when ``mirror``) putting the flat toe point
+    at the origin and the back point on +x: returns (rotation 2x2, translation, flat toe/back).
+    (No side is chosen by the shape: a centrally symmetric half, as a cylinder's, has none.)"""
     tb = map_points(np.array([toe3, back3]), pat.points3d, pat.flat, pat.triangles)
     d = tb[1] - tb[0]
     c, s = d / np.linalg.norm(d)
     R = np.array([[c, s], [-s, c]])
     if mirror:
-        R = np.diag([1.0, -1.0]) @ R
-    X = (pat.flat - tb[0]) @ R.T
-    if np.mean(X[:, 1]) < 0:  # the half above the axis (mirror again)
         R = np.diag([1.0, -1.0]) @ R
     return R, tb[0], tb
 
