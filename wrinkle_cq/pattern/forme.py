@@ -46,10 +46,11 @@ from ..errors import ParameterError, ShapeError
 from ..geodesics.tracer import shell_of
 from ..geometry.display import Viewable
 from ..geometry.shell import Shell, chain_points
-from ..geometry.topology import faces_of, make_compound
+from ..geometry.topology import make_compound
 from ..io.paths import check_tail
 from ..io.shapes import write_atomic
 from ..wrinkle.report import WrinkleResult
+from ..wrinkle.splice import Split
 from .arap import length_errors, spread_distortion
 from .export import Pattern, polyline, save_figure, triangle_stretch
 from .flatten import flatten, map_points, outlines
@@ -263,16 +264,14 @@ def _balanced(shell, faces, point, normal, deflection):
 
 
 def _split(shell: Shell, faces, point, normal):
-    """The faces split by the plane: (faces on the +normal side, faces on the other)."""
-    from OCP.BRepAlgoAPI import BRepAlgoAPI_Splitter
+    """The faces split by the plane (the project's splitter, :class:`~wrinkle_cq.wrinkle.splice.Split`,
+    with a planar face past the upper as its tool): (faces on the +normal side, faces on the other)."""
+    from OCP.Bnd import Bnd_Box
+    from OCP.BRepBndLib import BRepBndLib
     from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace
     from OCP.BRepGProp import BRepGProp
     from OCP.GProp import GProp_GProps
     from OCP.gp import gp_Dir, gp_Pln, gp_Pnt
-    from OCP.TopTools import TopTools_ListOfShape
-
-    from OCP.Bnd import Bnd_Box
-    from OCP.BRepBndLib import BRepBndLib
 
     upper = make_compound([shell.faces[i] for i in faces])
     box = Bnd_Box()
@@ -280,17 +279,9 @@ def _split(shell: Shell, faces, point, normal):
     size = 2.0 * np.sqrt(box.SquareExtent()) + 1.0  # the cutting plane's half width: past the upper
     tool = BRepBuilderAPI_MakeFace(gp_Pln(gp_Pnt(*map(float, point)), gp_Dir(*map(float, normal))),
                                    -size, size, -size, size).Face()
-    sp = BRepAlgoAPI_Splitter()
-    a, t = TopTools_ListOfShape(), TopTools_ListOfShape()
-    a.Append(upper)
-    t.Append(tool)
-    sp.SetArguments(a)
-    sp.SetTools(t)
-    sp.Build()
-    if not sp.IsDone():
-        raise ShapeError("the centre plane could not split the upper (BRepAlgoAPI_Splitter failed)")
+    pieces = Split(upper, [tool], 0.0, "the centre plane could not split the upper").shell.faces
     plus, minus = [], []
-    for f in faces_of(sp.Shape()):
+    for f in pieces:
         g = GProp_GProps()
         BRepGProp.SurfaceProperties_s(f, g)
         c = g.CentreOfMass()
