@@ -181,6 +181,12 @@ def _top_and_feather(shell: Shell, faces) -> tuple[np.ndarray, np.ndarray]:
     return top, feather
 
 
+def _up(top, feather) -> np.ndarray:
+    """The last's up direction: unit vector from the feather line's centroid to the top line's."""
+    up = top.mean(axis=0) - feather.mean(axis=0)
+    return up / np.linalg.norm(up)
+
+
 def _crossings(loop: np.ndarray, point, normal) -> np.ndarray:
     """Where the closed polyline ``loop`` crosses the plane (linear between its points)."""
     d = (loop - point) @ normal
@@ -196,9 +202,12 @@ def centre_plane(shape, faces: Sequence[int] | None = None) -> tuple[np.ndarray,
     principal axis, normal = unit ``up x axis`` with the axis pointing to the toe."""
     shell = shape if isinstance(shape, Shell) else shell_of(shape)
     faces = list(range(shell.n_faces)) if faces is None else list(faces)
-    top, feather = _top_and_feather(shell, faces)
-    up = top.mean(axis=0) - feather.mean(axis=0)
-    up /= np.linalg.norm(up)
+    return _rule_plane(*_top_and_feather(shell, faces))
+
+
+def _rule_plane(top, feather) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`centre_plane` from the top and feather lines (3D polylines, mm)."""
+    up = _up(top, feather)
     toe = feather[int(np.argmax(np.linalg.norm(feather - top.mean(axis=0), axis=1)))]
     back = top[int(np.argmax(np.linalg.norm(top - toe, axis=1)))]
     c = feather - feather.mean(axis=0)
@@ -218,8 +227,7 @@ def _registration_points(top, feather, point, normal) -> dict:
                          "plane through the toe and the back of the heel")
     toe = cf[int(np.argmax(np.linalg.norm(cf - top.mean(axis=0), axis=1)))]
     back = ct[int(np.argmax(np.linalg.norm(ct - toe, axis=1)))]
-    up = top.mean(axis=0) - feather.mean(axis=0)
-    return {"toe": toe.tolist(), "back": back.tolist(), "up": (up / np.linalg.norm(up)).tolist()}
+    return {"toe": toe.tolist(), "back": back.tolist(), "up": _up(top, feather).tolist()}
 
 
 def _turned(normal, up, angle):
@@ -228,13 +236,12 @@ def _turned(normal, up, angle):
     return np.cos(angle) * normal + np.sin(angle) * np.cross(u, normal)
 
 
-def _balanced(shell, faces, point, normal, deflection):
-    """The centre plane's normal turned about the vertical through ``point`` (within
-    +-BALANCE_DEG) so that the larger of the two halves' mean length errors is least (golden
-    section on BALANCE_ITERATIONS-step ARAP flattenings). Returns (normal, {angle_deg, errors})."""
-    top, feather = _top_and_feather(shell, faces)
-    up = top.mean(axis=0) - feather.mean(axis=0)
-    up -= (up @ normal) * normal
+def _balanced(shell, faces, point, normal, up, deflection):
+    """The centre plane's normal turned about the vertical (``up``, made orthogonal to it)
+    through ``point`` (within +-BALANCE_DEG) so that the larger of the two halves' mean length
+    errors is least (golden section on BALANCE_ITERATIONS-step ARAP flattenings). Returns
+    (normal, {angle_deg, errors})."""
+    up = up - (up @ normal) * normal
     memo = {}
 
     def worst(deg):
@@ -385,9 +392,10 @@ def forme(shape, faces: Sequence[int] | None = None, *, centre: Any = None, foot
     faces = list(range(shell.n_faces)) if faces is None else [int(f) for f in faces]
     if len(shell.subshell(faces).components) > 1:
         raise ShapeError("the faces hold more than one body: give the upper's faces (faces=[...] / --body NAME)")
+    top, feather = _top_and_feather(shell, faces)
     rule = centre is None
     if rule:
-        point, normal = centre_plane(shell, faces)
+        point, normal = _rule_plane(top, feather)
     else:
         try:
             point, normal = (np.asarray(v, dtype=float).reshape(3) for v in centre)
@@ -398,8 +406,8 @@ def forme(shape, faces: Sequence[int] | None = None, *, centre: Any = None, foot
         normal = normal / np.linalg.norm(normal)
     balanced = None
     if rule and balance:  # turn the plane about the vertical through the back point until the halves balance
-        normal, balanced = _balanced(shell, faces, point, normal, deflection)
-    pts = _registration_points(*_top_and_feather(shell, faces), point, normal)
+        normal, balanced = _balanced(shell, faces, point, normal, _up(top, feather), deflection)
+    pts = _registration_points(top, feather, point, normal)
     plus, minus = _split(shell, faces, point, normal)
     # a right foot's inside is +y with the toe along +x and up +z: the +normal side of up x (toe - back)
     inside_f, outside_f = (plus, minus) if foot == "right" else (minus, plus)
