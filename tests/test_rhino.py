@@ -291,7 +291,29 @@ def _check_written(shape, path):
                 assert GeomAPI_ProjectPointOnSurf(p, orig).LowerDistance() <= 1e-9
         assert rf.OrientationIsReversed == (face.Orientation() == TopAbs_REVERSED)
     assert worst <= 1e-9
-    return [opennurbs.parse_brep(b) for b in breps]
+    tables = [opennurbs.parse_brep(b) for b in breps]
+    _check_topology_kept(shape, out, tables)
+    return tables
+
+
+def _check_topology_kept(shape, path, tables):
+    """Read back without sewing (``sew_tolerance=0``), the file keeps the Brep's own topology
+    (issue 24, row 16): as many bodies as the shape has, each Rhino edge that two faces use one
+    OCCT edge shared by both, the same free edges; valid for BRepCheck."""
+    from collections import Counter
+
+    from OCP.BRepCheck import BRepCheck_Analyzer
+
+    back = wq.read_model(path, sew_tolerance=0).shape
+    mine, theirs = wq.Shell(back), wq.Shell(shape)
+    assert BRepCheck_Analyzer(back).IsValid()
+    mated = sum(1 for t in tables for trims in [[tr for tr in t.trims if tr.edge >= 0]]
+                for e, n in Counter(tr.edge for tr in trims).items()
+                if n == 2 and len({t.loops[tr.loop].face for tr in trims if tr.edge == e}) == 2)
+    shared = [e for e in range(mine.n_edges) if len(set(mine.edge_info(e).faces)) == 2]
+    assert len(shared) == mated
+    assert len(mine.components) == len(theirs.components)
+    assert len(mine.free_edges) == len(theirs.free_edges)
 
 
 @pytest.mark.parametrize("name, args", [("sphere_cap", ([1], 1.0, 5.0, 4)),
@@ -749,11 +771,13 @@ def test_face_with_hole(tmp_path):
 # ----------------------------------------------------------------------------- 4. shared edge
 
 
-def two_face_brep():
+def two_face_brep(skewed=False):
     """Two bent patches side by side (the second's first control column is the first's last),
     one face each; their common side is one edge with two mated trims. Face 0 is the whole
     of its surface; face 1 is trimmed: its outer loop is the shared side, two sides of the
-    surface and a diagonal-ish uv line cutting off a corner."""
+    surface and a diagonal-ish uv line cutting off a corner. ``skewed``: face 1's trim of the
+    shared side runs at its own uneven speed over its own domain (a quadratic on [0, 3]), as a
+    third-party file may have it: not the edge's parameter."""
     s0 = bent_patch(0.0, 1.0, 0.0)
     s1 = bent_patch(0.0, 1.0, 2.0)
     for j in range(4):  # make them share the column exactly
@@ -767,6 +791,10 @@ def two_face_brep():
     # cut (1,0)->(0.5,1), N part (0.5,1)->(0,1), W side (0,1)->(0,0)
     f1_2d = [uv_line((0, 0), (1, 0)), uv_line((1, 0), (0.5, 1)), uv_line((0.5, 1), (0, 1)),
              uv_line((0, 1), (0, 0))]
+    if skewed:
+        f1_2d[3] = r.NurbsCurve.Create(False, 2, [r.Point3d(0, 1, 0), r.Point3d(0, 0.8, 0), r.Point3d(0, 0, 0)])
+        assert f1_2d[3].ChangeDimension(2)
+        f1_2d[3].Domain = r.Interval(0.0, 3.0)
     c3 = []
     for c in c2:
         e, dev = edge_curve3d(g0, c)
@@ -814,6 +842,37 @@ def test_two_faces_shared_edge(tmp_path):
     assert t.trims[5].iso == Iso.not_iso and t.trims[6].iso == Iso.N_iso
     assert sample_consistency(t) < 1e-8
     write_read(tmp_path, [brep])
+
+
+@pytest.mark.parametrize("skewed", [False, True], ids=["same-parameter", "own-parameter"])
+def test_the_reader_keeps_a_breps_shared_edge(tmp_path, skewed):
+    """Issue 24, row 16: read without sewing, the Brep's mated edge is one OCCT edge of both
+    faces (one body, its other 6 edges free), valid; its pcurve on each face meets its 3D curve at equal
+    parameters within the edge's tolerance: 1e-7 mm when the trims run over the edge's parameter
+    (the files this project writes), at most 1e-6 mm when the second trim ran at its own speed
+    (re-approximated)."""
+    from OCP.BRep import BRep_Tool
+    from OCP.BRepAdaptor import BRepAdaptor_Curve, BRepAdaptor_Curve2d
+    from OCP.BRepCheck import BRepCheck_Analyzer
+
+    brep, _, _ = two_face_brep(skewed)
+    assert_valid(brep)
+    path, _ = write_read(tmp_path, [brep])
+    shape = wq.read_model(path, sew_tolerance=0).shape
+    assert BRepCheck_Analyzer(shape).IsValid()
+    sh = wq.Shell(shape)
+    shared = [e for e in range(sh.n_edges) if len(set(sh.edge_info(e).faces)) == 2]
+    assert (len(shared), len(sh.free_edges), len(sh.components)) == (1, 6, 1)
+    edge = sh.edges[shared[0]]
+    tol = BRep_Tool.Tolerance_s(edge)
+    assert tol <= (1e-6 if skewed else 1e-7)
+    c3 = BRepAdaptor_Curve(edge)
+    for fi in range(2):
+        face, srf = sh.faces[fi], BRep_Tool.Surface_s(sh.faces[fi])
+        c2 = BRepAdaptor_Curve2d(edge, face)
+        for t in np.linspace(c3.FirstParameter(), c3.LastParameter(), 101):
+            uv = c2.Value(t)
+            assert c3.Value(t).Distance(srf.Value(uv.X(), uv.Y())) <= tol
 
 
 def test_bad_topology_is_reported():

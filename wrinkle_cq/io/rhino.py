@@ -20,9 +20,14 @@ What is exact and what is within tolerance
   (proxy sub-domains: not in files this project writes), the face is bounded by its edges'
   3D curves, exact, with pcurves projected onto the surface (``GeomProjLib.Curve2d``, same
   parameter, to 1e-7 mm), which needs the edges on the surface to that precision.
-* Each Rhino object is one shell or face; separate objects are sewn as any loose faces are
-  (:func:`wrinkle_cq.geometry.sewing.sew`, in :func:`wrinkle_cq.io.shapes.read_model`); so are the faces of one
-  trimmed Brep, whose shared edges are read once per face.
+* A Brep keeps its own topology, not sewn: one OCCT vertex per Rhino vertex, one OCCT edge per
+  Rhino edge, a mated edge carrying both faces' pcurves (:func:`_faces_from_trims`; the second
+  trim's curve mapped onto the edge's parameter: exact for the files this project writes, where
+  both trims run over it; re-approximated by ``BRepLib.SameParameter`` otherwise, the edge's
+  tolerance grown to the deviation, about 1e-7 mm). Separate objects are sewn as any loose faces
+  are (:func:`wrinkle_cq.geometry.sewing.sew`, in :func:`wrinkle_cq.io.shapes.read_model`); so
+  are the faces of a Brep that uses its curves in parts (proxy sub-domains), whose shared edges
+  are read once per face.
 * Lengths are converted to mm from the model's unit system.
 * Out (:func:`write_3dm`): every face, trimmed or not, exactly: its B-spline surface as it is
   (any other surface converted by ``BRepBuilderAPI_NurbsConvert``, exact geometry with the
@@ -205,66 +210,148 @@ def _trimmed_face(brep, fi: int, tol: float):
     return TopoDS.Face_s(out.Reversed()) if face.OrientationIsReversed else out
 
 
-def _face_from_trims(tables, fi: int, surf, tol: float):
-    """Face ``fi`` of a Brep's parsed tables (:func:`wrinkle_cq.io.opennurbs.parse_brep`) on
-    ``surf``: bounded by its trims' own 2D curves (exact), each edge's 3D curve built on the
-    surface from its 2D curve (``BRepLib.BuildCurve3d``, to 1e-7 mm); a seam's two trims one
-    seam edge (the second pcurve the first moved onto the other side), a singular trim a
-    degenerated edge. Edges are the face's own (mated edges are joined by sewing)."""
+def _faces_from_trims(tables, surfaces) -> list:
+    """The faces of a Brep's parsed tables (:func:`wrinkle_cq.io.opennurbs.parse_brep`), face
+    ``i`` on ``surfaces[i]``: bounded by its trims' own 2D curves (exact), each edge's 3D curve
+    built on the surface of its first face from that face's 2D curve (``BRepLib.BuildCurve3d``,
+    to 1e-7 mm). The Brep's own topology is kept, not sewn: one OCCT vertex per Rhino vertex
+    (at its point), one OCCT edge per Rhino edge, a mated edge carrying both faces' pcurves (the
+    second face's 2D curve mapped affinely onto the edge's parameter range, turned when its trim
+    runs the other way, then made same-parameter, :func:`_same_parameter`); a
+    seam's two trims one seam edge (the second pcurve the first moved onto the other side), a
+    singular trim a degenerated edge."""
+    from collections import defaultdict
+
     from OCP.BRep import BRep_Builder
     from OCP.BRepLib import BRepLib
-    from OCP.gp import gp_Vec2d
+    from OCP.gp import gp_Pnt, gp_Vec2d
     from OCP.TopAbs import TopAbs_FORWARD, TopAbs_REVERSED
     from OCP.TopLoc import TopLoc_Location
     from OCP.TopoDS import TopoDS, TopoDS_Edge, TopoDS_Face, TopoDS_Vertex, TopoDS_Wire
 
     b = BRep_Builder()
-    face = TopoDS_Face()
-    b.MakeFace(face, surf, TopLoc_Location(), _PCURVE_PRECISION)
     vertices: dict = {}
 
-    def vertex(i, uv):
+    def vertex(i):
         if i not in vertices:
             vertices[i] = TopoDS_Vertex()
-            b.MakeVertex(vertices[i], surf.Value(uv.X(), uv.Y()), _PCURVE_PRECISION)
+            b.MakeVertex(vertices[i], gp_Pnt(*[float(x) for x in tables.vertices[i].point[:3]]), _PCURVE_PRECISION)
         return vertices[i]
 
-    wires = []
-    for li in tables.faces[fi].loops:
-        wire = TopoDS_Wire()
-        b.MakeWire(wire)
-        seams: dict = {}  # Rhino edge -> (OCCT edge, its first trim's pcurve)
-        for ti in tables.loops[li].trims:
-            tr = tables.trims[ti]
-            c2 = _curve2d(tables.curves2d[tr.curve])
-            a, z = c2.Value(c2.FirstParameter()), c2.Value(c2.LastParameter())
-            if tr.edge in seams:  # a seam's second trim: the same edge, reversed, its other pcurve
-                edge, first = seams.pop(tr.edge)
-                start = first.Value(first.FirstParameter())
-                other = first.Translated(gp_Vec2d(z.X() - start.X(), z.Y() - start.Y()))
-                b.UpdateEdge(edge, first, other, face, _PCURVE_PRECISION)
-                b.Add(wire, edge.Oriented(TopAbs_REVERSED))
-                continue
-            edge = TopoDS_Edge()
-            b.MakeEdge(edge)
-            b.UpdateEdge(edge, c2, face, _PCURVE_PRECISION)
-            b.Range(edge, face, c2.FirstParameter(), c2.LastParameter())
-            e = tables.edges[tr.edge] if tr.edge >= 0 else None
-            v0 = tr.vertex if e is None else (e.v1 if tr.reversed else e.v0)
-            v1 = tr.vertex if e is None else (e.v0 if tr.reversed else e.v1)
-            b.Add(edge, vertex(v0, a).Oriented(TopAbs_FORWARD))
-            b.Add(edge, vertex(v1, z).Oriented(TopAbs_REVERSED))
-            if e is None:
-                b.Degenerated(edge, True)
-            elif [tables.trims[t].edge for t in tables.loops[li].trims].count(tr.edge) == 2:
-                seams[tr.edge] = (edge, c2)
-            b.Add(wire, edge)
-        wires.append(wire)
-    for w in wires:
-        b.Add(face, w)
-    BRepLib.BuildCurves3d_s(face, 1e-7)
-    BRepLib.UpdateTolerances_s(face)
-    return TopoDS.Face_s(face.Reversed()) if tables.faces[fi].reversed else face
+    faces_of_edge = defaultdict(set)  # Rhino edge -> the faces whose loops use it
+    for tr in tables.trims:
+        if tr.edge >= 0:
+            faces_of_edge[tr.edge].add(tables.loops[tr.loop].face)
+    mated: dict = {}  # Rhino edge -> (OCCT edge, its first trim), until its second face takes it
+    two_pcurves, faces = [], []
+    for fi, f in enumerate(tables.faces):
+        face = TopoDS_Face()
+        b.MakeFace(face, surfaces[fi], TopLoc_Location(), _PCURVE_PRECISION)
+        wires = []
+        for li in f.loops:
+            wire = TopoDS_Wire()
+            b.MakeWire(wire)
+            seams: dict = {}  # Rhino edge -> (OCCT edge, its first trim's pcurve)
+            uses = [tables.trims[t].edge for t in tables.loops[li].trims]
+            for ti in tables.loops[li].trims:
+                tr = tables.trims[ti]
+                c2 = _curve2d(tables.curves2d[tr.curve])
+                if tr.edge in seams:  # a seam's second trim: the same edge, reversed, its other pcurve
+                    edge, first = seams.pop(tr.edge)
+                    a, z = first.Value(first.FirstParameter()), c2.Value(c2.LastParameter())
+                    other = first.Translated(gp_Vec2d(z.X() - a.X(), z.Y() - a.Y()))
+                    b.UpdateEdge(edge, first, other, face, _PCURVE_PRECISION)
+                    b.Add(wire, edge.Oriented(TopAbs_REVERSED))
+                    continue
+                if tr.edge in mated:  # a mated edge's second face: the same edge, this face's pcurve
+                    edge, first = mated.pop(tr.edge)
+                    turned = tr.reversed != first.reversed
+                    f0, f1 = _first_range(edge)
+                    b.UpdateEdge(edge, _onto(c2, f0, f1, turned), face, _PCURVE_PRECISION)
+                    b.Range(edge, face, f0, f1)
+                    two_pcurves.append((edge, face))
+                    b.Add(wire, edge.Oriented(TopAbs_REVERSED if turned else TopAbs_FORWARD))
+                    continue
+                edge = TopoDS_Edge()
+                b.MakeEdge(edge)
+                b.UpdateEdge(edge, c2, face, _PCURVE_PRECISION)
+                b.Range(edge, face, c2.FirstParameter(), c2.LastParameter())
+                e = tables.edges[tr.edge] if tr.edge >= 0 else None
+                v0 = tr.vertex if e is None else (e.v1 if tr.reversed else e.v0)
+                v1 = tr.vertex if e is None else (e.v0 if tr.reversed else e.v1)
+                b.Add(edge, vertex(v0).Oriented(TopAbs_FORWARD))
+                b.Add(edge, vertex(v1).Oriented(TopAbs_REVERSED))
+                if e is None:
+                    b.Degenerated(edge, True)
+                elif uses.count(tr.edge) == 2:
+                    seams[tr.edge] = (edge, c2)
+                elif len(faces_of_edge[tr.edge]) == 2:
+                    mated[tr.edge] = (edge, tr)
+                b.Add(wire, edge)
+            wires.append(wire)
+        for w in wires:
+            b.Add(face, w)
+        BRepLib.BuildCurves3d_s(face, 1e-7)  # the edges a former face built keep their 3D curve
+        faces.append(face)
+    for edge, face in two_pcurves:
+        _same_parameter(edge, face)
+    for face in faces:
+        BRepLib.UpdateTolerances_s(face)
+    return [TopoDS.Face_s(face.Reversed()) if f.reversed else face for face, f in zip(faces, tables.faces)]
+
+
+def _same_parameter(edge, face, samples: int = 33) -> None:
+    """Make the mated ``edge``'s pcurve on its second ``face`` agree with its 3D curve at equal
+    parameters: kept when it already does to 1e-7 mm at ``samples`` points (the files this
+    project writes: both trims run over the edge's own parameter), else re-approximated by
+    ``BRepLib.SameParameter`` (``ShapeFix_Edge`` where that fails), the edge's tolerance raised
+    to the deviation found."""
+    from OCP.BRep import BRep_Builder, BRep_Tool
+    from OCP.BRepAdaptor import BRepAdaptor_Curve, BRepAdaptor_Curve2d
+    from OCP.BRepLib import BRepLib
+    from OCP.ShapeFix import ShapeFix_Edge
+    from OCP.Standard import Standard_Failure
+
+    c3, c2, srf = BRepAdaptor_Curve(edge), BRepAdaptor_Curve2d(edge, face), BRep_Tool.Surface_s(face)
+    f0, f1 = c3.FirstParameter(), c3.LastParameter()
+    worst = 0.0
+    for t in np.linspace(f0, f1, samples):
+        uv = c2.Value(t)
+        worst = max(worst, c3.Value(t).Distance(srf.Value(uv.X(), uv.Y())))
+    b = BRep_Builder()
+    if worst <= _PCURVE_PRECISION:
+        b.SameParameter(edge, True)
+        b.UpdateEdge(edge, max(BRep_Tool.Tolerance_s(edge), worst))
+        return
+    b.SameParameter(edge, False)
+    try:
+        BRepLib.SameParameter_s(edge, _PCURVE_PRECISION)
+    except Standard_Failure:
+        ShapeFix_Edge().FixSameParameter(edge)
+
+
+def _first_range(edge) -> tuple[float, float]:
+    """The parameter range of ``edge``'s 3D curve."""
+    from OCP.BRep import BRep_Tool
+
+    r = BRep_Tool.Range_s(edge)
+    return r[0], r[1]
+
+
+def _onto(c2, f0: float, f1: float, turned: bool):
+    """A copy of the 2D B-spline ``c2`` over ``[f0, f1]`` (its knots mapped affinely), run the
+    other way when ``turned``: the same trace, on an edge's parameter."""
+    from OCP.BSplCLib import BSplCLib
+    from OCP.Geom2d import Geom2d_BSplineCurve
+
+    c = Geom2d_BSplineCurve(c2.Poles(), c2.Weights(), c2.Knots(), c2.Multiplicities(), c2.Degree(), False) \
+        if c2.IsRational() else Geom2d_BSplineCurve(c2.Poles(), c2.Knots(), c2.Multiplicities(), c2.Degree(), False)
+    if turned:
+        c.Reverse()
+    knots = c.Knots()
+    BSplCLib.Reparametrize_s(f0, f1, knots)
+    c.SetKnots(knots)
+    return c
 
 
 def _curve2d(nc):
@@ -326,8 +413,8 @@ def _brep_faces(brep, tol: float) -> list:
     tables = _tables(brep)
     if tables is None:
         return [_trimmed_face(brep, fi, tol) for fi in range(len(brep.Faces))]
-    return [_face_from_trims(tables, fi, bspline_surface(brep.Faces[fi].UnderlyingSurface().ToNurbsSurface()), tol)
-            for fi in range(len(brep.Faces))]
+    return _faces_from_trims(tables, [bspline_surface(brep.Faces[fi].UnderlyingSurface().ToNurbsSurface())
+                                      for fi in range(len(brep.Faces))])
 
 
 def _objects(path: Path):
