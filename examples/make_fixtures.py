@@ -99,7 +99,7 @@ from OCP.TopExp import TopExp, TopExp_Explorer
 from OCP.TopLoc import TopLoc_Location
 from OCP.TopoDS import TopoDS, TopoDS_Compound, TopoDS_Shape, TopoDS_Shell
 
-from wrinkle_cq.io.shapes import name_products  # (the product names, as every STEP this project writes)
+from wrinkle_cq.io.step import name_products  # (the product names, as every STEP this project writes)
 from OCP.TopTools import (
     TopTools_IndexedDataMapOfShapeListOfShape,
     TopTools_IndexedMapOfShape,

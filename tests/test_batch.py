@@ -236,7 +236,9 @@ def test_names_colours_and_unit_survive(tmp_path):
     import wrinkle_cq as wq
     from wrinkle_cq.geometry.shell import surface_area as _area
     from wrinkle_cq.geometry.topology import faces_of
-    from wrinkle_cq.io.metadata import FaceMeta, Metadata, read_metadata, write_step_with_metadata
+    from wrinkle_cq.io.formats import read_metadata
+    from wrinkle_cq.io.metadata import FaceMeta, Metadata
+    from wrinkle_cq.io.step import write_step_with_metadata
 
     up = wq.read_step(fixture_path("shoe_upper"))
     colours = [(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0), (1.0, 1.0, 0.0)]

@@ -114,3 +114,33 @@ def test_write_is_atomic(tmp_path, box_step):
     assert [p.name for p in tmp_path.iterdir()] == ["box.step"]  # no temporary left behind
     with pytest.raises(wq.OutputFileError, match="does not exist"):
         wq.write_step(cq.Workplane().box(1, 1, 1), tmp_path / "missing" / "x.step")
+
+
+@pytest.mark.parametrize("kind", ["step", "iges", "brep", "3dm"])
+def test_every_format_in_the_table_writes_what_it_reads(kind, tmp_path):
+    """io.formats.FORMATS (one entry per format module): each format's writer makes a file that
+    its own sniff recognises by content (under a neutral suffix too), that read_raw reads back
+    through the table with the same faces and area (1e-6 relative), and whose suffixes are
+    outputs a shape may be written as."""
+    from OCP.BRepGProp import BRepGProp
+    from OCP.GProp import GProp_GProps
+
+    from wrinkle_cq.io.formats import FORMATS, OUTPUT_SUFFIXES, read_raw, sniff
+
+    def area(s):  # adaptive to 1e-10 (OCCT's fixed rule is off by ~4e-3 on a sphere's NURBS form)
+        props = GProp_GProps()
+        BRepGProp.SurfaceProperties_s(s, props, 1e-10)
+        return props.Mass()
+
+    fmt = FORMATS[kind]
+    shape = cq.Workplane().sphere(5.0).val().wrapped
+    path = fmt.write(shape, tmp_path / f"s{fmt.suffixes[0]}")
+    neutral = tmp_path / "s.data"
+    neutral.write_bytes(path.read_bytes())
+    assert sniff(path) == sniff(neutral) == kind
+    back, got = read_raw(neutral)
+    assert got == kind
+    assert len(wq.faces_of(back)) == len(wq.faces_of(shape))
+    assert abs(area(back) - area(shape)) <= 1e-6 * area(shape)
+    assert set(fmt.suffixes) <= set(OUTPUT_SUFFIXES["shape"])
+    assert fmt.curves == (set(fmt.suffixes) <= set(OUTPUT_SUFFIXES["curve"]))

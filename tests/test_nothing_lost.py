@@ -731,7 +731,7 @@ def test_iges_and_brep_outputs_hold_what_the_step_output_holds(tmp_path):
     from OCP.GProp import GProp_GProps
 
     from wrinkle_cq.geometry.topology import as_topods, faces_of
-    from wrinkle_cq.io.shapes import sniff
+    from wrinkle_cq.io.formats import sniff
 
     def area(shape):
         g = GProp_GProps()

@@ -148,7 +148,9 @@ def test_two_bodies_keep_names_and_colours_in_a_batch(tmp_path):
     """The batch's metadata path on a two-body file: the untouched box keeps its face names and
     colours, and so do the cap's faces outside the wrinkle region."""
     from wrinkle_cq.apps.batch import Job, run_job
-    from wrinkle_cq.io.metadata import FaceMeta, Metadata, read_metadata, write_step_with_metadata
+    from wrinkle_cq.io.formats import read_metadata
+    from wrinkle_cq.io.metadata import FaceMeta, Metadata
+    from wrinkle_cq.io.step import write_step_with_metadata
 
     shape = wq.read_step(fixture_path("two_bodies"))
     src = tmp_path / "named.step"

@@ -147,7 +147,7 @@ def test_names_and_colours_of_objects_survive_a_wrinkle(tmp_path):
     become the output STEP's face names and colours, as a STEP input's would."""
     import json
 
-    from wrinkle_cq.io.metadata import read_metadata
+    from wrinkle_cq.io.formats import read_metadata
 
     m = r.File3dm()
     layer = r.Layer()

@@ -31,7 +31,7 @@ def lasts(tmp_path_factory):
 
 def _top_line(path):
     from wrinkle_cq.apps.selectors import ChainSelection
-    from wrinkle_cq.io.metadata import read_metadata
+    from wrinkle_cq.io.formats import read_metadata
 
     shape = wq.read_model(path).shape
     return shape, ChainSelection(">Z", "Last Upper R").edges(shape, read_metadata(path))
@@ -120,7 +120,7 @@ def test_a_missed_fit_refines_itself_and_the_report_says_how(fixture_shapes):
 def test_c_and_faces_in_words(lasts):
     from wrinkle_cq.apps.selectors import ChainSelection, faces_named, free_chain, resolve_words
     from wrinkle_cq.geometry.shell import Shell
-    from wrinkle_cq.io.metadata import read_metadata
+    from wrinkle_cq.io.formats import read_metadata
 
     path = lasts[40]
     shape, top = _top_line(path)

@@ -26,7 +26,9 @@ __version__ = "0.1.0"
 _EXPORTS = {
     **{n: ".geometry.topology" for n in ("as_topods", "edges_of", "faces_of", "to_cq")},
     **{n: ".io.shapes" for n in ("Model", "read_3dm", "read_brep", "read_curve", "read_iges", "read_model", "read_shape",
-                                 "read_step", "write_brep", "write_step")},
+                                 "read_step")},
+    "write_brep": ".io.brep",
+    "write_step": ".io.step",
     "write_3dm": ".io.rhino",
     "Boundary": ".geometry.boundary",
     **{n: ".geometry.curves" for n in ("CurveFile", "Section", "Through", "spline_through")},

@@ -25,7 +25,8 @@ ROOT = HERE.parents[1]
 sys.path.insert(0, str(ROOT))
 
 from wrinkle_cq.geometry.topology import make_compound as _compound  # noqa: E402
-from wrinkle_cq.io.shapes import read_step, write_step  # noqa: E402
+from wrinkle_cq.io.shapes import read_step  # noqa: E402
+from wrinkle_cq.io.step import write_step  # noqa: E402
 
 
 def _moved(shape, trsf):

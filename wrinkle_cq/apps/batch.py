@@ -27,7 +27,7 @@ a fork server that has wrinkle_cq imported, then warmed once); a crash or a hang
 down one worker, which is replaced, and its job is reported failed; ``timeout`` seconds per
 job kill a hung one. Outputs are written to temporary files and renamed when complete; a killed
 job's temporary files are removed. STEP outputs keep the input's shape name, the names and
-colours of the faces outside the wrinkle region and its length unit (:mod:`wrinkle_cq.io.metadata`).
+colours of the faces outside the wrinkle region and its length unit (:func:`wrinkle_cq.io.formats.write_result`).
 Each finished output gets a fingerprint sidecar
 ``<output>.wq.json`` (input hash + operator, edges, parameters + wrinkle_cq version), which
 ``skip_existing`` compares to skip a job that is already done and redo a stale one.
@@ -49,22 +49,22 @@ from typing import Any
 from ..errors import ParameterError, WrinkleError
 
 
-def _native_threads() -> int | None:
-    """Threads of this process (Linux ``/proc``), None where unknown."""
+def _native_threads() -> set[str] | None:
+    """The ids of this process's threads (Linux ``/proc``), None where unknown."""
     try:
-        return len(os.listdir("/proc/self/task"))
+        return set(os.listdir("/proc/self/task"))
     except OSError:
         return None
 
 
-def _base_threads() -> int:
+def _base_threads() -> set[str]:
     """The threads any warm wrinkle_cq process has, all safe to fork: the main thread, numpy's
     BLAS pool (numpy is imported above) and the thread numba's first compiled call starts
     (a kernel loaded from numba's cache here)."""
     from ..geometry.nurbs_kernels import binom
 
     binom(3, 1)
-    return _native_threads() or 0
+    return _native_threads() or set()
 
 
 _IMPORT_THREADS = _base_threads()
@@ -94,7 +94,7 @@ OPERATORS: dict[str, dict[str, Any]] = {
                 "suffix": ".dxf"},
     "forme": {"required": (), "optional": ("faces", "centre", "foot", "deflection"), "edges": False, "suffix": ".dxf"},
 }
-# what an operator's output holds (io.shapes.OUTPUT_SUFFIXES)
+# what an operator's output holds (io.formats.OUTPUT_SUFFIXES)
 _WRITES = {"offset": "curve", "flatten": "pattern", "forme": "pattern"}
 POSITIVE = {"amplitude", "extent", "count", "distance", "beta", "tolerance", "deflection", "spacing", "angle"}
 NONNEGATIVE = {"threshold"}
@@ -196,7 +196,7 @@ def _check_curve(src, jname, key, v, base: Path) -> dict:
             raise _bad(src, jname, "curve", f"must be the path of a STEP/IGES/BREP curve file, got {v!r}")
         p = Path(v) if os.path.isabs(v) else base / v
         from ..errors import InputFileError
-        from ..io.shapes import check_readable
+        from ..io.paths import check_readable
 
         try:
             check_readable(p)  # (the command line's messages: no such file, a folder, a FIFO, empty)
@@ -306,7 +306,7 @@ def load_jobs(path) -> list[Job]:
 
     from ..errors import OutputFileError
     from ..io.paths import identity
-    from ..io.shapes import check_output_suffix
+    from ..io.formats import check_output_suffix
 
     src = Path(path)
     try:
@@ -571,7 +571,7 @@ def _execute(job: Job) -> dict:
     def write_shape(result_shape):
         # names, colours and the length unit of the input survive where it has them (XCAF)
         nonlocal meta
-        from ..io.metadata import write_result
+        from ..io.formats import write_result
 
         meta = write_result(result_shape, job.output, job.input, meta)
 
@@ -791,19 +791,22 @@ def run_batch(jobs: list[Job], *, workers: int | None = None, timeout: float | N
     try:
         # fork this process once it is warm when it has no threads beyond those it had on
         # import (numpy's BLAS pool, which re-initialises itself in a forked child): the CLI's
-        # case, workers ready in milliseconds. With other threads alive (OCCT's mesher, numba's
-        # parallel pool: a fork could copy a lock one of them holds) a fork server, a clean
-        # process with wrinkle_cq imported, forks them.
+        # case, workers ready in milliseconds. With other threads alive (OCCT's mesher pool,
+        # numba's parallel pool: a fork could copy a lock one of them holds, or a pool whose
+        # threads the child does not have and waits for) a fork server, a clean process with
+        # wrinkle_cq imported, forks them. Threads are told by id, not counted: OCCT's pool
+        # thread may stand where a thread of the import has ended.
         methods = mp.get_all_start_methods()
         _warm_up()
-        if "fork" in methods and _native_threads() is not None and _native_threads() <= _IMPORT_THREADS:
+        threads = _native_threads()
+        if "fork" in methods and threads is not None and threads <= _IMPORT_THREADS:
             ctx = mp.get_context("fork")
         elif "forkserver" in methods:
             ctx = mp.get_context("forkserver")
             # (the heavy modules loaded once in the fork server: each worker forks warm)
             ctx.set_forkserver_preload(["wrinkle_cq.apps.batch", "wrinkle_cq.wrinkle.operators",
                                         "wrinkle_cq.geodesics.compiled", "wrinkle_cq.pattern.flatten",
-                                        "wrinkle_cq.io.metadata", "wrinkle_cq.wrinkle.offset"])
+                                        "wrinkle_cq.io.formats", "wrinkle_cq.wrinkle.offset"])
         else:
             ctx = mp.get_context("spawn")
         pool = [_Worker(ctx) for _ in range(min(workers, len(todo)))]

@@ -42,7 +42,7 @@ def _read(args):
 def _cmd_inspect(args) -> int:
     from ..io.inspection import describe, format_table
 
-    from ..io.metadata import read_metadata
+    from ..io.formats import read_metadata
 
     model = _read(args)
     info = describe(model.shape, sewing=model.sewing, meta=read_metadata(args.input))
@@ -184,14 +184,14 @@ def _plan(args, *outputs, force: bool = False, extra_inputs=()):
     (path, what) pairs, the first one the primary output (``--force`` lets it be the input);
     ``extra_inputs`` other files read (a curve file)."""
     from ..io.paths import plan
-    from ..io.shapes import check_output_suffix
+    from ..io.formats import check_output_suffix
 
     if outputs and outputs[0][0] is not None:  # the output's suffix decides its format
         check_output_suffix(outputs[0][0], _WRITES.get(args.command, "shape"))
     return plan(list(outputs), [(args.input, "input")] + list(extra_inputs), force=force)
 
 
-# what a command's -o holds (io.shapes.OUTPUT_SUFFIXES)
+# what a command's -o holds (io.formats.OUTPUT_SUFFIXES)
 _WRITES = {"geodesic": "curve", "offset": "curve", "flatten": "pattern", "forme": "pattern"}
 
 
@@ -206,7 +206,7 @@ def _cmd_geodesic(args) -> int:
     if args.output:
         from ..errors import GeometryError
         from ..geometry.curves import edge_through
-        from ..io.shapes import write_by_suffix
+        from ..io.formats import write_by_suffix
 
         if not (len(g.points) > 1 and np.linalg.norm(g.points[-1] - g.points[0]) > 1e-9):
             raise GeometryError(f"the geodesic has zero length (stop: {g.stop} at its start): no curve to write; "
@@ -224,7 +224,7 @@ def _cmd_geodesic(args) -> int:
 
 
 def _cmd_offset(args) -> int:
-    from ..io.shapes import write_by_suffix
+    from ..io.formats import write_by_suffix
     from ..wrinkle.offset import geodesic_offset_curve
     from .selectors import resolve_words
 
@@ -272,7 +272,7 @@ def _write_outputs(res, input_path, output, report, preview, title: str, plot=No
     """An operator's outputs (their paths already checked by :func:`_plan`): the STEP file (with
     the input's names, colours and unit), then the energy plot, the preview (when there is a
     patch to show) and the JSON report, each written atomically."""
-    from ..io.metadata import write_result
+    from ..io.formats import write_result
 
     write_result(res.topods_shape, output, input_path)
     res.report["input"], res.report["output"] = str(input_path), str(output)

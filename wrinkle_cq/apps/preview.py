@@ -15,7 +15,7 @@ from OCP.TopAbs import TopAbs_REVERSED
 
 from ..geometry.tessellation import face_triangulation
 from ..geometry.topology import as_topods, faces_of
-from ..io.shapes import write_atomic
+from ..io.paths import write_atomic
 
 
 def _triangles(shape, deflection: float):
@@ -293,7 +293,7 @@ def plot_energy(report: dict, path, title: str = "") -> None:
     import matplotlib.pyplot as plt
     import numpy as np
 
-    from ..io.shapes import write_atomic
+    from ..io.paths import write_atomic
 
     st = report["strips"]
     k = np.arange(len(st))

@@ -262,7 +262,7 @@ def resolve_words(shape, input_path, c=None, body: str | None = None, faces=None
         or any(isinstance(f, str) for f in faces or ())
     if not needs and not isinstance(c, ChainSelection):
         return c, faces
-    from ..io.metadata import read_metadata
+    from ..io.formats import read_metadata
 
     shell = Shell(shape)
     meta = read_metadata(input_path) if needs else None

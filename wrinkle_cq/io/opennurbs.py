@@ -73,6 +73,9 @@ Conventions
   and the 2D curves unless given, the iso flags by openNURBS' own rule (``IsValid`` compares).
 * A face's ``reversed`` (``m_bRev``) is True when the face's normal is opposite to its
   surface's normal.
+
+Size: one binary record, whose writer and reader mirror each other field by field (about 840
+lines); split, a change to the layout would have two homes.
 """
 
 from __future__ import annotations

@@ -36,7 +36,7 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..errors import OutputFileError
+from ..errors import InputFileError, OutputFileError
 
 PATH_MAX = 4096  # bytes of a whole path
 NAME_MAX = 255  # bytes of one path component
@@ -49,6 +49,28 @@ def _fs(path) -> bytes:
 def show(path) -> str:
     """A path for a one-line message: bytes that are not UTF-8 as \\xNN escapes."""
     return os.fsdecode(_fs(path)).encode("utf-8", "backslashreplace").decode("utf-8")
+
+
+def check_readable(path: Path) -> None:
+    """An input that can be read: it exists, is a regular file (not a folder, FIFO or device,
+    which would block or never end), is not empty and opens."""
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        raise InputFileError(f"{show(path)}: no such file") from None
+    except OSError as exc:
+        raise InputFileError(f"{show(path)}: cannot be read ({exc.strerror})") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise InputFileError(f"{show(path)}: is a folder, not a file")
+    if not stat.S_ISREG(st.st_mode):
+        raise InputFileError(f"{show(path)}: is not a regular file (a FIFO, device or socket)")
+    if st.st_size == 0:
+        raise InputFileError(f"{show(path)}: the file is empty")
+    try:
+        with open(path, "rb"):
+            pass
+    except OSError as exc:
+        raise InputFileError(f"{show(path)}: cannot be read ({exc.strerror})") from None
 
 
 def check_name(path, what: str = "output") -> Path:

@@ -38,6 +38,10 @@ What is exact and what is within tolerance
   surface (a pole) is a singular trim, one inside the surface (a sliver of a file, within its
   vertex's tolerance) is left out of its loop. The faces of a connected shell are one Brep
   with shared (mated) edges.
+
+Size: one module per format; reading and writing share the exact conversions between
+openNURBS and OCCT (knots, homogeneous control points, trims and pcurves) and are checked
+against each other, so they stay together (about 1000 lines).
 """
 
 from __future__ import annotations
@@ -48,8 +52,13 @@ import numpy as np
 
 from ..errors import InputFileError, OutputFileError, ShapeError
 from ..geometry.topology import as_topods, faces_of
-from .metadata import FaceMeta, Metadata, face_owners, read_metadata
-from .shapes import sniff, write_atomic
+from . import step
+from .metadata import FaceMeta, Metadata, face_owners
+from .paths import readable_alias, write_atomic
+
+KIND, TITLE = "3dm", "Rhino .3dm"
+SUFFIXES = (".3dm",)
+CURVES = False  # write_3dm writes faces only
 
 # the model's unit -> mm
 _MM_PER_UNIT = {"Millimeters": 1.0, "Centimeters": 10.0, "Decimeters": 100.0, "Meters": 1000.0,
@@ -456,6 +465,18 @@ def _to_mm(shape, model):
     t = gp_Trsf()
     t.SetScaleFactor(_MM_PER_UNIT[unit])
     return BRepBuilderAPI_Transform(shape, t, True).Shape()
+
+
+def sniffs(head: bytes) -> bool:
+    """The file's first bytes are an openNURBS (Rhino .3dm) file's."""
+    return head.startswith(b"3D Geometry File Format ")
+
+
+def read_raw(path: Path):
+    """The faces of a ``.3dm`` file as they are (:func:`read_3dm_raw`), the file opened through an
+    ASCII alias where its name is not one (openNURBS' reader)."""
+    with readable_alias(path) as name:
+        return read_3dm_raw(Path(name))
 
 
 def read_3dm_metadata(path: Path):
@@ -915,12 +936,12 @@ def write_3dm(shape, path, input_path=None) -> "Path":
     model.Settings.ModelUnitSystem = rhino3dm.UnitSystem.Millimeters
     meta, attributes = None, []
     if input_path is not None:
-        if sniff(Path(input_path)) == "3dm":
+        if _is_3dm(Path(input_path)):
             meta, src, attributes = _metadata(Path(input_path))
             unit = str(src.Settings.ModelUnitSystem).split(".")[-1]
             _input_objects(src, model, _MM_PER_UNIT.get(unit, 1.0))
         else:
-            meta = read_metadata(input_path)
+            meta = step.read_metadata(input_path)  # (the names and colours of a STEP input; none in IGES, BREP)
     owners = face_owners(faces, meta)
     keys = [(None, None, None, None) if fm is None else fm.key for fm in owners]
 
@@ -964,6 +985,11 @@ def write_3dm(shape, path, input_path=None) -> "Path":
     return write_atomic(path, _write)
 
 
+def _is_3dm(path: Path) -> bool:
+    with open(path, "rb") as fh:
+        return sniffs(fh.read(64))
+
+
 def mm_per_unit(unit: str) -> float:
     """Millimetres per Rhino model unit (``"Millimeters"``, ``"Inches"``, ...)."""
     return _MM_PER_UNIT[unit]
@@ -971,3 +997,7 @@ def mm_per_unit(unit: str) -> float:
 
 __all__ = ["bspline_curve", "bspline_surface", "mm_per_unit", "nurbs_curve", "nurbs_surface", "occt_knots", "read_3dm_metadata",
            "read_3dm_raw", "write_3dm"]
+
+
+read_metadata = read_3dm_metadata
+write = write_3dm

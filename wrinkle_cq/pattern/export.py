@@ -18,7 +18,7 @@ from OCP.gp import gp_Pnt
 from ..geometry.display import Viewable
 from ..geometry.topology import make_compound
 from ..io.paths import check_png, check_tail
-from ..io.shapes import write_atomic
+from ..io.paths import write_atomic
 
 
 @dataclass(repr=False, eq=False)

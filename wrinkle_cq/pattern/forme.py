@@ -48,7 +48,7 @@ from ..geometry.display import Viewable
 from ..geometry.shell import Shell, chain_points
 from ..geometry.topology import make_compound
 from ..io.paths import check_tail
-from ..io.shapes import write_atomic
+from ..io.paths import write_atomic
 from ..wrinkle.report import WrinkleResult
 from ..wrinkle.splice import Split
 from .arap import length_errors, spread_distortion
