@@ -234,7 +234,7 @@ def test_compiled_stages_match_the_per_point_rhs(fixture_shapes):
     from wrinkle_cq.geodesics.tracer import Tracer
 
     shell = wq.Shell(fixture_shapes["shoe_last"])
-    tr = Tracer(shell, 1e-9, 5.0)
+    tr = Tracer(shell)
     rng = np.random.default_rng(5)
     fi = 1
     u0, u1, v0, v1 = shell.surface(fi).uv_bounds

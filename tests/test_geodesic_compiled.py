@@ -13,6 +13,7 @@ from OCP.gp import gp_Pnt2d, gp_Vec2d
 
 import wrinkle_cq as wq
 from wrinkle_cq.geodesics import compiled as gc
+from wrinkle_cq.geodesics import compiled_trim as ct
 from wrinkle_cq.geodesics.pack import edge_side_object, shell_arrays
 from wrinkle_cq.geometry.boundary import Boundary
 from wrinkle_cq.geodesics.fan import sample_fan
@@ -44,7 +45,7 @@ def test_packed_surfaces_and_pcurves_are_exact(fixture_shapes, name):
         ref = fs.derivatives(u, v, 2)
         scale = max(1.0, float(np.abs(ref[0, 0]).max()))
         for k in range(20):
-            gc._surface(gc._face(S, f), u[k], v[k], -1, -1, 2, sc, D)
+            ct.surface_at(ct.face_of(S, f), u[k], v[k], -1, -1, 2, sc, D)
             for a, b in ((0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2)):
                 assert np.allclose(D[a, b], ref[a, b, k], rtol=1e-12, atol=1e-12 * scale)
     C, cs = np.zeros((3, 2)), _cs(S.maxdeg)
@@ -56,7 +57,7 @@ def test_packed_surfaces_and_pcurves_are_exact(fixture_shapes, name):
         first, last = S.e_range[e]
         for t in np.linspace(first, last, 7):
             c2.D2(float(t), p, d1, d2)
-            gc._pcurve(S, e, float(t), C, cs)
+            ct.pcurve_at(S, e, float(t), C, cs)
             assert np.allclose(C[0], (p.X(), p.Y()), atol=1e-12)
             assert np.allclose(C[1], (d1.X(), d1.Y()), rtol=1e-9, atol=1e-9)
 
@@ -84,7 +85,7 @@ def test_trim_test_matches_occt_classifier(fixture_shapes, name):
         far = fs.boundary_distance(pts[:, 0], pts[:, 1]) > 1e-7 * max(u1 - u0, v1 - v0)
         pts = pts[far]
         ref = fs.inside(pts[:, 0], pts[:, 1])
-        ours = np.array([gc._inside(S, f, float(a), float(b), C, cs) for a, b in pts])
+        ours = np.array([ct.in_trim(S, f, float(a), float(b), C, cs) for a, b in pts])
         assert np.array_equal(ours, ref), np.flatnonzero(ours != ref)[:5]
         checked += 1
     assert checked >= 1
@@ -110,8 +111,8 @@ def test_compiled_fan_matches_numpy_lockstep(fixture_shapes, name, edges, side, 
         edges = shell.free_edges[:1] if name == "shoe_upper" else _shoe_last_edges(shell)
     fr = _fan_frames(shell, edges, 24, side)
     L = np.full(len(fr.face), length)
-    fast = Tracer(shell, 1e-9, 5.0, compiled=True).trace(fr.face, fr.uv, fr.direction, L)
-    ref = Tracer(shell, 1e-9, 5.0, compiled=False).trace(fr.face, fr.uv, fr.direction, L)
+    fast = Tracer(shell, compiled=True).trace(fr.face, fr.uv, fr.direction, L)
+    ref = Tracer(shell, compiled=False).trace(fr.face, fr.uv, fr.direction, L)
     for a, b in zip(fast, ref):
         assert a.stop == b.stop
         assert np.linalg.norm(a.end - b.end) <= 1e-8
@@ -162,14 +163,14 @@ def test_handoff_across_a_cylindrical_fillet_closed_form():
     d = np.array([1.0, 1.0, 0.0]) / np.sqrt(2)
     g = geodesic(box, (0, -8, 10), d, np.sqrt(2) * (7 + arc + 2), tol=1e-12)
     assert np.linalg.norm(g.end - np.array([10.0, -8 + 7 + arc + 2, 5.0])) <= 1e-9
-    ref = Tracer(shell, 1e-12, 5.0, compiled=False).trace(g.faces[:1], g.uv[:1], d[None], [g.length])[0]
+    ref = Tracer(shell, 1e-12, compiled=False).trace(g.faces[:1], g.uv[:1], d[None], [g.length])[0]
     assert np.linalg.norm(ref.end - g.end) <= 1e-10
 
 
 def test_sample_fan_matches_per_geodesic_interpolation(fixture_shapes):
     shell = wq.Shell(fixture_shapes["shoe_last"])
     fr = _fan_frames(shell, _shoe_last_edges(shell), 12, "left")
-    geos = Tracer(shell, 1e-9, 5.0).trace(fr.face, fr.uv, fr.direction, np.linspace(20, 60, 12))
+    geos = Tracer(shell).trace(fr.face, fr.uv, fr.direction, np.linspace(20, 60, 12))
     t = np.linspace(0, 70, 97)
     P, T, N = sample_fan(geos, t)
     for k, g in enumerate(geos):
@@ -198,8 +199,8 @@ def test_random_geodesics_match_numpy_lockstep(fixture_shapes, name):
         d -= (d @ n) * n
         F.append(f), UV.append((u, v)), D.append(d / np.linalg.norm(d))
     L = rng.uniform(10, 300, len(F))
-    fast = Tracer(shell, 1e-9, 5.0, compiled=True).trace(np.array(F), np.array(UV), np.array(D), L)
-    ref = Tracer(shell, 1e-9, 5.0, compiled=False).trace(np.array(F), np.array(UV), np.array(D), L)
+    fast = Tracer(shell, compiled=True).trace(np.array(F), np.array(UV), np.array(D), L)
+    ref = Tracer(shell, compiled=False).trace(np.array(F), np.array(UV), np.array(D), L)
     assert sum(np.count_nonzero(np.diff(g.faces)) for g in ref) >= 10
     for a, b in zip(fast, ref):
         assert a.stop == b.stop
@@ -221,7 +222,7 @@ def test_crossing_a_circular_edge_lands_on_the_circle():
     fi, uv, _, _ = project_to_shell(shell, (3.573396622862417, -1.862503233490135, 10.0))
     d = np.array([[-0.10117607337423014, 0.9948685351223912, 0.0]])
     for compiled in (True, False):
-        g = Tracer(shell, 1e-9, 5.0, compiled=compiled).trace(np.array([fi]), uv[None], d, [8.0])[0]
+        g = Tracer(shell, compiled=compiled).trace(np.array([fi]), uv[None], d, [8.0])[0]
         j = np.flatnonzero(np.diff(g.faces))[0]
         assert np.hypot(*g.points[j, :2]) == pytest.approx(5.0, abs=1e-9)
         assert np.linalg.norm(g.points[j + 1] - g.points[j]) <= 1e-9
@@ -241,7 +242,7 @@ def test_fans_on_a_filleted_nurbs_box_never_jump():
             continue
         L = np.full(9, 40.0)
         for compiled in (True, False):
-            for g in Tracer(shell, 1e-9, 5.0, compiled=compiled).trace(fr.face, fr.uv, fr.direction, L):
+            for g in Tracer(shell, compiled=compiled).trace(fr.face, fr.uv, fr.direction, L):
                 chord = np.linalg.norm(np.diff(g.points, axis=0), axis=1)
                 assert np.all(chord <= np.diff(g.arclength) + 1e-6), (e, compiled, chord.max())
                 count += 1
@@ -253,10 +254,10 @@ def test_a_geodesic_along_an_edge_leaves_through_its_vertex_without_a_jump():
     end vertex (review finding: the pcurve distance past the edge's end is to its tangent line,
     zero all along it, so the crossing was accepted 1.5 mm early and the point jumped)."""
     shell = wq.Shell(_nurbs(cq.Workplane().box(20, 16, 12).edges("|Z").fillet(3).val().wrapped))
-    side = Tracer(shell, 1e-9, 5.0).trace(np.array([0]), project_to_shell(shell, (-10, 0, 6))[1][None],
+    side = Tracer(shell).trace(np.array([0]), project_to_shell(shell, (-10, 0, 6))[1][None],
                                             np.array([[0, 1.0, 0]]), [12.0])[0]
     for compiled in (True, False):
-        g = Tracer(shell, 1e-9, 5.0, compiled=compiled).trace(np.array([1]), np.array([[0.0, 8.0]]),
+        g = Tracer(shell, compiled=compiled).trace(np.array([1]), np.array([[0.0, 8.0]]),
                                                                 np.array([[0.0, 1.0, 0.0]]), [12.0])[0]
         chord = np.linalg.norm(np.diff(g.points, axis=0), axis=1)
         assert np.all(chord <= np.diff(g.arclength) + 1e-6)
@@ -287,8 +288,8 @@ def test_periodic_faces_are_packed_and_traced_across_the_seam(tmp_path):
     ang = rng.uniform(-0.3, 0.3, n)[:, None]
     d = np.cos(ang) * t + np.sin(ang) * np.cross(smp.normal, t)
     f0, L = np.zeros(n, dtype=int), np.full(n, 200.0)
-    fast = Tracer(shell, 1e-9, 5.0).trace(f0, uv, d, L)
-    ref = Tracer(shell, 1e-9, 5.0, compiled=False).trace(f0, uv, d, L)
+    fast = Tracer(shell).trace(f0, uv, d, L)
+    ref = Tracer(shell, compiled=False).trace(f0, uv, d, L)
     tight = Tracer(shell, 1e-13, 1.0, compiled=False).trace(f0, uv, d, L)
     crossed = sum(np.any(np.abs(np.diff(g.uv[:, 0])) > 0.5 * fs.u_period) for g in ref)
     assert crossed >= 10  # most of them go round the seam

@@ -46,7 +46,7 @@ def test_meridians_go_over_the_pole_to_the_antipode(kind, compiled, up):
     lon = np.array([0.3, 1.0, 1.7, 2.5, 4.0, 5.5])  # off the seam (longitude 0)
     pts, faces, uvs = _starts(shell, lon)
     d = np.tile([0.0, 0.0, up], (len(lon), 1))
-    tr = Tracer(shell, 1e-9, 5.0, compiled=compiled)
+    tr = Tracer(shell, compiled=compiled)
     half = tr.trace(faces, uvs, d, np.full(len(lon), np.pi * R))
     for g, p in zip(half, pts):
         assert g.stop == "length"
@@ -70,7 +70,7 @@ def test_great_circles_grazing_the_pole(kind):
     tilt = np.pi / 2 - miss / R  # the great circle's highest latitude is 90 deg - tilt
     d = np.column_stack([-np.sin(lon) * np.cos(tilt), np.cos(lon) * np.cos(tilt), np.sin(tilt)])
     for compiled in (True, False):
-        for g, p in zip(Tracer(shell, 1e-9, 5.0, compiled=compiled).trace(faces, uvs, d, np.full(len(lon), np.pi * R)),
+        for g, p in zip(Tracer(shell, compiled=compiled).trace(faces, uvs, d, np.full(len(lon), np.pi * R)),
                         pts):
             assert g.stop == "length"
             assert np.linalg.norm(g.end + p) <= 2e-8
@@ -111,7 +111,7 @@ def test_through_a_lofted_collapsed_end(tmp_path):
     d = np.cross(n, [0.0, 1.0, 0.0])
     d = d if d[2] < 0 else -d
     for compiled in (True, False):
-        tr = Tracer(shell, 1e-10, 5.0, compiled=compiled)
+        tr = Tracer(shell, 1e-10, compiled=compiled)
         probe = tr.trace(np.array([fi]), uv[None], d[None], np.array([400.0]))[0]
         k = int(np.argmin(np.linalg.norm(probe.points - tip, axis=1)))
         assert np.linalg.norm(probe.points[k] - tip) <= 2 * poles.radius  # it went over the tip
@@ -124,7 +124,7 @@ def test_through_a_lofted_collapsed_end(tmp_path):
         assert np.linalg.norm(g.end - P * [-1, 1, 1]) <= 1e-6
     rim = [e for e in range(shell.n_edges) if shell.is_free(e)]
     fans = [wq.geodesic_fan(shell, rim, 110.0, count=48, tol=t, method="rk") for t in (1e-9, 1e-12)]
-    numpy = Tracer(shell, 1e-9, 5.0, compiled=False)
+    numpy = Tracer(shell, compiled=False)
     b = wq.Boundary(shell, rim)
     fr = b.start_frames(b.equispaced(48), "auto")
     ref = numpy.trace(fr.face, fr.uv, fr.direction, np.full(48, 110.0))

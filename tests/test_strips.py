@@ -25,7 +25,7 @@ def _strips(shape, edges, e, strips, sub, side="auto", M=None):
     b = make_boundary(shell, edges)
     s = b.equispaced(strips * sub + (0 if b.closed else 1))
     fr = b.start_frames(s, side)
-    fan = Fan(Tracer(shell, 1e-10, 5.0).trace(fr.face, fr.uv, fr.direction, np.full(len(s), e)), s=s, boundary=b)
+    fan = Fan(Tracer(shell, 1e-10).trace(fr.face, fr.uv, fr.direction, np.full(len(s), e)), s=s, boundary=b)
     return strips_from_fan(fan, fr, strips, sub, e, M or 2 * sub + 1)
 
 

@@ -9,7 +9,6 @@ import time
 import numpy as np
 
 from . import FIXTURES
-from .runner import register
 
 
 def shoe_last_boundary(shell):
@@ -26,7 +25,6 @@ def shoe_last_boundary(shell):
     return bottom, edges
 
 
-@register("geodesics")
 def bench_geodesics(count: int = 256, length: float = 100.0) -> list[dict]:
     import wrinkle_cq as wq
     from ..geometry.boundary import Boundary
@@ -43,14 +41,14 @@ def bench_geodesics(count: int = 256, length: float = 100.0) -> list[dict]:
             side = cand
     frames = b.start_frames(b.equispaced(count), side)
     geodesic_fan(shell, edges, 5.0, count=4, side=side)  # warm the compiled kernels (both tracers)
-    Tracer(shell, 1e-9, 5.0, compiled=False).trace(frames.face[:4], frames.uv[:4], frames.direction[:4], np.full(4, 5.0))
+    Tracer(shell, compiled=False).trace(frames.face[:4], frames.uv[:4], frames.direction[:4], np.full(4, 5.0))
     t = time.perf_counter()
-    ref = Tracer(shell, 1e-13, 5.0).trace(frames.face, frames.uv, frames.direction, np.full(count, length))
+    ref = Tracer(shell, 1e-13).trace(frames.face, frames.uv, frames.direction, np.full(count, length))
     t_ref = time.perf_counter() - t
     rows = []
     step = 0.1
     t = time.perf_counter()
-    numpy_fan = Tracer(shell, 1e-9, 5.0, compiled=False).trace(frames.face, frames.uv, frames.direction,
+    numpy_fan = Tracer(shell, compiled=False).trace(frames.face, frames.uv, frames.direction,
                                                                np.full(count, length))
     t_np = time.perf_counter() - t
     err_np = max(float(np.linalg.norm(g.end - r.end)) for g, r in zip(numpy_fan, ref))
@@ -96,6 +94,6 @@ def t_trace(shell, frames, length) -> float:
     best = np.inf
     for _ in range(5):
         t = time.perf_counter()
-        Tracer(shell, 1e-9, 5.0).trace(frames.face, frames.uv, frames.direction, np.full(len(frames.face), length))
+        Tracer(shell).trace(frames.face, frames.uv, frames.direction, np.full(len(frames.face), length))
         best = min(best, time.perf_counter() - t)
     return best

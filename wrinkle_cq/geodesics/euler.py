@@ -22,6 +22,7 @@ from OCP.gp import gp_Pnt, gp_Pnt2d, gp_Vec
 from OCP.ShapeAnalysis import ShapeAnalysis_Surface
 from OCP.TopAbs import TopAbs_IN, TopAbs_ON, TopAbs_REVERSED
 
+from .defaults import EULER_STEP
 from .fan import STOP_FREE, STOP_LENGTH, Geodesic
 from .seams import cross_edge, first_crossing, pcurve_foot
 from ..geometry.shell import Shell
@@ -54,7 +55,29 @@ class _FaceOps:
         return self.cls.Perform(gp_Pnt2d(float(u[0]), float(v[0]))) in (TopAbs_IN, TopAbs_ON)
 
 
-def trace_euler(shell: Shell, fi: int, uv, d, length: float, step: float = 0.1, proj_tol: float | None = None,
+def _on_face(o: _FaceOps, uvx) -> bool:
+    """Inside the trim and off its boundary: a projection clamped onto the surface's own edge
+    counts as having left the face."""
+    if not o.inside(uvx):
+        return False
+    u0, u1, v0, v1 = o.fs.uv_bounds
+    return o.fs.boundary_distance(uvx[0], uvx[1])[0] > 1e-12 * max(u1 - u0, v1 - v0)
+
+
+def _boundary_edge(o: _FaceOps, uv):
+    """The edge of the face a boundary point uv is on, and its pcurve parameter there: the
+    boundary chord nearest the point, then the foot on its pcurve."""
+    a_seg, b_seg, e_seg, ta, tb, edges = o.fs.boundary_segments()
+    uw = np.array(o.fs.wrap_uv(np.array([uv[0]]), np.array([uv[1]]))).ravel()
+    seg, _, mu = first_crossing(uw, uw + 1e-9 * (uw - uw), a_seg, b_seg)
+    edge = edges[e_seg[seg]]
+    c2 = BRep_Tool.CurveOnSurface_s(edge, o.fs.face, 0.0, 0.0)
+    first, last = BRep_Tool.Range_s(edge, o.fs.face)
+    t, _, _ = pcurve_foot(c2, uw, ta[seg] + mu * (tb[seg] - ta[seg]), first, last)
+    return edge, t
+
+
+def trace_euler(shell: Shell, fi: int, uv, d, length: float, step: float = EULER_STEP, proj_tol: float | None = None,
                 min_step: float = 1e-7):
     """One geodesic by the paper's first-order algorithm; returns a :class:`~wrinkle_cq.geodesics.fan.Geodesic`.
 
@@ -89,15 +112,7 @@ def trace_euler(shell: Shell, fi: int, uv, d, length: float, step: float = 0.1, 
                 break
             h *= 0.5
 
-        def on_face(uvx, Px, Qx):
-            # inside the trim and off its boundary: a projection clamped onto the surface's
-            # own edge counts as having left the face
-            if not o.inside(uvx):
-                return False
-            u0, u1, v0, v1 = o.fs.uv_bounds
-            return o.fs.boundary_distance(uvx[0], uvx[1])[0] > 1e-12 * max(u1 - u0, v1 - v0)
-
-        if not on_face(uvq, Pq, Q):
+        if not _on_face(o, uvq):
             # bisection of the step to the boundary
             lo, hi = 0.0, h
             best = (uv.copy(), P.copy(), N.copy())
@@ -106,7 +121,7 @@ def trace_euler(shell: Shell, fi: int, uv, d, length: float, step: float = 0.1, 
                 Qm = P + mid * d
                 uvm = o.project(uv, Qm, 1e-12)
                 Pm, Nm = o.point_normal(uvm)
-                if on_face(uvm, Pm, Qm):
+                if _on_face(o, uvm):
                     lo = mid
                     best = (uvm, Pm, Nm)
                 else:
@@ -119,16 +134,7 @@ def trace_euler(shell: Shell, fi: int, uv, d, length: float, step: float = 0.1, 
                 d /= np.linalg.norm(d)
             P, uv, N = Pb, uvb, Nb
             rec.append((f, uv.copy(), P.copy(), d.copy(), N.copy(), s))
-            # which edge: the boundary chord nearest the point, then its pcurve
-            a_seg, b_seg, e_seg, ta, tb, edges = o.fs.boundary_segments()
-            uw = np.array(o.fs.wrap_uv(np.array([uv[0]]), np.array([uv[1]]))).ravel()
-            seg, _, mu = first_crossing(uw, uw + 1e-9 * (uw - uw), a_seg, b_seg)
-            edge = edges[e_seg[seg]]
-            from OCP.BRep import BRep_Tool as BT
-
-            c2 = BT.CurveOnSurface_s(edge, o.fs.face, 0.0, 0.0)
-            first, last = BT.Range_s(edge, o.fs.face)
-            t, _, _ = pcurve_foot(c2, uw, ta[seg] + mu * (tb[seg] - ta[seg]), first, last)
+            edge, t = _boundary_edge(o, uv)
             crossed = cross_edge(shell, f, uv, d, edge, t)
             if crossed is None:
                 stop = STOP_FREE

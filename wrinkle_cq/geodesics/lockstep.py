@@ -8,6 +8,10 @@ the face's trim is cut back to the crossing on its dense output (:mod:`wrinkle_c
 and goes on in the next span, or across the seam into the neighbour (paper Fig. 7,
 :mod:`wrinkle_cq.geodesics.seams`); a geodesic that reaches a pole hops over it
 (:mod:`wrinkle_cq.geodesics.poles`). The step policy is :mod:`wrinkle_cq.geodesics.dop853`'s.
+
+Size: a little over 500 lines, one algorithm: the fan's state, the step loop and its events
+stay together, as the reference the compiled kernel (:mod:`wrinkle_cq.geodesics.compiled_kernel`)
+is read against step for step.
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ from ..errors import GeometryError
 from ..geometry import differential as dg
 from ..geometry.shell import Shell
 from . import dop853 as _dop
+from .defaults import FIRST_STEP, LENGTH_SLACK
 from .events import dense_states, root_on_dense, trim_crossing
 from .fan import STOP_FREE, STOP_LENGTH, STOP_SINGULAR, Geodesic
 from .kernels import bspline_stages, geodesic_acceleration
@@ -300,7 +305,7 @@ class Lockstep:
         self.restart(np.arange(G), f, y, k, Su, Sv, hint)
         L = np.asarray(lengths, dtype=float)
         s = np.zeros(G)
-        h = np.minimum(np.full(G, min(1.0, self.max_step)), np.maximum(L, 1e-12))
+        h = np.minimum(np.full(G, min(FIRST_STEP, self.max_step)), np.maximum(L, 1e-12))
         stop = np.array([STOP_LENGTH] * G, dtype=object)
         active = L > 0
         logs = _Log()
@@ -360,9 +365,9 @@ class Lockstep:
                 h[idx[sel]] = np.maximum(h_next[je], 1e-6)
             if st.hopped:  # after a hop the step starts afresh (as the compiled kernel restarts)
                 hop_i = np.array(st.hopped)
-                h[hop_i] = np.minimum(min(1.0, self.max_step), np.maximum(L[hop_i] - s[hop_i], 1e-12))
+                h[hop_i] = np.minimum(min(FIRST_STEP, self.max_step), np.maximum(L[hop_i] - s[hop_i], 1e-12))
                 st.hopped.clear()
-            done = active & (s >= L - 1e-9)
+            done = active & (s >= L - LENGTH_SLACK)
             active[done] = False
         return logs.geodesics(self, G, stop)
 
@@ -455,7 +460,7 @@ class Lockstep:
                 near[m] |= np.linalg.norm(P[m] - poles.items[kk].point, axis=1) < poles.radius
         for j in np.flatnonzero(near):
             i = ii[j]
-            if not active[i] or s[i] >= L[i] - 1e-9:
+            if not active[i] or s[i] >= L[i] - LENGTH_SLACK:
                 continue
             pk = poles.near(f[i], P[j])
             if not self._hop(i, pk, P[j], st):

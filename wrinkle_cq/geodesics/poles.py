@@ -295,31 +295,12 @@ def hop(shell, point, tangent, pole_index: int, max_length: float = np.inf):
     last_kappa = []
     calls = [0]
 
-    def normal_curvature(X, V):
-        """(kappa, N, singular): II(V, V) (V unit) and the normal at the foot of X."""
-        at = foot(X)
-        if at is None:
-            return None
-        fi, uv = at
-        fs = shell.surface(fi)
-        D = fs.derivatives(uv[:1], uv[1:], 2)
-        su, sv = D[1, 0], D[0, 1]
-        n = np.cross(su[0], sv[0])
-        area = float(np.linalg.norm(n))
-        scale = float(su[0] @ su[0] + sv[0] @ sv[0])
-        if area * area <= 1e-24 * scale * scale:
-            return 0.0, fs.normal(uv[:1], uv[1:])[0], True
-        n = (-n if fs.reversed else n) / area
-        a, b = _metric(su, sv, V)
-        L, M, N = float(D[2, 0, 0] @ n), float(D[1, 1, 0] @ n), float(D[0, 2, 0] @ n)
-        return L * a * a + 2 * M * a * b + N * b * b, n, False
-
     def rhs(_, y):
         X, V = y[:3], y[3:]
         calls[0] += 1
         if calls[0] > 2000:  # (not a smooth point after all: stop, the straightest rule follows)
             raise _Stiff
-        res = normal_curvature(X, V)
+        res = _normal_curvature(shell, foot, X, V)
         if res is None:
             failed.append(True)
             return np.concatenate([V, np.zeros(3)])
@@ -328,7 +309,7 @@ def hop(shell, point, tangent, pole_index: int, max_length: float = np.inf):
             if last_kappa:  # its value a stage before, or just beside the pole along V
                 kappa = last_kappa[-1]
             else:
-                beside = normal_curvature(X + 1e-3 * poles.radius * V / max(np.linalg.norm(V), 1e-300), V)
+                beside = _normal_curvature(shell, foot, X + 1e-3 * poles.radius * V / max(np.linalg.norm(V), 1e-300), V)
                 kappa = 0.0 if beside is None else beside[0]
         else:
             last_kappa.append(kappa)
@@ -359,6 +340,27 @@ def hop(shell, point, tangent, pole_index: int, max_length: float = np.inf):
     N = shell.surface(fi).normal(uv[:1], uv[1:])[0]
     d = V - (V @ N) * N
     return fi, uv, d / np.linalg.norm(d), length
+
+
+def _normal_curvature(shell, foot, X, V):
+    """(kappa, N, singular): II(V, V) (V unit) and the normal at the foot of X on the shell
+    (``foot``: a pole's :class:`_Foot`); None where X has no foot."""
+    at = foot(X)
+    if at is None:
+        return None
+    fi, uv = at
+    fs = shell.surface(fi)
+    D = fs.derivatives(uv[:1], uv[1:], 2)
+    su, sv = D[1, 0], D[0, 1]
+    n = np.cross(su[0], sv[0])
+    area = float(np.linalg.norm(n))
+    scale = float(su[0] @ su[0] + sv[0] @ sv[0])
+    if area * area <= 1e-24 * scale * scale:
+        return 0.0, fs.normal(uv[:1], uv[1:])[0], True
+    n = (-n if fs.reversed else n) / area
+    a, b = _metric(su, sv, V)
+    L, M, N = float(D[2, 0, 0] @ n), float(D[1, 1, 0] @ n), float(D[0, 2, 0] @ n)
+    return L * a * a + 2 * M * a * b + N * b * b, n, False
 
 
 class _Stiff(Exception):

@@ -41,6 +41,8 @@ from ..errors import GeometryError, ParameterError
 from ..geometry.boundary import make_boundary
 from ..geometry.shell import Shell, face_boxes
 from ..validation import box_distance, check_length, unit_vector
+from .compiled_state import DONE, FREE, POLE, SINGULAR, TOO_MANY, Block
+from .defaults import EULER_STEP, LENGTH_SLACK, MAX_STEP, TOL
 from .euler import trace_euler
 from .fan import STOP_FREE, STOP_LENGTH, STOP_SINGULAR, Fan, Geodesic, fold_distance
 from .lockstep import Lockstep
@@ -50,11 +52,12 @@ from .seams import cross_edge
 
 
 class Tracer(Lockstep):
-    """DOP853 geodesics on one shell (``tol`` mm per step, steps of at most ``max_step`` mm):
+    """DOP853 geodesics on one shell (``tol`` mm per step, steps of at most ``max_step`` mm;
+    defaults :data:`~wrinkle_cq.geodesics.defaults.TOL`, :data:`~wrinkle_cq.geodesics.defaults.MAX_STEP`):
     the compiled kernel where it can (``compiled``, default), else the lockstep numpy tracer
     it inherits (:meth:`~wrinkle_cq.geodesics.lockstep.Lockstep.trace_numpy`)."""
 
-    def __init__(self, shell: Shell, tol: float, max_step: float, compiled: bool = True):
+    def __init__(self, shell: Shell, tol: float = TOL, max_step: float = MAX_STEP, compiled: bool = True):
         super().__init__(shell, tol, max_step)
         self.compiled = compiled
 
@@ -87,18 +90,18 @@ class Tracer(Lockstep):
         s0 = np.zeros(G)  # arc length where the current segment starts
         cur_f, cur_uv, cur_d = faces.copy(), uv.copy(), d3.copy()
         rest: dict = {}  # i -> numpy continuation from (face, uv, d3) at s0
-        names = {gc.DONE: STOP_LENGTH, gc.FREE: STOP_FREE, gc.SINGULAR: STOP_SINGULAR}
+        names = {DONE: STOP_LENGTH, FREE: STOP_FREE, SINGULAR: STOP_SINGULAR}
         todo = np.flatnonzero(fast_face[faces] != 0)
         rest.update({int(i): None for i in np.setdiff1d(np.arange(G), todo)})
         while todo.size:
             pieces, status, (face, y, s, es, te) = gc.trace(self.shell, cur_f[todo], cur_uv[todo], cur_d[todo],
                                                            L[todo] - s0[todo], self.tol, self.max_step)
-            if np.any(status == gc.TOO_MANY):
+            if np.any(status == TOO_MANY):
                 raise GeometryError("geodesic tracing did not finish (too many steps)")
             again = []
             for j, i in enumerate(todo):
-                blocks = [np.concatenate(col) for col in zip(*pieces[j])]
-                blocks[5] = blocks[5] + s0[i]
+                blocks = Block(*(np.concatenate(col) for col in zip(*pieces[j])))
+                blocks = blocks._replace(s=blocks.s + s0[i])
                 self._fill_normals(blocks)
                 heads[i].append(blocks)
                 st = int(status[j])
@@ -106,14 +109,14 @@ class Tracer(Lockstep):
                     out[i] = self._geodesic(heads[i], names[st])
                     continue
                 s_here = s0[i] + float(s[j])
-                if st == gc.POLE:
+                if st == POLE:
                     res = self._compiled_hop(int(face[j]), blocks, L[i] - s_here)
                     if res is None:
                         out[i] = self._geodesic(heads[i], STOP_SINGULAR)
                         continue
                     gi, uvg, dg_, length = res
                     s0[i], cur_f[i], cur_uv[i], cur_d[i] = s_here + length, gi, uvg, dg_
-                    if s0[i] >= L[i] - 1e-9:  # it ended inside the pole's ball
+                    if s0[i] >= L[i] - LENGTH_SLACK:  # it ended inside the pole's ball
                         heads[i].append(self._point_block(gi, uvg, dg_, s0[i]))
                         out[i] = self._geodesic(heads[i], STOP_LENGTH)
                     elif fast_face[gi]:
@@ -121,7 +124,7 @@ class Tracer(Lockstep):
                     else:
                         rest[int(i)] = (s0[i], gi, uvg, dg_)
                     continue
-                crossed = cross_edge(self.shell, int(face[j]), blocks[1][-1], blocks[3][-1],
+                crossed = cross_edge(self.shell, int(face[j]), blocks.uv[-1], blocks.T[-1],
                                      edge_side_object(self.shell, int(es[j])), float(te[j]))
                 if crossed is None:
                     out[i] = self._geodesic(heads[i], STOP_FREE)
@@ -129,53 +132,60 @@ class Tracer(Lockstep):
                     rest[int(i)] = (s_here, crossed[0], crossed[1], crossed[2])
             todo = np.array(again, dtype=int)
         if rest:
-            idx = sorted(rest)
-            fs_, uvs, ds, ls = [], [], [], []
-            for i in idx:
-                r = rest[i]
-                if r is None:
-                    fs_.append(faces[i]); uvs.append(uv[i]); ds.append(d3[i]); ls.append(L[i])
-                else:
-                    fs_.append(r[1]); uvs.append(r[2]); ds.append(r[3]); ls.append(max(L[i] - r[0], 0.0))
-            cont = self.trace_numpy(np.array(fs_), np.array(uvs), np.array(ds), np.array(ls))
-            for i, g in zip(idx, cont):
-                r = rest[i]
-                if r is None:
-                    out[i] = g
-                else:
-                    head = self._geodesic(heads[i], g.stop)
-                    g.arclength = g.arclength + r[0]
-                    out[i] = Geodesic(*(np.concatenate([getattr(head, k), getattr(g, k)])
-                                        for k in ("points", "arclength", "uv", "faces", "tangents", "normals")), g.stop)
+            self._continue_numpy(rest, heads, out, faces, uv, d3, L)
         return out
+
+    def _continue_numpy(self, rest: dict, heads: list, out: list, faces, uv, d3, L) -> None:
+        """The geodesics the kernel did not take or handed back, traced on by :meth:`trace_numpy`
+        into ``out``: ``rest`` maps i to None (from its start) or to (s0 mm, face, uv, d3) where the
+        kernel left it, after its recorded blocks ``heads[i]``."""
+        idx = sorted(rest)
+        fs_, uvs, ds, ls = [], [], [], []
+        for i in idx:
+            r = rest[i]
+            if r is None:
+                fs_.append(faces[i]); uvs.append(uv[i]); ds.append(d3[i]); ls.append(L[i])
+            else:
+                fs_.append(r[1]); uvs.append(r[2]); ds.append(r[3]); ls.append(max(L[i] - r[0], 0.0))
+        cont = self.trace_numpy(np.array(fs_), np.array(uvs), np.array(ds), np.array(ls))
+        for i, g in zip(idx, cont):
+            r = rest[i]
+            if r is None:
+                out[i] = g
+            else:
+                head = self._geodesic(heads[i], g.stop)
+                g.arclength = g.arclength + r[0]
+                out[i] = Geodesic(*(np.concatenate([getattr(head, k), getattr(g, k)])
+                                    for k in ("points", "arclength", "uv", "faces", "tangents", "normals")), g.stop)
 
     def _compiled_hop(self, face: int, blocks, max_length: float):
         """The hop of a geodesic the compiled kernel stopped at a pole (its last record)."""
         poles = shell_poles(self.shell)
-        P, T = blocks[2][-1], blocks[3][-1]
+        P, T = blocks.P[-1], blocks.T[-1]
         pk = poles.near(face, P)
         if pk < 0:
             return None
         return hop(self.shell, P, T, pk, max_length=max_length)
 
     def _point_block(self, f: int, uv, d, s: float):
-        """One recorded point (faces, uv, P, T, N, s) at uv on face f with tangent d."""
+        """One recorded point (a :class:`~wrinkle_cq.geodesics.compiled_state.Block`) at uv on face f
+        with tangent d, at arc length s mm."""
         smp = self._surf(int(f)).sample(uv[:1], uv[1:])
-        return [np.array([f]), np.asarray(uv, dtype=float)[None], smp.point, np.asarray(d, dtype=float)[None],
-                smp.normal, np.array([s])]
+        return Block(np.array([f]), np.asarray(uv, dtype=float)[None], smp.point, np.asarray(d, dtype=float)[None],
+                     smp.normal, np.array([s]))
 
     def _fill_normals(self, blocks) -> None:
         """The normals of degenerate points, left NaN by the compiled tracer, from
         :meth:`FaceSurface.sample` (its limit normal), in place."""
-        faces, uv, N = blocks[0], blocks[1], blocks[4]
+        faces, uv, N = blocks.faces, blocks.uv, blocks.N
         bad = np.flatnonzero(~np.isfinite(N[:, 0]))
         if bad.size:
             N[bad] = self.normals(faces[bad], uv[bad])
 
     @staticmethod
     def _geodesic(heads, stop: str) -> Geodesic:
-        """A :class:`Geodesic` from the compiled tracer's records (lists of blocks: faces, uv,
-        P, T, N, s), joined in order."""
+        """A :class:`Geodesic` from the compiled tracer's records (a list of
+        :class:`~wrinkle_cq.geodesics.compiled_state.Block`), joined in order."""
         faces, uv, P, T, N, s = (np.concatenate(col) for col in zip(*heads))
         return Geodesic(P, s, uv, faces.astype(int), T, N, stop)
 
@@ -211,8 +221,8 @@ def project_to_shell(shell: Shell, point, max_distance: float = 1.0):
     return best
 
 
-def geodesic(shape, start, direction, length, method: str = "rk", *, tol: float = 1e-9,
-             max_step: float = 5.0, step: float = 0.1) -> Geodesic:
+def geodesic(shape, start, direction, length, method: str = "rk", *, tol: float = TOL,
+             max_step: float = MAX_STEP, step: float = EULER_STEP) -> Geodesic:
     """Trace one geodesic on a shell.
 
     Parameters
@@ -247,7 +257,7 @@ def geodesic(shape, start, direction, length, method: str = "rk", *, tol: float 
 
 
 def geodesic_fan(shape, edges: Sequence[Any], length, count: int = 64, side: str = "auto", *,
-                 method: str = "rk", tol: float = 1e-9, max_step: float = 5.0, step: float = 0.1) -> Fan:
+                 method: str = "rk", tol: float = TOL, max_step: float = MAX_STEP, step: float = EULER_STEP) -> Fan:
     """``count`` geodesics of length ``length`` from equispaced points of an edge chain,
     each starting orthogonal to the chain into ``side`` (see :mod:`wrinkle_cq.geometry.boundary`),
     traced in lockstep (``rk``) or one by one (``euler`` baseline).

@@ -338,7 +338,7 @@ def _pull_back(shell, curve, k: int, extent: float, angle, at_corner: bool = Fal
     on a corner of the free boundary is always pulled back: a geodesic from the corner runs
     along the boundary (and the numpy tracer's trim events do not settle there)."""
     pb = ProjectedBoundary(shell, curve, max_distance=1e-3)
-    tracer = Tracer(shell, 1e-9, 5.0)
+    tracer = Tracer(shell)
 
     def reaches(d: float) -> bool:
         sv = np.array([d if k == 0 else pb.length - d])

@@ -172,7 +172,7 @@ def geodesic_offset_curve(shape, edges: Sequence[Any], distance, side: str = "au
     if isinstance(b, Boundary):
         b.check_smooth()
     count = int(np.clip(np.ceil(b.length / spacing), 16, 4096)) + (0 if b.closed else 1)
-    tracer = Tracer(shell, tol, 5.0)
+    tracer = Tracer(shell, tol)
 
     def trace(svals):
         fr = b.start_frames(np.asarray(svals, dtype=float), side)

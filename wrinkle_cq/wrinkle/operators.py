@@ -259,7 +259,7 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
     N = strips * q + (0 if b.closed else 1)
     check_memory(N, M, len(sides))
     s = b.equispaced(N)
-    tracer = Tracer(shell, 1e-9, 5.0)
+    tracer = Tracer(shell)
     fans, per_side = [], []
     for sd in sides:
         t1 = time.perf_counter()

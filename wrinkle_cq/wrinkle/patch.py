@@ -120,7 +120,7 @@ def crease_blend(reg, bisector):
 
 def side_fans(setup, N: int, e: float, method: str, patch_only: bool, log: Log) -> list:
     """One checked fan per side of C at ``N`` equispaced stations, geodesics of length ``e`` mm."""
-    b, tracer, s = setup.b, Tracer(setup.shell, 1e-9, 5.0), setup.b.equispaced(N)
+    b, tracer, s = setup.b, Tracer(setup.shell), setup.b.equispaced(N)
     fans = []
     for sd in setup.sides:
         t0 = time.perf_counter()
@@ -192,7 +192,7 @@ def build(setup, wave: Wave, grid: Grid, opts: FitOptions, log: Log, *, fans=Non
     ``raise_on_fit`` (the caller refines the grid)."""
     shell, b, sides, e, N, M = setup.shell, setup.b, setup.sides, wave.extent, grid.N, grid.M
     check_memory(N, M, len(sides))
-    tracer = Tracer(shell, 1e-9, 5.0)
+    tracer = Tracer(shell)
     timings = log.timings
     s = b.equispaced(N)
     ds = b.length / N if b.closed else b.length / (N - 1)
