@@ -6,7 +6,10 @@ may use any of them. A module imports only its own layer and the layers below it
 (``_x``) is imported from another module; a name is imported from the module that defines it
 (no re-exports: one home per name); package imports sit at the top of a module, except in
 ``apps``/``bench`` (a command loads only what it runs) and of the modules kept lazy on purpose
-(the numba kernels, and ``.3dm`` support with rhino3dm).
+(the numba kernels, and ``.3dm`` support with rhino3dm). No import circles between modules
+(imports inside functions count too); a module over 500 lines says why in its docstring, a
+function over 80 lines is a documented exception (the lists below name those of other work in
+progress, each with its issue).
 """
 
 from __future__ import annotations
@@ -108,6 +111,17 @@ def test_no_private_name_crosses_modules():
     assert not bad, "\n".join(bad)
 
 
+def _assigned(targets) -> set[str]:
+    """The names bound by assignment targets (``a = ...``, ``a, b = ...``)."""
+    out = set()
+    for t in targets:
+        if isinstance(t, ast.Name):
+            out.add(t.id)
+        elif isinstance(t, (ast.Tuple, ast.List)):
+            out |= _assigned(t.elts)
+    return out
+
+
 def _defined(mod: str) -> set[str]:
     tree = ast.parse(MODULE_FILES[mod].read_text())
     names = set()
@@ -115,7 +129,7 @@ def _defined(mod: str) -> set[str]:
         if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
             names.add(node.name)
         elif isinstance(node, ast.Assign):
-            names |= {t.id for t in node.targets if isinstance(t, ast.Name)}
+            names |= _assigned(node.targets)
         elif isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
             names.add(node.target.id)
         elif isinstance(node, (ast.If, ast.Try)):  # definitions under a guard
@@ -153,3 +167,156 @@ def test_package_imports_at_the_top():
 @pytest.mark.parametrize("layer", sorted(ALLOWED))
 def test_every_layer_is_a_package(layer):
     assert (PKG / layer / "__init__.py").is_file()
+
+
+# ------------------------------------------------------------------------ no import circles
+#
+# The graph: an edge from a module to every package module it imports, at the top or inside a
+# function alike (a lazy import defers the loading, not the dependency: the two modules still
+# cannot be read, tested or moved apart). `from . import x` is an edge to the submodule x; an
+# import of a package is an edge to its `__init__`. A circle is a strongly connected set of two
+# or more modules. Known circles outside the work of issue 27's geodesics/bench part are listed
+# with the issue that removes them; the test passes while every circle found lies inside one of
+# them (so the list may only shrink: delete an entry once its circle is gone).
+
+KNOWN_CIRCLES = {  # modules -> the issue that removes the circle
+    frozenset({"io.metadata", "io.rhino", "io.shapes"}): "issue 27 (one module per file format in io/)",
+}
+
+
+def _graph() -> dict[str, set[str]]:
+    graph: dict[str, set[str]] = {}
+    for _, mod, target, names, _, _ in _imports():
+        for name in names:
+            used = _submodule(target, name) or target
+            if used != mod:
+                graph.setdefault(mod, set()).add(used)
+    return graph
+
+
+def _circles(graph: dict[str, set[str]]) -> list[set[str]]:
+    """Strongly connected sets of two or more modules (Tarjan, iterative)."""
+    index, low, on, stack, out, counter = {}, {}, set(), [], [], [0]
+    for root in sorted(graph):
+        if root in index:
+            continue
+        work = [(root, iter(sorted(graph.get(root, ()))))]
+        index[root] = low[root] = counter[0]
+        counter[0] += 1
+        stack.append(root)
+        on.add(root)
+        while work:
+            v, it = work[-1]
+            w = next(it, None)
+            if w is not None:
+                if w not in index:
+                    index[w] = low[w] = counter[0]
+                    counter[0] += 1
+                    stack.append(w)
+                    on.add(w)
+                    work.append((w, iter(sorted(graph.get(w, ())))))
+                elif w in on:
+                    low[v] = min(low[v], index[w])
+                continue
+            work.pop()
+            if work:
+                low[work[-1][0]] = min(low[work[-1][0]], low[v])
+            if low[v] == index[v]:
+                comp = set()
+                while True:
+                    w = stack.pop()
+                    on.discard(w)
+                    comp.add(w)
+                    if w == v:
+                        break
+                if len(comp) > 1:
+                    out.append(comp)
+    return out
+
+
+def test_circle_finder_finds_circles():
+    """The finder itself, on a made-up graph: a -> b -> c -> a is one circle, d -> a none."""
+    found = _circles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}, "e": {"e"}})
+    assert found == [{"a", "b", "c"}]
+
+
+def test_no_import_circles():
+    bad = [", ".join(sorted(c)) for c in _circles(_graph())
+           if not any(c <= known for known in KNOWN_CIRCLES)]
+    assert not bad, "import circles between modules:\n" + "\n".join(bad)
+
+
+# ------------------------------------------------------------------------ sizes
+#
+# A module over MODULE_LINES lines states why in its docstring, in a paragraph starting with
+# "Size:"; a function (or method) over FUNCTION_LINES lines is a documented exception: a numba
+# kernel whose docstring says why, with "Size:", or one of the entries below, outside the
+# geodesics/bench work of issue 27 (being split in parallel; delete an entry once it is split).
+
+MODULE_LINES, FUNCTION_LINES = 500, 80
+LONG_MODULES = {  # module -> why it is listed here and not split or explained yet
+    "apps.batch": "issue 27: apps/ split by job",
+    "apps.cli": "issue 27: one declaration per operator",
+    "io.opennurbs": "issue 27: io/ one module per format",
+    "io.rhino": "issue 27: io/ one module per format",
+    "geometry.shell": "issue 27: Shell.of and the C objects",
+    "geometry.surface": "issue 27 (not yet reviewed)",
+    "pattern.forme": "issue 27 (not yet reviewed)",
+}
+LONG_FUNCTIONS = {  # module:qualified name -> why
+    "apps.batch:load_jobs": "issue 27: apps/ split by job",
+    "apps.batch:run_batch": "issue 27: apps/ split by job",
+    "apps.cli:build_parser": "issue 27: one declaration per operator",
+    "io.opennurbs:brep_record": "issue 27: io/ one module per format",
+    "io.opennurbs:parse_brep": "issue 27: io/ one module per format",
+    "io.rhino:write_3dm": "issue 27: io/ one module per format",
+    "pattern.flatten:flatten": "issue 27 (not yet reviewed)",
+    "pattern.forme:forme": "issue 27 (not yet reviewed)",
+    "wrinkle.imprint:imprint": "issue 27: C as objects",
+    "wrinkle.offset:geodesic_offset_curve": "issue 27: C as objects",
+    "wrinkle.operators:energy_wrinkle": "issue 27: one declaration per operator",
+}
+
+
+def _states_size(doc: str | None) -> bool:
+    return bool(doc) and any(p.strip().startswith("Size:") for p in doc.split("\n\n"))
+
+
+def _functions(tree, prefix=""):
+    for node in ast.iter_child_nodes(tree):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            yield prefix + node.name, node
+            yield from _functions(node, prefix + node.name + ".")
+        elif isinstance(node, ast.ClassDef):
+            yield from _functions(node, prefix + node.name + ".")
+
+
+def test_long_modules_say_why():
+    bad = []
+    for mod, f in MODULE_FILES.items():
+        text = f.read_text()
+        n = text.count("\n")
+        if n > MODULE_LINES and mod not in LONG_MODULES and not _states_size(ast.get_docstring(ast.parse(text))):
+            bad.append(f"{f.relative_to(PKG.parent)}: {n} lines, and its docstring does not say why (a 'Size:' paragraph)")
+    assert not bad, "\n".join(bad)
+
+
+def test_long_functions_are_documented_exceptions():
+    bad = []
+    for mod, f in MODULE_FILES.items():
+        for name, node in _functions(ast.parse(f.read_text())):
+            n = node.end_lineno - node.lineno + 1
+            if n > FUNCTION_LINES and f"{mod}:{name}" not in LONG_FUNCTIONS and not _states_size(ast.get_docstring(node)):
+                bad.append(f"{_where(f, node.lineno)}: {name} is {n} lines (at most {FUNCTION_LINES}, or a documented "
+                           "exception)")
+    assert not bad, "\n".join(bad)
+
+
+def test_size_exceptions_name_real_units():
+    """Every listed exception names a module / function that exists (a renamed one drops out)."""
+    missing = [m for m in LONG_MODULES if m not in MODULE_FILES]
+    for key in LONG_FUNCTIONS:
+        mod, name = key.split(":")
+        if mod not in MODULE_FILES or name not in dict(_functions(ast.parse(MODULE_FILES[mod].read_text()))):
+            missing.append(key)
+    assert not missing, missing

@@ -8,7 +8,6 @@ import time
 from pathlib import Path
 
 from . import FIXTURES
-from .runner import register
 
 
 def _jobs(out: Path):
@@ -28,7 +27,6 @@ def _jobs(out: Path):
     return jobs
 
 
-@register("batch")
 def bench_batch() -> list[dict]:
     from ..apps.batch import run_batch
 

@@ -18,7 +18,6 @@ import time
 from pathlib import Path
 
 from . import FIXTURES
-from .runner import register
 
 VAMP = ((200.0, 0.0, 60.0), (1.0, 0.0, 0.0))
 LOOP = ((140.0, 0.0, 37.2), (0.094, 0.0, 1.0))
@@ -33,7 +32,6 @@ def _job(src: Path, out: Path, c, amplitude, extent, count, **kw) -> tuple[float
     return time.perf_counter() - t0, res.report
 
 
-@register("curve")
 def bench_curve() -> list[dict]:
     import wrinkle_cq as wq
     from ..geometry.curves import Section

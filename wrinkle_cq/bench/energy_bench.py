@@ -6,10 +6,9 @@ from __future__ import annotations
 
 
 from . import FIXTURES
-from .runner import register, timed_step_job
+from .runner import timed_step_job
 
 
-@register("energy")
 def bench_energy() -> list[dict]:
     import wrinkle_cq as wq
 

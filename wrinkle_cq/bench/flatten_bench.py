@@ -6,10 +6,8 @@ from __future__ import annotations
 import time
 
 from . import FIXTURES
-from .runner import register
 
 
-@register("flatten")
 def bench_flatten() -> list[dict]:
     import wrinkle_cq as wq
     from ..pattern.flatten import flatten

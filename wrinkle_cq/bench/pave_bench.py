@@ -7,10 +7,8 @@ import time
 
 import numpy as np
 
-from .runner import register
 
 
-@register("pave")
 def bench_pave() -> list[dict]:
     from ..wrinkle.energy import pave
 

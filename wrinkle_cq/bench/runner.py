@@ -1,23 +1,20 @@
-"""Registry, table and JSON output of the benchmarks."""
+"""Loading, table and JSON output of the benchmarks declared in :data:`wrinkle_cq.bench.BENCHMARKS`."""
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import sys
 from typing import Callable
 
-BENCHMARKS: dict[str, Callable[[], list[dict]]] = {}
+from . import BENCHMARKS
 
 
-def register(name: str):
-    """Decorator: register ``fn() -> list[row]`` under ``name``."""
-
-    def deco(fn):
-        BENCHMARKS[name] = fn
-        return fn
-
-    return deco
+def load(name: str) -> Callable[[], list[dict]]:
+    """The function of benchmark ``name`` (its module imported by name)."""
+    module, function = BENCHMARKS[name].split(":")
+    return getattr(importlib.import_module(f"{__package__}.{module}"), function)
 
 
 def _fmt(x, spec):
@@ -41,11 +38,7 @@ def table(rows: list[dict]) -> str:
 
 
 def main(argv=None) -> int:
-    from . import (
-        batch_bench, curve_bench, energy_bench, flatten_bench, geodesic_bench, parametric_bench, pave_bench,
-        sizerun_bench, startup_bench, surface_bench,
-    )
-
+    functions = {n: load(n) for n in BENCHMARKS}  # every module, as before a run (their imports first)
     p = argparse.ArgumentParser(prog="python -m wrinkle_cq.bench")
     p.add_argument("names", nargs="*", help=f"benchmarks to run (default all): {', '.join(sorted(BENCHMARKS))}")
     p.add_argument("--json", action="store_true")
@@ -57,7 +50,7 @@ def main(argv=None) -> int:
         return 2
     rows = []
     for n in names:
-        rows += BENCHMARKS[n]()
+        rows += functions[n]()
     if args.json:
         json.dump(rows, sys.stdout, indent=1)
         print()

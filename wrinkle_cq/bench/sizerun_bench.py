@@ -12,7 +12,6 @@ import time
 from pathlib import Path
 
 from . import REPO
-from .runner import register
 
 SIZE_RUN = REPO / "examples" / "size_run"
 
@@ -26,7 +25,6 @@ def _make_lasts(folder: Path) -> list[Path]:
     return [make_lasts.write_last(s, folder / f"last_{s}.3dm") for s in make_lasts.SIZES]
 
 
-@register("sizerun")
 def bench_sizerun() -> list[dict]:
     from ..apps.batch import load_jobs, run_batch
 

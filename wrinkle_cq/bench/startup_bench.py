@@ -21,7 +21,6 @@ import tempfile
 import time
 
 from . import FIXTURES, REPO
-from .runner import register
 
 
 def _run(args, env=None, repeat=3):
@@ -65,7 +64,6 @@ def _stop_background_compilers() -> None:
             pass
 
 
-@register("startup")
 def bench_startup() -> list[dict]:
     rows = []
     floor1 = _run(_py("import OCP.BRep, OCP.STEPControl, numpy"))

@@ -7,7 +7,6 @@ import time
 import numpy as np
 
 from . import FIXTURES
-from .runner import register
 
 
 def _ocp_loop(fs, u, v):
@@ -15,7 +14,6 @@ def _ocp_loop(fs, u, v):
     return fs.reference_derivatives(u, v, 2)
 
 
-@register("surface")
 def bench_surface() -> list[dict]:
     import wrinkle_cq as wq
     from ..geometry.surface import FaceSurface
