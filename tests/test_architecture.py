@@ -320,3 +320,14 @@ def test_size_exceptions_name_real_units():
         if mod not in MODULE_FILES or name not in dict(_functions(ast.parse(MODULE_FILES[mod].read_text()))):
             missing.append(key)
     assert not missing, missing
+
+
+def test_every_declared_benchmark_loads():
+    """The declared registry (bench/__init__.py) names a function of a bench module for every
+    benchmark, and every bench module is declared (none is left out of ``python -m wrinkle_cq.bench``)."""
+    from wrinkle_cq.bench import BENCHMARKS
+    from wrinkle_cq.bench.runner import load
+
+    assert all(callable(load(name)) for name in BENCHMARKS)
+    declared = {spec.split(":")[0] for spec in BENCHMARKS.values()}
+    assert declared == {f.stem for f in (PKG / "bench").glob("*_bench.py")}

@@ -14,6 +14,7 @@ from OCP.gp import gp_Pnt2d, gp_Vec2d
 import wrinkle_cq as wq
 from wrinkle_cq.geodesics import compiled as gc
 from wrinkle_cq.geodesics import compiled_trim as ct
+from wrinkle_cq.geodesics.defaults import MAX_STEP, TOL
 from wrinkle_cq.geodesics.pack import edge_side_object, shell_arrays
 from wrinkle_cq.geometry.boundary import Boundary
 from wrinkle_cq.geodesics.fan import sample_fan
@@ -136,8 +137,8 @@ def test_buffer_overflow_continues_exactly(fixture_shapes):
     shell = wq.Shell(fixture_shapes["shoe_last"])
     fr = _fan_frames(shell, _shoe_last_edges(shell), 8, "left")
     L = np.full(8, 100.0)
-    a = gc.trace(shell, fr.face, fr.uv, fr.direction, L, 1e-9, 5.0, cap=512, threads=1)
-    b = gc.trace(shell, fr.face, fr.uv, fr.direction, L, 1e-9, 5.0, cap=8, threads=2)
+    a = gc.trace(shell, fr.face, fr.uv, fr.direction, L, TOL, MAX_STEP, cap=512, threads=1)
+    b = gc.trace(shell, fr.face, fr.uv, fr.direction, L, TOL, MAX_STEP, cap=8, threads=2)
     for pa, pb in zip(a[0], b[0]):
         assert len(pb) > len(pa)
         for ca, cb in zip(zip(*pa), zip(*pb)):

@@ -52,7 +52,7 @@ _TURN = 1e-9  # a cut-back step shorter than this (mm) is a turning point on the
 Work = namedtuple("Work", ["scratch", "D", "cs", "C", "K", "F", "PSS1", "box", "ys", "y1", "w", "e5", "e3"])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _workspace(md):
     """The work arrays of one geodesic of a shell of maximum degree md (:data:`Work`)."""
     return Work(alloc_scratch(md, md, 2), np.zeros((3, 3, 3)), pcurve_scratch(md), np.zeros((3, 2)),
@@ -244,28 +244,18 @@ def _land(fc, flip, f, y, hint, k, PSS, PSS1, box, scratch, D, s, m, n, rec):
 # =============================================================================== one geodesic, by parts
 
 
-@njit(cache=True, error_model="numpy")
-def _start(S, f, fc, yv, hv, k0, PSS, d3, s0, m, rec, ws):
+@njit(cache=True, error_model="numpy", inline="always")
+def _start(S, f, fc, yv, hv, k0, PSS, PSS1, box, scratch, D, d3, s0, m, rec):
     """A fresh geodesic on face f: its uv velocity from the unit 3D direction d3, then landed
     (:func:`_land`) and recorded as point 0 at arc length s0 mm."""
-    _rhs(fc, yv, -1, -1, k0, PSS, ws.scratch, ws.D)
+    _rhs(fc, yv, -1, -1, k0, PSS, scratch, D)
     duv = np.empty(2)
     metric_solve(PSS[1], PSS[2], d3, duv)
     yv[2], yv[3] = duv[0], duv[1]
-    _land(fc, S.f_flip[f], f, yv, hv, k0, PSS, ws.PSS1, ws.box, ws.scratch, ws.D, s0, m, 0, rec)
+    _land(fc, S.f_flip[f], f, yv, hv, k0, PSS, PSS1, box, scratch, D, s0, m, 0, rec)
 
 
-@njit(cache=True, error_model="numpy")
-def _step_limit(S, f, hm, rest, max_step, P):
-    """The trial step (mm): the proposed hm, at most the rest of the length and max_step, and
-    none into a pole's ball of face f from P."""
-    hi = min(min(hm, rest), max_step)
-    if S.f_pole_off[f + 1] > S.f_pole_off[f]:  # no step into a pole's ball
-        hi = min(hi, _pole_step_limit(S, f, P))
-    return hi
-
-
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _error(K, hi, tol, PSS, PSS1, e5, e3):
     """The error of a step of hi mm relative to tol: the numpy tracer's norm, with the metric at
     both ends of the step (PSS at its start, PSS1 at its end)."""
@@ -280,54 +270,27 @@ def _error(K, hi, tol, PSS, PSS1, e5, e3):
     return abs(hi) * n5 / np.sqrt(max(n5 + 0.01 * n3, 1e-300)) / tol
 
 
-@njit(cache=True, error_model="numpy")
-def _trial_step(fc, yv, hv, k0, PSS, hi, tol, ws):
-    """One DOP853 step of hi mm from yv in the knot spans it starts in (span box into ws.box):
-    the stages into ws.K, the end state into ws.y1 and its P, Su, Sv into ws.PSS1. Returns
-    (accepted, the step-size factor, the spans)."""
-    K, y1 = ws.K, ws.y1
-    su, sv = _spans_at(fc, yv[0], yv[1], yv[2], yv[3], hv[0], hv[1], ws.box)
+@njit(cache=True, error_model="numpy", inline="always")
+def _trial_step(fc, yv, hv, k0, PSS, hi, tol, K, y1, PSS1, box, ys, e5, e3, scratch, D):
+    """One DOP853 step of hi mm from yv in the knot spans it starts in (span box into box): the
+    stages into K, the end state into y1 and its P, Su, Sv into PSS1. Returns (accepted, the
+    step-size factor, the spans)."""
+    su, sv = _spans_at(fc, yv[0], yv[1], yv[2], yv[3], hv[0], hv[1], box)
     K[0] = k0
-    _stages(fc, yv, hi, K, 1, _NS + 1, su, sv, ws.ys, ws.PSS1, ws.scratch, ws.D)
+    _stages(fc, yv, hi, K, 1, _NS + 1, su, sv, ys, PSS1, scratch, D)
     for c in range(4):
         acc = 0.0
         for j in range(_NS):
             acc += _B[j] * K[j, c]
         y1[c] = yv[c] + hi * acc
-    err = _error(K, hi, tol, PSS, ws.PSS1, ws.e5, ws.e3)
+    err = _error(K, hi, tol, PSS, PSS1, e5, e3)
     finite = np.isfinite(y1[0]) and np.isfinite(y1[1]) and np.isfinite(y1[2]) and np.isfinite(y1[3])
     ok = np.isfinite(err) and err <= 1.0 and finite
     fac = _SAFETY * max(err, 1e-300) ** _EXPONENT if (np.isfinite(err) and err > 0) else _FAC0
     return ok, fac, su, sv
 
 
-@njit(cache=True, error_model="numpy")
-def _leaves(S, f, y1, box, C, cs):
-    """Whether the step's end y1 is out of its knot span in u, in v, and whether it is inside
-    face f's trim."""
-    out_u = y1[0] < box[0] or y1[0] > box[1]
-    out_v = y1[1] < box[2] or y1[1] > box[3]
-    if S.f_rect[f] != 0:
-        ub = S.f_bounds[f]
-        inside = (y1[0] >= ub[0] - 1e-9 and y1[0] <= ub[1] + 1e-9 and y1[1] >= ub[2] - 1e-9
-                  and y1[1] <= ub[3] + 1e-9)
-    else:
-        inside = in_trim(S, f, y1[0], y1[1], C, cs)
-    return out_u, out_v, inside
-
-
-@njit(cache=True, error_model="numpy")
-def _accept(S, f, yv, k0, PSS, sm, m, n, rec, ws):
-    """A step that stays in its span and face: yv, k0, PSS move to its end (unit speed), recorded
-    as point n at arc length sm mm."""
-    yv[:] = ws.y1
-    k0[:] = ws.K[_NS]
-    PSS[:] = ws.PSS1
-    _normalise(yv, k0, PSS[1], PSS[2])
-    _record(S.f_flip[f], f, yv, PSS, sm, m, n, rec)
-
-
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _dense_coefficients(yv, y1, hi, K, F):
     """The step's dense-output coefficients F (7, 4) (DOP853's 7th-order interpolant; K holds
     all 16 stages)."""
@@ -343,14 +306,13 @@ def _dense_coefficients(yv, y1, hi, K, F):
             F[3 + r, c] = hi * acc
 
 
-@njit(cache=True, error_model="numpy")
-def _cut_back(S, f, fc, yv, hv, hi, su, sv, out_u, out_v, inside, ws):
+@njit(cache=True, error_model="numpy", inline="always")
+def _cut_back(S, f, fc, yv, hv, hi, su, sv, out_u, out_v, inside, K, F, y1, box, ys, PSS1, C, cs, w, scratch, D):
     """A step of hi mm that leaves its knot span or face f, cut back to its first crossing on
     the dense output: yv moved there (the crossed coordinate exactly on the knot line; at a
     turning point on it the side it moves to kept in hv). Returns (step fraction, kind: 0/1 a
     knot line in u/v, 2 the face's boundary, the edge side and its parameter for kind 2)."""
-    K, F, y1, box = ws.K, ws.F, ws.y1, ws.box
-    _stages(fc, yv, hi, K, _NS + 1, _NX, su, sv, ws.ys, ws.PSS1, ws.scratch, ws.D)  # spans fixed
+    _stages(fc, yv, hi, K, _NS + 1, _NX, su, sv, ys, PSS1, scratch, D)  # spans fixed
     _dense_coefficients(yv, y1, hi, K, F)
     theta, kind, target = 1.0, -1, 0.0
     for c in range(2):
@@ -362,11 +324,10 @@ def _cut_back(S, f, fc, yv, hv, hi, su, sv, out_u, out_v, inside, ws):
                 theta, kind, target = th, c, tgt
     es, te = -1, 0.0
     if not inside:
-        th, e_, t_ = trim_root(S, f, F, yv, y1, ws.C, ws.cs, ws.w)
+        th, e_, t_ = trim_root(S, f, F, yv, y1, C, cs, w)
         if th < theta or kind < 0:
             theta, kind = th, 2
             es, te = e_, t_
-    ys = ws.ys
     dense_eval(F, yv, theta, ys)
     if kind < 2:
         ys[kind] = target
@@ -376,14 +337,14 @@ def _cut_back(S, f, fc, yv, hv, hi, su, sv, out_u, out_v, inside, ws):
     return theta, kind, es, te
 
 
-@njit(cache=True, error_model="numpy")
-def _cross_seam(S, f, es, te, yv, hv, k0, PSS, sm, m, n, rec, ws):
+@njit(cache=True, error_model="numpy", inline="always")
+def _cross_seam(S, f, es, te, yv, hv, k0, PSS, PSS1, box, C, cs, scratch, D, sm, m, n, rec):
     """From face f across edge side es at parameter te (paper Fig. 7). Returns (status, face):
     RUNNING and the neighbour, with yv landed on it and recorded as point n at arc length sm mm;
     FREE at a free edge, POLE at a degenerated edge (the caller hops over its pole), HANDOFF
     where the neighbour is not packed (and face f, yv unchanged)."""
     yt = yv.copy()
-    g = transfer(S, f, es, te, yt, ws.scratch, ws.D, ws.C, ws.cs)
+    g = transfer(S, f, es, te, yt, scratch, D, C, cs)
     if g == -1:
         return FREE, f
     if g == -3:
@@ -391,7 +352,7 @@ def _cross_seam(S, f, es, te, yv, hv, k0, PSS, sm, m, n, rec, ws):
     if g == -2:
         return HANDOFF, f
     yv[:] = yt
-    _land(face_of(S, g), S.f_flip[g], g, yv, hv, k0, PSS, ws.PSS1, ws.box, ws.scratch, ws.D, sm, m, n, rec)
+    _land(face_of(S, g), S.f_flip[g], g, yv, hv, k0, PSS, PSS1, box, scratch, D, sm, m, n, rec)
     return RUNNING, g
 
 
@@ -400,15 +361,25 @@ def _trace_one(S, tol, max_step, fresh, m, fans, rec):
     """Trace geodesic m from its state until it ends, hands off or fills its buffer (then
     f(y) and P, Su, Sv are kept in ``kst``, ``pst``, so that resuming continues bit for bit).
     ``fans``: the batch's :class:`~wrinkle_cq.geodesics.compiled_state.FanState`, ``rec``: its
-    :class:`~wrinkle_cq.geodesics.compiled_state.Records`, both changed in place."""
-    ws = _workspace(S.maxdeg)
+    :class:`~wrinkle_cq.geodesics.compiled_state.Records`, both changed in place.
+
+    Size: 90 lines, a documented exception: the plain step (the step size, the test whether it
+    stays in its span and face, accepting it) is written out in the loop, not called: as
+    compiled functions, even inlined by numba (``inline="always"``), these few lines made the
+    kernel about 10 % slower (CPU time of the geodesics bench's fan, one thread, numba 0.68);
+    the rare paths are functions: :func:`_start`, :func:`_trial_step`, :func:`_cut_back`,
+    :func:`_cross_seam`, :func:`_keep`."""
+    scratch, D, cs, C, K, F, PSS1, box, ys, y1, w, e5, e3 = _workspace(S.maxdeg)
     yv, hv = fans.y[m].copy(), fans.hint[m].copy()
     k0, PSS = np.zeros(4), np.zeros((3, 3))
     f = fans.face[m]
     fc = face_of(S, f)
+    rect = S.f_rect[f] != 0
+    ub = S.f_bounds[f]
+    flip = S.f_flip[f]
     n = 0
     if fresh:
-        _start(S, f, fc, yv, hv, k0, PSS, fans.d3[m], fans.s[m], m, rec, ws)
+        _start(S, f, fc, yv, hv, k0, PSS, PSS1, box, scratch, D, fans.d3[m], fans.s[m], m, rec)
         n = 1
     else:
         k0[:] = fans.kst[m]
@@ -425,8 +396,10 @@ def _trace_one(S, tol, max_step, fresh, m, fans, rec):
         if n + 3 > cap:
             st = OVERFLOW
             break
-        hi = _step_limit(S, f, hm, Lm - sm, max_step, PSS[0])
-        ok, fac, su, sv = _trial_step(fc, yv, hv, k0, PSS, hi, tol, ws)
+        hi = min(min(hm, Lm - sm), max_step)
+        if S.f_pole_off[f + 1] > S.f_pole_off[f]:  # no step into a pole's ball
+            hi = min(hi, _pole_step_limit(S, f, PSS[0]))
+        ok, fac, su, sv = _trial_step(fc, yv, hv, k0, PSS, hi, tol, K, y1, PSS1, box, ys, e5, e3, scratch, D)
         if not ok:
             hm = hi * min(max(fac, _REJ_MIN), _REJ_MAX)
             if hm < _H_MIN:
@@ -434,31 +407,51 @@ def _trace_one(S, tol, max_step, fresh, m, fans, rec):
             continue
         hv[0], hv[1] = 0, 0
         h_next = hi * min(max(fac, _ACC_MIN), _ACC_MAX)
-        out_u, out_v, inside = _leaves(S, f, ws.y1, ws.box, ws.C, ws.cs)
+        out_u = y1[0] < box[0] or y1[0] > box[1]
+        out_v = y1[1] < box[2] or y1[1] > box[3]
+        if rect:
+            inside = (y1[0] >= ub[0] - 1e-9 and y1[0] <= ub[1] + 1e-9 and y1[1] >= ub[2] - 1e-9
+                      and y1[1] <= ub[3] + 1e-9)
+        else:
+            inside = in_trim(S, f, y1[0], y1[1], C, cs)
         if inside and not out_u and not out_v:
             sm += hi
-            _accept(S, f, yv, k0, PSS, sm, m, n, rec, ws)
+            yv[:] = y1
+            k0[:] = K[_NS]
+            PSS[:] = PSS1
+            _normalise(yv, k0, PSS[1], PSS[2])
+            _record(flip, f, yv, PSS, sm, m, n, rec)
             n += 1
             hm = h_next
             if sm < Lm - LENGTH_SLACK and _near_pole(S, f, PSS[0]):
                 st = POLE
         else:
-            theta, kind, es, te = _cut_back(S, f, fc, yv, hv, hi, su, sv, out_u, out_v, inside, ws)
+            theta, kind, es, te = _cut_back(S, f, fc, yv, hv, hi, su, sv, out_u, out_v, inside, K, F, y1, box, ys,
+                                            PSS1, C, cs, w, scratch, D)
             sm += theta * hi
-            _land(fc, S.f_flip[f], f, yv, hv, k0, PSS, ws.PSS1, ws.box, ws.scratch, ws.D, sm, m, n, rec)
+            _land(fc, flip, f, yv, hv, k0, PSS, PSS1, box, scratch, D, sm, m, n, rec)
             n += 1
             hm = max(h_next, _H_AFTER_EVENT)
-            if kind < 2 and sm < Lm - LENGTH_SLACK and _near_pole(S, f, ws.PSS1[0]):
+            if kind < 2 and sm < Lm - LENGTH_SLACK and _near_pole(S, f, PSS1[0]):
                 st = POLE
             elif kind == 2:
-                st, f = _cross_seam(S, f, es, te, yv, hv, k0, PSS, sm, m, n, rec, ws)
+                st, f = _cross_seam(S, f, es, te, yv, hv, k0, PSS, PSS1, box, C, cs, scratch, D, sm, m, n, rec)
                 if st == HANDOFF:
                     fans.es_out[m], fans.t_out[m] = es, te
                 elif st == RUNNING:
                     fc = face_of(S, f)
+                    rect = S.f_rect[f] != 0
+                    ub = S.f_bounds[f]
+                    flip = S.f_flip[f]
                     n += 1
         if st == RUNNING and sm >= Lm - LENGTH_SLACK:
             st = DONE
+    _keep(fans, rec, m, f, yv, k0, PSS, steps, sm, hm, hv, st, n)
+
+
+@njit(cache=True, error_model="numpy")
+def _keep(fans, rec, m, f, yv, k0, PSS, steps, sm, hm, hv, st, n):
+    """Geodesic m's state into row m of the batch's state, and its number of records."""
     fans.face[m] = f
     fans.y[m] = yv
     fans.kst[m] = k0
