@@ -3,9 +3,9 @@ loop, step for step as the lockstep numpy tracer (:mod:`wrinkle_cq.geodesics.loc
 
 * a DOP853 step (:func:`_trial_step`; coefficients from SciPy) with the numpy tracer's error norm
   in mm and step control; the surface is evaluated in the knot spans the step starts in;
-* a step that leaves its knot span or the face's trim is cut back (:func:`_cut_back`) to the knot
-  line with the step's own 7th-order dense output (Illinois regula falsi on the crossing
-  component), or to the boundary edge (:func:`~wrinkle_cq.geodesics.compiled_trim.trim_root`: Illinois on the signed uv distance to
+* a step that leaves its knot span or the face's trim is cut back (:func:`_knot_cut`,
+  :func:`_cut_back`) to the knot line with the step's own 7th-order dense output (Illinois regula
+  falsi on the crossing component), or to the boundary edge (:func:`~wrinkle_cq.geodesics.compiled_trim.trim_root`: Illinois on the signed uv distance to
   the edge's pcurve, bisection on the trim test at corners);
 * at the boundary the geodesic crosses the seam into the neighbouring face (:func:`_cross_seam`,
   paper Fig. 7, :func:`wrinkle_cq.geodesics.compiled_trim.transfer`), or stops (free edge, pole,
@@ -14,7 +14,13 @@ loop, step for step as the lockstep numpy tracer (:mod:`wrinkle_cq.geodesics.loc
 The batch's state and record buffers are the named tuples :class:`~wrinkle_cq.geodesics.compiled_state.FanState`
 and :class:`~wrinkle_cq.geodesics.compiled_state.Records`, changed in place. Per geodesic the
 kernel carries ``yv`` = (u, v, u', v'), ``k0`` = f(yv), ``PSS`` (3, 3) = P, Su, Sv at yv and the
-span sides ``hv`` (2,); the work arrays are one :data:`Work` tuple.
+span sides ``hv`` (2,); its work arrays are those of :data:`Work`, passed as arrays.
+
+Numba and speed: the kernel's parts are compiled functions inlined by numba
+(``inline="always"``), except where that costs time (measured on the geodesics bench's fan,
+CPU time): the plain step stays written out in :func:`_trace_one`'s loop, and the shell's packed
+arrays ``S`` (36 arrays) go only to functions that are called, not inlined (an inlined
+function's tuple arguments are reference-counted at each call: about 5 % for ``S`` per event).
 """
 
 from __future__ import annotations
@@ -307,12 +313,11 @@ def _dense_coefficients(yv, y1, hi, K, F):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _cut_back(S, f, fc, yv, hv, hi, su, sv, out_u, out_v, inside, K, F, y1, box, ys, PSS1, C, cs, w, scratch, D):
-    """A step of hi mm that leaves its knot span or face f, cut back to its first crossing on
-    the dense output: yv moved there (the crossed coordinate exactly on the knot line; at a
-    turning point on it the side it moves to kept in hv). Returns (step fraction, kind: 0/1 a
-    knot line in u/v, 2 the face's boundary, the edge side and its parameter for kind 2)."""
-    _stages(fc, yv, hi, K, _NS + 1, _NX, su, sv, ys, PSS1, scratch, D)  # spans fixed
+def _knot_cut(fc, yv, hi, su, sv, out_u, out_v, K, F, y1, box, ys, PSS1, scratch, D):
+    """A step of hi mm that leaves its knot span or face: its dense output (3 more stages, spans
+    fixed) into F, and the first knot line it crosses. Returns (step fraction, kind: 0/1 a knot
+    line in u/v, -1 none, the knot value)."""
+    _stages(fc, yv, hi, K, _NS + 1, _NX, su, sv, ys, PSS1, scratch, D)
     _dense_coefficients(yv, y1, hi, K, F)
     theta, kind, target = 1.0, -1, 0.0
     for c in range(2):
@@ -322,19 +327,20 @@ def _cut_back(S, f, fc, yv, hv, hi, su, sv, out_u, out_v, inside, K, F, y1, box,
             th = _root_comp(F, yv, c, tgt)
             if th < theta or kind < 0:
                 theta, kind, target = th, c, tgt
-    es, te = -1, 0.0
-    if not inside:
-        th, e_, t_ = trim_root(S, f, F, yv, y1, C, cs, w)
-        if th < theta or kind < 0:
-            theta, kind = th, 2
-            es, te = e_, t_
+    return theta, kind, target
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _cut_back(F, yv, y1, hv, hi, theta, kind, target, ys):
+    """yv moved back to step fraction theta on the dense output F (a knot line crossed: kind 0/1,
+    its coordinate set exactly to target, and at a turning point on it the side it moves to kept
+    in hv; kind 2: the face's boundary)."""
     dense_eval(F, yv, theta, ys)
     if kind < 2:
         ys[kind] = target
         if theta * hi <= _TURN:
             hv[kind] = 1 if y1[kind] - yv[kind] > 0 else (-1 if y1[kind] - yv[kind] < 0 else 0)
     yv[:] = ys
-    return theta, kind, es, te
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -363,12 +369,12 @@ def _trace_one(S, tol, max_step, fresh, m, fans, rec):
     ``fans``: the batch's :class:`~wrinkle_cq.geodesics.compiled_state.FanState`, ``rec``: its
     :class:`~wrinkle_cq.geodesics.compiled_state.Records`, both changed in place.
 
-    Size: 90 lines, a documented exception: the plain step (the step size, the test whether it
-    stays in its span and face, accepting it) is written out in the loop, not called: as
-    compiled functions, even inlined by numba (``inline="always"``), these few lines made the
-    kernel about 10 % slower (CPU time of the geodesics bench's fan, one thread, numba 0.68);
-    the rare paths are functions: :func:`_start`, :func:`_trial_step`, :func:`_cut_back`,
-    :func:`_cross_seam`, :func:`_keep`."""
+    Size: about 95 lines, a documented exception: the plain step (the step size, the test
+    whether it stays in its span and face, accepting it) and the trim's cut-back are written out
+    in the loop, not called: as compiled functions, even inlined by numba (``inline="always"``),
+    they made the kernel 10-20 % slower (CPU time of the geodesics bench's fan, one thread,
+    numba 0.68). The other parts are functions: :func:`_start`, :func:`_trial_step`,
+    :func:`_knot_cut`, :func:`_cut_back`, :func:`_cross_seam` (once per seam), :func:`_keep`."""
     scratch, D, cs, C, K, F, PSS1, box, ys, y1, w, e5, e3 = _workspace(S.maxdeg)
     yv, hv = fans.y[m].copy(), fans.hint[m].copy()
     k0, PSS = np.zeros(4), np.zeros((3, 3))
@@ -426,8 +432,13 @@ def _trace_one(S, tol, max_step, fresh, m, fans, rec):
             if sm < Lm - LENGTH_SLACK and _near_pole(S, f, PSS[0]):
                 st = POLE
         else:
-            theta, kind, es, te = _cut_back(S, f, fc, yv, hv, hi, su, sv, out_u, out_v, inside, K, F, y1, box, ys,
-                                            PSS1, C, cs, w, scratch, D)
+            theta, kind, target = _knot_cut(fc, yv, hi, su, sv, out_u, out_v, K, F, y1, box, ys, PSS1, scratch, D)
+            es, te = -1, 0.0
+            if not inside:  # the trim's crossing (S to a called function, see the module docstring)
+                th, e_, t_ = trim_root(S, f, F, yv, y1, C, cs, w)
+                if th < theta or kind < 0:
+                    theta, kind, es, te = th, 2, e_, t_
+            _cut_back(F, yv, y1, hv, hi, theta, kind, target, ys)
             sm += theta * hi
             _land(fc, flip, f, yv, hv, k0, PSS, PSS1, box, scratch, D, sm, m, n, rec)
             n += 1
