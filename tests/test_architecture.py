@@ -179,8 +179,7 @@ def test_every_layer_is_a_package(layer):
 # with the issue that removes them; the test passes while every circle found lies inside one of
 # them (so the list may only shrink: delete an entry once its circle is gone).
 
-KNOWN_CIRCLES = {  # modules -> the issue that removes the circle
-    frozenset({"io.metadata", "io.rhino", "io.shapes"}): "issue 27 (one module per file format in io/)",
+KNOWN_CIRCLES: dict = {  # modules -> the issue that removes the circle (none left)
 }
 
 

@@ -226,87 +226,119 @@ def _faces_from_trims(tables, surfaces) -> list:
     to 1e-7 mm). The Brep's own topology is kept, not sewn: one OCCT vertex per Rhino vertex
     (at its point), one OCCT edge per Rhino edge, a mated edge carrying both faces' pcurves (the
     second face's 2D curve mapped affinely onto the edge's parameter range, turned when its trim
-    runs the other way, then made same-parameter, :func:`_same_parameter`); a
-    seam's two trims one seam edge (the second pcurve the first moved onto the other side), a
-    singular trim a degenerated edge."""
-    from collections import defaultdict
-
-    from OCP.BRep import BRep_Builder
+    runs the other way, then made same-parameter, :func:`_same_parameter`); a seam's two trims
+    one seam edge (the second pcurve the first moved onto the other side), a singular trim a
+    degenerated edge."""
     from OCP.BRepLib import BRepLib
-    from OCP.gp import gp_Pnt, gp_Vec2d
-    from OCP.TopAbs import TopAbs_FORWARD, TopAbs_REVERSED
-    from OCP.TopLoc import TopLoc_Location
-    from OCP.TopoDS import TopoDS, TopoDS_Edge, TopoDS_Face, TopoDS_Vertex, TopoDS_Wire
+    from OCP.TopoDS import TopoDS
 
-    b = BRep_Builder()
-    vertices: dict = {}
-
-    def vertex(i):
-        if i not in vertices:
-            vertices[i] = TopoDS_Vertex()
-            b.MakeVertex(vertices[i], gp_Pnt(*[float(x) for x in tables.vertices[i].point[:3]]), _PCURVE_PRECISION)
-        return vertices[i]
-
-    faces_of_edge = defaultdict(set)  # Rhino edge -> the faces whose loops use it
-    for tr in tables.trims:
-        if tr.edge >= 0:
-            faces_of_edge[tr.edge].add(tables.loops[tr.loop].face)
-    mated: dict = {}  # Rhino edge -> (OCCT edge, its first trim), until its second face takes it
-    two_pcurves, faces = [], []
-    for fi, f in enumerate(tables.faces):
-        face = TopoDS_Face()
-        b.MakeFace(face, surfaces[fi], TopLoc_Location(), _PCURVE_PRECISION)
-        wires = []
-        for li in f.loops:
-            wire = TopoDS_Wire()
-            b.MakeWire(wire)
-            seams: dict = {}  # Rhino edge -> (OCCT edge, its first trim's pcurve)
-            uses = [tables.trims[t].edge for t in tables.loops[li].trims]
-            for ti in tables.loops[li].trims:
-                tr = tables.trims[ti]
-                c2 = _curve2d(tables.curves2d[tr.curve])
-                if tr.edge in seams:  # a seam's second trim: the same edge, reversed, its other pcurve
-                    edge, first = seams.pop(tr.edge)
-                    a, z = first.Value(first.FirstParameter()), c2.Value(c2.LastParameter())
-                    other = first.Translated(gp_Vec2d(z.X() - a.X(), z.Y() - a.Y()))
-                    b.UpdateEdge(edge, first, other, face, _PCURVE_PRECISION)
-                    b.Add(wire, edge.Oriented(TopAbs_REVERSED))
-                    continue
-                if tr.edge in mated:  # a mated edge's second face: the same edge, this face's pcurve
-                    edge, first = mated.pop(tr.edge)
-                    turned = tr.reversed != first.reversed
-                    f0, f1 = _first_range(edge)
-                    b.UpdateEdge(edge, _onto(c2, f0, f1, turned), face, _PCURVE_PRECISION)
-                    b.Range(edge, face, f0, f1)
-                    two_pcurves.append((edge, face))
-                    b.Add(wire, edge.Oriented(TopAbs_REVERSED if turned else TopAbs_FORWARD))
-                    continue
-                edge = TopoDS_Edge()
-                b.MakeEdge(edge)
-                b.UpdateEdge(edge, c2, face, _PCURVE_PRECISION)
-                b.Range(edge, face, c2.FirstParameter(), c2.LastParameter())
-                e = tables.edges[tr.edge] if tr.edge >= 0 else None
-                v0 = tr.vertex if e is None else (e.v1 if tr.reversed else e.v0)
-                v1 = tr.vertex if e is None else (e.v0 if tr.reversed else e.v1)
-                b.Add(edge, vertex(v0).Oriented(TopAbs_FORWARD))
-                b.Add(edge, vertex(v1).Oriented(TopAbs_REVERSED))
-                if e is None:
-                    b.Degenerated(edge, True)
-                elif uses.count(tr.edge) == 2:
-                    seams[tr.edge] = (edge, c2)
-                elif len(faces_of_edge[tr.edge]) == 2:
-                    mated[tr.edge] = (edge, tr)
-                b.Add(wire, edge)
-            wires.append(wire)
-        for w in wires:
-            b.Add(face, w)
-        BRepLib.BuildCurves3d_s(face, 1e-7)  # the edges a former face built keep their 3D curve
-        faces.append(face)
-    for edge, face in two_pcurves:
+    topo = _BrepTopology(tables)
+    faces = [topo.face(fi, surfaces[fi]) for fi in range(len(tables.faces))]
+    for edge, face in topo.two_pcurves:
         _same_parameter(edge, face)
     for face in faces:
         BRepLib.UpdateTolerances_s(face)
     return [TopoDS.Face_s(face.Reversed()) if f.reversed else face for face, f in zip(faces, tables.faces)]
+
+
+class _BrepTopology:
+    """The OCCT vertices and edges of one Brep's tables, shared by its faces as they are built
+    (:func:`_faces_from_trims`)."""
+
+    def __init__(self, tables):
+        from collections import defaultdict
+
+        from OCP.BRep import BRep_Builder
+
+        self.t, self.b = tables, BRep_Builder()
+        self.vertices: dict = {}
+        self.faces_of_edge = defaultdict(set)  # Rhino edge -> the faces whose loops use it
+        for tr in tables.trims:
+            if tr.edge >= 0:
+                self.faces_of_edge[tr.edge].add(tables.loops[tr.loop].face)
+        self.mated: dict = {}  # Rhino edge -> (OCCT edge, its first trim), until its second face takes it
+        self.two_pcurves: list = []  # (mated edge, its second face)
+
+    def vertex(self, i):
+        from OCP.gp import gp_Pnt
+        from OCP.TopoDS import TopoDS_Vertex
+
+        if i not in self.vertices:
+            self.vertices[i] = TopoDS_Vertex()
+            p = gp_Pnt(*[float(x) for x in self.t.vertices[i].point[:3]])
+            self.b.MakeVertex(self.vertices[i], p, _PCURVE_PRECISION)
+        return self.vertices[i]
+
+    def face(self, fi: int, surf):
+        """Face ``fi`` on ``surf``, forward, its 3D edge curves built (those a former face built kept)."""
+        from OCP.BRepLib import BRepLib
+        from OCP.TopLoc import TopLoc_Location
+        from OCP.TopoDS import TopoDS_Face
+
+        face = TopoDS_Face()
+        self.b.MakeFace(face, surf, TopLoc_Location(), _PCURVE_PRECISION)
+        wires = [self.wire(li, face) for li in self.t.faces[fi].loops]
+        for w in wires:
+            self.b.Add(face, w)
+        BRepLib.BuildCurves3d_s(face, 1e-7)
+        return face
+
+    def wire(self, li: int, face):
+        """Loop ``li`` of ``face`` as a wire of shared edges."""
+        from OCP.gp import gp_Vec2d
+        from OCP.TopAbs import TopAbs_FORWARD, TopAbs_REVERSED
+        from OCP.TopoDS import TopoDS_Wire
+
+        b, t = self.b, self.t
+        wire = TopoDS_Wire()
+        b.MakeWire(wire)
+        seams: dict = {}  # Rhino edge -> (OCCT edge, its first trim's pcurve)
+        uses = [t.trims[k].edge for k in t.loops[li].trims]
+        for ti in t.loops[li].trims:
+            tr = t.trims[ti]
+            c2 = _curve2d(t.curves2d[tr.curve])
+            if tr.edge in seams:  # a seam's second trim: the same edge, reversed, its other pcurve
+                edge, first = seams.pop(tr.edge)
+                a, z = first.Value(first.FirstParameter()), c2.Value(c2.LastParameter())
+                other = first.Translated(gp_Vec2d(z.X() - a.X(), z.Y() - a.Y()))
+                b.UpdateEdge(edge, first, other, face, _PCURVE_PRECISION)
+                b.Add(wire, edge.Oriented(TopAbs_REVERSED))
+            elif tr.edge in self.mated:  # a mated edge's second face: the same edge, this face's pcurve
+                edge, first = self.mated.pop(tr.edge)
+                turned = tr.reversed != first.reversed
+                f0, f1 = _first_range(edge)
+                b.UpdateEdge(edge, _onto(c2, f0, f1, turned), face, _PCURVE_PRECISION)
+                b.Range(edge, face, f0, f1)
+                self.two_pcurves.append((edge, face))
+                b.Add(wire, edge.Oriented(TopAbs_REVERSED if turned else TopAbs_FORWARD))
+            else:
+                edge = self._new_edge(tr, c2, face)
+                if tr.edge >= 0 and uses.count(tr.edge) == 2:
+                    seams[tr.edge] = (edge, c2)
+                elif tr.edge >= 0 and len(self.faces_of_edge[tr.edge]) == 2:
+                    self.mated[tr.edge] = (edge, tr)
+                b.Add(wire, edge)
+        return wire
+
+    def _new_edge(self, tr, c2, face):
+        """The edge of trim ``tr`` (its pcurve ``c2`` on ``face``) between its vertices; a singular
+        trim's is degenerated."""
+        from OCP.TopAbs import TopAbs_FORWARD, TopAbs_REVERSED
+        from OCP.TopoDS import TopoDS_Edge
+
+        b = self.b
+        edge = TopoDS_Edge()
+        b.MakeEdge(edge)
+        b.UpdateEdge(edge, c2, face, _PCURVE_PRECISION)
+        b.Range(edge, face, c2.FirstParameter(), c2.LastParameter())
+        e = self.t.edges[tr.edge] if tr.edge >= 0 else None
+        v0 = tr.vertex if e is None else (e.v1 if tr.reversed else e.v0)
+        v1 = tr.vertex if e is None else (e.v0 if tr.reversed else e.v1)
+        b.Add(edge, self.vertex(v0).Oriented(TopAbs_FORWARD))
+        b.Add(edge, self.vertex(v1).Oriented(TopAbs_REVERSED))
+        if e is None:
+            b.Degenerated(edge, True)
+        return edge
 
 
 def _same_parameter(edge, face, samples: int = 33) -> None:
