@@ -122,15 +122,17 @@ def test_arap_flattens_a_developable_half_isometrically(fixture_shapes):
     assert mx <= 1e-3
 
 
-def test_spreading_lowers_the_largest_error_and_not_the_mean(lofted_halves):
-    from wrinkle_cq.pattern.arap import length_errors, spread_distortion
+def test_spreading_lowers_the_mean_and_not_the_largest_error(lofted_halves):
+    """The reweighting on the lofted last's plain halves: neither figure worse than the plain
+    pattern's, the mean at least 5 % lower, the largest error within MAX_TARGET."""
+    from wrinkle_cq.pattern.arap import MAX_TARGET, length_errors, spread_distortion
 
     for pat in lofted_halves:
         U, info = spread_distortion(pat.points3d, pat.triangles, pat.flat)
         _, mx, mean = length_errors(pat.points3d, U, pat.triangles)
-        assert mean <= pat.report["length_error"]["mean"] + 1e-12
-        assert mx <= pat.report["length_error"]["max"] - 0.01  # at least 1 % of length lower
-        assert info["steps"] > 0 and info["max"] == pytest.approx(mx)
+        plain = pat.report["length_error"]
+        assert mean <= 0.95 * plain["mean"] and mx <= min(plain["max"], MAX_TARGET)
+        assert info["steps"] > 0 and info["max"] == pytest.approx(mx) and info["least_mean"] <= mean
 
 
 @pytest.mark.parametrize("name,faces", [("shoe_last", [1, 3]), ("lofted_last", None)])
@@ -182,3 +184,115 @@ def test_forme_in_a_job_file(tmp_path):
                                        'output = "o.dxf"\nparameters = { centre = [0, 0, 0] }\n')
     with pytest.raises(wq.WrinkleError, match="centre"):
         load_jobs(tmp_path / "bad.toml")
+
+
+# ----------------------------------------------------------------------------- the centre line as a curve
+
+
+def _section_file(shape, faces, point, normal, path):
+    """The plane's section of the upper (its front and back arcs) written to a STEP curve file."""
+    from OCP.BRepAlgoAPI import BRepAlgoAPI_Section
+    from OCP.gp import gp_Dir, gp_Pln, gp_Pnt
+
+    from wrinkle_cq.geometry.shell import Shell
+    from wrinkle_cq.geometry.topology import make_compound
+
+    sh = Shell(shape)
+    upper = make_compound([sh.faces[i] for i in (faces if faces is not None else range(sh.n_faces))])
+    sec = BRepAlgoAPI_Section(upper, gp_Pln(gp_Pnt(*map(float, point)), gp_Dir(*map(float, normal))), False)
+    sec.Build()
+    return wq.write_step(sec.Shape(), path)
+
+
+def test_a_centre_curve_equal_to_the_planes_section_gives_the_planes_halves(fixture_shapes, tmp_path):
+    """The shoe last's upper cut along the curves where the rule's plane meets it (a STEP file,
+    imprinted) and cut by that plane: the same halves. Tolerances: 3D areas 1e-5 relative (the
+    same surface cut along the same line), flat areas 1e-4, the outlines within 0.5 mm of each
+    other (Hausdorff; the two cuts' tessellations differ along the cut), the mean formes within
+    0.3 mm, the largest length errors within 0.002 (plain per-half patterns: no reweighting to
+    amplify the tessellations' difference)."""
+    from wrinkle_cq.pattern.forme import _distance
+
+    shape, faces = fixture_shapes["shoe_last"], [1, 3]
+    point, normal = centre_plane(shape, faces)
+    path = _section_file(shape, faces, point, normal, tmp_path / "centre.step")
+    by_plane = forme(shape, faces, centre=(point, normal), spread=False)
+    by_curve = forme(shape, faces, curve=path, spread=False)
+    assert by_curve.report["centre"]["curve"]["kind"] == "file"
+    assert np.allclose(by_curve.report["centre"]["normal"], normal, atol=1e-6)  # the fitted plane, turned as the rule's
+    for key in ("inside", "outside"):
+        a, b = by_plane.report[key], by_curve.report[key]
+        assert b["area"]["exact"] == pytest.approx(a["area"]["exact"], rel=1e-5)
+        assert b["area"]["flat"] == pytest.approx(a["area"]["flat"], rel=1e-4)
+        assert b["length_error"]["max"] == pytest.approx(a["length_error"]["max"], abs=2e-3)
+        assert b["outline"]["centre"]["3d"] == pytest.approx(a["outline"]["centre"]["3d"], rel=1e-4)
+        la, lb = getattr(by_plane, key).outline[0], getattr(by_curve, key).outline[0]
+        assert max(_distance(la, lb).max(), _distance(lb, la).max()) <= 0.5
+    assert max(_distance(by_plane.mean, by_curve.mean).max(), _distance(by_curve.mean, by_plane.mean).max()) <= 0.3
+
+
+def test_a_centre_curve_in_the_cli_the_workplane_and_a_job(tmp_path):
+    """The cylinder band cut along its two generators at x = 0 (a curve file, and a CadQuery
+    compound of the two edges): two rectangles, as the plane x = 0 gives; a curve that does not
+    reach the top line is refused (one line, exit 2); the job key ``curve``."""
+    import subprocess
+    import sys
+
+    import cadquery as cq
+    from conftest import fixture_path
+
+    import wrinkle_cq.apps.plugin  # noqa: F401  (registers Workplane.forme)
+    from wrinkle_cq.apps.batch import load_jobs, run_batch
+
+    lines = [cq.Edge.makeLine(cq.Vector(0, s * R, 0), cq.Vector(0, s * R, H)) for s in (1, -1)]
+    wq.write_step(cq.Compound.makeCompound(lines).wrapped, tmp_path / "gen.step")
+    short = cq.Edge.makeLine(cq.Vector(0, R, 0), cq.Vector(0, R, H / 2))  # ends inside the face
+    wq.write_step(cq.Compound.makeCompound([short, lines[1]]).wrapped, tmp_path / "short.step")
+    out = tmp_path / "f.dxf"
+    r = subprocess.run([sys.executable, "-m", "wrinkle_cq", "forme", str(fixture_path("cylinder")), "--curve",
+                        str(tmp_path / "gen.step"), "-o", str(out)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert "inside: length error max 0.00 %" in r.stdout and "outside: length error max 0.00 %" in r.stdout
+    r = subprocess.run([sys.executable, "-m", "wrinkle_cq", "forme", str(fixture_path("cylinder")), "--curve",
+                        str(tmp_path / "short.step"), "-o", str(tmp_path / "g.dxf")], capture_output=True, text=True)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and not (tmp_path / "g.dxf").exists()
+    wp = cq.importers.importStep(str(fixture_path("cylinder"))).forme(curve=cq.Compound.makeCompound(lines))
+    for key in ("inside", "outside"):
+        assert wp.forme.report[key]["area"]["flat"] == pytest.approx(np.pi * R * H, rel=1e-3)
+    (tmp_path / "jobs.toml").write_text(
+        f'[[job]]\ninput = "{fixture_path("cylinder")}"\noperator = "forme"\ncurve = "gen.step"\n'
+        'output = "out/{stem}_forme.dxf"\n')
+    res = run_batch(load_jobs(tmp_path / "jobs.toml"), workers=1, progress=False)
+    assert [x.status for x in res] == ["done"], res[0].error
+    assert res[0].summary["inside"] <= 1e-3 and res[0].summary["outside"] <= 1e-3
+    (tmp_path / "bad.toml").write_text(
+        f'[[job]]\ninput = "{fixture_path("cylinder")}"\noperator = "forme"\ncurve = "gen.step"\n'
+        'output = "o.dxf"\nparameters = { centre = { point = [0, 0, 0], normal = [1, 0, 0] } }\n')
+    with pytest.raises(wq.WrinkleError, match="centre"):
+        load_jobs(tmp_path / "bad.toml")
+
+
+# ----------------------------------------------------------------------------- a wrinkled upper
+
+
+def test_a_wrinkled_uppers_forme_carries_the_wrinkles_material(fixture_shapes):
+    """Parametric wrinkles on the lofted last's top line, then the forme of the wrinkled upper
+    cut by the smooth last's centre plane (the pattern maker's line): its halves' 3D areas add up
+    to the wrinkled area OCCT measures (5e-4: the split's halves, measured on their own, miss
+    ~1e-4 of the lofted last's area), their flat areas to it within the forme's area tolerance
+    (1 %, module docstring), and they hold more material than the smooth upper's forme."""
+    src = fixture_shapes["lofted_last"]
+    res = wq.parametric_wrinkle(src, [2], amplitude=4.0, extent=20.0, count=12)
+    area = res.report["area"]
+    assert area["after"] > area["before"]
+    centre = centre_plane(src)
+    smooth, wrinkled = forme(src, centre=centre), forme(res, centre=centre)
+
+    def total(fm, what):
+        return sum(fm.report[k]["area"][what] for k in ("inside", "outside"))
+
+    assert total(wrinkled, "exact") == pytest.approx(area["after"], rel=5e-4)
+    assert total(wrinkled, "flat") == pytest.approx(area["after"], rel=0.01)
+    assert total(smooth, "exact") == pytest.approx(area["before"], rel=5e-4)
+    assert total(wrinkled, "flat") > total(smooth, "flat")
+    assert total(wrinkled, "flat") - total(smooth, "flat") >= 0.25 * (area["after"] - area["before"])

@@ -92,7 +92,8 @@ OPERATORS: dict[str, dict[str, Any]] = {
                "suffix": ".step"},
     "flatten": {"required": (), "optional": ("faces", "cut", "deflection", "angle", "iterations"), "edges": False,
                 "suffix": ".dxf"},
-    "forme": {"required": (), "optional": ("faces", "centre", "foot", "deflection"), "edges": False, "suffix": ".dxf"},
+    "forme": {"required": (), "optional": ("faces", "centre", "curve_tolerance", "foot", "deflection"), "edges": False,
+              "suffix": ".dxf"},  # its centre line may be the job's curve (a file)
 }
 # what an operator's output holds (io.shapes.OUTPUT_SUFFIXES)
 _WRITES = {"offset": "curve", "flatten": "pattern", "forme": "pattern"}
@@ -360,6 +361,10 @@ def load_jobs(path) -> list[Job]:
                     raise _bad(src, jname, "edges", f"must be a non-empty list of edge indices, got {edges!r}")
             else:
                 curve = _check_curve(src, jname, given[0], merged[given[0]], base)
+        elif given == ["curve"] and op == "forme":  # the forme's centre line as a curve file
+            if "centre" in j.get("parameters", {}):
+                raise _bad(src, jname, "curve", "and parameters.centre both give the centre line: give one")
+            curve = _check_curve(src, jname, "curve", merged["curve"], base)
         elif given:
             raise _bad(src, jname, given[0], f"is not used by the {op} operator (use parameters.faces or body)")
         body = merged.get("body")
@@ -604,7 +609,7 @@ def _execute(job: Job) -> dict:
         from ..pattern.forme import forme
 
         centre = p.pop("centre", None)
-        fm = forme(shape, faces, centre=None if centre is None else (centre["point"], centre["normal"]), **p)
+        fm = forme(shape, faces, centre=None if centre is None else (centre["point"], centre["normal"]), curve=c, **p)
         fm.dxf(job.output) if str(job.output).lower().endswith(".dxf") else fm.image(job.output)
         rep = fm.report
         summary = {k: rep[k]["length_error"]["max"] for k in ("inside", "outside")}

@@ -391,13 +391,13 @@ def _pattern_args(p, output: str, image: str) -> None:
     p.add_argument("--force", action="store_true", help="allow overwriting the input file")
 
 
-def _pattern_input(args):
+def _pattern_input(args, extra_inputs=()):
     """For flatten and forme: the outputs planned, the shape read and the faces picked
     (``--faces`` indices or names, or ``--body NAME``; None: all)."""
     from .selectors import resolve_words
 
     _plan(args, (args.output, "output"), (args.svg, "SVG"), (args.png, "PNG"), (args.report, "report"),
-          force=args.force)
+          force=args.force, extra_inputs=extra_inputs)
     if args.body is not None and args.faces is not None:
         raise ParameterError("--body and --faces both pick the faces: give one")
     shape = _read(args).shape
@@ -442,8 +442,9 @@ def _centre(text: str):
 def _cmd_forme(args) -> int:
     from ..pattern.forme import forme
 
-    shape, faces = _pattern_input(args)
-    fm = forme(shape, faces, centre=args.centre, foot=args.foot, deflection=args.deflection)
+    shape, faces = _pattern_input(args, [] if args.curve is None else [(args.curve, "curve")])
+    fm = forme(shape, faces, centre=args.centre, curve=args.curve, curve_tolerance=args.curve_tolerance,
+               foot=args.foot, deflection=args.deflection)
     r = _write_pattern_files(args, fm)
     half = "; ".join(f"{k}: length error max {100 * r[k]['length_error']['max']:.2f} % mean "
                      f"{100 * r[k]['length_error']['mean']:.2f} %, area {100 * r[k]['area']['flat_vs_exact']:+.2f} %"
@@ -629,8 +630,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     fo = sub.add_parser("forme", help="the last's upper in two flat halves (inside, outside) and the mean forme (DXF)")
     _pattern_args(fo, "DXF file (layers INSIDE, OUTSIDE, MEAN, CENTRE; mm)", "both halves with their stretch maps")
-    fo.add_argument("--centre", type=_centre, default=None, metavar="PX,PY,PZ;NX,NY,NZ",
+    cl = fo.add_mutually_exclusive_group()
+    cl.add_argument("--centre", type=_centre, default=None, metavar="PX,PY,PZ;NX,NY,NZ",
                     help="the centre plane (default: the rule of wrinkle_cq.pattern.forme)")
+    cl.add_argument("--curve", metavar="FILE", help="the centre line as the curves in a STEP/IGES/BREP file (front and "
+                    "back, each from the top line to the feather line), projected and imprinted")
+    fo.add_argument("--curve-tolerance", type=_number("curve_tolerance"), default=1.0, metavar="D",
+                    help="largest distance (mm) of the --curve curves from the upper (default 1)")
     fo.add_argument("--foot", choices=["right", "left"], default="right", help="which half is the inside")
     fo.set_defaults(func=_cmd_forme)
 

@@ -149,9 +149,9 @@ def edge_through(points) -> "TopoDS_Edge":
     return BRepBuilderAPI_MakeEdge(interpolate(pts)).Edge()
 
 
-def chain_wire(edges, what: str, tol: float = 1e-4) -> "TopoDS_Wire":
-    """One wire from ``edges`` chained end to end (``ShapeAnalysis_FreeBounds``, ends within
-    ``tol`` mm joined); refused when they make several separate curves."""
+def chain_wires(edges, what: str, tol: float = 1e-4) -> list:
+    """The wires ``edges`` make chained end to end (``ShapeAnalysis_FreeBounds``, ends within
+    ``tol`` mm joined): one per separate curve."""
     from OCP.ShapeAnalysis import ShapeAnalysis_FreeBounds
     from OCP.TopTools import TopTools_HSequenceOfShape
     from OCP.TopoDS import TopoDS
@@ -163,10 +163,17 @@ def chain_wire(edges, what: str, tol: float = 1e-4) -> "TopoDS_Wire":
         seq.Append(e)
     wires = TopTools_HSequenceOfShape()
     ShapeAnalysis_FreeBounds.ConnectEdgesToWires_s(seq, tol, False, wires)
-    if wires.Length() != 1:
-        raise ShapeError(f"{what} makes {wires.Length()} separate curves (ends more than {tol:g} mm apart); "
+    return [TopoDS.Wire_s(wires.Value(i)) for i in range(1, wires.Length() + 1)]
+
+
+def chain_wire(edges, what: str, tol: float = 1e-4) -> "TopoDS_Wire":
+    """One wire from ``edges`` chained end to end (:func:`chain_wires`); refused when they make
+    several separate curves."""
+    wires = chain_wires(edges, what, tol)
+    if len(wires) != 1:
+        raise ShapeError(f"{what} makes {len(wires)} separate curves (ends more than {tol:g} mm apart); "
                          "give one curve")
-    return TopoDS.Wire_s(wires.Value(1))
+    return wires[0]
 
 
 def as_wire(curve) -> "TopoDS_Wire":

@@ -26,7 +26,7 @@ from OCP.STEPControl import STEPControl_AsIs, STEPControl_Reader, STEPControl_Wr
 from OCP.TopoDS import TopoDS_Shape
 
 from ..errors import InputFileError, OutputFileError
-from ..geometry.curves import chain_wire
+from ..geometry.curves import chain_wire, chain_wires
 from ..geometry.sewing import check_tolerance, sew
 from ..geometry.topology import as_topods, edges_of, faces_of, to_cq
 from .paths import disk_full, plan, readable_alias, show, write_atomic as _write_atomic
@@ -368,12 +368,8 @@ def write_brep(shape: Any, path: str | os.PathLike) -> Path:
     return write_atomic(path, _write)
 
 
-def read_curve(path) -> "TopoDS_Wire":
-    """The curve in a STEP, IGES or BREP file (its edges chained into one wire, mm).
-
-    Raises :class:`~wrinkle_cq.errors.InputFileError` for a file that cannot be read, holds no
-    edges, or holds faces (a surface model, not curves), :class:`~wrinkle_cq.errors.ShapeError`
-    for several separate curves."""
+def _curve_edges(path) -> list:
+    """The edges of a STEP, IGES or BREP curve file (refused: unreadable, no edges, faces)."""
     shape, _ = read_raw(path, ("step", "iges", "brep"))
     if faces_of(shape):
         raise InputFileError(f"{show(Path(path))}: the file holds faces (a surface model), not curves: give the "
@@ -381,4 +377,19 @@ def read_curve(path) -> "TopoDS_Wire":
     edges = edges_of(shape)
     if not edges:
         raise InputFileError(f"{show(Path(path))}: the file holds no edges or wires")
-    return chain_wire(edges, show(Path(path)))
+    return edges
+
+
+def read_curve(path) -> "TopoDS_Wire":
+    """The curve in a STEP, IGES or BREP file (its edges chained into one wire, mm).
+
+    Raises :class:`~wrinkle_cq.errors.InputFileError` for a file that cannot be read, holds no
+    edges, or holds faces (a surface model, not curves), :class:`~wrinkle_cq.errors.ShapeError`
+    for several separate curves."""
+    return chain_wire(_curve_edges(path), show(Path(path)))
+
+
+def read_curves(path) -> list:
+    """The curves in a STEP, IGES or BREP file: its edges chained into wires, one per separate
+    curve (mm); refused as :func:`read_curve` refuses a file."""
+    return chain_wires(_curve_edges(path), show(Path(path)))

@@ -7,13 +7,24 @@ energy libigl's ``arap_solve`` minimises (``tests/test_forme.py`` holds the two 
 other). Global step: the sparse normal equations ``G^T W G U = G^T W R``, one vertex pinned,
 factorised once per weight set (``scipy.sparse.linalg.splu``).
 
-:func:`spread_distortion` is iteratively reweighted ARAP towards the least largest length error
-(an L_p approximation of min-max): starting from the converged map, the triangles whose length
-error is near the largest get weight ``ALPHA (e / e_max)^P`` added, step after step, as long as
-the area-weighted mean length error stays within ``budget`` (default: the given map's mean, so
-that the result is no worse on average than the map it starts from); the map with the least
-largest error is kept. (Holding the mean to the converged unweighted ARAP's instead leaves no
-room: the first reweighting step already raises it.) Units: mm, the map in the xy
+:func:`spread_distortion` lowers the two figures the report gives, the area-weighted mean
+and the largest of the per-triangle length error ``max_i |sigma_i - 1|``, by iteratively
+reweighted steps from the converged unweighted map:
+
+1. the mean: weights ``max(e, E_FLOOR)^(LP - 2)`` (an L_p norm, p < 2, of the error instead of
+   ARAP's squares: the error is let gather where it must instead of being smeared everywhere),
+   and a local step that leaves each triangle's smaller singular-value deviation free up to
+   ``GAMMA`` times its larger one (its residual is then close to the larger deviation, the
+   length error measured, rather than the Frobenius norm of both);
+2. the largest: after ``MEAN_ROUNDS`` rounds, the triangles near the largest error get weight
+   ``ALPHA (e / e_max)^P`` more, round after round (an L_p approximation of min-max).
+
+Of the rounds' maps whose mean is at most ``budget`` (default: the given map's mean), the one
+with the least mean among those whose largest error is within the tolerance ``MAX_TARGET`` (a
+pattern maker's: the largest stretch a leather upper takes up when lasted) and the given map's
+largest is kept (so neither figure is worse than the given map's); if none is,
+the one with the least largest error among those whose mean is at most ``1 + MEAN_SLACK`` times
+the least mean reached. Units: mm, the map in the xy
 plane.
 """
 
@@ -23,11 +34,17 @@ import numpy as np
 
 from .export import triangle_stretch
 
-ALPHA = 1.0  # weight added per step to a triangle at the largest length error
+ALPHA = 2.0  # weight added per round to a triangle at the largest length error
 P = 16  # sharpness: a triangle at 90 % of the largest error gets 0.9**16 = 0.19 of that
-STEPS = 12  # reweighting steps at most
+LP = 1.1  # the L_p norm of the length error the weights aim at (2: ARAP's)
+E_FLOOR = 0.003  # length errors below this weigh as this in the L_p weights
+GAMMA = 0.9  # a triangle's smaller singular-value deviation is free up to GAMMA x its larger one
+MEAN_ROUNDS = 10  # rounds on the mean alone before the largest error is reweighted
+ROUNDS = 45  # reweighting rounds in all
+MAX_TARGET = 0.11  # the largest length error aimed at
+MEAN_SLACK = 0.02  # the kept map's mean is at most (1 + MEAN_SLACK) x the least mean reached
 ARAP_STEPS = 100  # local-global steps of the first (unweighted) solve
-STEP_ITERATIONS = 20  # local-global steps after each reweighting
+STEP_ITERATIONS = 15  # local-global steps after each reweighting
 
 
 def gradient_operator(P3: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -52,9 +69,11 @@ def gradient_operator(P3: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.nda
 
 
 def weighted_arap(P3: np.ndarray, T: np.ndarray, U0: np.ndarray, weights: np.ndarray | None = None,
-                  iterations: int = ARAP_STEPS, pin: int = 0) -> np.ndarray:
+                  iterations: int = ARAP_STEPS, pin: int = 0, gamma: float = 0.0) -> np.ndarray:
     """The flat map (n, 2) minimising ``sum_t w_t A_t |J_t - R_t|^2`` from ``U0`` by
-    ``iterations`` local-global steps, vertex ``pin`` held where ``U0`` has it."""
+    ``iterations`` local-global steps, vertex ``pin`` held where ``U0`` has it. ``gamma`` > 0:
+    the local target is ``R_t`` times J_t's singular values clipped to ``1 +- gamma m_t`` (m_t
+    their larger deviation from 1), not the rotation alone (module docstring)."""
     import scipy.sparse as sp
     from scipy.sparse.linalg import splu
 
@@ -71,10 +90,15 @@ def weighted_arap(P3: np.ndarray, T: np.ndarray, U0: np.ndarray, weights: np.nda
     fixed = L[:, [pin]] @ U[[pin]]
     for _ in range(int(iterations)):
         J = np.einsum("tij,tjk->tik", D, U[T])  # (grad x, grad y) as columns
-        Us, _, Vt = np.linalg.svd(J)
+        Us, sv, Vt = np.linalg.svd(J)
         flip = np.linalg.det(Us @ Vt) < 0
         Us[flip, :, 1] *= -1.0
-        R = Us @ Vt
+        if gamma > 0.0:
+            sv[flip, 1] *= -1.0
+            m_t = gamma * np.max(np.abs(sv - 1.0), axis=1, keepdims=True)
+            R = Us @ ((1.0 + np.clip(sv - 1.0, -m_t, m_t))[:, :, None] * Vt)
+        else:
+            R = Us @ Vt
         rhs = np.asarray(G.T @ (W @ R.reshape(2 * m, 2)) - fixed)
         U[keep] = lu.solve(rhs[keep])
     return U
@@ -90,28 +114,32 @@ def length_errors(P3: np.ndarray, U: np.ndarray, T: np.ndarray) -> tuple[np.ndar
 def spread_distortion(P3: np.ndarray, T: np.ndarray, U0: np.ndarray, budget: float | None = None,
                       stop=None) -> tuple[np.ndarray, dict]:
     """The flat map with the least largest length error whose mean stays within ``budget``
-    (default: ``U0``'s mean), by the reweighting of the module docstring. ``stop()``, when given,
-    is called between steps (a signal check). Returns ``(U, {steps, max, mean})``."""
+    (default: ``U0``'s mean), chosen among the rounds' maps as the module docstring says. ``stop()``, when given, is called between rounds (a
+    signal check). Returns ``(U, {steps, max, mean, least_mean, start_max, start_mean})``."""
     _, mx0, mean0 = length_errors(P3, U0, T)
+    budget = mean0 if budget is None else float(budget)
     U = weighted_arap(P3, T, U0)
     le, mx, mn = length_errors(P3, U, T)
-    budget = mean0 if budget is None else float(budget)
-    best = (mx, mn, U, 0)
-    if mn > budget:
-        best = (mx0, mean0, np.array(U0, dtype=float), 0)
-    w = np.ones(len(T))
-    for step in range(1, STEPS + 1):
+    maps = [(mx, mn, U, 0)]
+    lam = np.zeros(len(T))
+    for step in range(1, ROUNDS + 1):
         if stop is not None:
             stop()
-        w = w + ALPHA * (le / le.max()) ** P
-        U2 = weighted_arap(P3, T, U, w, STEP_ITERATIONS)
-        le2, mx2, mn2 = length_errors(P3, U2, T)
-        if mn2 > budget:
-            break
-        U, le = U2, le2
-        if mx2 < best[0]:
-            best = (mx2, mn2, U2, step)
-    return best[2], {"steps": best[3], "max": best[0], "mean": best[1], "start_max": mx0, "start_mean": mean0}
+        base = np.maximum(le, E_FLOOR) ** (LP - 2.0)
+        if step > MEAN_ROUNDS:
+            lam = lam + ALPHA * (le / le.max()) ** P
+        U = weighted_arap(P3, T, U, base / np.median(base) * (1.0 + lam), STEP_ITERATIONS, gamma=GAMMA)
+        le, mx, mn = length_errors(P3, U, T)
+        maps.append((mx, mn, U, step))
+    least = min(m[1] for m in maps)
+    within = [m for m in maps if m[1] <= budget and m[0] <= min(MAX_TARGET, mx0)]
+    ok = [m for m in maps if m[1] <= min(budget, (1.0 + MEAN_SLACK) * least)]
+    if within:
+        best = min(within, key=lambda m: m[1])
+    else:
+        best = min(ok, key=lambda m: m[0]) if ok else (mx0, mean0, np.array(U0, dtype=float), 0)
+    return best[2], {"steps": best[3], "max": best[0], "mean": best[1], "least_mean": least, "start_max": mx0,
+                     "start_mean": mean0}
 
 
 __all__ = ["gradient_operator", "length_errors", "spread_distortion", "weighted_arap"]

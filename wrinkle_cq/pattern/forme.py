@@ -14,15 +14,21 @@ the inside (medial) and the outside (lateral) halves, flattens each, and average
    line's principal axis; it is then turned about the vertical through the back point, within
    ``BALANCE_DEG``, until the larger of the two halves' mean length errors is least (a pattern
    maker balances the halves; the report gives the angle). The registration points are where
-   the plane meets the feather line at the toe and the top line at the back.
+   the plane meets the feather line at the toe and the top line at the back. Or the centre
+   line is given as curves (``curve=``: the front one and the back one, each from the top line
+   to the feather line), imprinted into the upper as the operators' curve options are
+   (:func:`~wrinkle_cq.wrinkle.imprint.imprint`); the plane fitted to them names the sides.
 2. **Inside and outside**: with the toe pointing along +x and up along +z, a right foot's
    inside is +y (``foot="right"``: the half on the side of ``up x (toe - back)``), a left
    foot's the other half.
 3. **Flattening**: each half by LSCM then ARAP (:func:`~wrinkle_cq.pattern.flatten.flatten`,
    the plain per-half pattern, whose figures the report keeps), then reweighted ARAP
-   (:func:`~wrinkle_cq.pattern.arap.spread_distortion`) that lowers the largest length error while
-   the mean stays at most the plain one's: the distortion spread over the toe and the heel instead
-   of peaking at one place. The centre line is kept as the smooth edge the flattening lays it.
+   (:func:`~wrinkle_cq.pattern.arap.spread_distortion`) that lowers the mean length error and
+   then the largest (the mean kept below the plain one's): the distortion spread over the toe and
+   the heel instead of peaking at one place. It pays in area: the flat halves come out up to
+   ~0.6 % smaller than the 3D ones on real lasts (plain ARAP: ~0.1 %); the forme's area
+   tolerance is 1 % (a wrinkled upper's forme holds its wrinkles' material to that). The centre
+   line is kept as the smooth edge the flattening lays it.
 4. **Registration and mean**: each flat half is moved rigidly (the outside one mirrored) so
    that its toe point is at the origin and its back point on the +x axis (the halves are mirror
    images, both flattened seen from outside the last, so the mirrored outside lies on the inside); the
@@ -44,11 +50,15 @@ import numpy as np
 
 from ..errors import ParameterError, ShapeError
 from ..geodesics.tracer import shell_of
+from ..geometry.curves import CurveFile, chain_wires, wire_points
 from ..geometry.display import Viewable
 from ..geometry.shell import Shell, chain_points
-from ..geometry.topology import make_compound
+from ..geometry.topology import edges_of, make_compound
 from ..io.paths import check_tail
+from ..io.shapes import read_curves
+from ..validation import check_number
 from ..io.shapes import write_atomic
+from ..wrinkle.imprint import curve_spec, describe, imprint
 from ..wrinkle.report import WrinkleResult
 from ..wrinkle.splice import Split
 from .arap import length_errors, spread_distortion
@@ -298,6 +308,82 @@ def _split(shell: Shell, faces, point, normal):
     return plus, minus
 
 
+def _curve_wires(curve) -> list:
+    """The centre line given as a curve: a curve file's (path or :class:`~wrinkle_cq.geometry.curves.CurveFile`)
+    or an OCP/CadQuery edge, wire or compound's separate curves, as wires."""
+    spec = curve_spec(curve)
+    if spec is None or not (isinstance(spec, CurveFile) or hasattr(spec, "ShapeType")):
+        raise ParameterError("the centre curve must be a curve file or an edge, wire or compound of edges")
+    return read_curves(spec.path) if isinstance(spec, CurveFile) else chain_wires(edges_of(spec), "the centre curve")
+
+
+def _curve_split(shell: Shell, faces, curve, tolerance: float):
+    """The upper cut along the centre line given as curves (each imprinted as the operators'
+    curve options are, :func:`~wrinkle_cq.wrinkle.imprint.imprint`, its ends on the top and the
+    feather lines): the two face sets either side, and points every <= 0.5 mm along the imprinted
+    curves (mm)."""
+    cur = shell_of(make_compound([shell.faces[i] for i in faces]))
+    samples = []
+    for w in _curve_wires(curve):
+        imp = imprint(cur, w, tolerance)
+        if not imp.imprinted:
+            raise ShapeError("the centre curve does not cut the upper: each of its curves must run from the top line "
+                             "to the feather line (ends on the upper's free boundary)")
+        cur = Shell(imp.shape)
+        samples.append(wire_points(imp.curve, 0.5)[0])
+    tol = 1e-2  # mm: an edge of the imprinted curve lies on it (its samples' chords: ~1e-3 mm)
+    parent = list(range(cur.n_faces))
+
+    def root(i):
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    for ei, fl in enumerate(cur.edge_faces):
+        if len(fl) == 2 and not _on_polylines(_edge_points(cur.edges[ei]), samples, tol).all():
+            parent[root(fl[0])] = root(fl[1])
+    groups: dict = {}
+    for f in range(cur.n_faces):
+        groups.setdefault(root(f), []).append(cur.faces[f])
+    if len(groups) != 2:
+        raise ShapeError(f"the centre curve cuts the upper in {len(groups)} piece(s), not 2: give the centre line down "
+                         "the front (throat to toe) and down the back (top line to feather line)")
+    return list(groups.values()), samples
+
+
+def _edge_points(edge, k: int = 3) -> np.ndarray:
+    """``k`` points (mm) inside an edge, evenly spaced in its parameter."""
+    from OCP.BRepAdaptor import BRepAdaptor_Curve
+
+    ad = BRepAdaptor_Curve(edge)
+    t = np.linspace(ad.FirstParameter(), ad.LastParameter(), k + 2)[1:-1]
+    return np.array([(lambda q: (q.X(), q.Y(), q.Z()))(ad.Value(float(x))) for x in t])
+
+
+def _on_polylines(P: np.ndarray, lines, tol: float) -> np.ndarray:
+    """Whether each 3D point lies within ``tol`` mm of one of the open polylines."""
+    d = np.full(len(P), np.inf)
+    for L in lines:
+        a, b = L[:-1], L[1:]
+        ab = b - a
+        t = np.clip(np.einsum("pij,ij->pi", P[:, None, :] - a[None], ab) / np.maximum(np.sum(ab * ab, 1), 1e-300),
+                    0.0, 1.0)
+        d = np.minimum(d, np.min(np.linalg.norm(P[:, None, :] - (a[None] + t[..., None] * ab[None]), axis=2), axis=1))
+    return d <= tol
+
+
+def _side(fs, point, normal) -> float:
+    """Area-weighted mean signed distance (mm) of the faces ``fs`` from the plane."""
+    from OCP.BRepGProp import BRepGProp
+    from OCP.GProp import GProp_GProps
+
+    g = GProp_GProps()
+    BRepGProp.SurfaceProperties_s(make_compound(fs), g)
+    c = g.CentreOfMass()
+    return float((np.array([c.X(), c.Y(), c.Z()]) - point) @ normal)
+
+
 def _register(pat: Pattern, toe3, back3, mirror: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The rigid map (mirrored about the toe-back axis when ``mirror``) putting the flat toe point
     at the origin and the back point on +x: returns (rotation 2x2, translation, flat toe/back).
@@ -363,8 +449,9 @@ def _where(P, T, lerr, back, toe, up) -> dict:
             "length_error": float(lerr[worst])}
 
 
-def forme(shape, faces: Sequence[int] | None = None, *, centre: Any = None, foot: str = "right",
-          deflection: float | None = None, spread: bool = True, balance: bool = True) -> Forme:
+def forme(shape, faces: Sequence[int] | None = None, *, centre: Any = None, curve: Any = None,
+          curve_tolerance: float = 1.0, foot: str = "right", deflection: float | None = None, spread: bool = True,
+          balance: bool = True) -> Forme:
     """A last's upper (or a wrinkled upper) as the pattern maker's forme: two flat halves cut
     along the centre line, inside and outside, and their mean (module docstring).
 
@@ -373,12 +460,19 @@ def forme(shape, faces: Sequence[int] | None = None, *, centre: Any = None, foot
     shape : shape, or a :class:`~wrinkle_cq.wrinkle.report.WrinkleResult` (its wrinkled shape: the
         forme then carries the wrinkles' extra material)
     faces : the upper's face indices (default: all faces, which must be one body)
-    centre : ``(point, normal)`` of the centre plane (mm); None: :func:`centre_plane`'s rule
+    centre : ``(point, normal)`` of the centre plane (mm); None (and no ``curve``): :func:`centre_plane`'s rule
+    curve : the centre line as curves instead (a STEP/IGES/BREP file's path, or an edge, wire or
+        compound): the front one and the back one, each from the top line to the feather line,
+        imprinted into the upper as the operators' curve options are (at most ``curve_tolerance``
+        mm from it, then projected). The plane fitted to them (its normal turned to the inside of
+        a right foot, ``up x (toe - back)``) names the sides and finds the registration points,
+        which are then moved to the nearest points of the imprinted curves.
+    curve_tolerance : mm, as the operators' ``curve_tolerance``
     foot : ``"right"`` or ``"left"``: which half is the inside
     deflection : tessellation chord deflection (mm), as in :func:`~wrinkle_cq.pattern.flatten.flatten`
     spread : reweight the flattening to lower the largest length error (False: the plain
         per-half LSCM + ARAP patterns)
-    balance : turn the rule's plane to balance the halves (no effect with ``centre`` given)
+    balance : turn the rule's plane to balance the halves (no effect with ``centre`` or ``curve`` given)
 
     Returns
     -------
@@ -392,9 +486,17 @@ def forme(shape, faces: Sequence[int] | None = None, *, centre: Any = None, foot
     faces = list(range(shell.n_faces)) if faces is None else [int(f) for f in faces]
     if len(shell.subshell(faces).components) > 1:
         raise ShapeError("the faces hold more than one body: give the upper's faces (faces=[...] / --body NAME)")
+    if centre is not None and curve is not None:
+        raise ParameterError("give the centre line as a plane (centre) or as a curve (curve), not both")
     top, feather = _top_and_feather(shell, faces)
-    rule = centre is None
-    if rule:
+    rule = centre is None and curve is None
+    lines = None
+    if curve is not None:
+        halves2, lines = _curve_split(shell, faces, curve, check_number("curve_tolerance", curve_tolerance))
+        allp = np.vstack(lines)
+        point = allp.mean(axis=0)
+        normal = np.linalg.svd(allp - point, full_matrices=False)[2][-1]
+    elif rule:
         point, normal = _rule_plane(top, feather)
     else:
         try:
@@ -408,7 +510,14 @@ def forme(shape, faces: Sequence[int] | None = None, *, centre: Any = None, foot
     if rule and balance:  # turn the plane about the vertical through the back point until the halves balance
         normal, balanced = _balanced(shell, faces, point, normal, _up(top, feather), deflection)
     pts = _registration_points(top, feather, point, normal)
-    plus, minus = _split(shell, faces, point, normal)
+    if lines is None:
+        plus, minus = _split(shell, faces, point, normal)
+    else:  # the fitted plane's normal to the inside of a right foot; the points onto the imprinted curve
+        toe, back = np.asarray(pts["toe"]), np.asarray(pts["back"])
+        normal = normal if normal @ np.cross(_up(top, feather), toe - back) > 0 else -normal
+        for k in ("toe", "back"):
+            pts[k] = allp[int(np.argmin(np.linalg.norm(allp - np.asarray(pts[k]), axis=1)))].tolist()
+        plus, minus = halves2 if _side(halves2[0], point, normal) > 0 else halves2[::-1]
     # a right foot's inside is +y with the toe along +x and up +z: the +normal side of up x (toe - back)
     inside_f, outside_f = (plus, minus) if foot == "right" else (minus, plus)
     halves, plain = {}, {}
@@ -418,7 +527,7 @@ def forme(shape, faces: Sequence[int] | None = None, *, centre: Any = None, foot
         halves[key] = _spread(pat) if spread else pat
     toe3, back3, up = (np.asarray(pts[k]) for k in ("toe", "back", "up"))
     report: dict = {"centre": {"point": point.tolist(), "normal": normal.tolist(), "rule": rule, **pts,
-                               "balance": balanced},
+                               "balance": balanced, "curve": None if lines is None else _curve_report(curve)},
                     "foot": foot, "spread": bool(spread)}
     reg, arcs = {}, {}
     for key, pat in halves.items():
@@ -429,8 +538,8 @@ def forme(shape, faces: Sequence[int] | None = None, *, centre: Any = None, foot
     mean = 0.5 * (arcs["inside"] + arcs["outside"])
     centre_lines = {}
     for key, pat in reg.items():
-        lines, lengths = _outline_parts(pat, point, normal, up)
-        centre_lines[key] = lines
+        flat_lines, lengths = _outline_parts(pat, point, normal, up, lines)
+        centre_lines[key] = flat_lines
         P, T = pat.points3d, pat.triangles
         lerr = np.max(np.abs(pat.stretch() - 1.0), axis=1)
         dist = _distance(mean, pat.outline[0])
@@ -471,16 +580,22 @@ def _spread(pat: Pattern) -> Pattern:
     return Pattern(outlines(U, T), {}, [], P3, U, T, r)
 
 
-def _outline_parts(pat: Pattern, point, normal, up):
+def _curve_report(curve) -> dict:
+    """How the centre curve was given, for the report."""
+    return describe(curve_spec(curve))
+
+
+def _outline_parts(pat: Pattern, point, normal, up, lines=None):
     """The flat centre-line polylines of a half, and the lengths (3D mesh, flat; mm) of its
-    outline's parts: ``centre`` (on the plane), ``top`` and ``feather`` (the rest, above and below
-    the middle height along ``up``)."""
+    outline's parts: ``centre`` (on the plane, or on the polylines ``lines`` of a centre curve),
+    ``top`` and ``feather`` (the rest, above and below the middle height along ``up``)."""
     import igl
 
     loop = np.asarray(igl.boundary_loop(np.ascontiguousarray(pat.triangles, dtype=np.int64)), dtype=np.int64)
     P, U = pat.points3d[loop], pat.flat[loop]
     size = max(float(np.ptp(pat.points3d, axis=0).max()), 1.0)
-    on = np.abs((P - point) @ normal) <= max(1e-4 * size, 2.0 * pat.report.get("deflection", 0.0))
+    tol = max(1e-4 * size, 2.0 * pat.report.get("deflection", 0.0))
+    on = np.abs((P - point) @ normal) <= tol if lines is None else _on_polylines(P, lines, tol)
     h = P @ up
     mid = 0.5 * (h.min() + h.max())
     nxt = np.roll(np.arange(len(loop)), -1)

@@ -10,7 +10,7 @@ in it, so that C is an edge chain like any other (``side="both"``, the whole-she
    mm): edges lying on the faces, with pcurves. A curve already on the shell (a plane section,
    distance below 1e-4 mm) is used as it is. NormalProjection can drop a piece of a long curve
    (seen: one face's part of a loop around the bundled upper); when the projected length is
-   not that of the curve of nearest points (to 0.5 %), C is instead the C2 spline through the
+   not that of the curve of nearest points (to 0.5 %), or the projection fails, C is instead the C2 spline through the
    nearest points every 0.2 mm (within ~1e-4 mm of the surface on these models; the splitter's
    fuzzy value covers it).
 3. **Imprint** (``BRepAlgoAPI_Splitter``, the projected edges as tools): faces are split
@@ -159,13 +159,16 @@ def imprint(shell, wire, max_distance: float = 1.0, extent: float | None = None)
         raise GeometryError(f"the curve is {d:.4g} mm from the shell at ({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}), more than "
                             f"the {max_distance:g} mm allowed (curve_tolerance, --curve-tolerance)")
     on = d <= ON_SHELL
-    edges = edges_of(wire) if on else _project(shell.shape, wire, max_distance)
+    try:
+        edges = edges_of(wire) if on else _project(shell.shape, wire, max_distance)
+    except GeometryError:  # (seen: a curve whose ends lie on the free boundary): the spline of the feet below
+        edges = []
     fuzzy = max(10.0 * ON_SURFACE, 2.0 * d) if on else 10.0 * ON_SURFACE
     if closed:  # a loop whose ends miss by up to LOOP_TOL (section edges within their tolerance): joined
         fuzzy = max(fuzzy, 2.0 * gap)
     if not on:
         feet = _feet(shell, wire, max_distance)
-        if not _same_length(edges, float(np.linalg.norm(np.diff(feet, axis=0), axis=1).sum())):
+        if not edges or not _same_length(edges, float(np.linalg.norm(np.diff(feet, axis=0), axis=1).sum())):
             edges, fuzzy = _spline_of_feet(shell, feet, max_distance)
     curve = wire if on else chain_wire(edges, "the projected curve", tol=1e-5)
     ends_free, angles, cut, corner = (False, False), [None, None], [0.0, 0.0], [False, False]
