@@ -609,7 +609,8 @@ def _execute(job: Job) -> dict:
         from ..pattern.forme import forme
 
         centre = p.pop("centre", None)
-        fm = forme(shape, faces, centre=None if centre is None else (centre["point"], centre["normal"]), curve=c, **p)
+        fm = forme(shape, faces, centre=None if centre is None else (centre["point"], centre["normal"]),
+                   curve=c if job.curve else None, **p)
         fm.dxf(job.output) if str(job.output).lower().endswith(".dxf") else fm.image(job.output)
         rep = fm.report
         summary = {k: rep[k]["length_error"]["max"] for k in ("inside", "outside")}

@@ -21,8 +21,9 @@ reweighted steps from the converged unweighted map:
 
 Of the rounds' maps whose mean is at most ``budget`` (default: the given map's mean), the one
 with the least mean among those whose largest error is within the tolerance ``MAX_TARGET`` (a
-pattern maker's: the largest stretch a leather upper takes up when lasted) and the given map's
-largest is kept (so neither figure is worse than the given map's); if none is,
+pattern maker's: the largest stretch a leather upper takes up when lasted) and within
+``MAX_GAIN`` times the given map's largest is kept (both figures lower than the given map's);
+if none is,
 the one with the least largest error among those whose mean is at most ``1 + MEAN_SLACK`` times
 the least mean reached. Units: mm, the map in the xy
 plane.
@@ -41,7 +42,8 @@ E_FLOOR = 0.003  # length errors below this weigh as this in the L_p weights
 GAMMA = 0.9  # a triangle's smaller singular-value deviation is free up to GAMMA x its larger one
 MEAN_ROUNDS = 10  # rounds on the mean alone before the largest error is reweighted
 ROUNDS = 45  # reweighting rounds in all
-MAX_TARGET = 0.11  # the largest length error aimed at
+MAX_TARGET = 0.11  # the largest length error aimed at ...
+MAX_GAIN = 0.94  # ... or this times the given map's, when lower
 MEAN_SLACK = 0.02  # the kept map's mean is at most (1 + MEAN_SLACK) x the least mean reached
 ARAP_STEPS = 100  # local-global steps of the first (unweighted) solve
 STEP_ITERATIONS = 15  # local-global steps after each reweighting
@@ -132,7 +134,7 @@ def spread_distortion(P3: np.ndarray, T: np.ndarray, U0: np.ndarray, budget: flo
         le, mx, mn = length_errors(P3, U, T)
         maps.append((mx, mn, U, step))
     least = min(m[1] for m in maps)
-    within = [m for m in maps if m[1] <= budget and m[0] <= min(MAX_TARGET, mx0)]
+    within = [m for m in maps if m[1] <= budget and m[0] <= min(MAX_TARGET, MAX_GAIN * mx0)]
     ok = [m for m in maps if m[1] <= min(budget, (1.0 + MEAN_SLACK) * least)]
     if within:
         best = min(within, key=lambda m: m[1])
