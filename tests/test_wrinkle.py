@@ -185,7 +185,7 @@ def test_interior_curve_both_sides(tmp_path):
     with pytest.raises(wq.ParameterError, match="free edge"):
         wq.parametric_wrinkle(wq.read_step(fixture_path("sphere_cap")), [1], 1.0, 5.0, 4, side="both")
     out = tmp_path / "p.png"
-    from wrinkle_cq.apps.cli import _preview_of
+    from wrinkle_cq.apps.execute import preview_of as _preview_of
 
     _preview_of(r, out, "both sides")
     assert out.read_bytes()[:4] == b"\x89PNG"

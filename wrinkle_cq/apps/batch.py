@@ -44,9 +44,9 @@ import signal
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 from ..errors import ParameterError, WrinkleError
+from .operators import OPERATORS, job_value
 
 
 def _native_threads() -> int | None:
@@ -78,31 +78,6 @@ class WorkerStartError(WrinkleError):
     """Worker processes cannot be started on this machine."""
 
 
-OPERATORS: dict[str, dict[str, Any]] = {
-    "parametric": {"required": ("amplitude", "extent", "count"),
-                   "optional": ("side", "decay", "phase", "tolerance", "samples_per_wave", "samples_t", "patch_only",
-                                "method", "curve_tolerance", "taper", "amplitude_variation", "spacing_variation",
-                                "seed"),
-                   "edges": True, "suffix": ".step"},
-    "energy": {"required": ("extent", "beta", "threshold"),
-               "optional": ("strips", "side", "sign", "solver", "kstar", "decay", "tolerance", "sub", "samples_t",
-                            "patch_only", "method", "curve_tolerance", "taper", "amplitude_model"),
-               "edges": True, "suffix": ".step"},
-    "offset": {"required": ("distance",), "optional": ("side", "spacing", "curve_tolerance"), "edges": True,
-               "suffix": ".step"},
-    "flatten": {"required": (), "optional": ("faces", "cut", "deflection", "angle", "iterations"), "edges": False,
-                "suffix": ".dxf"},
-    "forme": {"required": (), "optional": ("faces", "centre", "foot", "deflection"), "edges": False, "suffix": ".dxf"},
-}
-# what an operator's output holds (io.shapes.OUTPUT_SUFFIXES)
-_WRITES = {"offset": "curve", "flatten": "pattern", "forme": "pattern"}
-POSITIVE = {"amplitude", "extent", "count", "distance", "beta", "tolerance", "deflection", "spacing", "angle"}
-NONNEGATIVE = {"threshold"}
-INTEGER = {"strips": 1, "samples_per_wave": 2, "samples_t": 2, "sub": 2, "iterations": 0}
-CHOICES = {"side": ("auto", "left", "right", "both"), "decay": ("linear", "smooth"),
-           "sign": ("alternate", "outward", "inward"), "solver": ("dp", "milp", "anneal"),
-           "kstar": ("gauss-bonnet", "quadrature", "absolute"), "method": ("rk", "euler"), "foot": ("right", "left"),
-           "amplitude_model": ("material", "paper")}
 CURVE_KEYS = ("edges", "curve", "through", "section", "free_chain")  # the ways to give C: exactly one
 # body: the named body (Rhino object, STEP product) whose free chain is C, or whose faces flatten takes
 JOB_KEYS = {"name", "input", "operator", *CURVE_KEYS, "body", "output", "report", "parameters", "sew_tolerance"}
@@ -214,54 +189,10 @@ def _check_curve(src, jname, key, v, base: Path) -> dict:
     return {"section": {"point": [float(c) for c in v["point"]], "normal": [float(c) for c in v["normal"]]}}
 
 
-def _check_value(src, jname, key, v):
-    fld = f"parameters.{key}"
-    if key in CHOICES:
-        if v not in CHOICES[key]:
-            raise _bad(src, jname, fld, f"must be one of {', '.join(CHOICES[key])}, got {v!r}")
-        return
-    if key in ("patch_only",):
-        if not isinstance(v, bool):
-            raise _bad(src, jname, fld, f"must be true or false, got {v!r}")
-        return
-    if key == "faces":
-        def ok(x):
-            return (isinstance(x, int) and not isinstance(x, bool) and x >= 0) or (isinstance(x, str) and x.strip())
-        if not (isinstance(v, list) and v and all(ok(x) for x in v)):
-            raise _bad(src, jname, fld, f"must be a non-empty list of face indices or names, got {v!r}")
-        return
-    if key == "centre":
-        def triple(x):
-            return isinstance(x, list) and len(x) == 3 and all(isinstance(c, (int, float)) and not isinstance(c, bool)
-                                                              and math.isfinite(c) for c in x)
-        if not (isinstance(v, dict) and set(v) == {"point", "normal"} and triple(v["point"]) and triple(v["normal"])
-                and any(v["normal"])):
-            raise _bad(src, jname, fld, f"must be {{ point = [x, y, z], normal = [nx, ny, nz] }} (normal not zero), "
-                                        f"got {v!r}")
-        return
-    if key == "cut":
-        if not (v == "auto" or (isinstance(v, list) and v and all(isinstance(x, int) and x >= 0 for x in v))):
-            raise _bad(src, jname, fld, f"must be \"auto\" or a list of edge indices, got {v!r}")
-        return
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise _bad(src, jname, fld, f"must be a number, got {v!r}")
-    if not math.isfinite(v):
-        raise _bad(src, jname, fld, f"must be finite, got {v}")
-    from ..validation import RANGES, describe_range
-
-    if key in RANGES:
-        lo, hi, lo_ok, integer, _ = RANGES[key]
-        if v > hi or v < lo or (v == lo and not lo_ok) or (integer and v != int(v)):
-            raise _bad(src, jname, fld, f"must be {describe_range(key)}, got {v}")
-    if key in INTEGER:
-        if v != int(v) or v < INTEGER[key]:
-            raise _bad(src, jname, fld, f"must be an integer >= {INTEGER[key]}, got {v}")
-        if key == "sub" and int(v) % 2:
-            raise _bad(src, jname, fld, f"must be even, got {v}")
-    elif key in POSITIVE and v <= 0:
-        raise _bad(src, jname, fld, f"must be > 0, got {v}")
-    elif key in NONNEGATIVE and v < 0:
-        raise _bad(src, jname, fld, f"must be >= 0, got {v}")
+def _check_value(src, jname, op, key, v):
+    problem = op.problem(key, v)
+    if problem is not None:
+        raise _bad(src, jname, f"parameters.{key}", problem)
 
 
 def _template(src, jname, fld, text, values) -> str:
@@ -350,7 +281,7 @@ def load_jobs(path) -> list[Job]:
         edges = merged.get("edges")
         given = [k for k in CURVE_KEYS if merged.get(k) is not None]
         curve = None
-        if spec["edges"]:
+        if spec.takes_c:
             if len(given) != 1:
                 raise _bad(src, jname, "edges", f"give C exactly one way: one of {', '.join(CURVE_KEYS)} "
                                                 f"({'none' if not given else ', '.join(given)} given)")
@@ -366,9 +297,9 @@ def load_jobs(path) -> list[Job]:
         if body is not None:
             if not isinstance(body, str) or not body.strip():
                 raise _bad(src, jname, "body", f"must be the name of a body (a Rhino object, a STEP product), got {body!r}")
-            if spec["edges"] and given != ["free_chain"]:
+            if spec.takes_c and given != ["free_chain"]:
                 raise _bad(src, jname, "body", "picks the body whose free chain is C: give free_chain with it")
-            if not spec["edges"] and "faces" in {**defaults.get("parameters", {}), **j.get("parameters", {})}:
+            if not spec.takes_c and "faces" in {**defaults.get("parameters", {}), **j.get("parameters", {})}:
                 raise _bad(src, jname, "body", "and parameters.faces both pick the faces: give one")
             if curve is not None:
                 curve["body"] = body
@@ -381,17 +312,17 @@ def load_jobs(path) -> list[Job]:
         if not isinstance(j.get("parameters", {}), dict) or not isinstance(defaults.get("parameters", {}), dict):
             raise _bad(src, jname, "parameters", "must be a table")
         # [defaults] parameters apply where the operator has them; the job's own must all be known
-        allowed = spec["required"] + spec["optional"]
+        allowed = tuple(spec.params)  # (the required ones first)
         params = {**{k: v for k, v in defaults.get("parameters", {}).items() if k in allowed},
                   **j.get("parameters", {})}
-        for key in spec["required"]:
+        for key in spec.required_fields:
             if key not in params:
                 raise _bad(src, jname, f"parameters.{key}", f"is required by the {op} operator")
         for key, v in params.items():
-            if key not in spec["required"] and key not in spec["optional"]:
+            if key not in spec.params:
                 raise _bad(src, jname, f"parameters.{key}", f"is not a parameter of the {op} operator (known: "
-                                                            f"{', '.join(spec['required'] + spec['optional'])})")
-            _check_value(src, jname, key, v)
+                                                            f"{', '.join(allowed)})")
+            _check_value(src, jname, spec, key, v)
         pattern = merged["input"] if os.path.isabs(merged["input"]) else str(base / merged["input"])
         inputs = sorted(glob.glob(pattern)) if glob.has_magic(pattern) else [pattern]
         if not inputs:
@@ -407,7 +338,7 @@ def load_jobs(path) -> list[Job]:
             values = {"stem": stem, "name": j.get("name", stem), "operator": op, "index": len(jobs)}
             out = _template(src, jname, "output", out_t, values)
             if out.endswith("/"):
-                out = out + f"{stem}_{op}{spec['suffix']}"
+                out = out + f"{stem}_{op}{spec.suffix}"
             out_p = Path(out) if os.path.isabs(out) else base / out
             rep = merged.get("report")
             rep_p = None
@@ -420,7 +351,7 @@ def load_jobs(path) -> list[Job]:
             if key in {identity(i) for i in inputs} or key == identity(src):
                 raise _bad(src, jname, "output", f"{out_p} would overwrite an input")
             try:  # the suffix decides the format
-                check_output_suffix(out_p, _WRITES.get(op, "shape"))
+                check_output_suffix(out_p, spec.writes)
             except OutputFileError as exc:
                 raise _bad(src, jname, "output", str(exc)) from None
             if key in outputs:
@@ -430,7 +361,7 @@ def load_jobs(path) -> list[Job]:
                 raise _bad(src, jname, "report", f"{len(inputs)} inputs need {{stem}} in the report path")
             name = str(j.get("name", stem)) + (f"-{stem}" if len(inputs) > 1 and "name" in j else "")
             jobs.append(Job(name, Path(inp), op, list(edges or []), out_p, dict(params), rep_p, len(jobs), sew_tol,
-                            None if curve is None else dict(curve), None if spec["edges"] else body))
+                            None if curve is None else dict(curve), None if spec.takes_c else body))
     # no job may write what another job reads or writes (outputs, reports and their sidecars)
     reads = {identity(jb.input): jb.name for jb in jobs}
     reads.update({identity(jb.curve["curve"]): jb.name for jb in jobs if jb.curve and "curve" in jb.curve})
@@ -553,74 +484,15 @@ def run_job(job: Job | dict) -> JobResult:
 
 
 def _execute(job: Job) -> dict:
-    from ..io.shapes import read_model
-    from .selectors import resolve_words
+    """The job as one :func:`~wrinkle_cq.apps.execute.execute` run; its summary for the report."""
+    from .execute import Run, execute
 
-    from ..io.paths import plan
-
-    p = dict(job.parameters)
-    # output folders are made as needed (templates); only regular files are replaced
-    plan([(job.output, "output"), (job.report, "report"), (sidecar(job.output), "sidecar")],
-         [(job.input, "input")] + ([(job.curve["curve"], "curve")] if job.curve and "curve" in job.curve else []),
-         make_folders=True, force_option=False)
-    shape = read_model(job.input, sew_tolerance=job.sew_tolerance).shape
-    meta = None
-    # C and faces given in words (a free chain by direction, a body by name) become indices here
-    c, faces = resolve_words(shape, job.input, job.c, job.body, p.pop("faces", None))
-
-    def write_shape(result_shape):
-        # names, colours and the length unit of the input survive where it has them (XCAF)
-        nonlocal meta
-        from ..io.metadata import write_result
-
-        meta = write_result(result_shape, job.output, job.input, meta)
-
-    if job.operator == "parametric":
-        from ..wrinkle.operators import parametric_wrinkle
-
-        res = parametric_wrinkle(shape, c, p.pop("amplitude"), p.pop("extent"), p.pop("count"), **p)
-        write_shape(res.topods_shape)
-        rep = res.report
-        summary = {"fit": rep["fit"]["max_deviation"], "area_before": rep["area"]["before"],
-                   "area_after": rep["area"]["after"]}
-    elif job.operator == "energy":
-        from ..wrinkle.operators import energy_wrinkle
-
-        res = energy_wrinkle(shape, c, p.pop("extent"), p.pop("strips", 30), p.pop("beta"),
-                             p.pop("threshold"), **p)
-        write_shape(res.topods_shape)
-        rep = res.report
-        summary = {"wrinkles": rep["wrinkles"], "area_before": rep["area"]["before"], "area_after": rep["area"]["after"],
-                   "material_target": rep["area_increase_predicted"], "material_measured": rep["area_increase_measured"]}
-    elif job.operator == "offset":
-        from ..wrinkle.offset import geodesic_offset_curve
-
-        oc = geodesic_offset_curve(shape, c, p.pop("distance"), p.pop("side", "auto"), **p)
-        write_shape(oc.topods_wire)
-        rep = {"operator": "offset", "length": oc.length, "distance": oc.distance, "side": oc.side,
-               "points": oc.points.tolist(), "faces": [int(f) for f in oc.faces]}
-        summary = {"length": oc.length}
-    elif job.operator == "forme":
-        from ..pattern.forme import forme
-
-        centre = p.pop("centre", None)
-        fm = forme(shape, faces, centre=None if centre is None else (centre["point"], centre["normal"]), **p)
-        fm.dxf(job.output) if str(job.output).lower().endswith(".dxf") else fm.image(job.output)
-        rep = fm.report
-        summary = {k: rep[k]["length_error"]["max"] for k in ("inside", "outside")}
-    else:
-        from ..pattern.flatten import flatten
-
-        pat = flatten(shape, faces, **p)
-        pat.dxf(job.output) if str(job.output).lower().endswith(".dxf") else pat.image(job.output)
-        rep = pat.report
-        summary = {"flat_area": rep["area"]["flat"], "length_error_max": rep["length_error"]["max"]}
-    if job.report is not None:
-        from ..io.paths import write_text
-
-        rep = {**rep, "input": str(job.input), "output": str(job.output)}
-        write_text(job.report, json.dumps(rep, indent=1, default=float))
-    return summary
+    op = OPERATORS[job.operator]
+    params = {k: job_value(op, k, v) for k, v in job.parameters.items()}
+    curve_file = job.curve["curve"] if job.curve and "curve" in job.curve else None
+    out = execute(Run(job.operator, job.input, job.output, job.c if op.takes_c else None, params, job.report,
+                      job.sew_tolerance, job.body, batch=True, sidecar=sidecar(job.output), curve_file=curve_file))
+    return op.summary(out.result)
 
 
 def _remove_partials(job: Job) -> None:

@@ -24,9 +24,23 @@ _NEGATIVE_VALUES = re.compile(rf"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?([,;]\s*({_NU
 
 
 class _Parser(argparse.ArgumentParser):
-    def __init__(self, *args, **kw):
+    """One-line errors (exit 2); ``fill``: adds the parser's arguments when it first parses (an
+    operator's subcommand: its defaults and choices come from its module, loaded only then)."""
+
+    def __init__(self, *args, fill=None, **kw):
         super().__init__(*args, **kw)
         self._negative_number_matcher = _NEGATIVE_VALUES  # (argparse's hook for "-1" values)
+        self._fill = fill
+
+    def filled(self) -> "_Parser":
+        if self._fill is not None:
+            fill, self._fill = self._fill, None
+            fill(self)
+        return self
+
+    def parse_known_args(self, args=None, namespace=None):
+        self.filled()
+        return super().parse_known_args(args, namespace)
 
     def error(self, message):  # one line, exit 2 (argparse prints usage too; keep it short)
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
@@ -148,11 +162,11 @@ def _c_of(args):
     return args.through if args.through is not None else args.section
 
 
-def _curve_inputs(c) -> list:
-    """The curve file among the inputs (for the path plan: never written over)."""
+def _is_curve_file(c) -> bool:
+    """C is read from a curve file (an input of the path plan: never written over)."""
     from ..geometry.curves import CurveFile
 
-    return [(c.path, "curve")] if isinstance(c, CurveFile) else []
+    return isinstance(c, CurveFile)
 
 
 def _cut(text: str):
@@ -179,20 +193,15 @@ def _number(name: str):
     return parse
 
 
-def _plan(args, *outputs, force: bool = False, extra_inputs=()):
-    """Check every path of a command before any work (wrinkle_cq.io.paths.plan): ``outputs`` are
-    (path, what) pairs, the first one the primary output (``--force`` lets it be the input);
-    ``extra_inputs`` other files read (a curve file)."""
+def _plan_geodesic(args) -> None:
+    """The geodesic's output checked before any work (wrinkle_cq.io.paths.plan; ``--force`` lets
+    it be the input): its suffix decides its format (a curve's)."""
     from ..io.paths import plan
     from ..io.shapes import check_output_suffix
 
-    if outputs and outputs[0][0] is not None:  # the output's suffix decides its format
-        check_output_suffix(outputs[0][0], _WRITES.get(args.command, "shape"))
-    return plan(list(outputs), [(args.input, "input")] + list(extra_inputs), force=force)
-
-
-# what a command's -o holds (io.shapes.OUTPUT_SUFFIXES)
-_WRITES = {"geodesic": "curve", "offset": "curve", "flatten": "pattern", "forme": "pattern"}
+    if args.output is not None:
+        check_output_suffix(args.output, "curve")
+    plan([(args.output, "output")], [(args.input, "input")], force=args.force)
 
 
 def _cmd_geodesic(args) -> int:
@@ -200,7 +209,7 @@ def _cmd_geodesic(args) -> int:
 
     from ..geodesics.tracer import geodesic
 
-    _plan(args, (args.output, "output"), force=args.force)
+    _plan_geodesic(args)
     shape = _read(args).shape
     g = geodesic(shape, args.start, args.direction, args.length, method=args.method)
     if args.output:
@@ -223,208 +232,27 @@ def _cmd_geodesic(args) -> int:
     return EXIT_OK
 
 
-def _cmd_offset(args) -> int:
-    from ..io.shapes import write_by_suffix
-    from ..wrinkle.offset import geodesic_offset_curve
-    from .selectors import resolve_words
+def _cmd_operator(args) -> int:
+    """An operator's command (:data:`wrinkle_cq.apps.operators.OPERATORS`): one
+    :func:`~wrinkle_cq.apps.execute.execute` run, its warnings and its line (or JSON)."""
+    from .execute import Run, execute
+    from .operators import OPERATORS
 
-    c = _c_of(args)
-    _plan(args, (args.output, "output"), force=args.force, extra_inputs=_curve_inputs(c))
-    shape = _read(args).shape
-    c, _ = resolve_words(shape, args.input, c)
-    oc = geodesic_offset_curve(shape, c, args.distance, args.side, curve_tolerance=args.curve_tolerance)
-    write_by_suffix(oc.topods_wire, args.output)
-    if args.json:
-        json.dump({"points": oc.sample(400).tolist(), "length": oc.length, "faces": sorted(set(int(f) for f in oc.faces)),
-                   "distance": oc.distance, "side": oc.side, "max_deviation": oc.max_deviation}, sys.stdout)
+    op = OPERATORS[args.command]
+    c = _c_of(args) if op.takes_c else None
+    params = {name: getattr(args, name) for name in op.params if hasattr(args, name)}
+    run = Run(op.name, args.input, args.output, c, params, getattr(args, "report", None), args.sew_tolerance,
+              None if op.takes_c else args.body, {k: getattr(args, k) for k in op.extras}, args.force,
+              curve_file=c.path if _is_curve_file(c) else None)
+    out = execute(run)
+    if op.warnings:
+        for w in out.report["warnings"]:
+            print(f"wrinkle-cq: warning: {w}", file=sys.stderr)
+    if getattr(args, "json", False):
+        json.dump(op.json(out.result), sys.stdout)
         print()
     else:
-        print(f"offset at {oc.distance:g} mm ({oc.side}): length {oc.length:.6f} mm, {len(oc.edges)} edge(s) "
-              f"on faces {sorted(set(int(f) for f in oc.faces))}, max deviation from the shell {oc.max_deviation:.2e} mm "
-              f"-> {args.output}")
-    return EXIT_OK
-
-
-def _write_json(path, data):
-    from ..io.paths import write_text
-
-    write_text(path, json.dumps(data, indent=1, default=float))
-
-
-def _preview_of(result, path, title):
-    import numpy as np
-    from OCP.BRep import BRep_Tool
-
-    from ..geometry.topology import faces_of
-    from .preview import render
-
-    # the wrinkled boundary C: each patch's iso-line at t = 0 (its first v parameter)
-    curves = []
-    for face in faces_of(result.topods_patch):
-        surf = BRep_Tool.Surface_s(face)
-        u0, u1, v0, _ = surf.Bounds()
-        curves.append(np.array([(lambda p: (p.X(), p.Y(), p.Z()))(surf.Value(float(u), v0))
-                                for u in np.linspace(u0, u1, 1200)]))
-    render(result.topods_shape, path, curves=curves, title=title)
-
-
-def _write_outputs(res, input_path, output, report, preview, title: str, plot=None) -> None:
-    """An operator's outputs (their paths already checked by :func:`_plan`): the STEP file (with
-    the input's names, colours and unit), then the energy plot, the preview (when there is a
-    patch to show) and the JSON report, each written atomically."""
-    from ..io.metadata import write_result
-
-    write_result(res.topods_shape, output, input_path)
-    res.report["input"], res.report["output"] = str(input_path), str(output)
-    if plot:
-        from .preview import plot_energy
-
-        plot_energy(res.report, plot)
-        res.report["plot"] = str(plot)
-    if preview and res.topods_patch is not None:
-        _preview_of(res, preview, title)
-        res.report["preview"] = str(preview)
-    if report:
-        _write_json(report, res.report)
-
-
-def _run_parametric(input_path, output, edges, amplitude, extent, count, side="auto", decay="linear",
-                    tolerance=0.01, patch_only=False, report=None, preview=None, force=False, sew_tolerance=None,
-                    samples_per_wave=16, samples_t=None, curve_tolerance=1.0, taper=None, amplitude_variation=0.0,
-                    spacing_variation=0.0, seed=0):
-    """The parametric job: read, wrinkle, write STEP (+ report, preview). Returns the result.
-    ``edges``: C, as edge indices or a curve (:mod:`wrinkle_cq.geometry.curves`)."""
-    from pathlib import Path as _P
-
-    from ..wrinkle.operators import parametric_wrinkle
-    from ..io.shapes import read_model
-    from .selectors import resolve_words
-    from ..io.paths import plan
-
-    plan([(output, "output"), (report, "report"), (preview, "preview")],
-         [(input_path, "input")] + _curve_inputs(edges), force=force)
-    shape = read_model(input_path, sew_tolerance=sew_tolerance).shape
-    edges, _ = resolve_words(shape, input_path, edges)
-    res = parametric_wrinkle(shape, edges, amplitude, extent, count, side=side, decay=decay,
-                             tolerance=tolerance, patch_only=patch_only, samples_per_wave=samples_per_wave,
-                             samples_t=samples_t, curve_tolerance=curve_tolerance, taper=taper,
-                             amplitude_variation=amplitude_variation, spacing_variation=spacing_variation, seed=seed)
-    _write_outputs(res, input_path, output, report, preview,
-                   f"{_P(input_path).name}: n={count:g} wrinkles, extent e={extent:g} mm, "
-                   f"amplitude a={amplitude:g} mm (red: the boundary curve C)")
-    return res
-
-
-def _cmd_parametric(args) -> int:
-    res = _run_parametric(args.input, args.output, _c_of(args), args.amplitude, args.extent, args.count,
-                          args.side, args.decay, args.tolerance, args.patch_only, args.report, args.preview, args.force,
-                          args.sew_tolerance, args.samples_per_wave, args.samples_t, args.curve_tolerance, args.taper,
-                          args.amplitude_variation, args.spacing_variation, args.seed)
-    r = res.report
-    for w in r["warnings"]:
-        print(f"wrinkle-cq: warning: {w}", file=sys.stderr)
-    print(f"parametric wrinkle: {r['parameters']['count']:g} waves along {r['boundary']['length']:.2f} mm, "
-          f"fit {r['fit']['max_deviation']:.2e} mm (tolerance {r['fit']['tolerance']}), area "
-          f"{r['area']['before']:.1f} -> {r['area']['after']:.1f} mm2, {r['timings']['total']:.2f} s -> {args.output}")
-    return EXIT_OK
-
-
-def _run_energy(input_path, output, edges, extent, strips, beta, threshold, *, side="auto", sign="alternate",
-                solver="dp", kstar="gauss-bonnet", decay="linear", tolerance=0.01, patch_only=False, report=None,
-                plot=None, preview=None, force=False, sew_tolerance=None, samples_t=None, curve_tolerance=1.0,
-                taper=None, amplitude_model="material"):
-    """The energy job: read, wrinkle (paper §4), write STEP (+ report, plot, preview)."""
-    from pathlib import Path as _P
-
-    from ..wrinkle.operators import energy_wrinkle
-    from ..io.shapes import read_model
-    from .selectors import resolve_words
-    from ..io.paths import plan
-
-    plan([(output, "output"), (report, "report"), (plot, "plot"), (preview, "preview")],
-         [(input_path, "input")] + _curve_inputs(edges), force=force)
-    shape = read_model(input_path, sew_tolerance=sew_tolerance).shape
-    edges, _ = resolve_words(shape, input_path, edges)
-    res = energy_wrinkle(shape, edges, extent, strips, beta, threshold, side=side, sign=sign, solver=solver,
-                         kstar=kstar, decay=decay, tolerance=tolerance, patch_only=patch_only, samples_t=samples_t,
-                         curve_tolerance=curve_tolerance, taper=taper, amplitude_model=amplitude_model)
-    _write_outputs(res, input_path, output, report, preview,
-                   f"{_P(input_path).name}: {res.report['wrinkles']:g} wrinkles "
-                   f"({len(res.report['pavings'])} pavings), extent {extent:g} mm", plot=plot)
-    return res
-
-
-def _cmd_energy(args) -> int:
-    res = _run_energy(args.input, args.output, _c_of(args), args.extent, args.strips, args.beta, args.threshold,
-                      side=args.side, sign=args.sign, solver=args.solver, kstar=args.kstar, decay=args.decay,
-                      tolerance=args.tolerance, patch_only=args.patch_only, report=args.report, plot=args.plot,
-                      preview=args.preview, force=args.force, sew_tolerance=args.sew_tolerance,
-                      samples_t=args.samples_t, curve_tolerance=args.curve_tolerance, taper=args.taper,
-                      amplitude_model=args.amplitude_model)
-    r = res.report
-    for w in r["warnings"]:
-        print(f"wrinkle-cq: warning: {w}", file=sys.stderr)
-    amps = [p["amplitude"] for p in r["pavings"]]
-    print(f"energy wrinkle: {len(r['strips'])} strips, total K* {sum(x['K'] for x in r['strips']):.4g}, "
-          f"{len(amps)} pavings = {r['wrinkles']:g} wrinkles"
-          + (f", amplitude {min(amps):.2f}..{max(amps):.2f} mm" if amps else "")
-          + f"; extra material target {r['area_increase_predicted']:.1f} mm2, measured "
-          f"{r['area_increase_measured']:.1f} mm2 over the pavings (whole shell "
-          f"{r['area'].get('increase_measured', float('nan')):.1f} mm2, {r['parameters']['amplitude_model']} "
-          f"amplitudes); {r['timings']['total']:.2f} s -> {args.output}")
-    return EXIT_OK
-
-
-def _pattern_args(p, output: str, image: str) -> None:
-    """The options flatten and forme share: the input, the faces (by index or name, or a body),
-    the DXF output, the tessellation, the SVG/PNG images and the report."""
-    _input_arg(p)
-    p.add_argument("--faces", type=_faces, default=None, metavar="I,J,...",
-                   help="face indices or names, comma-separated (default: all faces, one body)")
-    p.add_argument("--body", metavar="NAME", help="the faces of the body of this name (a Rhino object, a STEP "
-                                                  "product), e.g. 'Last Upper R'")
-    p.add_argument("-o", "--output", required=True, help=output)
-    p.add_argument("--deflection", type=_number("deflection"), default=None, help="tessellation chord deflection, mm")
-    p.add_argument("--svg", help=f"SVG of {image}")
-    p.add_argument("--png", help=f"PNG of {image}")
-    p.add_argument("--report", help="report JSON")
-    p.add_argument("--force", action="store_true", help="allow overwriting the input file")
-
-
-def _pattern_input(args):
-    """For flatten and forme: the outputs planned, the shape read and the faces picked
-    (``--faces`` indices or names, or ``--body NAME``; None: all)."""
-    from .selectors import resolve_words
-
-    _plan(args, (args.output, "output"), (args.svg, "SVG"), (args.png, "PNG"), (args.report, "report"),
-          force=args.force)
-    if args.body is not None and args.faces is not None:
-        raise ParameterError("--body and --faces both pick the faces: give one")
-    shape = _read(args).shape
-    return shape, resolve_words(shape, args.input, None, args.body, args.faces)[1]
-
-
-def _write_pattern_files(args, pattern) -> dict:
-    """A Pattern's or Forme's DXF (or SVG, by the output's suffix), its SVG/PNG and the JSON
-    report, as asked; its report."""
-    pattern.dxf(args.output) if str(args.output).lower().endswith(".dxf") else pattern.image(args.output)
-    for img in (args.svg, args.png):
-        if img:
-            pattern.image(img)
-    if args.report:
-        _write_json(args.report, {"input": str(args.input), "output": str(args.output), **pattern.report})
-    return pattern.report
-
-
-def _cmd_flatten(args) -> int:
-    from ..pattern.flatten import flatten
-
-    shape, faces = _pattern_input(args)
-    pat = flatten(shape, faces, cut=args.cut, deflection=args.deflection)
-    r = _write_pattern_files(args, pat)
-    print(f"flat pattern: {r['triangles']} triangles, flat {r['area']['flat']:.1f} mm2 vs 3D {r['area']['exact']:.1f} mm2 "
-          f"({100 * r['area']['flat_vs_exact']:+.3f} %), length error max {100 * r['length_error']['max']:.2f} % "
-          f"mean {100 * r['length_error']['mean']:.2f} % -> {args.output}")
+        print(op.line(out.result, args.output))
     return EXIT_OK
 
 
@@ -437,20 +265,6 @@ def _centre(text: str):
     except ValueError as exc:
         raise argparse.ArgumentTypeError(str(exc).replace("section", "centre plane")) from None
     return (tuple(sec.point), tuple(sec.normal))
-
-
-def _cmd_forme(args) -> int:
-    from ..pattern.forme import forme
-
-    shape, faces = _pattern_input(args)
-    fm = forme(shape, faces, centre=args.centre, foot=args.foot, deflection=args.deflection)
-    r = _write_pattern_files(args, fm)
-    half = "; ".join(f"{k}: length error max {100 * r[k]['length_error']['max']:.2f} % mean "
-                     f"{100 * r[k]['length_error']['mean']:.2f} %, area {100 * r[k]['area']['flat_vs_exact']:+.2f} %"
-                     for k in ("inside", "outside"))
-    print(f"forme: {half}; mean forme {r['mean']['area']:.0f} mm2, within {max(r[k]['mean_distance']['max'] for k in ('inside', 'outside')):.2f} mm "
-          f"of each half -> {args.output}")
-    return EXIT_OK
 
 
 def _plan_batch_report(report, job_file, jobs) -> None:
@@ -526,9 +340,11 @@ def _cmd_demo(args) -> int:
         from ..errors import InputFileError
 
         raise InputFileError(f"{src}: the bundled shoe upper is missing (run from a source checkout)")
-    res = _run_parametric(src, out / "shoe_upper_wrinkled.step", [3, 6, 9, 11], 2.0, 10.0, 10,
-                          report=out / "report.json", preview=out / "preview.png")
-    r = res.report
+    from .execute import Run, execute
+
+    r = execute(Run("parametric", src, out / "shoe_upper_wrinkled.step", [3, 6, 9, 11],
+                    {"amplitude": 2.0, "extent": 10.0, "count": 10}, out / "report.json",
+                    extras={"preview": out / "preview.png"})).report
     print("demo (paper Fig. 9: n=10, e=10 mm, a=2 mm on the shoe upper's top line, edges 3,6,9,11):")
     print(f"  fit deviation {r['fit']['max_deviation']:.2e} mm at {r['fit']['check_points']} check points; "
           f"area {r['area']['before']:.1f} -> {r['area']['after']:.1f} mm2; {r['timings']['total']:.2f} s")
@@ -544,25 +360,58 @@ def _input_arg(p, help_text: str = "STEP, IGES, BREP or Rhino .3dm file") -> Non
                    help="sew loose faces within T mm on read (default: 1e-4 of the model size; 0: keep the file as it is)")
 
 
-def _wrinkle_args(p) -> None:
-    """The arguments both wrinkle operators take (input, output, C, extent, side, decay, fit,
-    patch-only, report, preview, force)."""
-    _input_arg(p)
-    p.add_argument("-o", "--output", required=True, help="STEP file for the wrinkled shape")
-    _curve_arg(p)
-    p.add_argument("--taper", type=_number("taper"), default=None, metavar="MM",
-                   help="fade the wrinkles in over this length at each open end of C (default: one wavelength "
-                        "at an end inside the surface)")
-    p.add_argument("--extent", type=_number("extent"), required=True, help="e, geodesic distance in mm")
-    p.add_argument("--side", choices=["auto", "left", "right", "both"], default="auto")
-    p.add_argument("--decay", choices=["linear", "smooth"], default="linear")
-    p.add_argument("--tolerance", type=_number("tolerance"), default=0.01, help="fit tolerance, mm")
-    p.add_argument("--samples-t", type=_number("samples_t"), default=None, metavar="M",
-                   help="samples along each geodesic for the rebuild (default: one per mm, at least 11)")
-    p.add_argument("--patch-only", action="store_true", help="write the wrinkled patch alone")
-    p.add_argument("--report", help="report JSON")
-    p.add_argument("--preview", help="preview PNG of the wrinkled shape")
-    p.add_argument("--force", action="store_true", help="allow overwriting the input file")
+# the command line's spelling of the parts every operator command of its kind has (the tokens of
+# an Operator's ``cli``; ``<output:TEXT>`` says what -o holds, ``<svg:TEXT>`` what the image shows)
+_HELP = {"report": "report JSON", "preview": "preview PNG of the wrinkled shape", "plot": "PNG of K* per strip and "
+         "the pavings", "force": "allow overwriting the input file"}
+
+
+def _token(p, token: str) -> None:
+    name, _, text = token.strip("<>").partition(":")
+    if name == "input":
+        _input_arg(p)
+    elif name == "C":
+        _curve_arg(p, text or "C")
+    elif name == "output":
+        p.add_argument("-o", "--output", required=True, help=text)
+    elif name == "faces":
+        p.add_argument("--faces", type=_faces, default=None, metavar="I,J,...",
+                       help="face indices or names, comma-separated (default: all faces, one body)")
+    elif name == "body":
+        p.add_argument("--body", metavar="NAME", help="the faces of the body of this name (a Rhino object, a STEP "
+                                                      "product), e.g. 'Last Upper R'")
+    elif name in ("svg", "png"):
+        p.add_argument(f"--{name}", help=f"{name.upper()} of {text}")
+    elif name in ("force", "json"):
+        p.add_argument(f"--{name}", action="store_true", **({"help": _HELP[name]} if name in _HELP else {}))
+    else:
+        p.add_argument(f"--{name}", help=_HELP[name])
+
+
+_KIND_TYPES = {"faces": _faces, "plane": _centre, "cut": _cut}
+
+
+def add_operator_options(p, op) -> None:
+    """An operator's options on its subcommand, in the order of its declaration's ``cli``: tokens
+    (:func:`_token`) and :class:`~wrinkle_cq.apps.operators.Flag` s, whose type, default, choices and
+    whether they are required come from the operator's parameters."""
+    for item in op.cli:
+        if isinstance(item, str):
+            _token(p, item)
+            continue
+        prm = op.params[item.name]
+        kw = {"help": item.help} if item.help is not None else {}
+        if item.metavar is not None:
+            kw["metavar"] = item.metavar
+        if prm.kind == "flag":
+            p.add_argument("--" + item.name.replace("_", "-"), action="store_true", **kw)
+            continue
+        if prm.choices is not None:
+            kw["choices"] = list(item.choices or prm.choices)
+        else:
+            kw["type"] = _KIND_TYPES[prm.kind] if prm.kind in _KIND_TYPES else _number(item.name)
+        kw.update(required=True) if prm.required else kw.update(default=prm.default)
+        p.add_argument("--" + item.name.replace("_", "-"), **kw)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -585,54 +434,13 @@ def build_parser() -> argparse.ArgumentParser:
     geo.add_argument("--force", action="store_true", help="allow overwriting the input file")
     geo.set_defaults(func=_cmd_geodesic)
 
-    off = sub.add_parser("offset", help="geodesic offset curve of an edge chain or a curve on the shell")
-    _input_arg(off)
-    _curve_arg(off, "the curve to offset")
-    off.add_argument("--distance", type=_number("distance"), required=True, help="geodesic distance in mm")
-    off.add_argument("--side", choices=["auto", "left", "right"], default="auto")
-    off.add_argument("-o", "--output", required=True, help="STEP file for the offset curve")
-    off.add_argument("--force", action="store_true", help="allow overwriting the input file")
-    off.add_argument("--json", action="store_true")
-    off.set_defaults(func=_cmd_offset)
+    from .operators import CURVE, OPERATORS, PATTERN, SHAPE
 
-    par = sub.add_parser("parametric", help="parametric wrinkles along an edge chain (paper section 3)")
-    _wrinkle_args(par)
-    par.add_argument("--amplitude", type=_number("amplitude"), required=True, help="a, mm")
-    par.add_argument("--count", type=_number("count"), required=True, help="n, number of wrinkles along the chain")
-    par.add_argument("--samples-per-wave", type=_number("samples_per_wave"), default=16, metavar="K",
-                     help="samples along C per wavelength for the rebuild (default 16)")
-    par.add_argument("--amplitude-variation", type=_number("amplitude_variation"), default=0.0, metavar="F",
-                     help="random per-wrinkle amplitude variation, a fraction (default 0)")
-    par.add_argument("--spacing-variation", type=_number("spacing_variation"), default=0.0, metavar="F",
-                     help="random per-wrinkle wavelength variation, a fraction (default 0)")
-    par.add_argument("--seed", type=_number("seed"), default=0, help="seed of the random variation (default 0)")
-    par.set_defaults(func=_cmd_parametric)
-
-    en = sub.add_parser("energy", help="surface-energy wrinkles: strips, Gauss-Bonnet, paving (paper section 4)")
-    _wrinkle_args(en)
-    en.add_argument("--strips", type=_number("strips"), default=30, help="number of strips (default 30)")
-    en.add_argument("--beta", type=_number("beta"), required=True, help="material coefficient: relative area increase per K*")
-    en.add_argument("--threshold", type=_number("threshold"), required=True, help="least K* of a paving (stiffer: higher)")
-    en.add_argument("--solver", choices=["dp", "milp", "anneal"], default="dp")
-    en.add_argument("--sign", choices=["alternate", "outward", "inward"], default="alternate")
-    en.add_argument("--kstar", choices=["gauss-bonnet", "quadrature", "absolute"], default="gauss-bonnet")
-    en.add_argument("--amplitude-model", choices=["material", "paper"], default="material",
-                    help="material (default): each paving's amplitude takes up its extra material beta K* A exactly; "
-                         "paper: the paper's boundary-length rule")
-    en.add_argument("--plot", help="PNG of K* per strip and the pavings")
-    en.set_defaults(func=_cmd_energy)
-
-    fl = sub.add_parser("flatten", help="flat cutting pattern (DXF) of a set of faces, with a distortion report")
-    _pattern_args(fl, "DXF file for the pattern (mm)", "the pattern with the stretch colour map")
-    fl.add_argument("--cut", type=_cut, default=None, help="'auto' or edge indices I,J to cut a set that is not a disc")
-    fl.set_defaults(func=_cmd_flatten)
-
-    fo = sub.add_parser("forme", help="the last's upper in two flat halves (inside, outside) and the mean forme (DXF)")
-    _pattern_args(fo, "DXF file (layers INSIDE, OUTSIDE, MEAN, CENTRE; mm)", "both halves with their stretch maps")
-    fo.add_argument("--centre", type=_centre, default=None, metavar="PX,PY,PZ;NX,NY,NZ",
-                    help="the centre plane (default: the rule of wrinkle_cq.pattern.forme)")
-    fo.add_argument("--foot", choices=["right", "left"], default="right", help="which half is the inside")
-    fo.set_defaults(func=_cmd_forme)
+    # the operators that write curves, then shapes, then patterns; each one's options are added
+    # when it runs (its module loads then)
+    for op in sorted(OPERATORS.values(), key=lambda o: (CURVE, SHAPE, PATTERN).index(o.writes)):
+        sub.add_parser(op.name, help=op.help, fill=lambda q, op=op: (add_operator_options(q, op),
+                                                                       q.set_defaults(func=_cmd_operator)))
 
     run = sub.add_parser("run", help="run one job from a TOML job file")
     run.add_argument("jobs", metavar="JOB.toml")

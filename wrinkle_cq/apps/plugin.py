@@ -16,71 +16,42 @@ from __future__ import annotations
 import importlib.abc
 import importlib.util
 import sys
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Callable
 
 if TYPE_CHECKING:
     import cadquery as cq
 
 
-def wrinkle(self, amplitude: float, extent: float, count: float, side: str = "auto", decay: str = "linear",
-            tolerance: float = 0.01, patch_only: bool = False, curve=None, **kw) -> "cq.Workplane":
-    """Parametric wrinkles (paper section 3) along the edges selected on the stack, or along
-    ``curve``.
+def operator_method(op) -> Callable:
+    """The ``cq.Workplane`` method of an operator (:mod:`wrinkle_cq.apps.operators`): its
+    positional parameters ``op.method_args``, then any of its keywords. C: the edges selected on
+    the stack, or ``curve=`` (:func:`_edges_and_base`); faces: those selected, or the whole shape
+    on the stack (:func:`_faces_on_stack`). Returns a new Workplane holding ``op.shows(result)``,
+    with ``op.attach(result)`` as attributes (a wrinkle's ``result`` and ``report``, a
+    pattern's ``pattern``, a forme's ``forme``)."""
 
-    The solid or shell the edges belong to is taken from the Workplane's context
-    (``findSolid``), or from the first parent object holding faces; the result is a new
-    Workplane holding the wrinkled shape (``newObject``). ``amplitude``, ``extent`` in mm,
-    ``count`` wrinkles along the chain; see :func:`wrinkle_cq.wrinkle.operators.parametric_wrinkle`.
+    def method(self, *args, curve=None, **kw):
+        if len(args) > len(op.method_args):
+            raise TypeError(f"{op.method}() takes at most {len(op.method_args)} positional arguments "
+                            f"({', '.join(op.method_args)}), got {len(args)}")
+        kw.update(zip(op.method_args, args))
+        if op.takes_c:
+            c, base = _edges_and_base(self, op.method, curve)
+            res = op.fn(base, c, **kw)
+        else:
+            if curve is not None:
+                raise TypeError(f"{op.method}() takes faces, not a curve")
+            base, idx = _faces_on_stack(self, op.method_verb or op.method)
+            res = op.fn(base, idx, **kw)
+        out = self.newObject(op.shows(res))
+        for name, value in op.attach(res).items():
+            setattr(out, name, value)
+        return out
 
-    C may also be a curve that is not an edge of the shape (projected and imprinted, wrinkled
-    on both sides): ``curve=`` a CadQuery/build123d edge or wire, a STEP/IGES/BREP file of
-    curves, ``wq.Through(points)`` or ``wq.Section(point, normal)``; or edges/wires on the
-    stack that are not the shape's (``.add(cq.Edge.makeSpline(...))``).
-
-    Example::
-
-        import cadquery as cq
-        import wrinkle_cq as wq
-
-        shape = wq.read_step("fixtures/step/shoe_upper.step")
-        top = [cq.Edge(wq.edges_of(shape)[i]) for i in (3, 6, 9, 11)]  # indices as `inspect` lists
-        wrinkled = cq.Workplane().add(shape).newObject(top).wrinkle(2.0, 10.0, 10)
-    """
-    from ..wrinkle.operators import parametric_wrinkle
-
-    edges, base = _edges_and_base(self, "wrinkle", curve)
-    res = parametric_wrinkle(base, edges, amplitude, extent, count, side=side, decay=decay,
-                             tolerance=tolerance, patch_only=patch_only, **kw)
-    return _with_result(self, res)
-
-
-def wrinkleEnergy(self, extent: float, strips: int = 30, beta: float | None = None, threshold: float | None = None,
-                  sign: str = "alternate", side: str = "auto", curve=None, **kw) -> "cq.Workplane":
-    """Surface-energy wrinkles (paper section 4) along the edges selected on the stack: strips
-    by geodesics, Gauss-Bonnet K*, least-material paving, one half-wave per paving; see
-    :func:`wrinkle_cq.wrinkle.operators.energy_wrinkle`. Returns a new Workplane with the wrinkled shape
-    (the input shape when no paving reaches the threshold). ``curve``: as in :func:`wrinkle`.
-
-    Example::
-
-        mold = wq.read_step("fixtures/step/ellipsoid_mold.step")
-        rim = [cq.Edge(wq.edges_of(mold)[i]) for i in (2, 5, 8, 11)]
-        wrinkled = cq.Workplane().add(mold).newObject(rim).wrinkleEnergy(15.0, 30, beta=0.05, threshold=0.1)
-    """
-    from ..wrinkle.operators import energy_wrinkle
-
-    edges, base = _edges_and_base(self, "wrinkleEnergy", curve)
-    res = energy_wrinkle(base, edges, extent, strips, beta, threshold, sign=sign, side=side, **kw)
-    return _with_result(self, res)
-
-
-def _with_result(wp, res) -> "cq.Workplane":
-    """A new Workplane holding the result's shape, carrying the :class:`~wrinkle_cq.wrinkle.report.WrinkleResult`
-    as ``result`` and its report (a dict, as ``--report`` writes it) as ``report``."""
-    out = wp.newObject([res.shape])
-    out.result = res
-    out.report = res.report
-    return out
+    method.__name__ = method.__qualname__ = op.method
+    method.__module__ = __name__
+    method.__doc__ = op.method_doc
+    return method
 
 
 def freeBoundary(self, which=None) -> "cq.Workplane":
@@ -162,46 +133,6 @@ def _faces_on_stack(wp, what: str):
     return shapes[0], None
 
 
-def flatten(self, cut=None, **kw) -> "cq.Workplane":
-    """Flat cutting pattern of the faces selected on the stack (or of the whole shape on it):
-    a new Workplane holding the outline as closed polyline wires in the XY plane (mm); the
-    :class:`wrinkle_cq.pattern.export.Pattern` (DXF export, distortion report) is its ``pattern``
-    attribute. See :func:`wrinkle_cq.pattern.flatten`.
-
-    Example::
-
-        wp = cq.Workplane().add(wq.read_step("fixtures/step/shoe_upper.step")).flatten(cut="auto")
-        wp.pattern.dxf("upper.dxf")
-    """
-    import cadquery as cq
-
-    from ..pattern.flatten import flatten as _flatten
-
-    base, idx = _faces_on_stack(self, "flatten")
-    pat = _flatten(base, idx, cut=cut, **kw)
-    wires = [cq.Wire.makePolygon([cq.Vector(float(x), float(y), 0.0) for x, y in loop], close=True)
-             for loop in pat.outline]
-    out = self.newObject(wires)
-    out.pattern = pat
-    return out
-
-
-def forme(self, **kw) -> "cq.Workplane":
-    """The forme of the last's upper on the stack (its faces, or the selected ones): a new
-    Workplane holding the mean forme's outline as a closed polyline wire in the XY plane (mm);
-    the :class:`wrinkle_cq.pattern.forme.Forme` (the two halves, DXF/SVG/PNG, the report) is its
-    ``forme`` attribute. See :func:`wrinkle_cq.pattern.forme.forme`."""
-    import cadquery as cq
-
-    from ..pattern.forme import forme as _forme
-
-    base, idx = _faces_on_stack(self, "take the forme of")
-    fm = _forme(base, idx, **kw)
-    out = self.newObject([cq.Wire.makePolygon([cq.Vector(float(x), float(y), 0.0) for x, y in fm.mean], close=True)])
-    out.forme = fm
-    return out
-
-
 def _edges_and_base(wp, name, curve=None):
     """C and the shape it is on (the Workplane's solid, or the first parent object holding
     faces; with ``curve``, the shape on the stack first). C: ``curve`` when given; else the
@@ -272,10 +203,12 @@ def _base_shape(wp, name, stack: bool):
 def register(cq=None) -> None:
     """Attach the methods to ``cq.Workplane`` (idempotent; ``cq``: the cadquery module, default
     the one loaded)."""
+    from .operators import OPERATORS
+
     if cq is None:
         import cadquery as cq
-    for name, fn in (("wrinkle", wrinkle), ("wrinkleEnergy", wrinkleEnergy), ("flatten", flatten), ("forme", forme),
-                     ("freeBoundary", freeBoundary), ("chain", chain)):
+    ops = [(op.method, operator_method(op)) for op in OPERATORS.values() if op.method]
+    for name, fn in ops + [("freeBoundary", freeBoundary), ("chain", chain)]:
         current = getattr(cq.Workplane, name, None)
         if current is None or getattr(current, "__module__", "") == __name__:
             setattr(cq.Workplane, name, fn)

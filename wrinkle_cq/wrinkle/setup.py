@@ -16,6 +16,9 @@ from .checks import check_shell
 from .imprint import boundary_on
 from .parametric import DECAYS
 
+SIDES = ("auto", "left", "right", "both")  # which side(s) of C a wrinkle (or an offset) takes
+METHODS = ("rk", "euler")  # geodesics by the lockstep DOP853 tracer, or the paper's Euler baseline
+
 
 @dataclass
 class Setup:
@@ -80,7 +83,7 @@ def prepare(shape, edges, side, decay, tolerance, method, curve_tolerance=1.0, p
     full = shell_of(shape)
     if decay not in DECAYS:
         raise ParameterError(f"decay must be one of {', '.join(DECAYS)}, got {decay!r}")
-    if method not in ("rk", "euler"):
+    if method not in METHODS:
         raise ParameterError(f"method must be 'rk' or 'euler', got {method!r}")
     positive("tolerance", tolerance)
     if full.n_faces == 0:
