@@ -15,7 +15,9 @@ from pathlib import Path
 
 import pytest
 
-from wrinkle_cq.apps.batch import Job, JobFileError, is_up_to_date, load_jobs, run_batch, run_job
+from wrinkle_cq.apps.batch import run_batch
+from wrinkle_cq.apps.execute import is_up_to_date, run_job
+from wrinkle_cq.apps.jobs import Job, JobFileError, load_jobs
 
 from conftest import fixture_path
 from exchange_compare import differences
@@ -217,7 +219,7 @@ def test_sigterm_leaves_no_partial_files_and_reports(tmp_path):
 
 def test_dask_local_cluster(tmp_path):
     distributed = pytest.importorskip("distributed")
-    from wrinkle_cq.apps.batch import run_dask
+    from wrinkle_cq.apps.cluster import run_dask
 
     jobs = [Job("cap", fixture_path("sphere_cap"), "parametric", [1], tmp_path / "cap.step",
                 {"amplitude": 1.0, "extent": 5.0, "count": 4}, index=0),

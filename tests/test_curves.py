@@ -286,7 +286,8 @@ def test_cli_section_through_and_curve(tmp_path, circle_step):
 
 
 def test_job_file_with_section_and_curve(tmp_path, circle_step):
-    from wrinkle_cq.apps.batch import load_jobs, run_batch
+    from wrinkle_cq.apps.batch import run_batch
+    from wrinkle_cq.apps.jobs import load_jobs
 
     jf = tmp_path / "jobs.toml"
     jf.write_text(f"""

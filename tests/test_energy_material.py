@@ -214,7 +214,8 @@ def test_a_bad_amplitude_model_is_refused():
 
 def test_a_job_file_takes_the_amplitude_model(tmp_path):
     """The job key ``amplitude_model`` is checked with the job file and reaches the operator."""
-    from wrinkle_cq.apps.batch import load_jobs, run_job
+    from wrinkle_cq.apps.execute import run_job
+    from wrinkle_cq.apps.jobs import load_jobs
 
     job = tmp_path / "j.toml"
     job.write_text(f'input = "{fixture_path("ellipsoid_mold")}"\noperator = "energy"\nedges = [2, 5, 8, 11]\n'

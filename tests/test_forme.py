@@ -170,7 +170,8 @@ def test_cli_forme(tmp_path):
 def test_forme_in_a_job_file(tmp_path):
     from conftest import fixture_path
 
-    from wrinkle_cq.apps.batch import load_jobs, run_batch
+    from wrinkle_cq.apps.batch import run_batch
+    from wrinkle_cq.apps.jobs import load_jobs
 
     (tmp_path / "jobs.toml").write_text(
         f'[[job]]\ninput = "{fixture_path("cylinder")}"\noperator = "forme"\noutput = "out/{{stem}}_forme.dxf"\n'

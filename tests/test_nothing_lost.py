@@ -206,7 +206,7 @@ def test_numbers_out_of_range_are_refused_with_the_range(tmp_path, args, say):
 ])
 def test_templates_reach_no_python_object(tmp_path, template, say):
     """Issue 24 row 12: only {stem}, {name}, {operator}, {index}, with format specs."""
-    from wrinkle_cq.apps.batch import JobFileError, load_jobs
+    from wrinkle_cq.apps.jobs import JobFileError, load_jobs
 
     (tmp_path / "j.toml").write_text(f'input = "{CAP}"\noperator = "parametric"\nedges = [1]\n'
                                      f'output = "out/{template}.step"\n'
@@ -216,7 +216,7 @@ def test_templates_reach_no_python_object(tmp_path, template, say):
 
 
 def test_templates_with_format_specs_still_work(tmp_path):
-    from wrinkle_cq.apps.batch import load_jobs
+    from wrinkle_cq.apps.jobs import load_jobs
 
     (tmp_path / "j.toml").write_text(f'input = "{CAP}"\noperator = "parametric"\nedges = [1]\nname = "cap"\n'
                                      'output = "out/{stem:.6}-{name:>5}-{operator}-{index:03d}.step"\n'
@@ -240,7 +240,7 @@ def test_huge_and_tiny_vectors_are_normalised_not_overflowed(tmp_path):
 
 
 def test_job_file_templates_and_numbers_are_bounded(tmp_path):
-    from wrinkle_cq.apps.batch import JobFileError, load_jobs
+    from wrinkle_cq.apps.jobs import JobFileError, load_jobs
 
     for body, say in (('output = "{index:>300000000}.step"', "too wide"),
                       ('output = "' + "x" * 300 + '.step"', "bytes long"),
@@ -254,7 +254,7 @@ def test_job_file_templates_and_numbers_are_bounded(tmp_path):
 
 def test_a_job_curve_that_is_a_folder_or_a_fifo_gets_the_command_lines_message(tmp_path):
     """Issue 24 row 18: what the command line says of such a curve file, a job file says too."""
-    from wrinkle_cq.apps.batch import JobFileError, load_jobs
+    from wrinkle_cq.apps.jobs import JobFileError, load_jobs
 
     (tmp_path / "somefolder").mkdir()
     os.mkfifo(tmp_path / "fifo.step")
@@ -439,7 +439,8 @@ def test_sigterm_on_a_single_command_leaves_no_temporary_file(tmp_path):
 
 @pytest.mark.parametrize("spoil", ["truncate", "empty", "edit", "delete-report", "move-report"])
 def test_skip_existing_redoes_a_spoiled_output(tmp_path, spoil):
-    from wrinkle_cq.apps.batch import is_up_to_date, load_jobs
+    from wrinkle_cq.apps.execute import is_up_to_date
+    from wrinkle_cq.apps.jobs import load_jobs
 
     inp = _copy(tmp_path)
     body = (f'input = "{inp}"\noperator = "parametric"\nedges = [1]\noutput = "o.step"\nreport = "{{r}}"\n'
@@ -713,7 +714,7 @@ def test_an_output_suffix_the_command_cannot_write_is_refused_before_work(tmp_pa
 
 
 def test_a_job_output_suffix_the_operator_cannot_write_is_refused_before_any_job(tmp_path):
-    from wrinkle_cq.apps.batch import JobFileError, load_jobs
+    from wrinkle_cq.apps.jobs import JobFileError, load_jobs
 
     for op, out, par in (("parametric", "o.stl", "amplitude = 1.0, extent = 5.0, count = 4"), ("flatten", "f.3dm", ""),
                          ("offset", "c.3dm", "distance = 5.0")):

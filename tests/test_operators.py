@@ -114,7 +114,8 @@ def test_toy_operator_on_the_command_line(toy, tmp_path):
 
 
 def test_toy_operator_in_a_job_file(toy, tmp_path):
-    from wrinkle_cq.apps.batch import JobFileError, load_jobs, run_job
+    from wrinkle_cq.apps.execute import run_job
+    from wrinkle_cq.apps.jobs import JobFileError, load_jobs
 
     (tmp_path / "job.toml").write_text(f'input = "{FIXTURE}"\noperator = "lift"\noutput = "out/"\n'
                                        f'parameters = {{ amplitude = 4.0, keep_all = true }}\n')

@@ -147,7 +147,8 @@ def test_two_body_file_keeps_its_second_body_untouched(tmp_path):
 def test_two_bodies_keep_names_and_colours_in_a_batch(tmp_path):
     """The batch's metadata path on a two-body file: the untouched box keeps its face names and
     colours, and so do the cap's faces outside the wrinkle region."""
-    from wrinkle_cq.apps.batch import Job, run_job
+    from wrinkle_cq.apps.execute import run_job
+    from wrinkle_cq.apps.jobs import Job
     from wrinkle_cq.io.metadata import FaceMeta, Metadata, read_metadata, write_step_with_metadata
 
     shape = wq.read_step(fixture_path("two_bodies"))
@@ -287,7 +288,7 @@ def test_flatten_takes_the_faces_of_one_body():
 
 
 def test_job_files_take_a_sew_tolerance(tmp_path):
-    from wrinkle_cq.apps.batch import JobFileError, load_jobs
+    from wrinkle_cq.apps.jobs import JobFileError, load_jobs
 
     body = f'input = "{LOOSE}"\noperator = "flatten"\noutput = "p.dxf"\nsew_tolerance = {{}}\n'
     (tmp_path / "a.toml").write_text(body.format(0.05))

@@ -164,7 +164,8 @@ def test_one_job_file_for_the_whole_run(lasts, tmp_path):
     import rhino3dm
     from OCP.BRepCheck import BRepCheck_Analyzer
 
-    from wrinkle_cq.apps.batch import load_jobs, run_batch
+    from wrinkle_cq.apps.batch import run_batch
+    from wrinkle_cq.apps.jobs import load_jobs
 
     for p in lasts.values():
         shutil.copy(p, tmp_path / p.name)

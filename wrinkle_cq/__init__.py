@@ -44,7 +44,8 @@ _EXPORTS = {
     "Pattern": ".pattern.export",
     "flatten": ".pattern.flatten",
     **{n: ".pattern.forme" for n in ("Forme", "forme")},
-    **{n: ".apps.batch" for n in ("load_jobs", "run_batch")},
+    "load_jobs": ".apps.jobs",
+    "run_batch": ".apps.batch",
 }
 # the layers (subpackages) and the base modules, loaded when first used
 _SUBMODULES = {"apps", "bench", "errors", "geodesics", "geometry", "io", "pattern", "validation", "wrinkle"}

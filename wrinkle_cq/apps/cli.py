@@ -12,7 +12,8 @@ import json
 import re
 import sys
 
-from ..errors import ParameterError, WrinkleError
+from ..errors import WrinkleError
+from .options import add_operator_options, c_of, input_args, is_curve_file, number, vec3
 
 EXIT_OK, EXIT_SOME_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 
@@ -68,131 +69,6 @@ def _cmd_inspect(args) -> int:
     return EXIT_OK
 
 
-def _vec3(text: str):
-    try:
-        vals = [float(x) for x in text.split(",")]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected X,Y,Z numbers, got {text!r}") from None
-    if len(vals) != 3:
-        raise argparse.ArgumentTypeError(f"expected three comma-separated numbers, got {text!r}")
-    return vals
-
-
-def _indices(text: str):
-    try:
-        out = [int(x) for x in text.split(",") if x.strip() != ""]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated indices like 3,7,9, got {text!r}") from None
-    if not out or any(i < 0 or i > 10**9 for i in out):
-        raise argparse.ArgumentTypeError(f"expected comma-separated indices from 0 like 3,7,9, got {text!r}")
-    return out
-
-
-def _faces(text: str):
-    """``--faces``: face indices and names mixed (``3,7`` or ``"Last Upper R"``; a name stands for
-    all the faces the file gives it)."""
-    out = [int(x) if x.strip().isdigit() else x.strip() for x in text.split(",") if x.strip() != ""]
-    if not out or any(isinstance(i, int) and i > 10**9 for i in out):
-        raise argparse.ArgumentTypeError(f"expected comma-separated face indices or names, got {text!r}")
-    return out
-
-
-def _which(text: str):
-    """``--free-chain``: an index, a direction (``>Z``) or a point ``x,y,z`` (mm)."""
-    from .selectors import parse_which
-
-    try:
-        return parse_which(text)
-    except WrinkleError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
-
-
-def _through(text: str):
-    from ..geometry.curves import parse_points
-
-    try:
-        return parse_points(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
-
-
-def _section(text: str):
-    from ..geometry.curves import parse_section
-
-    try:
-        return parse_section(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
-
-
-def _curve_arg(p, what: str = "C") -> None:
-    """Exactly one of --edges/--curve/--through/--section: the curve C (and --curve-tolerance)."""
-    g = p.add_mutually_exclusive_group(required=True)
-    g.add_argument("--edges", type=_indices, metavar="I,J,...", help=f"{what} as edges of the shell (indices as "
-                   "'inspect' lists them)")
-    g.add_argument("--curve", metavar="FILE", help=f"{what} as the curve(s) in a STEP/IGES/BREP file (chained), "
-                   "projected onto the shell along its normals and imprinted")
-    g.add_argument("--through", type=_through, metavar="X,Y,Z;X,Y,Z;...",
-                   help=f"{what} as the spline through these points (a loop when the first and last coincide)")
-    g.add_argument("--section", type=_section, metavar="PX,PY,PZ;NX,NY,NZ",
-                   help=f"{what} where the plane through P with normal N cuts the shell (the loop nearest P)")
-    g.add_argument("--free-chain", type=_which, metavar="WHICH",
-                   help=f"{what} as a free boundary chain: '>Z' (farthest up; '<X', '>-Y'...), a point x,y,z it "
-                        "passes nearest, or its index as 'inspect' lists it")
-    p.add_argument("--body", metavar="NAME", help="with --free-chain: the chain of the body of this name (a Rhino "
-                                                  "object, a STEP product), e.g. 'Last Upper R'")
-    p.add_argument("--curve-tolerance", type=_number("curve_tolerance"), default=1.0, metavar="D",
-                   help="largest distance (mm) of a --curve/--through curve from the shell (default 1)")
-
-
-def _c_of(args):
-    """C as the operators take it: edge indices, or a curve spec (:mod:`wrinkle_cq.geometry.curves`)."""
-    from ..geometry.curves import CurveFile
-
-    from .selectors import ChainSelection
-
-    if args.body is not None and args.free_chain is None:
-        raise ParameterError("--body picks the body whose free chain is C: give --free-chain with it")
-    if args.free_chain is not None:
-        return ChainSelection(args.free_chain, args.body)
-    if args.edges is not None:
-        return args.edges
-    if args.curve is not None:
-        return CurveFile(args.curve)
-    return args.through if args.through is not None else args.section
-
-
-def _is_curve_file(c) -> bool:
-    """C is read from a curve file (an input of the path plan: never written over)."""
-    from ..geometry.curves import CurveFile
-
-    return isinstance(c, CurveFile)
-
-
-def _cut(text: str):
-    """``--cut``: 'auto' or edge indices."""
-    return "auto" if text.strip() == "auto" else _indices(text)
-
-
-def _number(name: str):
-    """An argparse type: a number within the range ``wrinkle_cq.validation`` gives ``name``."""
-
-    def parse(text: str):
-        from ..validation import check_number
-
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-        try:
-            return check_number(name, value)
-        except WrinkleError as exc:
-            raise argparse.ArgumentTypeError(str(exc)) from None
-
-    parse.__name__ = name
-    return parse
-
-
 def _plan_geodesic(args) -> None:
     """The geodesic's output checked before any work (wrinkle_cq.io.paths.plan; ``--force`` lets
     it be the input): its suffix decides its format (a curve's)."""
@@ -239,11 +115,11 @@ def _cmd_operator(args) -> int:
     from .operators import OPERATORS
 
     op = OPERATORS[args.command]
-    c = _c_of(args) if op.takes_c else None
+    c = c_of(args) if op.takes_c else None
     params = {name: getattr(args, name) for name in op.params if hasattr(args, name)}
     run = Run(op.name, args.input, args.output, c, params, getattr(args, "report", None), args.sew_tolerance,
               None if op.takes_c else args.body, {k: getattr(args, k) for k in op.extras}, args.force,
-              curve_file=c.path if _is_curve_file(c) else None)
+              curve_file=c.path if is_curve_file(c) else None)
     out = execute(run)
     if op.warnings:
         for w in out.report["warnings"]:
@@ -256,23 +132,12 @@ def _cmd_operator(args) -> int:
     return EXIT_OK
 
 
-def _centre(text: str):
-    """``--centre``: the centre plane as ``PX,PY,PZ;NX,NY,NZ`` (mm)."""
-    from ..geometry.curves import parse_section
-
-    try:
-        sec = parse_section(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc).replace("section", "centre plane")) from None
-    return (tuple(sec.point), tuple(sec.normal))
-
-
 def _plan_batch_report(report, job_file, jobs) -> None:
     """The batch report may be none of the files the jobs read or write (inputs, outputs,
     reports, sidecars), nor the job file; its folder must be there. Checked before any job runs."""
     from pathlib import Path
 
-    from .batch import sidecar
+    from .jobs import sidecar
     from ..errors import OutputFileError
     from ..io.paths import identity, plan
 
@@ -289,12 +154,14 @@ def _cmd_batch(args) -> int:
     """``run`` (one job) and ``batch`` (many): exit 0 all done, 1 some failed, 2 bad job file."""
     from pathlib import Path
 
-    from .batch import BatchInterrupted, load_jobs, run_batch, run_dask, summary_table, write_report
+    from .batch import BatchInterrupted, run_batch, summary_table, write_report
+    from .cluster import run_dask
+    from .jobs import load_jobs
     from ..errors import OutputFileError
 
     jobs = load_jobs(args.jobs)  # every field checked before any work (JobFileError -> exit 2)
     if args.command == "run" and len(jobs) != 1:
-        from .batch import JobFileError
+        from .jobs import JobFileError
 
         raise JobFileError(f"{args.jobs}: 'run' takes one job, the file expands to {len(jobs)}; use 'batch'")
     report = Path(args.report) if getattr(args, "report", None) else Path(args.jobs).with_name("batch-report.json")
@@ -353,81 +220,20 @@ def _cmd_demo(args) -> int:
     return EXIT_OK
 
 
-def _input_arg(p, help_text: str = "STEP, IGES, BREP or Rhino .3dm file") -> None:
-    """The input model and how loose faces are sewn on read (every command that reads one)."""
-    p.add_argument("input", help=help_text)
-    p.add_argument("--sew-tolerance", type=_number("sew_tolerance"), default=None, metavar="T",
-                   help="sew loose faces within T mm on read (default: 1e-4 of the model size; 0: keep the file as it is)")
-
-
-# the command line's spelling of the parts every operator command of its kind has (the tokens of
-# an Operator's ``cli``; ``<output:TEXT>`` says what -o holds, ``<svg:TEXT>`` what the image shows)
-_HELP = {"report": "report JSON", "preview": "preview PNG of the wrinkled shape", "plot": "PNG of K* per strip and "
-         "the pavings", "force": "allow overwriting the input file"}
-
-
-def _token(p, token: str) -> None:
-    name, _, text = token.strip("<>").partition(":")
-    if name == "input":
-        _input_arg(p)
-    elif name == "C":
-        _curve_arg(p, text or "C")
-    elif name == "output":
-        p.add_argument("-o", "--output", required=True, help=text)
-    elif name == "faces":
-        p.add_argument("--faces", type=_faces, default=None, metavar="I,J,...",
-                       help="face indices or names, comma-separated (default: all faces, one body)")
-    elif name == "body":
-        p.add_argument("--body", metavar="NAME", help="the faces of the body of this name (a Rhino object, a STEP "
-                                                      "product), e.g. 'Last Upper R'")
-    elif name in ("svg", "png"):
-        p.add_argument(f"--{name}", help=f"{name.upper()} of {text}")
-    elif name in ("force", "json"):
-        p.add_argument(f"--{name}", action="store_true", **({"help": _HELP[name]} if name in _HELP else {}))
-    else:
-        p.add_argument(f"--{name}", help=_HELP[name])
-
-
-_KIND_TYPES = {"faces": _faces, "plane": _centre, "cut": _cut}
-
-
-def add_operator_options(p, op) -> None:
-    """An operator's options on its subcommand, in the order of its declaration's ``cli``: tokens
-    (:func:`_token`) and :class:`~wrinkle_cq.apps.operators.Flag` s, whose type, default, choices and
-    whether they are required come from the operator's parameters."""
-    for item in op.cli:
-        if isinstance(item, str):
-            _token(p, item)
-            continue
-        prm = op.params[item.name]
-        kw = {"help": item.help} if item.help is not None else {}
-        if item.metavar is not None:
-            kw["metavar"] = item.metavar
-        if prm.kind == "flag":
-            p.add_argument("--" + item.name.replace("_", "-"), action="store_true", **kw)
-            continue
-        if prm.choices is not None:
-            kw["choices"] = list(item.choices or prm.choices)
-        else:
-            kw["type"] = _KIND_TYPES[prm.kind] if prm.kind in _KIND_TYPES else _number(item.name)
-        kw.update(required=True) if prm.required else kw.update(default=prm.default)
-        p.add_argument("--" + item.name.replace("_", "-"), **kw)
-
-
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="wrinkle-cq", description="Wrinkle shape operators on smooth B-rep surfaces (STEP in, STEP out).")
     p.add_argument("--debug", action="store_true", help="show tracebacks")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     ins = sub.add_parser("inspect", help="list faces and edges (indices for --edges/--faces)")
-    _input_arg(ins)
+    input_args(ins)
     ins.add_argument("--json", action="store_true", help="print JSON (schema in DESIGN.md)")
     ins.set_defaults(func=_cmd_inspect)
 
     geo = sub.add_parser("geodesic", help="trace one geodesic")
-    _input_arg(geo)
-    geo.add_argument("--start", type=_vec3, required=True, metavar="X,Y,Z", help="start point (mm), projected onto the shell")
-    geo.add_argument("--direction", type=_vec3, required=True, metavar="DX,DY,DZ", help="direction, projected into the tangent plane")
-    geo.add_argument("--length", type=_number("length"), required=True, help="length in mm")
+    input_args(geo)
+    geo.add_argument("--start", type=vec3, required=True, metavar="X,Y,Z", help="start point (mm), projected onto the shell")
+    geo.add_argument("--direction", type=vec3, required=True, metavar="DX,DY,DZ", help="direction, projected into the tangent plane")
+    geo.add_argument("--length", type=number("length"), required=True, help="length in mm")
     geo.add_argument("--method", choices=["rk", "euler"], default="rk")
     geo.add_argument("--json", action="store_true")
     geo.add_argument("-o", "--output", help="write the geodesic as a B-spline curve to this STEP file")
@@ -445,14 +251,14 @@ def build_parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="run one job from a TOML job file")
     run.add_argument("jobs", metavar="JOB.toml")
     run.add_argument("--report", help="batch report JSON (default: batch-report.json beside the job file)")
-    run.add_argument("--timeout", type=_number("timeout"), default=None, help="kill the job after S seconds")
+    run.add_argument("--timeout", type=number("timeout"), default=None, help="kill the job after S seconds")
     run.add_argument("--skip-existing", action="store_true", help="skip when the output's fingerprint matches")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=_cmd_batch)
     bat = sub.add_parser("batch", help="run many jobs from a TOML job file in worker processes")
     bat.add_argument("jobs", metavar="JOBS.toml")
-    bat.add_argument("--workers", type=_number("workers"), default=None, help="worker processes (default: the cores)")
-    bat.add_argument("--timeout", type=_number("timeout"), default=None, help="kill a job after S seconds")
+    bat.add_argument("--workers", type=number("workers"), default=None, help="worker processes (default: the cores)")
+    bat.add_argument("--timeout", type=number("timeout"), default=None, help="kill a job after S seconds")
     bat.add_argument("--skip-existing", action="store_true",
                      help="skip jobs whose output exists with a matching fingerprint (resume)")
     bat.add_argument("--dask", metavar="ADDRESS", help="submit the jobs to this Dask scheduler instead")

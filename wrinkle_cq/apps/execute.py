@@ -1,16 +1,25 @@
 """Running one operator on one input: the command line's operator commands and every job of a
 job file go through :func:`execute` (plan the paths, read, turn words into indices, call the
 operator of :data:`wrinkle_cq.apps.operators.OPERATORS`, write the output, the extra files and
-the report)."""
+the report). A job of a job file runs through :func:`run_job` (its result record, its
+fingerprint sidecar ``<output>.wq.json``: input hash + operator, C, parameters + wrinkle_cq
+version, which :func:`is_up_to_date` compares to skip a job that is already done and redo a
+stale one).
+"""
 
 from __future__ import annotations
 
+import hashlib
 import json
+import os
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .operators import CURVE, OPERATORS, PATTERN, SHAPE, Operator
+from ..errors import WrinkleError
+from .jobs import Job, JobResult, sidecar
+from .operators import CURVE, OPERATORS, PATTERN, SHAPE, Operator, job_value
 
 
 @dataclass
@@ -149,3 +158,107 @@ def preview_of(result, path, title) -> None:
         curves.append(np.array([(lambda p: (p.X(), p.Y(), p.Z()))(surf.Value(float(u), v0))
                                 for u in np.linspace(u0, u1, 1200)]))
     render(result.topods_shape, path, curves=curves, title=title)
+
+
+# ------------------------------------------------------------------------------ a job of a job file
+
+
+def fingerprint(job: Job) -> str:
+    """sha256 of the input file's bytes, the operator, edges and parameters, and the version."""
+    from .. import __version__
+
+    h = hashlib.sha256()
+    with open(job.input, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    if job.curve and "curve" in job.curve:  # a curve file: its bytes too
+        with open(job.curve["curve"], "rb") as fh:
+            h.update(hashlib.sha256(fh.read()).digest())
+    h.update(json.dumps({"operator": job.operator, "edges": job.edges, "parameters": job.parameters,
+                         "sew_tolerance": job.sew_tolerance, "version": __version__,
+                         **({"curve": job.curve} if job.curve else {})}, sort_keys=True).encode())
+    return h.hexdigest()
+
+
+def _file_record(path) -> dict | None:
+    """{path, size, sha256} of a file as it is now, or None when it is missing."""
+    p = Path(path)
+    try:
+        h = hashlib.sha256()
+        with open(p, "rb") as fh:
+            size = 0
+            for chunk in iter(lambda: fh.read(1 << 20), b""):
+                h.update(chunk)
+                size += len(chunk)
+    except OSError:
+        return None
+    return {"path": str(p), "size": size, "sha256": h.hexdigest()}
+
+
+def is_up_to_date(job: Job, fp: str | None = None) -> bool:
+    """The output (and the report, when the job has one) are there exactly as the last run of
+    this very job wrote them: the sidecar records the job's fingerprint, and the size and sha256
+    of the output and of the report at its path. A truncated, emptied or edited output, a
+    deleted report or a report path that changed all mean: redo the job."""
+    side = sidecar(job.output)
+    try:
+        data = json.loads(side.read_text())
+    except (OSError, ValueError):
+        return False
+    if data.get("fingerprint") != (fp or fingerprint(job)):
+        return False
+    if data.get("output") != _file_record(job.output):
+        return False
+    want = None if job.report is None else _file_record(job.report)
+    return data.get("report") == want and (job.report is None or want is not None)
+
+
+def run_job(job: Job | dict) -> JobResult:
+    """Run one job in this process (the worker's body); a :class:`WrinkleError` becomes a
+    ``failed`` result with its one-line message."""
+    job = job if isinstance(job, Job) else Job(**{**job, "input": Path(job["input"]), "output": Path(job["output"]),
+                                                 "report": None if job.get("report") is None else Path(job["report"])})
+    from ..errors import OutputFileError
+    from ..io.paths import with_written, written_since
+
+    t0 = time.perf_counter()
+    written_since(reset=True)
+    try:
+        # a sidecar certifies its output: it goes first, and comes back only after the output
+        try:
+            os.remove(sidecar(job.output))
+        except FileNotFoundError:
+            pass
+        summary = _execute(job)
+        fp = fingerprint(job)
+        from ..io.paths import write_text
+
+        write_text(sidecar(job.output), json.dumps(
+            {"fingerprint": fp, "output": _file_record(job.output),
+             "report": None if job.report is None else _file_record(job.report), "job": job.to_dict()}, indent=1),
+            what="sidecar")
+    except WrinkleError as exc:
+        exc = with_written(exc) if isinstance(exc, OutputFileError) else exc  # (what was written before it)
+        return JobResult(job.name, "failed", str(job.output), str(exc), {"total": time.perf_counter() - t0})
+    except MemoryError as exc:
+        from ..validation import out_of_memory
+
+        return JobResult(job.name, "failed", str(job.output), out_of_memory(exc), {"total": time.perf_counter() - t0})
+    except OSError as exc:
+        return JobResult(job.name, "failed", str(job.output), f"{exc.filename or job.output}: {exc.strerror or exc}",
+                         {"total": time.perf_counter() - t0})
+    except Exception as exc:  # noqa: BLE001 - reported, never raised into the batch
+        msg = str(exc).splitlines()[0] if str(exc) else ""
+        return JobResult(job.name, "failed", str(job.output), f"internal error: {type(exc).__name__}: {msg}",
+                         {"total": time.perf_counter() - t0})
+    return JobResult(job.name, "done", str(job.output), None, {"total": time.perf_counter() - t0}, fp, summary)
+
+
+def _execute(job: Job) -> dict:
+    """The job as one :func:`execute` run; its summary for the report."""
+    op = OPERATORS[job.operator]
+    params = {k: job_value(op, k, v) for k, v in job.parameters.items()}
+    curve_file = job.curve["curve"] if job.curve and "curve" in job.curve else None
+    out = execute(Run(job.operator, job.input, job.output, job.c if op.takes_c else None, params, job.report,
+                      job.sew_tolerance, job.body, batch=True, sidecar=sidecar(job.output), curve_file=curve_file))
+    return op.summary(out.result)

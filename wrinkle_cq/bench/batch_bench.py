@@ -12,7 +12,7 @@ from .runner import register
 
 
 def _jobs(out: Path):
-    from ..apps.batch import Job
+    from ..apps.jobs import Job
 
     kinds = [
         ("shoe_upper", "parametric", [3, 6, 9, 11], {"amplitude": 2.0, "extent": 10.0, "count": 10}),

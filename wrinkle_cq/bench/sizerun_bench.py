@@ -28,7 +28,8 @@ def _make_lasts(folder: Path) -> list[Path]:
 
 @register("sizerun")
 def bench_sizerun() -> list[dict]:
-    from ..apps.batch import load_jobs, run_batch
+    from ..apps.batch import run_batch
+    from ..apps.jobs import load_jobs
 
     times, per_op = {}, {}
     with tempfile.TemporaryDirectory() as d:

@@ -62,7 +62,7 @@ _REJ_MIN, _REJ_MAX, _ACC_MIN, _ACC_MAX, _H_MIN = (_dop.REJECT_MIN, _dop.REJECT_M
 FAN_STATE = ("face", "y", "s", "h", "hint", "L", "d3", "status", "es_out", "t_out", "kst", "pst", "nst")
 #: the record buffers, one tuple: points per geodesic, then (n, cap) faces, uv, P, T, N, s
 RECORDS = ("count", "rf", "ruv", "rP", "rT", "rN", "rs")
-THREADS: int | None = None  # threads per fan (None: the cores this process may use); batch workers set 1
+THREADS: int | None = None  # threads per fan (None: the cores this process may use): configure()
 _MAXCAND = 8
 
 def kernels_cached() -> bool:
@@ -77,7 +77,19 @@ def kernels_cached() -> bool:
         return False
 
 
-WAIT_FOR_KERNELS = os.environ.get("WRINKLE_CQ_COMPILE", "") == "wait"  # compile in this process, now
+WAIT_FOR_KERNELS = os.environ.get("WRINKLE_CQ_COMPILE", "") == "wait"  # compile in this process, now: configure()
+
+
+def configure(*, threads=..., wait=...) -> None:
+    """This process's tracer choices (a batch worker's: one thread; a batch: kernels compiled in
+    this process before it forks); an argument left out keeps its value. ``threads``: threads
+    per fan (None: the cores this process may use); ``wait``: a cold kernel compiles in this
+    process when first needed (True), or in the background while the numpy tracer traces."""
+    global THREADS, WAIT_FOR_KERNELS
+    if threads is not ...:
+        THREADS = threads
+    if wait is not ...:
+        WAIT_FOR_KERNELS = bool(wait)
 
 
 def _lock_path() -> str:
