@@ -13,7 +13,7 @@ import re
 import sys
 
 from ..errors import WrinkleError
-from .options import add_operator_options, c_of, input_args, is_curve_file, number, vec3
+from .options import add_operator_options, c_of, input_args, number, vec3
 
 EXIT_OK, EXIT_SOME_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 
@@ -118,8 +118,7 @@ def _cmd_operator(args) -> int:
     c = c_of(args) if op.takes_c else None
     params = {name: getattr(args, name) for name in op.params if hasattr(args, name)}
     run = Run(op.name, args.input, args.output, c, params, getattr(args, "report", None), args.sew_tolerance,
-              None if op.takes_c else args.body, {k: getattr(args, k) for k in op.extras}, args.force,
-              curve_file=c.path if is_curve_file(c) else None)
+              None if op.takes_c else args.body, {k: getattr(args, k) for k in op.extras}, args.force)
     out = execute(run)
     if op.warnings:
         for w in out.report["warnings"]:
@@ -207,9 +206,10 @@ def _cmd_demo(args) -> int:
         from ..errors import InputFileError
 
         raise InputFileError(f"{src}: the bundled shoe upper is missing (run from a source checkout)")
+    from ..geometry.curves import Edges
     from .execute import Run, execute
 
-    r = execute(Run("parametric", src, out / "shoe_upper_wrinkled.step", [3, 6, 9, 11],
+    r = execute(Run("parametric", src, out / "shoe_upper_wrinkled.step", Edges([3, 6, 9, 11]),
                     {"amplitude": 2.0, "extent": 10.0, "count": 10}, out / "report.json",
                     extras={"preview": out / "preview.png"})).report
     print("demo (paper Fig. 9: n=10, e=10 mm, a=2 mm on the shoe upper's top line, edges 3,6,9,11):")

@@ -26,8 +26,9 @@ from .operators import CURVE, OPERATORS, PATTERN, SHAPE, Operator, job_value
 class Run:
     """One run of an operator.
 
-    ``c``: C as the operators take it (edge indices, a curve spec, a chain in words), for an
-    operator that takes C; ``parameters``: the operator's own (those not given take the
+    ``c``: C, for an operator that takes C: one of the ways to give it (edges,
+    :class:`~wrinkle_cq.geometry.curves.Edges`; a curve: :class:`~wrinkle_cq.geometry.curves.GivenCurve`;
+    a chain in words: :class:`~wrinkle_cq.apps.selectors.ChainSelection`); ``parameters``: the operator's own (those not given take the
     signature's defaults); ``body``: for an operator that takes faces, the faces of the body of
     this name; ``extras``: the command line's extra files (``preview``, ``plot``, ``svg``, ``png``:
     path or None); ``force``: the output may be the input. ``batch``: a job of a job file (the
@@ -46,7 +47,6 @@ class Run:
     force: bool = False
     batch: bool = False
     sidecar: Path | None = None
-    curve_file: Path | None = None  # a curve file C is read from (never written over)
 
 
 @dataclass
@@ -61,7 +61,7 @@ def _planned(run: Run, op: Operator) -> None:
     """Every path checked before any work (wrinkle_cq.io.paths.plan)."""
     from ..io.paths import plan
 
-    inputs = [(run.input, "input")] + ([(run.curve_file, "curve")] if run.curve_file is not None else [])
+    inputs = [(run.input, "input")] + (run.c.files() if op.takes_c else [])  # (a curve file: never written over)
     if run.batch:  # output folders are made as needed (templates); only regular files are replaced
         plan([(run.output, "output"), (run.report, "report"), (run.sidecar, "sidecar")], inputs, make_folders=True,
              force_option=False)
@@ -171,8 +171,8 @@ def fingerprint(job: Job) -> str:
     with open(job.input, "rb") as fh:
         for chunk in iter(lambda: fh.read(1 << 20), b""):
             h.update(chunk)
-    if job.curve and "curve" in job.curve:  # a curve file: its bytes too
-        with open(job.curve["curve"], "rb") as fh:
+    for path, _ in job.c.files():  # a curve file: its bytes too
+        with open(path, "rb") as fh:
             h.update(hashlib.sha256(fh.read()).digest())
     h.update(json.dumps({"operator": job.operator, "edges": job.edges, "parameters": job.parameters,
                          "sew_tolerance": job.sew_tolerance, "version": __version__,
@@ -258,7 +258,6 @@ def _execute(job: Job) -> dict:
     """The job as one :func:`execute` run; its summary for the report."""
     op = OPERATORS[job.operator]
     params = {k: job_value(op, k, v) for k, v in job.parameters.items()}
-    curve_file = job.curve["curve"] if job.curve and "curve" in job.curve else None
     out = execute(Run(job.operator, job.input, job.output, job.c if op.takes_c else None, params, job.report,
-                      job.sew_tolerance, job.body, batch=True, sidecar=sidecar(job.output), curve_file=curve_file))
+                      job.sew_tolerance, job.body, batch=True, sidecar=sidecar(job.output)))
     return op.summary(out.result)

@@ -70,22 +70,12 @@ class Job:
 
     @property
     def c(self):
-        """C as the operators take it: the edge indices, or the curve spec."""
-        from ..geometry.curves import CurveFile, Section, Through
-
+        """C as the operators take it: the edges (:class:`~wrinkle_cq.geometry.curves.Edges`), or
+        the way the curve was given, made again from :attr:`curve`."""
+        ways = curve_ways()
         if not self.curve:
-            return self.edges
-        if "curve" in self.curve:
-            return CurveFile(self.curve["curve"])
-        if "through" in self.curve:
-            return Through(tuple(map(tuple, self.curve["through"])))
-        if "free_chain" in self.curve:
-            from .selectors import ChainSelection
-
-            w = self.curve["free_chain"]
-            return ChainSelection(tuple(w) if isinstance(w, list) else w, self.curve.get("body"))
-        sec = self.curve["section"]
-        return Section(tuple(sec["point"]), tuple(sec["normal"]))
+            return ways["edges"](self.edges)
+        return ways[next(k for k in CURVE_KEYS if k in self.curve)].from_stored(self.curve)
 
 
 @dataclass
@@ -108,48 +98,23 @@ def _bad(src, job, fld, msg):
     return JobFileError(f"{where}: {msg}")
 
 
-def _check_curve(src, jname, key, v, base: Path) -> dict:
-    """A job's C given as ``curve`` (a path, relative to the job file), ``through`` (a list of
-    [x, y, z]) or ``section`` ({point, normal}), checked; as stored in :attr:`Job.curve`."""
-    def triple(x):
-        return (isinstance(x, list) and len(x) == 3
-                and all(isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c) for c in x))
+def curve_ways() -> dict:
+    """The ways to give C in a job file (:data:`CURVE_KEYS`), by key: each checks its value
+    (``from_job``: as :attr:`Job.curve` stores it) and makes C from that again (``from_stored``)."""
+    from ..geometry.curves import Edges, Section, Through
+    from ..io.shapes import CurveFile
+    from .selectors import ChainSelection
 
-    if key == "free_chain":
-        from .selectors import parse_which
+    return {"edges": Edges, "curve": CurveFile, "through": Through, "section": Section, "free_chain": ChainSelection}
 
-        if isinstance(v, str) and v.strip():
-            try:
-                return {"free_chain": parse_which(v)}
-            except WrinkleError as exc:
-                raise _bad(src, jname, "free_chain", str(exc)) from None
-        if isinstance(v, int) and not isinstance(v, bool) and v >= 0:
-            return {"free_chain": v}
-        if triple(v):
-            return {"free_chain": [float(c) for c in v]}
-        raise _bad(src, jname, "free_chain", f"must be a direction such as '>Z', a chain index or a point [x, y, z] "
-                                             f"(mm), got {v!r}")
-    if key == "curve":
-        if not isinstance(v, str) or not v.strip():
-            raise _bad(src, jname, "curve", f"must be the path of a STEP/IGES/BREP curve file, got {v!r}")
-        p = Path(v) if os.path.isabs(v) else base / v
-        from ..errors import InputFileError
-        from ..io.shapes import check_readable
 
-        try:
-            check_readable(p)  # (the command line's messages: no such file, a folder, a FIFO, empty)
-        except InputFileError as exc:
-            raise _bad(src, jname, "curve", str(exc)) from None
-        return {"curve": str(p)}
-    if key == "through":
-        if not (isinstance(v, list) and len(v) >= 2 and all(triple(x) for x in v)):
-            raise _bad(src, jname, "through", f"must be a list of at least 2 points [x, y, z] (mm), got {v!r}")
-        return {"through": [[float(c) for c in x] for x in v]}
-    if not (isinstance(v, dict) and set(v) == {"point", "normal"} and triple(v["point"]) and triple(v["normal"])
-            and any(v["normal"])):
-        raise _bad(src, jname, "section", f"must be {{ point = [x, y, z], normal = [nx, ny, nz] }} (normal not zero), "
-                                          f"got {v!r}")
-    return {"section": {"point": [float(c) for c in v["point"]], "normal": [float(c) for c in v["normal"]]}}
+def _check_curve(src, jname, key, v, base: Path):
+    """A job's C given as ``key`` (one of :data:`CURVE_KEYS`; a curve file's path relative to the
+    job file's folder ``base``), checked; edges as they are, the others as stored in :attr:`Job.curve`."""
+    try:
+        return curve_ways()[key].from_job(v, base)
+    except WrinkleError as exc:
+        raise _bad(src, jname, key, str(exc)) from None
 
 
 def _template(src, jname, fld, text, values) -> str:
@@ -230,12 +195,8 @@ def _job_c(src, jname, merged: dict, op, base: Path):
         if len(given) != 1:
             raise _bad(src, jname, "edges", f"give C exactly one way: one of {', '.join(CURVE_KEYS)} "
                                             f"({'none' if not given else ', '.join(given)} given)")
-        if given == ["edges"]:
-            if not (isinstance(edges, list) and edges and all(isinstance(e, int) and not isinstance(e, bool)
-                                                              and e >= 0 for e in edges)):
-                raise _bad(src, jname, "edges", f"must be a non-empty list of edge indices, got {edges!r}")
-        else:
-            curve = _check_curve(src, jname, given[0], merged[given[0]], base)
+        checked = _check_curve(src, jname, given[0], merged[given[0]], base)
+        curve = None if given == ["edges"] else checked
     elif given:
         raise _bad(src, jname, given[0], f"is not used by the {op.name} operator (use parameters.faces or body)")
     return edges, curve, given
@@ -371,7 +332,7 @@ def _check_no_overlap(src: Path, jobs: list) -> None:
     from ..io.paths import identity
 
     reads = {identity(jb.input): jb.name for jb in jobs}
-    reads.update({identity(jb.curve["curve"]): jb.name for jb in jobs if jb.curve and "curve" in jb.curve})
+    reads.update({identity(path): jb.name for jb in jobs for path, _ in jb.c.files()})
     reads[identity(src)] = "the job file"
     written: dict = {}
     for jb in jobs:

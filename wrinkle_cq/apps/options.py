@@ -88,8 +88,8 @@ def curve_args(p, what: str = "C") -> None:
 
 def c_of(args):
     """C as the operators take it: edge indices, or a curve spec (:mod:`wrinkle_cq.geometry.curves`)."""
-    from ..geometry.curves import CurveFile
-
+    from ..geometry.curves import Edges
+    from ..io.shapes import CurveFile
     from .selectors import ChainSelection
 
     if args.body is not None and args.free_chain is None:
@@ -97,17 +97,10 @@ def c_of(args):
     if args.free_chain is not None:
         return ChainSelection(args.free_chain, args.body)
     if args.edges is not None:
-        return args.edges
+        return Edges(args.edges)
     if args.curve is not None:
         return CurveFile(args.curve)
     return args.through if args.through is not None else args.section
-
-
-def is_curve_file(c) -> bool:
-    """C is read from a curve file (an input of the path plan: never written over)."""
-    from ..geometry.curves import CurveFile
-
-    return isinstance(c, CurveFile)
 
 
 def cut_arg(text: str):

@@ -25,6 +25,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from ..errors import IndexOutOfRangeError, ParameterError, ShapeError
+from ..geometry.curves import is_point
 from ..geometry.shell import EdgeChain, Shell, chain_points
 
 SMOOTH_DEG = 5.0  # an edge continues another when the tangent turns by at most this (deg)
@@ -228,12 +229,32 @@ class ChainSelection:
     def edges(self, shape, meta=None) -> list[int]:
         """The chain's edge indices (as ``inspect`` lists them) on ``shape``; ``meta`` the file's
         names (needed for ``body``)."""
-        shell = shape if isinstance(shape, Shell) else Shell(shape)
+        shell = Shell.of(shape)
         faces = faces_named(shell, meta, self.body) if self.body is not None else None
         return list(free_chain(shell, self.which, faces)[0].edges)
 
     def describe(self) -> str:
         return f"free chain {self.which!r}" + (f" of {self.body!r}" if self.body is not None else "")
+
+    def files(self) -> list:
+        return []
+
+    @staticmethod
+    def from_job(v, base=None) -> dict:
+        """A job's ``free_chain``: a direction such as ``">Z"``, a chain index or a point [x, y, z]
+        (mm), as :attr:`~wrinkle_cq.apps.jobs.Job.curve` stores it (else a ParameterError)."""
+        if isinstance(v, str) and v.strip():
+            return {"free_chain": parse_which(v)}
+        if isinstance(v, int) and not isinstance(v, bool) and v >= 0:
+            return {"free_chain": v}
+        if is_point(v):
+            return {"free_chain": [float(c) for c in v]}
+        raise ParameterError(f"must be a direction such as '>Z', a chain index or a point [x, y, z] (mm), got {v!r}")
+
+    @classmethod
+    def from_stored(cls, d: dict) -> "ChainSelection":
+        w = d["free_chain"]
+        return cls(tuple(w) if isinstance(w, list) else w, d.get("body"))
 
 
 def parse_which(text: str):

@@ -184,7 +184,8 @@ class Tracer(Lockstep):
 
 
 def shell_of(shape) -> Shell:
-    return shape if isinstance(shape, Shell) else Shell(shape)
+    """:meth:`Shell.of` (kept for its callers)."""
+    return Shell.of(shape)
 
 
 def project_to_shell(shell: Shell, point, max_distance: float = 1.0):

@@ -1,29 +1,35 @@
 """The curve C of a wrinkle from what a designer has, as one OCCT wire (mm).
 
-Four ways to give C (exactly one per call; :func:`curve_spec` tells them apart):
+The ways to give C (exactly one per call; :func:`wrinkle_cq.wrinkle.imprint.curve_spec` makes one of
+these objects from what a caller passes):
 
-* edges of the shell (indices as ``inspect`` lists them, or edge objects): used as they are
-  (:class:`~wrinkle_cq.geometry.boundary.Boundary`); not handled here;
-* a curve: a CadQuery/build123d/OCP edge or wire, or a STEP/IGES/BREP file holding edges or
-  wires (:func:`read_curve`; several edges are chained end to end);
+* edges of the shell (indices as ``inspect`` lists them, :class:`Edges`, or edge objects): used as
+  they are (:class:`~wrinkle_cq.geometry.boundary.Boundary`); not handled here;
+* a curve: a CadQuery/build123d/OCP edge or wire (:class:`CurveShape`), or a STEP/IGES/BREP file
+  holding edges or wires (:class:`wrinkle_cq.io.shapes.CurveFile`; several edges are chained end
+  to end);
 * points a spline passes through (:class:`Through`; closed when the first and the last point
   coincide);
 * a plane section (:class:`Section`: the shell cut by the plane through ``point`` with
   ``normal``; of several loops, the one nearest ``point``).
 
 A curve and the points are projected onto the shell along its normals and imprinted
-(:mod:`wrinkle_cq.wrinkle.imprint`); a section lies on the shell already.
+(:mod:`wrinkle_cq.wrinkle.imprint`); a section lies on the shell already. Every curve way is a
+:class:`GivenCurve`: its wire on a shape, its report entry, the files it reads; each way also
+reads its job-file value (``from_job``: checked, in the form a job stores) and makes itself
+from that form again (``from_stored``).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..errors import GeometryError, ParameterError, ShapeError
-from ..validation import unit_vector
+from ..validation import check_near_model, unit_vector
 from .topology import as_topods, edges_of
 
 if TYPE_CHECKING:
@@ -33,8 +39,49 @@ POINT_TOL = 1e-6  # mm: consecutive points closer than this are one point
 LOOP_TOL = 1e-3  # mm: a first and a last point this close make a loop (coordinates typed to 3 decimals)
 
 
+def is_point(x) -> bool:
+    """A job-file point: a list of three finite numbers."""
+    return (isinstance(x, list) and len(x) == 3
+            and all(isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c) for c in x))
+
+
+class Edges(list):
+    """C as edges of the shell: their indices as ``inspect`` lists them."""
+
+    @staticmethod
+    def from_job(v, base=None) -> list:
+        """A job's ``edges``: a non-empty list of edge indices (else a ParameterError)."""
+        if not (isinstance(v, list) and v and all(isinstance(e, int) and not isinstance(e, bool) and e >= 0
+                                                   for e in v)):
+            raise ParameterError(f"must be a non-empty list of edge indices, got {v!r}")
+        return v
+
+    def files(self) -> list:
+        return []
+
+
+class GivenCurve:
+    """A way of giving C as a curve to put onto the shell (not edges of it)."""
+
+    def wire(self, shape) -> "TopoDS_Wire":
+        """C as one OCCT wire, near ``shape``."""
+        raise NotImplementedError
+
+    def describe(self) -> dict:
+        """How C was given, for the report (``kind`` and what defines it)."""
+        return {"kind": "curve"}
+
+    def edge_of(self, shell) -> bool:
+        """Whether it is an edge of ``shell`` itself (C is then that edge, not imprinted)."""
+        return False
+
+    def files(self) -> list:
+        """The files it reads, as ``(path, what)`` (inputs of the path plan: never written over)."""
+        return []
+
+
 @dataclass(frozen=True)
-class Section:
+class Section(GivenCurve):
     """C as the shell cut by the plane through ``point`` (mm) with ``normal``."""
 
     point: tuple
@@ -45,9 +92,28 @@ class Section:
         object.__setattr__(self, "point", tuple(map(float, p)))
         object.__setattr__(self, "normal", unit_vector("section normal", self.normal))
 
+    def wire(self, shape) -> "TopoDS_Wire":
+        """The loop nearest the point (which must lie near the model: :data:`~wrinkle_cq.validation.FAR`)."""
+        check_near_model("section point", self.point, model_box(shape))
+        return plane_section(shape, self)
+
+    def describe(self) -> dict:
+        return {"kind": "section", "point": list(self.point), "normal": list(self.normal)}
+
+    @staticmethod
+    def from_job(v, base=None) -> dict:
+        if not (isinstance(v, dict) and set(v) == {"point", "normal"} and is_point(v["point"]) and is_point(v["normal"])
+                and any(v["normal"])):
+            raise ParameterError(f"must be {{ point = [x, y, z], normal = [nx, ny, nz] }} (normal not zero), got {v!r}")
+        return {"section": {"point": [float(c) for c in v["point"]], "normal": [float(c) for c in v["normal"]]}}
+
+    @classmethod
+    def from_stored(cls, d: dict) -> "Section":
+        return cls(tuple(d["section"]["point"]), tuple(d["section"]["normal"]))
+
 
 @dataclass(frozen=True)
-class Through:
+class Through(GivenCurve):
     """C as the spline through ``points`` ((n, 3) mm, n >= 2; a loop when the first and the
     last coincide within 1e-3 mm)."""
 
@@ -59,12 +125,50 @@ class Through:
             raise ParameterError("through points must be a list of finite X,Y,Z triples")
         object.__setattr__(self, "points", tuple(map(tuple, pts.tolist())))
 
+    def wire(self, shape) -> "TopoDS_Wire":
+        """The spline (its points must lie near the model: :data:`~wrinkle_cq.validation.FAR`)."""
+        box = model_box(shape)
+        for p in self.points:
+            check_near_model("through point", p, box)
+        return as_wire(spline_through(self.points))
+
+    def describe(self) -> dict:
+        return {"kind": "through", "points": [list(p) for p in self.points]}
+
+    @staticmethod
+    def from_job(v, base=None) -> dict:
+        if not (isinstance(v, list) and len(v) >= 2 and all(is_point(x) for x in v)):
+            raise ParameterError(f"must be a list of at least 2 points [x, y, z] (mm), got {v!r}")
+        return {"through": [[float(c) for c in x] for x in v]}
+
+    @classmethod
+    def from_stored(cls, d: dict) -> "Through":
+        return cls(tuple(map(tuple, d["through"])))
+
 
 @dataclass(frozen=True)
-class CurveFile:
-    """C as the edges or wires of a STEP, IGES or BREP file (:func:`read_curve`)."""
+class CurveShape(GivenCurve):
+    """C as an OCP edge, wire or compound of edges (a CadQuery/build123d one unwrapped)."""
 
-    path: str
+    shape: Any
+
+    def wire(self, shape) -> "TopoDS_Wire":
+        return as_wire(self.shape)
+
+    def edge_of(self, shell) -> bool:
+        from OCP.TopAbs import TopAbs_EDGE
+
+        return self.shape.ShapeType() == TopAbs_EDGE and shell.find_edge(self.shape) is not None
+
+
+def model_box(shape) -> tuple:
+    """The axis-aligned box (xmin, ymin, zmin, xmax, ymax, zmax) mm of a shape."""
+    from OCP.Bnd import Bnd_Box
+    from OCP.BRepBndLib import BRepBndLib
+
+    box = Bnd_Box()
+    BRepBndLib.Add_s(as_topods(shape), box)
+    return box.Get()
 
 
 def is_loop(first, last) -> bool:
@@ -236,5 +340,5 @@ def wire_points(wire, spacing: float = 0.5, least: int = 200):
     return pts, float(length)
 
 
-__all__ = ["CurveFile", "Section", "Through", "as_wire", "chain_wire", "edge_through", "interpolate", "is_loop", "parse_points", "parse_section",
-           "plane_section", "spline_through", "wire_points"]
+__all__ = ["CurveShape", "Edges", "GivenCurve", "Section", "Through", "as_wire", "chain_wire", "edge_through", "interpolate", "is_loop", "is_point", "parse_points", "parse_section",
+           "model_box", "plane_section", "spline_through", "wire_points"]

@@ -75,6 +75,11 @@ class Shell:
     shape : CadQuery/build123d/OCP shape (a shell, a solid, a compound of faces, ...)
     """
 
+    @classmethod
+    def of(cls, shape: Any) -> "Shell":
+        """``shape`` as a Shell: itself when it is one, else a new one of its faces."""
+        return shape if isinstance(shape, Shell) else cls(shape)
+
     def __init__(self, shape: Any):
         self.shape = as_topods(shape)
         self._fmap = TopTools_IndexedMapOfShape()

@@ -54,7 +54,7 @@ def describe(shape: Any, sewing=None, meta=None) -> dict:
     (:class:`~wrinkle_cq.geometry.sewing.SewReport`); ``meta`` the file's
     :class:`~wrinkle_cq.io.metadata.Metadata`: each face's object (or face) name, layer and colour
     (r, g, b in 0..1), None where the file has none."""
-    shell = shape if isinstance(shape, Shell) else Shell(shape)
+    shell = Shell.of(shape)
     owners = face_metadata(shell, meta)
     faces = []
     for fi in range(shell.n_faces):

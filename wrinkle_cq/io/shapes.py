@@ -25,8 +25,8 @@ from OCP.Message import Message
 from OCP.STEPControl import STEPControl_AsIs, STEPControl_Reader, STEPControl_Writer
 from OCP.TopoDS import TopoDS_Shape
 
-from ..errors import InputFileError, OutputFileError
-from ..geometry.curves import chain_wire
+from ..errors import InputFileError, OutputFileError, ParameterError
+from ..geometry.curves import GivenCurve, chain_wire
 from ..geometry.sewing import check_tolerance, sew
 from ..geometry.topology import as_topods, edges_of, faces_of, to_cq
 from .paths import disk_full, plan, readable_alias, show, write_atomic as _write_atomic
@@ -366,6 +366,36 @@ def write_brep(shape: Any, path: str | os.PathLike) -> Path:
             raise writer_failed("BREP", tmp)
 
     return write_atomic(path, _write)
+
+
+@dataclass(frozen=True)
+class CurveFile(GivenCurve):
+    """C as the edges or wires of a STEP, IGES or BREP file (:func:`read_curve`)."""
+
+    path: str
+
+    def wire(self, shape=None) -> "TopoDS_Wire":
+        return read_curve(self.path)
+
+    def describe(self) -> dict:
+        return {"kind": "file", "path": self.path}
+
+    def files(self) -> list:
+        return [(self.path, "curve")]
+
+    @staticmethod
+    def from_job(v, base: Path) -> dict:
+        """A job's ``curve``: the path of a readable curve file, relative to the job file's folder
+        ``base`` (else an :class:`~wrinkle_cq.errors.InputFileError` or a ParameterError)."""
+        if not isinstance(v, str) or not v.strip():
+            raise ParameterError(f"must be the path of a STEP/IGES/BREP curve file, got {v!r}")
+        p = Path(v) if os.path.isabs(v) else base / v
+        check_readable(p)  # (the command line's messages: no such file, a folder, a FIFO, empty)
+        return {"curve": str(p)}
+
+    @classmethod
+    def from_stored(cls, d: dict) -> "CurveFile":
+        return cls(d["curve"])
 
 
 def read_curve(path) -> "TopoDS_Wire":

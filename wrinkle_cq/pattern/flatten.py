@@ -25,7 +25,6 @@ from OCP.BRepMesh import BRepMesh_IncrementalMesh
 from OCP.TopAbs import TopAbs_REVERSED
 
 from ..errors import IndexOutOfRangeError, ParameterError, ShapeError
-from ..geodesics.tracer import shell_of
 from ..geometry.shell import Shell
 from ..geometry.tessellation import face_triangulation
 from ..geometry.topology import edges_of, faces_of, make_compound
@@ -148,7 +147,7 @@ def flatten(shape, faces: Sequence[int] | None = None, *, deflection: float | No
         patch_only = bool(res.report.get("parameters", {}).get("patch_only"))
         if smooth is None and getattr(res, "source", None) is not None and faces is None and not patch_only:
             smooth = res.topods_source  # the whole wrinkled shell against the whole smooth one
-    shell = shape if isinstance(shape, Shell) else shell_of(shape)
+    shell = Shell.of(shape)
     if faces is None and len(shell.components) > 1:
         bodies = "; ".join(f"{c[0]}..{c[-1]}" if c == list(range(c[0], c[-1] + 1)) else ",".join(map(str, c))
                            for c in shell.components[:6])

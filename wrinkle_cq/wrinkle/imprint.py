@@ -40,21 +40,11 @@ import numpy as np
 from ..errors import GeometryError, ParameterError
 from ..geodesics.tracer import Tracer
 from ..geometry.boundary import Boundary, BoundaryCurve, ProjectedBoundary, make_boundary
-from ..geometry.curves import (
-    CurveFile,
-    Section,
-    Through,
-    as_wire,
-    chain_wire,
-    is_loop,
-    plane_section,
-    spline_through,
-    wire_points,
-)
+from ..geometry.curves import CurveShape, GivenCurve, as_wire, chain_wire, is_loop, spline_through, wire_points
 from ..geometry.shell import Shell, nearest_on_shell
-from ..geometry.topology import as_topods, edges_of, make_compound
-from ..io.shapes import read_curve
-from ..validation import check_near_model, check_number
+from ..geometry.topology import edges_of, make_compound
+from ..io.shapes import CurveFile
+from ..validation import check_number
 from .splice import Split
 
 if TYPE_CHECKING:
@@ -234,16 +224,12 @@ def boundary_on(shell, edges, curve_tolerance: float = 1.0, extent: float | None
 
     Returns ``(shell, boundary, curve)``: the shell C is on (a new one when C was imprinted),
     the boundary, and the report entry for a curve (None for edges)."""
-    from OCP.TopAbs import TopAbs_EDGE
-    from OCP.TopoDS import TopoDS_Shape
-
     spec = curve_spec(edges)
-    if spec is None or (isinstance(spec, TopoDS_Shape) and spec.ShapeType() == TopAbs_EDGE
-                        and shell.find_edge(spec) is not None):
+    if spec is None or spec.edge_of(shell):
         return shell, make_boundary(shell, edges), None
     tol = check_number("curve_tolerance", curve_tolerance)
-    imp = imprint(shell, resolve(spec, shell.shape), tol, extent)
-    curve = {**describe(spec), **imp.report()}
+    imp = imprint(shell, spec.wire(shell.shape), tol, extent)
+    curve = {**spec.describe(), **imp.report()}
     if imp.imprinted:
         out = Shell(imp.shape)
         b = Boundary(out, imp.edges)
@@ -381,14 +367,14 @@ def _cut_ends(curve, cut):
 # --------------------------------------------------------------------------- what C is
 
 
-def curve_spec(obj: Any):
+def curve_spec(obj: Any) -> GivenCurve | None:
     """What ``obj`` says C is: None for edges of the shell (indices, edge lists), else a
-    :class:`Section`, :class:`Through`, :class:`CurveFile` or an OCP edge/wire (a CadQuery or
-    build123d shape unwrapped)."""
+    :class:`~wrinkle_cq.geometry.curves.GivenCurve` (a section, points, a curve file, an OCP
+    edge/wire: a CadQuery or build123d shape unwrapped)."""
     from OCP.TopAbs import TopAbs_COMPOUND, TopAbs_EDGE, TopAbs_WIRE
     from OCP.TopoDS import TopoDS_Shape
 
-    if isinstance(obj, (Section, Through, CurveFile)):
+    if isinstance(obj, GivenCurve):
         return obj
     if isinstance(obj, (str, os.PathLike)):
         return CurveFile(os.fspath(obj))
@@ -396,47 +382,15 @@ def curve_spec(obj: Any):
         return None  # edge indices or edges of the shape, or a boundary already made
     topo = getattr(obj, "wrapped", obj)
     if isinstance(topo, TopoDS_Shape) and topo.ShapeType() in (TopAbs_EDGE, TopAbs_WIRE, TopAbs_COMPOUND):
-        return topo
+        return CurveShape(topo)
     raise ParameterError(f"C must be edge indices or edges of the shape, a curve (an edge, a wire or a curve file), "
                          f"wq.Through(points) or wq.Section(point, normal); got {type(obj).__name__}")
 
 
-def resolve(spec, shape) -> "TopoDS_Wire":
-    """The wire of a :func:`curve_spec` result on ``shape`` (the section needs the shell). The
-    points of a section or a spline must lie near the model (within
-    :data:`~wrinkle_cq.validation.FAR` model sizes of its box)."""
-    if isinstance(spec, Section):
-        check_near_model("section point", spec.point, _box(shape))
-        return plane_section(shape, spec)
-    if isinstance(spec, Through):
-        box = _box(shape)
-        for p in spec.points:
-            check_near_model("through point", p, box)
-        return as_wire(spline_through(spec.points))
-    if isinstance(spec, CurveFile):
-        return read_curve(spec.path)
-    return as_wire(spec)
+def resolve(spec: GivenCurve, shape) -> "TopoDS_Wire":
+    """The wire of a :func:`curve_spec` result on ``shape`` (:meth:`GivenCurve.wire`; kept for
+    its callers)."""
+    return spec.wire(shape)
 
 
-def _box(shape) -> tuple:
-    """The axis-aligned box (xmin, ymin, zmin, xmax, ymax, zmax) mm of a shape."""
-    from OCP.Bnd import Bnd_Box
-    from OCP.BRepBndLib import BRepBndLib
-
-    box = Bnd_Box()
-    BRepBndLib.Add_s(as_topods(shape), box)
-    return box.Get()
-
-
-def describe(spec) -> dict:
-    """How C was given, for the report (``kind`` and what defines it)."""
-    if isinstance(spec, Section):
-        return {"kind": "section", "point": list(spec.point), "normal": list(spec.normal)}
-    if isinstance(spec, Through):
-        return {"kind": "through", "points": [list(p) for p in spec.points]}
-    if isinstance(spec, CurveFile):
-        return {"kind": "file", "path": spec.path}
-    return {"kind": "curve"}
-
-
-__all__ = ["Imprint", "boundary_on", "curve_spec", "describe", "imprint", "resolve"]
+__all__ = ["Imprint", "boundary_on", "curve_spec", "imprint", "resolve"]

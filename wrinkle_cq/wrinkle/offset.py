@@ -26,10 +26,11 @@ from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge, BRepBuilderAPI_MakeWire
 
 from ..errors import GeometryError, ParameterError
 from ..geodesics.fan import fold_distance
-from ..geodesics.tracer import Tracer, shell_of
+from ..geodesics.tracer import Tracer
 from ..geometry.boundary import Boundary
 from ..geometry.curves import interpolate
 from ..geometry.curve_eval import CurveEvaluator
+from ..geometry.shell import Shell
 from ..validation import check_length
 from .imprint import boundary_on
 
@@ -161,7 +162,7 @@ def geodesic_offset_curve(shape, edges: Sequence[Any], distance, side: str = "au
     ``edges`` may also be a curve (:mod:`wrinkle_cq.geometry.curves`: an edge or wire, a curve file,
     points, a section), put on the shell by :func:`~wrinkle_cq.wrinkle.imprint.boundary_on` (at most
     ``curve_tolerance`` mm away); it is interior, so ``side`` must be ``left`` or ``right``."""
-    shell = shell_of(shape)
+    shell = Shell.of(shape)
     d = check_length(distance, "distance")
     if d <= 0:
         raise ParameterError(f"distance must be > 0 mm, got {distance}")

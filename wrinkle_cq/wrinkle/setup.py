@@ -8,9 +8,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..errors import ParameterError, ShapeError
-from ..geodesics.tracer import shell_of
 from ..geometry.boundary import Boundary, ProjectedBoundary
-from ..geometry.shell import EdgeChain, replace_faces
+from ..geometry.shell import EdgeChain, Shell, replace_faces
 from ..validation import check_number, positive
 from .checks import check_shell
 from .imprint import boundary_on
@@ -80,7 +79,7 @@ def prepare(shape, edges, side, decay, tolerance, method, curve_tolerance=1.0, p
     shells or solids, the connected component that holds C. ``edges`` may also be a curve
     (:func:`~wrinkle_cq.wrinkle.imprint.curve_spec`): it is imprinted first, and ``side="auto"`` then
     means both sides."""
-    full = shell_of(shape)
+    full = Shell.of(shape)
     if decay not in DECAYS:
         raise ParameterError(f"decay must be one of {', '.join(DECAYS)}, got {decay!r}")
     if method not in METHODS:
