@@ -21,9 +21,9 @@ class Lifted:
     topods_patch: object = None
 
 
-def lift(shape, faces=None, *, amplitude: float = 1.0, keep_all: bool = False):
+def lift(shape, faces=None, *, amplitude: float = 1.0, keep_all: bool = False, note: str | None = None):
     """The toy operator: the given faces (all by default; all anyway with ``keep_all``) moved
-    ``amplitude`` mm along +Z, as one compound."""
+    ``amplitude`` mm along +Z, as one compound; ``note``: a file whose first line goes into the report."""
     from OCP.BRep import BRep_Builder
     from OCP.BRepBuilderAPI import BRepBuilderAPI_Transform
     from OCP.gp import gp_Trsf, gp_Vec
@@ -41,19 +41,22 @@ def lift(shape, faces=None, *, amplitude: float = 1.0, keep_all: bool = False):
     t = gp_Trsf()
     t.SetTranslation(gp_Vec(0.0, 0.0, float(amplitude)))
     moved = BRepBuilderAPI_Transform(comp, t, True).Shape()
-    return Lifted(moved, {"operator": "lift", "faces": len(picked), "amplitude": float(amplitude)})
+    rep = {"operator": "lift", "faces": len(picked), "amplitude": float(amplitude)}
+    if note is not None:
+        rep["note"] = Path(note).read_text().splitlines()[0]
+    return Lifted(moved, rep)
 
 
 def _declaration() -> Operator:
     import cadquery as cq
 
     return Operator(
-        "lift", lift, "the toy operator: faces moved up", "faces", SHAPE, ("faces", "amplitude", "keep_all"),
+        "lift", lift, "the toy operator: faces moved up", "faces", SHAPE, ("faces", "amplitude", "keep_all", "note"),
         report=lambda r: r.report, summary=lambda r: {"faces": r.report["faces"]},
         line=lambda r, out: f"lift: {r.report['faces']} face(s) up {r.report['amplitude']:g} mm -> {out}",
-        kinds={"faces": "faces"},
+        kinds={"faces": "faces", "note": "file"},
         cli=("<input>", "<faces>", "<body>", "<output:STEP file>", Flag("amplitude", "how far up, mm"),
-             Flag("keep_all", "move every face"), "<report>", "<force>"),
+             Flag("keep_all", "move every face"), Flag("note", "a note file", "FILE"), "<report>", "<force>"),
         method="lift", method_args=("amplitude",), shows=lambda r: [cq.Shape.cast(r.topods_shape)],
         attach=lambda r: {"lifted": r})
 
@@ -85,7 +88,8 @@ def _zmin_faces(path, face=None):
 
 def test_toy_operator_params_from_its_signature(toy):
     p = toy.params
-    assert list(p) == ["faces", "amplitude", "keep_all"]
+    assert list(p) == ["faces", "amplitude", "keep_all", "note"]
+    assert p["note"].kind == "file" and toy.files({"note": "n.txt"}) == [("n.txt", "note")]
     assert (p["amplitude"].default, p["amplitude"].required, p["amplitude"].kind) == (1.0, False, "number")
     assert p["keep_all"].kind == "flag" and p["faces"].kind == "faces"
     assert toy.problem("amplitude", 0) == "must be a number > 0 and <= 10000 mm, got 0"  # validation.RANGES
@@ -97,8 +101,9 @@ def test_toy_operator_on_the_command_line(toy, tmp_path):
     from wrinkle_cq.apps.cli import build_parser
 
     out = tmp_path / "lifted.step"
+    (tmp_path / "n.txt").write_text("first line\nsecond\n")
     args = build_parser().parse_args(["lift", str(FIXTURE), "-o", str(out), "--faces", "0", "--amplitude", "2.5",
-                                      "--report", str(tmp_path / "r.json")])
+                                      "--report", str(tmp_path / "r.json"), "--note", str(tmp_path / "n.txt")])
     assert args.amplitude == 2.5 and args.faces == [0] and args.keep_all is False
     assert args.func(args) == 0
     z0, n0 = _zmin_faces(FIXTURE, 0)
@@ -107,7 +112,14 @@ def test_toy_operator_on_the_command_line(toy, tmp_path):
     import json
 
     rep = json.loads((tmp_path / "r.json").read_text())
-    assert rep["faces"] == 1 and rep["output"] == str(out)
+    assert rep["faces"] == 1 and rep["output"] == str(out) and rep["note"] == "first line"
+    from wrinkle_cq.errors import OutputFileError
+
+    args = build_parser().parse_args(["lift", str(FIXTURE), "-o", str(tmp_path / "n.txt"), "--note",
+                                      str(tmp_path / "n.txt")])
+    with pytest.raises(OutputFileError):  # the file a parameter names is an input: never written over
+        args.func(args)
+    assert (tmp_path / "n.txt").read_text() == "first line\nsecond\n"
     with pytest.raises(SystemExit) as exc:  # the range of RANGES["amplitude"], exit 2
         build_parser().parse_args(["lift", str(FIXTURE), "-o", str(out), "--amplitude", "-1"])
     assert exc.value.code == 2
@@ -118,12 +130,15 @@ def test_toy_operator_in_a_job_file(toy, tmp_path):
     from wrinkle_cq.apps.jobs import JobFileError, load_jobs
 
     (tmp_path / "job.toml").write_text(f'input = "{FIXTURE}"\noperator = "lift"\noutput = "out/"\n'
-                                       f'parameters = {{ amplitude = 4.0, keep_all = true }}\n')
+                                       f'parameters = {{ amplitude = 4.0, keep_all = true, note = "notes/n.txt" }}\n')
+    (tmp_path / "notes").mkdir()
+    (tmp_path / "notes" / "n.txt").write_text("from the job\n")
     (job,) = load_jobs(tmp_path / "job.toml")
     assert job.output.name == "patchwork_lift.step"
     r = run_job(job)
     assert r.status == "done", r.error
     assert r.summary == {"faces": _zmin_faces(FIXTURE)[1]}
+    assert job.parameters["note"] == str(tmp_path / "notes" / "n.txt")  # (relative to the job file)
     assert _zmin_faces(job.output)[0] == pytest.approx(_zmin_faces(FIXTURE)[0] + 4.0, abs=1e-6)
     (tmp_path / "bad.toml").write_text(f'input = "{FIXTURE}"\noperator = "lift"\noutput = "o.step"\n'
                                        f'parameters = {{ amplitude = 0 }}\n')
@@ -131,8 +146,13 @@ def test_toy_operator_in_a_job_file(toy, tmp_path):
         load_jobs(tmp_path / "bad.toml")
     (tmp_path / "bad2.toml").write_text(f'input = "{FIXTURE}"\noperator = "lift"\noutput = "o.step"\n'
                                         f'parameters = {{ count = 3 }}\n')
-    with pytest.raises(JobFileError, match=r"not a parameter of the lift operator \(known: faces, amplitude, keep_all\)"):
+    with pytest.raises(JobFileError, match=r"not a parameter of the lift operator \(known: faces, amplitude, keep_all, "
+                                            r"note\)"):
         load_jobs(tmp_path / "bad2.toml")
+    (tmp_path / "bad3.toml").write_text(f'input = "{FIXTURE}"\noperator = "lift"\noutput = "o.step"\n'
+                                        f'parameters = {{ note = "missing.txt" }}\n')
+    with pytest.raises(JobFileError, match=r"parameters.note.*missing.txt: no such file"):
+        load_jobs(tmp_path / "bad3.toml")
 
 
 def test_toy_operator_on_the_workplane(toy):

@@ -61,7 +61,8 @@ def _planned(run: Run, op: Operator) -> None:
     """Every path checked before any work (wrinkle_cq.io.paths.plan)."""
     from ..io.paths import plan
 
-    inputs = [(run.input, "input")] + (run.c.files() if op.takes_c else [])  # (a curve file: never written over)
+    # (a curve file, a file a parameter names: never written over)
+    inputs = [(run.input, "input")] + (run.c.files() if op.takes_c else []) + op.files(run.parameters)
     if run.batch:  # output folders are made as needed (templates); only regular files are replaced
         plan([(run.output, "output"), (run.report, "report"), (run.sidecar, "sidecar")], inputs, make_folders=True,
              force_option=False)
@@ -171,7 +172,7 @@ def fingerprint(job: Job) -> str:
     with open(job.input, "rb") as fh:
         for chunk in iter(lambda: fh.read(1 << 20), b""):
             h.update(chunk)
-    for path, _ in job.c.files():  # a curve file: its bytes too
+    for path, _ in job.c.files() + OPERATORS[job.operator].files(job.parameters):  # files read: their bytes too
         with open(path, "rb") as fh:
             h.update(hashlib.sha256(fh.read()).digest())
     h.update(json.dumps({"operator": job.operator, "edges": job.edges, "parameters": job.parameters,

@@ -228,9 +228,10 @@ def _job_sew_tolerance(src, jname, merged: dict) -> float | None:
     return float(sew_tol)
 
 
-def _job_parameters(src, jname, j: dict, defaults: dict, op) -> dict:
+def _job_parameters(src, jname, j: dict, defaults: dict, op, base: Path) -> dict:
     """The job's parameters: ``[defaults]`` ones where the operator has them, the job's own all
-    known, the required ones there, each value checked (:meth:`Operator.problem`)."""
+    known, the required ones there, each value checked (:meth:`Operator.problem`); a file's path
+    made relative to the job file's folder ``base`` and checked readable."""
     if not isinstance(j.get("parameters", {}), dict) or not isinstance(defaults.get("parameters", {}), dict):
         raise _bad(src, jname, "parameters", "must be a table")
     allowed = tuple(op.params)  # (the required ones first)
@@ -245,6 +246,14 @@ def _job_parameters(src, jname, j: dict, defaults: dict, op) -> dict:
         problem = op.problem(key, v)
         if problem is not None:
             raise _bad(src, jname, f"parameters.{key}", problem)
+    for path, key in op.files(params):
+        from ..io.shapes import check_readable
+
+        params[key] = str(Path(path) if os.path.isabs(path) else base / path)
+        try:
+            check_readable(Path(params[key]))
+        except WrinkleError as exc:
+            raise _bad(src, jname, f"parameters.{key}", str(exc)) from None
     return params
 
 
@@ -316,7 +325,7 @@ def _expand(src: Path, n: int, j, defaults: dict, base: Path, jobs: list, output
     body = _job_body(src, jname, merged, op, given, curve,
                      set({**defaults.get("parameters", {}), **j.get("parameters", {})}))
     sew_tol = _job_sew_tolerance(src, jname, merged)
-    params = _job_parameters(src, jname, j, defaults, op)
+    params = _job_parameters(src, jname, j, defaults, op, base)
     inputs = _job_inputs(src, jname, merged, base)
     for inp in inputs:
         stem = Path(inp).stem
@@ -332,7 +341,8 @@ def _check_no_overlap(src: Path, jobs: list) -> None:
     from ..io.paths import identity
 
     reads = {identity(jb.input): jb.name for jb in jobs}
-    reads.update({identity(path): jb.name for jb in jobs for path, _ in jb.c.files()})
+    reads.update({identity(path): jb.name for jb in jobs
+                  for path, _ in jb.c.files() + OPERATORS[jb.operator].files(jb.parameters)})
     reads[identity(src)] = "the job file"
     written: dict = {}
     for jb in jobs:

@@ -64,7 +64,8 @@ class Operator:
     indices, the job field ``faces``); ``writes``: :data:`SHAPE`, :data:`CURVE` or :data:`PATTERN`;
     ``fields``: the signature's parameters a job file may give, in the order its messages list
     them; ``required``: those required although the signature has a default; ``kinds``: the
-    structured ones; ``even``: integers that must be even. ``cli``: the subcommand's options in
+    structured ones (``faces``, ``plane``, ``cut``, ``file``: a file the operator reads, relative to
+    the job file, planned as an input); ``even``: integers that must be even. ``cli``: the subcommand's options in
     ``--help`` order (:class:`Flag`, or ``"<input>"``-style tokens for what every command of its
     kind has: see :func:`wrinkle_cq.apps.cli.add_operator_options`); ``extras``: the extra files
     the command line may write. ``report``, ``summary``, ``line``, ``title``: the report dict, the
@@ -125,6 +126,10 @@ class Operator:
                               else None, name in self.even)
         return out
 
+    def files(self, params: dict) -> list:
+        """The files the parameters ``params`` name (kind ``file``), as ``(path, name)`` inputs."""
+        return [(params[n], n) for n, p in self.params.items() if p.kind == "file" and params.get(n) is not None]
+
     @property
     def required_fields(self) -> tuple[str, ...]:
         return tuple(n for n, p in self.params.items() if p.required)
@@ -180,7 +185,11 @@ def _cut_problem(v) -> str | None:
     return f"must be \"auto\" or a list of edge indices, got {v!r}"
 
 
-_STRUCTURED = {"faces": _faces_problem, "plane": plane_problem, "cut": _cut_problem}
+def _file_problem(v) -> str | None:
+    return None if isinstance(v, str) and v.strip() else f"must be the path of a file, got {v!r}"
+
+
+_STRUCTURED = {"faces": _faces_problem, "plane": plane_problem, "cut": _cut_problem, "file": _file_problem}
 
 
 def job_value(op: Operator, key: str, v):

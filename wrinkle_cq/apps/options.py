@@ -177,7 +177,7 @@ def add_token(p, token: str) -> None:
         p.add_argument(f"--{name}", help=_HELP[name])
 
 
-_KIND_TYPES = {"faces": faces_arg, "plane": centre_arg, "cut": cut_arg}
+_KIND_TYPES = {"faces": faces_arg, "plane": centre_arg, "cut": cut_arg, "file": str}
 
 
 def add_operator_options(p, op) -> None:
