@@ -168,3 +168,17 @@ def test_toy_operator_on_the_workplane(toy):
     assert wp.val().BoundingBox().zmax == pytest.approx(shape.BoundingBox().zmax + 3.0, abs=1e-6)
     assert wp.val().BoundingBox().zmin == pytest.approx(shape.BoundingBox().zmin + 3.0, abs=1e-6)
     assert cq.Workplane.lift.__module__ == "wrinkle_cq.apps.plugin"  # (ours: a re-registration replaces it)
+
+
+def test_declared_parameters_equal_the_imported_signatures():
+    """Every operator's fields, read from its source without importing it (so building the
+    command line loads no numba), have the defaults and choices of the imported function."""
+    import inspect
+
+    from wrinkle_cq.apps.operators import defaults_of, literal, load
+
+    for op in OPERATORS.values():
+        real = inspect.signature(load(op.function)).parameters
+        assert defaults_of(op.function, op.fields) == {n: real[n].default for n in op.fields}, op.name
+        for name, ref in op.choices.items():
+            assert literal(ref) == load(ref), (op.name, name)

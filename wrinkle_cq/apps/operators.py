@@ -32,6 +32,66 @@ def load(ref):
     return getattr(importlib.import_module(module), name)
 
 
+_EMPTY = inspect.Parameter.empty
+_SOURCES: dict = {}
+
+
+def _top_level(ref: str):
+    """The module-level definition ``ref`` (``"module:name"``) names, read from its source
+    without importing it (None when it cannot be found there)."""
+    import ast
+    import importlib.util
+
+    module, _, name = ref.partition(":")
+    if module not in _SOURCES:
+        spec = importlib.util.find_spec(module)
+        try:
+            _SOURCES[module] = ast.parse(open(spec.origin).read()) if spec and spec.origin else None
+        except (OSError, SyntaxError):
+            _SOURCES[module] = None
+    for node in getattr(_SOURCES[module], "body", ()):
+        if isinstance(node, ast.FunctionDef) and node.name == name:
+            return node
+        if isinstance(node, ast.Assign) and any(isinstance(t, ast.Name) and t.id == name for t in node.targets):
+            return node.value
+    return None
+
+
+def defaults_of(ref, names) -> dict:
+    """``{parameter: default}`` of a function's parameters ``names`` (``_EMPTY`` when it has
+    none); for a ``"module:name"`` reference read from the module's source when those defaults
+    are literals (so that building the command line imports no operator: ``wrinkle-cq
+    parametric --help`` loads no numba), else from its imported signature."""
+    import ast
+
+    node = _top_level(ref) if isinstance(ref, str) else None
+    if node is not None:
+        a = node.args
+        pos = a.posonlyargs + a.args
+        pairs = [(p.arg, _EMPTY) for p in pos[:len(pos) - len(a.defaults)]]
+        pairs += list(zip([p.arg for p in pos[len(pos) - len(a.defaults):]], a.defaults))
+        pairs += [(p.arg, _EMPTY if d is None else d) for p, d in zip(a.kwonlyargs, a.kw_defaults)]
+        given = dict(pairs)
+        try:
+            return {n: given[n] if given[n] is _EMPTY else ast.literal_eval(given[n]) for n in names}
+        except (ValueError, KeyError):  # (a default that is not a literal)
+            pass
+    sig = inspect.signature(load(ref)).parameters
+    return {n: sig[n].default for n in names}
+
+
+def literal(ref):
+    """A module-level tuple such as ``"wrinkle_cq.wrinkle.setup:SIDES"``, read from the source
+    when it is a literal (else imported)."""
+    import ast
+
+    node = _top_level(ref) if isinstance(ref, str) else None
+    try:
+        return ast.literal_eval(node) if node is not None else load(ref)
+    except ValueError:
+        return load(ref)
+
+
 @dataclass(frozen=True)
 class Param:
     """One job-file field / command-line option of an operator: ``kind`` is ``number``,
@@ -113,16 +173,15 @@ class Operator:
 
     @cached_property
     def params(self) -> dict[str, Param]:
-        """The fields as :class:`Param`, from the function's signature."""
-        sig = inspect.signature(self.fn).parameters
+        """The fields as :class:`Param`, from the function's signature (:func:`defaults_of`)."""
+        sig = defaults_of(self.function, self.fields)
         out = {}
         for name in self.fields:
-            p = sig[name]
-            required = p.default is inspect.Parameter.empty or name in self.required
-            default = None if p.default is inspect.Parameter.empty else p.default
+            required = sig[name] is _EMPTY or name in self.required
+            default = None if sig[name] is _EMPTY else sig[name]
             kind = self.kinds.get(name) or ("choice" if name in self.choices else
                                             "flag" if isinstance(default, bool) else "number")
-            out[name] = Param(name, default, required, kind, tuple(load(self.choices[name])) if name in self.choices
+            out[name] = Param(name, default, required, kind, tuple(literal(self.choices[name])) if name in self.choices
                               else None, name in self.even)
         return out
 
