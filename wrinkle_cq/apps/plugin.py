@@ -18,6 +18,10 @@ import importlib.util
 import sys
 from typing import TYPE_CHECKING, Callable
 
+# (at the top: register() runs from the import hook when a host reloads CadQuery, after the host
+# may have unloaded this package; an import there would load a second copy of it)
+from .operators import OPERATORS
+
 if TYPE_CHECKING:
     import cadquery as cq
 
@@ -203,8 +207,6 @@ def _base_shape(wp, name, stack: bool):
 def register(cq=None) -> None:
     """Attach the methods to ``cq.Workplane`` (idempotent; ``cq``: the cadquery module, default
     the one loaded)."""
-    from .operators import OPERATORS
-
     if cq is None:
         import cadquery as cq
     ops = [(op.method, operator_method(op)) for op in OPERATORS.values() if op.method]
