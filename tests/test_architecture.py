@@ -254,18 +254,11 @@ def test_no_import_circles():
 
 MODULE_LINES, FUNCTION_LINES = 500, 80
 LONG_MODULES = {  # module -> why it is listed here and not split or explained yet
-    "apps.batch": "issue 27: apps/ split by job",
-    "apps.cli": "issue 27: one declaration per operator",
-    "io.opennurbs": "issue 27: io/ one module per format",
-    "io.rhino": "issue 27: io/ one module per format",
     "geometry.shell": "issue 27: Shell.of and the C objects",
     "geometry.surface": "issue 27 (not yet reviewed)",
     "pattern.forme": "issue 27 (not yet reviewed)",
 }
 LONG_FUNCTIONS = {  # module:qualified name -> why
-    "apps.batch:load_jobs": "issue 27: apps/ split by job",
-    "apps.batch:run_batch": "issue 27: apps/ split by job",
-    "apps.cli:build_parser": "issue 27: one declaration per operator",
     "io.opennurbs:brep_record": "issue 27: io/ one module per format",
     "io.opennurbs:parse_brep": "issue 27: io/ one module per format",
     "io.rhino:write_3dm": "issue 27: io/ one module per format",

@@ -172,7 +172,8 @@ def test_cli_forme(tmp_path):
 def test_forme_in_a_job_file(tmp_path):
     from conftest import fixture_path
 
-    from wrinkle_cq.apps.batch import load_jobs, run_batch
+    from wrinkle_cq.apps.batch import run_batch
+    from wrinkle_cq.apps.jobs import load_jobs
 
     (tmp_path / "jobs.toml").write_text(
         f'[[job]]\ninput = "{fixture_path("cylinder")}"\noperator = "forme"\noutput = "out/{{stem}}_forme.dxf"\n'
@@ -242,7 +243,8 @@ def test_a_centre_curve_in_the_cli_the_workplane_and_a_job(tmp_path):
     from conftest import fixture_path
 
     import wrinkle_cq.apps.plugin  # noqa: F401  (registers Workplane.forme)
-    from wrinkle_cq.apps.batch import load_jobs, run_batch
+    from wrinkle_cq.apps.batch import run_batch
+    from wrinkle_cq.apps.jobs import load_jobs
 
     lines = [cq.Edge.makeLine(cq.Vector(0, s * R, 0), cq.Vector(0, s * R, H)) for s in (1, -1)]
     wq.write_step(cq.Compound.makeCompound(lines).wrapped, tmp_path / "gen.step")

@@ -31,7 +31,8 @@ _EXPORTS = {
     "write_step": ".io.step",
     "write_3dm": ".io.rhino",
     "Boundary": ".geometry.boundary",
-    **{n: ".geometry.curves" for n in ("CurveFile", "Section", "Through", "spline_through")},
+    **{n: ".geometry.curves" for n in ("Section", "Through", "spline_through")},
+    "CurveFile": ".io.shapes",
     **{n: ".geometry.shell" for n in ("EdgeChain", "Shell")},
     **{n: ".geometry.surface" for n in ("FaceSurface", "SurfaceSample")},
     "Projection": ".geometry.projection",
@@ -46,7 +47,8 @@ _EXPORTS = {
     "Pattern": ".pattern.export",
     "flatten": ".pattern.flatten",
     **{n: ".pattern.forme" for n in ("Forme", "forme")},
-    **{n: ".apps.batch" for n in ("load_jobs", "run_batch")},
+    "load_jobs": ".apps.jobs",
+    "run_batch": ".apps.batch",
 }
 # the layers (subpackages) and the base modules, loaded when first used
 _SUBMODULES = {"apps", "bench", "errors", "geodesics", "geometry", "io", "pattern", "validation", "wrinkle"}

@@ -11,7 +11,7 @@ from . import FIXTURES
 
 
 def _jobs(out: Path):
-    from ..apps.batch import Job
+    from ..apps.jobs import Job
 
     kinds = [
         ("shoe_upper", "parametric", [3, 6, 9, 11], {"amplitude": 2.0, "extent": 10.0, "count": 10}),

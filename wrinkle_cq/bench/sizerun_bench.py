@@ -26,7 +26,8 @@ def _make_lasts(folder: Path) -> list[Path]:
 
 
 def bench_sizerun() -> list[dict]:
-    from ..apps.batch import load_jobs, run_batch
+    from ..apps.batch import run_batch
+    from ..apps.jobs import load_jobs
 
     times, per_op = {}, {}
     with tempfile.TemporaryDirectory() as d:

@@ -40,7 +40,7 @@ from .compiled_state import OVERFLOW, Block, FanState, Records
 from .defaults import FIRST_STEP, MAX_STEP, TOL
 from .pack import shell_arrays
 
-THREADS: int | None = None  # threads per fan (None: the cores this process may use); batch workers set 1
+THREADS: int | None = None  # threads per fan (None: the cores this process may use): configure()
 
 
 def kernels_cached() -> bool:
@@ -55,7 +55,19 @@ def kernels_cached() -> bool:
         return False
 
 
-WAIT_FOR_KERNELS = os.environ.get("WRINKLE_CQ_COMPILE", "") == "wait"  # compile in this process, now
+WAIT_FOR_KERNELS = os.environ.get("WRINKLE_CQ_COMPILE", "") == "wait"  # compile in this process, now: configure()
+
+
+def configure(*, threads=..., wait=...) -> None:
+    """This process's tracer choices (a batch worker's: one thread; a batch: kernels compiled in
+    this process before it forks); an argument left out keeps its value. ``threads``: threads
+    per fan (None: the cores this process may use); ``wait``: a cold kernel compiles in this
+    process when first needed (True), or in the background while the numpy tracer traces."""
+    global THREADS, WAIT_FOR_KERNELS
+    if threads is not ...:
+        THREADS = threads
+    if wait is not ...:
+        WAIT_FOR_KERNELS = bool(wait)
 
 
 def _lock_path() -> str:

@@ -18,8 +18,8 @@ from typing import TYPE_CHECKING, Any
 
 from OCP.TopoDS import TopoDS_Shape
 
-from ..errors import InputFileError
-from ..geometry.curves import chain_wire, chain_wires
+from ..errors import InputFileError, ParameterError
+from ..geometry.curves import GivenCurve, chain_wire, chain_wires
 from ..geometry.sewing import check_tolerance, sew
 from ..geometry.topology import edges_of, faces_of, to_cq
 from .formats import FORMATS, read_raw, sniff, titles
@@ -121,6 +121,36 @@ def _curve_edges(path) -> list:
     if not edges:
         raise InputFileError(f"{show(Path(path))}: the file holds no edges or wires")
     return edges
+
+
+@dataclass(frozen=True)
+class CurveFile(GivenCurve):
+    """C as the edges or wires of a STEP, IGES or BREP file (:func:`read_curve`)."""
+
+    path: str
+
+    def wire(self, shape=None) -> "TopoDS_Wire":
+        return read_curve(self.path)
+
+    def describe(self) -> dict:
+        return {"kind": "file", "path": self.path}
+
+    def files(self) -> list:
+        return [(self.path, "curve")]
+
+    @staticmethod
+    def from_job(v, base: Path) -> dict:
+        """A job's ``curve``: the path of a readable curve file, relative to the job file's folder
+        ``base`` (else an :class:`~wrinkle_cq.errors.InputFileError` or a ParameterError)."""
+        if not isinstance(v, str) or not v.strip():
+            raise ParameterError(f"must be the path of a STEP/IGES/BREP curve file, got {v!r}")
+        p = Path(v) if os.path.isabs(v) else base / v
+        check_readable(p)  # (the command line's messages: no such file, a folder, a FIFO, empty)
+        return {"curve": str(p)}
+
+    @classmethod
+    def from_stored(cls, d: dict) -> "CurveFile":
+        return cls(d["curve"])
 
 
 def read_curve(path) -> "TopoDS_Wire":

@@ -50,15 +50,15 @@ import numpy as np
 
 from ..errors import ParameterError, ShapeError
 from ..geodesics.tracer import shell_of
-from ..geometry.curves import CurveFile, chain_wires, wire_points
+from ..geometry.curves import CurveShape, chain_wires, wire_points
 from ..geometry.display import Viewable
 from ..geometry.shell import Shell, chain_points
 from ..geometry.topology import edges_of, make_compound
 from ..io.paths import check_tail
 from ..io.paths import write_atomic
-from ..io.shapes import read_curves
+from ..io.shapes import CurveFile, read_curves
 from ..validation import check_number
-from ..wrinkle.imprint import curve_spec, describe, imprint
+from ..wrinkle.imprint import curve_spec, imprint
 from ..wrinkle.report import WrinkleResult
 from ..wrinkle.splice import Split
 from .arap import length_errors, spread_distortion
@@ -309,12 +309,14 @@ def _split(shell: Shell, faces, point, normal):
 
 
 def _curve_wires(curve) -> list:
-    """The centre line given as a curve: a curve file's (path or :class:`~wrinkle_cq.geometry.curves.CurveFile`)
+    """The centre line given as a curve: a curve file's (path or :class:`~wrinkle_cq.io.shapes.CurveFile`)
     or an OCP/CadQuery edge, wire or compound's separate curves, as wires."""
     spec = curve_spec(curve)
-    if spec is None or not (isinstance(spec, CurveFile) or hasattr(spec, "ShapeType")):
-        raise ParameterError("the centre curve must be a curve file or an edge, wire or compound of edges")
-    return read_curves(spec.path) if isinstance(spec, CurveFile) else chain_wires(edges_of(spec), "the centre curve")
+    if isinstance(spec, CurveFile):
+        return read_curves(spec.path)
+    if isinstance(spec, CurveShape):
+        return chain_wires(edges_of(spec.shape), "the centre curve")
+    raise ParameterError("the centre curve must be a curve file or an edge, wire or compound of edges")
 
 
 def _curve_split(shell: Shell, faces, curve, tolerance: float):
@@ -582,7 +584,7 @@ def _spread(pat: Pattern) -> Pattern:
 
 def _curve_report(curve) -> dict:
     """How the centre curve was given, for the report."""
-    return describe(curve_spec(curve))
+    return curve_spec(curve).describe()
 
 
 def _outline_parts(pat: Pattern, point, normal, up, lines=None):

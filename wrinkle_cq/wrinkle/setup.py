@@ -8,13 +8,15 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..errors import ParameterError, ShapeError
-from ..geodesics.tracer import shell_of
 from ..geometry.boundary import Boundary, ProjectedBoundary
-from ..geometry.shell import EdgeChain, replace_faces
+from ..geometry.shell import EdgeChain, Shell, replace_faces
 from ..validation import check_number, positive
 from .checks import check_shell
 from .imprint import boundary_on
 from .parametric import DECAYS
+
+SIDES = ("auto", "left", "right", "both")  # which side(s) of C a wrinkle (or an offset) takes
+METHODS = ("rk", "euler")  # geodesics by the lockstep DOP853 tracer, or the paper's Euler baseline
 
 
 @dataclass
@@ -77,10 +79,10 @@ def prepare(shape, edges, side, decay, tolerance, method, curve_tolerance=1.0, p
     shells or solids, the connected component that holds C. ``edges`` may also be a curve
     (:func:`~wrinkle_cq.wrinkle.imprint.curve_spec`): it is imprinted first, and ``side="auto"`` then
     means both sides."""
-    full = shell_of(shape)
+    full = Shell.of(shape)
     if decay not in DECAYS:
         raise ParameterError(f"decay must be one of {', '.join(DECAYS)}, got {decay!r}")
-    if method not in ("rk", "euler"):
+    if method not in METHODS:
         raise ParameterError(f"method must be 'rk' or 'euler', got {method!r}")
     positive("tolerance", tolerance)
     if full.n_faces == 0:
