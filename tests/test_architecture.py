@@ -80,6 +80,7 @@ def _submodule(target: str, name: str) -> str | None:
     return full if full in MODULE_FILES else None
 
 
+@pytest.mark.quick
 def test_layers_import_only_below():
     bad = []
     for f, mod, target, names, _, line in _imports():
@@ -101,6 +102,7 @@ def test_layers_import_only_below():
     assert not bad, "\n".join(bad)
 
 
+@pytest.mark.quick
 def test_no_private_name_crosses_modules():
     bad = [f"{_where(f, line)}: {mod} imports {n} from {target}"
            for f, mod, target, names, _, line in _imports() for n in names

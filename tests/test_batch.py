@@ -114,6 +114,7 @@ def test_job_file_errors_name_file_job_and_field(tmp_path, body, field):
     assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1 and "Traceback" not in p.stderr
 
 
+@pytest.mark.quick
 def test_job_file_structure_errors(tmp_path):
     cap = fixture_path("sphere_cap")
     with pytest.raises(JobFileError, match="not valid TOML"):
@@ -155,6 +156,7 @@ def _long_job(tmp_path, i, name="upper"):
                {"amplitude": 2.0, "extent": 10.0, "count": 10}, index=i)
 
 
+@pytest.mark.quick
 def test_timeout_kills_a_job_and_the_batch_goes_on(tmp_path):
     jobs = [_long_job(tmp_path, 0), Job("cap", fixture_path("sphere_cap"), "parametric", [1], tmp_path / "cap.step",
                                         {"amplitude": 1.0, "extent": 5.0, "count": 4}, index=1)]
@@ -164,6 +166,7 @@ def test_timeout_kills_a_job_and_the_batch_goes_on(tmp_path):
     assert res[1].status in ("done", "timeout")  # a replacement worker takes the next job
 
 
+@pytest.mark.xdist_group("signals")  # (timed: one at a time in a parallel run)
 def test_a_crashed_worker_fails_one_job_not_the_batch(tmp_path):
     jobs = [_long_job(tmp_path, i) for i in range(3)]
     killed = []
@@ -194,6 +197,7 @@ def test_a_crashed_worker_fails_one_job_not_the_batch(tmp_path):
     assert not list(tmp_path.glob(".*.tmp"))
 
 
+@pytest.mark.xdist_group("signals")  # (timed: one at a time in a parallel run)
 def test_sigterm_leaves_no_partial_files_and_reports(tmp_path):
     lines = "\n".join(f'[[job]]\nname = "u{i}"\ninput = "{fixture_path("shoe_upper")}"\noperator = "parametric"\n'
                       f'edges = [3, 6, 9, 11]\noutput = "o/u{i}.step"\n'

@@ -14,6 +14,7 @@ from wrinkle_cq.geometry.boundary import Boundary
 from conftest import fixture_path
 
 
+@pytest.mark.quick
 def test_circle_by_arc_length_is_exact():
     """The chord from the start to the point at arc length s is 2 R sin(s / 2R)."""
     R = 17.0
@@ -26,6 +27,7 @@ def test_circle_by_arc_length_is_exact():
     assert np.allclose(np.linalg.norm(p - p[0], axis=1), 2 * R * np.sin(s / (2 * R)), atol=1e-12)
 
 
+@pytest.mark.quick
 def test_ellipse_by_arc_length_matches_the_elliptic_integral():
     """On x = a cos(theta), y = b sin(theta) the arc length from theta = 0 is
     a (E(pi/2 | m) - E(pi/2 - theta | m)), m = 1 - b^2/a^2 (incomplete elliptic integral)."""

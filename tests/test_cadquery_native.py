@@ -35,6 +35,7 @@ def test_readers_give_cadquery_shapes_that_a_workplane_takes(reader, path):
     assert wq.to_cq(shape) is shape
 
 
+@pytest.mark.quick
 def test_free_boundary_by_direction_index_and_point():
     upper = wq.read_step(UPPER)
     wp = cq.Workplane().add(upper)
@@ -94,6 +95,7 @@ def test_workplane_wrinkle_from_free_boundary_carries_its_report_and_equals_the_
     assert wp.val().Area() == pytest.approx(ref.shape.Area(), rel=1e-12)
 
 
+@pytest.mark.quick
 def test_workplane_energy_carries_its_report():
     mold = wq.read_step(fixture_path("ellipsoid_mold"))
     wp = cq.Workplane().add(mold).freeBoundary().wrinkleEnergy(10.0, 6, beta=0.05, threshold=0.05)

@@ -15,6 +15,7 @@ def run(*args):
     return subprocess.run([sys.executable, "-m", "wrinkle_cq", *map(str, args)], capture_output=True, text=True)
 
 
+@pytest.mark.quick
 def test_inspect_json_schema():
     r = run("inspect", fixture_path("patchwork"), "--json")
     assert r.returncode == 0, r.stderr
@@ -55,6 +56,7 @@ def test_bad_input_exit_2_one_line(tmp_path, make):
     assert r.stdout == ""
 
 
+@pytest.mark.quick
 def test_usage_error_exit_2():
     r = run("inspect")
     assert r.returncode == 2 and "Traceback" not in r.stderr

@@ -26,8 +26,9 @@ MAX_CHAINS = 4  # per file: the longest free chains
 MAX_INTERIOR = 2  # per file: interior edges wrinkled on both sides
 
 
-def _paths():
-    out = [pytest.param(p, id=p.name) for p in FILES]
+def _paths(quick=()):
+    """The corpus as parameters; the files named in ``quick`` are in the quick subset too."""
+    out = [pytest.param(p, id=p.name, marks=[pytest.mark.quick] if p.name in quick else []) for p in FILES]
     for name in EXTERNAL_FILES:
         out.append(pytest.param(EXTERNAL / name, id=name, marks=pytest.mark.skipif(
             not (EXTERNAL / name).exists(), reason=f"{EXTERNAL / name} absent (third-party data beside the repo)")))
@@ -35,6 +36,7 @@ def _paths():
 
 
 _MODELS: dict = {}
+pytestmark = pytest.mark.xdist_group("corpus")  # one worker reads each file once (the impeller takes 11 s to sew)
 
 
 def _model(path):
@@ -58,7 +60,7 @@ def _small_wrinkle(shell, edges, length, size, side):
     return wq.parametric_wrinkle(shell, edges, a, e, n, side=side)
 
 
-@pytest.mark.parametrize("path", _paths())
+@pytest.mark.parametrize("path", _paths(quick=("sphere_cap.step",)))
 def test_corpus_sweep(path):
     model = _model(path)
     shape = model.shape

@@ -26,6 +26,7 @@ def test_examples_rerun_in_one_cq_editor_session(script, reload_cq):
     assert r.stdout.count(" ok: ") == 3
 
 
+@pytest.mark.quick
 def test_registration_follows_cadquery_imports_and_reloads():
     """Importing wrinkle_cq loads no CadQuery; the methods appear when it is imported, and again
     on a reloaded cadquery."""

@@ -16,8 +16,6 @@ numbers), the amplitude and the form are not. The taper window is written out he
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +25,8 @@ import wrinkle_cq as wq
 from wrinkle_cq.geometry.curves import Section, Through, parse_points, parse_section
 from wrinkle_cq.errors import GeometryError, ParameterError
 from wrinkle_cq.wrinkle.parametric import WaveProfile, smoothstep
+
+import cli_fork
 
 ROOT = Path(__file__).resolve().parents[1]
 CAP = ROOT / "fixtures" / "step" / "sphere_cap.step"
@@ -212,6 +212,7 @@ def test_random_variation_is_seeded_and_reported(cap):
         wq.parametric_wrinkle(cap, Section((0, 0, Z0), (0, 0, 1)), A, E, N, amplitude_variation=2.0)
 
 
+@pytest.mark.quick
 def test_offset_of_a_latitude_section_is_the_latitude_closed_form(cap):
     """The section runs counter-clockwise seen from +z on the outward-facing cap, so its left
     (N x T) is north: the left offset is the latitude theta + d/R, the right one theta - d/R."""
@@ -256,8 +257,7 @@ def test_parsers():
 
 
 def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "wrinkle_cq", *map(str, args)], capture_output=True, text=True,
-                          cwd=ROOT)
+    return cli_fork.run(*args, cwd=ROOT, text=True)  # python -m wrinkle_cq ARGS, forked warm
 
 
 def test_cli_section_through_and_curve(tmp_path, circle_step):
@@ -327,6 +327,7 @@ def test_workplane_curve_keyword(cap):
     assert wp2.report["fit"]["max_deviation"] <= 0.01
 
 
+@pytest.mark.quick
 def test_open_curve_from_free_boundary_to_free_boundary_is_imprinted():
     """A generator of the cylinder (the plane through the axis): it meets both rims at right
     angles and the rims are geodesics, so its ends stay on the free boundary; imprinted, both

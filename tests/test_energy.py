@@ -29,6 +29,7 @@ def _exhaustive(K, LG, LO, beta, thr):
     return best
 
 
+@pytest.mark.quick
 @pytest.mark.parametrize("n", [1, 2, 5, 9, 14])
 def test_dp_equals_exhaustive_search(n):
     for seed in range(4):
@@ -57,6 +58,7 @@ def test_dp_and_milp_agree_and_anneal_never_beats_dp():
             assert all(K[i:j + 1].sum() >= 0.15 - 1e-12 for i, j in dp.segments)
 
 
+@pytest.mark.quick
 def test_threshold_monotone_and_infeasible_is_an_answer():
     K, LG, LO = _instance(30, 7)
     counts = [len(pave(K, LG, LO, 0.5, t).segments) for t in np.linspace(0.0, K.sum(), 25)]

@@ -75,6 +75,7 @@ def _torus_increase(R, r, LG, a, e, n, nodes=400):
     return out
 
 
+@pytest.mark.quick
 def test_the_quadrature_is_converged():
     """The truth's own checks: doubling the nodes changes nothing, a zero amplitude gives zero,
     and at a small amplitude the exact increase is the issue's second-order formula
@@ -206,6 +207,7 @@ def test_pavings_out_of_reach_are_named():
     assert len(named) == 1 and "closest" in named[0] and all(str(k) in named[0] for k in range(len(pv)))
 
 
+@pytest.mark.quick
 def test_a_bad_amplitude_model_is_refused():
     src = wq.read_step(fixture_path("ellipsoid_mold"))
     with pytest.raises(wq.ParameterError, match="amplitude_model must be one of material, paper"):

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 
 import cadquery as cq
 import numpy as np
@@ -16,6 +14,7 @@ import wrinkle_cq as wq
 from wrinkle_cq.wrinkle.energy import half_wave_length
 from wrinkle_cq.wrinkle.splice import _free_length
 
+import cli_fork
 from conftest import fixture_path
 
 RIM = [2, 5, 8, 11]  # ellipsoid_mold: the free rim loop z = 0
@@ -27,6 +26,7 @@ def mold_result():
     return src, wq.energy_wrinkle(src, RIM, 15.0, 30, beta=0.05, threshold=0.1)
 
 
+@pytest.mark.quick
 def test_ellipsoid_end_to_end(mold_result):
     src, r = mold_result
     rep = r.report
@@ -62,6 +62,7 @@ def test_the_displacement_never_exceeds_the_largest_amplitude(mold_result):
     assert np.max(d) <= amax + 0.01
 
 
+@pytest.mark.quick
 def test_raising_the_threshold_never_adds_pavings(mold_result):
     _, r = mold_result
     st = r.report["strips"]
@@ -107,7 +108,7 @@ def test_workplane_method_matches_the_function(mold_result):
 
 
 def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "wrinkle_cq", *map(str, args)], capture_output=True, text=True)
+    return cli_fork.run(*args, text=True)  # python -m wrinkle_cq ARGS, forked warm
 
 
 def test_cli_energy(tmp_path):

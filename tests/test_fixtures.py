@@ -20,6 +20,7 @@ COUNTS = {
 }
 
 
+@pytest.mark.quick
 @pytest.mark.parametrize("name", FIXTURE_NAMES)
 def test_fixture_valid_and_counts(name, fixture_shapes):
     shape = fixture_shapes[name]
@@ -75,6 +76,7 @@ def _nudged(text: str, old: str, new: str) -> str:
     return text.replace(old, new, 1)
 
 
+@pytest.mark.quick
 def test_the_fixture_comparison_can_fail(tmp_path):
     """The tolerant comparison still sees a change of geometry, of a reference, of a name or of an
     integer, and in IGES of a parameter, while the last-digit noise of another BLAS kernel passes."""

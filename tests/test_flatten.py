@@ -4,8 +4,6 @@ area says, and the DXF reads back."""
 
 from __future__ import annotations
 
-import subprocess
-import sys
 
 import cadquery as cq
 import ezdxf
@@ -18,6 +16,7 @@ from OCP.gp import gp_Ax3
 import wrinkle_cq as wq
 from wrinkle_cq.pattern.flatten import flatten
 
+import cli_fork
 from conftest import fixture_path
 
 
@@ -34,6 +33,7 @@ def _check_isometric(p, rel=1e-3):
     assert r["flipped_triangles"] == 0
 
 
+@pytest.mark.quick
 def test_cylinder_patch_develops_to_its_rectangle():
     R, th, h = 30.0, np.pi / 2, 40.0
     face = BRepBuilderAPI_MakeFace(Geom_CylindricalSurface(gp_Ax3(), R), 0, th, 0, h, 1e-7).Face()
@@ -47,6 +47,7 @@ def test_cylinder_patch_develops_to_its_rectangle():
     assert 0.5 * np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y) == pytest.approx(R * th * h, rel=1e-3)
 
 
+@pytest.mark.quick
 def test_cone_patch_develops_to_its_annular_sector():
     """OCCT cone: P(u, v) = (R + v sin a)(cos u, sin u) + v cos a z; slant radius from the apex
     rho = R / sin a + v; the development is a sector of angle theta sin a."""
@@ -140,8 +141,7 @@ def test_cut_along_a_named_seam_and_the_workplane_method():
 
 def test_cli_flatten(tmp_path):
     out, rep = tmp_path / "p.dxf", tmp_path / "r.json"
-    run = lambda *a: subprocess.run([sys.executable, "-m", "wrinkle_cq", *map(str, a)],  # noqa: E731
-                                    capture_output=True, text=True)
+    run = lambda *a: cli_fork.run(*a, text=True)  # noqa: E731 - python -m wrinkle_cq ARGS, forked warm
     ok = run("flatten", fixture_path("shoe_upper"), "--cut", "auto", "-o", out, "--report", rep, "--png", tmp_path / "p.png")
     assert ok.returncode == 0, ok.stderr
     assert out.exists() and rep.exists() and (tmp_path / "p.png").exists()

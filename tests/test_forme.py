@@ -17,6 +17,7 @@ def cylinder_forme(fixture_shapes):
     return forme(fixture_shapes["cylinder"], centre=((0.0, 0.0, 0.0), (1.0, 0.0, 0.0)))
 
 
+@pytest.mark.quick
 def test_a_cylinder_band_split_in_two_flattens_to_two_rectangles(cylinder_forme):
     r = cylinder_forme.report
     for key in ("inside", "outside"):
@@ -64,6 +65,7 @@ def test_the_rule_finds_a_vertical_plane_along_the_last(fixture_shapes):
     assert point[0] < 30.0 and point[2] > 80.0  # the back of the heel, at the top line
 
 
+@pytest.mark.quick
 def test_bad_centres_are_refused(fixture_shapes):
     with pytest.raises(wq.ParameterError):
         forme(fixture_shapes["cylinder"], centre=((0, 0, 0), (0, 0, 0)))

@@ -60,6 +60,7 @@ def test_cylinder_helix():
         assert np.linalg.norm(g.end - exact) <= 1e-8 * R
 
 
+@pytest.mark.quick
 @pytest.mark.parametrize("convert", [False, True])
 def test_sphere_great_circle_half_turn(convert):
     R = 50.0
@@ -89,6 +90,7 @@ def _ellipsoid_of_revolution(a=40.0, c=25.0):
     return BRepBuilderAPI_MakeFace(surf, 0, 2 * np.pi, arc.FirstParameter(), arc.LastParameter(), 1e-7).Face()
 
 
+@pytest.mark.quick
 @pytest.mark.parametrize("convert", [False, True])
 def test_clairaut_torus(convert):
     shape = cq.Solid.makeTorus(60, 20).wrapped

@@ -95,6 +95,7 @@ def _fan_frames(shell, edges, count, side):
     return b.start_frames(b.equispaced(count), side)
 
 
+@pytest.mark.quick
 @pytest.mark.parametrize("name,edges,side,length", [
     ("shoe_last", None, "left", 100.0),
     ("patchwork", [0], "auto", 80.0),
@@ -144,6 +145,7 @@ def test_buffer_overflow_continues_exactly(fixture_shapes):
     assert np.array_equal(a[1], b[1])
 
 
+@pytest.mark.quick
 def test_handoff_across_a_cylindrical_fillet_closed_form():
     """Top plane (compiled) -> cylindrical fillet (not packed: handed off to the numpy tracer)
     -> side plane. Orthogonal to the fillet's axis the geodesic is the profile: 7 mm of plane,

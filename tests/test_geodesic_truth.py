@@ -26,6 +26,7 @@ def _fixture_module():
     return mod
 
 
+@pytest.mark.quick
 @pytest.mark.parametrize("start,direction", [((-90, -60), (1, 0.8, 0)), ((-90, 50), (1, -0.6, 0)),
                                              ((-95, 0), (1, 0.1, 0))])
 def test_patchwork_seams_match_unsplit_surface(start, direction):

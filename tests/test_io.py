@@ -32,6 +32,7 @@ def box_step(tmp_path):
     return path
 
 
+@pytest.mark.quick
 def test_step_round_trip_and_mm(box_step):
     shape = wq.read_step(box_step)
     assert len(wq.faces_of(shape)) == 6 and len(wq.edges_of(shape)) == 12
@@ -84,6 +85,7 @@ def test_accepts_cadquery_build123d_style_and_raw_shapes():
         wq.as_topods(42)
 
 
+@pytest.mark.quick
 @pytest.mark.parametrize("content,message", [
     (None, "no such file"),
     (b"", "empty"),

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import pytest
 
+import cli_fork
 from conftest import fixture_path
 
 CAP = fixture_path("sphere_cap")
@@ -25,9 +26,9 @@ WRINKLE = ["--edges", "1", "--amplitude", "1", "--extent", "5", "--count", "4"]
 
 
 def _cli(*args, cwd=None, timeout=300):
-    return subprocess.run([sys.executable, "-m", "wrinkle_cq", *[os.fsencode(str(a)) if isinstance(a, Path) else a
-                                                                     for a in args]],
-                          capture_output=True, cwd=cwd, timeout=timeout)
+    """``python -m wrinkle_cq ARGS`` (a fork of a warm process: tests/cli_fork.py; the signal, start-up,
+    encoding and ulimit tests below start fresh interpreters)."""
+    return cli_fork.run(*args, cwd=cwd, timeout=timeout)
 
 
 def _one_line_exit2(r):
@@ -70,6 +71,7 @@ def test_a_second_output_naming_the_first_is_refused_however_spelt(tmp_path, spe
     assert (out.read_bytes() if out.exists() else None) == before and not _tmp_files(tmp_path)
 
 
+@pytest.mark.quick
 def test_outputs_may_not_be_the_input_in_any_spelling(tmp_path):
     inp = _copy(tmp_path)
     data = inp.read_bytes()
@@ -347,6 +349,10 @@ def test_energy_plot_and_batch_report_on_a_full_disk(tmp_path, small_disk):
 
 # ---------------------------------------------------------------------------- signals
 
+# the tests that signal a running command and time its answer run one after another in one worker
+# of a parallel run (pytest-xdist's --dist loadgroup): two of them at once load the machine twice
+SIGNALS = pytest.mark.xdist_group("signals")
+
 
 def _batch_of(tmp_path, n=6, small=False):
     """A job file of ``n`` jobs on the shoe upper (seconds each), or on the sphere cap (``small``)."""
@@ -360,6 +366,7 @@ def _batch_of(tmp_path, n=6, small=False):
     return jf
 
 
+@SIGNALS
 @pytest.mark.parametrize("burst", ["two-sigterms", "sigints-10ms"])
 def test_repeated_signals_cannot_abort_the_clean_stop(tmp_path, burst):
     jf = _batch_of(tmp_path, n=12)
@@ -383,6 +390,7 @@ def test_repeated_signals_cannot_abort_the_clean_stop(tmp_path, burst):
     assert not _tmp_files(tmp_path)
 
 
+@SIGNALS
 def test_ctrl_c_while_starting_is_one_line(tmp_path):
     """Ctrl-C at any moment of a short command: one line and exit 130, or the command had
     finished (exit 0; a Ctrl-C during the interpreter's shutdown is ignored, not a death by
@@ -412,6 +420,7 @@ def test_ctrl_c_while_starting_is_one_line(tmp_path):
         assert err.count("\n") == 1 and "Traceback" not in err, err
 
 
+@SIGNALS
 def test_sigterm_on_a_single_command_leaves_no_temporary_file(tmp_path):
     for delay in (2.5, 3.0, 3.5, 4.0):
         d = tmp_path / f"d{delay}"
@@ -576,6 +585,7 @@ def _start_batch(tmp_path, n=24):
     return p
 
 
+@SIGNALS
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
 def test_workers_die_within_2s_of_a_killed_parent(tmp_path):
     p = _start_batch(tmp_path)
@@ -594,6 +604,7 @@ def test_workers_die_within_2s_of_a_killed_parent(tmp_path):
     assert not _tmp_files(tmp_path)
 
 
+@SIGNALS
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
 def test_sighup_stops_a_batch_cleanly(tmp_path):
     p = _start_batch(tmp_path)
@@ -607,6 +618,7 @@ def test_sighup_stops_a_batch_cleanly(tmp_path):
     assert not _tmp_files(tmp_path)
 
 
+@SIGNALS
 def test_sighup_on_a_single_command_is_a_clean_stop(tmp_path):
     for delay in (3.0, 4.0):
         d = tmp_path / f"d{delay}"
@@ -624,6 +636,7 @@ def test_sighup_on_a_single_command_is_a_clean_stop(tmp_path):
             assert err.count("\n") <= 1 and "Traceback" not in err
 
 
+@SIGNALS
 @pytest.mark.parametrize("delay", [7.0])
 def test_sigterm_during_long_work_is_answered_within_2s(tmp_path, delay):
     p = subprocess.Popen([sys.executable, "-m", "wrinkle_cq", "energy", str(fixture_path("ellipsoid_mold")), "-o",
@@ -660,6 +673,8 @@ write_atomic(sys.argv[2], write_to)
 """
 
 
+@SIGNALS
+@pytest.mark.quick
 def test_sigterm_inside_one_long_native_call_ends_the_process_within_2s(tmp_path):
     """Python cannot run its handler while the main thread is inside one OCCT call: the native
     watchdog thread ends the process (143) within about a second, removing the temporary file."""

@@ -3,19 +3,19 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
 import wrinkle_cq as wq
 from wrinkle_cq.wrinkle.offset import geodesic_offset, geodesic_offset_curve
+import cli_fork
 from conftest import fixture_path
 
 R = 50.0
 
 
+@pytest.mark.quick
 def test_offset_of_latitude_circle_is_latitude_circle(fixture_shapes):
     oc = geodesic_offset_curve(fixture_shapes["sphere_cap"], [1], 20.0)
     lat = 20.0 / R
@@ -48,6 +48,7 @@ def test_offset_crossing_seams_is_split_per_face_and_lies_on_the_shell(fixture_s
     assert len(wq.edges_of(wq.read_step(out))) == 2
 
 
+@pytest.mark.quick
 def test_offset_errors(fixture_shapes):
     with pytest.raises(wq.ParameterError):
         geodesic_offset_curve(fixture_shapes["sphere_cap"], [1], 0.0)
@@ -58,7 +59,7 @@ def test_offset_errors(fixture_shapes):
 
 
 def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "wrinkle_cq", *map(str, args)], capture_output=True, text=True)
+    return cli_fork.run(*args, text=True)  # python -m wrinkle_cq ARGS, forked warm
 
 
 def test_cli_geodesic_and_offset(tmp_path):

@@ -37,6 +37,7 @@ def test_region_points_lie_on_meridians_at_distance_t(sphere_region):
     assert np.allclose(reg.normals, reg.points / R, atol=1e-12)  # outward normals
 
 
+@pytest.mark.quick
 @pytest.mark.parametrize("kind", ["linear", "smooth"])
 def test_displacement_closed_form(sphere_region, kind):
     reg = sphere_region
@@ -54,6 +55,7 @@ def test_displacement_closed_form(sphere_region, kind):
         assert abs(np.diff(decay(x, kind))[0]) / 1e-4 < 1e-6
 
 
+@pytest.mark.quick
 def test_patch_matches_closed_form_at_unfitted_points(sphere_region):
     reg = sphere_region
     P = reg.points + displacement(reg, A, NW)

@@ -57,6 +57,7 @@ def test_meridians_go_over_the_pole_to_the_antipode(kind, compiled, up):
         assert g.stop == "length" and np.linalg.norm(g.end - p) <= 1e-8
 
 
+@pytest.mark.quick
 @pytest.mark.parametrize("kind", ["analytic", "nurbs"])
 def test_great_circles_grazing_the_pole(kind):
     """Great circles passing 1e-6 .. 1 mm from the pole (inside and outside the hop ball) reach the
@@ -93,6 +94,7 @@ def _toe_loft(tmp_path):
     return wq.Shell(wq.read_step(tmp_path / "toe.step"))
 
 
+@pytest.mark.quick
 def test_through_a_lofted_collapsed_end(tmp_path):
     """A loft from a point is a cone at its tip (not smooth: the straightest rule of
     wrinkle_cq.geodesics.poles). A geodesic in the symmetry plane y = 0 goes over the tip and, by the

@@ -44,6 +44,7 @@ def test_sphere_silhouette_is_the_exact_disk(elev, azim):
     assert np.abs(zbuf[yy, xx][inner] - np.sqrt(R * R - x[inner] ** 2 - y[inner] ** 2)).max() <= 0.02
 
 
+@pytest.mark.quick
 def test_the_nearer_sphere_hides_the_farther_and_the_reference_agrees():
     W, H, scale = 400, 300, 8.0
     P1, T1 = pv._triangles(_sphere((0, 0, 0), 10.0), 0.01)
@@ -63,6 +64,7 @@ def test_the_nearer_sphere_hides_the_farther_and_the_reference_agrees():
     assert np.all(fast[0][yy, xx][front] >= len(T1))
 
 
+@pytest.mark.quick
 def test_render_writes_a_shaded_png_with_the_red_curve(tmp_path):
     R = 10.0
     t = np.linspace(0, 2 * np.pi, 200)

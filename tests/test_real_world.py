@@ -4,8 +4,6 @@ bodies in one file, a lofted u-periodic last, chains with corners, negative vect
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -13,14 +11,14 @@ from OCP.BRepCheck import BRepCheck_Analyzer
 
 import wrinkle_cq as wq
 from wrinkle_cq.io.shapes import read_model
+import cli_fork
 from conftest import IGES_FIXTURES, ROOT, external, fixture_path
 
 LOOSE = IGES_FIXTURES / "loose_upper.igs"
 
 
 def _cli(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "wrinkle_cq", *map(str, args)], capture_output=True, text=True,
-                          cwd=cwd, timeout=600)
+    return cli_fork.run(*args, cwd=cwd, text=True, timeout=600)  # python -m wrinkle_cq ARGS, forked warm
 
 
 def _areas(shape):
@@ -38,6 +36,7 @@ def _areas(shape):
 # ------------------------------------------------------------------------------- sewing
 
 
+@pytest.mark.quick
 def test_loose_iges_faces_are_sewn_on_read_in_the_files_order():
     """The upper's 4 faces written as loose IGES faces (16 free edges, 4 bodies as read) come back
     as one shell with the upper's 8 free edges; faces keep the file's order; 0 keeps the file."""
@@ -241,6 +240,7 @@ def test_fan_and_offset_across_the_periodic_seam_match_polyhedral_geodesics():
 # ------------------------------------------------------------------------------ corners
 
 
+@pytest.mark.quick
 def test_chain_with_corners_is_refused_naming_the_corner():
     """The patchwork's outer loop has 90 deg corners: refused with the vertex, the two edges and
     the angle (the fold check said 'use <= 0 mm' before); never a limit of 0 mm."""

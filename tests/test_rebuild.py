@@ -14,6 +14,7 @@ def _kinked(U, V):
     return np.stack([U, V, z], -1)
 
 
+@pytest.mark.quick
 def test_break_fit_represents_the_kink_and_a_smooth_fit_overshoots():
     u, v = np.linspace(0, 10, 41), np.linspace(0, 5, 11)
     grid = _kinked(*np.meshgrid(u, v, indexing="ij"))
@@ -30,6 +31,7 @@ def test_break_fit_represents_the_kink_and_a_smooth_fit_overshoots():
     assert [p.Bounds()[:2] for p in pieces] == [pytest.approx((0, 4)), pytest.approx((4, 10))]
 
 
+@pytest.mark.quick
 def test_vectorised_deviation_equals_the_occt_reference():
     u, v = np.linspace(0, 10, 21), np.linspace(0, 5, 11)
     U, V = np.meshgrid(u, v, indexing="ij")

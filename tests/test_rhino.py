@@ -8,8 +8,6 @@ from __future__ import annotations
 
 import base64
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -17,6 +15,8 @@ import pytest
 import wrinkle_cq as wq
 from wrinkle_cq.io import opennurbs as on
 from wrinkle_cq.io.opennurbs import Edge, Face, Iso, Loop, LoopType, Trim, TrimType, Vertex
+
+import cli_fork
 
 r = pytest.importorskip("rhino3dm")
 
@@ -118,8 +118,7 @@ def test_3dm_on_the_command_line_inspect_and_wrinkle(tmp_path):
     m = r.File3dm()
     m.Objects.AddSurface(_periodic_rational_surface())
     path = _write(m, tmp_path / "band.3dm")
-    ins = subprocess.run([sys.executable, "-m", "wrinkle_cq", "inspect", str(path), "--json"],
-                         capture_output=True, text=True)
+    ins = cli_fork.run("inspect", path, "--json", text=True)
     assert ins.returncode == 0, ins.stderr
     import json
 
@@ -127,9 +126,8 @@ def test_3dm_on_the_command_line_inspect_and_wrinkle(tmp_path):
     assert info["faces"][0]["type"] == "nurbs" and len(info["free_chains"]) == 2
     top = max(info["free_chains"], key=lambda c: np.mean([info["edges"][e]["midpoint"][2] for e in c["edges"]]))
     out = tmp_path / "w.step"
-    run = subprocess.run([sys.executable, "-m", "wrinkle_cq", "parametric", str(path), "-o", str(out),
-                          "--edges", ",".join(map(str, top["edges"])), "--amplitude", "1", "--extent", "8",
-                          "--count", "6"], capture_output=True, text=True)
+    run = cli_fork.run("parametric", path, "-o", out, "--edges", ",".join(map(str, top["edges"])), "--amplitude", "1",
+                       "--extent", "8", "--count", "6", text=True)
     assert run.returncode == 0, run.stderr
     assert wq.Shell(wq.read_step(out)).n_faces >= 2
 
@@ -166,14 +164,12 @@ def test_names_and_colours_of_objects_survive_a_wrinkle(tmp_path):
     assert [f.name for f in meta.faces] == ["Last Upper R", "disc"]
     assert np.allclose(meta.faces[0].color, (200 / 255, 30 / 255, 30 / 255))
     assert np.allclose(meta.faces[1].color, (20 / 255, 40 / 255, 220 / 255))
-    info = json.loads(subprocess.run([sys.executable, "-m", "wrinkle_cq", "inspect", str(path), "--json"],
-                                     capture_output=True, text=True, check=True).stdout)
+    info = json.loads(cli_fork.run("inspect", path, "--json", text=True, check=True).stdout)
     band_chains = [c for c in info["free_chains"] if all(info["edges"][e]["midpoint"][2] < 100 for e in c["edges"])]
     top = max(band_chains, key=lambda c: np.mean([info["edges"][e]["midpoint"][2] for e in c["edges"]]))
     out = tmp_path / "w.step"
-    run = subprocess.run([sys.executable, "-m", "wrinkle_cq", "parametric", str(path), "-o", str(out),
-                          "--edges", ",".join(map(str, top["edges"])), "--amplitude", "1", "--extent", "8",
-                          "--count", "6"], capture_output=True, text=True)
+    run = cli_fork.run("parametric", path, "-o", out, "--edges", ",".join(map(str, top["edges"])), "--amplitude", "1",
+                       "--extent", "8", "--count", "6", text=True)
     assert run.returncode == 0, run.stderr
     names = {f.name for f in read_metadata(out).faces}
     assert names - {None} == {"Last Upper R", "disc"}  # (the wrinkled patch is new: it lies on no input face)
@@ -181,6 +177,7 @@ def test_names_and_colours_of_objects_survive_a_wrinkle(tmp_path):
     assert len(blue) == 1 and np.allclose(blue[0].color, (20 / 255, 40 / 255, 220 / 255), atol=1e-3)
 
 
+@pytest.mark.quick
 def test_write_3dm_round_trips_exactly_and_keeps_names(tmp_path):
     """.3dm -> OCCT -> .3dm: the written surface equals the original at sample points to 1e-9 mm
     (evaluated by rhino3dm itself), with the object's name and colour kept."""
@@ -205,9 +202,9 @@ def test_write_3dm_round_trips_exactly_and_keeps_names(tmp_path):
 def test_wrinkled_patch_and_the_whole_result_to_3dm(tmp_path):
     from conftest import fixture_path
 
-    args = [sys.executable, "-m", "wrinkle_cq", "parametric", str(fixture_path("shoe_upper")), "--edges", "3,6,9,11",
-            "--amplitude", "2", "--extent", "10", "--count", "10"]
-    run = subprocess.run(args + ["-o", str(tmp_path / "patch.3dm"), "--patch-only"], capture_output=True, text=True)
+    args = ["parametric", fixture_path("shoe_upper"), "--edges", "3,6,9,11", "--amplitude", "2", "--extent", "10",
+            "--count", "10"]
+    run = cli_fork.run(*args, "-o", tmp_path / "patch.3dm", "--patch-only", text=True)
     assert run.returncode == 0, run.stderr
     ref = wq.parametric_wrinkle(wq.read_step(fixture_path("shoe_upper")), [3, 6, 9, 11], 2.0, 10.0, 10,
                                 patch_only=True)
@@ -218,7 +215,7 @@ def test_wrinkled_patch_and_the_whole_result_to_3dm(tmp_path):
     pts = rs.point(u.ravel(), v.ravel())
     assert np.abs(fs.project(pts).distance).max() <= 1e-9 and back.n_faces == 1
     assert back.face_area(0) == pytest.approx(wq.Shell(ref.patch).face_area(0), rel=1e-9)
-    full = subprocess.run(args + ["-o", str(tmp_path / "full.3dm")], capture_output=True, text=True)
+    full = cli_fork.run(*args, "-o", tmp_path / "full.3dm", text=True)
     assert full.returncode == 0, full.stderr
     assert wq.Shell(wq.read_3dm(tmp_path / "full.3dm")).n_faces == 5  # the spliced upper, trimmed faces and all
 
@@ -732,6 +729,7 @@ def holed_brep():
     return brep, ns, sides2d, hole_ccw
 
 
+@pytest.mark.quick
 def test_face_with_hole(tmp_path):
     brep, _, _, _ = holed_brep()
     assert_valid(brep)

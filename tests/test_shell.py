@@ -10,6 +10,7 @@ from OCP.BRep import BRep_Tool
 import wrinkle_cq as wq
 
 
+@pytest.mark.quick
 def test_box_adjacency_and_chains():
     box = cq.Workplane().box(10, 20, 30).val()
     shell = wq.Shell(box)
@@ -39,6 +40,7 @@ def test_open_chain_and_errors():
         top.chain([1, 1])
 
 
+@pytest.mark.quick
 def test_seams_degenerated_and_pcurves():
     sphere = wq.Shell(cq.Workplane().sphere(5).val())
     kinds = [(sphere.is_seam(e), sphere.is_degenerated(e)) for e in range(sphere.n_edges)]

@@ -7,13 +7,13 @@ from __future__ import annotations
 
 import json
 import shutil
-import subprocess
 import sys
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
+import cli_fork
 import wrinkle_cq as wq
 from conftest import ROOT, fixture_path
 
@@ -49,14 +49,12 @@ def test_the_lasts_are_three_rhino_objects_on_their_layer(lasts):
 
 
 def test_inspect_names_the_objects(lasts):
-    out = subprocess.run([sys.executable, "-m", "wrinkle_cq", "inspect", str(lasts[36]), "--json"],
-                         capture_output=True, text=True, check=True).stdout
+    out = cli_fork.run("inspect", lasts[36], "--json", text=True, check=True).stdout
     d = json.loads(out)
     assert [f["name"] for f in d["faces"]] == list(make_lasts.NAMES)
     assert {f["layer"] for f in d["faces"]} == {make_lasts.LAYER}
     assert [s["names"] for s in d["shells"]] == [[n] for n in make_lasts.NAMES]
-    table = subprocess.run([sys.executable, "-m", "wrinkle_cq", "inspect", str(lasts[36])],
-                           capture_output=True, text=True, check=True).stdout
+    table = cli_fork.run("inspect", lasts[36], text=True, check=True).stdout
     assert "Last Upper R / 05 LD Last R" in table
 
 
@@ -75,6 +73,7 @@ def test_the_offset_of_the_top_line_lies_on_the_upper_where_the_cubic_alone_left
     assert fine.length == pytest.approx(coarse.length, rel=1e-3)
 
 
+@pytest.mark.quick
 def test_refine_ends_meets_the_accuracy_against_the_traced_truth():
     """Pure function, exact truth: end points on a closed curve with a near-corner (a rounded
     square, corner radius 0.5 mm); after refinement the cubic through every four neighbours
@@ -101,6 +100,7 @@ def test_refine_ends_meets_the_accuracy_against_the_traced_truth():
     assert np.linalg.norm(curve(np.mod(x, L)) - pred, axis=1).max() <= 1e-4
 
 
+@pytest.mark.quick
 def test_a_missed_fit_refines_itself_and_the_report_says_how(fixture_shapes):
     from wrinkle_cq.wrinkle.operators import REFINEMENTS, parametric_wrinkle
 
@@ -143,7 +143,7 @@ def test_c_and_faces_in_words(lasts):
 
 def test_cli_words_and_one_line_refusals(lasts, tmp_path):
     def run(*a):
-        return subprocess.run([sys.executable, "-m", "wrinkle_cq", *map(str, a)], capture_output=True, text=True)
+        return cli_fork.run(*a, text=True)  # python -m wrinkle_cq ARGS, forked warm
     r = run("offset", lasts[36], "-o", tmp_path / "o.step", "--free-chain", "<Z", "--body", "Last Upper R",
             "--distance", "16")
     assert r.returncode == 0, r.stderr
@@ -209,9 +209,8 @@ def test_the_patch_joins_its_object_with_its_user_text_and_id(lasts, tmp_path):
     ids = [str(o.Attributes.Id) for o in m.Objects]
     assert m.Write(str(src), 7)
     out = tmp_path / "w.3dm"
-    r = subprocess.run([sys.executable, "-m", "wrinkle_cq", "parametric", str(src), "-o", str(out), "--free-chain",
-                        ">Z", "--body", "Last Upper R", "--amplitude", "2", "--extent", "10", "--count", "10"],
-                       capture_output=True, text=True)
+    r = cli_fork.run("parametric", src, "-o", out, "--free-chain", ">Z", "--body", "Last Upper R", "--amplitude", "2",
+                     "--extent", "10", "--count", "10", text=True)
     assert r.returncode == 0, r.stderr
     w = rhino3dm.File3dm.Read(str(out))
     assert [o.Attributes.Name for o in w.Objects] == list(make_lasts.NAMES)

@@ -52,6 +52,7 @@ def test_signed_angle_and_turning():
     assert abs(gauss_bonnet(c, nn, o, nn, d, d)) < 1e-14
 
 
+@pytest.mark.quick
 def test_sphere_zone_each_strip_matches_closed_form():
     """Sphere R = 50, C the equator, meridian strips up to latitude e/R: ≤ 1e-4 relative
     (the issue's bound) at the default density; the Richardson-combined result is O(h^4)."""
@@ -70,6 +71,7 @@ def test_sphere_zone_each_strip_matches_closed_form():
     assert min(order) > 3.5  # fourth order
 
 
+@pytest.mark.quick
 @pytest.mark.parametrize("v0,v1", [(np.pi / 4, 0.9 * np.pi), (0.6 * np.pi, 1.3 * np.pi)],
                          ids=["band K<0 and K>0", "saddle K<0"])
 def test_torus_band_closed_form(v0, v1):

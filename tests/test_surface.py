@@ -84,6 +84,7 @@ def test_every_surface_kind_matches_reference(name, face):
     assert _max_rel_error(fs.derivatives(u, v, 2), fs.reference_derivatives(u, v, 2)) <= TOL
 
 
+@pytest.mark.quick
 @pytest.mark.parametrize("name", FIXTURE_NAMES)
 def test_fixture_faces_match_reference(name, fixture_shapes):
     for fi, face in enumerate(wq.faces_of(fixture_shapes[name])):
@@ -128,6 +129,7 @@ def test_normals_follow_face_orientation_and_point_outside():
                 assert classifier.State() == TopAbs_IN
 
 
+@pytest.mark.quick
 @pytest.mark.parametrize("convert", [False, True])
 def test_curvatures_closed_forms(convert):
     R, r, Rc = 50.0, 20.0, 12.0

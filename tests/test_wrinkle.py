@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import json
 import runpy
-import subprocess
-import sys
 
 import cadquery as cq
 import numpy as np
@@ -14,6 +12,7 @@ from OCP.BRepCheck import BRepCheck_Analyzer
 
 import wrinkle_cq as wq
 from wrinkle_cq.wrinkle.rebuild import max_deviation
+import cli_fork
 from conftest import ROOT, fixture_path
 
 R, A, E, NW = 50.0, 2.0, 20.0, 10
@@ -30,6 +29,7 @@ def _patch_surface(result):
     return BRep_Tool.Surface_s(result.patch.wrapped)
 
 
+@pytest.mark.quick
 def test_sphere_matches_closed_form_and_is_untouched_beyond_e(sphere_result):
     r = sphere_result
     rng = np.random.default_rng(2)
@@ -53,6 +53,7 @@ def test_sphere_matches_closed_form_and_is_untouched_beyond_e(sphere_result):
     assert len(shell.free_edges) == 2  # the wrinkled rim and the 60 deg rim: no new free edges
 
 
+@pytest.mark.quick
 def test_cylinder_rulings_closed_form(fixture_shapes):
     Rc = 30.0
     r = wq.parametric_wrinkle(fixture_shapes["cylinder"], [1], 1.5, 25.0, 6)  # bottom rim, upwards
@@ -112,10 +113,9 @@ def test_workplane_cli_and_python_agree(tmp_path):
     wp = cq.Workplane().add(shape).newObject(top).wrinkle(2.0, 10.0, 10)
     assert wp.val().Area() == pytest.approx(py.shape.Area(), rel=1e-9)
     out = tmp_path / "w.step"
-    r = subprocess.run([sys.executable, "-m", "wrinkle_cq", "parametric", str(fixture_path("shoe_upper")), "-o", str(out),
-                        "--edges", "3,6,9,11", "--amplitude", "2", "--extent", "10", "--count", "10",
-                        "--report", str(tmp_path / "r.json"), "--preview", str(tmp_path / "p.png")],
-                       capture_output=True, text=True)
+    r = cli_fork.run("parametric", fixture_path("shoe_upper"), "-o", out, "--edges", "3,6,9,11", "--amplitude", "2",
+                     "--extent", "10", "--count", "10", "--report", tmp_path / "r.json", "--preview", tmp_path / "p.png",
+                     text=True)
     assert r.returncode == 0, r.stderr
     from wrinkle_cq.geometry.shell import surface_area as _area
 
@@ -135,10 +135,10 @@ def test_cli_bad_input(tmp_path, args, message):
     for k, v in zip(args[::2], args[1::2]):
         base[k] = v
     out = tmp_path / "o.step"
-    cmd = [sys.executable, "-m", "wrinkle_cq", "parametric", str(fixture_path("shoe_upper")), "-o", str(out)]
+    cmd = ["parametric", fixture_path("shoe_upper"), "-o", out]
     for k, v in base.items():
         cmd += [k, v]
-    r = subprocess.run(cmd, capture_output=True, text=True)
+    r = cli_fork.run(*cmd, text=True)
     assert r.returncode == 2, r.stderr
     assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
     import re
@@ -151,23 +151,34 @@ def test_cli_refuses_to_overwrite_input_and_unwritable_output(tmp_path):
     src = tmp_path / "in.step"
     src.write_bytes(fixture_path("sphere_cap").read_bytes())
     common = ["--edges", "1", "--amplitude", "2", "--extent", "10", "--count", "10"]
-    r = subprocess.run([sys.executable, "-m", "wrinkle_cq", "parametric", str(src), "-o", str(src), *common],
-                       capture_output=True, text=True)
+    r = cli_fork.run("parametric", src, "-o", src, *common, text=True)
     assert r.returncode == 2 and "overwrite the input" in r.stderr
     assert src.read_bytes() == fixture_path("sphere_cap").read_bytes()
-    r = subprocess.run([sys.executable, "-m", "wrinkle_cq", "parametric", str(src), "-o", str(tmp_path / "no" / "x.step"),
-                        *common], capture_output=True, text=True)
+    r = cli_fork.run("parametric", src, "-o", tmp_path / "no" / "x.step", *common, text=True)
     assert r.returncode == 2 and "does not exist" in r.stderr
 
 
-def test_examples_run_with_show_object():
+# the examples CQ-editor's replay runs three times over (tests/test_cq_editor.py: shown, valid, displayable)
+REPLAYED = ("wrinkle_shoe_upper.py", "energy_paper_examples.py")
+EXAMPLES = sorted(p.name for p in (ROOT / "examples").glob("*.py") if p.name not in ("make_fixtures.py", *REPLAYED))
+
+
+@pytest.mark.parametrize("name", EXAMPLES)
+def test_examples_run_with_show_object(name):
     shown = []
-    for path in sorted((ROOT / "examples").glob("*.py")):
-        if path.name == "make_fixtures.py":
-            continue
-        runpy.run_path(str(path), init_globals={"show_object": lambda obj, name=None, options=None: shown.append((obj, name))},
-                       run_name="__cq_main__")
+    runpy.run_path(str(ROOT / "examples" / name),
+                   init_globals={"show_object": lambda obj, name=None, options=None: shown.append((obj, name))},
+                   run_name="__cq_main__")
     assert shown and all(getattr(o, "isValid", lambda: True)() for o, _ in shown)
+
+
+def test_the_replayed_examples_are_examples():
+    """What test_examples_run_with_show_object leaves to the replay is there (a renamed example
+    would otherwise drop out of both)."""
+    import test_cq_editor
+
+    assert {s for s, _ in test_cq_editor.CASES} == set(REPLAYED)
+    assert all((ROOT / "examples" / name).is_file() for name in REPLAYED) and len(EXAMPLES) >= 3
 
 
 def test_interior_curve_both_sides(tmp_path):
