@@ -70,6 +70,7 @@ def test_free_boundary_of_a_closed_shape_and_of_a_raw_shape():
         cq.Workplane().add(last.wrapped).freeBoundary()
 
 
+@pytest.mark.quick
 def test_chain_grows_an_edge_to_its_smooth_loop_or_free_chain():
     last = wq.read_step(fixture_path("shoe_last"))
     feather = cq.Workplane().add(last).edges(cq.selectors.NearestToPointSelector((150.0, 37.0, 4.0))).chain()
@@ -95,7 +96,6 @@ def test_workplane_wrinkle_from_free_boundary_carries_its_report_and_equals_the_
     assert wp.val().Area() == pytest.approx(ref.shape.Area(), rel=1e-12)
 
 
-@pytest.mark.quick
 def test_workplane_energy_carries_its_report():
     mold = wq.read_step(fixture_path("ellipsoid_mold"))
     wp = cq.Workplane().add(mold).freeBoundary().wrinkleEnergy(10.0, 6, beta=0.05, threshold=0.05)

@@ -75,7 +75,6 @@ def _torus_increase(R, r, LG, a, e, n, nodes=400):
     return out
 
 
-@pytest.mark.quick
 def test_the_quadrature_is_converged():
     """The truth's own checks: doubling the nodes changes nothing, a zero amplitude gives zero,
     and at a small amplitude the exact increase is the issue's second-order formula
@@ -214,6 +213,7 @@ def test_a_bad_amplitude_model_is_refused():
         wq.energy_wrinkle(src, [2, 5, 8, 11], 15.0, 6, beta=BETA, threshold=0.1, amplitude_model="exact")
 
 
+@pytest.mark.quick
 def test_a_job_file_takes_the_amplitude_model(tmp_path):
     """The job key ``amplitude_model`` is checked with the job file and reaches the operator."""
     from wrinkle_cq.apps.batch import load_jobs, run_job

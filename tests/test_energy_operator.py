@@ -26,7 +26,6 @@ def mold_result():
     return src, wq.energy_wrinkle(src, RIM, 15.0, 30, beta=0.05, threshold=0.1)
 
 
-@pytest.mark.quick
 def test_ellipsoid_end_to_end(mold_result):
     src, r = mold_result
     rep = r.report
@@ -71,6 +70,7 @@ def test_raising_the_threshold_never_adds_pavings(mold_result):
     assert all(b <= a for a, b in zip(counts, counts[1:])) and counts[0] == 30 and counts[-1] == 1
 
 
+@pytest.mark.quick
 def test_no_feasible_paving_drapes_without_wrinkles(tmp_path):
     from wrinkle_cq.apps.preview import plot_energy
 

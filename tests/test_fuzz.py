@@ -126,7 +126,6 @@ def test_energy_fuzz(case, extent, strips, beta, threshold, sign, which, bad):
     _check(r, src, max(pv["amplitude"] for pv in r.report["pavings"]))
 
 
-@pytest.mark.quick
 def test_every_fuzz_case_wrinkles_with_a_valid_set():
     """Each fuzzed case with plain valid parameters is wrinkled (both operators), so the fuzz
     tests' refusals are not all there is."""

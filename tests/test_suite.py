@@ -13,7 +13,8 @@ import pytest
 import cli_fork
 from conftest import ROOT, fixture_path
 
-pytestmark = pytest.mark.quick
+# the modules with no quick test, and why
+NOT_QUICK = {"test_fuzz.py": "each test is a hypothesis run of 16 examples (6-9 s): the operators' quick tests are elsewhere"}
 
 
 def _readme_test_line() -> str:
@@ -22,6 +23,7 @@ def _readme_test_line() -> str:
     return lines[0]
 
 
+@pytest.mark.quick
 def test_ci_runs_the_readme_test_line_with_the_runner_the_test_extra_installs():
     ci = (ROOT / ".ci" / "run").read_text().strip().splitlines()
     assert ci[-1] == _readme_test_line()
@@ -33,17 +35,14 @@ def test_ci_runs_the_readme_test_line_with_the_runner_the_test_extra_installs():
 
 
 def _quick_marks(tree: ast.Module) -> int:
-    """How many tests of a module carry ``pytest.mark.quick`` (a module-wide ``pytestmark`` counts
-    for all of them)."""
-    src = ast.unparse(tree)
-    if "pytestmark = pytest.mark.quick" in src:
-        return 1_000
-    return src.count("pytest.mark.quick")
+    """How many times a module says ``pytest.mark.quick`` (on a test, a parameter or the module)."""
+    return ast.unparse(tree).count("pytest.mark.quick")
 
 
+@pytest.mark.quick
 def test_every_test_module_has_a_quick_test():
     missing = [f.name for f in sorted((ROOT / "tests").glob("test_*.py")) if not _quick_marks(ast.parse(f.read_text()))]
-    assert missing == []
+    assert missing == sorted(NOT_QUICK)
 
 
 def test_the_fork_runner_answers_as_a_fresh_interpreter(tmp_path):

@@ -57,7 +57,6 @@ def test_a_result_is_an_assembly_of_its_parts_measured_against_the_report(which,
     assert np.linalg.norm(np.subtract(colours["patch"], colours["untouched"])) > 0.3
 
 
-@pytest.mark.quick
 def test_repr_and_str_give_the_rounded_figures(cap_result, mold_result):
     r = cap_result.report
     text = repr(cap_result)
