@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import re
 
 import cadquery as cq
@@ -90,8 +89,8 @@ def test_accepts_cadquery_build123d_style_and_raw_shapes():
     (None, "no such file"),
     (b"", "empty"),
     (b"hello, this is not CAD\n", "not a readable STEP"),
-    (os.urandom(4000), "unknown file format"),
-])
+    (np.random.default_rng(0).bytes(4000), "unknown file format"),  # (the same bytes in every process: xdist's
+], ids=["missing", "empty", "text", "random"])                       # workers must collect the same tests)
 def test_bad_files_give_one_clear_error(tmp_path, content, message):
     path = tmp_path / "bad.step" if content is not None and content[:1] == b"h" else tmp_path / "bad.xyz"
     if content is not None:
