@@ -35,6 +35,7 @@ def test_readers_give_cadquery_shapes_that_a_workplane_takes(reader, path):
     assert wq.to_cq(shape) is shape
 
 
+@pytest.mark.quick
 def test_free_boundary_by_direction_index_and_point():
     upper = wq.read_step(UPPER)
     wp = cq.Workplane().add(upper)
@@ -69,6 +70,7 @@ def test_free_boundary_of_a_closed_shape_and_of_a_raw_shape():
         cq.Workplane().add(last.wrapped).freeBoundary()
 
 
+@pytest.mark.quick
 def test_chain_grows_an_edge_to_its_smooth_loop_or_free_chain():
     last = wq.read_step(fixture_path("shoe_last"))
     feather = cq.Workplane().add(last).edges(cq.selectors.NearestToPointSelector((150.0, 37.0, 4.0))).chain()

@@ -206,12 +206,14 @@ def test_pavings_out_of_reach_are_named():
     assert len(named) == 1 and "closest" in named[0] and all(str(k) in named[0] for k in range(len(pv)))
 
 
+@pytest.mark.quick
 def test_a_bad_amplitude_model_is_refused():
     src = wq.read_step(fixture_path("ellipsoid_mold"))
     with pytest.raises(wq.ParameterError, match="amplitude_model must be one of material, paper"):
         wq.energy_wrinkle(src, [2, 5, 8, 11], 15.0, 6, beta=BETA, threshold=0.1, amplitude_model="exact")
 
 
+@pytest.mark.quick
 def test_a_job_file_takes_the_amplitude_model(tmp_path):
     """The job key ``amplitude_model`` is checked with the job file and reaches the operator."""
     from wrinkle_cq.apps.execute import run_job

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 
 import cadquery as cq
 import numpy as np
@@ -16,6 +14,7 @@ import wrinkle_cq as wq
 from wrinkle_cq.wrinkle.energy import half_wave_length
 from wrinkle_cq.wrinkle.splice import _free_length
 
+import cli_fork
 from conftest import fixture_path
 
 RIM = [2, 5, 8, 11]  # ellipsoid_mold: the free rim loop z = 0
@@ -62,6 +61,7 @@ def test_the_displacement_never_exceeds_the_largest_amplitude(mold_result):
     assert np.max(d) <= amax + 0.01
 
 
+@pytest.mark.quick
 def test_raising_the_threshold_never_adds_pavings(mold_result):
     _, r = mold_result
     st = r.report["strips"]
@@ -70,6 +70,7 @@ def test_raising_the_threshold_never_adds_pavings(mold_result):
     assert all(b <= a for a, b in zip(counts, counts[1:])) and counts[0] == 30 and counts[-1] == 1
 
 
+@pytest.mark.quick
 def test_no_feasible_paving_drapes_without_wrinkles(tmp_path):
     from wrinkle_cq.apps.preview import plot_energy
 
@@ -107,7 +108,7 @@ def test_workplane_method_matches_the_function(mold_result):
 
 
 def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "wrinkle_cq", *map(str, args)], capture_output=True, text=True)
+    return cli_fork.run(*args, text=True)  # python -m wrinkle_cq ARGS, forked warm
 
 
 def test_cli_energy(tmp_path):

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import re
 
 import cadquery as cq
@@ -32,6 +31,7 @@ def box_step(tmp_path):
     return path
 
 
+@pytest.mark.quick
 def test_step_round_trip_and_mm(box_step):
     shape = wq.read_step(box_step)
     assert len(wq.faces_of(shape)) == 6 and len(wq.edges_of(shape)) == 12
@@ -84,12 +84,13 @@ def test_accepts_cadquery_build123d_style_and_raw_shapes():
         wq.as_topods(42)
 
 
+@pytest.mark.quick
 @pytest.mark.parametrize("content,message", [
     (None, "no such file"),
     (b"", "empty"),
     (b"hello, this is not CAD\n", "not a readable STEP"),
-    (os.urandom(4000), "unknown file format"),
-])
+    (np.random.default_rng(0).bytes(4000), "unknown file format"),  # (the same bytes in every process: xdist's
+], ids=["missing", "empty", "text", "random"])                       # workers must collect the same tests)
 def test_bad_files_give_one_clear_error(tmp_path, content, message):
     path = tmp_path / "bad.step" if content is not None and content[:1] == b"h" else tmp_path / "bad.xyz"
     if content is not None:

@@ -72,6 +72,7 @@ def test_repr_and_str_give_the_rounded_figures(cap_result, mold_result):
     assert "[" not in str(mold_result)  # no raw lists
 
 
+@pytest.mark.quick
 def test_a_pattern_shows_as_its_flat_piece(cap_result):
     import cadquery as cq
 
