@@ -37,8 +37,10 @@ import cadquery as cq
 import wrinkle_cq as wq
 
 if "show_object" not in globals():  # plain Python: write the result instead of showing it
+
     def show_object(obj, name=None, options=None):
         wq.write_step(obj.shape, Path(__file__).with_name(f"{name or 'result'}.step"))
+
 
 FIX = Path(__file__).resolve().parent.parent / "fixtures" / "step"
 
@@ -48,11 +50,13 @@ def run(name, select, extent, threshold, beta=0.05, **kw):
     wp = select(cq.Workplane().add(wq.read_step(FIX / f"{name}.step")))
     r = wp.wrinkleEnergy(extent, 30, beta=beta, threshold=threshold, **kw)
     rep = r.report
-    print(f"{name} threshold {threshold:g}: total K* {sum(s['K'] for s in rep['strips']):.3f}, "
-          f"{len(rep['pavings'])} pavings = {rep['wrinkles']:g} wrinkles, extra material target "
-          f"{rep['area_increase_predicted']:.1f} mm2, measured {rep['area_increase_measured']:.1f} mm2 over the "
-          f"pavings ({rep['area'].get('increase_measured', 0.0):.1f} on the whole shell), "
-          f"{len(rep['sign_flipped'])} flipped, {len(rep['unreachable'])} out of reach")
+    print(
+        f"{name} threshold {threshold:g}: total K* {sum(s['K'] for s in rep['strips']):.3f}, "
+        f"{len(rep['pavings'])} pavings = {rep['wrinkles']:g} wrinkles, extra material target "
+        f"{rep['area_increase_predicted']:.1f} mm2, measured {rep['area_increase_measured']:.1f} mm2 over the "
+        f"pavings ({rep['area'].get('increase_measured', 0.0):.1f} on the whole shell), "
+        f"{len(rep['sign_flipped'])} flipped, {len(rep['unreachable'])} out of reach"
+    )
     return r
 
 

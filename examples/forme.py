@@ -13,8 +13,10 @@ import wrinkle_cq as wq
 
 HERE = Path(__file__).resolve().parent
 if "show_object" not in globals():  # plain Python: nothing to show, the files are the result
+
     def show_object(obj, name=None, options=None):
         pass
+
 
 last = wq.read_step(HERE.parent / "fixtures" / "step" / "shoe_last.step")
 upper = [1, 3]  # the last's side faces (wrinkle-cq inspect fixtures/step/shoe_last.step): its upper
@@ -24,11 +26,15 @@ fm.image(HERE / "forme.png")
 r = fm.report
 for half in ("inside", "outside"):
     h = r[half]
-    print(f"{half}: length error max {100 * h['length_error']['max']:.1f} % (plain ARAP "
-          f"{100 * h['plain']['length_error']['max']:.1f} %), mean {100 * h['length_error']['mean']:.2f} %, "
-          f"largest at the {h['largest_distortion']['region']}")
-print(f"mean forme {r['mean']['area']:.0f} mm2, within {max(r[k]['mean_distance']['max'] for k in ('inside', 'outside')):.1f} "
-      f"mm of each half -> forme.dxf, forme.png")
+    print(
+        f"{half}: length error max {100 * h['length_error']['max']:.1f} % (plain ARAP "
+        f"{100 * h['plain']['length_error']['max']:.1f} %), mean {100 * h['length_error']['mean']:.2f} %, "
+        f"largest at the {h['largest_distortion']['region']}"
+    )
+print(
+    f"mean forme {r['mean']['area']:.0f} mm2, within {max(r[k]['mean_distance']['max'] for k in ('inside', 'outside')):.1f} "  # noqa: E501
+    f"mm of each half -> forme.dxf, forme.png"
+)
 
 
 def _wire(loop, dy=0.0):

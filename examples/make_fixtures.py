@@ -47,11 +47,12 @@ import sys
 from pathlib import Path
 
 import numpy as np
-
 from OCP.APIHeaderSection import APIHeaderSection_MakeHeader
+from OCP.Bnd import Bnd_Box
 from OCP.BRep import BRep_Builder, BRep_Tool
 from OCP.BRepAdaptor import BRepAdaptor_Curve, BRepAdaptor_Surface
 from OCP.BRepAlgoAPI import BRepAlgoAPI_Section, BRepAlgoAPI_Splitter
+from OCP.BRepBndLib import BRepBndLib
 from OCP.BRepBuilderAPI import (
     BRepBuilderAPI_GTransform,
     BRepBuilderAPI_MakeEdge,
@@ -67,10 +68,7 @@ from OCP.BRepLib import BRepLib
 from OCP.BRepMesh import BRepMesh_IncrementalMesh
 from OCP.BRepOffsetAPI import BRepOffsetAPI_ThruSections
 from OCP.BRepPrimAPI import BRepPrimAPI_MakeBox, BRepPrimAPI_MakeCylinder
-from OCP.Bnd import Bnd_Box
-from OCP.BRepBndLib import BRepBndLib
 from OCP.GCPnts import GCPnts_AbscissaPoint
-from OCP.GProp import GProp_GProps
 from OCP.Geom import (
     Geom_BSplineCurve,
     Geom_BSplineSurface,
@@ -86,25 +84,6 @@ from OCP.GeomAbs import (
     GeomAbs_Sphere,
     GeomAbs_Torus,
 )
-from OCP.IFSelect import IFSelect_RetDone
-from OCP.Interface import Interface_Static
-from OCP.Message import Message, Message_Gravity
-from OCP.STEPControl import STEPControl_AsIs, STEPControl_Reader, STEPControl_Writer
-from OCP.ShapeFix import ShapeFix_Shell, ShapeFix_Solid
-from OCP.TCollection import TCollection_HAsciiString
-from OCP.TColStd import TColStd_Array1OfInteger, TColStd_Array1OfReal
-from OCP.TColgp import TColgp_Array1OfPnt, TColgp_Array1OfPnt2d, TColgp_Array2OfPnt
-from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_REVERSED, TopAbs_SHELL, TopAbs_SOLID, TopAbs_VERTEX
-from OCP.TopExp import TopExp, TopExp_Explorer
-from OCP.TopLoc import TopLoc_Location
-from OCP.TopoDS import TopoDS, TopoDS_Compound, TopoDS_Shape, TopoDS_Shell
-
-from wrinkle_cq.io.step import name_products  # (the product names, as every STEP this project writes)
-from OCP.TopTools import (
-    TopTools_IndexedDataMapOfShapeListOfShape,
-    TopTools_IndexedMapOfShape,
-    TopTools_ListOfShape,
-)
 from OCP.gp import (
     gp_Ax2,
     gp_Ax3,
@@ -116,6 +95,26 @@ from OCP.gp import (
     gp_Pnt2d,
     gp_Vec,
 )
+from OCP.GProp import GProp_GProps
+from OCP.IFSelect import IFSelect_RetDone
+from OCP.Interface import Interface_Static
+from OCP.Message import Message, Message_Gravity
+from OCP.ShapeFix import ShapeFix_Shell, ShapeFix_Solid
+from OCP.STEPControl import STEPControl_AsIs, STEPControl_Reader, STEPControl_Writer
+from OCP.TColgp import TColgp_Array1OfPnt, TColgp_Array1OfPnt2d, TColgp_Array2OfPnt
+from OCP.TCollection import TCollection_HAsciiString
+from OCP.TColStd import TColStd_Array1OfInteger, TColStd_Array1OfReal
+from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_REVERSED, TopAbs_SHELL, TopAbs_SOLID, TopAbs_VERTEX
+from OCP.TopExp import TopExp, TopExp_Explorer
+from OCP.TopLoc import TopLoc_Location
+from OCP.TopoDS import TopoDS, TopoDS_Compound, TopoDS_Shape, TopoDS_Shell
+from OCP.TopTools import (
+    TopTools_IndexedDataMapOfShapeListOfShape,
+    TopTools_IndexedMapOfShape,
+    TopTools_ListOfShape,
+)
+
+from wrinkle_cq.io.step import name_products  # (the product names, as every STEP this project writes)
 
 TOL = 1e-7  # tolerance used when building faces from exact geometry
 
@@ -269,6 +268,7 @@ def read_step(path) -> TopoDS_Shape:
 
 # --------------------------------------------------------------------------- topology reports
 
+
 def _surface_type_name(face) -> str:
     ad = BRepAdaptor_Surface(face)
     t = ad.GetType()
@@ -369,7 +369,9 @@ def summary(shape) -> dict:
         kinds[r["kind"]] = kinds.get(r["kind"], 0) + 1
     faces = faces_of(shape)
     return dict(
-        type=shape.ShapeType().name.replace("TopAbs_", "") if hasattr(shape.ShapeType(), "name") else str(shape.ShapeType()),
+        type=shape.ShapeType().name.replace("TopAbs_", "")
+        if hasattr(shape.ShapeType(), "name")
+        else str(shape.ShapeType()),
         faces=len(faces),
         edges=len(rep),
         face_types=[_surface_type_name(f) for f in faces],
@@ -421,10 +423,7 @@ def build_ellipsoid_mold() -> TopoDS_Shape:
     map of the poles of a rational B-spline (weights unchanged) is exact.
     """
     sph = Geom_SphericalSurface(gp_Ax3(gp_Pnt(0, 0, 0), gp_Dir(0, 0, 1), gp_Dir(1, 0, 0)), 1.0)
-    faces = [
-        face_from_surface(sph, k * math.pi / 2, (k + 1) * math.pi / 2, 0.0, math.pi / 2)
-        for k in range(4)
-    ]
+    faces = [face_from_surface(sph, k * math.pi / 2, (k + 1) * math.pi / 2, 0.0, math.pi / 2) for k in range(4)]
     shell = sew(faces, 1e-6)
     nurbs = BRepBuilderAPI_NurbsConvert(shell, True).Shape()
     a, b, c = ELLIPSOID_ABC
@@ -481,7 +480,7 @@ def _patch_height(x, y):
     )
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _patchwork_surface_cached() -> Geom_BSplineSurface:
     uk, um = _uniform_clamped_knots(PATCH_NU, 3, *PATCH_X)
     vk, vm = _uniform_clamped_knots(PATCH_NV, 3, *PATCH_Y)
@@ -537,6 +536,7 @@ def build_patchwork() -> TopoDS_Shape:
     if not sp.IsDone():
         raise RuntimeError("BRepAlgoAPI_Splitter failed")
     pieces = faces_of(sp.Shape())
+
     # deterministic face order: by centroid (x, then y)
     def key(f):
         g = GProp_GProps()
@@ -681,18 +681,89 @@ class _Profile:
         return self._bs(np.clip(np.asarray(x, float), self.a, self.b))
 
 
-_H = _Profile([(-10, 26.2), (0, 25.7), (20, 25.1), (45, 24.2), (70, 21.8), (95, 16.6), (120, 9.9),
-               (145, 4.3), (165, 1.3), (185, 0.15), (200, 0.0), (212, 0.3), (230, 2.2), (250, 6.6),
-               (270, 13.6), (280, 17.5)])
-_ZTOP = _Profile([(-10, 121), (20, 123), (45, 123.5), (70, 122), (88, 117), (100, 110), (115, 100),
-                  (135, 85), (155, 70), (175, 56.5), (189, 49), (205, 44), (225, 40), (245, 36),
-                  (260, 32.5), (270, 30), (280, 28)])
-_YM = _Profile([(-10, 32), (20, 32), (40, 32), (70, 31), (100, 30), (120, 31.5), (140, 36), (158, 44),
-                (172, 50.5), (186, 55.6), (197, 56.8), (212, 54.6), (228, 48), (245, 40), (258, 33), (270, 28),
-                (280, 26)])
-_YL = _Profile([(-10, -33), (20, -33), (40, -33.5), (70, -35), (100, -38), (120, -41), (140, -45),
-                (158, -51.5), (172, -55.3), (186, -55.9), (197, -54.6), (212, -50.2), (228, -43), (245, -34),
-                (258, -24), (270, -16), (280, -12)])
+_H = _Profile(
+    [
+        (-10, 26.2),
+        (0, 25.7),
+        (20, 25.1),
+        (45, 24.2),
+        (70, 21.8),
+        (95, 16.6),
+        (120, 9.9),
+        (145, 4.3),
+        (165, 1.3),
+        (185, 0.15),
+        (200, 0.0),
+        (212, 0.3),
+        (230, 2.2),
+        (250, 6.6),
+        (270, 13.6),
+        (280, 17.5),
+    ]
+)
+_ZTOP = _Profile(
+    [
+        (-10, 121),
+        (20, 123),
+        (45, 123.5),
+        (70, 122),
+        (88, 117),
+        (100, 110),
+        (115, 100),
+        (135, 85),
+        (155, 70),
+        (175, 56.5),
+        (189, 49),
+        (205, 44),
+        (225, 40),
+        (245, 36),
+        (260, 32.5),
+        (270, 30),
+        (280, 28),
+    ]
+)
+_YM = _Profile(
+    [
+        (-10, 32),
+        (20, 32),
+        (40, 32),
+        (70, 31),
+        (100, 30),
+        (120, 31.5),
+        (140, 36),
+        (158, 44),
+        (172, 50.5),
+        (186, 55.6),
+        (197, 56.8),
+        (212, 54.6),
+        (228, 48),
+        (245, 40),
+        (258, 33),
+        (270, 28),
+        (280, 26),
+    ]
+)
+_YL = _Profile(
+    [
+        (-10, -33),
+        (20, -33),
+        (40, -33.5),
+        (70, -35),
+        (100, -38),
+        (120, -41),
+        (140, -45),
+        (158, -51.5),
+        (172, -55.3),
+        (186, -55.9),
+        (197, -54.6),
+        (212, -50.2),
+        (228, -43),
+        (245, -34),
+        (258, -24),
+        (270, -16),
+        (280, -12),
+    ]
+)
 _H.shift(-float(_H(np.linspace(-10.0, 280.0, 29001)).min()))  # the ball tread touches z = 0
 _A_HEEL, _A_TOE, _A_TOE_Z = 60.0, 45.0, 35.0  # lengths of the heel / toe roundings (mm)
 _CAMBER = 1.5  # the sole rises by this much at |y| = 80 mm
@@ -818,7 +889,7 @@ class _Caster:
 LAST_NU, LAST_NV = 144, 36  # data grid of the body surface (u around, v feather -> rim)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _last_body_data():
     """(grid (nu, nv, 3) of points on the designed side surface, v params, meridian lengths)."""
     cs = _Caster()
@@ -860,7 +931,7 @@ def _last_body_data():
     return P, vp, lengths
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _last_body_surface_cached() -> Geom_BSplineSurface:
     P, _, _ = _last_body_data()
     surf, _ = _interpolate_grid(P)
@@ -883,8 +954,15 @@ def _sole_surface() -> Geom_BSplineSurface:
         for j in range(3):
             poles[i, j] = (gx, ys[j], cz + offs[j])
     return Geom_BSplineSurface(
-        _pole_grid(poles), _real_array(k), _real_array([-_SOLE_YMAX, _SOLE_YMAX]), _int_array(m),
-        _int_array([3, 3]), 3, 2, False, False,
+        _pole_grid(poles),
+        _real_array(k),
+        _real_array([-_SOLE_YMAX, _SOLE_YMAX]),
+        _int_array(m),
+        _int_array([3, 3]),
+        3,
+        2,
+        False,
+        False,
     )
 
 
@@ -946,6 +1024,8 @@ def _collar_z(x):
     """Height of the upper's top line above the ground plane, as a function of x (mm)."""
     x = np.asarray(x, float)
     return 84.0 - 0.13 * x + 8.0 * np.exp(-((x / 30.0) ** 2))
+
+
 UPPER_SPLIT_U = (0.1, 0.4, 0.6, 0.9)  # medial [0.1,0.4], counter [0.4,0.6], lateral [0.6,0.9], vamp [0.9,1.1]
 
 
@@ -953,7 +1033,7 @@ def _iso_u_points(surf, u, vs):
     return np.array([(lambda p: (p.X(), p.Y(), p.Z()))(surf.Value(float(u), float(v))) for v in vs])
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _upper_data():
     body = _last_body_surface_cached()
     nu, nv = UPPER_NU, UPPER_NV
@@ -991,7 +1071,7 @@ def _upper_data():
     return data, vb, vc
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _upper_surface_cached() -> Geom_BSplineSurface:
     data, _, _ = _upper_data()
     surf, _ = _interpolate_grid(data)
@@ -1063,9 +1143,20 @@ def measure_last(shape) -> dict:
     _, heel_z, _ = _x_section(shape, heel_x)
     _, toe_z, _ = _x_section(shape, x1 - 1.0)
     return dict(
-        length=L, x_min=x0, x_max=x1, ground_z=z0, ball_x=xb - x0, ball_x_frac=(xb - x0) / L,
-        ball_width=w, ball_width_ratio=L / w, ball_girth=girth, girth_ratio=girth / w,
-        heel_height=heel_z - z0, heel_x=heel_x - x0, toe_spring=toe_z - z0, height=z1 - z0,
+        length=L,
+        x_min=x0,
+        x_max=x1,
+        ground_z=z0,
+        ball_x=xb - x0,
+        ball_x_frac=(xb - x0) / L,
+        ball_width=w,
+        ball_width_ratio=L / w,
+        ball_girth=girth,
+        girth_ratio=girth / w,
+        heel_height=heel_z - z0,
+        heel_x=heel_x - x0,
+        toe_spring=toe_z - z0,
+        height=z1 - z0,
         width_max=y1 - y0,
     )
 
@@ -1096,8 +1187,9 @@ def _tessellate(shape, deflection, with_normals=False):
         tris.append(nodes[idx])
         if with_normals:
             BRepLib_ToolTriangulatedShape.ComputeNormals_s(f, tri)
-            nn = np.array([(lambda d: (d.X(), d.Y(), d.Z()))(tri.Normal(i).Transformed(tr))
-                           for i in range(1, tri.NbNodes() + 1)])
+            nn = np.array(
+                [(lambda d: (d.X(), d.Y(), d.Z()))(tri.Normal(i).Transformed(tr)) for i in range(1, tri.NbNodes() + 1)]
+            )
             nrms.append(nn[idx])  # ComputeNormals already accounts for the face orientation
     t = np.concatenate(tris) if tris else np.zeros((0, 3, 3))
     if with_normals:
@@ -1117,8 +1209,18 @@ def _edge_polylines(shape, n=120):
     return out
 
 
-def render_preview(shape, path, views=((25, -60),), title="", deflection=0.3, size=(640, 480),
-                   color=(0.82, 0.70, 0.55), labels=True, grid=None, zoom=1.0):
+def render_preview(
+    shape,
+    path,
+    views=((25, -60),),
+    title="",
+    deflection=0.3,
+    size=(640, 480),
+    color=(0.82, 0.70, 0.55),
+    labels=True,
+    grid=None,
+    zoom=1.0,
+):
     """Off-screen VTK render of ``shape`` (parallel projection) from each (elevation, azimuth)
     in ``views`` (degrees; azimuth measured in the xy plane from +x, the camera looks back at
     the shape from that direction).  Free edges red, shared edges blue, seams grey; edge
@@ -1135,8 +1237,10 @@ def render_preview(shape, path, views=((25, -60),), title="", deflection=0.3, si
         pd.SetPoints(pts)
         ca = vtk.vtkCellArray()
         offsets = np.arange(0, cells.size + 1, cells.shape[1], dtype=np.int64)
-        ca.SetData(numpy_to_vtkIdTypeArray(offsets, deep=True),
-                   numpy_to_vtkIdTypeArray(np.ascontiguousarray(cells, dtype=np.int64).ravel(), deep=True))
+        ca.SetData(
+            numpy_to_vtkIdTypeArray(offsets, deep=True),
+            numpy_to_vtkIdTypeArray(np.ascontiguousarray(cells, dtype=np.int64).ravel(), deep=True),
+        )
         (pd.SetPolys if kind == "poly" else pd.SetLines)(ca)
         return pd
 
@@ -1153,7 +1257,8 @@ def render_preview(shape, path, views=((25, -60),), title="", deflection=0.3, si
         a = vtk.vtkActor()
         a.SetMapper(m)
         col, w = {"free": ((0.85, 0.05, 0.05), 3.5), "seam": ((0.35, 0.35, 0.35), 1.5)}.get(
-            r["kind"], ((0.05, 0.1, 0.55), 2.0))
+            r["kind"], ((0.05, 0.1, 0.55), 2.0)
+        )
         a.GetProperty().SetColor(*col)
         a.GetProperty().SetLineWidth(w)
         a.GetProperty().LightingOff()
@@ -1197,7 +1302,7 @@ def render_preview(shape, path, views=((25, -60),), title="", deflection=0.3, si
         if labels and k == 0:
             for idx, pts in label_pos:
                 # label at the edge point nearest the camera (among its middle 80 %)
-                inner = pts[len(pts) // 10: len(pts) - len(pts) // 10] if len(pts) > 10 else pts
+                inner = pts[len(pts) // 10 : len(pts) - len(pts) // 10] if len(pts) > 10 else pts
                 pos = inner[np.argmax(inner @ d)] if np.ptp(inner @ d) > 1e-6 else inner[len(inner) // 2]
                 pos = pos + 0.03 * float(np.ptp(tris.reshape(-1, 3), axis=0).max()) * d  # in front of the surface
                 t = vtk.vtkBillboardTextActor3D()
@@ -1465,21 +1570,37 @@ def edge_roles(name, shape) -> list[str]:
         if k == "degenerate":
             role = f"degenerate edge (pole) of face {r['faces'][0]}"
         elif name == "sphere_cap":
-            role = "seam (longitude 0)" if k == "seam" else (
-                "rim at the equator z = 0" if abs(m[2]) < 1 else "rim at latitude 60 deg, z = 43.30")
+            role = (
+                "seam (longitude 0)"
+                if k == "seam"
+                else ("rim at the equator z = 0" if abs(m[2]) < 1 else "rim at latitude 60 deg, z = 43.30")
+            )
         elif name == "cylinder":
             role = "seam (angle 0)" if k == "seam" else ("bottom rim z = 0" if m[2] < 1 else "top rim z = 80")
         elif name == "torus":
-            role = ("seam u = 0: tube circle r = 20" if r["length"] < 200
-                    else "seam v = 0: outer equator, radius R + r = 80")
+            role = (
+                "seam u = 0: tube circle r = 20"
+                if r["length"] < 200
+                else "seam v = 0: outer equator, radius R + r = 80"
+            )
         elif name == "ellipsoid_mold":
             lon = math.degrees(math.atan2(m[1] / ELLIPSOID_ABC[1], m[0] / ELLIPSOID_ABC[0])) % 360
-            role = (f"rim arc z = 0 around longitude {lon:.0f} deg" if k == "free"
-                    else f"meridian at longitude {round(lon / 90) * 90 % 360} deg")
+            role = (
+                f"rim arc z = 0 around longitude {lon:.0f} deg"
+                if k == "free"
+                else f"meridian at longitude {round(lon / 90) * 90 % 360} deg"
+            )
         elif name == "patchwork":
             if k == "free":
-                side = ("x = -100" if abs(m[0] + 100) < 1e-3 else "x = +100" if abs(m[0] - 100) < 1e-3
-                        else "y = -75" if abs(m[1] + 75) < 1e-3 else "y = +75")
+                side = (
+                    "x = -100"
+                    if abs(m[0] + 100) < 1e-3
+                    else "x = +100"
+                    if abs(m[0] - 100) < 1e-3
+                    else "y = -75"
+                    if abs(m[1] + 75) < 1e-3
+                    else "y = +75"
+                )
                 role = f"outer boundary, side {side}"
             else:
                 cx, cy = PATCH_CYL_CENTRE
@@ -1487,7 +1608,9 @@ def edge_roles(name, shape) -> list[str]:
                     role = "seam on the cylinder (curved, not iso-parametric)"
                 else:
                     inside = math.hypot(m[0] - cx, m[1] - cy) < PATCH_CYL_R
-                    role = f"seam on the plane ({'inside' if inside else 'outside'} the cylinder; straight in xy, not iso)"
+                    role = (
+                        f"seam on the plane ({'inside' if inside else 'outside'} the cylinder; straight in xy, not iso)"
+                    )
         elif name == "shoe_last":
             names = {fn[i] for i in r["faces"]}
             if "sole (bottom)" in names:
@@ -1497,12 +1620,20 @@ def edge_roles(name, shape) -> list[str]:
             else:
                 role = "side seam at the toe (u = 0)" if m[0] > 100 else "side seam at the heel (u = 0.5)"
         elif name == "lofted_last":
-            role = "seam (toe, u = 0)" if k == "seam" else (
-                "feather line (v = 0)" if m[2] < 40 else "top line (v = 0.8), the opening")
+            role = (
+                "seam (toe, u = 0)"
+                if k == "seam"
+                else ("feather line (v = 0)" if m[2] < 40 else "top line (v = 0.8), the opening")
+            )
         elif name == "two_bodies":
             if "sphere" in fn[r["faces"][0]]:
-                role = "cap: seam (longitude 0)" if k == "seam" else (
-                    "cap: rim at the equator z = 0" if abs(m[2]) < 1 else "cap: rim at latitude 60 deg, z = 43.30")
+                role = (
+                    "cap: seam (longitude 0)"
+                    if k == "seam"
+                    else (
+                        "cap: rim at the equator z = 0" if abs(m[2]) < 1 else "cap: rim at latitude 60 deg, z = 43.30"
+                    )
+                )
             else:
                 role = "box edge (shared)"
         elif name == "shoe_upper":
@@ -1535,7 +1666,11 @@ def _group_of(name, role, kind):
         return "plane seam chain (shared; straight in xy, not iso-parametric)"
     if name == "shoe_last":
         key = role.split(",")[0]
-        return "side seams (medial/lateral split, shared)" if key.startswith("side seam") else key + " loop (shared crease)"
+        return (
+            "side seams (medial/lateral split, shared)"
+            if key.startswith("side seam")
+            else key + " loop (shared crease)"
+        )
     if name == "shoe_upper":
         key = role.split(",")[0]
         return "interior seams (shared)" if key.startswith("seam") else key + " loop (free edges)"
@@ -1556,7 +1691,7 @@ def boundary_chains(name, shape) -> list[tuple[str, list[int], bool]]:
     edges = edges_of(shape)
     out = []
     for label, idx in groups.items():
-        for chain in ([[i] for i in idx] if "meridian" in label else edge_chains(shape, idx)):
+        for chain in [[i] for i in idx] if "meridian" in label else edge_chains(shape, idx):
             cnt = {}
             for j in chain:
                 for v in (TopExp.FirstVertex_s(edges[j]), TopExp.LastVertex_s(edges[j])):
@@ -1614,10 +1749,12 @@ def truth_checks(name, shape, out_dir=None) -> dict:
         )
     elif name == "ellipsoid_mold":
         res["max |x2/a2+y2/b2+z2/c2-1|"] = ellipsoid_residual(shape)
-        res["dK"], res["dH"] = _curvature_check(shape, lambda p, u, v: _ellipsoid_KH(p)[0],
-                                                lambda p, u, v: _ellipsoid_KH(p)[1])
-        res["all rational B-spline"] = all("rational" in t and "non" not in t
-                                           for t in (_surface_type_name(f) for f in faces_of(shape)))
+        res["dK"], res["dH"] = _curvature_check(
+            shape, lambda p, u, v: _ellipsoid_KH(p)[0], lambda p, u, v: _ellipsoid_KH(p)[1]
+        )
+        res["all rational B-spline"] = all(
+            "rational" in t and "non" not in t for t in (_surface_type_name(f) for f in faces_of(shape))
+        )
         res["degenerate pole edges"] = sum(1 for x in edge_report(shape) if x["kind"] == "degenerate")
     elif name == "patchwork":
         ref = _patchwork_surface_cached()
@@ -1707,8 +1844,15 @@ def upper_offset_to_last(upper, last, n_u=120, n_v=16) -> tuple:
     for f in sides:
         ad = BRepAdaptor_Surface(f)
         pr = GeomAPI_ProjectPointOnSurf()
-        pr.Init(BRep_Tool.Surface_s(f), ad.FirstUParameter(), ad.LastUParameter(), ad.FirstVParameter(),
-                ad.LastVParameter(), 1e-9, Extrema_ExtAlgo_Tree)
+        pr.Init(
+            BRep_Tool.Surface_s(f),
+            ad.FirstUParameter(),
+            ad.LastUParameter(),
+            ad.FirstVParameter(),
+            ad.LastVParameter(),
+            1e-9,
+            Extrema_ExtAlgo_Tree,
+        )
         projs.append(pr)
     ds = []
     for f in faces_of(upper):
@@ -1804,12 +1948,14 @@ TRUTH_TEXT["lofted_last"] = (
     "u-periodic on read**, as it does with real lasts exported from Rhino, with a multiplicity-3 "
     "knot at the seam (C0 in its parametrisation, smooth in space). The paper's Fig. 9 case runs "
     "along its top line (the opening). Truth: it lies within the loft's approximation tolerance of "
-    "the designed side surface (below).")
+    "the designed side surface (below)."
+)
 TRUTH_TEXT["two_bodies"] = (
     "Two bodies in one file that do not touch: the sphere cap's shell (faces and edges as in "
     "`sphere_cap.step`, in front) and a closed box solid 40 x 40 x 20 mm beside it (x from 80 to "
     "120). A wrinkle on the cap must leave the box untouched. The same sphere cap as above: "
-    "K = 1/R^2, R = 50.")
+    "K = 1/R^2, R = 50."
+)
 
 USAGE_TEXT = """## IGES: loose faces
 
@@ -1880,8 +2026,13 @@ def fixture_report(name, path) -> dict:
     shape = read_step(path)
     sm = summary(shape)
     return dict(
-        name=name, path=Path(path), size=Path(path).stat().st_size, shape=shape, summary=sm,
-        expected=EXPECTED_COUNTS.get(name), counts_ok=EXPECTED_COUNTS.get(name) == (sm["faces"], sm["edges"]),
+        name=name,
+        path=Path(path),
+        size=Path(path).stat().st_size,
+        shape=shape,
+        summary=sm,
+        expected=EXPECTED_COUNTS.get(name),
+        counts_ok=EXPECTED_COUNTS.get(name) == (sm["faces"], sm["edges"]),
         truth=truth_checks(name, shape, Path(path).parent),
     )
 
@@ -1889,14 +2040,18 @@ def fixture_report(name, path) -> dict:
 def print_summary(reports) -> bool:
     ok = True
     print()
-    print(f"{'file':22s} {'KB':>6s} {'type':6s} {'faces':>5s} {'edges':>5s}  {'free':>4s} {'shared':>6s} "
-          f"{'seam':>4s} {'degen':>5s}  {'valid':5s} {'counts':6s}")
+    print(
+        f"{'file':22s} {'KB':>6s} {'type':6s} {'faces':>5s} {'edges':>5s}  {'free':>4s} {'shared':>6s} "
+        f"{'seam':>4s} {'degen':>5s}  {'valid':5s} {'counts':6s}"
+    )
     for r in reports:
         s = r["summary"]
         k = s["edge_kinds"]
-        print(f"{r['path'].name:22s} {r['size'] / 1024:6.0f} {s['type']:6s} {s['faces']:5d} {s['edges']:5d}  "
-              f"{k.get('free', 0):4d} {k.get('shared', 0):6d} {k.get('seam', 0):4d} {k.get('degenerate', 0):5d}  "
-              f"{_fmt(s['valid']):5s} {_fmt(r['counts_ok']):6s}")
+        print(
+            f"{r['path'].name:22s} {r['size'] / 1024:6.0f} {s['type']:6s} {s['faces']:5d} {s['edges']:5d}  "
+            f"{k.get('free', 0):4d} {k.get('shared', 0):6d} {k.get('seam', 0):4d} {k.get('degenerate', 0):5d}  "
+            f"{_fmt(s['valid']):5s} {_fmt(r['counts_ok']):6s}"
+        )
         ok &= s["valid"] and r["counts_ok"] and r["size"] < 1024 * 1024
     print()
     for r in reports:
@@ -1907,15 +2062,19 @@ def print_summary(reports) -> bool:
 def write_readme(path, reports) -> None:
     L = []
     L.append("# Test fixtures\n")
-    L.append("Made by `python examples/make_fixtures.py` (deterministic: a rerun writes byte-identical "
-             "files; `--check` re-reads and checks them, `--previews fixtures/previews` renders the PNGs, "
-             "`--readme fixtures/README.md` regenerates this file). All STEP files are AP214, "
-             "millimetres, written by `STEPControl_Writer` with a fixed header.\n")
-    L.append("**Indices.** Face and edge indices below are the order of `TopExp.MapShapes_s(shape, "
-             "TopAbs_FACE / TopAbs_EDGE, map)` on the shape returned by `STEPControl_Reader.OneShape()` "
-             "after `TransferRoots()`, from 0 -- the same as `wrinkle_cq.faces_of` / `edges_of`. "
-             "Edge kinds: *free* = one face (open boundary), *shared* = two faces, *seam* = the same "
-             "face on both sides (closed periodic surface), *degenerate* = collapsed to a point.\n")
+    L.append(
+        "Made by `python examples/make_fixtures.py` (deterministic: a rerun writes byte-identical "
+        "files; `--check` re-reads and checks them, `--previews fixtures/previews` renders the PNGs, "
+        "`--readme fixtures/README.md` regenerates this file). All STEP files are AP214, "
+        "millimetres, written by `STEPControl_Writer` with a fixed header.\n"
+    )
+    L.append(
+        "**Indices.** Face and edge indices below are the order of `TopExp.MapShapes_s(shape, "
+        "TopAbs_FACE / TopAbs_EDGE, map)` on the shape returned by `STEPControl_Reader.OneShape()` "
+        "after `TransferRoots()`, from 0 -- the same as `wrinkle_cq.faces_of` / `edges_of`. "
+        "Edge kinds: *free* = one face (open boundary), *shared* = two faces, *seam* = the same "
+        "face on both sides (closed periodic surface), *degenerate* = collapsed to a point.\n"
+    )
     L.append("| file | KB | shape | faces (types) | edges | free / shared / seam / degenerate | valid |")
     L.append("| --- | ---: | --- | --- | ---: | --- | --- |")
     for r in reports:
@@ -1925,9 +2084,11 @@ def write_readme(path, reports) -> None:
         for t in s["face_types"]:
             types[t] = types.get(t, 0) + 1
         ts = ", ".join(f"{n} x {t}" for t, n in types.items())
-        L.append(f"| `step/{r['path'].name}` | {r['size'] / 1024:.0f} | {s['type']} | {s['faces']} ({ts}) | "
-                 f"{s['edges']} | {k.get('free', 0)} / {k.get('shared', 0)} / {k.get('seam', 0)} / "
-                 f"{k.get('degenerate', 0)} | {_fmt(s['valid'])} |")
+        L.append(
+            f"| `step/{r['path'].name}` | {r['size'] / 1024:.0f} | {s['type']} | {s['faces']} ({ts}) | "
+            f"{s['edges']} | {k.get('free', 0)} / {k.get('shared', 0)} / {k.get('seam', 0)} / "
+            f"{k.get('degenerate', 0)} | {_fmt(s['valid'])} |"
+        )
     L.append("")
     L.append("## Good wrinkle boundaries (edge chains)\n")
     L.append("| file | chain | edges (in order along the chain) | closed loop |")
@@ -1950,8 +2111,10 @@ def write_readme(path, reports) -> None:
         L.append("| edge | kind | faces | length mm | closed | role |")
         L.append("| ---: | --- | --- | ---: | --- | --- |")
         for e, role in zip(edge_report(shape), edge_roles(name, shape)):
-            L.append(f"| {e['index']} | {e['kind']} | {', '.join(map(str, e['faces']))} | {e['length']:.2f} | "
-                     f"{'yes' if e['closed'] else 'no'} | {role} |")
+            L.append(
+                f"| {e['index']} | {e['kind']} | {', '.join(map(str, e['faces']))} | {e['length']:.2f} | "
+                f"{'yes' if e['closed'] else 'no'} | {role} |"
+            )
         L.append("")
         L.append("Checks on the file: " + "; ".join(f"{k} = {_fmt(v)}" for k, v in r["truth"].items()) + ".\n")
         if name == "shoe_last":
@@ -1960,20 +2123,30 @@ def write_readme(path, reports) -> None:
             L.append("| quantity | value | target in the brief |")
             L.append("| --- | ---: | --- |")
             L.append(f"| length (x extent) | {m['length']:.1f} mm | ~270 |")
-            L.append(f"| ball = widest x-section, from the heel | {m['ball_x']:.1f} mm = {m['ball_x_frac']:.3f} L | ~0.7 L |")
-            L.append(f"| ball width (y extent of that section) | {m['ball_width']:.1f} mm = L / {m['ball_width_ratio']:.2f} | L / 2.5 = 108 |")
-            L.append(f"| ball girth (perimeter of that x-section) | {m['ball_girth']:.1f} mm = {m['girth_ratio']:.2f} x width | 2.1 x width (see note) |")
+            L.append(
+                f"| ball = widest x-section, from the heel | {m['ball_x']:.1f} mm = {m['ball_x_frac']:.3f} L | ~0.7 L |"
+            )
+            L.append(
+                f"| ball width (y extent of that section) | {m['ball_width']:.1f} mm = L / {m['ball_width_ratio']:.2f} | L / 2.5 = 108 |"  # noqa: E501
+            )
+            L.append(
+                f"| ball girth (perimeter of that x-section) | {m['ball_girth']:.1f} mm = {m['girth_ratio']:.2f} x width | 2.1 x width (see note) |"  # noqa: E501
+            )
             L.append(f"| heel height (bottom at x = 0.1 L above the ground) | {m['heel_height']:.1f} mm | ~25 |")
-            L.append(f"| toe spring (bottom 1 mm behind the toe tip above the ground) | {m['toe_spring']:.1f} mm | 12-15 |")
+            L.append(
+                f"| toe spring (bottom 1 mm behind the toe tip above the ground) | {m['toe_spring']:.1f} mm | 12-15 |"
+            )
             L.append(f"| height (ground to cone top) | {m['height']:.1f} mm | 100-120 |")
             L.append(f"| volume | {m['volume_cm3']:.0f} cm^3 | |")
             L.append("")
-            L.append("Note on the girth: the perimeter of any convex section is at least twice its width "
-                     "plus about twice its height, so a girth of 2.1 x width would need a ball section only "
-                     "~20-25 mm high. Real lasts measure about 2.4-2.5 x (e.g. girth ~245-250 mm for a ball "
-                     "width ~98-100 mm); this last keeps a realistic ~49 mm high ball section and so has "
-                     f"{m['girth_ratio']:.2f} x. The perpendicular x-section is used; a shoemaker's ball "
-                     "girth is taken on an oblique ring over the ball joints.\n")
+            L.append(
+                "Note on the girth: the perimeter of any convex section is at least twice its width "
+                "plus about twice its height, so a girth of 2.1 x width would need a ball section only "
+                "~20-25 mm high. Real lasts measure about 2.4-2.5 x (e.g. girth ~245-250 mm for a ball "
+                "width ~98-100 mm); this last keeps a realistic ~49 mm high ball section and so has "
+                f"{m['girth_ratio']:.2f} x. The perpendicular x-section is used; a shoemaker's ball "
+                "girth is taken on an oblique ring over the ball joints.\n"
+            )
     L.append(USAGE_TEXT)
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     Path(path).write_text("\n".join(L) + "\n")
@@ -1987,8 +2160,11 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default=str(root / "fixtures" / "step"), help="folder for the STEP files")
     ap.add_argument("--iges-out", default=str(root / "fixtures" / "iges"), help="folder for the IGES files")
-    ap.add_argument("--check", action="store_true",
-                    help="do not build: re-read the files in --out, check validity, counts and truths, print a table")
+    ap.add_argument(
+        "--check",
+        action="store_true",
+        help="do not build: re-read the files in --out, check validity, counts and truths, print a table",
+    )
     ap.add_argument("--previews", metavar="DIR", help="also render one PNG per fixture into DIR")
     ap.add_argument("--readme", metavar="PATH", help="also (re)write the fixtures README at PATH")
     ap.add_argument("--only", nargs="+", choices=list(FIXTURES), help="only these fixtures")
@@ -2005,9 +2181,12 @@ def main(argv=None) -> int:
             back = summary(read_step(path))
             same = (built["faces"], built["edges"]) == (back["faces"], back["edges"])
             ok &= built["valid"] and back["valid"] and same
-            print(f"wrote {path} ({path.stat().st_size / 1024:.0f} KB): built {built['faces']} faces / "
-                  f"{built['edges']} edges valid={built['valid']}; read back {back['faces']} / {back['edges']} "
-                  f"valid={back['valid']}{'' if same else '  COUNTS DIFFER'}", flush=True)
+            print(
+                f"wrote {path} ({path.stat().st_size / 1024:.0f} KB): built {built['faces']} faces / "
+                f"{built['edges']} edges valid={built['valid']}; read back {back['faces']} / {back['edges']} "
+                f"valid={back['valid']}{'' if same else '  COUNTS DIFFER'}",
+                flush=True,
+            )
         if not args.only:
             iges_out = Path(args.iges_out)
             for stem, src in IGES_FIXTURES.items():
@@ -2025,8 +2204,12 @@ def main(argv=None) -> int:
     if args.previews:
         for r in reports:
             png = Path(args.previews) / f"{r['name']}.png"
-            render_preview(r["shape"], png, title=f"{r['path'].name}  (red: free edges, blue: shared, "
-                           f"grey: seams; numbers: edge indices)", **PREVIEW_VIEWS[r["name"]])
+            render_preview(
+                r["shape"],
+                png,
+                title=f"{r['path'].name}  (red: free edges, blue: shared, grey: seams; numbers: edge indices)",
+                **PREVIEW_VIEWS[r["name"]],
+            )
             print(f"preview {png} ({png.stat().st_size / 1024:.0f} KB)")
     if args.readme:
         if set(names) != set(FIXTURES):

@@ -15,8 +15,10 @@ import wrinkle_cq as wq
 from wrinkle_cq.io.rhino import write_3dm
 
 if "show_object" not in globals():  # plain Python: write the result instead of showing it
+
     def show_object(obj, name=None, options=None):
         wq.write_step(obj, HERE / f"{name or 'result'}.step")
+
 
 HERE = Path(__file__).resolve().parent
 last_3dm = HERE / "shoe_upper.3dm"
@@ -26,6 +28,8 @@ upper = wq.read_3dm(last_3dm)  # a CadQuery shape, in mm from the file's unit
 top_line = cq.Workplane().add(upper).freeBoundary(">Z")
 wrinkled = top_line.wrinkle(amplitude=2.0, extent=10.0, count=10)  # the whole upper, wrinkle spliced in
 write_3dm(wrinkled.val(), HERE / "upper_wrinkled.3dm", last_3dm)  # back to Rhino: trimmed faces and all
-print(f"fit {wrinkled.report['fit']['max_deviation']:.2e} mm; {len(wq.faces_of(wrinkled.val()))} faces "
-      f"written to upper_wrinkled.3dm")
+print(
+    f"fit {wrinkled.report['fit']['max_deviation']:.2e} mm; {len(wq.faces_of(wrinkled.val()))} faces "
+    f"written to upper_wrinkled.3dm"
+)
 show_object(wrinkled.val(), name="upper_from_rhino_wrinkled")

@@ -22,8 +22,10 @@ import cadquery as cq
 import wrinkle_cq as wq
 
 if "show_object" not in globals():  # plain Python: write the results instead of showing them
+
     def show_object(obj, name=None, options=None):
         wq.write_step(obj.shape, Path(__file__).with_name(f"{name or 'result'}.step"))
+
 
 HERE = Path(__file__).resolve().parent
 upper = wq.read_step(HERE.parent / "fixtures" / "step" / "shoe_upper.step")
@@ -32,14 +34,20 @@ VAMP = wq.Section(point=(200.0, 0.0, 60.0), normal=(1.0, 0.0, 0.0))  # across th
 LOOP = wq.Section(point=(140.0, 0.0, 37.2), normal=(0.094, 0.0, 1.0))  # around the upper
 
 vamp = cq.Workplane().add(upper).wrinkle(amplitude=2.0, extent=10.0, count=6, side="both", decay="smooth", curve=VAMP)
-loop = cq.Workplane().add(upper).wrinkle(amplitude=1.0, extent=5.0, count=24, curve=LOOP,
-                                         amplitude_variation=0.25, spacing_variation=0.15, seed=3)
-for name, wp in (("vamp flex", vamp), ("loop", loop)):
+loop = (
+    cq.Workplane()
+    .add(upper)
+    .wrinkle(amplitude=1.0, extent=5.0, count=24, curve=LOOP, amplitude_variation=0.25, spacing_variation=0.15, seed=3)
+)
+for name, wp in (("vamp flex", vamp), ("loop", loop)):  # noqa: B007
     cur = wp.report["boundary"]["curve"]
     print(wp.result)  # C, fit, area, in a few rounded lines
-    print(f"  C is {'imprinted' if cur['imprinted'] else 'on the surface'}, pulled back "
-          f"{cur['pulled_back'][0]:.2f}/{cur['pulled_back'][1]:.2f} mm; taper "
-          + "/".join(f"{t:.1f}" for t in wp.report["parameters"]["taper"]) + " mm")
+    print(
+        f"  C is {'imprinted' if cur['imprinted'] else 'on the surface'}, pulled back "
+        f"{cur['pulled_back'][0]:.2f}/{cur['pulled_back'][1]:.2f} mm; taper "
+        + "/".join(f"{t:.1f}" for t in wp.report["parameters"]["taper"])
+        + " mm"
+    )
 # both are whole uppers: side by side, not through each other
 loop.result.loc = cq.Location((0.0, 1.3 * upper.BoundingBox().ylen, 0.0))
 show_object(vamp.result, name="upper_vamp_flex")

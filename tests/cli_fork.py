@@ -31,9 +31,16 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 MAIN = str(ROOT / "wrinkle_cq" / "__main__.py")  # sys.argv[0] under ``python -m wrinkle_cq``
 # what the commands import (each loads its own part lazily): the same list as the batch's fork server
-PRELOAD = ["wrinkle_cq.apps.cli", "wrinkle_cq.apps.batch", "wrinkle_cq.apps.preview", "wrinkle_cq.wrinkle.operators",
-           "wrinkle_cq.geodesics.compiled", "wrinkle_cq.pattern.flatten", "wrinkle_cq.io.metadata",
-           "wrinkle_cq.wrinkle.offset"]
+PRELOAD = [
+    "wrinkle_cq.apps.cli",
+    "wrinkle_cq.apps.batch",
+    "wrinkle_cq.apps.preview",
+    "wrinkle_cq.wrinkle.operators",
+    "wrinkle_cq.geodesics.compiled",
+    "wrinkle_cq.pattern.flatten",
+    "wrinkle_cq.io.metadata",
+    "wrinkle_cq.wrinkle.offset",
+]
 _ENV = dict(os.environ)  # the environment when the tests were collected (conftest's settings included)
 _server: dict = {}
 _lock = threading.Lock()
@@ -46,8 +53,12 @@ def run(*args, cwd=None, text: bool = False, timeout: float | None = None, check
     with _lock, tempfile.TemporaryDirectory() as tmp:
         out, err = Path(tmp) / "out", Path(tmp) / "err"
         proc = _server_process()
-        req = {"argv": [a.hex() for a in argv], "cwd": os.fsencode(os.path.abspath(cwd or os.getcwd())).hex(),
-               "out": str(out), "err": str(err)}
+        req = {
+            "argv": [a.hex() for a in argv],
+            "cwd": os.fsencode(os.path.abspath(cwd or os.getcwd())).hex(),
+            "out": str(out),
+            "err": str(err),
+        }
         proc.stdin.write((json.dumps(req) + "\n").encode())
         proc.stdin.flush()
         pid = int(_read_line(proc, 60))
@@ -69,8 +80,9 @@ def run(*args, cwd=None, text: bool = False, timeout: float | None = None, check
 def _server_process() -> subprocess.Popen:
     proc = _server.get("proc")
     if proc is None or proc.poll() is not None:
-        proc = subprocess.Popen([sys.executable, __file__], stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=_ENV,
-                                cwd=ROOT)
+        proc = subprocess.Popen(
+            [sys.executable, __file__], stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=_ENV, cwd=ROOT
+        )
         _server.update(proc=proc, pending=b"")
         atexit.register(stop)
         _read_line(proc, 300)  # "ready"
@@ -144,8 +156,11 @@ def _child(req: dict) -> None:
     import traceback
 
     os.chdir(bytes.fromhex(req["cwd"]))
-    for fd, path, flags in ((0, os.devnull, os.O_RDONLY), (1, req["out"], os.O_WRONLY | os.O_CREAT | os.O_TRUNC),
-                            (2, req["err"], os.O_WRONLY | os.O_CREAT | os.O_TRUNC)):
+    for fd, path, flags in (
+        (0, os.devnull, os.O_RDONLY),
+        (1, req["out"], os.O_WRONLY | os.O_CREAT | os.O_TRUNC),
+        (2, req["err"], os.O_WRONLY | os.O_CREAT | os.O_TRUNC),
+    ):
         f = os.open(path, flags, 0o600)
         os.dup2(f, fd)
         os.close(f)

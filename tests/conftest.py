@@ -15,8 +15,17 @@ os.environ.setdefault("WRINKLE_CQ_COMPILE", "wait")
 ROOT = Path(__file__).resolve().parents[1]
 FIXTURES = ROOT / "fixtures" / "step"
 EXTERNAL = ROOT.parent / "shared" / "external"
-FIXTURE_NAMES = ["sphere_cap", "cylinder", "torus", "ellipsoid_mold", "patchwork", "shoe_last", "shoe_upper",
-                 "lofted_last", "two_bodies"]
+FIXTURE_NAMES = [
+    "sphere_cap",
+    "cylinder",
+    "torus",
+    "ellipsoid_mold",
+    "patchwork",
+    "shoe_last",
+    "shoe_upper",
+    "lofted_last",
+    "two_bodies",
+]
 IGES_FIXTURES = ROOT / "fixtures" / "iges"
 
 
@@ -45,10 +54,19 @@ def fixture_shapes():
 try:
     from hypothesis import HealthCheck, settings
 
-    settings.register_profile("default", max_examples=16, deadline=None, derandomize=True,
-                              suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
-    settings.register_profile("long", max_examples=1000, deadline=None,
-                              suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+    settings.register_profile(
+        "default",
+        max_examples=16,
+        deadline=None,
+        derandomize=True,
+        suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+    )
+    settings.register_profile(
+        "long",
+        max_examples=1000,
+        deadline=None,
+        suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+    )
     settings.load_profile("default")
 except ImportError:  # the test extra is not installed
     pass

@@ -37,10 +37,28 @@ def module_manager():
 
 
 def reload_cq():
-    for mod in (cq.types, cq.occ_impl.geom, cq.occ_impl.shapes, cq.occ_impl.shapes, cq.occ_impl.importers.dxf,
-                cq.occ_impl.importers, cq.occ_impl.solver, cq.occ_impl.assembly, cq.occ_impl.sketch_solver, cq.hull,
-                cq.selectors, cq.sketch, cq.occ_impl.exporters.svg, cq.cq, cq.occ_impl.exporters.dxf,
-                cq.occ_impl.exporters.amf, cq.occ_impl.exporters.json, cq.occ_impl.exporters, cq.assembly, cq):
+    for mod in (
+        cq.types,
+        cq.occ_impl.geom,
+        cq.occ_impl.shapes,
+        cq.occ_impl.shapes,
+        cq.occ_impl.importers.dxf,
+        cq.occ_impl.importers,
+        cq.occ_impl.solver,
+        cq.occ_impl.assembly,
+        cq.occ_impl.sketch_solver,
+        cq.hull,
+        cq.selectors,
+        cq.sketch,
+        cq.occ_impl.exporters.svg,
+        cq.cq,
+        cq.occ_impl.exporters.dxf,
+        cq.occ_impl.exporters.amf,
+        cq.occ_impl.exporters.json,
+        cq.occ_impl.exporters,
+        cq.assembly,
+        cq,
+    ):
         reload(mod)
 
 
@@ -50,11 +68,11 @@ def displayed(obj) -> list:
     the compound ``to_compound`` makes (a Workplane's values, a Shape, a TopoDS_Shape; a
     ValueError for any other type, as there). Returns ``[(part name, faces, edges)]``: the
     assembly's components, or one unnamed compound."""
-    from OCP.TDF import TDF_Label, TDF_LabelSequence
+    from cadquery.occ_impl.assembly import toCAF
     from OCP.TDataStd import TDataStd_Name
+    from OCP.TDF import TDF_Label, TDF_LabelSequence
     from OCP.TopoDS import TopoDS_Shape
     from OCP.XCAFDoc import XCAFDoc_ShapeTool
-    from cadquery.occ_impl.assembly import toCAF
 
     def count(shape):
         return len(shape.Faces()), len(shape.Edges())
@@ -99,8 +117,8 @@ def main() -> int:
         module = types.ModuleType("__cq_main__")
         module.__dict__["__file__"] = args.script
         shown = []
-        module.__dict__["show_object"] = lambda obj, name=None, options={}: shown.append((obj, name))
-        module.__dict__["debug"] = lambda obj, name=None: shown.append((obj, name))
+        module.__dict__["show_object"] = lambda obj, name=None, options={}: shown.append((obj, name))  # noqa: B023
+        module.__dict__["debug"] = lambda obj, name=None: shown.append((obj, name))  # noqa: B023
         module.__dict__["log"] = lambda x: None
         module.__dict__["cq"] = sys.modules["cadquery"]
         try:

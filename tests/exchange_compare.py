@@ -26,8 +26,10 @@ from pathlib import Path
 RELATIVE_TOLERANCE = 1e-9
 
 _REAL = re.compile(r"[+-]?(?:\d+\.\d*|\.\d+)(?:[EeDd][+-]?\d+)?$|[+-]?\d+[EeDd][+-]?\d+$")
-_STEP_TOKEN = re.compile(r"'(?:[^']|'')*'|#\d+|\.[A-Za-z_][A-Za-z0-9_]*\.|[+-]?\d+\.\d*(?:[Ee][+-]?\d+)?"
-                         r"|[+-]?\d+|[A-Za-z_][A-Za-z0-9_]*|\S")
+_STEP_TOKEN = re.compile(
+    r"'(?:[^']|'')*'|#\d+|\.[A-Za-z_][A-Za-z0-9_]*\.|[+-]?\d+\.\d*(?:[Ee][+-]?\d+)?"
+    r"|[+-]?\d+|[A-Za-z_][A-Za-z0-9_]*|\S"
+)
 
 
 def _is_real(token: str) -> bool:
@@ -53,7 +55,7 @@ def _split_params(data: str, pdelim: str = ",", rdelim: str = ";") -> list[str]:
         if m:
             n = int(m.group(1))
             start = i + m.end()
-            out.append(data[i:start + n].strip())
+            out.append(data[i : start + n].strip())
             i = start + n
             cur = ""
             continue
@@ -86,8 +88,8 @@ def iges_tokens(path: Path) -> list[str]:
     d = sec.get("D", [])
     tokens.append("D")
     for a, b in zip(d[0::2], d[1::2]):
-        f1 = [a[k:k + 8].strip() for k in range(0, 72, 8)]
-        f2 = [b[k:k + 8].strip() for k in range(0, 72, 8)]
+        f1 = [a[k : k + 8].strip() for k in range(0, 72, 8)]
+        f2 = [b[k : k + 8].strip() for k in range(0, 72, 8)]
         del f1[1]  # the pointer to the entity's first parameter line
         del f2[3]  # the entity's number of parameter lines
         tokens += f1 + f2
@@ -123,5 +125,5 @@ def differences(made: Path, reference: Path) -> str | None:
             if dev <= tol:
                 continue
             return f"{made.name}: token {i}: {x} vs {y} (differs by {dev:.3g}, tolerance {tol:.3g})"
-        return f"{made.name}: token {i}: {x!r} vs {y!r} (context: {' '.join(b[max(0, i - 8):i])})"
+        return f"{made.name}: token {i}: {x!r} vs {y!r} (context: {' '.join(b[max(0, i - 8) : i])})"
     return None

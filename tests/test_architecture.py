@@ -44,12 +44,12 @@ def _modules():
 def _target(mod: str, is_pkg: bool, node: ast.ImportFrom) -> str:
     """The imported module, relative to wrinkle_cq ('' for the package itself)."""
     if node.level == 0:
-        return "" if node.module == "wrinkle_cq" else node.module[len("wrinkle_cq."):]
+        return "" if node.module == "wrinkle_cq" else node.module[len("wrinkle_cq.") :]
     base = mod.split(".") if mod else []
     if not is_pkg:
         base = base[:-1]
     if node.level > 1:
-        base = base[:len(base) - (node.level - 1)]
+        base = base[: len(base) - (node.level - 1)]
     return ".".join(base + ([node.module] if node.module else []))
 
 
@@ -58,12 +58,17 @@ def _imports():
     out = []
     for f, mod, is_pkg in _modules():
         tree = ast.parse(f.read_text())
-        inner = {id(n) for fn in ast.walk(tree) if isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef))
-                 for n in ast.walk(fn)}
+        inner = {
+            id(n)
+            for fn in ast.walk(tree)
+            if isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef))
+            for n in ast.walk(fn)
+        }
         for node in ast.walk(tree):
             if isinstance(node, ast.ImportFrom) and (node.level or (node.module or "").split(".")[0] == "wrinkle_cq"):
-                out.append((f, mod, _target(mod, is_pkg, node), [a.name for a in node.names], id(node) in inner,
-                            node.lineno))
+                out.append(
+                    (f, mod, _target(mod, is_pkg, node), [a.name for a in node.names], id(node) in inner, node.lineno)
+                )
     return out
 
 
@@ -107,9 +112,12 @@ def test_layers_import_only_below():
 
 @pytest.mark.quick
 def test_no_private_name_crosses_modules():
-    bad = [f"{_where(f, line)}: {mod} imports {n} from {target}"
-           for f, mod, target, names, _, line in _imports() for n in names
-           if n.startswith("_") and not n.startswith("__") and target != mod]
+    bad = [
+        f"{_where(f, line)}: {mod} imports {n} from {target}"
+        for f, mod, target, names, _, line in _imports()
+        for n in names
+        if n.startswith("_") and not n.startswith("__") and target != mod
+    ]
     assert not bad, "\n".join(bad)
 
 
@@ -145,12 +153,15 @@ def _defined(mod: str) -> set[str]:
 
 def test_each_name_imported_from_its_home():
     bad = []
-    for f, mod, target, names, _, line in _imports():
+    for f, mod, target, names, _, line in _imports():  # noqa: B007
         if target == "" or target not in MODULE_FILES or MODULE_FILES[target].name == "__init__.py":
             continue
         home = _defined(target)
-        bad += [f"{_where(f, line)}: {n} is imported from {target}, which does not define it"
-                for n in names if n not in home and not _submodule(target, n)]
+        bad += [
+            f"{_where(f, line)}: {n} is imported from {target}, which does not define it"
+            for n in names
+            if n not in home and not _submodule(target, n)
+        ]
     assert not bad, "\n".join(bad)
 
 
@@ -242,8 +253,7 @@ def test_circle_finder_finds_circles():
 
 
 def test_no_import_circles():
-    bad = [", ".join(sorted(c)) for c in _circles(_graph())
-           if not any(c <= known for known in KNOWN_CIRCLES)]
+    bad = [", ".join(sorted(c)) for c in _circles(_graph()) if not any(c <= known for known in KNOWN_CIRCLES)]
     assert not bad, "import circles between modules:\n" + "\n".join(bad)
 
 
@@ -269,6 +279,12 @@ LONG_FUNCTIONS = {  # module:qualified name -> why
     "wrinkle.imprint:imprint": "issue 27: C as objects",
     "wrinkle.offset:geodesic_offset_curve": "issue 27: C as objects",
     "wrinkle.operators:energy_wrinkle": "issue 27: one declaration per operator",
+    "bench.startup_bench:bench_startup": "issue 27: over 80 lines once ruff-formatted; to split",
+    "geodesics.euler:trace_euler": "issue 27: over 80 lines once ruff-formatted; to split",
+    "geodesics.lockstep:Lockstep.trace_numpy": "issue 27: over 80 lines once ruff-formatted; to split",
+    "geodesics.pack:_Packer.build": "issue 27: over 80 lines once ruff-formatted; to split",
+    "wrinkle.operators:parametric_wrinkle": "issue 27: over 80 lines once ruff-formatted; to split",
+    "wrinkle.patch:build": "issue 27: over 80 lines once ruff-formatted; to split",
 }
 
 
@@ -291,7 +307,9 @@ def test_long_modules_say_why():
         text = f.read_text()
         n = text.count("\n")
         if n > MODULE_LINES and mod not in LONG_MODULES and not _states_size(ast.get_docstring(ast.parse(text))):
-            bad.append(f"{f.relative_to(PKG.parent)}: {n} lines, and its docstring does not say why (a 'Size:' paragraph)")
+            bad.append(
+                f"{f.relative_to(PKG.parent)}: {n} lines, and its docstring does not say why (a 'Size:' paragraph)"
+            )
     assert not bad, "\n".join(bad)
 
 
@@ -300,9 +318,15 @@ def test_long_functions_are_documented_exceptions():
     for mod, f in MODULE_FILES.items():
         for name, node in _functions(ast.parse(f.read_text())):
             n = node.end_lineno - node.lineno + 1
-            if n > FUNCTION_LINES and f"{mod}:{name}" not in LONG_FUNCTIONS and not _states_size(ast.get_docstring(node)):
-                bad.append(f"{_where(f, node.lineno)}: {name} is {n} lines (at most {FUNCTION_LINES}, or a documented "
-                           "exception)")
+            if (
+                n > FUNCTION_LINES
+                and f"{mod}:{name}" not in LONG_FUNCTIONS
+                and not _states_size(ast.get_docstring(node))
+            ):
+                bad.append(
+                    f"{_where(f, node.lineno)}: {name} is {n} lines (at most {FUNCTION_LINES}, or a documented "
+                    "exception)"
+                )
     assert not bad, "\n".join(bad)
 
 
@@ -325,3 +349,19 @@ def test_every_declared_benchmark_loads():
     assert all(callable(load(name)) for name in BENCHMARKS)
     declared = {spec.split(":")[0] for spec in BENCHMARKS.values()}
     assert declared == {f.stem for f in (PKG / "bench").glob("*_bench.py")}
+
+
+def test_ruff_lint_and_format_are_clean():
+    """``ruff check`` and ``ruff format --check`` (the configuration in pyproject.toml, the
+    version the test extra pins) find nothing in the repository."""
+    import shutil
+    import subprocess
+    import sys
+
+    ruff = shutil.which("ruff") or str(Path(sys.executable).parent / "ruff")
+    if not Path(ruff).exists():
+        pytest.skip("ruff is not installed (pip install -e '.[test]')")
+    root = PKG.parent
+    for args in (["check", "."], ["format", "--check", "."]):
+        r = subprocess.run([ruff, *args], cwd=root, capture_output=True, text=True)
+        assert r.returncode == 0, r.stdout + r.stderr

@@ -3,15 +3,14 @@ OCCT's GCPnts_AbscissaPoint at a tight tolerance."""
 
 from __future__ import annotations
 
+import cadquery as cq
 import numpy as np
 import pytest
-import cadquery as cq
+from conftest import fixture_path
 from scipy.special import ellipeinc
 
 import wrinkle_cq as wq
 from wrinkle_cq.geometry.boundary import Boundary
-
-from conftest import fixture_path
 
 
 @pytest.mark.quick

@@ -8,10 +8,10 @@ import sys
 
 import cadquery as cq
 import pytest
+from conftest import IGES_FIXTURES, fixture_path
 
 import wrinkle_cq as wq
 from wrinkle_cq.apps.selectors import chain_through
-from conftest import IGES_FIXTURES, fixture_path
 
 UPPER = fixture_path("shoe_upper")
 TOP_LINE = {3, 6, 9, 11}  # as `wrinkle-cq inspect` lists the upper's top line
@@ -23,8 +23,9 @@ def _indices(wp, shape):
     return [shell.edge_index(e) for e in wp.vals()]
 
 
-@pytest.mark.parametrize("reader, path", [(wq.read_step, UPPER), (wq.read_shape, UPPER),
-                                          (wq.read_iges, IGES_FIXTURES / "loose_upper.igs")])
+@pytest.mark.parametrize(
+    "reader, path", [(wq.read_step, UPPER), (wq.read_shape, UPPER), (wq.read_iges, IGES_FIXTURES / "loose_upper.igs")]
+)
 def test_readers_give_cadquery_shapes_that_a_workplane_takes(reader, path):
     shape = reader(path)
     assert isinstance(shape, cq.Shape)
@@ -49,13 +50,16 @@ def test_free_boundary_by_direction_index_and_point():
     assert set(_indices(wp.freeBoundary(tuple(mid + [0.0, 0.0, 2.0])), upper)) == TOP_LINE
 
 
-@pytest.mark.parametrize("which, error, words", [
-    (2, wq.IndexOutOfRangeError, "2 free chain(s): 0..1"),
-    ("Z", wq.ParameterError, "a direction such as '>Z'"),
-    (">W", wq.ParameterError, "X, Y or Z"),
-    ((1.0, 2.0), wq.ParameterError, "a point"),
-    (True, wq.ParameterError, "an index"),
-])
+@pytest.mark.parametrize(
+    "which, error, words",
+    [
+        (2, wq.IndexOutOfRangeError, "2 free chain(s): 0..1"),
+        ("Z", wq.ParameterError, "a direction such as '>Z'"),
+        (">W", wq.ParameterError, "X, Y or Z"),
+        ((1.0, 2.0), wq.ParameterError, "a point"),
+        (True, wq.ParameterError, "an index"),
+    ],
+)
 def test_free_boundary_refuses_a_bad_choice_by_name(which, error, words):
     with pytest.raises(error) as ei:
         cq.Workplane().add(wq.read_step(UPPER)).freeBoundary(which)
@@ -81,8 +85,12 @@ def test_chain_grows_an_edge_to_its_smooth_loop_or_free_chain():
     # an edge whose neighbours turn away by more than 5 degrees stays alone
     assert chain_through(shell, [3]).edges == (3,)
     upper = wq.read_step(UPPER)
-    one = cq.Workplane().add(upper).edges(cq.selectors.NearestToPointSelector(
-        tuple(wq.Shell(upper).edge_info(9).midpoint))).chain()
+    one = (
+        cq.Workplane()
+        .add(upper)
+        .edges(cq.selectors.NearestToPointSelector(tuple(wq.Shell(upper).edge_info(9).midpoint)))
+        .chain()
+    )
     assert set(_indices(one, upper)) == TOP_LINE
 
 
@@ -110,8 +118,30 @@ def test_a_fit_error_names_the_parameters_to_change(tmp_path):
     msg = str(ei.value)  # the grid was refined to its bound first (operators.REFINEMENTS): 4x along C, 2x along t
     assert "refined up to" in msg and "21 along the geodesics" in msg and "raise the tolerance" in msg
     assert "lower the amplitude or count" in msg
-    r = subprocess.run([sys.executable, "-m", "wrinkle_cq", "parametric", str(UPPER), "-o", str(tmp_path / "o.step"),
-                        "--edges", "3,6,9,11", "--amplitude", "2", "--extent", "10", "--count", "10",
-                        "--tolerance", "1e-4", "--samples-per-wave", "4"], capture_output=True, text=True)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "wrinkle_cq",
+            "parametric",
+            str(UPPER),
+            "-o",
+            str(tmp_path / "o.step"),
+            "--edges",
+            "3,6,9,11",
+            "--amplitude",
+            "2",
+            "--extent",
+            "10",
+            "--count",
+            "10",
+            "--tolerance",
+            "1e-4",
+            "--samples-per-wave",
+            "4",
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and not list(tmp_path.iterdir())
     assert "raise --tolerance" in r.stderr and "lower --amplitude or --count" in r.stderr

@@ -8,20 +8,35 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import EXTERNAL, FIXTURE_NAMES, IGES_FIXTURES, fixture_path
 from OCP.BRepCheck import BRepCheck_Analyzer
 
 import wrinkle_cq as wq
+from wrinkle_cq.geometry.sewing import model_size
 from wrinkle_cq.io.inspection import describe
 from wrinkle_cq.io.shapes import read_model
-from wrinkle_cq.geometry.sewing import model_size
-from conftest import EXTERNAL, FIXTURE_NAMES, IGES_FIXTURES, fixture_path
 
 FILES = [fixture_path(n) for n in FIXTURE_NAMES] + sorted(IGES_FIXTURES.glob("*.igs"))
 EXTERNAL_FILES = ["impeller.igs", "goteborg.iges", "Ventilator.stp"]
 # what a refusal may say: the geometry's own limits (DESIGN.md: a clear, geometric reason)
-GEOMETRIC = ("fold", "free boundary", "radius of curvature", "turns by", "crease", "tear", "leaves the shell",
-             "cut", "cross right at C", "runs out of the surface", "no surface on the", "did not sew", "offset",
-             "sharp", "deviates", "is not valid")
+GEOMETRIC = (
+    "fold",
+    "free boundary",
+    "radius of curvature",
+    "turns by",
+    "crease",
+    "tear",
+    "leaves the shell",
+    "cut",
+    "cross right at C",
+    "runs out of the surface",
+    "no surface on the",
+    "did not sew",
+    "offset",
+    "sharp",
+    "deviates",
+    "is not valid",
+)
 MAX_CHAINS = 4  # per file: the longest free chains
 MAX_INTERIOR = 2  # per file: interior edges wrinkled on both sides
 
@@ -30,8 +45,16 @@ def _paths(quick=()):
     """The corpus as parameters; the files named in ``quick`` are in the quick subset too."""
     out = [pytest.param(p, id=p.name, marks=[pytest.mark.quick] if p.name in quick else []) for p in FILES]
     for name in EXTERNAL_FILES:
-        out.append(pytest.param(EXTERNAL / name, id=name, marks=pytest.mark.skipif(
-            not (EXTERNAL / name).exists(), reason=f"{EXTERNAL / name} absent (third-party data beside the repo)")))
+        out.append(
+            pytest.param(
+                EXTERNAL / name,
+                id=name,
+                marks=pytest.mark.skipif(
+                    not (EXTERNAL / name).exists(),
+                    reason=f"{EXTERNAL / name} absent (third-party data beside the repo)",
+                ),
+            )
+        )
     return out
 
 
@@ -84,8 +107,11 @@ def test_corpus_sweep(path):
     assert sum(len(s["faces"]) for s in info["shells"]) == shell.n_faces
     size = model_size(shape)
     chains = sorted(shell.chains(), key=lambda c: -sum(shell.edge_info(e).length for e in c.edges))[:MAX_CHAINS]
-    interior = [e for e in range(shell.n_edges) if len(shell.edge_faces[e]) == 2 and not shell.is_seam(e)
-                and shell.edge_info(e).length > 0.05 * size][:MAX_INTERIOR]
+    interior = [
+        e
+        for e in range(shell.n_edges)
+        if len(shell.edge_faces[e]) == 2 and not shell.is_seam(e) and shell.edge_info(e).length > 0.05 * size
+    ][:MAX_INTERIOR]
     cases = [(list(c.edges), "auto") for c in chains] + [([e], "both") for e in interior]
     done = refused = 0
     reasons = []
@@ -105,8 +131,10 @@ def test_corpus_sweep(path):
             reasons.append(f"{edges} {side}: {str(exc)[:90]}")
             continue
         assert r.report["fit"]["max_deviation"] <= r.report["fit"]["tolerance"], (path.name, edges)
-        assert BRepCheck_Analyzer(r.shape.wrapped).IsValid() or not BRepCheck_Analyzer(shape).IsValid(), \
-            (path.name, edges)
+        assert BRepCheck_Analyzer(r.shape.wrapped).IsValid() or not BRepCheck_Analyzer(shape).IsValid(), (
+            path.name,
+            edges,
+        )
         done += 1
     assert done + refused == len(cases)
     print(f"\n{path.name}: {done} wrinkled, {refused} refused" + "".join(f"\n  {r}" for r in reasons))

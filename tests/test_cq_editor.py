@@ -10,7 +10,6 @@ import subprocess
 import sys
 
 import pytest
-
 from conftest import ROOT
 
 CASES = [("wrinkle_shoe_upper.py", False), ("wrinkle_shoe_upper.py", True), ("energy_paper_examples.py", False)]
@@ -19,9 +18,20 @@ CASES = [("wrinkle_shoe_upper.py", False), ("wrinkle_shoe_upper.py", True), ("en
 
 @pytest.mark.parametrize("script,reload_cq", CASES, ids=[f"{s}{'-reload-cq' if r else ''}" for s, r in CASES])
 def test_examples_rerun_in_one_cq_editor_session(script, reload_cq):
-    r = subprocess.run([sys.executable, str(ROOT / "tests" / "cq_editor_replay.py"), str(ROOT / "examples" / script),
-                        "--runs", "3", *(["--reload-cq"] if reload_cq else [])],
-                       capture_output=True, text=True, timeout=600, cwd=ROOT)
+    r = subprocess.run(
+        [
+            sys.executable,
+            str(ROOT / "tests" / "cq_editor_replay.py"),
+            str(ROOT / "examples" / script),
+            "--runs",
+            "3",
+            *(["--reload-cq"] if reload_cq else []),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=ROOT,
+    )
     assert r.returncode == 0, r.stdout + r.stderr[-3000:]
     assert r.stdout.count(" ok: ") == 3
 
@@ -30,9 +40,11 @@ def test_examples_rerun_in_one_cq_editor_session(script, reload_cq):
 def test_registration_follows_cadquery_imports_and_reloads():
     """Importing wrinkle_cq loads no CadQuery; the methods appear when it is imported, and again
     on a reloaded cadquery."""
-    code = ("import sys, importlib; import wrinkle_cq; assert 'cadquery' not in sys.modules;"
-            "import cadquery as cq; assert hasattr(cq.Workplane, 'wrinkle');"
-            "importlib.reload(cq.cq); importlib.reload(cq); import cadquery as cq2;"
-            "assert hasattr(cq2.Workplane, 'wrinkle') and hasattr(cq2.Workplane, 'wrinkleEnergy'); print('ok')")
+    code = (
+        "import sys, importlib; import wrinkle_cq; assert 'cadquery' not in sys.modules;"
+        "import cadquery as cq; assert hasattr(cq.Workplane, 'wrinkle');"
+        "importlib.reload(cq.cq); importlib.reload(cq); import cadquery as cq2;"
+        "assert hasattr(cq2.Workplane, 'wrinkle') and hasattr(cq2.Workplane, 'wrinkleEnergy'); print('ok')"
+    )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0 and "ok" in r.stdout, r.stderr

@@ -18,15 +18,14 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import cli_fork
 import numpy as np
 import pytest
 
 import wrinkle_cq as wq
-from wrinkle_cq.geometry.curves import Section, Through, parse_points, parse_section
 from wrinkle_cq.errors import GeometryError, ParameterError
+from wrinkle_cq.geometry.curves import Section, Through, parse_points, parse_section
 from wrinkle_cq.wrinkle.parametric import WaveProfile, smoothstep
-
-import cli_fork
 
 ROOT = Path(__file__).resolve().parents[1]
 CAP = ROOT / "fixtures" / "step" / "sphere_cap.step"
@@ -134,8 +133,9 @@ def test_curve_off_the_surface_is_refused_naming_the_distance(cap):
     with pytest.raises(GeometryError, match=r"the curve is 5(\.\d+)? mm from the shell .* more than the 1 mm allowed"):
         wq.parametric_wrinkle(cap, Through(_circle(r=R0 + 5 * np.cos(LAT), z=Z0 + 5 * np.sin(LAT))), A, E, N)
     # within a looser tolerance the same curve is projected onto the sphere and wrinkled
-    res = wq.parametric_wrinkle(cap, Through(_circle(r=R0 + 5 * np.cos(LAT), z=Z0 + 5 * np.sin(LAT))), A, E, N,
-                                curve_tolerance=6.0)
+    res = wq.parametric_wrinkle(
+        cap, Through(_circle(r=R0 + 5 * np.cos(LAT), z=Z0 + 5 * np.sin(LAT))), A, E, N, curve_tolerance=6.0
+    )
     assert res.report["boundary"]["curve"]["distance"] == pytest.approx(5.0, abs=1e-3)
     assert _closed_form_residual(res.topods_shape, A, E, N, phase0=0.0) < 0.03
 
@@ -177,8 +177,11 @@ def test_taper_window_value_and_slope_vanish_at_the_ends():
     L, lam = 100.0, 20.0
     s = np.array([0.0, 1e-4, lam, 50.0, L - lam, L - 1e-4, L])
     w = taper(s, L, (lam, lam))
-    assert np.allclose(taper(np.linspace(0, L, 101), L, (lam, lam)),
-                       _S(np.linspace(0, L, 101) / lam) * _S((L - np.linspace(0, L, 101)) / lam), atol=1e-15)
+    assert np.allclose(
+        taper(np.linspace(0, L, 101), L, (lam, lam)),
+        _S(np.linspace(0, L, 101) / lam) * _S((L - np.linspace(0, L, 101)) / lam),
+        atol=1e-15,
+    )
     assert w[0] == 0 and w[-1] == 0 and w[2] == 1 and w[3] == 1 and w[4] == 1
     assert w[1] < 1e-10 and w[5] < 1e-10  # ~ 10 (1e-4/20)^3: value and slope (and curvature) 0
     h = 1e-6
@@ -204,8 +207,9 @@ def test_random_variation_is_seeded_and_reported(cap):
     # one full wave per wrinkle: zero at each wrinkle's ends and periodic (smooth) across s = 0 = L
     assert np.allclose(p1(np.array([w["s0"] for w in wr])), 0.0, atol=1e-12)
     assert p1(np.array([1e-7]))[0] == pytest.approx(p1(np.array([L + 1e-7]))[0], abs=1e-9)
-    res = wq.parametric_wrinkle(cap, Section((0, 0, Z0), (0, 0, 1)), A, E, N, amplitude_variation=0.3,
-                                spacing_variation=0.2, seed=7)
+    res = wq.parametric_wrinkle(
+        cap, Section((0, 0, Z0), (0, 0, 1)), A, E, N, amplitude_variation=0.3, spacing_variation=0.2, seed=7
+    )
     par = res.report["parameters"]
     assert par["seed"] == 7 and len(par["wrinkles"]) == N and res.report["fit"]["max_deviation"] <= 0.01
     with pytest.raises(ParameterError, match="amplitude_variation must be"):
@@ -262,13 +266,28 @@ def _cli(*args):
 
 def test_cli_section_through_and_curve(tmp_path, circle_step):
     rep = tmp_path / "r.json"
-    r = _cli("parametric", CAP, "-o", tmp_path / "a.step", "--section", f"0,0,{Z0};0,0,1", "--amplitude", A,
-             "--extent", E, "--count", N, "--report", rep)
+    r = _cli(
+        "parametric",
+        CAP,
+        "-o",
+        tmp_path / "a.step",
+        "--section",
+        f"0,0,{Z0};0,0,1",
+        "--amplitude",
+        A,
+        "--extent",
+        E,
+        "--count",
+        N,
+        "--report",
+        rep,
+    )
     assert r.returncode == 0, r.stderr
     assert json.loads(rep.read_text())["boundary"]["curve"]["kind"] == "section"
     pts = ";".join(",".join(f"{c:.9f}" for c in p) for p in _circle())
-    r = _cli("parametric", CAP, "-o", tmp_path / "b.step", "--through", pts, "--amplitude", A, "--extent", E,
-             "--count", N)
+    r = _cli(
+        "parametric", CAP, "-o", tmp_path / "b.step", "--through", pts, "--amplitude", A, "--extent", E, "--count", N
+    )
     assert r.returncode == 0, r.stderr
     r = _cli("offset", CAP, "-o", tmp_path / "c.step", "--curve", circle_step, "--distance", 5, "--side", "left")
     assert r.returncode == 0, r.stderr
@@ -276,12 +295,25 @@ def test_cli_section_through_and_curve(tmp_path, circle_step):
     for args in (["--edges", "1", "--section", "0,0,1;0,0,1"], []):
         r = _cli("parametric", CAP, "-o", tmp_path / "d.step", *args, "--amplitude", 1, "--extent", 5, "--count", 4)
         assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
-    r = _cli("parametric", CAP, "-o", circle_step, "--curve", circle_step, "--amplitude", 1, "--extent", 5,
-             "--count", 4)
+    r = _cli(
+        "parametric", CAP, "-o", circle_step, "--curve", circle_step, "--amplitude", 1, "--extent", 5, "--count", 4
+    )
     assert r.returncode == 2 and "curve" in r.stderr and len(r.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "d.step").exists()
-    r = _cli("parametric", CAP, "-o", tmp_path / "e.step", "--through", "1,2,3;4,5,6", "--amplitude", 1,
-             "--extent", 5, "--count", 4)
+    r = _cli(
+        "parametric",
+        CAP,
+        "-o",
+        tmp_path / "e.step",
+        "--through",
+        "1,2,3;4,5,6",
+        "--amplitude",
+        1,
+        "--extent",
+        5,
+        "--count",
+        4,
+    )
     assert r.returncode == 2 and "mm from the shell" in r.stderr and "Traceback" not in r.stderr
 
 
@@ -353,8 +385,9 @@ def test_energy_operator_along_a_section(cap):
     rep = res.report
     assert rep["boundary"]["curve"]["imprinted"] and len(rep["strips"]) == 12
     # K* of a strip pair (both sides) is its Gaussian curvature integral, K = 1/R^2 on the sphere
-    assert sum(s["K_gauss_bonnet"] for s in rep["strips"]) == pytest.approx(sum(s["area"] for s in rep["strips"]) / R**2,
-                                                                            rel=1e-6)
+    assert sum(s["K_gauss_bonnet"] for s in rep["strips"]) == pytest.approx(
+        sum(s["area"] for s in rep["strips"]) / R**2, rel=1e-6
+    )
 
 
 def test_review_cases_refused_or_wrinkled_clearly(cap, tmp_path):
@@ -386,8 +419,21 @@ def test_review_cases_refused_or_wrinkled_clearly(cap, tmp_path):
 
 def test_force_never_overwrites_the_curve_file(tmp_path, circle_step):
     before = circle_step.read_bytes()
-    r = _cli("parametric", CAP, "-o", circle_step, "--curve", circle_step, "--amplitude", A, "--extent", E,
-             "--count", N, "--force")
+    r = _cli(
+        "parametric",
+        CAP,
+        "-o",
+        circle_step,
+        "--curve",
+        circle_step,
+        "--amplitude",
+        A,
+        "--extent",
+        E,
+        "--count",
+        N,
+        "--force",
+    )
     assert r.returncode == 2 and "would overwrite the curve" in r.stderr and circle_step.read_bytes() == before
 
 

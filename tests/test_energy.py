@@ -22,7 +22,7 @@ def _exhaustive(K, LG, LO, beta, thr):
     for cuts in itertools.product([0, 1], repeat=n - 1):
         b = [0] + [k + 1 for k, c in enumerate(cuts) if c] + [n]
         segs = [(b[i], b[i + 1] - 1) for i in range(len(b) - 1)]
-        if all(K[i:j + 1].sum() >= thr for i, j in segs):
+        if all(K[i : j + 1].sum() >= thr for i, j in segs):
             c = sum(segment_cost(K, LG, LO, beta, i, j) for i, j in segs)
             if best is None or c < best[0]:
                 best = (c, segs)
@@ -55,7 +55,7 @@ def test_dp_and_milp_agree_and_anneal_never_beats_dp():
             # a partition: contiguous, covering every strip once, each meeting the threshold
             assert dp.segments[0][0] == 0 and dp.segments[-1][1] == n - 1
             assert all(b[0] == a[1] + 1 for a, b in zip(dp.segments, dp.segments[1:]))
-            assert all(K[i:j + 1].sum() >= 0.15 - 1e-12 for i, j in dp.segments)
+            assert all(K[i : j + 1].sum() >= 0.15 - 1e-12 for i, j in dp.segments)
 
 
 @pytest.mark.quick
@@ -84,7 +84,7 @@ def test_pave_bad_input():
 def _arc_excess_quad(L, a):
     """S - L by quadrature, written without cancellation: sqrt(1+x^2) - 1 = x^2 / (sqrt(1+x^2) + 1)."""
     k = np.pi * a / L
-    f = lambda s: (k * np.cos(np.pi * s / L)) ** 2 / (np.sqrt(1 + (k * np.cos(np.pi * s / L)) ** 2) + 1)
+    f = lambda s: (k * np.cos(np.pi * s / L)) ** 2 / (np.sqrt(1 + (k * np.cos(np.pi * s / L)) ** 2) + 1)  # noqa: E731
     return quad(f, 0.0, L, epsabs=0.0, epsrel=2e-14, limit=200)[0]
 
 

@@ -13,11 +13,10 @@ import json
 
 import numpy as np
 import pytest
+from conftest import fixture_path
 
 import wrinkle_cq as wq
 from wrinkle_cq.wrinkle.energy import sine_amplitude
-
-from conftest import fixture_path
 
 BETA = 0.05
 
@@ -52,9 +51,9 @@ def _sphere_increase(R, LG, a, e, n, nodes=400):
     w, ws_, wt_ = _wave(LG, a, e, s, t)
     lat = t[None, :] / R
     rho, r_lat, r_lon = R + n * w, n * wt_ * R, n * ws_ * R
-    dA = rho * np.sqrt(rho ** 2 * np.cos(lat) ** 2 + r_lat ** 2 * np.cos(lat) ** 2 + r_lon ** 2)
-    base = R ** 2 * np.cos(lat)
-    return float(np.einsum("i,j,ij->", ws, wt, dA - base)) / R ** 2  # d lat d lon = ds dt / R²
+    dA = rho * np.sqrt(rho**2 * np.cos(lat) ** 2 + r_lat**2 * np.cos(lat) ** 2 + r_lon**2)
+    base = R**2 * np.cos(lat)
+    return float(np.einsum("i,j,ij->", ws, wt, dA - base)) / R**2  # d lat d lon = ds dt / R²
 
 
 def _torus_increase(R, r, LG, a, e, n, nodes=400):
@@ -69,7 +68,7 @@ def _torus_increase(R, r, LG, a, e, n, nodes=400):
         w, ws_, wt_ = _wave(LG, a, e, s, t)
         v = t[None, :] / r
         rho, r_v, r_phi = r + n * w, n * wt_ * r, n * ws_ * (R + r)
-        dA = np.sqrt((R + rho * np.cos(v)) ** 2 * (rho ** 2 + r_v ** 2) + rho ** 2 * r_phi ** 2)
+        dA = np.sqrt((R + rho * np.cos(v)) ** 2 * (rho**2 + r_v**2) + rho**2 * r_phi**2)
         base = (R + r * np.cos(v)) * r
         out += float(np.einsum("i,j,ij->", ws, wt, dA - base)) / (r * (R + r))  # dv dphi = dt ds / (r (R + r))
     return out
@@ -80,8 +79,10 @@ def test_the_quadrature_is_converged():
     and at a small amplitude the exact increase is the issue's second-order formula
     ``integral of (-2 H w + K w² + |grad w|² / 2) dA`` (sphere, outward normal: H = -1/R, K = 1/R²)
     up to its third-order remainder."""
-    for f in (lambda k: _sphere_increase(50.0, 26.0, 3.0, 15.0, -1, k),
-              lambda k: _torus_increase(60.0, 20.0, 40.0, 3.0, 15.0, 1, k)):
+    for f in (
+        lambda k: _sphere_increase(50.0, 26.0, 3.0, 15.0, -1, k),
+        lambda k: _torus_increase(60.0, 20.0, 40.0, 3.0, 15.0, 1, k),
+    ):
         assert f(200) == pytest.approx(f(400), rel=1e-9)
     assert _sphere_increase(50.0, 26.0, 0.0, 15.0, 1) == pytest.approx(0.0, abs=1e-12)
     R, LG, e = 50.0, 26.0, 15.0
@@ -90,9 +91,8 @@ def test_the_quadrature_is_converged():
     for n, a in ((1, 0.05), (-1, 0.05)):
         w, w_s, w_t = _wave(LG, n * a, e, s, t)
         c = np.cos(t[None, :] / R)  # arc length along the parallel at latitude t/R: c ds
-        second = (2 * w / R + w ** 2 / R ** 2 + 0.5 * ((w_s / c) ** 2 + w_t ** 2)) * c
-        assert _sphere_increase(R, LG, a, e, n) == pytest.approx(float(np.einsum("i,j,ij->", ws, wt, second)),
-                                                                  rel=2e-3)
+        second = (2 * w / R + w**2 / R**2 + 0.5 * ((w_s / c) ** 2 + w_t**2)) * c
+        assert _sphere_increase(R, LG, a, e, n) == pytest.approx(float(np.einsum("i,j,ij->", ws, wt, second)), rel=2e-3)
 
 
 def _truth_case(name):
@@ -102,7 +102,12 @@ def _truth_case(name):
         return src, [1], {}, lambda LG, a: _sphere_increase(50.0, LG, a, 15.0, n)
     src = wq.read_step(fixture_path("torus"))  # the outer equator (R 60, r 20), both sides
     n = _outward(src, (80.0, 0.0, 0.0), np.array([1.0, 0, 0]))
-    return src, wq.Section((80.0, 0.0, 0.0), (0.0, 0.0, 1.0)), {}, lambda LG, a: _torus_increase(60.0, 20.0, LG, a, 15.0, n)
+    return (
+        src,
+        wq.Section((80.0, 0.0, 0.0), (0.0, 0.0, 1.0)),
+        {},
+        lambda LG, a: _torus_increase(60.0, 20.0, LG, a, 15.0, n),
+    )
 
 
 @pytest.mark.parametrize("model", ["material", "paper"])
@@ -151,8 +156,16 @@ def test_measured_extra_material_meets_its_target_per_paving(name, sign):
     pv = rep["pavings"]
     assert len(pv) >= 2
     for k, p in enumerate(pv):
-        assert set(p) >= {"K", "area", "area_increase_predicted", "amplitude_paper", "amplitude",
-                          "area_increase_measured", "reachable", "sign_flipped"}
+        assert set(p) >= {
+            "K",
+            "area",
+            "area_increase_predicted",
+            "amplitude_paper",
+            "amplitude",
+            "area_increase_measured",
+            "reachable",
+            "sign_flipped",
+        }
         assert p["area_increase_predicted"] == pytest.approx(BETA * p["K"] * p["area"], rel=1e-12)
         if k in rep["unreachable"]:
             assert not p["reachable"]
@@ -179,8 +192,11 @@ def test_the_paper_model_reproduces_the_papers_amplitudes():
     src = wq.read_step(fixture_path("ellipsoid_mold"))
     rep = wq.energy_wrinkle(src, [2, 5, 8, 11], 15.0, 30, beta=BETA, threshold=0.1, amplitude_model="paper").report
     for k, p in enumerate(rep["pavings"]):
-        assert p["amplitude"] == p["amplitude_paper"] == sine_amplitude(
-            p["LG"], BETA * p["K"] * (p["LG"] + p["LO"]) + p["LG"])
+        assert (
+            p["amplitude"]
+            == p["amplitude_paper"]
+            == sine_amplitude(p["LG"], BETA * p["K"] * (p["LG"] + p["LO"]) + p["LG"])
+        )
         assert p["sign"] == (-1) ** k
     assert rep["area"]["increase_measured"] == pytest.approx(38.7, abs=0.05)
     assert rep["area_increase_predicted"] == pytest.approx(41.1, abs=0.05)
@@ -220,14 +236,18 @@ def test_a_job_file_takes_the_amplitude_model(tmp_path):
     from wrinkle_cq.apps.jobs import load_jobs
 
     job = tmp_path / "j.toml"
-    job.write_text(f'input = "{fixture_path("ellipsoid_mold")}"\noperator = "energy"\nedges = [2, 5, 8, 11]\n'
-                   f'output = "{tmp_path / "o.step"}"\nreport = "{tmp_path / "r.json"}"\n'
-                   'parameters = { extent = 15.0, strips = 12, beta = 0.05, threshold = 0.2, amplitude_model = "paper" }\n')
+    job.write_text(
+        f'input = "{fixture_path("ellipsoid_mold")}"\noperator = "energy"\nedges = [2, 5, 8, 11]\n'
+        f'output = "{tmp_path / "o.step"}"\nreport = "{tmp_path / "r.json"}"\n'
+        'parameters = { extent = 15.0, strips = 12, beta = 0.05, threshold = 0.2, amplitude_model = "paper" }\n'
+    )
     (j,) = load_jobs(job)
     res = run_job(j)
     assert res.status == "done", res.error
     rep = json.loads((tmp_path / "r.json").read_text())
-    assert (res.summary["material_target"], res.summary["material_measured"]) == \
-        (rep["area_increase_predicted"], rep["area_increase_measured"])
+    assert (res.summary["material_target"], res.summary["material_measured"]) == (
+        rep["area_increase_predicted"],
+        rep["area_increase_measured"],
+    )
     assert rep["parameters"]["amplitude_model"] == "paper"
     assert all(x["amplitude"] == x["amplitude_paper"] for x in rep["pavings"])

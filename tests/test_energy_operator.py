@@ -3,19 +3,17 @@
 from __future__ import annotations
 
 import json
-import math
 
 import cadquery as cq
+import cli_fork
 import numpy as np
 import pytest
+from conftest import fixture_path
 from OCP.BRepCheck import BRepCheck_Analyzer
 
 import wrinkle_cq as wq
 from wrinkle_cq.wrinkle.energy import half_wave_length
 from wrinkle_cq.wrinkle.splice import _free_length
-
-import cli_fork
-from conftest import fixture_path
 
 RIM = [2, 5, 8, 11]  # ellipsoid_mold: the free rim loop z = 0
 
@@ -43,7 +41,8 @@ def test_ellipsoid_end_to_end(mold_result):
     assert rep["wrinkles"] == len(segs) / 2
     for p in rep["pavings"]:  # the paper's half-wave's arc length is L'_G
         assert half_wave_length(p["LG"], p["amplitude_paper"]) == pytest.approx(
-            0.05 * p["K"] * (p["LG"] + p["LO"]) + p["LG"], rel=1e-10)
+            0.05 * p["K"] * (p["LG"] + p["LO"]) + p["LG"], rel=1e-10
+        )
     # Gauss-Bonnet and quadrature agree on every strip
     for s in rep["strips"]:
         assert s["K_gauss_bonnet"] == pytest.approx(s["K_quadrature"], rel=1e-4)
@@ -113,17 +112,48 @@ def _cli(*args):
 
 def test_cli_energy(tmp_path):
     out, rep, plot = tmp_path / "w.step", tmp_path / "r.json", tmp_path / "k.png"
-    p = _cli("energy", fixture_path("ellipsoid_mold"), "-o", out, "--edges", "2,5,8,11", "--extent", 15,
-             "--strips", 12, "--beta", 0.05, "--threshold", 0.2, "--report", rep, "--plot", plot)
+    p = _cli(
+        "energy",
+        fixture_path("ellipsoid_mold"),
+        "-o",
+        out,
+        "--edges",
+        "2,5,8,11",
+        "--extent",
+        15,
+        "--strips",
+        12,
+        "--beta",
+        0.05,
+        "--threshold",
+        0.2,
+        "--report",
+        rep,
+        "--plot",
+        plot,
+    )
     assert p.returncode == 0, p.stderr
     data = json.loads(rep.read_text())
     assert {"strips", "pavings", "wrinkles", "area_increase_predicted"} <= set(data)
     assert set(data["strips"][0]) >= {"K", "K_quadrature", "LG", "LO"}
-    assert set(data["pavings"][0]) >= {"first", "last", "K", "LG", "LO", "amplitude", "sign", "amplitude_paper",
-                                       "area", "area_increase_predicted", "area_increase_measured"}
+    assert set(data["pavings"][0]) >= {
+        "first",
+        "last",
+        "K",
+        "LG",
+        "LO",
+        "amplitude",
+        "sign",
+        "amplitude_paper",
+        "area",
+        "area_increase_predicted",
+        "area_increase_measured",
+    }
     assert data["parameters"]["amplitude_model"] == "material"
-    assert f"target {data['area_increase_predicted']:.1f} mm2, measured {data['area_increase_measured']:.1f} mm2" \
+    assert (
+        f"target {data['area_increase_predicted']:.1f} mm2, measured {data['area_increase_measured']:.1f} mm2"
         in p.stdout
+    )
     assert plot.read_bytes()[:4] == b"\x89PNG"
     assert BRepCheck_Analyzer(wq.read_step(out).wrapped).IsValid()
 
@@ -131,26 +161,75 @@ def test_cli_energy(tmp_path):
 def test_cli_energy_paper_amplitude_model(tmp_path):
     """``--amplitude-model paper``: the paper's boundary-length amplitudes, reported as such."""
     out, rep = tmp_path / "w.step", tmp_path / "r.json"
-    p = _cli("energy", fixture_path("ellipsoid_mold"), "-o", out, "--edges", "2,5,8,11", "--extent", 15,
-             "--strips", 12, "--beta", 0.05, "--threshold", 0.2, "--amplitude-model", "paper", "--report", rep)
+    p = _cli(
+        "energy",
+        fixture_path("ellipsoid_mold"),
+        "-o",
+        out,
+        "--edges",
+        "2,5,8,11",
+        "--extent",
+        15,
+        "--strips",
+        12,
+        "--beta",
+        0.05,
+        "--threshold",
+        0.2,
+        "--amplitude-model",
+        "paper",
+        "--report",
+        rep,
+    )
     assert p.returncode == 0, p.stderr
     data = json.loads(rep.read_text())
     assert data["parameters"]["amplitude_model"] == "paper" and "paper amplitudes" in p.stdout
     assert all(x["amplitude"] == x["amplitude_paper"] for x in data["pavings"])
-    bad = _cli("energy", fixture_path("ellipsoid_mold"), "-o", out, "--edges", "2,5,8,11", "--extent", 15,
-               "--beta", 0.05, "--threshold", 0.2, "--amplitude-model", "exact", "--force")
+    bad = _cli(
+        "energy",
+        fixture_path("ellipsoid_mold"),
+        "-o",
+        out,
+        "--edges",
+        "2,5,8,11",
+        "--extent",
+        15,
+        "--beta",
+        0.05,
+        "--threshold",
+        0.2,
+        "--amplitude-model",
+        "exact",
+        "--force",
+    )
     assert bad.returncode == 2 and "amplitude-model" in bad.stderr
 
 
-@pytest.mark.parametrize("flag,value,msg", [
-    ("--strips", "0", "strips"), ("--strips", "2.5", "strips"), ("--beta", "0", "beta"),
-    ("--beta", "nan", "beta"), ("--threshold", "-1", "threshold"), ("--threshold", "inf", "threshold"),
-    ("--extent", "0", "extent"), ("--extent", "nan", "extent")])
+@pytest.mark.parametrize(
+    "flag,value,msg",
+    [
+        ("--strips", "0", "strips"),
+        ("--strips", "2.5", "strips"),
+        ("--beta", "0", "beta"),
+        ("--beta", "nan", "beta"),
+        ("--threshold", "-1", "threshold"),
+        ("--threshold", "inf", "threshold"),
+        ("--extent", "0", "extent"),
+        ("--extent", "nan", "extent"),
+    ],
+)
 def test_cli_energy_bad_parameters_exit_2(tmp_path, flag, value, msg):
     args = {"--extent": "15", "--strips": "12", "--beta": "0.05", "--threshold": "0.1"}
     args[flag] = value
     out = tmp_path / "w.step"
-    p = _cli("energy", fixture_path("ellipsoid_mold"), "-o", out, "--edges", "2,5,8,11",
-             *[x for kv in args.items() for x in kv])
+    p = _cli(
+        "energy",
+        fixture_path("ellipsoid_mold"),
+        "-o",
+        out,
+        "--edges",
+        "2,5,8,11",
+        *[x for kv in args.items() for x in kv],
+    )
     assert p.returncode == 2 and msg in p.stderr and "Traceback" not in p.stderr
     assert len(p.stderr.strip().splitlines()) == 1 and not out.exists()

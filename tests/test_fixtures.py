@@ -6,16 +6,22 @@ import subprocess
 import sys
 
 import pytest
+from conftest import FIXTURE_NAMES, IGES_FIXTURES, ROOT, fixture_path
+from exchange_compare import differences
 from OCP.BRepCheck import BRepCheck_Analyzer
 
 import wrinkle_cq as wq
-from conftest import FIXTURE_NAMES, IGES_FIXTURES, ROOT, fixture_path
-from exchange_compare import differences
 
 # faces, edges, free edges (fixtures/README.md)
 COUNTS = {
-    "sphere_cap": (1, 3, 2), "cylinder": (1, 3, 2), "torus": (1, 2, 0), "ellipsoid_mold": (4, 12, 4),
-    "patchwork": (4, 13, 6), "shoe_last": (4, 6, 0), "shoe_upper": (4, 12, 8), "lofted_last": (1, 3, 2),
+    "sphere_cap": (1, 3, 2),
+    "cylinder": (1, 3, 2),
+    "torus": (1, 2, 0),
+    "ellipsoid_mold": (4, 12, 4),
+    "patchwork": (4, 13, 6),
+    "shoe_last": (4, 6, 0),
+    "shoe_upper": (4, 12, 8),
+    "lofted_last": (1, 3, 2),
     "two_bodies": (7, 15, 2),
 }
 
@@ -62,8 +68,19 @@ def test_generator_is_deterministic(tmp_path):
     """The script writes the committed fixtures again: the same topology and every coordinate, knot
     and weight to 1e-9 of the fixture's size (tests/exchange_compare.py says why not byte for byte:
     numpy's BLAS kernel, picked per processor, changes the last digits)."""
-    r = subprocess.run([sys.executable, str(ROOT / "examples" / "make_fixtures.py"), "--out", str(tmp_path),
-                        "--iges-out", str(tmp_path / "iges")], capture_output=True, text=True, timeout=600)
+    r = subprocess.run(
+        [
+            sys.executable,
+            str(ROOT / "examples" / "make_fixtures.py"),
+            "--out",
+            str(tmp_path),
+            "--iges-out",
+            str(tmp_path / "iges"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert r.returncode == 0, r.stderr[-2000:]
     for name in FIXTURE_NAMES:
         assert differences(tmp_path / f"{name}.step", fixture_path(name)) is None
@@ -83,15 +100,23 @@ def test_the_fixture_comparison_can_fail(tmp_path):
     ref = fixture_path("sphere_cap")
     text = ref.read_text()
     cases = {
-        "noise": (_nudged(text, "#12 = CARTESIAN_POINT('',(0.,0.,0.));", "#12 = CARTESIAN_POINT('',(1.E-14,0.,-0.));"),
-                  True),
-        "moved point": (_nudged(text, "#12 = CARTESIAN_POINT('',(0.,0.,0.));", "#12 = CARTESIAN_POINT('',(1.E-06,0.,0.));"),
-                        False),
-        "reference": (_nudged(text, "#11 = AXIS2_PLACEMENT_3D('',#12,#13,#14);",
-                              "#11 = AXIS2_PLACEMENT_3D('',#12,#14,#13);"), False),
+        "noise": (
+            _nudged(text, "#12 = CARTESIAN_POINT('',(0.,0.,0.));", "#12 = CARTESIAN_POINT('',(1.E-14,0.,-0.));"),
+            True,
+        ),
+        "moved point": (
+            _nudged(text, "#12 = CARTESIAN_POINT('',(0.,0.,0.));", "#12 = CARTESIAN_POINT('',(1.E-06,0.,0.));"),
+            False,
+        ),
+        "reference": (
+            _nudged(text, "#11 = AXIS2_PLACEMENT_3D('',#12,#13,#14);", "#11 = AXIS2_PLACEMENT_3D('',#12,#14,#13);"),
+            False,
+        ),
         "name": (_nudged(text, "PRODUCT('sphere_cap','sphere_cap'", "PRODUCT('sphere_cup','sphere_cap'"), False),
-        "orientation": (_nudged(text, "#17 = ADVANCED_FACE('',(#18),#33,.T.);", "#17 = ADVANCED_FACE('',(#18),#33,.F.);"),
-                        False),
+        "orientation": (
+            _nudged(text, "#17 = ADVANCED_FACE('',(#18),#33,.T.);", "#17 = ADVANCED_FACE('',(#18),#33,.F.);"),
+            False,
+        ),
         "time stamp": (_nudged(text, "'2024-01-01T00:00:00'", "'2031-05-07T10:11:12'"), True),
     }
     for what, (changed, same) in cases.items():
@@ -102,6 +127,6 @@ def test_the_fixture_comparison_can_fail(tmp_path):
     lines = iges.read_text().splitlines(keepends=True)
     i = next(k for k, ln in enumerate(lines) if ln[72] == "P" and "235.886781088" in ln)
     for new, same in (("235.886781089", True), ("235.887781088", False)):
-        bent = lines[:i] + [lines[i].replace("235.886781088", new, 1)] + lines[i + 1:]
+        bent = lines[:i] + [lines[i].replace("235.886781088", new, 1)] + lines[i + 1 :]
         (tmp_path / "bent.igs").write_text("".join(bent))
         assert (differences(tmp_path / "bent.igs", iges) is None) == same, new

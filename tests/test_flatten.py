@@ -4,20 +4,18 @@ area says, and the DXF reads back."""
 
 from __future__ import annotations
 
-
 import cadquery as cq
+import cli_fork
 import ezdxf
 import numpy as np
 import pytest
+from conftest import fixture_path
 from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace
 from OCP.Geom import Geom_ConicalSurface, Geom_CylindricalSurface, Geom_SphericalSurface
 from OCP.gp import gp_Ax3
 
 import wrinkle_cq as wq
 from wrinkle_cq.pattern.flatten import flatten
-
-import cli_fork
-from conftest import fixture_path
 
 
 def _corners(p):
@@ -91,8 +89,10 @@ def test_wrinkled_upper_needs_the_extra_material_its_area_says(upper_patterns):
     up, r, p = upper_patterns
     x = p.report["extra_material"]
     assert x["exact_area_increase"] == pytest.approx(r.report["area"]["after"] - r.report["area"]["before"], rel=1e-6)
-    slack = abs(p.report["area"]["flat_vs_exact"]) * p.report["area"]["exact"] + \
-        abs(x["smooth_flat_area"] / x["smooth_exact_area"] - 1) * x["smooth_exact_area"]
+    slack = (
+        abs(p.report["area"]["flat_vs_exact"]) * p.report["area"]["exact"]
+        + abs(x["smooth_flat_area"] / x["smooth_exact_area"] - 1) * x["smooth_exact_area"]
+    )
     assert x["mm2"] > 0 and abs(x["mm2"] - x["exact_area_increase"]) <= slack
     assert len(p.reference) >= 16  # the wrinkle geodesics drawn for the cutter
 
@@ -135,14 +135,19 @@ def test_cut_along_a_named_seam_and_the_workplane_method():
     p = flatten(up, cut=[0])
     assert p.report["flipped_triangles"] == 0 and len(p.outline) == 1
     wp = cq.Workplane().add(up).flatten(cut=[0])
-    assert len(wp.vals()) == 1 and isinstance(wp.val(), cq.Wire) and wp.pattern.report["area"]["flat"] == pytest.approx(
-        p.report["area"]["flat"], rel=1e-9)
+    assert (
+        len(wp.vals()) == 1
+        and isinstance(wp.val(), cq.Wire)
+        and wp.pattern.report["area"]["flat"] == pytest.approx(p.report["area"]["flat"], rel=1e-9)
+    )
 
 
 def test_cli_flatten(tmp_path):
     out, rep = tmp_path / "p.dxf", tmp_path / "r.json"
     run = lambda *a: cli_fork.run(*a, text=True)  # noqa: E731 - python -m wrinkle_cq ARGS, forked warm
-    ok = run("flatten", fixture_path("shoe_upper"), "--cut", "auto", "-o", out, "--report", rep, "--png", tmp_path / "p.png")
+    ok = run(
+        "flatten", fixture_path("shoe_upper"), "--cut", "auto", "-o", out, "--report", rep, "--png", tmp_path / "p.png"
+    )
     assert ok.returncode == 0, ok.stderr
     assert out.exists() and rep.exists() and (tmp_path / "p.png").exists()
     bad = run("flatten", fixture_path("shoe_upper"), "-o", tmp_path / "q.dxf")

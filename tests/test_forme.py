@@ -109,18 +109,19 @@ def test_our_arap_is_libigls(lofted_halves):
 
 def test_arap_flattens_a_developable_half_isometrically(fixture_shapes):
     """A half cylinder from a sheared start: the local-global steps reach the isometry."""
+    from wrinkle_cq.geometry.shell import Shell
     from wrinkle_cq.geometry.topology import make_compound
     from wrinkle_cq.pattern.arap import length_errors, weighted_arap
     from wrinkle_cq.pattern.flatten import flatten
-    from wrinkle_cq.geometry.shell import Shell
     from wrinkle_cq.pattern.forme import _split
 
     shell = Shell(fixture_shapes["cylinder"])
     half = _split(shell, [0], np.zeros(3), np.array([1.0, 0.0, 0.0]))[0]
     pat = flatten(make_compound(half), iterations=0)
     start = pat.flat @ np.array([[1.0, 0.3], [0.0, 0.8]])  # sheared and squashed
-    _, mx, _ = length_errors(pat.points3d, weighted_arap(pat.points3d, pat.triangles, start, iterations=300),
-                             pat.triangles)
+    _, mx, _ = length_errors(
+        pat.points3d, weighted_arap(pat.points3d, pat.triangles, start, iterations=300), pat.triangles
+    )
     assert mx <= 1e-3
 
 
@@ -161,13 +162,40 @@ def test_cli_forme(tmp_path):
     from conftest import fixture_path
 
     out = tmp_path / "f.dxf"
-    r = subprocess.run([sys.executable, "-m", "wrinkle_cq", "forme", str(fixture_path("cylinder")), "--centre",
-                        "0,0,0;1,0,0", "-o", str(out), "--report", str(tmp_path / "f.json")],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "wrinkle_cq",
+            "forme",
+            str(fixture_path("cylinder")),
+            "--centre",
+            "0,0,0;1,0,0",
+            "-o",
+            str(out),
+            "--report",
+            str(tmp_path / "f.json"),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stderr
     assert out.stat().st_size > 0 and "inside: length error max 0.00 %" in r.stdout
-    r = subprocess.run([sys.executable, "-m", "wrinkle_cq", "forme", str(fixture_path("cylinder")), "--centre",
-                        "0,0,500;0,0,1", "-o", str(tmp_path / "g.dxf")], capture_output=True, text=True)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "wrinkle_cq",
+            "forme",
+            str(fixture_path("cylinder")),
+            "--centre",
+            "0,0,500;0,0,1",
+            "-o",
+            str(tmp_path / "g.dxf"),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and not (tmp_path / "g.dxf").exists()
 
 
@@ -179,12 +207,15 @@ def test_forme_in_a_job_file(tmp_path):
 
     (tmp_path / "jobs.toml").write_text(
         f'[[job]]\ninput = "{fixture_path("cylinder")}"\noperator = "forme"\noutput = "out/{{stem}}_forme.dxf"\n'
-        'parameters = { centre = { point = [0, 0, 0], normal = [1, 0, 0] }, foot = "left" }\n')
+        'parameters = { centre = { point = [0, 0, 0], normal = [1, 0, 0] }, foot = "left" }\n'
+    )
     res = run_batch(load_jobs(tmp_path / "jobs.toml"), workers=1, progress=False)
     assert [r.status for r in res] == ["done"], res[0].error
     assert res[0].summary["inside"] <= 1e-3 and (tmp_path / "out" / "cylinder_forme.dxf").stat().st_size > 0
-    (tmp_path / "bad.toml").write_text(f'[[job]]\ninput = "{fixture_path("cylinder")}"\noperator = "forme"\n'
-                                       'output = "o.dxf"\nparameters = { centre = [0, 0, 0] }\n')
+    (tmp_path / "bad.toml").write_text(
+        f'[[job]]\ninput = "{fixture_path("cylinder")}"\noperator = "forme"\n'
+        'output = "o.dxf"\nparameters = { centre = [0, 0, 0] }\n'
+    )
     with pytest.raises(wq.WrinkleError, match="centre"):
         load_jobs(tmp_path / "bad.toml")
 
@@ -253,25 +284,53 @@ def test_a_centre_curve_in_the_cli_the_workplane_and_a_job(tmp_path):
     short = cq.Edge.makeLine(cq.Vector(0, R, 0), cq.Vector(0, R, H / 2))  # ends inside the face
     wq.write_step(cq.Compound.makeCompound([short, lines[1]]).wrapped, tmp_path / "short.step")
     out = tmp_path / "f.dxf"
-    r = subprocess.run([sys.executable, "-m", "wrinkle_cq", "forme", str(fixture_path("cylinder")), "--curve",
-                        str(tmp_path / "gen.step"), "-o", str(out)], capture_output=True, text=True)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "wrinkle_cq",
+            "forme",
+            str(fixture_path("cylinder")),
+            "--curve",
+            str(tmp_path / "gen.step"),
+            "-o",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stderr
     assert "inside: length error max 0.00 %" in r.stdout and "outside: length error max 0.00 %" in r.stdout
-    r = subprocess.run([sys.executable, "-m", "wrinkle_cq", "forme", str(fixture_path("cylinder")), "--curve",
-                        str(tmp_path / "short.step"), "-o", str(tmp_path / "g.dxf")], capture_output=True, text=True)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "wrinkle_cq",
+            "forme",
+            str(fixture_path("cylinder")),
+            "--curve",
+            str(tmp_path / "short.step"),
+            "-o",
+            str(tmp_path / "g.dxf"),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and not (tmp_path / "g.dxf").exists()
     wp = cq.importers.importStep(str(fixture_path("cylinder"))).forme(curve=cq.Compound.makeCompound(lines))
     for key in ("inside", "outside"):
         assert wp.forme.report[key]["area"]["flat"] == pytest.approx(np.pi * R * H, rel=1e-3)
     (tmp_path / "jobs.toml").write_text(
         f'[[job]]\ninput = "{fixture_path("cylinder")}"\noperator = "forme"\ncurve = "gen.step"\n'
-        'output = "out/{stem}_forme.dxf"\n')
+        'output = "out/{stem}_forme.dxf"\n'
+    )
     res = run_batch(load_jobs(tmp_path / "jobs.toml"), workers=1, progress=False)
     assert [x.status for x in res] == ["done"], res[0].error
     assert res[0].summary["inside"] <= 1e-3 and res[0].summary["outside"] <= 1e-3
     (tmp_path / "bad.toml").write_text(
         f'[[job]]\ninput = "{fixture_path("cylinder")}"\noperator = "forme"\ncurve = "gen.step"\n'
-        'output = "o.dxf"\nparameters = { centre = { point = [0, 0, 0], normal = [1, 0, 0] } }\n')
+        'output = "o.dxf"\nparameters = { centre = { point = [0, 0, 0], normal = [1, 0, 0] } }\n'
+    )
     with pytest.raises(wq.WrinkleError, match="centre"):
         load_jobs(tmp_path / "bad.toml")
 

@@ -12,17 +12,23 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from hypothesis import event, given, strategies as st
+from conftest import fixture_path
+from hypothesis import event, given
+from hypothesis import strategies as st
 from OCP.BRep import BRep_Tool
 from OCP.BRepCheck import BRepCheck_Analyzer
 
 import wrinkle_cq as wq
 from wrinkle_cq.wrinkle.splice import _free_length
 
-from conftest import fixture_path
-
-CASES = [("sphere_cap", [1], "auto"), ("cylinder", [2], "auto"), ("ellipsoid_mold", [2, 5, 8, 11], "auto"),
-         ("shoe_upper", [3, 6, 9, 11], "auto"), ("patchwork", [3, 4, 9, 8], "both"), ("sphere_cap", [1], "left")]
+CASES = [
+    ("sphere_cap", [1], "auto"),
+    ("cylinder", [2], "auto"),
+    ("ellipsoid_mold", [2, 5, 8, 11], "auto"),
+    ("shoe_upper", [3, 6, 9, 11], "auto"),
+    ("patchwork", [3, 4, 9, 8], "both"),
+    ("sphere_cap", [1], "left"),
+]
 SHAPES: dict = {}
 
 
@@ -36,8 +42,13 @@ BAD_VALUES = [math.nan, math.inf, -math.inf, 0.0, -1.0]
 ZERO_ALLOWED = {"threshold"}  # (a threshold of 0: every strip may pave)
 # refusals of a valid set of numbers for their combination (messages of wrinkle/operators.py and wrinkle/checks.py)
 COMBINATION = ("must be an integer on a closed", "samples would be", "exceeds the smallest radius")
-VALID = {"sphere_cap": (1.0, 5.0, 4), "cylinder": (1.0, 5.0, 4), "ellipsoid_mold": (1.0, 5.0, 8),
-         "shoe_upper": (2.0, 10.0, 10), "patchwork": (1.0, 8.0, 6)}
+VALID = {
+    "sphere_cap": (1.0, 5.0, 4),
+    "cylinder": (1.0, 5.0, 4),
+    "ellipsoid_mold": (1.0, 5.0, 8),
+    "shoe_upper": (2.0, 10.0, 10),
+    "patchwork": (1.0, 8.0, 6),
+}
 
 
 def _refusal(exc, which) -> str:
@@ -48,8 +59,9 @@ def _refusal(exc, which) -> str:
     if which is not None:
         assert isinstance(exc, wq.ParameterError) and which in msg, f"{which}: {type(exc).__name__}: {msg}"
         return "spoiled parameter refused"
-    assert isinstance(exc, wq.GeometryError) or (isinstance(exc, wq.ParameterError)
-                                                 and any(k in msg for k in COMBINATION)), msg
+    assert isinstance(exc, wq.GeometryError) or (
+        isinstance(exc, wq.ParameterError) and any(k in msg for k in COMBINATION)
+    ), msg
     return f"refused: {type(exc).__name__}"
 
 
@@ -86,9 +98,15 @@ def _check(result, src, amplitude, tolerance=0.01):
     assert _max_displacement(result, src) <= amplitude + 2 * tolerance
 
 
-@given(case=st.sampled_from(CASES), amplitude=st.floats(0.05, 4.0), extent=st.floats(1.0, 60.0),
-       count=st.one_of(st.integers(1, 30), st.floats(0.5, 30.0)), decay=st.sampled_from(["linear", "smooth"]),
-       which=st.sampled_from([None, None, None, "amplitude", "extent", "count"]), bad=st.sampled_from(BAD_VALUES))
+@given(
+    case=st.sampled_from(CASES),
+    amplitude=st.floats(0.05, 4.0),
+    extent=st.floats(1.0, 60.0),
+    count=st.one_of(st.integers(1, 30), st.floats(0.5, 30.0)),
+    decay=st.sampled_from(["linear", "smooth"]),
+    which=st.sampled_from([None, None, None, "amplitude", "extent", "count"]),
+    bad=st.sampled_from(BAD_VALUES),
+)
 def test_parametric_fuzz(case, amplitude, extent, count, decay, which, bad):
     name, edges, side = case
     src = _shape(name)
@@ -103,10 +121,16 @@ def test_parametric_fuzz(case, amplitude, extent, count, decay, which, bad):
     _check(r, src, p["amplitude"])
 
 
-@given(case=st.sampled_from(CASES), extent=st.floats(2.0, 40.0), strips=st.integers(1, 40), beta=st.floats(0.005, 0.1),
-       threshold=st.floats(0.0, 0.6), sign=st.sampled_from(["alternate", "outward", "inward"]),
-       which=st.sampled_from([None, None, None, "extent", "strips", "beta", "threshold"]),
-       bad=st.sampled_from(BAD_VALUES))
+@given(
+    case=st.sampled_from(CASES),
+    extent=st.floats(2.0, 40.0),
+    strips=st.integers(1, 40),
+    beta=st.floats(0.005, 0.1),
+    threshold=st.floats(0.0, 0.6),
+    sign=st.sampled_from(["alternate", "outward", "inward"]),
+    which=st.sampled_from([None, None, None, "extent", "strips", "beta", "threshold"]),
+    bad=st.sampled_from(BAD_VALUES),
+)
 def test_energy_fuzz(case, extent, strips, beta, threshold, sign, which, bad):
     name, edges, side = case
     src = _shape(name)

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
+import cadquery as cq
 import numpy as np
 import pytest
-import cadquery as cq
 from OCP.BRepAlgoAPI import BRepAlgoAPI_Splitter
 from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace, BRepBuilderAPI_NurbsConvert
 from OCP.GC import GC_MakeArcOfEllipse
@@ -118,8 +118,14 @@ def test_clairaut_ellipsoid_of_revolution(convert):
 def test_sphere_split_into_faces_stays_on_great_circle():
     R = 50.0
     sphere = wq.faces_of(cq.Workplane().sphere(R).val())[0]  # the face, not the solid
-    split = _split(sphere, [_plane_face((0, 0, 10), (0.2, 0.3, 1)), _plane_face((5, 0, 0), (1, 0.1, 0.2)),
-                            _plane_face((0, -7, 0), (0.1, 1, -0.3))])
+    split = _split(
+        sphere,
+        [
+            _plane_face((0, 0, 10), (0.2, 0.3, 1)),
+            _plane_face((5, 0, 0), (1, 0.1, 0.2)),
+            _plane_face((0, -7, 0), (0.1, 1, -0.3)),
+        ],
+    )
     shell = wq.Shell(split)
     assert shell.n_faces >= 4
     start, d = np.array([0, -R, 0]), np.array([1, 0, 1]) / np.sqrt(2)
@@ -136,7 +142,9 @@ def test_euler_converges_at_first_order():
     start, d = (80, 0, 0), (0, np.cos(0.3), np.sin(0.3))
     ref = geodesic(torus, start, d, 100, tol=TIGHT)
     steps = np.array([0.4, 0.2, 0.1])
-    errs = np.array([np.linalg.norm(geodesic(torus, start, d, 100, method="euler", step=h).end - ref.end) for h in steps])
+    errs = np.array(
+        [np.linalg.norm(geodesic(torus, start, d, 100, method="euler", step=h).end - ref.end) for h in steps]
+    )
     slope = np.polyfit(np.log(steps), np.log(errs), 1)[0]
     assert 0.8 <= slope <= 1.2, (steps, errs)
 
@@ -241,7 +249,9 @@ def test_compiled_stages_match_the_per_point_rhs(fixture_shapes):
     fi = 1
     u0, u1, v0, v1 = shell.surface(fi).uv_bounds
     n = 64
-    y0 = np.column_stack([rng.uniform(u0, u1, n), rng.uniform(v0, v1, n), rng.normal(size=n) * 1e-3, rng.normal(size=n) * 1e-3])
+    y0 = np.column_stack(
+        [rng.uniform(u0, u1, n), rng.uniform(v0, v1, n), rng.normal(size=n) * 1e-3, rng.normal(size=n) * 1e-3]
+    )
     faces = np.full(n, fi)
     spu, spv, _ = tr.spans(faces, y0)
     ones = np.ones(n, dtype=np.int64)
@@ -268,5 +278,8 @@ def test_dop853_coefficients_are_scipys():
 
     for k in ("A", "B", "C", "D", "E3", "E5"):
         assert np.array_equal(getattr(dop853, k), getattr(ref, k)), k
-    assert (dop853.N_STAGES, dop853.N_STAGES_EXTENDED, dop853.INTERPOLATOR_POWER) == \
-        (ref.N_STAGES, ref.N_STAGES_EXTENDED, ref.INTERPOLATOR_POWER)
+    assert (dop853.N_STAGES, dop853.N_STAGES_EXTENDED, dop853.INTERPOLATOR_POWER) == (
+        ref.N_STAGES,
+        ref.N_STAGES_EXTENDED,
+        ref.INTERPOLATOR_POWER,
+    )

@@ -5,9 +5,9 @@ closed form."""
 
 from __future__ import annotations
 
+import cadquery as cq
 import numpy as np
 import pytest
-import cadquery as cq
 from OCP.BRep import BRep_Tool
 from OCP.gp import gp_Pnt2d, gp_Vec2d
 
@@ -15,18 +15,24 @@ import wrinkle_cq as wq
 from wrinkle_cq.geodesics import compiled as gc
 from wrinkle_cq.geodesics import compiled_trim as ct
 from wrinkle_cq.geodesics.defaults import MAX_STEP, TOL
-from wrinkle_cq.geodesics.pack import edge_side_object, shell_arrays
-from wrinkle_cq.geometry.boundary import Boundary
 from wrinkle_cq.geodesics.fan import sample_fan
+from wrinkle_cq.geodesics.pack import edge_side_object, shell_arrays
 from wrinkle_cq.geodesics.tracer import Tracer, geodesic, project_to_shell
+from wrinkle_cq.geometry.boundary import Boundary
 from wrinkle_cq.geometry.nurbs_kernels import alloc_scratch
 
 PACKED = ["ellipsoid_mold", "patchwork", "shoe_last", "shoe_upper"]
 
 
 def _cs(md):
-    return (np.zeros((3, md + 1)), np.zeros((md + 1, md + 1)), np.zeros(md + 1), np.zeros(md + 1),
-            np.zeros((2, md + 1)), np.zeros((3, 3)))
+    return (
+        np.zeros((3, md + 1)),
+        np.zeros((md + 1, md + 1)),
+        np.zeros(md + 1),
+        np.zeros(md + 1),
+        np.zeros((2, md + 1)),
+        np.zeros((3, 3)),
+    )
 
 
 @pytest.mark.parametrize("name", PACKED)
@@ -77,8 +83,12 @@ def test_trim_test_matches_occt_classifier(fixture_shapes, name):
         if fs.is_rectangle:
             continue
         u0, u1, v0, v1 = fs.uv_bounds
-        pts = np.column_stack([rng.uniform(u0 - 0.05 * (u1 - u0), u1 + 0.05 * (u1 - u0), 400),
-                               rng.uniform(v0 - 0.05 * (v1 - v0), v1 + 0.05 * (v1 - v0), 400)])
+        pts = np.column_stack(
+            [
+                rng.uniform(u0 - 0.05 * (u1 - u0), u1 + 0.05 * (u1 - u0), 400),
+                rng.uniform(v0 - 0.05 * (v1 - v0), v1 + 0.05 * (v1 - v0), 400),
+            ]
+        )
         # and points just either side of the boundary chords' vertices
         poly = np.concatenate(fs.boundary_polygons())
         near = poly[rng.integers(0, len(poly), 300)] + rng.normal(scale=1e-4 * max(u1 - u0, v1 - v0), size=(300, 2))
@@ -98,12 +108,15 @@ def _fan_frames(shell, edges, count, side):
 
 
 @pytest.mark.quick
-@pytest.mark.parametrize("name,edges,side,length", [
-    ("shoe_last", None, "left", 100.0),
-    ("patchwork", [0], "auto", 80.0),
-    ("ellipsoid_mold", [2, 5, 8, 11], "auto", 40.0),
-    ("shoe_upper", None, "auto", 60.0),
-])
+@pytest.mark.parametrize(
+    "name,edges,side,length",
+    [
+        ("shoe_last", None, "left", 100.0),
+        ("patchwork", [0], "auto", 80.0),
+        ("ellipsoid_mold", [2, 5, 8, 11], "auto", 40.0),
+        ("shoe_upper", None, "auto", 60.0),
+    ],
+)
 def test_compiled_fan_matches_numpy_lockstep(fixture_shapes, name, edges, side, length):
     """Same algorithm, two implementations: the same stops, end points and seam crossings
     within 1e-8 mm (step sizes may differ in the last bits of the error estimate, so the
@@ -257,11 +270,13 @@ def test_a_geodesic_along_an_edge_leaves_through_its_vertex_without_a_jump():
     end vertex (review finding: the pcurve distance past the edge's end is to its tangent line,
     zero all along it, so the crossing was accepted 1.5 mm early and the point jumped)."""
     shell = wq.Shell(_nurbs(cq.Workplane().box(20, 16, 12).edges("|Z").fillet(3).val().wrapped))
-    side = Tracer(shell).trace(np.array([0]), project_to_shell(shell, (-10, 0, 6))[1][None],
-                                            np.array([[0, 1.0, 0]]), [12.0])[0]
+    side = Tracer(shell).trace(
+        np.array([0]), project_to_shell(shell, (-10, 0, 6))[1][None], np.array([[0, 1.0, 0]]), [12.0]
+    )[0]
     for compiled in (True, False):
-        g = Tracer(shell, compiled=compiled).trace(np.array([1]), np.array([[0.0, 8.0]]),
-                                                                np.array([[0.0, 1.0, 0.0]]), [12.0])[0]
+        g = Tracer(shell, compiled=compiled).trace(
+            np.array([1]), np.array([[0.0, 8.0]]), np.array([[0.0, 1.0, 0.0]]), [12.0]
+        )[0]
         chord = np.linalg.norm(np.diff(g.points, axis=0), axis=1)
         assert np.all(chord <= np.diff(g.arclength) + 1e-6)
         # the geodesic runs along the edge: it is the one started on the side face, to the
@@ -313,8 +328,20 @@ def test_a_cold_cache_says_so_once_and_traces_with_numpy_meanwhile(tmp_path):
 
     from conftest import fixture_path, kill_background_compilers
 
-    args = [sys.executable, "-m", "wrinkle_cq_launcher", "geodesic", str(fixture_path("shoe_last")), "--start",
-            "150,36.8,3.9", "--direction", "0,0,1", "--length", "40", "--json"]
+    args = [
+        sys.executable,
+        "-m",
+        "wrinkle_cq_launcher",
+        "geodesic",
+        str(fixture_path("shoe_last")),
+        "--start",
+        "150,36.8,3.9",
+        "--direction",
+        "0,0,1",
+        "--length",
+        "40",
+        "--json",
+    ]
     warm = subprocess.run(args, capture_output=True, text=True, timeout=300)
     env = {k: v for k, v in os.environ.items() if k != "WRINKLE_CQ_COMPILE"}  # (the suite sets "wait")
     env["NUMBA_CACHE_DIR"] = str(tmp_path / "cache")
@@ -324,6 +351,9 @@ def test_a_cold_cache_says_so_once_and_traces_with_numpy_meanwhile(tmp_path):
         assert cold.stderr.count("compiling the geodesic kernel in the background") == 1
         assert cold.stderr.count("\n") == 1 and "compiling" not in warm.stderr
         a, b = json.loads(warm.stdout), json.loads(cold.stdout)
-        assert len(a["points"]) == len(b["points"]) and np.linalg.norm(np.subtract(a["points"][-1], b["points"][-1])) <= 1e-7
+        assert (
+            len(a["points"]) == len(b["points"])
+            and np.linalg.norm(np.subtract(a["points"][-1], b["points"][-1])) <= 1e-7
+        )
     finally:
         kill_background_compilers(tmp_path)

@@ -7,6 +7,7 @@ import importlib.util
 
 import numpy as np
 import pytest
+from conftest import ROOT, fixture_path
 from OCP.BRep import BRep_Tool
 from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace
 from OCP.BRepMesh import BRepMesh_IncrementalMesh
@@ -16,7 +17,6 @@ from scipy.spatial import cKDTree
 
 import wrinkle_cq as wq
 from wrinkle_cq.geodesics.tracer import geodesic, geodesic_fan, project_to_shell
-from conftest import ROOT, fixture_path
 
 
 def _fixture_module():
@@ -27,8 +27,9 @@ def _fixture_module():
 
 
 @pytest.mark.quick
-@pytest.mark.parametrize("start,direction", [((-90, -60), (1, 0.8, 0)), ((-90, 50), (1, -0.6, 0)),
-                                             ((-95, 0), (1, 0.1, 0))])
+@pytest.mark.parametrize(
+    "start,direction", [((-90, -60), (1, 0.8, 0)), ((-90, 50), (1, -0.6, 0)), ((-95, 0), (1, 0.1, 0))]
+)
 def test_patchwork_seams_match_unsplit_surface(start, direction):
     surf = _fixture_module().build_patchwork_surface()
     u0, u1, v0, v1 = surf.Bounds()
@@ -56,7 +57,9 @@ def _mesh(shape, shell, deflection, angle, edges):
         loc = TopLoc_Location()
         tri = BRep_Tool.Triangulation_s(face, loc)
         tr = loc.Transformation()
-        nodes = np.array([[p.X(), p.Y(), p.Z()] for p in (tri.Node(i).Transformed(tr) for i in range(1, tri.NbNodes() + 1))])
+        nodes = np.array(
+            [[p.X(), p.Y(), p.Z()] for p in (tri.Node(i).Transformed(tr) for i in range(1, tri.NbNodes() + 1))]
+        )
         V.append(nodes)
         F.append(np.array([tri.Triangle(i).Get() for i in range(1, tri.NbTriangles() + 1)]) - 1 + off)
         for ei in edges:

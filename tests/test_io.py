@@ -7,14 +7,14 @@ import re
 import cadquery as cq
 import numpy as np
 import pytest
-from OCP.BRepBndLib import BRepBndLib
+from conftest import external
 from OCP.Bnd import Bnd_Box
+from OCP.BRepBndLib import BRepBndLib
 from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE
 from OCP.TopExp import TopExp
 from OCP.TopTools import TopTools_IndexedMapOfShape
 
 import wrinkle_cq as wq
-from conftest import external
 
 
 def _bbox(shape):
@@ -40,8 +40,11 @@ def test_step_round_trip_and_mm(box_step):
 
 def test_length_unit_of_the_file_is_honoured(box_step, tmp_path):
     text = box_step.read_text()
-    metre = re.sub(r"LENGTH_UNIT\(\) NAMED_UNIT\(\*\) SI_UNIT\(\.MILLI\.,\.METRE\.\)",
-                   "LENGTH_UNIT() NAMED_UNIT(*) SI_UNIT($,.METRE.)", text)
+    metre = re.sub(
+        r"LENGTH_UNIT\(\) NAMED_UNIT\(\*\) SI_UNIT\(\.MILLI\.,\.METRE\.\)",
+        "LENGTH_UNIT() NAMED_UNIT(*) SI_UNIT($,.METRE.)",
+        text,
+    )
     assert metre != text
     path = tmp_path / "box_m.step"
     path.write_text(metre)
@@ -76,8 +79,10 @@ def test_indices_are_mapshapes_order_and_stable(box_step):
 def test_accepts_cadquery_build123d_style_and_raw_shapes():
     wp = cq.Workplane().box(1, 1, 1)
     raw = wp.val().wrapped
+
     class Wrapped:  # build123d shapes expose .wrapped like CadQuery's
         wrapped = raw
+
     for s in (wp, wp.val(), raw, Wrapped()):
         assert len(wq.faces_of(s)) == 6
     with pytest.raises(wq.ShapeError):
@@ -85,12 +90,16 @@ def test_accepts_cadquery_build123d_style_and_raw_shapes():
 
 
 @pytest.mark.quick
-@pytest.mark.parametrize("content,message", [
-    (None, "no such file"),
-    (b"", "empty"),
-    (b"hello, this is not CAD\n", "not a readable STEP"),
-    (np.random.default_rng(0).bytes(4000), "unknown file format"),  # (the same bytes in every process: xdist's
-], ids=["missing", "empty", "text", "random"])                       # workers must collect the same tests)
+@pytest.mark.parametrize(
+    "content,message",
+    [
+        (None, "no such file"),
+        (b"", "empty"),
+        (b"hello, this is not CAD\n", "not a readable STEP"),
+        (np.random.default_rng(0).bytes(4000), "unknown file format"),  # (the same bytes in every process: xdist's
+    ],
+    ids=["missing", "empty", "text", "random"],
+)  # workers must collect the same tests)
 def test_bad_files_give_one_clear_error(tmp_path, content, message):
     path = tmp_path / "bad.step" if content is not None and content[:1] == b"h" else tmp_path / "bad.xyz"
     if content is not None:

@@ -16,9 +16,8 @@ import sys
 import time
 from pathlib import Path
 
-import pytest
-
 import cli_fork
+import pytest
 from conftest import fixture_path
 
 CAP = fixture_path("sphere_cap")
@@ -81,17 +80,32 @@ def test_outputs_may_not_be_the_input_in_any_spelling(tmp_path):
         r = _cli("parametric", "in.step", "-o", "ok.step", *WRINKLE, "--report", out, cwd=tmp_path)
         assert "overwrite the input" in _one_line_exit2(r)
         assert not (tmp_path / "ok.step").exists()  # refused before any work
-    err = _one_line_exit2(_cli("geodesic", "in.step", "--start", "50,0,0", "--direction", "0,1,0", "--length", "5",
-                               "-o", "in.step", cwd=tmp_path))
+    err = _one_line_exit2(
+        _cli(
+            "geodesic",
+            "in.step",
+            "--start",
+            "50,0,0",
+            "--direction",
+            "0,1,0",
+            "--length",
+            "5",
+            "-o",
+            "in.step",
+            cwd=tmp_path,
+        )
+    )
     assert "--force" in err  # geodesic has --force now
     assert inp.read_bytes() == data
 
 
 def _batch_file(tmp_path, report_field=None):
     inp = _copy(tmp_path)
-    body = (f'[[job]]\nname = "a"\ninput = "{inp}"\noperator = "parametric"\nedges = [1]\noutput = "out/a.step"\n'
-            + (f'report = "{report_field}"\n' if report_field else "")
-            + 'parameters = { amplitude = 1.0, extent = 5.0, count = 4 }\n')
+    body = (
+        f'[[job]]\nname = "a"\ninput = "{inp}"\noperator = "parametric"\nedges = [1]\noutput = "out/a.step"\n'
+        + (f'report = "{report_field}"\n' if report_field else "")
+        + 'parameters = { amplitude = 1.0, extent = 5.0, count = 4 }\n'
+    )
     jf = tmp_path / "jobs.toml"
     jf.write_text(body)
     return jf, inp
@@ -162,8 +176,11 @@ def test_file_names_that_are_not_utf8(tmp_path):
     out = d + b"/r\xe9sultat.step"
     rep = d + b"/r\xe9port.json"
     shutil.copyfile(CAP, os.fsdecode(src))
-    r = subprocess.run([sys.executable, "-m", "wrinkle_cq", "parametric", src, "-o", out, *WRINKLE, "--report",
-                        rep], capture_output=True, timeout=300)
+    r = subprocess.run(
+        [sys.executable, "-m", "wrinkle_cq", "parametric", src, "-o", out, *WRINKLE, "--report", rep],
+        capture_output=True,
+        timeout=300,
+    )
     assert r.returncode == 0, r.stderr.decode("utf-8", "replace")
     assert os.path.getsize(out) > 1000 and json.loads(open(rep, "rb").read())["fit"]["max_deviation"] <= 0.01
     r = subprocess.run([sys.executable, "-m", "wrinkle_cq", "inspect", src], capture_output=True, timeout=300)
@@ -174,26 +191,67 @@ def test_file_names_that_are_not_utf8(tmp_path):
 # -------------------------------------------------- every parameter validated, with its range
 
 
-@pytest.mark.parametrize("args, say", [
-    (["energy", CAP, "-o", "X", "--edges", "1", "--extent", "5", "--beta", "1e300", "--threshold", "0.1"], "<= 100"),
-    (["parametric", CAP, "-o", "X", "--edges", "1", "--amplitude", "1e300", "--extent", "5", "--count", "4"],
-     "<= 10000"),
-    (["parametric", CAP, "-o", "X", "--edges", "1", "--amplitude", "1", "--extent", "inf", "--count", "4"], "extent"),
-    (["flatten", CAP, "-o", "X", "--cut", "abc"], "indices"),
-    (["flatten", CAP, "-o", "X", "--deflection", "-1"], "deflection"),
-    (["geodesic", CAP, "--start", "50,0,0", "--direction", "0,1,0", "--length", "1e9"], "<= 1e+06"),
-    (["batch", "J", "--workers", "0"], "workers"),
-    (["inspect", CAP, "--sew-tolerance", "-1"], "sew_tolerance"),
-    # issue 24 rows 7, 8, 17: numbers checked against the model's size
-    (["geodesic", CAP, "--start", "1e300,0,0", "--direction", "0,1,0", "--length", "5"], "not on the shell"),
-    (["geodesic", CAP, "--start", "50,0,0", "--direction", "0,0,0", "--length", "5"], "zero vector"),
-    (["geodesic", CAP, "--start", "50,0,0", "--direction", "0,1,0", "--length", "0"], "zero length"),
-    (["flatten", CAP, "-o", "X", "--deflection", "1e-300"], "times the size"),
-    (["parametric", CAP, "-o", "X", "--section", "0,0,1e300;0,0,1", "--amplitude", "1", "--extent", "5", "--count",
-      "4"], "from the model"),
-    (["parametric", CAP, "-o", "X", "--through", "1e300,0,0;0,1e300,0", "--amplitude", "1", "--extent", "5",
-      "--count", "4"], "from the model"),
-])
+@pytest.mark.parametrize(
+    "args, say",
+    [
+        (
+            ["energy", CAP, "-o", "X", "--edges", "1", "--extent", "5", "--beta", "1e300", "--threshold", "0.1"],
+            "<= 100",
+        ),
+        (
+            ["parametric", CAP, "-o", "X", "--edges", "1", "--amplitude", "1e300", "--extent", "5", "--count", "4"],
+            "<= 10000",
+        ),
+        (
+            ["parametric", CAP, "-o", "X", "--edges", "1", "--amplitude", "1", "--extent", "inf", "--count", "4"],
+            "extent",
+        ),
+        (["flatten", CAP, "-o", "X", "--cut", "abc"], "indices"),
+        (["flatten", CAP, "-o", "X", "--deflection", "-1"], "deflection"),
+        (["geodesic", CAP, "--start", "50,0,0", "--direction", "0,1,0", "--length", "1e9"], "<= 1e+06"),
+        (["batch", "J", "--workers", "0"], "workers"),
+        (["inspect", CAP, "--sew-tolerance", "-1"], "sew_tolerance"),
+        # issue 24 rows 7, 8, 17: numbers checked against the model's size
+        (["geodesic", CAP, "--start", "1e300,0,0", "--direction", "0,1,0", "--length", "5"], "not on the shell"),
+        (["geodesic", CAP, "--start", "50,0,0", "--direction", "0,0,0", "--length", "5"], "zero vector"),
+        (["geodesic", CAP, "--start", "50,0,0", "--direction", "0,1,0", "--length", "0"], "zero length"),
+        (["flatten", CAP, "-o", "X", "--deflection", "1e-300"], "times the size"),
+        (
+            [
+                "parametric",
+                CAP,
+                "-o",
+                "X",
+                "--section",
+                "0,0,1e300;0,0,1",
+                "--amplitude",
+                "1",
+                "--extent",
+                "5",
+                "--count",
+                "4",
+            ],
+            "from the model",
+        ),
+        (
+            [
+                "parametric",
+                CAP,
+                "-o",
+                "X",
+                "--through",
+                "1e300,0,0;0,1e300,0",
+                "--amplitude",
+                "1",
+                "--extent",
+                "5",
+                "--count",
+                "4",
+            ],
+            "from the model",
+        ),
+    ],
+)
 def test_numbers_out_of_range_are_refused_with_the_range(tmp_path, args, say):
     out = tmp_path / ("x.dxf" if args[0] == "flatten" else "x.step")
     args = [out if a == "X" else tmp_path / "j.toml" if a == "J" else a for a in args]
@@ -201,18 +259,28 @@ def test_numbers_out_of_range_are_refused_with_the_range(tmp_path, args, say):
     assert say in err, err
 
 
-@pytest.mark.parametrize("template, say", [
-    ("{stem.__class__.__base__.__subclasses__}", "no attribute"), ("{stem.__len__}", "no attribute"),
-    ("{stem!r}", "no conversions"), ("{stem[0]}", "no attribute"), ("{0}", "no attribute"), ("{}", "no attribute"),
-    ("{index:{stem}}", "holds a field"), ("{home}", "unknown field"),
-])
+@pytest.mark.parametrize(
+    "template, say",
+    [
+        ("{stem.__class__.__base__.__subclasses__}", "no attribute"),
+        ("{stem.__len__}", "no attribute"),
+        ("{stem!r}", "no conversions"),
+        ("{stem[0]}", "no attribute"),
+        ("{0}", "no attribute"),
+        ("{}", "no attribute"),
+        ("{index:{stem}}", "holds a field"),
+        ("{home}", "unknown field"),
+    ],
+)
 def test_templates_reach_no_python_object(tmp_path, template, say):
     """Issue 24 row 12: only {stem}, {name}, {operator}, {index}, with format specs."""
     from wrinkle_cq.apps.jobs import JobFileError, load_jobs
 
-    (tmp_path / "j.toml").write_text(f'input = "{CAP}"\noperator = "parametric"\nedges = [1]\n'
-                                     f'output = "out/{template}.step"\n'
-                                     'parameters = { amplitude = 1.0, extent = 5.0, count = 4 }\n')
+    (tmp_path / "j.toml").write_text(
+        f'input = "{CAP}"\noperator = "parametric"\nedges = [1]\n'
+        f'output = "out/{template}.step"\n'
+        'parameters = { amplitude = 1.0, extent = 5.0, count = 4 }\n'
+    )
     with pytest.raises(JobFileError, match=say):
         load_jobs(tmp_path / "j.toml")
 
@@ -220,9 +288,11 @@ def test_templates_reach_no_python_object(tmp_path, template, say):
 def test_templates_with_format_specs_still_work(tmp_path):
     from wrinkle_cq.apps.jobs import load_jobs
 
-    (tmp_path / "j.toml").write_text(f'input = "{CAP}"\noperator = "parametric"\nedges = [1]\nname = "cap"\n'
-                                     'output = "out/{stem:.6}-{name:>5}-{operator}-{index:03d}.step"\n'
-                                     'parameters = { amplitude = 1.0, extent = 5.0, count = 4 }\n')
+    (tmp_path / "j.toml").write_text(
+        f'input = "{CAP}"\noperator = "parametric"\nedges = [1]\nname = "cap"\n'
+        'output = "out/{stem:.6}-{name:>5}-{operator}-{index:03d}.step"\n'
+        'parameters = { amplitude = 1.0, extent = 5.0, count = 4 }\n'
+    )
     assert load_jobs(tmp_path / "j.toml")[0].output == tmp_path / "out" / "sphere-  cap-parametric-000.step"
 
 
@@ -233,9 +303,11 @@ def test_huge_and_tiny_vectors_are_normalised_not_overflowed(tmp_path):
 
     for n in ((0, 0, 1e300), (0, 0, 1e-300), (0, 0, 1)):
         assert Section((0, 0, 20), n).normal == (0.0, 0.0, 1.0)
-    assert Section((0, 0, 20), (1e300, 1e300, 0)).normal == pytest.approx((2 ** -0.5, 2 ** -0.5, 0.0), abs=1e-15)
-    runs = [_cli("geodesic", CAP, "--start", "50,0,0", "--direction", d, "--length", "5", "--json")
-            for d in ["0,1,0", "0,1e300,0", "0,1e-300,0"]]
+    assert Section((0, 0, 20), (1e300, 1e300, 0)).normal == pytest.approx((2**-0.5, 2**-0.5, 0.0), abs=1e-15)
+    runs = [
+        _cli("geodesic", CAP, "--start", "50,0,0", "--direction", d, "--length", "5", "--json")
+        for d in ["0,1,0", "0,1e300,0", "0,1e-300,0"]
+    ]
     assert [r.returncode for r in runs] == [0, 0, 0], [r.stderr for r in runs]
     pts = [json.loads(r.stdout)["points"] for r in runs]
     assert pts[1] == pts[0] and pts[2] == pts[0]
@@ -244,9 +316,11 @@ def test_huge_and_tiny_vectors_are_normalised_not_overflowed(tmp_path):
 def test_job_file_templates_and_numbers_are_bounded(tmp_path):
     from wrinkle_cq.apps.jobs import JobFileError, load_jobs
 
-    for body, say in (('output = "{index:>300000000}.step"', "too wide"),
-                      ('output = "' + "x" * 300 + '.step"', "bytes long"),
-                      ('output = "o.step"\nparameters = { amplitude = 1e300, extent = 5.0, count = 4 }', "<= 10000")):
+    for body, say in (
+        ('output = "{index:>300000000}.step"', "too wide"),
+        ('output = "' + "x" * 300 + '.step"', "bytes long"),
+        ('output = "o.step"\nparameters = { amplitude = 1e300, extent = 5.0, count = 4 }', "<= 10000"),
+    ):
         if "parameters" not in body:
             body += "\nparameters = { amplitude = 1.0, extent = 5.0, count = 4 }"
         (tmp_path / "j.toml").write_text(f'input = "{CAP}"\noperator = "parametric"\nedges = [1]\n{body}\n')
@@ -261,14 +335,32 @@ def test_a_job_curve_that_is_a_folder_or_a_fifo_gets_the_command_lines_message(t
     (tmp_path / "somefolder").mkdir()
     os.mkfifo(tmp_path / "fifo.step")
     (tmp_path / "empty.step").write_bytes(b"")
-    for name, say in (("somefolder", "is a folder"), ("fifo.step", "not a regular file"), ("empty.step", "empty"),
-                      ("missing.step", "no such file")):
-        (tmp_path / "j.toml").write_text(f'input = "{CAP}"\noperator = "parametric"\ncurve = "{name}"\n'
-                                         'output = "o.step"\nparameters = { amplitude = 1.0, extent = 5.0, count = 4 }\n')
+    for name, say in (
+        ("somefolder", "is a folder"),
+        ("fifo.step", "not a regular file"),
+        ("empty.step", "empty"),
+        ("missing.step", "no such file"),
+    ):
+        (tmp_path / "j.toml").write_text(
+            f'input = "{CAP}"\noperator = "parametric"\ncurve = "{name}"\n'
+            'output = "o.step"\nparameters = { amplitude = 1.0, extent = 5.0, count = 4 }\n'
+        )
         with pytest.raises(JobFileError, match=say):
             load_jobs(tmp_path / "j.toml")
-        r = _cli("parametric", CAP, "-o", tmp_path / "o.step", "--curve", tmp_path / name, "--amplitude", "1",
-                 "--extent", "5", "--count", "4")
+        r = _cli(
+            "parametric",
+            CAP,
+            "-o",
+            tmp_path / "o.step",
+            "--curve",
+            tmp_path / name,
+            "--amplitude",
+            "1",
+            "--extent",
+            "5",
+            "--count",
+            "4",
+        )
         assert say in _one_line_exit2(r)
 
 
@@ -314,9 +406,12 @@ def test_a_full_disk_is_a_one_line_error_and_leaves_nothing(tmp_path, small_disk
 def test_flatten_outputs_on_a_full_disk(tmp_path, small_disk, what):
     mnt, room = small_disk
     room(0)
-    args = {"dxf": ["-o", mnt / "p.dxf"], "svg": ["-o", tmp_path / "p.dxf", "--svg", mnt / "p.svg"],
-            "png": ["-o", tmp_path / "p.dxf", "--png", mnt / "p.png"],
-            "report": ["-o", tmp_path / "p.dxf", "--report", mnt / "r.json"]}[what]
+    args = {
+        "dxf": ["-o", mnt / "p.dxf"],
+        "svg": ["-o", tmp_path / "p.dxf", "--svg", mnt / "p.svg"],
+        "png": ["-o", tmp_path / "p.dxf", "--png", mnt / "p.png"],
+        "report": ["-o", tmp_path / "p.dxf", "--report", mnt / "r.json"],
+    }[what]
     _one_line_exit2(_cli("flatten", CAP, "--cut", "auto", *args))
     assert sorted(p.name for p in mnt.iterdir()) == ["filler"]
 
@@ -338,9 +433,26 @@ def test_a_full_disk_after_the_step_was_written_says_what_was_written(tmp_path, 
 def test_energy_plot_and_batch_report_on_a_full_disk(tmp_path, small_disk):
     mnt, room = small_disk
     room(0)
-    _one_line_exit2(_cli("energy", fixture_path("ellipsoid_mold"), "-o", tmp_path / "e.step", "--edges", "2,5,8,11",
-                         "--extent", "10", "--strips", "6", "--beta", "0.05", "--threshold", "0.1", "--plot",
-                         mnt / "k.png"))
+    _one_line_exit2(
+        _cli(
+            "energy",
+            fixture_path("ellipsoid_mold"),
+            "-o",
+            tmp_path / "e.step",
+            "--edges",
+            "2,5,8,11",
+            "--extent",
+            "10",
+            "--strips",
+            "6",
+            "--beta",
+            "0.05",
+            "--threshold",
+            "0.1",
+            "--plot",
+            mnt / "k.png",
+        )
+    )
     jf, _ = _batch_file(tmp_path)
     r = _cli("batch", jf, "--report", mnt / "batch.json", "--quiet", "--workers", "1")
     _one_line_exit2(r)
@@ -356,11 +468,17 @@ SIGNALS = pytest.mark.xdist_group("signals")
 
 def _batch_of(tmp_path, n=6, small=False):
     """A job file of ``n`` jobs on the shoe upper (seconds each), or on the sphere cap (``small``)."""
-    inp, edges, par = ((CAP, "[1]", "amplitude = 1.0, extent = 5.0, count = 4") if small else
-                       (fixture_path("shoe_upper"), "[3, 6, 9, 11]", "amplitude = 2.0, extent = 10.0, count = 10"))
-    lines = "\n".join(f'[[job]]\nname = "u{i}"\ninput = "{inp}"\noperator = "parametric"\n'
-                      f'edges = {edges}\noutput = "o/u{i}.step"\n'
-                      f'parameters = {{ {par} }}\n' for i in range(n))
+    inp, edges, par = (
+        (CAP, "[1]", "amplitude = 1.0, extent = 5.0, count = 4")
+        if small
+        else (fixture_path("shoe_upper"), "[3, 6, 9, 11]", "amplitude = 2.0, extent = 10.0, count = 10")
+    )
+    lines = "\n".join(
+        f'[[job]]\nname = "u{i}"\ninput = "{inp}"\noperator = "parametric"\n'
+        f'edges = {edges}\noutput = "o/u{i}.step"\n'
+        f'parameters = {{ {par} }}\n'
+        for i in range(n)
+    )
     jf = tmp_path / "jobs.toml"
     jf.write_text(lines)
     return jf
@@ -370,8 +488,12 @@ def _batch_of(tmp_path, n=6, small=False):
 @pytest.mark.parametrize("burst", ["two-sigterms", "sigints-10ms"])
 def test_repeated_signals_cannot_abort_the_clean_stop(tmp_path, burst):
     jf = _batch_of(tmp_path, n=12)
-    p = subprocess.Popen([sys.executable, "-m", "wrinkle_cq", "batch", str(jf), "--workers", "2", "--quiet"],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    p = subprocess.Popen(
+        [sys.executable, "-m", "wrinkle_cq", "batch", str(jf), "--workers", "2", "--quiet"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     t0 = time.monotonic()  # signal while the batch is under way: once its first job has finished
     while not list((tmp_path / "o").glob("u*.step")) and time.monotonic() - t0 < 120 and p.poll() is None:
         time.sleep(0.05)
@@ -404,8 +526,9 @@ def test_ctrl_c_while_starting_is_one_line(tmp_path):
         pytest.skip("the wrinkle-cq console script is not installed (pip install -e .)")
     for delay in (0.05, 0.3, 0.8, 1.0):
         for _ in range(5):
-            p = subprocess.Popen([str(exe), "inspect", str(CAP)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                 text=True)
+            p = subprocess.Popen(
+                [str(exe), "inspect", str(CAP)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+            )
             time.sleep(delay)
             p.send_signal(signal.SIGINT)
             out, err = p.communicate(timeout=60)
@@ -415,7 +538,7 @@ def test_ctrl_c_while_starting_is_one_line(tmp_path):
             if not (delay < 0.1 and before_launcher):
                 break
         if p.returncode == 0 or (delay < 0.1 and before_launcher):  # (finished already / never reached ours:
-            continue                                                  # a loaded machine, 5 times over)
+            continue  # a loaded machine, 5 times over)
         assert p.returncode == 130, (p.returncode, err)
         assert err.count("\n") == 1 and "Traceback" not in err, err
 
@@ -426,10 +549,32 @@ def test_sigterm_on_a_single_command_leaves_no_temporary_file(tmp_path):
         d = tmp_path / f"d{delay}"
         d.mkdir()
         # (the console script's entry: its handlers are in place while the package still loads)
-        p = subprocess.Popen([sys.executable, "-m", "wrinkle_cq_launcher", "parametric", str(fixture_path("shoe_upper")),
-                              "-o", str(d / "o.step"), "--edges", "3,6,9,11", "--amplitude", "2", "--extent", "10",
-                              "--count", "10", "--report", str(d / "r.json"), "--preview", str(d / "p.png")],
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        p = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "wrinkle_cq_launcher",
+                "parametric",
+                str(fixture_path("shoe_upper")),
+                "-o",
+                str(d / "o.step"),
+                "--edges",
+                "3,6,9,11",
+                "--amplitude",
+                "2",
+                "--extent",
+                "10",
+                "--count",
+                "10",
+                "--report",
+                str(d / "r.json"),
+                "--preview",
+                str(d / "p.png"),
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
         time.sleep(delay)
         p.send_signal(signal.SIGTERM)
         out, err = p.communicate(timeout=120)
@@ -452,8 +597,10 @@ def test_skip_existing_redoes_a_spoiled_output(tmp_path, spoil):
     from wrinkle_cq.apps.jobs import load_jobs
 
     inp = _copy(tmp_path)
-    body = (f'input = "{inp}"\noperator = "parametric"\nedges = [1]\noutput = "o.step"\nreport = "{{r}}"\n'
-            'parameters = { amplitude = 1.0, extent = 5.0, count = 4 }\n')
+    body = (
+        f'input = "{inp}"\noperator = "parametric"\nedges = [1]\noutput = "o.step"\nreport = "{{r}}"\n'
+        'parameters = { amplitude = 1.0, extent = 5.0, count = 4 }\n'
+    )
     jf = tmp_path / "j.toml"
     jf.write_text(body.replace("{r}", "r.json"))
     r = _cli("batch", jf, "--quiet", "--workers", "1")
@@ -535,8 +682,10 @@ def test_dangling_links_in_a_batch_are_refused_before_any_job(tmp_path, case):
         _dangling(tmp_path / "br.json", "out/a.step")
         extra = ["--report", tmp_path / "br.json"]
     jf = tmp_path / "jobs.toml"
-    jf.write_text(f'input = "{inp}"\noperator = "parametric"\nedges = [1]\noutput = "out/a.step"\n{report}'
-                  'parameters = { amplitude = 1.0, extent = 5.0, count = 4 }\n')
+    jf.write_text(
+        f'input = "{inp}"\noperator = "parametric"\nedges = [1]\noutput = "out/a.step"\n{report}'
+        'parameters = { amplitude = 1.0, extent = 5.0, count = 4 }\n'
+    )
     _one_line_exit2(_cli("batch", jf, *extra, "--quiet", "--workers", "1"))
     assert not [p for p in tmp_path.rglob("*") if p.is_file() and p.suffix in (".step", ".json") and p != inp]
 
@@ -578,8 +727,13 @@ def _ends_within(p, limit: float) -> None:
 
 def _start_batch(tmp_path, n=24):
     jf = _batch_of(tmp_path, n=n, small=True)
-    p = subprocess.Popen([sys.executable, "-m", "wrinkle_cq", "batch", str(jf), "--workers", "2", "--quiet"],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    p = subprocess.Popen(
+        [sys.executable, "-m", "wrinkle_cq", "batch", str(jf), "--workers", "2", "--quiet"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
     # under way: the first job has finished and both workers are busy
     assert _wait_for(lambda: list((tmp_path / "o").glob("u*.step")) or p.poll() is not None, 240) is not None
     assert p.poll() is None, p.communicate()
@@ -624,10 +778,30 @@ def test_sighup_on_a_single_command_is_a_clean_stop(tmp_path):
     for delay in (3.0, 4.0):
         d = tmp_path / f"d{delay}"
         d.mkdir()
-        p = subprocess.Popen([sys.executable, "-m", "wrinkle_cq_launcher", "parametric", str(fixture_path("shoe_upper")),
-                              "-o", str(d / "o.step"), "--edges", "3,6,9,11", "--amplitude", "2", "--extent", "10",
-                              "--count", "10", "--report", str(d / "r.json")],
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        p = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "wrinkle_cq_launcher",
+                "parametric",
+                str(fixture_path("shoe_upper")),
+                "-o",
+                str(d / "o.step"),
+                "--edges",
+                "3,6,9,11",
+                "--amplitude",
+                "2",
+                "--extent",
+                "10",
+                "--count",
+                "10",
+                "--report",
+                str(d / "r.json"),
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
         time.sleep(delay)
         p.send_signal(signal.SIGHUP)
         out, err = p.communicate(timeout=120)
@@ -640,10 +814,30 @@ def test_sighup_on_a_single_command_is_a_clean_stop(tmp_path):
 @SIGNALS
 @pytest.mark.parametrize("delay", [7.0])
 def test_sigterm_during_long_work_is_answered_within_2s(tmp_path, delay):
-    p = subprocess.Popen([sys.executable, "-m", "wrinkle_cq", "energy", str(fixture_path("ellipsoid_mold")), "-o",
-                          str(tmp_path / "e.step"), "--edges", "2,5,8,11", "--extent", "15", "--beta", "0.05",
-                          "--threshold", "0.1", "--strips", "5000"],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    p = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "wrinkle_cq",
+            "energy",
+            str(fixture_path("ellipsoid_mold")),
+            "-o",
+            str(tmp_path / "e.step"),
+            "--edges",
+            "2,5,8,11",
+            "--extent",
+            "15",
+            "--beta",
+            "0.05",
+            "--threshold",
+            "0.1",
+            "--strips",
+            "5000",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     time.sleep(delay)
     assert p.poll() is None  # (still working: minutes of it)
     p.send_signal(signal.SIGTERM)
@@ -679,8 +873,12 @@ write_atomic(sys.argv[2], write_to)
 def test_sigterm_inside_one_long_native_call_ends_the_process_within_2s(tmp_path):
     """Python cannot run its handler while the main thread is inside one OCCT call: the native
     watchdog thread ends the process (143) within about a second, removing the temporary file."""
-    p = subprocess.Popen([sys.executable, "-c", _LONG_NATIVE, str(CAP), str(tmp_path / "o.bin")],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    p = subprocess.Popen(
+        [sys.executable, "-c", _LONG_NATIVE, str(CAP), str(tmp_path / "o.bin")],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     assert p.stdout.readline() == "in\n"
     time.sleep(0.3)
     p.send_signal(signal.SIGTERM)
@@ -700,8 +898,11 @@ def test_temporaries_of_a_killed_run_are_removed_by_the_next_run_in_that_folder(
     ours_dead = tmp_path / f".o.step.wq-{host}-{dead.pid}-abcd_123.tmp"
     ours_live = tmp_path / f".o.step.wq-{host}-{os.getppid()}-abcd_123.tmp"  # (its writer still runs)
     other_host = tmp_path / f".o.step.wq-{'0' * 8 if host != '0' * 8 else '1' * 8}-{dead.pid}-abcd_123.tmp"
-    not_ours = [tmp_path / ".o.step.wq-abcd_123.tmp", tmp_path / f".o.step.wq-{host}-{dead.pid}-abc.tmp",
-                tmp_path / "o.step.tmp"]
+    not_ours = [
+        tmp_path / ".o.step.wq-abcd_123.tmp",
+        tmp_path / f".o.step.wq-{host}-{dead.pid}-abc.tmp",
+        tmp_path / "o.step.tmp",
+    ]
     for f in [ours_dead, ours_live, other_host, *not_ours]:
         f.write_bytes(b"partial")
     link = tmp_path / f".p.step.wq-{host}-{dead.pid}-abcd_124.tmp"
@@ -716,12 +917,17 @@ def test_temporaries_of_a_killed_run_are_removed_by_the_next_run_in_that_folder(
 # ------------------------------------------------------- the output's suffix decides its format
 
 
-@pytest.mark.parametrize("args", [
-    ["flatten", CAP, "--cut", "auto", "-o", "f.3dm"], ["flatten", CAP, "--cut", "auto", "-o", "f.step"],
-    ["parametric", CAP, "-o", "o.stl", *WRINKLE], ["parametric", CAP, "-o", "o.step.bak", *WRINKLE],
-    ["geodesic", CAP, "--start", "50,0,0", "--direction", "0,1,0", "--length", "5", "-o", "g.3dm"],
-    ["offset", CAP, "--edges", "1", "--distance", "5", "-o", "c.dxf"],
-])
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["flatten", CAP, "--cut", "auto", "-o", "f.3dm"],
+        ["flatten", CAP, "--cut", "auto", "-o", "f.step"],
+        ["parametric", CAP, "-o", "o.stl", *WRINKLE],
+        ["parametric", CAP, "-o", "o.step.bak", *WRINKLE],
+        ["geodesic", CAP, "--start", "50,0,0", "--direction", "0,1,0", "--length", "5", "-o", "g.3dm"],
+        ["offset", CAP, "--edges", "1", "--distance", "5", "-o", "c.dxf"],
+    ],
+)
 def test_an_output_suffix_the_command_cannot_write_is_refused_before_work(tmp_path, args):
     err = _one_line_exit2(_cli(*args, cwd=tmp_path))
     assert "cannot write a ." in err and "suffix deciding the format" in err
@@ -731,10 +937,16 @@ def test_an_output_suffix_the_command_cannot_write_is_refused_before_work(tmp_pa
 def test_a_job_output_suffix_the_operator_cannot_write_is_refused_before_any_job(tmp_path):
     from wrinkle_cq.apps.jobs import JobFileError, load_jobs
 
-    for op, out, par in (("parametric", "o.stl", "amplitude = 1.0, extent = 5.0, count = 4"), ("flatten", "f.3dm", ""),
-                         ("offset", "c.3dm", "distance = 5.0")):
-        (tmp_path / "j.toml").write_text(f'input = "{CAP}"\noperator = "{op}"\n' + ("" if op == "flatten" else
-                                         "edges = [1]\n") + f'output = "{out}"\nparameters = {{ {par} }}\n')
+    for op, out, par in (
+        ("parametric", "o.stl", "amplitude = 1.0, extent = 5.0, count = 4"),
+        ("flatten", "f.3dm", ""),
+        ("offset", "c.3dm", "distance = 5.0"),
+    ):
+        (tmp_path / "j.toml").write_text(
+            f'input = "{CAP}"\noperator = "{op}"\n'
+            + ("" if op == "flatten" else "edges = [1]\n")
+            + f'output = "{out}"\nparameters = {{ {par} }}\n'
+        )
         with pytest.raises(JobFileError, match="suffix deciding the format"):
             load_jobs(tmp_path / "j.toml")
 
@@ -742,10 +954,10 @@ def test_a_job_output_suffix_the_operator_cannot_write_is_refused_before_any_job
 def test_iges_and_brep_outputs_hold_what_the_step_output_holds(tmp_path):
     """``-o o.iges`` / ``o.brep`` write IGES / BREP (not STEP under another name): read back, the
     same faces with the same area as the STEP output of the same run (issue 24 row 13)."""
-    import wrinkle_cq as wq
     from OCP.BRepGProp import BRepGProp
     from OCP.GProp import GProp_GProps
 
+    import wrinkle_cq as wq
     from wrinkle_cq.geometry.topology import as_topods, faces_of
     from wrinkle_cq.io.formats import sniff
 
@@ -776,8 +988,12 @@ def test_messages_escape_what_the_terminal_cannot_encode(tmp_path):
     """``PYTHONIOENCODING=ascii`` and a name with é: the file is written and the command says so
     with the é escaped, exit 0 (it was exit 3, UnicodeEncodeError, after writing: row 10)."""
     env = {**os.environ, "PYTHONIOENCODING": "ascii"}
-    run = lambda *a: subprocess.run([sys.executable, "-m", "wrinkle_cq", *map(str, a)], capture_output=True,  # noqa: E731
-                                    cwd=tmp_path, env=env)
+    run = lambda *a: subprocess.run(  # noqa: E731
+        [sys.executable, "-m", "wrinkle_cq", *map(str, a)],
+        capture_output=True,  # noqa: E731
+        cwd=tmp_path,
+        env=env,
+    )
     r = run("parametric", CAP, "-o", "é.step", *WRINKLE)
     assert r.returncode == 0, r.stderr
     assert r.stdout.decode("ascii").rstrip().endswith("-> \\xe9.step") and (tmp_path / "é.step").exists()
@@ -795,8 +1011,11 @@ def test_a_job_file_from_process_substitution_is_refused_before_any_job(tmp_path
     which takes no files: refused before the job runs, with the option that helps."""
     jf, _ = _batch_file(tmp_path)
     text = jf.read_text().replace('output = "out/a.step"', f'output = "{tmp_path}/out/a.step"')
-    r = subprocess.run(["bash", "-c", f'"{sys.executable}" -m wrinkle_cq batch <(printf %s "$JOBS") --quiet '
-                                      f'--workers 1'], capture_output=True, env={**os.environ, "JOBS": text})
+    r = subprocess.run(
+        ["bash", "-c", f'"{sys.executable}" -m wrinkle_cq batch <(printf %s "$JOBS") --quiet --workers 1'],
+        capture_output=True,
+        env={**os.environ, "JOBS": text},
+    )
     err = _one_line_exit2(r)
     assert "takes no new files" in err and "give --report PATH" in err, err
     assert not (tmp_path / "out").exists()
@@ -835,11 +1054,18 @@ def _closed_port() -> int:
         return s.getsockname()[1]
 
 
-@pytest.mark.parametrize("address, say", [
-    ("nonsense", "not an address"), ("http://[::1", "not an address"), ("ftp://127.0.0.1:8786", "scheme"),
-    ("tcp://127.0.0.1:99999", "not an address"), ("tcp://127.0.0.1", "not an address"),
-    ("CLOSED", "cannot connect"), ("HTTP", "no Dask scheduler answered"),
-])
+@pytest.mark.parametrize(
+    "address, say",
+    [
+        ("nonsense", "not an address"),
+        ("http://[::1", "not an address"),
+        ("ftp://127.0.0.1:8786", "scheme"),
+        ("tcp://127.0.0.1:99999", "not an address"),
+        ("tcp://127.0.0.1", "not an address"),
+        ("CLOSED", "cannot connect"),
+        ("HTTP", "no Dask scheduler answered"),
+    ],
+)
 def test_dask_addresses_are_checked_before_any_work(tmp_path, http_port, address, say):
     """Issue 24 row 9: exit 2 with the address named, nothing written (it was exit 3)."""
     pytest.importorskip("distributed")
@@ -865,8 +1091,22 @@ def _under_ulimit_v(kib: int):
 def test_a_grid_too_large_for_ulimit_is_refused_before_allocating(tmp_path):
     """Issue 24 row 11: ``ulimit -v 3000000`` and ``--samples-t 8000``: exit 2 naming the soft
     limit (the check compared with physical memory only: exit 3, MemoryError)."""
-    r = subprocess.run([sys.executable, "-m", "wrinkle_cq", "parametric", str(CAP), "-o", str(tmp_path / "o.step"),
-                        *WRINKLE, "--samples-t", "8000"], capture_output=True, preexec_fn=_under_ulimit_v(3000000))
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "wrinkle_cq",
+            "parametric",
+            str(CAP),
+            "-o",
+            str(tmp_path / "o.step"),
+            *WRINKLE,
+            "--samples-t",
+            "8000",
+        ],
+        capture_output=True,
+        preexec_fn=_under_ulimit_v(3000000),
+    )
     err = _one_line_exit2(r)
     assert "ulimit -v" in err and "GiB" in err, err
     assert not any(tmp_path.iterdir())
@@ -875,13 +1115,15 @@ def test_a_grid_too_large_for_ulimit_is_refused_before_allocating(tmp_path):
 def test_a_memory_error_anywhere_is_exit_2_with_the_size_and_the_limit(tmp_path):
     """A MemoryError the checks did not foresee (here numpy's, under ``ulimit -v``) is one line,
     exit 2, with the size asked and the limit met."""
-    code = ("import sys, numpy as np\n"
-            "from wrinkle_cq.apps import cli\n"
-            "class A: debug = False\n"
-            "try:\n"
-            "    np.ones(2**40, np.uint8)\n"
-            "except MemoryError as exc:\n"
-            "    sys.exit(cli._failed(A(), exc))\n")
+    code = (
+        "import sys, numpy as np\n"
+        "from wrinkle_cq.apps import cli\n"
+        "class A: debug = False\n"
+        "try:\n"
+        "    np.ones(2**40, np.uint8)\n"
+        "except MemoryError as exc:\n"
+        "    sys.exit(cli._failed(A(), exc))\n"
+    )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, preexec_fn=_under_ulimit_v(3000000))
     err = _one_line_exit2(r)
     assert "out of memory (Unable to allocate 1.00 TiB" in err and "ulimit -v" in err, err

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import json
 
+import cli_fork
 import numpy as np
 import pytest
+from conftest import fixture_path
 
 import wrinkle_cq as wq
 from wrinkle_cq.wrinkle.offset import geodesic_offset, geodesic_offset_curve
-import cli_fork
-from conftest import fixture_path
 
 R = 50.0
 
@@ -38,7 +38,9 @@ def test_offset_crossing_seams_is_split_per_face_and_lies_on_the_shell(fixture_s
     assert len(edges) == 2 and oc.wire.IsClosed()
     assert oc.max_deviation <= 1e-5
     for a, b in zip(edges, edges[1:] + edges[:1]):  # consecutive edges meet on the seam
-        assert min((p - q).Length for p in (a.startPoint(), a.endPoint()) for q in (b.startPoint(), b.endPoint())) <= 1e-9
+        assert (
+            min((p - q).Length for p in (a.startPoint(), a.endPoint()) for q in (b.startPoint(), b.endPoint())) <= 1e-9
+        )
     # the loop is nearly a circle of radius ~45 mm: the offsets are ~2 pi (r +- 15) long
     r = wq.Shell(shape)
     loop_length = sum(r.edge_info(e).length for e in loop)
@@ -63,8 +65,19 @@ def _cli(*args):
 
 
 def test_cli_geodesic_and_offset(tmp_path):
-    r = _cli("geodesic", fixture_path("sphere_cap"), "--start", "50,0,0", "--direction", "0,1,1", "--length", "40", "--json",
-             "-o", tmp_path / "g.step")
+    r = _cli(
+        "geodesic",
+        fixture_path("sphere_cap"),
+        "--start",
+        "50,0,0",
+        "--direction",
+        "0,1,1",
+        "--length",
+        "40",
+        "--json",
+        "-o",
+        tmp_path / "g.step",
+    )
     assert r.returncode == 0, r.stderr
     g = json.loads(r.stdout)
     assert set(g) == {"points", "arclength", "faces", "stop"} and g["stop"] == "length"
@@ -73,18 +86,22 @@ def test_cli_geodesic_and_offset(tmp_path):
     n = np.cross([50, 0, 0], np.array([0, 1, 1]) / np.sqrt(2)) / 50
     assert np.abs(p @ n).max() < 1e-9  # a great circle
     assert len(wq.edges_of(wq.read_step(tmp_path / "g.step"))) == 1
-    r = _cli("offset", fixture_path("sphere_cap"), "--edges", "1", "--distance", "20", "-o", tmp_path / "o.step", "--json")
+    r = _cli(
+        "offset", fixture_path("sphere_cap"), "--edges", "1", "--distance", "20", "-o", tmp_path / "o.step", "--json"
+    )
     assert r.returncode == 0, r.stderr
     o = json.loads(r.stdout)
     assert set(o) >= {"points", "length", "faces", "distance", "side"}
     assert o["length"] == pytest.approx(2 * np.pi * R * np.cos(20 / R), rel=1e-7)
     # bad input: one line, exit 2
-    for args in (["geodesic", fixture_path("sphere_cap"), "--start", "0,0,500", "--direction", "1,0,0", "--length", "5"],
-                 ["geodesic", fixture_path("sphere_cap"), "--start", "50,0,0", "--direction", "1,0,0", "--length", "5"],
-                 ["geodesic", fixture_path("sphere_cap"), "--start", "50,0,0", "--direction", "0,1,0", "--length", "-5"],
-                 ["offset", fixture_path("sphere_cap"), "--edges", "1,2", "--distance", "5", "-o", tmp_path / "x.step"],
-                 ["offset", fixture_path("sphere_cap"), "--edges", "7", "--distance", "5", "-o", tmp_path / "x.step"],
-                 ["offset", fixture_path("sphere_cap"), "--edges", "1", "--distance", "5", "-o", fixture_path("sphere_cap")]):
+    for args in (
+        ["geodesic", fixture_path("sphere_cap"), "--start", "0,0,500", "--direction", "1,0,0", "--length", "5"],
+        ["geodesic", fixture_path("sphere_cap"), "--start", "50,0,0", "--direction", "1,0,0", "--length", "5"],
+        ["geodesic", fixture_path("sphere_cap"), "--start", "50,0,0", "--direction", "0,1,0", "--length", "-5"],
+        ["offset", fixture_path("sphere_cap"), "--edges", "1,2", "--distance", "5", "-o", tmp_path / "x.step"],
+        ["offset", fixture_path("sphere_cap"), "--edges", "7", "--distance", "5", "-o", tmp_path / "x.step"],
+        ["offset", fixture_path("sphere_cap"), "--edges", "1", "--distance", "5", "-o", fixture_path("sphere_cap")],
+    ):
         r = _cli(*args)
         assert r.returncode == 2, (args, r.stderr)
         assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr

@@ -51,14 +51,32 @@ def _declaration() -> Operator:
     import cadquery as cq
 
     return Operator(
-        "lift", lift, "the toy operator: faces moved up", "faces", SHAPE, ("faces", "amplitude", "keep_all", "note"),
-        report=lambda r: r.report, summary=lambda r: {"faces": r.report["faces"]},
+        "lift",
+        lift,
+        "the toy operator: faces moved up",
+        "faces",
+        SHAPE,
+        ("faces", "amplitude", "keep_all", "note"),
+        report=lambda r: r.report,
+        summary=lambda r: {"faces": r.report["faces"]},
         line=lambda r, out: f"lift: {r.report['faces']} face(s) up {r.report['amplitude']:g} mm -> {out}",
         kinds={"faces": "faces", "note": "file"},
-        cli=("<input>", "<faces>", "<body>", "<output:STEP file>", Flag("amplitude", "how far up, mm"),
-             Flag("keep_all", "move every face"), Flag("note", "a note file", "FILE"), "<report>", "<force>"),
-        method="lift", method_args=("amplitude",), shows=lambda r: [cq.Shape.cast(r.topods_shape)],
-        attach=lambda r: {"lifted": r})
+        cli=(
+            "<input>",
+            "<faces>",
+            "<body>",
+            "<output:STEP file>",
+            Flag("amplitude", "how far up, mm"),
+            Flag("keep_all", "move every face"),
+            Flag("note", "a note file", "FILE"),
+            "<report>",
+            "<force>",
+        ),
+        method="lift",
+        method_args=("amplitude",),
+        shows=lambda r: [cq.Shape.cast(r.topods_shape)],
+        attach=lambda r: {"lifted": r},
+    )
 
 
 @pytest.fixture
@@ -102,8 +120,22 @@ def test_toy_operator_on_the_command_line(toy, tmp_path):
 
     out = tmp_path / "lifted.step"
     (tmp_path / "n.txt").write_text("first line\nsecond\n")
-    args = build_parser().parse_args(["lift", str(FIXTURE), "-o", str(out), "--faces", "0", "--amplitude", "2.5",
-                                      "--report", str(tmp_path / "r.json"), "--note", str(tmp_path / "n.txt")])
+    args = build_parser().parse_args(
+        [
+            "lift",
+            str(FIXTURE),
+            "-o",
+            str(out),
+            "--faces",
+            "0",
+            "--amplitude",
+            "2.5",
+            "--report",
+            str(tmp_path / "r.json"),
+            "--note",
+            str(tmp_path / "n.txt"),
+        ]
+    )
     assert args.amplitude == 2.5 and args.faces == [0] and args.keep_all is False
     assert args.func(args) == 0
     z0, n0 = _zmin_faces(FIXTURE, 0)
@@ -115,8 +147,9 @@ def test_toy_operator_on_the_command_line(toy, tmp_path):
     assert rep["faces"] == 1 and rep["output"] == str(out) and rep["note"] == "first line"
     from wrinkle_cq.errors import OutputFileError
 
-    args = build_parser().parse_args(["lift", str(FIXTURE), "-o", str(tmp_path / "n.txt"), "--note",
-                                      str(tmp_path / "n.txt")])
+    args = build_parser().parse_args(
+        ["lift", str(FIXTURE), "-o", str(tmp_path / "n.txt"), "--note", str(tmp_path / "n.txt")]
+    )
     with pytest.raises(OutputFileError):  # the file a parameter names is an input: never written over
         args.func(args)
     assert (tmp_path / "n.txt").read_text() == "first line\nsecond\n"
@@ -129,8 +162,10 @@ def test_toy_operator_in_a_job_file(toy, tmp_path):
     from wrinkle_cq.apps.execute import run_job
     from wrinkle_cq.apps.jobs import JobFileError, load_jobs
 
-    (tmp_path / "job.toml").write_text(f'input = "{FIXTURE}"\noperator = "lift"\noutput = "out/"\n'
-                                       f'parameters = {{ amplitude = 4.0, keep_all = true, note = "notes/n.txt" }}\n')
+    (tmp_path / "job.toml").write_text(
+        f'input = "{FIXTURE}"\noperator = "lift"\noutput = "out/"\n'
+        f'parameters = {{ amplitude = 4.0, keep_all = true, note = "notes/n.txt" }}\n'
+    )
     (tmp_path / "notes").mkdir()
     (tmp_path / "notes" / "n.txt").write_text("from the job\n")
     (job,) = load_jobs(tmp_path / "job.toml")
@@ -140,17 +175,23 @@ def test_toy_operator_in_a_job_file(toy, tmp_path):
     assert r.summary == {"faces": _zmin_faces(FIXTURE)[1]}
     assert job.parameters["note"] == str(tmp_path / "notes" / "n.txt")  # (relative to the job file)
     assert _zmin_faces(job.output)[0] == pytest.approx(_zmin_faces(FIXTURE)[0] + 4.0, abs=1e-6)
-    (tmp_path / "bad.toml").write_text(f'input = "{FIXTURE}"\noperator = "lift"\noutput = "o.step"\n'
-                                       f'parameters = {{ amplitude = 0 }}\n')
+    (tmp_path / "bad.toml").write_text(
+        f'input = "{FIXTURE}"\noperator = "lift"\noutput = "o.step"\nparameters = {{ amplitude = 0 }}\n'
+    )
     with pytest.raises(JobFileError, match=r"parameters.amplitude.*must be a number > 0"):
         load_jobs(tmp_path / "bad.toml")
-    (tmp_path / "bad2.toml").write_text(f'input = "{FIXTURE}"\noperator = "lift"\noutput = "o.step"\n'
-                                        f'parameters = {{ count = 3 }}\n')
-    with pytest.raises(JobFileError, match=r"not a parameter of the lift operator \(known: faces, amplitude, keep_all, "
-                                            r"note\)"):
+    (tmp_path / "bad2.toml").write_text(
+        f'input = "{FIXTURE}"\noperator = "lift"\noutput = "o.step"\nparameters = {{ count = 3 }}\n'
+    )
+    with pytest.raises(
+        JobFileError,
+        match=r"not a parameter of the lift operator \(known: faces, amplitude, keep_all, "
+        r"note\)",
+    ):
         load_jobs(tmp_path / "bad2.toml")
-    (tmp_path / "bad3.toml").write_text(f'input = "{FIXTURE}"\noperator = "lift"\noutput = "o.step"\n'
-                                        f'parameters = {{ note = "missing.txt" }}\n')
+    (tmp_path / "bad3.toml").write_text(
+        f'input = "{FIXTURE}"\noperator = "lift"\noutput = "o.step"\nparameters = {{ note = "missing.txt" }}\n'
+    )
     with pytest.raises(JobFileError, match=r"parameters.note.*missing.txt: no such file"):
         load_jobs(tmp_path / "bad3.toml")
 

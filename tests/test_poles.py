@@ -4,14 +4,14 @@ both tracers, and a fan past the collapsed end of a loft."""
 
 from __future__ import annotations
 
+import cadquery as cq
 import numpy as np
 import pytest
-import cadquery as cq
 from OCP.BRepBuilderAPI import BRepBuilderAPI_NurbsConvert
 
 import wrinkle_cq as wq
-from wrinkle_cq.geodesics.tracer import Tracer, project_to_shell
 from wrinkle_cq.geodesics.poles import shell_poles
+from wrinkle_cq.geodesics.tracer import Tracer, project_to_shell
 
 R = 50.0
 
@@ -25,8 +25,9 @@ SPHERES = _spheres()
 
 
 def _starts(shell, lon, lat=0.0):
-    pts = np.column_stack([R * np.cos(lat) * np.cos(lon), R * np.cos(lat) * np.sin(lon),
-                           np.full(len(lon), R * np.sin(lat))])
+    pts = np.column_stack(
+        [R * np.cos(lat) * np.cos(lon), R * np.cos(lat) * np.sin(lon), np.full(len(lon), R * np.sin(lat))]
+    )
     faces, uvs = [], []
     for p in pts:
         fi, uv, _, _ = project_to_shell(shell, p)
@@ -71,8 +72,7 @@ def test_great_circles_grazing_the_pole(kind):
     tilt = np.pi / 2 - miss / R  # the great circle's highest latitude is 90 deg - tilt
     d = np.column_stack([-np.sin(lon) * np.cos(tilt), np.cos(lon) * np.cos(tilt), np.sin(tilt)])
     for compiled in (True, False):
-        for g, p in zip(Tracer(shell, compiled=compiled).trace(faces, uvs, d, np.full(len(lon), np.pi * R)),
-                        pts):
+        for g, p in zip(Tracer(shell, compiled=compiled).trace(faces, uvs, d, np.full(len(lon), np.pi * R)), pts):
             assert g.stop == "length"
             assert np.linalg.norm(g.end + p) <= 2e-8
 
@@ -119,7 +119,8 @@ def test_through_a_lofted_collapsed_end(tmp_path):
         assert np.linalg.norm(probe.points[k] - tip) <= 2 * poles.radius  # it went over the tip
         # the arc length at the tip: the hop's ends straddle it (straight line to 1e-12 there)
         s_tip = probe.arclength[k] + np.linalg.norm(tip - probe.points[k]) * np.sign(
-            np.dot(tip - probe.points[k], probe.tangents[k]))
+            np.dot(tip - probe.points[k], probe.tangents[k])
+        )
         g = tr.trace(np.array([fi]), uv[None], d[None], np.array([2 * s_tip]))[0]
         assert g.stop == "length"
         assert np.max(np.abs(g.points[:, 1])) <= 1e-9  # stays in the symmetry plane

@@ -60,7 +60,7 @@ def test_the_nearer_sphere_hides_the_farther_and_the_reference_agrees():
     yy, xx = np.nonzero(fast[0] >= 0)
     x = (xx + 0.5 - 0.5 * W) / scale
     y = (0.5 * H - (yy + 0.5)) / scale
-    front = (x - 6) ** 2 + y ** 2 < 5.5 ** 2  # inside the small sphere's disk: it is the one seen
+    front = (x - 6) ** 2 + y**2 < 5.5**2  # inside the small sphere's disk: it is the one seen
     assert np.all(fast[0][yy, xx][front] >= len(T1))
 
 
@@ -69,8 +69,14 @@ def test_render_writes_a_shaded_png_with_the_red_curve(tmp_path):
     R = 10.0
     t = np.linspace(0, 2 * np.pi, 200)
     equator = np.column_stack([R * np.cos(t), R * np.sin(t), np.zeros_like(t)])
-    out = pv.render(_sphere(r=R), tmp_path / "s.png", curves=[equator], title="a sphere", size=(600, 300),
-                    views=((30, -60), (90, 0)))
+    out = pv.render(
+        _sphere(r=R),
+        tmp_path / "s.png",
+        curves=[equator],
+        title="a sphere",
+        size=(600, 300),
+        views=((30, -60), (90, 0)),
+    )
     img = np.asarray(Image.open(io.BytesIO(out.read_bytes())).convert("RGB")).astype(int)
     assert img.shape == (300, 600, 3)
     red = (img[:, :, 0] > 180) & (img[:, :, 1] < 60) & (img[:, :, 2] < 60)

@@ -5,14 +5,14 @@ from __future__ import annotations
 
 import json
 
+import cli_fork
 import numpy as np
 import pytest
+from conftest import IGES_FIXTURES, ROOT, external, fixture_path
 from OCP.BRepCheck import BRepCheck_Analyzer
 
 import wrinkle_cq as wq
 from wrinkle_cq.io.shapes import read_model
-import cli_fork
-from conftest import IGES_FIXTURES, ROOT, external, fixture_path
 
 LOOSE = IGES_FIXTURES / "loose_upper.igs"
 
@@ -88,8 +88,20 @@ def test_loose_iges_is_wrinkled_and_flattened(tmp_path):
     p = wq.flatten(r, cut="auto")
     assert p.report["length_error"]["mean"] < 0.05 and p.report["area"]["flat"] > 0
     out = tmp_path / "w.step"
-    cp = _cli("parametric", LOOSE, "-o", out, "--edges", ",".join(map(str, top.edges)), "--amplitude", 2,
-              "--extent", 10, "--count", 10)
+    cp = _cli(
+        "parametric",
+        LOOSE,
+        "-o",
+        out,
+        "--edges",
+        ",".join(map(str, top.edges)),
+        "--amplitude",
+        2,
+        "--extent",
+        10,
+        "--count",
+        10,
+    )
     assert cp.returncode == 0, cp.stderr
     assert out.exists()
     cp = _cli("flatten", LOOSE, "--cut", "auto", "-o", tmp_path / "p.dxf")
@@ -136,8 +148,20 @@ def test_two_body_file_keeps_its_second_body_untouched(tmp_path):
     assert all(any(f.IsSame(g) for g in wq.faces_of(solids[0])) for f in box_in)
     assert r.report["fit"]["max_deviation"] <= 0.01
     # through the CLI and written to STEP: 2 bodies again
-    cp = _cli("parametric", fixture_path("two_bodies"), "-o", tmp_path / "w.step", "--edges", "1", "--amplitude", 1,
-              "--extent", 8, "--count", 12)
+    cp = _cli(
+        "parametric",
+        fixture_path("two_bodies"),
+        "-o",
+        tmp_path / "w.step",
+        "--edges",
+        "1",
+        "--amplitude",
+        1,
+        "--extent",
+        8,
+        "--count",
+        12,
+    )
     assert cp.returncode == 0, cp.stderr
     back = wq.Shell(wq.read_step(tmp_path / "w.step"))
     assert len(back.components) == 2
@@ -154,8 +178,13 @@ def test_two_bodies_keep_names_and_colours_in_a_batch(tmp_path):
 
     shape = wq.read_step(fixture_path("two_bodies"))
     src = tmp_path / "named.step"
-    write_step_with_metadata(shape, src, Metadata("pair", "MM", [FaceMeta(f, f"face{i}", (0.2, 0.1 * i, 0.6))
-                                                                 for i, f in enumerate(wq.faces_of(shape))]))
+    write_step_with_metadata(
+        shape,
+        src,
+        Metadata(
+            "pair", "MM", [FaceMeta(f, f"face{i}", (0.2, 0.1 * i, 0.6)) for i, f in enumerate(wq.faces_of(shape))]
+        ),
+    )
     assert sum(1 for fm in read_metadata(src).faces if fm.name) == 7
     named = wq.Shell(wq.read_step(src))  # (the XCAF writer may order the bodies differently)
     rim = [e for e in named.free_edges if abs(named.edge_info(e).midpoint[2]) < 1.0]
@@ -199,7 +228,6 @@ def test_fan_and_offset_across_the_periodic_seam_match_polyhedral_geodesics():
     converging at O(h^2); the offset curve passes the seam (points on both sides of it)."""
     pgd = pytest.importorskip("pygeodesic.geodesic")
     from scipy.spatial import cKDTree
-
     from test_geodesic_truth import _mesh
 
     def _interpolate(V, F, values, points):  # on the triangle that holds the point best
@@ -248,8 +276,10 @@ def test_chain_with_corners_is_refused_naming_the_corner():
     """The patchwork's outer loop has 90 deg corners: refused with the vertex, the two edges and
     the angle (the fold check said 'use <= 0 mm' before); never a limit of 0 mm."""
     shape = wq.read_step(fixture_path("patchwork"))
-    for call in (lambda: wq.parametric_wrinkle(shape, [0, 6, 12, 11, 10, 1], 1.0, 5.0, 10),
-                 lambda: wq.geodesic_offset(shape, [0, 6, 12, 11, 10, 1], 5.0)):
+    for call in (
+        lambda: wq.parametric_wrinkle(shape, [0, 6, 12, 11, 10, 1], 1.0, 5.0, 10),
+        lambda: wq.geodesic_offset(shape, [0, 6, 12, 11, 10, 1], 5.0),
+    ):
         with pytest.raises(wq.GeometryError) as exc:
             call()
         msg = str(exc.value)
@@ -266,11 +296,21 @@ def test_corner_refused_from_the_cli(tmp_path):
 
 
 def test_vector_options_take_negative_numbers_without_equals():
-    a = _cli("geodesic", fixture_path("sphere_cap"), "--start", "-50,0,0", "--direction", "-0,-1,1e-1", "--length", 10,
-             "--json")
+    a = _cli(
+        "geodesic",
+        fixture_path("sphere_cap"),
+        "--start",
+        "-50,0,0",
+        "--direction",
+        "-0,-1,1e-1",
+        "--length",
+        10,
+        "--json",
+    )
     assert a.returncode == 0, a.stderr
-    b = _cli("geodesic", fixture_path("sphere_cap"), "--start=-50,0,0", "--direction=-0,-1,1e-1", "--length", 10,
-             "--json")
+    b = _cli(
+        "geodesic", fixture_path("sphere_cap"), "--start=-50,0,0", "--direction=-0,-1,1e-1", "--length", 10, "--json"
+    )
     assert json.loads(a.stdout)["points"] == json.loads(b.stdout)["points"]
     bad = _cli("geodesic", fixture_path("sphere_cap"), "--start", "-50,0", "--direction", "0,1,0", "--length", 1)
     assert bad.returncode == 2 and "three" in bad.stderr

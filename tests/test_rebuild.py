@@ -4,7 +4,11 @@ import numpy as np
 import pytest
 
 from wrinkle_cq.wrinkle.rebuild import (
-    fit_patch, fit_patch_breaks, max_deviation, max_deviation_reference, split_at_breaks,
+    fit_patch,
+    fit_patch_breaks,
+    max_deviation,
+    max_deviation_reference,
+    split_at_breaks,
 )
 
 

@@ -9,14 +9,13 @@ from __future__ import annotations
 import base64
 import math
 
+import cli_fork
 import numpy as np
 import pytest
 
 import wrinkle_cq as wq
 from wrinkle_cq.io import opennurbs as on
 from wrinkle_cq.io.opennurbs import Edge, Face, Iso, Loop, LoopType, Trim, TrimType, Vertex
-
-import cli_fork
 
 r = pytest.importorskip("rhino3dm")
 
@@ -126,8 +125,21 @@ def test_3dm_on_the_command_line_inspect_and_wrinkle(tmp_path):
     assert info["faces"][0]["type"] == "nurbs" and len(info["free_chains"]) == 2
     top = max(info["free_chains"], key=lambda c: np.mean([info["edges"][e]["midpoint"][2] for e in c["edges"]]))
     out = tmp_path / "w.step"
-    run = cli_fork.run("parametric", path, "-o", out, "--edges", ",".join(map(str, top["edges"])), "--amplitude", "1",
-                       "--extent", "8", "--count", "6", text=True)
+    run = cli_fork.run(
+        "parametric",
+        path,
+        "-o",
+        out,
+        "--edges",
+        ",".join(map(str, top["edges"])),
+        "--amplitude",
+        "1",
+        "--extent",
+        "8",
+        "--count",
+        "6",
+        text=True,
+    )
     assert run.returncode == 0, run.stderr
     assert wq.Shell(wq.read_step(out)).n_faces >= 2
 
@@ -157,8 +169,12 @@ def test_names_and_colours_of_objects_survive_a_wrinkle(tmp_path):
     disc = r.ObjectAttributes()
     disc.Name, disc.LayerIndex = "disc", 0
     disc.ColorSource, disc.ObjectColor = r.ObjectColorSource.ColorFromObject, (20, 40, 220, 255)
-    m.Objects.AddBrep(r.Brep.CreateTrimmedPlane(r.Plane(r.Point3d(0, 0, 200), r.Vector3d(0, 0, 1)),
-                                                r.Circle(r.Point3d(0, 0, 200), 10.0).ToNurbsCurve()), disc)
+    m.Objects.AddBrep(
+        r.Brep.CreateTrimmedPlane(
+            r.Plane(r.Point3d(0, 0, 200), r.Vector3d(0, 0, 1)), r.Circle(r.Point3d(0, 0, 200), 10.0).ToNurbsCurve()
+        ),
+        disc,
+    )
     path = _write(m, tmp_path / "named.3dm")
     meta = read_metadata(path)
     assert [f.name for f in meta.faces] == ["Last Upper R", "disc"]
@@ -168,8 +184,21 @@ def test_names_and_colours_of_objects_survive_a_wrinkle(tmp_path):
     band_chains = [c for c in info["free_chains"] if all(info["edges"][e]["midpoint"][2] < 100 for e in c["edges"])]
     top = max(band_chains, key=lambda c: np.mean([info["edges"][e]["midpoint"][2] for e in c["edges"]]))
     out = tmp_path / "w.step"
-    run = cli_fork.run("parametric", path, "-o", out, "--edges", ",".join(map(str, top["edges"])), "--amplitude", "1",
-                       "--extent", "8", "--count", "6", text=True)
+    run = cli_fork.run(
+        "parametric",
+        path,
+        "-o",
+        out,
+        "--edges",
+        ",".join(map(str, top["edges"])),
+        "--amplitude",
+        "1",
+        "--extent",
+        "8",
+        "--count",
+        "6",
+        text=True,
+    )
     assert run.returncode == 0, run.stderr
     names = {f.name for f in read_metadata(out).faces}
     assert names - {None} == {"Last Upper R", "disc"}  # (the wrinkled patch is new: it lies on no input face)
@@ -202,12 +231,21 @@ def test_write_3dm_round_trips_exactly_and_keeps_names(tmp_path):
 def test_wrinkled_patch_and_the_whole_result_to_3dm(tmp_path):
     from conftest import fixture_path
 
-    args = ["parametric", fixture_path("shoe_upper"), "--edges", "3,6,9,11", "--amplitude", "2", "--extent", "10",
-            "--count", "10"]
+    args = [
+        "parametric",
+        fixture_path("shoe_upper"),
+        "--edges",
+        "3,6,9,11",
+        "--amplitude",
+        "2",
+        "--extent",
+        "10",
+        "--count",
+        "10",
+    ]
     run = cli_fork.run(*args, "-o", tmp_path / "patch.3dm", "--patch-only", text=True)
     assert run.returncode == 0, run.stderr
-    ref = wq.parametric_wrinkle(wq.read_step(fixture_path("shoe_upper")), [3, 6, 9, 11], 2.0, 10.0, 10,
-                                patch_only=True)
+    ref = wq.parametric_wrinkle(wq.read_step(fixture_path("shoe_upper")), [3, 6, 9, 11], 2.0, 10.0, 10, patch_only=True)
     back = wq.Shell(wq.read_3dm(tmp_path / "patch.3dm"))
     fs, rs = back.surface(0), wq.Shell(ref.patch).surface(0)
     u0, u1, v0, v1 = rs.uv_bounds
@@ -304,18 +342,24 @@ def _check_topology_kept(shape, path, tables):
     back = wq.read_model(path, sew_tolerance=0).shape
     mine, theirs = wq.Shell(back), wq.Shell(shape)
     assert BRepCheck_Analyzer(back).IsValid()
-    mated = sum(1 for t in tables for trims in [[tr for tr in t.trims if tr.edge >= 0]]
-                for e, n in Counter(tr.edge for tr in trims).items()
-                if n == 2 and len({t.loops[tr.loop].face for tr in trims if tr.edge == e}) == 2)
+    mated = sum(
+        1
+        for t in tables
+        for trims in [[tr for tr in t.trims if tr.edge >= 0]]
+        for e, n in Counter(tr.edge for tr in trims).items()
+        if n == 2 and len({t.loops[tr.loop].face for tr in trims if tr.edge == e}) == 2
+    )
     shared = [e for e in range(mine.n_edges) if len(set(mine.edge_info(e).faces)) == 2]
     assert len(shared) == mated
     assert len(mine.components) == len(theirs.components)
     assert len(mine.free_edges) == len(theirs.free_edges)
 
 
-@pytest.mark.parametrize("name, args", [("sphere_cap", ([1], 1.0, 5.0, 4)),
-                                        ("shoe_upper", ([3, 6, 9, 11], 2.0, 10.0, 10))],
-                         ids=["sphere-cap", "fig9-upper"])
+@pytest.mark.parametrize(
+    "name, args",
+    [("sphere_cap", ([1], 1.0, 5.0, 4)), ("shoe_upper", ([3, 6, 9, 11], 2.0, 10.0, 10))],
+    ids=["sphere-cap", "fig9-upper"],
+)
 def test_spliced_wrinkle_results_to_3dm(tmp_path, name, args):
     """The spliced results (the wrinkled patch in the trimmed shell) written whole: one valid
     Brep (polysurface) with its faces mated along their shared edges."""
@@ -328,12 +372,15 @@ def test_spliced_wrinkle_results_to_3dm(tmp_path, name, args):
 
 
 def _primitive(kind):
-    from OCP.BRepAlgoAPI import BRepAlgoAPI_Cut
-    from OCP.BRepPrimAPI import BRepPrimAPI_MakeBox, BRepPrimAPI_MakeCylinder, BRepPrimAPI_MakeSphere, \
-        BRepPrimAPI_MakeTorus
-    from OCP.gp import gp_Ax2, gp_Dir, gp_Pnt
-
     from conftest import fixture_path
+    from OCP.BRepAlgoAPI import BRepAlgoAPI_Cut
+    from OCP.BRepPrimAPI import (
+        BRepPrimAPI_MakeBox,
+        BRepPrimAPI_MakeCylinder,
+        BRepPrimAPI_MakeSphere,
+        BRepPrimAPI_MakeTorus,
+    )
+    from OCP.gp import gp_Ax2, gp_Dir, gp_Pnt
 
     tilted = gp_Ax2(gp_Pnt(1, 2, 3), gp_Dir(0.3, -0.2, 1.0), gp_Dir(1.0, 0.0, 0.3))
     if kind == "holed-plate":
@@ -348,9 +395,16 @@ def _primitive(kind):
     return wq.read_step(fixture_path("sphere_cap")).wrapped
 
 
-@pytest.mark.parametrize("kind, trims", [("holed-plate", {"mated"}), ("cylinder", {"seam", "mated"}),
-                                         ("sphere", {"seam", "singular"}), ("torus", {"seam"}),
-                                         ("sphere-cap", {"seam", "boundary"})])
+@pytest.mark.parametrize(
+    "kind, trims",
+    [
+        ("holed-plate", {"mated"}),
+        ("cylinder", {"seam", "mated"}),
+        ("sphere", {"seam", "singular"}),
+        ("torus", {"seam"}),
+        ("sphere-cap", {"seam", "boundary"}),
+    ],
+)
 def test_faces_with_holes_seams_and_poles_to_3dm(tmp_path, kind, trims):
     """A plate with a hole (an inner loop), a cylinder (a seam; its caps mated to it), a sphere
     (a seam, its poles singular trims), a torus (seams both ways), the sphere cap fixture."""
@@ -420,7 +474,7 @@ def test_write_3dm_keeps_the_inputs_other_objects_and_layers(tmp_path):
     assert by_type["Point"].Geometry.Location.DistanceTo(r.Point3d(25.4, 25.4, 25.4)) <= 1e-12
 
 
-# --------------------------------------------------------------------------- wrinkle_cq.io.opennurbs: Breps of any topology
+# --------------------------------------------------------------------------- wrinkle_cq.io.opennurbs: Breps of any topology  # noqa: E501
 # (rhino3dm Breps with trimmed curved faces, written as openNURBS archive records and decoded)
 
 REL = 1e-6  # relative area agreement asked for
@@ -442,8 +496,7 @@ def bent_patch(u0=0.0, u1=1.0, shift=0.0):
     for i in range(4):
         for j in range(4):
             x, y = 2.0 * (i / 3.0) + shift, 2.0 * j / 3.0
-            z = 0.8 * math.sin(math.pi * (i / 3.0 + shift / 2.0) / 1.0) * math.sin(math.pi * j / 3.0) \
-                + 0.15 * x * y
+            z = 0.8 * math.sin(math.pi * (i / 3.0 + shift / 2.0) / 1.0) * math.sin(math.pi * j / 3.0) + 0.15 * x * y
             ns.Points[i, j] = r.Point4d(x, y, z, 1.0)
     for k in range(6):
         ns.KnotsU[k] = u0 if k < 3 else u1
@@ -581,6 +634,7 @@ def sample_consistency(brep_tables, n=200):
     edge curve (OCCT projection onto the edge's curve, converted exactly)."""
     from OCP.GeomAPI import GeomAPI_ProjectPointOnCurve
     from OCP.gp import gp_Pnt
+
     from wrinkle_cq.io.rhino import bspline_curve
 
     t = brep_tables
@@ -606,12 +660,17 @@ def sample_consistency(brep_tables, n=200):
 
 def _roundtrip(brep):
     t = on.parse_brep(brep)
-    assert on.check_parts(t.surfaces, t.curves3d, t.curves2d, t.vertices, t.edges, t.trims, t.loops,
-                              t.faces, 1e-12) == []
+    assert (
+        on.check_parts(t.surfaces, t.curves3d, t.curves2d, t.vertices, t.edges, t.trims, t.loops, t.faces, 1e-12) == []
+    )
     b2 = on.build_brep(t.surfaces, t.curves3d, t.curves2d, t.vertices, t.edges, t.trims, t.loops, t.faces)
     assert_valid(b2)
-    assert (len(b2.Faces), len(b2.Edges), len(b2.Vertices), len(b2.Surfaces)) == \
-        (len(brep.Faces), len(brep.Edges), len(brep.Vertices), len(brep.Surfaces))
+    assert (len(b2.Faces), len(b2.Edges), len(b2.Vertices), len(b2.Surfaces)) == (
+        len(brep.Faces),
+        len(brep.Edges),
+        len(brep.Vertices),
+        len(brep.Surfaces),
+    )
     for fi in range(len(brep.Faces)):
         f0, f1 = brep.Faces[fi], b2.Faces[fi]
         assert len(f0.Loops) == len(f1.Loops)
@@ -632,8 +691,16 @@ def _roundtrip(brep):
         face = next(f for f in t.faces if tr.loop in f.loops)
         assert on._iso(t.curves2d[tr.curve], t.surfaces[face.surface]) == tr.iso
     # so are the trim types computed from the topology; and dicts work as parts
-    b3 = on.build_brep(t.surfaces, t.curves3d, t.curves2d, [v.__dict__ for v in t.vertices], t.edges,
-                           [Trim(**{**tr.__dict__, "iso": None, "type": None}) for tr in t.trims], t.loops, t.faces)
+    b3 = on.build_brep(
+        t.surfaces,
+        t.curves3d,
+        t.curves2d,
+        [v.__dict__ for v in t.vertices],
+        t.edges,
+        [Trim(**{**tr.__dict__, "iso": None, "type": None}) for tr in t.trims],
+        t.loops,
+        t.faces,
+    )
     assert_valid(b3)
     t3 = on.parse_brep(b3)
     assert [(tr.iso, tr.type) for tr in t3.trims] == [(tr.iso, tr.type) for tr in t.trims]
@@ -653,20 +720,25 @@ def test_roundtrip_trimmed_plane_bytes():
     assert len(t.trims) == 1 and t.trims[0].type == TrimType.boundary
     d = brep.Encode()
     raw = base64.b64decode(d["data"])
-    rec = on.brep_record(t.surfaces, t.curves3d, t.curves2d, t.vertices, t.edges, t.trims, t.loops,
-                             t.faces, archive3dm=d["archive3dm"])
+    rec = on.brep_record(
+        t.surfaces, t.curves3d, t.curves2d, t.vertices, t.edges, t.trims, t.loops, t.faces, archive3dm=d["archive3dm"]
+    )
     assert len(rec) == len(raw)
     diff = [i for i in range(len(raw)) if raw[i] != rec[i]]
     # the differing bytes lie in: trim legacy tolerances + trim table CRC, and the bbox
     assert len(diff) <= 40, diff
 
 
-@pytest.mark.parametrize("make", [
-    lambda: r.Brep.CreateFromSurface(bent_patch()),
-    lambda: r.Brep.CreateFromSphere(r.Sphere(r.Point3d(1, 2, 3), 2.5)),
-    lambda: r.Brep.CreateFromBoundingBox(r.BoundingBox(r.Point3d(0, 0, 0), r.Point3d(1, 2, 3))),
-    lambda: r.Brep.CreateFromCylinder(r.Cylinder(r.Circle(2.0), 3.0), True, True),
-], ids=["surface", "sphere", "box", "capped-cylinder"])
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: r.Brep.CreateFromSurface(bent_patch()),
+        lambda: r.Brep.CreateFromSphere(r.Sphere(r.Point3d(1, 2, 3), 2.5)),
+        lambda: r.Brep.CreateFromBoundingBox(r.BoundingBox(r.Point3d(0, 0, 0), r.Point3d(1, 2, 3))),
+        lambda: r.Brep.CreateFromCylinder(r.Cylinder(r.Circle(2.0), 3.0), True, True),
+    ],
+    ids=["surface", "sphere", "box", "capped-cylinder"],
+)
 def test_roundtrip_other_breps(make):
     """Seam, singular and mated trims, closed edges, several faces: parsed and rebuilt."""
     brep = make()
@@ -686,12 +758,16 @@ def disk_brep(reversed_face=False):
     assert dev < 1e-9
     p = c3.PointAtStart
     brep = on.build_brep(
-        surfaces=[ns], curves3d=[c3], curves2d=[c2],
+        surfaces=[ns],
+        curves3d=[c3],
+        curves2d=[c2],
         vertices=[Vertex((p.X, p.Y, p.Z), 0.0)],
         edges=[Edge(0, 0, 0, 1e-9)],
         trims=[Trim(0, 0, False, 0, TrimType.boundary)],
         loops=[Loop(0, LoopType.outer, [0])],
-        faces=[Face(0, [0], reversed_face)], check_tolerance=1e-9)
+        faces=[Face(0, [0], reversed_face)],
+        check_tolerance=1e-9,
+    )
     return brep, ns, c2
 
 
@@ -741,13 +817,18 @@ def holed_brep():
     ph = hole3d.PointAtStart
     vertices = [Vertex((p.X, p.Y, p.Z)) for p in pts] + [Vertex((ph.X, ph.Y, ph.Z))]
     edges = [Edge(i, i, (i + 1) % 4, 1e-9) for i in range(4)] + [Edge(4, 4, 4, 1e-9)]
-    trims = [Trim(i, i, False, 0, TrimType.boundary) for i in range(4)] + \
-            [Trim(4, 4, True, 1, TrimType.boundary)]
+    trims = [Trim(i, i, False, 0, TrimType.boundary) for i in range(4)] + [Trim(4, 4, True, 1, TrimType.boundary)]
     brep = on.build_brep(
-        surfaces=[ns], curves3d=sides3d + [hole3d], curves2d=sides2d + [hole_cw],
-        vertices=vertices, edges=edges, trims=trims,
+        surfaces=[ns],
+        curves3d=sides3d + [hole3d],
+        curves2d=sides2d + [hole_cw],
+        vertices=vertices,
+        edges=edges,
+        trims=trims,
         loops=[Loop(0, LoopType.outer, [0, 1, 2, 3]), Loop(0, LoopType.inner, [4])],
-        faces=[Face(0, [0, 1])], check_tolerance=1e-9)
+        faces=[Face(0, [0, 1])],
+        check_tolerance=1e-9,
+    )
     return brep, ns, sides2d, hole_ccw
 
 
@@ -787,8 +868,7 @@ def two_face_brep(skewed=False):
     # face 1 on s1 (ccw): W side reversed (v 1 -> 0) is the shared edge, then S side,
     # then a line from (1, 0) to (0.6, 1)... made simple: S side (0,0)->(1,0),
     # cut (1,0)->(0.5,1), N part (0.5,1)->(0,1), W side (0,1)->(0,0)
-    f1_2d = [uv_line((0, 0), (1, 0)), uv_line((1, 0), (0.5, 1)), uv_line((0.5, 1), (0, 1)),
-             uv_line((0, 1), (0, 0))]
+    f1_2d = [uv_line((0, 0), (1, 0)), uv_line((1, 0), (0.5, 1)), uv_line((0.5, 1), (0, 1)), uv_line((0, 1), (0, 0))]
     if skewed:
         f1_2d[3] = r.NurbsCurve.Create(False, 2, [r.Point3d(0, 1, 0), r.Point3d(0, 0.8, 0), r.Point3d(0, 0, 0)])
         assert f1_2d[3].ChangeDimension(2)
@@ -806,24 +886,41 @@ def two_face_brep(skewed=False):
     pts0 = [s0.PointAt(*c) for c in sq]
     p_cut = s1.PointAt(0.5, 1.0)
     p_s1e = s1.PointAt(1.0, 0.0)
-    vertices = [Vertex((p.X, p.Y, p.Z)) for p in pts0] + [Vertex((p_s1e.X, p_s1e.Y, p_s1e.Z)),
-                                                          Vertex((p_cut.X, p_cut.Y, p_cut.Z))]
+    vertices = [Vertex((p.X, p.Y, p.Z)) for p in pts0] + [
+        Vertex((p_s1e.X, p_s1e.Y, p_s1e.Z)),
+        Vertex((p_cut.X, p_cut.Y, p_cut.Z)),
+    ]
     # s1's (0,0) is s0's (1,0) = vertex 1; s1's (0,1) is s0's (1,1) = vertex 2
-    edges = [Edge(0, 0, 1, 1e-9), Edge(1, 1, 2, 1e-9), Edge(2, 2, 3, 1e-9), Edge(3, 3, 0, 1e-9),
-             Edge(4, 1, 4, 1e-9), Edge(5, 4, 5, 1e-9), Edge(6, 5, 2, 1e-9)]
-    trims = [Trim(0, 0, False, 0, TrimType.boundary),
-             Trim(1, 1, False, 0, TrimType.mated),
-             Trim(2, 2, False, 0, TrimType.boundary),
-             Trim(3, 3, False, 0, TrimType.boundary),
-             Trim(4, 4, False, 1, TrimType.boundary),
-             Trim(5, 5, False, 1, TrimType.boundary),
-             Trim(6, 6, False, 1, TrimType.boundary),
-             Trim(7, 1, True, 1, TrimType.mated)]  # s1's W side, v 1 -> 0: against edge 1
+    edges = [
+        Edge(0, 0, 1, 1e-9),
+        Edge(1, 1, 2, 1e-9),
+        Edge(2, 2, 3, 1e-9),
+        Edge(3, 3, 0, 1e-9),
+        Edge(4, 1, 4, 1e-9),
+        Edge(5, 4, 5, 1e-9),
+        Edge(6, 5, 2, 1e-9),
+    ]
+    trims = [
+        Trim(0, 0, False, 0, TrimType.boundary),
+        Trim(1, 1, False, 0, TrimType.mated),
+        Trim(2, 2, False, 0, TrimType.boundary),
+        Trim(3, 3, False, 0, TrimType.boundary),
+        Trim(4, 4, False, 1, TrimType.boundary),
+        Trim(5, 5, False, 1, TrimType.boundary),
+        Trim(6, 6, False, 1, TrimType.boundary),
+        Trim(7, 1, True, 1, TrimType.mated),
+    ]  # s1's W side, v 1 -> 0: against edge 1
     brep = on.build_brep(
-        surfaces=[s0, s1], curves3d=c3, curves2d=c2 + f1_2d,
-        vertices=vertices, edges=edges, trims=trims,
+        surfaces=[s0, s1],
+        curves3d=c3,
+        curves2d=c2 + f1_2d,
+        vertices=vertices,
+        edges=edges,
+        trims=trims,
         loops=[Loop(0, LoopType.outer, [0, 1, 2, 3]), Loop(1, LoopType.outer, [4, 5, 6, 7])],
-        faces=[Face(0, [0]), Face(1, [1])], check_tolerance=1e-9)
+        faces=[Face(0, [0]), Face(1, [1])],
+        check_tolerance=1e-9,
+    )
     loops_occ = [[[(c, False) for c in c2]], [[(c, False) for c in f1_2d]]]
     return brep, (g0, g1), loops_occ
 
@@ -918,9 +1015,16 @@ def test_check_parts_finds_problems():
     ns = bent_patch()
     c2 = uv_circle(0.5, 0.5, 0.3, reverse=True)  # clockwise: wrong for an outer loop
     c3, _ = edge_curve3d(occ_surface(ns), uv_circle(0.5, 0.5, 0.3))
-    parts = dict(surfaces=[ns], curves3d=[c3], curves2d=[c2], vertices=[Vertex((9.0, 9.0, 9.0))],
-                 edges=[Edge(0, 0, 0)], trims=[Trim(0, 0, True, 0)], loops=[Loop(0, LoopType.outer, [0])],
-                 faces=[Face(0, [0])])
+    parts = dict(
+        surfaces=[ns],
+        curves3d=[c3],
+        curves2d=[c2],
+        vertices=[Vertex((9.0, 9.0, 9.0))],
+        edges=[Edge(0, 0, 0)],
+        trims=[Trim(0, 0, True, 0)],
+        loops=[Loop(0, LoopType.outer, [0])],
+        faces=[Face(0, [0])],
+    )
     problems = on.check_parts(**parts, tolerance=1e-9)
     assert any("clockwise" in p for p in problems)
     assert any("edge 0" in p for p in problems) and any("trim 0" in p for p in problems)

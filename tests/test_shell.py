@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
+import cadquery as cq
 import numpy as np
 import pytest
-import cadquery as cq
 from OCP.BRep import BRep_Tool
 
 import wrinkle_cq as wq
@@ -23,7 +23,7 @@ def test_box_adjacency_and_chains():
     assert chain.closed and sorted(chain.edges) == [0, 1, 2, 3]
     # consecutive edges share a vertex, in the stated directions
     ends = [top.vertices(e) if fwd else top.vertices(e)[::-1] for e, fwd in zip(chain.edges, chain.forward)]
-    for (a0, a1), (b0, b1) in zip(ends, ends[1:] + ends[:1]):
+    for (a0, a1), (b0, b1) in zip(ends, ends[1:] + ends[:1]):  # noqa: B007
         assert a1 == b0
 
 
@@ -50,6 +50,7 @@ def test_seams_degenerated_and_pcurves():
     seam = [e for e in range(cyl.n_edges) if cyl.is_seam(e)][0]
     assert cyl.neighbours(0, seam) == [0]
     from OCP.TopAbs import TopAbs_FORWARD, TopAbs_REVERSED
+
     a, f0, l0 = cyl.pcurve(seam, 0, TopAbs_FORWARD)
     b, f1, l1 = cyl.pcurve(seam, 0, TopAbs_REVERSED)
     ua, ub = a.Value(0.5 * (f0 + l0)).X(), b.Value(0.5 * (f1 + l1)).X()

@@ -10,12 +10,12 @@ import shutil
 import sys
 from types import SimpleNamespace
 
+import cli_fork
 import numpy as np
 import pytest
-
-import cli_fork
-import wrinkle_cq as wq
 from conftest import ROOT, fixture_path
+
+import wrinkle_cq as wq
 
 sys.path.insert(0, str(ROOT / "examples" / "size_run"))
 import make_lasts  # noqa: E402
@@ -144,14 +144,53 @@ def test_c_and_faces_in_words(lasts):
 def test_cli_words_and_one_line_refusals(lasts, tmp_path):
     def run(*a):
         return cli_fork.run(*a, text=True)  # python -m wrinkle_cq ARGS, forked warm
-    r = run("offset", lasts[36], "-o", tmp_path / "o.step", "--free-chain", "<Z", "--body", "Last Upper R",
-            "--distance", "16")
+
+    r = run(
+        "offset",
+        lasts[36],
+        "-o",
+        tmp_path / "o.step",
+        "--free-chain",
+        "<Z",
+        "--body",
+        "Last Upper R",
+        "--distance",
+        "16",
+    )
     assert r.returncode == 0, r.stderr
-    r = run("parametric", lasts[36], "-o", tmp_path / "w.3dm", "--free-chain", ">Z", "--body", "Upper",
-            "--amplitude", 2, "--extent", 10, "--count", 10)
+    r = run(
+        "parametric",
+        lasts[36],
+        "-o",
+        tmp_path / "w.3dm",
+        "--free-chain",
+        ">Z",
+        "--body",
+        "Upper",
+        "--amplitude",
+        2,
+        "--extent",
+        10,
+        "--count",
+        10,
+    )
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "no face or body is named 'Upper'" in r.stderr
-    r = run("parametric", lasts[36], "-o", tmp_path / "w.3dm", "--edges", 1, "--body", "Last Upper R",
-            "--amplitude", 2, "--extent", 10, "--count", 10)
+    r = run(
+        "parametric",
+        lasts[36],
+        "-o",
+        tmp_path / "w.3dm",
+        "--edges",
+        1,
+        "--body",
+        "Last Upper R",
+        "--amplitude",
+        2,
+        "--extent",
+        10,
+        "--count",
+        10,
+    )
     assert r.returncode == 2 and "--free-chain" in r.stderr
     assert not (tmp_path / "w.3dm").exists()
 
@@ -192,8 +231,10 @@ def test_one_job_file_for_the_whole_run(lasts, tmp_path):
     other.mkdir()
     shutil.copy(lasts[40], other / "last_40.3dm")
     shutil.copy(fixture_path("sphere_cap"), other / "cap.step")
-    (other / "jobs.toml").write_text('[[job]]\ninput = "*.*"\noperator = "offset"\nfree_chain = ">Z"\n'
-                                     'body = "Last Upper R"\noutput = "out/{stem}.step"\nparameters = { distance = 5.0 }\n')
+    (other / "jobs.toml").write_text(
+        '[[job]]\ninput = "*.*"\noperator = "offset"\nfree_chain = ">Z"\n'
+        'body = "Last Upper R"\noutput = "out/{stem}.step"\nparameters = { distance = 5.0 }\n'
+    )
     res = {r.name: r for r in run_batch(load_jobs(other / "jobs.toml"), workers=1)}
     assert res["last_40"].status == "done"
     assert res["cap"].status == "failed" and "no face or body is named 'Last Upper R'" in res["cap"].error
@@ -210,8 +251,23 @@ def test_the_patch_joins_its_object_with_its_user_text_and_id(lasts, tmp_path):
     ids = [str(o.Attributes.Id) for o in m.Objects]
     assert m.Write(str(src), 7)
     out = tmp_path / "w.3dm"
-    r = cli_fork.run("parametric", src, "-o", out, "--free-chain", ">Z", "--body", "Last Upper R", "--amplitude", "2",
-                     "--extent", "10", "--count", "10", text=True)
+    r = cli_fork.run(
+        "parametric",
+        src,
+        "-o",
+        out,
+        "--free-chain",
+        ">Z",
+        "--body",
+        "Last Upper R",
+        "--amplitude",
+        "2",
+        "--extent",
+        "10",
+        "--count",
+        "10",
+        text=True,
+    )
     assert r.returncode == 0, r.stderr
     w = rhino3dm.File3dm.Read(str(out))
     assert [o.Attributes.Name for o in w.Objects] == list(make_lasts.NAMES)

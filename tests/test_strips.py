@@ -7,17 +7,16 @@ a strip between two meridians (longitude span Δφ) from latitude v0 to v1,
 
 import numpy as np
 import pytest
-from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace, BRepBuilderAPI_Sewing
+from conftest import fixture_path
+from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace
 from OCP.Geom import Geom_ToroidalSurface
 from OCP.gp import gp_Ax3
 
 import wrinkle_cq as wq
-from wrinkle_cq.geometry.boundary import make_boundary
 from wrinkle_cq.geodesics.fan import Fan
 from wrinkle_cq.geodesics.tracer import Tracer, shell_of
+from wrinkle_cq.geometry.boundary import make_boundary
 from wrinkle_cq.wrinkle.strips import gauss_bonnet, signed_angle, strips_from_fan
-
-from conftest import fixture_path
 
 
 def _strips(shape, edges, e, strips, sub, side="auto", M=None):
@@ -33,9 +32,12 @@ def _torus_band(v0, v1, R=40.0, r=10.0):
     face = BRepBuilderAPI_MakeFace(Geom_ToroidalSurface(gp_Ax3(), R, r), 0.0, 2 * np.pi, v0, v1, 1e-7).Face()
     shell = wq.Shell(face)
     # the parallel v = v0: the free edge at height z = r sin v0 and radius R + r cos v0
-    rim = [ei for ei in shell.free_edges
-           if abs(shell.edge_info(ei).midpoint[2] - r * np.sin(v0)) < 1e-6
-           and abs(np.hypot(*shell.edge_info(ei).midpoint[:2]) - (R + r * np.cos(v0))) < 1e-6]
+    rim = [
+        ei
+        for ei in shell.free_edges
+        if abs(shell.edge_info(ei).midpoint[2] - r * np.sin(v0)) < 1e-6
+        and abs(np.hypot(*shell.edge_info(ei).midpoint[:2]) - (R + r * np.cos(v0))) < 1e-6
+    ]
     assert len(rim) == 1
     return face, rim
 
@@ -72,8 +74,9 @@ def test_sphere_zone_each_strip_matches_closed_form():
 
 
 @pytest.mark.quick
-@pytest.mark.parametrize("v0,v1", [(np.pi / 4, 0.9 * np.pi), (0.6 * np.pi, 1.3 * np.pi)],
-                         ids=["band K<0 and K>0", "saddle K<0"])
+@pytest.mark.parametrize(
+    "v0,v1", [(np.pi / 4, 0.9 * np.pi), (0.6 * np.pi, 1.3 * np.pi)], ids=["band K<0 and K>0", "saddle K<0"]
+)
 def test_torus_band_closed_form(v0, v1):
     """Torus R = 40, r = 10: a band crossing the top circle (K changes sign) and an inner
     saddle band (K < 0 everywhere); C = the parallel v0, meridian strips to v1."""

@@ -6,19 +6,22 @@ from __future__ import annotations
 import ast
 import subprocess
 import sys
-import tomllib
-
-import pytest
 
 import cli_fork
+import pytest
+import tomllib
 from conftest import ROOT, fixture_path
 
 # the modules with no quick test, and why
-NOT_QUICK = {"test_fuzz.py": "each test is a hypothesis run of 16 examples (6-9 s): the operators' quick tests are elsewhere"}
+NOT_QUICK = {
+    "test_fuzz.py": "each test is a hypothesis run of 16 examples (6-9 s): the operators' quick tests are elsewhere"
+}
 
 
 def _readme_test_line() -> str:
-    lines = [ln for ln in (ROOT / "README.md").read_text().splitlines() if ln.startswith('pip install -e ".[test]" && ')]
+    lines = [
+        ln for ln in (ROOT / "README.md").read_text().splitlines() if ln.startswith('pip install -e ".[test]" && ')
+    ]
     assert len(lines) == 1, lines
     return lines[0]
 
@@ -28,10 +31,16 @@ def test_ci_runs_the_readme_test_line_with_the_runner_the_test_extra_installs():
     ci = (ROOT / ".ci" / "run").read_text().strip().splitlines()
     assert ci[-1] == _readme_test_line()
     project = tomllib.loads((ROOT / "pyproject.toml").read_text())
-    extra = [req.split(">")[0].split("=")[0].split("[")[0].strip() for req in project["project"]["optional-dependencies"]["test"]]
+    extra = [
+        req.split(">")[0].split("=")[0].split("[")[0].strip()
+        for req in project["project"]["optional-dependencies"]["test"]
+    ]
     assert "pytest-xdist" in extra and " -n " in _readme_test_line()
     markers = project["tool"]["pytest"]["ini_options"]["markers"]
-    assert any(m.startswith("quick:") for m in markers) and "--strict-markers" in project["tool"]["pytest"]["ini_options"]["addopts"]
+    assert (
+        any(m.startswith("quick:") for m in markers)
+        and "--strict-markers" in project["tool"]["pytest"]["ini_options"]["addopts"]
+    )
 
 
 def _quick_marks(tree: ast.Module) -> int:
@@ -51,10 +60,26 @@ def test_the_fork_runner_answers_as_a_fresh_interpreter(tmp_path):
     cap = fixture_path("sphere_cap")
     odd = tmp_path / "caf\udce9.step"  # (bytes b"caf\xe9.step" as the OS gives them)
     odd.write_bytes(cap.read_bytes())
-    for args in (["inspect", cap], ["geodesic", cap, "--start", "50,0,0", "--direction", "0,1,0", "--length", "5",
-                                    "--json"],
-                 ["parametric", cap, "-o", tmp_path / "o.step", "--edges", "1", "--amplitude", "1e300", "--extent", "5",
-                  "--count", "4"], ["inspect"], ["inspect", odd]):
+    for args in (
+        ["inspect", cap],
+        ["geodesic", cap, "--start", "50,0,0", "--direction", "0,1,0", "--length", "5", "--json"],
+        [
+            "parametric",
+            cap,
+            "-o",
+            tmp_path / "o.step",
+            "--edges",
+            "1",
+            "--amplitude",
+            "1e300",
+            "--extent",
+            "5",
+            "--count",
+            "4",
+        ],
+        ["inspect"],
+        ["inspect", odd],
+    ):
         fresh = subprocess.run([sys.executable, "-m", "wrinkle_cq", *map(str, args)], capture_output=True, cwd=tmp_path)
         forked = cli_fork.run(*args, cwd=tmp_path)
         assert (forked.returncode, forked.stdout, forked.stderr) == (fresh.returncode, fresh.stdout, fresh.stderr)

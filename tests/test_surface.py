@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+import cadquery as cq
 import numpy as np
 import pytest
-import cadquery as cq
+from conftest import FIXTURE_NAMES
 from OCP.BRep import BRep_Tool
 from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace, BRepBuilderAPI_NurbsConvert
 from OCP.BRepClass3d import BRepClass3d_SolidClassifier
@@ -17,7 +18,6 @@ from OCP.TopAbs import TopAbs_IN, TopAbs_ON, TopAbs_OUT
 
 import wrinkle_cq as wq
 from wrinkle_cq.geometry.surface import FaceSurface
-from conftest import FIXTURE_NAMES
 
 # Documented accuracy (docs/architecture.md): positions to 1e-9 mm, derivatives to
 # 1e-9 relative to their magnitude (at least 1 mm per parameter unit).
@@ -49,8 +49,14 @@ def _synthetic_faces():
         "cylinder": cq.Workplane().cylinder(40, 12).val().wrapped,
         "cone": cq.Solid.makeCone(20, 5, 30).wrapped,
         "torus": cq.Solid.makeTorus(60, 20).wrapped,
-        "revolution": cq.Workplane("XZ").spline([(5, 0), (8, 5), (6, 10), (9, 15)], includeCurrent=False)
-        .lineTo(0, 15).lineTo(0, 0).close().revolve(360).val().wrapped,
+        "revolution": cq.Workplane("XZ")
+        .spline([(5, 0), (8, 5), (6, 10), (9, 15)], includeCurrent=False)
+        .lineTo(0, 15)
+        .lineTo(0, 0)
+        .close()
+        .revolve(360)
+        .val()
+        .wrapped,
         "extrusion": cq.Workplane().ellipse(10, 5).extrude(5).val().wrapped,
     }
     faces = []
@@ -67,8 +73,14 @@ def _synthetic_faces():
     faces.append(("bezier", BRepBuilderAPI_MakeFace(bez, 1e-7).Face()))
     faces.append(("offset-bezier", BRepBuilderAPI_MakeFace(Geom_OffsetSurface(bez, 2.5), 1e-7).Face()))
     rev = [f for n, f in faces if n.startswith("revolution-")][0]
-    faces.append(("offset-revolution", BRepBuilderAPI_MakeFace(Geom_OffsetSurface(BRep_Tool.Surface_s(rev), -1.0),
-                                                              0.1, 6.0, 0.1, 0.9, 1e-7).Face()))
+    faces.append(
+        (
+            "offset-revolution",
+            BRepBuilderAPI_MakeFace(
+                Geom_OffsetSurface(BRep_Tool.Surface_s(rev), -1.0), 0.1, 6.0, 0.1, 0.9, 1e-7
+            ).Face(),
+        )
+    )
     return faces
 
 
@@ -266,8 +278,15 @@ def periodic_faces(tmp_path_factory):
     return _periodic_cases(tmp_path_factory)
 
 
-PERIODIC = ["loft-ruled", "loft-smooth-step", "u-periodic-rational", "u-periodic-polynomial",
-            "v-periodic-rational", "doubly-periodic", "doubly-periodic-polynomial"]
+PERIODIC = [
+    "loft-ruled",
+    "loft-smooth-step",
+    "u-periodic-rational",
+    "u-periodic-polynomial",
+    "v-periodic-rational",
+    "doubly-periodic",
+    "doubly-periodic-polynomial",
+]
 
 
 @pytest.mark.parametrize("name", PERIODIC)
@@ -286,8 +305,10 @@ def test_periodic_bspline_matches_reference_in_every_period(name, periodic_faces
     assert _max_rel_error(fs.derivatives(u, v, 2), fs.reference_derivatives(u, v, 2)) <= TOL
     # unrolled over a window straddling the seam: the compiled tracer's exact packing
     bs = fs.evaluator.bspline
-    un = bs.unwrapped(None if bs.uperiod is None else (u0 - 0.7 * bs.uperiod, u1 + 1.3 * bs.uperiod),
-                      None if bs.vperiod is None else (v0 - 0.7 * bs.vperiod, v1 + 1.3 * bs.vperiod))
+    un = bs.unwrapped(
+        None if bs.uperiod is None else (u0 - 0.7 * bs.uperiod, u1 + 1.3 * bs.uperiod),
+        None if bs.vperiod is None else (v0 - 0.7 * bs.vperiod, v1 + 1.3 * bs.vperiod),
+    )
     assert un.uperiod is None and un.vperiod is None
     uw = rng.uniform(u0 - 0.7 * su / 2, u1 + 1.3 * su / 2, 400) if su else u
     vw = rng.uniform(v0 - 0.7 * sv / 2, v1 + 1.3 * sv / 2, 400) if sv else v

@@ -12,11 +12,11 @@ import sys
 
 import numpy as np
 import pytest
+from conftest import ROOT, fixture_path, kill_background_compilers
 
 import wrinkle_cq as wq
 from wrinkle_cq.geometry.shell import surface_area
 from wrinkle_cq.geometry.topology import edges_of, faces_of
-from conftest import ROOT, fixture_path, kill_background_compilers
 
 
 @pytest.fixture(scope="module")
@@ -26,8 +26,9 @@ def cap_result():
 
 @pytest.fixture(scope="module")
 def mold_result():
-    return wq.energy_wrinkle(wq.read_step(fixture_path("ellipsoid_mold")), [2, 5, 8, 11], 15.0, 30, beta=0.05,
-                             threshold=0.1)
+    return wq.energy_wrinkle(
+        wq.read_step(fixture_path("ellipsoid_mold")), [2, 5, 8, 11], 15.0, 30, beta=0.05, threshold=0.1
+    )
 
 
 def _length(shape) -> float:
@@ -66,8 +67,11 @@ def test_repr_and_str_give_the_rounded_figures(cap_result, mold_result):
     m = mold_result.report
     lines = str(mold_result).splitlines()
     assert lines[0] == "energy wrinkle"
-    assert any(f"{m['area_increase_predicted']:.1f} mm² more predicted, {m['area']['increase_measured']:.1f} mm² "
-               "measured" in ln for ln in lines)
+    assert any(
+        f"{m['area_increase_predicted']:.1f} mm² more predicted, {m['area']['increase_measured']:.1f} mm² "
+        "measured" in ln
+        for ln in lines
+    )
     assert any(f"{len(m['pavings'])} pavings" in ln for ln in lines)
     assert "[" not in str(mold_result)  # no raw lists
 
@@ -100,10 +104,22 @@ def test_cq_editor_shows_the_named_parts_run_after_run(tmp_path):
         "show_object(r, name='parametric')\n"
         "show_object(wq.flatten(r, cut='auto'), name='pattern')\n"
         f"cyl = wq.read_step({str(fixture_path('cylinder'))!r})\n"
-        "show_object(wq.forme(cyl, centre=((0, 0, 0), (1, 0, 0))), name='forme')\n")
+        "show_object(wq.forme(cyl, centre=((0, 0, 0), (1, 0, 0))), name='forme')\n"
+    )
     for reload_cq in (False, True):
-        out = subprocess.run([sys.executable, str(ROOT / "tests" / "cq_editor_replay.py"), str(script), "--runs", "2",
-                              *(["--reload-cq"] if reload_cq else [])], capture_output=True, text=True, cwd=ROOT)
+        out = subprocess.run(
+            [
+                sys.executable,
+                str(ROOT / "tests" / "cq_editor_replay.py"),
+                str(script),
+                "--runs",
+                "2",
+                *(["--reload-cq"] if reload_cq else []),
+            ],
+            capture_output=True,
+            text=True,
+            cwd=ROOT,
+        )
         assert out.returncode == 0, out.stdout + out.stderr[-3000:]
         assert out.stdout.count("  parametric: untouched=1 faces/") == 2, out.stdout
         assert out.stdout.count(", patch=1 faces/") == 2 and out.stdout.count(", C=0 faces/1 edges") == 2
@@ -129,8 +145,12 @@ def _ocp_vscode_parts(obj):
                 continue
             shape = part["shape"]
             shape = instances[shape["ref"]] if "ref" in shape else shape
-            out[part["id"]] = (part["type"], part["color"], len(np.asarray(shape.get("triangles", ()))) // 3,
-                               len(np.asarray(shape.get("edges", ()))) // 6)
+            out[part["id"]] = (
+                part["type"],
+                part["color"],
+                len(np.asarray(shape.get("triangles", ()))) // 3,
+                len(np.asarray(shape.get("edges", ()))) // 6,
+            )
 
     walk(shapes)
     return out
@@ -141,7 +161,7 @@ def test_ocp_vscode_tessellates_the_named_parts(cap_result, mold_result):
         parts = _ocp_vscode_parts(r)
         names = {k.rstrip("/").split("/")[-2] for k in parts}
         assert names == {"untouched", "patch", "C"}, parts
-        for path, (kind, colour, tri, segments) in parts.items():
+        for path, (kind, colour, tri, segments) in parts.items():  # noqa: B007
             assert path.startswith(f"/{top}/")
             assert (tri > 0) if kind == "shapes" else (segments > 0), (path, kind, tri, segments)
         colours = {k.split("/")[2]: v[1] for k, v in parts.items()}
@@ -168,14 +188,16 @@ def test_a_jupyter_cell_shows_a_result_and_a_pattern(cap_result):
 def test_a_result_made_before_cadquery_is_loaded_becomes_an_assembly_when_a_viewer_looks():
     """The command line never loads CadQuery; a result made so turns into an assembly the first
     time an assembly's name is looked up on it (as ocp_vscode's duck typing does)."""
-    code = ("import sys, wrinkle_cq as wq\n"
-            f"m = wq.read_model({str(fixture_path('sphere_cap'))!r})\n"
-            "r = wq.parametric_wrinkle(m.shape, [1], 2.0, 20.0, 10)\n"
-            "assert 'cadquery' not in sys.modules\n"
-            "names = [c.name for c in r.children]\n"
-            "import cadquery as cq\n"
-            "assert isinstance(r, cq.Assembly), type(r).__mro__\n"
-            "print(names)\n")
+    code = (
+        "import sys, wrinkle_cq as wq\n"
+        f"m = wq.read_model({str(fixture_path('sphere_cap'))!r})\n"
+        "r = wq.parametric_wrinkle(m.shape, [1], 2.0, 20.0, 10)\n"
+        "assert 'cadquery' not in sys.modules\n"
+        "names = [c.name for c in r.children]\n"
+        "import cadquery as cq\n"
+        "assert isinstance(r, cq.Assembly), type(r).__mro__\n"
+        "print(names)\n"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
     assert out.returncode == 0, out.stderr[-3000:]
     assert out.stdout.strip() == "['untouched', 'patch', 'C']"
@@ -199,7 +221,8 @@ def test_the_background_compiler_is_reaped_in_a_long_running_host(tmp_path):
         "        state = 'reaped'\n"
         "        break\n"
         "    time.sleep(0.05)\n"
-        "print(state)\n")
+        "print(state)\n"
+    )
     if not os.path.isdir("/proc"):
         pytest.skip("needs /proc to see a zombie")
     env = {k: v for k, v in os.environ.items() if k != "WRINKLE_CQ_COMPILE"}

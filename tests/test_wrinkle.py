@@ -6,14 +6,14 @@ import json
 import runpy
 
 import cadquery as cq
+import cli_fork
 import numpy as np
 import pytest
+from conftest import ROOT, fixture_path
 from OCP.BRepCheck import BRepCheck_Analyzer
 
 import wrinkle_cq as wq
 from wrinkle_cq.wrinkle.rebuild import max_deviation
-import cli_fork
-from conftest import ROOT, fixture_path
 
 R, A, E, NW = 50.0, 2.0, 20.0, 10
 
@@ -91,8 +91,11 @@ def test_round_trip_and_whole_shells(tmp_path):
             assert d <= 1e-5, (name, fe, d)
         # untouched faces keep their surfaces (only trimmed by the cut)
         poles = [orig.surface(i).evaluator.bspline.poles_w for i in range(orig.n_faces)]
-        kept = [shell.surface(i).evaluator.bspline.poles_w for i in range(shell.n_faces)
-                if shell.surface(i).evaluator.bspline.poles_w.shape in [p.shape for p in poles]]
+        kept = [
+            shell.surface(i).evaluator.bspline.poles_w
+            for i in range(shell.n_faces)
+            if shell.surface(i).evaluator.bspline.poles_w.shape in [p.shape for p in poles]
+        ]
         assert len(kept) >= shell.n_faces - 1
         assert all(any(k.shape == p.shape and np.allclose(k, p) for p in poles) for k in kept)
         out = wq.write_step(r.shape, tmp_path / f"{name}.step")
@@ -113,23 +116,56 @@ def test_workplane_cli_and_python_agree(tmp_path):
     wp = cq.Workplane().add(shape).newObject(top).wrinkle(2.0, 10.0, 10)
     assert wp.val().Area() == pytest.approx(py.shape.Area(), rel=1e-9)
     out = tmp_path / "w.step"
-    r = cli_fork.run("parametric", fixture_path("shoe_upper"), "-o", out, "--edges", "3,6,9,11", "--amplitude", "2",
-                     "--extent", "10", "--count", "10", "--report", tmp_path / "r.json", "--preview", tmp_path / "p.png",
-                     text=True)
+    r = cli_fork.run(
+        "parametric",
+        fixture_path("shoe_upper"),
+        "-o",
+        out,
+        "--edges",
+        "3,6,9,11",
+        "--amplitude",
+        "2",
+        "--extent",
+        "10",
+        "--count",
+        "10",
+        "--report",
+        tmp_path / "r.json",
+        "--preview",
+        tmp_path / "p.png",
+        text=True,
+    )
     assert r.returncode == 0, r.stderr
     from wrinkle_cq.geometry.shell import surface_area as _area
 
     assert _area(wq.read_step(out)) == pytest.approx(py.report["area"]["after"], rel=1e-6)
     rep = json.loads((tmp_path / "r.json").read_text())
-    assert {"operator", "input", "output", "parameters", "boundary", "geodesics", "fit", "area", "warnings",
-            "timings"} <= set(rep)
+    assert {
+        "operator",
+        "input",
+        "output",
+        "parameters",
+        "boundary",
+        "geodesics",
+        "fit",
+        "area",
+        "warnings",
+        "timings",
+    } <= set(rep)
     assert (tmp_path / "p.png").read_bytes()[:4] == b"\x89PNG"
 
 
-@pytest.mark.parametrize("args,message", [
-    (["--amplitude", "0"], "amplitude"), (["--extent", "-1"], "extent"), (["--count", "0"], "count"),
-    (["--count", "2.5"], "integer"), (["--edges", "99"], "out of range"), (["--extent", "200"], "free boundary|folds"),
-])
+@pytest.mark.parametrize(
+    "args,message",
+    [
+        (["--amplitude", "0"], "amplitude"),
+        (["--extent", "-1"], "extent"),
+        (["--count", "0"], "count"),
+        (["--count", "2.5"], "integer"),
+        (["--edges", "99"], "out of range"),
+        (["--extent", "200"], "free boundary|folds"),
+    ],
+)
 def test_cli_bad_input(tmp_path, args, message):
     base = {"--edges": "3,6,9,11", "--amplitude": "2", "--extent": "10", "--count": "10"}
     for k, v in zip(args[::2], args[1::2]):
@@ -166,9 +202,11 @@ EXAMPLES = sorted(p.name for p in (ROOT / "examples").glob("*.py") if p.name not
 @pytest.mark.parametrize("name", EXAMPLES)
 def test_examples_run_with_show_object(name):
     shown = []
-    runpy.run_path(str(ROOT / "examples" / name),
-                   init_globals={"show_object": lambda obj, name=None, options=None: shown.append((obj, name))},
-                   run_name="__cq_main__")
+    runpy.run_path(
+        str(ROOT / "examples" / name),
+        init_globals={"show_object": lambda obj, name=None, options=None: shown.append((obj, name))},
+        run_name="__cq_main__",
+    )
     assert shown and all(getattr(o, "isValid", lambda: True)() for o, _ in shown)
 
 

@@ -16,7 +16,12 @@ from __future__ import annotations
 import importlib
 
 from .errors import (
-    GeometryError, IndexOutOfRangeError, InputFileError, OutputFileError, ParameterError, ShapeError,
+    GeometryError,
+    IndexOutOfRangeError,
+    InputFileError,
+    OutputFileError,
+    ParameterError,
+    ShapeError,
     WrinkleError,
 )
 
@@ -25,8 +30,10 @@ __version__ = "0.1.0"
 # public name -> the module that defines it
 _EXPORTS = {
     **{n: ".geometry.topology" for n in ("as_topods", "edges_of", "faces_of", "to_cq")},
-    **{n: ".io.shapes" for n in ("Model", "read_3dm", "read_brep", "read_curve", "read_iges", "read_model", "read_shape",
-                                 "read_step")},
+    **{
+        n: ".io.shapes"
+        for n in ("Model", "read_3dm", "read_brep", "read_curve", "read_iges", "read_model", "read_shape", "read_step")
+    },
     "write_brep": ".io.brep",
     "write_step": ".io.step",
     "write_3dm": ".io.rhino",
@@ -69,17 +76,60 @@ def __dir__():
 
 
 __all__ = [
-    "WrinkleError", "InputFileError", "OutputFileError", "ShapeError", "IndexOutOfRangeError",
-    "ParameterError", "GeometryError",
-    "read_step", "read_iges", "read_brep", "read_3dm", "read_shape", "read_model", "Model", "read_curve",
-    "write_step", "write_brep", "write_3dm",
-    "as_topods", "faces_of", "edges_of",
-    "Shell", "EdgeChain", "FaceSurface", "SurfaceSample", "Projection",
-    "Boundary", "Section", "Through", "CurveFile", "spline_through", "Imprint", "imprint",
-    "Geodesic", "Fan", "geodesic", "geodesic_fan",
-    "OffsetCurve", "geodesic_offset", "geodesic_offset_curve",
-    "WrinkleResult", "parametric_wrinkle", "energy_wrinkle", "to_cq", "Paving", "pave", "sine_amplitude", "Strips",
-    "Pattern", "flatten", "Forme", "forme", "load_jobs", "run_batch",
+    "WrinkleError",
+    "InputFileError",
+    "OutputFileError",
+    "ShapeError",
+    "IndexOutOfRangeError",
+    "ParameterError",
+    "GeometryError",
+    "read_step",
+    "read_iges",
+    "read_brep",
+    "read_3dm",
+    "read_shape",
+    "read_model",
+    "Model",
+    "read_curve",
+    "write_step",
+    "write_brep",
+    "write_3dm",
+    "as_topods",
+    "faces_of",
+    "edges_of",
+    "Shell",
+    "EdgeChain",
+    "FaceSurface",
+    "SurfaceSample",
+    "Projection",
+    "Boundary",
+    "Section",
+    "Through",
+    "CurveFile",
+    "spline_through",
+    "Imprint",
+    "imprint",
+    "Geodesic",
+    "Fan",
+    "geodesic",
+    "geodesic_fan",
+    "OffsetCurve",
+    "geodesic_offset",
+    "geodesic_offset_curve",
+    "WrinkleResult",
+    "parametric_wrinkle",
+    "energy_wrinkle",
+    "to_cq",
+    "Paving",
+    "pave",
+    "sine_amplitude",
+    "Strips",
+    "Pattern",
+    "flatten",
+    "Forme",
+    "forme",
+    "load_jobs",
+    "run_batch",
 ]
 
 from .apps import plugin as _plugin  # noqa: E402 - registers the Workplane methods when CadQuery loads

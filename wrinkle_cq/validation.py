@@ -57,8 +57,14 @@ def check_number(name: str, value):
         v = float(value)
     except (TypeError, ValueError):
         raise ParameterError(f"{name} must be {describe_range(name)}, got {value!r}") from None
-    if isinstance(value, bool) or not math.isfinite(v) or v > hi or v < lo or (v == lo and not lo_ok) \
-            or (integer and v != int(v)):
+    if (
+        isinstance(value, bool)
+        or not math.isfinite(v)
+        or v > hi
+        or v < lo
+        or (v == lo and not lo_ok)
+        or (integer and v != int(v))
+    ):
         raise ParameterError(f"{name} must be {describe_range(name)}, got {value}")
     return int(v) if integer else v
 
@@ -125,8 +131,10 @@ def check_near_model(name: str, p, box) -> tuple:
     d = box_distance(p, box)
     if not d <= FAR * size:
         where = ", ".join(f"{float(x):.4g}" for x in p)
-        raise ParameterError(f"the {name} ({where}) lies {d:.3g} mm from the model, whose size is {size:.4g} mm "
-                             f"(at most {FAR:g} times that allowed)")
+        raise ParameterError(
+            f"the {name} ({where}) lies {d:.3g} mm from the model, whose size is {size:.4g} mm "
+            f"(at most {FAR:g} times that allowed)"
+        )
     return tuple(float(x) for x in p)
 
 
@@ -160,9 +168,12 @@ def memory_room() -> tuple[float | None, str]:
             left = max(0.0, float(soft) - used) if name == "ulimit -v" else float(soft)
             if room is None or left < room:
                 room = left
-                what = (f"the {left / 2**30:.2f} GiB left under {name} ({soft / 2**30:.2f} GiB, "
-                        f"{used / 2**30:.2f} GiB mapped already)" if name == "ulimit -v" else
-                        f"the {left / 2**30:.2f} GiB of {name}")
+                what = (
+                    f"the {left / 2**30:.2f} GiB left under {name} ({soft / 2**30:.2f} GiB, "
+                    f"{used / 2**30:.2f} GiB mapped already)"
+                    if name == "ulimit -v"
+                    else f"the {left / 2**30:.2f} GiB of {name}"
+                )
     except ImportError:
         pass
     return room, what

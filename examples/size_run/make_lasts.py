@@ -65,26 +65,36 @@ def _upper_surface(pinch: float):
 def last_faces(size: int):
     """The three faces (sole, upper, top) of the last of ``size``, graded, each on its own."""
     from OCP.BRep import BRep_Tool
-    from OCP.BRepBuilderAPI import (BRepBuilderAPI_GTransform, BRepBuilderAPI_MakeEdge, BRepBuilderAPI_MakeFace,
-                                    BRepBuilderAPI_MakeWire, BRepBuilderAPI_Transform)
+    from OCP.BRepBuilderAPI import (
+        BRepBuilderAPI_GTransform,
+        BRepBuilderAPI_MakeEdge,
+        BRepBuilderAPI_MakeFace,
+        BRepBuilderAPI_MakeWire,
+        BRepBuilderAPI_Transform,
+    )
     from OCP.BRepGProp import BRepGProp
     from OCP.GeomAbs import GeomAbs_Plane
     from OCP.GeomAdaptor import GeomAdaptor_Surface
-    from OCP.GProp import GProp_GProps
     from OCP.gp import gp_Dir, gp_GTrsf, gp_Mat, gp_Pln, gp_Pnt, gp_Trsf, gp_Vec
+    from OCP.GProp import GProp_GProps
 
     body = _upper_surface(HEEL_PINCH if size in PINCHED else 0.0)
     # the top: the cone-top plane inside the upper's top line (the pinch keeps z: still planar)
     pln = gp_Pln(gp_Pnt(0.0, 0.0, mf._ZCUT0), gp_Dir(-mf._ZCUT_SLOPE, 0.0, 1.0))
     rim = BRepBuilderAPI_MakeWire(BRepBuilderAPI_MakeEdge(body.VIso(1.0)).Edge()).Wire()
     top = BRepBuilderAPI_MakeFace(pln, rim, True).Face()
+
     # the sole: the bundled last's (the feather line is not pinched)
     def centre_z(f):
         g = GProp_GProps()
         BRepGProp.SurfaceProperties_s(f, g)
         return g.CentreOfMass().Z()
-    curved = [f for f in mf.faces_of(mf.build_shoe_last())
-              if GeomAdaptor_Surface(BRep_Tool.Surface_s(f)).GetType() != GeomAbs_Plane]
+
+    curved = [
+        f
+        for f in mf.faces_of(mf.build_shoe_last())
+        if GeomAdaptor_Surface(BRep_Tool.Surface_s(f)).GetType() != GeomAbs_Plane
+    ]
     sole = min(curved, key=centre_z)
     body.SetUOrigin(body.NbUKnots() // 2 + 1)  # u = 0.5 (the back of the heel) becomes the seam
     upper = mf.face_from_surface(body)

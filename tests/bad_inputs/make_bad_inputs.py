@@ -15,10 +15,16 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from OCP.BRepBuilderAPI import (BRepBuilderAPI_MakeEdge, BRepBuilderAPI_MakeFace, BRepBuilderAPI_MakePolygon,
-                                BRepBuilderAPI_MakeVertex, BRepBuilderAPI_Sewing, BRepBuilderAPI_Transform)
+from OCP.BRepBuilderAPI import (
+    BRepBuilderAPI_MakeEdge,
+    BRepBuilderAPI_MakeFace,
+    BRepBuilderAPI_MakePolygon,
+    BRepBuilderAPI_MakeVertex,
+    BRepBuilderAPI_Sewing,
+    BRepBuilderAPI_Transform,
+)
 from OCP.Geom import Geom_SphericalSurface
-from OCP.gp import gp_Ax3, gp_Circ, gp_Ax2, gp_Dir, gp_Pnt, gp_Trsf, gp_Vec
+from OCP.gp import gp_Ax2, gp_Ax3, gp_Circ, gp_Dir, gp_Pnt, gp_Trsf, gp_Vec
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
@@ -54,8 +60,9 @@ def main(out: Path = HERE) -> None:
     faces = []
     for ang in (0.0, 2.0, 4.0):
         c, s = math.cos(ang), math.sin(ang)
-        poly = BRepBuilderAPI_MakePolygon(gp_Pnt(0, 0, 0), gp_Pnt(50, 0, 0), gp_Pnt(50, 50 * c, 50 * s),
-                                          gp_Pnt(0, 50 * c, 50 * s), True)
+        poly = BRepBuilderAPI_MakePolygon(
+            gp_Pnt(0, 0, 0), gp_Pnt(50, 0, 0), gp_Pnt(50, 50 * c, 50 * s), gp_Pnt(0, 50 * c, 50 * s), True
+        )
         faces.append(BRepBuilderAPI_MakeFace(poly.Wire(), True).Face())
     sew = BRepBuilderAPI_Sewing(1e-6)
     sew.SetNonManifoldMode(True)
@@ -64,8 +71,9 @@ def main(out: Path = HERE) -> None:
     sew.Perform()
     write_step(sew.SewedShape(), out / "nonmanifold.step")
     # a cap from latitude 60 deg to the pole: its boundary includes the degenerate pole edge
-    polar = BRepBuilderAPI_MakeFace(Geom_SphericalSurface(gp_Ax3(), 50.0), 0.0, 2 * math.pi, math.pi / 3,
-                                    math.pi / 2, 1e-7).Face()
+    polar = BRepBuilderAPI_MakeFace(
+        Geom_SphericalSurface(gp_Ax3(), 50.0), 0.0, 2 * math.pi, math.pi / 3, math.pi / 2, 1e-7
+    ).Face()
     write_step(polar, out / "pole_cap.step")
     t = gp_Trsf()
     t.SetTranslation(gp_Vec(1e6, 1e6, 1e6))

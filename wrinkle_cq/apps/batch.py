@@ -177,9 +177,16 @@ def _context():
     if "forkserver" in methods:
         ctx = mp.get_context("forkserver")
         # (the heavy modules loaded once in the fork server: each worker forks warm)
-        ctx.set_forkserver_preload(["wrinkle_cq.apps.batch", "wrinkle_cq.wrinkle.operators",
-                                    "wrinkle_cq.geodesics.compiled", "wrinkle_cq.pattern.flatten",
-                                    "wrinkle_cq.io.formats", "wrinkle_cq.wrinkle.offset"])
+        ctx.set_forkserver_preload(
+            [
+                "wrinkle_cq.apps.batch",
+                "wrinkle_cq.wrinkle.operators",
+                "wrinkle_cq.geodesics.compiled",
+                "wrinkle_cq.pattern.flatten",
+                "wrinkle_cq.io.formats",
+                "wrinkle_cq.wrinkle.offset",
+            ]
+        )
         return ctx
     return mp.get_context("spawn")
 
@@ -243,8 +250,7 @@ class _Pool:
         if died:  # killed while starting (no job lost): a new one, a few times at most
             self.restarts += 1
             if self.restarts > 2 * len(self.workers) + 2:
-                raise WorkerStartError(f"worker processes keep dying while they start (exit code "
-                                       f"{w.proc.exitcode})")
+                raise WorkerStartError(f"worker processes keep dying while they start (exit code {w.proc.exitcode})")
             w.kill()
             self.workers[i] = _Worker(self.ctx)
 
@@ -255,12 +261,17 @@ class _Pool:
                 res.timings["worker_startup"] = w.startup
                 return res
             except (EOFError, OSError):
-                return JobResult(w.job.name, "crashed", str(w.job.output),
-                                 f"the worker process died (exit code {w.proc.exitcode})")
+                return JobResult(
+                    w.job.name, "crashed", str(w.job.output), f"the worker process died (exit code {w.proc.exitcode})"
+                )
         if w.proc.sentinel in ready or not w.proc.is_alive():
             w.proc.join(1)
-            return JobResult(w.job.name, "crashed", str(w.job.output),
-                             f"the worker process died (exit code {w.proc.exitcode}, e.g. a crash in OCCT)")
+            return JobResult(
+                w.job.name,
+                "crashed",
+                str(w.job.output),
+                f"the worker process died (exit code {w.proc.exitcode}, e.g. a crash in OCCT)",
+            )
         if self.timeout is not None and now - w.started > self.timeout:
             return JobResult(w.job.name, "timeout", str(w.job.output), f"killed after the {self.timeout:g} s timeout")
         return None
@@ -271,12 +282,15 @@ class _Pool:
         out = []
         for w in self.workers:
             if w.job is not None:
-                out.append((w.job, JobResult(w.job.name, "interrupted", str(w.job.output),
-                                             "the batch was interrupted")))
+                out.append(
+                    (w.job, JobResult(w.job.name, "interrupted", str(w.job.output), "the batch was interrupted"))
+                )
                 w.kill()
                 _remove_partials(w.job)
-        return out + [(jb, JobResult(jb.name, "interrupted", str(jb.output), "not started: the batch was interrupted"))
-                      for jb in queue]
+        return out + [
+            (jb, JobResult(jb.name, "interrupted", str(jb.output), "not started: the batch was interrupted"))
+            for jb in queue
+        ]
 
     def close(self) -> None:
         for w in self.workers:
@@ -290,8 +304,15 @@ class _Pool:
                     w.proc.kill()
 
 
-def run_batch(jobs: list[Job], *, workers: int | None = None, timeout: float | None = None,
-              skip_existing: bool = False, progress: bool = True, on_result=None) -> list[JobResult]:
+def run_batch(
+    jobs: list[Job],
+    *,
+    workers: int | None = None,
+    timeout: float | None = None,
+    skip_existing: bool = False,
+    progress: bool = True,
+    on_result=None,
+) -> list[JobResult]:
     """Run the jobs on ``workers`` processes (default: the machine's cores); see the module
     docstring. Returns one :class:`JobResult` per job, in job order."""
     workers = max(1, int(workers or os.cpu_count() or 1))
@@ -330,9 +351,14 @@ def run_batch(jobs: list[Job], *, workers: int | None = None, timeout: float | N
                     on_result(status)
     except (KeyboardInterrupt, Stop):
         interrupted = True
-        for job, status in (pool.interrupted(queue) if pool is not None else
-                            [(jb, JobResult(jb.name, "interrupted", str(jb.output),
-                                            "not started: the batch was interrupted")) for jb in queue]):
+        for job, status in (
+            pool.interrupted(queue)
+            if pool is not None
+            else [
+                (jb, JobResult(jb.name, "interrupted", str(jb.output), "not started: the batch was interrupted"))
+                for jb in queue
+            ]
+        ):
             results[pos[id(job)]] = status
     finally:
         if pool is not None:
@@ -387,10 +413,13 @@ def summary_table(results: list[JobResult]) -> str:
     lines = [f"{'job':<{w}}  {'status':<11} {'time s':>7}  output / error", "-" * (w + 40)]
     for r in results:
         t = r.timings.get("total")
-        lines.append(f"{r.name:<{w}}  {r.status:<11} {'' if t is None else f'{t:7.2f}':>7}  "
-                     f"{r.error if r.error else r.output}")
-    n = {s: sum(1 for r in results if r.status == s) for s in ("done", "skipped", "failed", "timeout", "crashed",
-                                                                "interrupted")}
+        lines.append(
+            f"{r.name:<{w}}  {r.status:<11} {'' if t is None else f'{t:7.2f}':>7}  {r.error if r.error else r.output}"
+        )
+    n = {
+        s: sum(1 for r in results if r.status == s)
+        for s in ("done", "skipped", "failed", "timeout", "crashed", "interrupted")
+    }
     lines.append(", ".join(f"{k} {v}" for k, v in n.items() if v) or "no jobs")
     return "\n".join(lines)
 
@@ -401,5 +430,3 @@ def write_report(path, results: list[JobResult], jobs: list[Job]) -> Path:
 
     data = [{**r.__dict__, "input": str(j.input), "operator": j.operator} for r, j in zip(results, jobs)]
     return write_text(path, json.dumps(data, indent=1, default=float), what="batch report")
-
-

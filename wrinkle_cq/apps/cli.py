@@ -33,7 +33,7 @@ class _Parser(argparse.ArgumentParser):
         self._negative_number_matcher = _NEGATIVE_VALUES  # (argparse's hook for "-1" values)
         self._fill = fill
 
-    def filled(self) -> "_Parser":
+    def filled(self) -> _Parser:
         if self._fill is not None:
             fill, self._fill = self._fill, None
             fill(self)
@@ -55,9 +55,8 @@ def _read(args):
 
 
 def _cmd_inspect(args) -> int:
-    from ..io.inspection import describe, format_table
-
     from ..io.formats import read_metadata
+    from ..io.inspection import describe, format_table
 
     model = _read(args)
     info = describe(model.shape, sewing=model.sewing, meta=read_metadata(args.input))
@@ -72,8 +71,8 @@ def _cmd_inspect(args) -> int:
 def _plan_geodesic(args) -> None:
     """The geodesic's output checked before any work (wrinkle_cq.io.paths.plan; ``--force`` lets
     it be the input): its suffix decides its format (a curve's)."""
-    from ..io.paths import plan
     from ..io.formats import check_output_suffix
+    from ..io.paths import plan
 
     if args.output is not None:
         check_output_suffix(args.output, "curve")
@@ -94,17 +93,22 @@ def _cmd_geodesic(args) -> int:
         from ..io.formats import write_by_suffix
 
         if not (len(g.points) > 1 and np.linalg.norm(g.points[-1] - g.points[0]) > 1e-9):
-            raise GeometryError(f"the geodesic has zero length (stop: {g.stop} at its start): no curve to write; "
-                                f"nothing was written")
+            raise GeometryError(
+                f"the geodesic has zero length (stop: {g.stop} at its start): no curve to write; nothing was written"
+            )
         write_by_suffix(edge_through(g.points), args.output)
     if args.json:
-        json.dump({"points": g.points.tolist(), "arclength": g.arclength.tolist(), "faces": g.faces.tolist(),
-                   "stop": g.stop}, sys.stdout)
+        json.dump(
+            {"points": g.points.tolist(), "arclength": g.arclength.tolist(), "faces": g.faces.tolist(), "stop": g.stop},
+            sys.stdout,
+        )
         print()
     else:
         e = g.end
-        print(f"geodesic: {len(g.points)} points, length {g.length:.6f} mm, stop: {g.stop}, "
-              f"end ({e[0]:.6f}, {e[1]:.6f}, {e[2]:.6f}), faces {sorted(set(int(f) for f in g.faces))}")
+        print(
+            f"geodesic: {len(g.points)} points, length {g.length:.6f} mm, stop: {g.stop}, "
+            f"end ({e[0]:.6f}, {e[1]:.6f}, {e[2]:.6f}), faces {sorted(set(int(f) for f in g.faces))}"
+        )
     return EXIT_OK
 
 
@@ -117,8 +121,18 @@ def _cmd_operator(args) -> int:
     op = OPERATORS[args.command]
     c = c_of(args) if op.takes_c else None
     params = {name: getattr(args, name) for name in op.params if hasattr(args, name)}
-    run = Run(op.name, args.input, args.output, c, params, getattr(args, "report", None), args.sew_tolerance,
-              None if op.takes_c else args.body, {k: getattr(args, k) for k in op.extras}, args.force)
+    run = Run(
+        op.name,
+        args.input,
+        args.output,
+        c,
+        params,
+        getattr(args, "report", None),
+        args.sew_tolerance,
+        None if op.takes_c else args.body,
+        {k: getattr(args, k) for k in op.extras},
+        args.force,
+    )
     out = execute(run)
     if op.warnings:
         for w in out.report["warnings"]:
@@ -136,12 +150,15 @@ def _plan_batch_report(report, job_file, jobs) -> None:
     reports, sidecars), nor the job file; its folder must be there. Checked before any job runs."""
     from pathlib import Path
 
-    from .jobs import sidecar
     from ..errors import OutputFileError
     from ..io.paths import identity, plan
+    from .jobs import sidecar
 
-    plan([(report, "batch report")], [(job_file, "job file")] + [(jb.input, f"input of job {jb.name!r}") for jb in jobs],
-         force_option=False)
+    plan(
+        [(report, "batch report")],
+        [(job_file, "job file")] + [(jb.input, f"input of job {jb.name!r}") for jb in jobs],
+        force_option=False,
+    )
     key = identity(report)
     for jb in jobs:
         for t, what in ((jb.output, "output"), (jb.report, "report"), (sidecar(Path(jb.output)), "sidecar")):
@@ -153,10 +170,10 @@ def _cmd_batch(args) -> int:
     """``run`` (one job) and ``batch`` (many): exit 0 all done, 1 some failed, 2 bad job file."""
     from pathlib import Path
 
+    from ..errors import OutputFileError
     from .batch import BatchInterrupted, run_batch, summary_table, write_report
     from .cluster import run_dask
     from .jobs import load_jobs
-    from ..errors import OutputFileError
 
     jobs = load_jobs(args.jobs)  # every field checked before any work (JobFileError -> exit 2)
     if args.command == "run" and len(jobs) != 1:
@@ -169,16 +186,22 @@ def _cmd_batch(args) -> int:
     except OutputFileError as exc:
         if getattr(args, "report", None):
             raise
-        raise OutputFileError(f"{exc} (the batch report goes beside the job file by default: give --report PATH)") \
-            from None
+        raise OutputFileError(
+            f"{exc} (the batch report goes beside the job file by default: give --report PATH)"
+        ) from None
     interrupted = False
-    kw = dict(timeout=getattr(args, "timeout", None), skip_existing=getattr(args, "skip_existing", False),
-              progress=not args.quiet and sys.stderr.isatty())
+    kw = dict(
+        timeout=getattr(args, "timeout", None),
+        skip_existing=getattr(args, "skip_existing", False),
+        progress=not args.quiet and sys.stderr.isatty(),
+    )
     try:
         if getattr(args, "dask", None):
             results = run_dask(jobs, args.dask, **kw)
         else:
-            results = run_batch(jobs, workers=getattr(args, "workers", None) or (1 if args.command == "run" else None), **kw)
+            results = run_batch(
+                jobs, workers=getattr(args, "workers", None) or (1 if args.command == "run" else None), **kw
+            )
     except BatchInterrupted as exc:
         results, interrupted = exc.results, True
     try:
@@ -186,8 +209,10 @@ def _cmd_batch(args) -> int:
     except OutputFileError as exc:  # the jobs' own files stand: say so
         print(summary_table(results))
         done = sum(r.status == "done" for r in results)
-        raise OutputFileError(f"{str(exc).replace('; nothing was written', '')}; that file was not written, the "
-                              f"outputs of the {done} job(s) done (listed above) were") from None
+        raise OutputFileError(
+            f"{str(exc).replace('; nothing was written', '')}; that file was not written, the "
+            f"outputs of the {done} job(s) done (listed above) were"
+        ) from None
     print(summary_table(results))
     print(f"report: {report}")
     if interrupted:
@@ -209,12 +234,22 @@ def _cmd_demo(args) -> int:
     from ..geometry.curves import Edges
     from .execute import Run, execute
 
-    r = execute(Run("parametric", src, out / "shoe_upper_wrinkled.step", Edges([3, 6, 9, 11]),
-                    {"amplitude": 2.0, "extent": 10.0, "count": 10}, out / "report.json",
-                    extras={"preview": out / "preview.png"})).report
+    r = execute(
+        Run(
+            "parametric",
+            src,
+            out / "shoe_upper_wrinkled.step",
+            Edges([3, 6, 9, 11]),
+            {"amplitude": 2.0, "extent": 10.0, "count": 10},
+            out / "report.json",
+            extras={"preview": out / "preview.png"},
+        )
+    ).report
     print("demo (paper Fig. 9: n=10, e=10 mm, a=2 mm on the shoe upper's top line, edges 3,6,9,11):")
-    print(f"  fit deviation {r['fit']['max_deviation']:.2e} mm at {r['fit']['check_points']} check points; "
-          f"area {r['area']['before']:.1f} -> {r['area']['after']:.1f} mm2; {r['timings']['total']:.2f} s")
+    print(
+        f"  fit deviation {r['fit']['max_deviation']:.2e} mm at {r['fit']['check_points']} check points; "
+        f"area {r['area']['before']:.1f} -> {r['area']['after']:.1f} mm2; {r['timings']['total']:.2f} s"
+    )
     for name in ("shoe_upper_wrinkled.step", "report.json", "preview.png"):
         print(f"  wrote {out / name}")
     return EXIT_OK
@@ -231,8 +266,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     geo = sub.add_parser("geodesic", help="trace one geodesic")
     input_args(geo)
-    geo.add_argument("--start", type=vec3, required=True, metavar="X,Y,Z", help="start point (mm), projected onto the shell")
-    geo.add_argument("--direction", type=vec3, required=True, metavar="DX,DY,DZ", help="direction, projected into the tangent plane")
+    geo.add_argument(
+        "--start", type=vec3, required=True, metavar="X,Y,Z", help="start point (mm), projected onto the shell"
+    )
+    geo.add_argument(
+        "--direction", type=vec3, required=True, metavar="DX,DY,DZ", help="direction, projected into the tangent plane"
+    )
     geo.add_argument("--length", type=number("length"), required=True, help="length in mm")
     geo.add_argument("--method", choices=["rk", "euler"], default="rk")
     geo.add_argument("--json", action="store_true")
@@ -245,8 +284,11 @@ def build_parser() -> argparse.ArgumentParser:
     # the operators that write curves, then shapes, then patterns; each one's options are added
     # when it runs (its module loads then)
     for op in sorted(OPERATORS.values(), key=lambda o: (CURVE, SHAPE, PATTERN).index(o.writes)):
-        sub.add_parser(op.name, help=op.help, fill=lambda q, op=op: (add_operator_options(q, op),
-                                                                       q.set_defaults(func=_cmd_operator)))
+        sub.add_parser(
+            op.name,
+            help=op.help,
+            fill=lambda q, op=op: (add_operator_options(q, op), q.set_defaults(func=_cmd_operator)),
+        )
 
     run = sub.add_parser("run", help="run one job from a TOML job file")
     run.add_argument("jobs", metavar="JOB.toml")
@@ -259,8 +301,11 @@ def build_parser() -> argparse.ArgumentParser:
     bat.add_argument("jobs", metavar="JOBS.toml")
     bat.add_argument("--workers", type=number("workers"), default=None, help="worker processes (default: the cores)")
     bat.add_argument("--timeout", type=number("timeout"), default=None, help="kill a job after S seconds")
-    bat.add_argument("--skip-existing", action="store_true",
-                     help="skip jobs whose output exists with a matching fingerprint (resume)")
+    bat.add_argument(
+        "--skip-existing",
+        action="store_true",
+        help="skip jobs whose output exists with a matching fingerprint (resume)",
+    )
     bat.add_argument("--dask", metavar="ADDRESS", help="submit the jobs to this Dask scheduler instead")
     bat.add_argument("--report", help="batch report JSON (default: batch-report.json beside the job file)")
     bat.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -273,8 +318,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    from .interrupts import Stop, install, restore, stopping
     from ..io.paths import remove_live
+    from .interrupts import Stop, install, restore, stopping
 
     install()  # the first SIGINT/SIGTERM/SIGHUP stops cleanly (temporary files removed), later ones are ignored
     for stream in (sys.stdout, sys.stderr):  # what the terminal cannot show is escaped (é -> \xe9), never fatal
@@ -294,8 +339,8 @@ def main(argv=None) -> int:
 
 
 def _main(argv) -> int:
-    from .interrupts import EXIT_CODE, Stop, stopping
     from ..io.paths import remove_live
+    from .interrupts import EXIT_CODE, Stop, stopping
 
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -325,9 +370,13 @@ def _say(line: str) -> None:
         pass
 
 
-_OPTION_NAMES = {"samples_per_wave (now": "--samples-per-wave (now", "samples_t (now": "--samples-t (now",
-                 "or the tolerance": "or --tolerance", "raise the tolerance": "raise --tolerance",
-                 "lower the amplitude or count": "lower --amplitude or --count"}
+_OPTION_NAMES = {
+    "samples_per_wave (now": "--samples-per-wave (now",
+    "samples_t (now": "--samples-t (now",
+    "or the tolerance": "or --tolerance",
+    "raise the tolerance": "raise --tolerance",
+    "lower the amplitude or count": "lower --amplitude or --count",
+}
 
 
 def _option_names(msg: str) -> str:

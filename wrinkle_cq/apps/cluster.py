@@ -53,19 +53,23 @@ def check_dask_address(address: str, probe: float = 3.0) -> str:
                 if not chunk:
                     break
                 head += chunk
-    except socket.timeout:
-        raise ParameterError(f"--dask {full}: something listens there but no Dask scheduler answered within "
-                             f"{probe:g} s (a Dask scheduler greets first)") from None
+    except TimeoutError:
+        raise ParameterError(
+            f"--dask {full}: something listens there but no Dask scheduler answered within "
+            f"{probe:g} s (a Dask scheduler greets first)"
+        ) from None
     except OSError as exc:
         raise ParameterError(f"--dask {full}: cannot connect ({exc.strerror or exc})") from None
     if len(head) < 16 or not 0 < struct.unpack("<Q", head[:8])[0] < 1 << 24:
-        raise ParameterError(f"--dask {full}: what answers there is not a Dask scheduler (it does not speak "
-                             f"Dask's protocol)")
+        raise ParameterError(
+            f"--dask {full}: what answers there is not a Dask scheduler (it does not speak Dask's protocol)"
+        )
     return full
 
 
-def run_dask(jobs: list[Job], address: str, *, timeout: float | None = None, skip_existing: bool = False,
-             progress: bool = True) -> list[JobResult]:
+def run_dask(
+    jobs: list[Job], address: str, *, timeout: float | None = None, skip_existing: bool = False, progress: bool = True
+) -> list[JobResult]:
     """The same jobs on an existing Dask cluster (``dask.distributed``, the ``[dask]`` extra).
     The workers read and write the files, so the paths must be valid on every worker."""
     address = check_dask_address(address)
@@ -83,8 +87,10 @@ def run_dask(jobs: list[Job], address: str, *, timeout: float | None = None, ski
     with client:
         threads = client.nthreads()
         if any(n != 1 for n in threads.values()):
-            raise ParameterError("each Dask worker must run one thread (OCCT's STEP reading and writing is not "
-                                 "thread-safe): start the workers with --nthreads 1")
+            raise ParameterError(
+                "each Dask worker must run one thread (OCCT's STEP reading and writing is not "
+                "thread-safe): start the workers with --nthreads 1"
+            )
         futs = {}
         for n, jb in enumerate(jobs):
             if skip_existing and is_up_to_date(jb):
@@ -100,15 +106,20 @@ def run_dask(jobs: list[Job], address: str, *, timeout: float | None = None, ski
                 try:
                     r = fut.result()
                 except Exception as exc:  # noqa: BLE001 - a dead worker is a failed job
-                    r = JobResult(jobs[n].name, "crashed", str(jobs[n].output),
-                                  f"the Dask worker failed: {type(exc).__name__}")
+                    r = JobResult(
+                        jobs[n].name, "crashed", str(jobs[n].output), f"the Dask worker failed: {type(exc).__name__}"
+                    )
                 results[n] = r
                 bar.update(r)
         except TimeoutError:
             for fut, n in futs.items():
                 if n not in results:
                     fut.cancel()
-                    results[n] = JobResult(jobs[n].name, "timeout", str(jobs[n].output),
-                                           f"not finished after {time.perf_counter() - t0:.0f} s")
+                    results[n] = JobResult(
+                        jobs[n].name,
+                        "timeout",
+                        str(jobs[n].output),
+                        f"not finished after {time.perf_counter() - t0:.0f} s",
+                    )
     bar.close()
     return [results[n] for n in range(len(jobs))]

@@ -33,7 +33,7 @@ class Run:
     this name; ``extras``: the command line's extra files (``preview``, ``plot``, ``svg``, ``png``:
     path or None); ``force``: the output may be the input. ``batch``: a job of a job file (the
     output's folders made, the sidecar planned, and an offset curve written with the input's
-    STEP name and unit, as the batch always did; the command line writes it plain)."""
+    STEP name and unit, as the batch always did; the command line writes it plain)."""  # noqa: E501
 
     operator: str
     input: Path
@@ -64,8 +64,12 @@ def _planned(run: Run, op: Operator) -> None:
     # (a curve file, a file a parameter names: never written over)
     inputs = [(run.input, "input")] + (run.c.files() if op.takes_c else []) + op.files(run.parameters)
     if run.batch:  # output folders are made as needed (templates); only regular files are replaced
-        plan([(run.output, "output"), (run.report, "report"), (run.sidecar, "sidecar")], inputs, make_folders=True,
-             force_option=False)
+        plan(
+            [(run.output, "output"), (run.report, "report"), (run.sidecar, "sidecar")],
+            inputs,
+            make_folders=True,
+            force_option=False,
+        )
         return
     if op.writes != SHAPE:  # the output's suffix decides its format (a shape's: when it is written)
         from ..io.formats import check_output_suffix
@@ -74,8 +78,11 @@ def _planned(run: Run, op: Operator) -> None:
     named = {"svg": "SVG", "png": "PNG"}
     extras = [(run.extras.get(k), named.get(k, k)) for k in op.extras]
     report = [(run.report, "report")] if run.report is not None or op.writes != CURVE else []
-    plan([(run.output, "output")] + (extras + report if op.writes == PATTERN else report + extras), inputs,
-         force=run.force)
+    plan(
+        [(run.output, "output")] + (extras + report if op.writes == PATTERN else report + extras),
+        inputs,
+        force=run.force,
+    )
 
 
 def execute(run: Run) -> Outcome:
@@ -156,8 +163,9 @@ def preview_of(result, path, title) -> None:
     for face in faces_of(result.topods_patch):
         surf = BRep_Tool.Surface_s(face)
         u0, u1, v0, _ = surf.Bounds()
-        curves.append(np.array([(lambda p: (p.X(), p.Y(), p.Z()))(surf.Value(float(u), v0))
-                                for u in np.linspace(u0, u1, 1200)]))
+        curves.append(
+            np.array([(lambda p: (p.X(), p.Y(), p.Z()))(surf.Value(float(u), v0)) for u in np.linspace(u0, u1, 1200)])
+        )
     render(result.topods_shape, path, curves=curves, title=title)
 
 
@@ -175,9 +183,19 @@ def fingerprint(job: Job) -> str:
     for path, _ in job.c.files() + OPERATORS[job.operator].files(job.parameters):  # files read: their bytes too
         with open(path, "rb") as fh:
             h.update(hashlib.sha256(fh.read()).digest())
-    h.update(json.dumps({"operator": job.operator, "edges": job.edges, "parameters": job.parameters,
-                         "sew_tolerance": job.sew_tolerance, "version": __version__,
-                         **({"curve": job.curve} if job.curve else {})}, sort_keys=True).encode())
+    h.update(
+        json.dumps(
+            {
+                "operator": job.operator,
+                "edges": job.edges,
+                "parameters": job.parameters,
+                "sew_tolerance": job.sew_tolerance,
+                "version": __version__,
+                **({"curve": job.curve} if job.curve else {}),
+            },
+            sort_keys=True,
+        ).encode()
+    )
     return h.hexdigest()
 
 
@@ -217,8 +235,18 @@ def is_up_to_date(job: Job, fp: str | None = None) -> bool:
 def run_job(job: Job | dict) -> JobResult:
     """Run one job in this process (the worker's body); a :class:`WrinkleError` becomes a
     ``failed`` result with its one-line message."""
-    job = job if isinstance(job, Job) else Job(**{**job, "input": Path(job["input"]), "output": Path(job["output"]),
-                                                 "report": None if job.get("report") is None else Path(job["report"])})
+    job = (
+        job
+        if isinstance(job, Job)
+        else Job(
+            **{
+                **job,
+                "input": Path(job["input"]),
+                "output": Path(job["output"]),
+                "report": None if job.get("report") is None else Path(job["report"]),
+            }
+        )
+    )
     from ..errors import OutputFileError
     from ..io.paths import with_written, written_since
 
@@ -234,10 +262,19 @@ def run_job(job: Job | dict) -> JobResult:
         fp = fingerprint(job)
         from ..io.paths import write_text
 
-        write_text(sidecar(job.output), json.dumps(
-            {"fingerprint": fp, "output": _file_record(job.output),
-             "report": None if job.report is None else _file_record(job.report), "job": job.to_dict()}, indent=1),
-            what="sidecar")
+        write_text(
+            sidecar(job.output),
+            json.dumps(
+                {
+                    "fingerprint": fp,
+                    "output": _file_record(job.output),
+                    "report": None if job.report is None else _file_record(job.report),
+                    "job": job.to_dict(),
+                },
+                indent=1,
+            ),
+            what="sidecar",
+        )
     except WrinkleError as exc:
         exc = with_written(exc) if isinstance(exc, OutputFileError) else exc  # (what was written before it)
         return JobResult(job.name, "failed", str(job.output), str(exc), {"total": time.perf_counter() - t0})
@@ -246,12 +283,22 @@ def run_job(job: Job | dict) -> JobResult:
 
         return JobResult(job.name, "failed", str(job.output), out_of_memory(exc), {"total": time.perf_counter() - t0})
     except OSError as exc:
-        return JobResult(job.name, "failed", str(job.output), f"{exc.filename or job.output}: {exc.strerror or exc}",
-                         {"total": time.perf_counter() - t0})
+        return JobResult(
+            job.name,
+            "failed",
+            str(job.output),
+            f"{exc.filename or job.output}: {exc.strerror or exc}",
+            {"total": time.perf_counter() - t0},
+        )
     except Exception as exc:  # noqa: BLE001 - reported, never raised into the batch
         msg = str(exc).splitlines()[0] if str(exc) else ""
-        return JobResult(job.name, "failed", str(job.output), f"internal error: {type(exc).__name__}: {msg}",
-                         {"total": time.perf_counter() - t0})
+        return JobResult(
+            job.name,
+            "failed",
+            str(job.output),
+            f"internal error: {type(exc).__name__}: {msg}",
+            {"total": time.perf_counter() - t0},
+        )
     return JobResult(job.name, "done", str(job.output), None, {"total": time.perf_counter() - t0}, fp, summary)
 
 
@@ -259,6 +306,18 @@ def _execute(job: Job) -> dict:
     """The job as one :func:`execute` run; its summary for the report."""
     op = OPERATORS[job.operator]
     params = {k: job_value(op, k, v) for k, v in job.parameters.items()}
-    out = execute(Run(job.operator, job.input, job.output, job.c if op.takes_c else None, params, job.report,
-                      job.sew_tolerance, job.body, batch=True, sidecar=sidecar(job.output)))
+    out = execute(
+        Run(
+            job.operator,
+            job.input,
+            job.output,
+            job.c if op.takes_c else None,
+            params,
+            job.report,
+            job.sew_tolerance,
+            job.body,
+            batch=True,
+            sidecar=sidecar(job.output),
+        )
+    )
     return op.summary(out.result)

@@ -7,7 +7,7 @@ once the import is over (raising into a native module's initialisation can crash
 interpreter); every later signal is ignored, so a user pressing
 Ctrl-C three times, or two SIGTERMs at once, cannot cut the clean-up short. :func:`restore`
 puts the previous handlers back (when the stop is over).
-"""
+"""  # noqa: E501
 
 from __future__ import annotations
 

@@ -58,15 +58,26 @@ class Job:
     report: Path | None = None
     index: int = 0
     sew_tolerance: float | None = None  # mm; None: relative to the model (wrinkle_cq.geometry.sewing); 0: no sewing
-    curve: dict | None = None  # C as a curve instead of edges: {"curve": path} | {"through": [...]} | {"section": {...}}
+    curve: dict | None = (
+        None  # C as a curve instead of edges: {"curve": path} | {"through": [...]} | {"section": {...}}
+    )
     #   | {"free_chain": which, "body": name or None} (C in words: apps.selectors.ChainSelection)
     body: str | None = None  # flatten: the faces of the body of this name
 
     def to_dict(self) -> dict:
-        return {"name": self.name, "input": str(self.input), "operator": self.operator, "edges": self.edges,
-                "output": str(self.output), "parameters": self.parameters,
-                "report": None if self.report is None else str(self.report), "index": self.index,
-                "sew_tolerance": self.sew_tolerance, "curve": self.curve, "body": self.body}
+        return {
+            "name": self.name,
+            "input": str(self.input),
+            "operator": self.operator,
+            "edges": self.edges,
+            "output": str(self.output),
+            "parameters": self.parameters,
+            "report": None if self.report is None else str(self.report),
+            "index": self.index,
+            "sew_tolerance": self.sew_tolerance,
+            "curve": self.curve,
+            "body": self.body,
+        }
 
     @property
     def c(self):
@@ -87,7 +98,6 @@ class JobResult:
     timings: dict = field(default_factory=dict)
     fingerprint: str | None = None
     summary: dict = field(default_factory=dict)
-
 
 
 # ------------------------------------------------------------------------------ parsing
@@ -131,8 +141,11 @@ def _template(src, jname, fld, text, values) -> str:
             if name is None:
                 continue
             if name not in values:
-                raise ValueError(f"unknown field {{{name}}}" if name.isidentifier() else
-                                 f"{{{name}}}: only the field's name, no attribute, index or position")
+                raise ValueError(
+                    f"unknown field {{{name}}}"
+                    if name.isidentifier()
+                    else f"{{{name}}}: only the field's name, no attribute, index or position"
+                )
             if conv is not None:
                 raise ValueError(f"{{{name}!{conv}}}: no conversions")
             if "{" in spec or "}" in spec:
@@ -142,7 +155,7 @@ def _template(src, jname, fld, text, values) -> str:
             parts.append(format(values[name], spec))
         out = "".join(parts)
     except (KeyError, IndexError, ValueError, AttributeError, TypeError) as exc:
-        raise _bad(src, jname, fld, f"bad template {text!r} ({exc}); use {{stem}}, {{name}}, {{operator}}, {{index}}")
+        raise _bad(src, jname, fld, f"bad template {text!r} ({exc}); use {{stem}}, {{name}}, {{operator}}, {{index}}")  # noqa: B904
     from ..io.paths import check_name
 
     try:
@@ -193,8 +206,13 @@ def _job_c(src, jname, merged: dict, op, base: Path):
     curve = None
     if op.takes_c:
         if len(given) != 1:
-            raise _bad(src, jname, "edges", f"give C exactly one way: one of {', '.join(CURVE_KEYS)} "
-                                            f"({'none' if not given else ', '.join(given)} given)")
+            raise _bad(
+                src,
+                jname,
+                "edges",
+                f"give C exactly one way: one of {', '.join(CURVE_KEYS)} "
+                f"({'none' if not given else ', '.join(given)} given)",
+            )
         checked = _check_curve(src, jname, given[0], merged[given[0]], base)
         curve = None if given == ["edges"] else checked
     elif given:
@@ -222,8 +240,12 @@ def _job_sew_tolerance(src, jname, merged: dict) -> float | None:
     sew_tol = merged.get("sew_tolerance")
     if sew_tol is None:
         return None
-    if isinstance(sew_tol, bool) or not isinstance(sew_tol, (int, float)) or not math.isfinite(sew_tol) \
-            or not 0 <= sew_tol <= 1e6:
+    if (
+        isinstance(sew_tol, bool)
+        or not isinstance(sew_tol, (int, float))
+        or not math.isfinite(sew_tol)
+        or not 0 <= sew_tol <= 1e6
+    ):
         raise _bad(src, jname, "sew_tolerance", f"must be a number of mm from 0 (no sewing) to 1e6, got {sew_tol!r}")
     return float(sew_tol)
 
@@ -241,8 +263,12 @@ def _job_parameters(src, jname, j: dict, defaults: dict, op, base: Path) -> dict
             raise _bad(src, jname, f"parameters.{key}", f"is required by the {op.name} operator")
     for key, v in params.items():
         if key not in op.params:
-            raise _bad(src, jname, f"parameters.{key}", f"is not a parameter of the {op.name} operator (known: "
-                                                        f"{', '.join(allowed)})")
+            raise _bad(
+                src,
+                jname,
+                f"parameters.{key}",
+                f"is not a parameter of the {op.name} operator (known: {', '.join(allowed)})",
+            )
         problem = op.problem(key, v)
         if problem is not None:
             raise _bad(src, jname, f"parameters.{key}", problem)
@@ -279,8 +305,8 @@ def _job_paths(src, jname, merged: dict, op, inp: str, inputs: list, values: dic
     """The output and report paths of a job on one input, checked: a template filled, not an
     input, a suffix of the operator's kind, no other job's output."""
     from ..errors import OutputFileError
-    from ..io.paths import identity
     from ..io.formats import check_output_suffix
+    from ..io.paths import identity
 
     stem = Path(inp).stem
     out = _template(src, jname, "output", merged["output"], values)
@@ -325,14 +351,19 @@ def _expand(src: Path, n: int, j, defaults: dict, base: Path, jobs: list, output
     for key in ("input", "output"):
         if not isinstance(merged.get(key), str) or not merged[key].strip():
             raise _bad(src, jname, key, "is required (a path)")
-    if not op.takes_c and merged.get("curve") is not None and op.params.get("curve") is not None \
-            and op.params["curve"].kind == "file":  # a faces operator's curve file (the forme's centre line)
+    if (
+        not op.takes_c
+        and merged.get("curve") is not None
+        and op.params.get("curve") is not None
+        and op.params["curve"].kind == "file"
+    ):  # a faces operator's curve file (the forme's centre line)
         if "curve" in j.get("parameters", {}):
             raise _bad(src, jname, "curve", "and parameters.curve both give the curve: give one")
         j = {**j, "parameters": {**j.get("parameters", {}), "curve": merged.pop("curve")}}
     edges, curve, given = _job_c(src, jname, merged, op, base)
-    body = _job_body(src, jname, merged, op, given, curve,
-                     set({**defaults.get("parameters", {}), **j.get("parameters", {})}))
+    body = _job_body(
+        src, jname, merged, op, given, curve, set({**defaults.get("parameters", {}), **j.get("parameters", {})})
+    )
     sew_tol = _job_sew_tolerance(src, jname, merged)
     params = _job_parameters(src, jname, j, defaults, op, base)
     inputs = _job_inputs(src, jname, merged, base)
@@ -341,8 +372,21 @@ def _expand(src: Path, n: int, j, defaults: dict, base: Path, jobs: list, output
         values = {"stem": stem, "name": j.get("name", stem), "operator": name, "index": len(jobs)}
         out_p, rep_p = _job_paths(src, jname, merged, op, inp, inputs, values, base, outputs)
         jn = str(j.get("name", stem)) + (f"-{stem}" if len(inputs) > 1 and "name" in j else "")
-        jobs.append(Job(jn, Path(inp), name, list(edges or []), out_p, dict(params), rep_p, len(jobs), sew_tol,
-                        None if curve is None else dict(curve), None if op.takes_c else body))
+        jobs.append(
+            Job(
+                jn,
+                Path(inp),
+                name,
+                list(edges or []),
+                out_p,
+                dict(params),
+                rep_p,
+                len(jobs),
+                sew_tol,
+                None if curve is None else dict(curve),
+                None if op.takes_c else body,
+            )
+        )
 
 
 def _check_no_overlap(src: Path, jobs: list) -> None:
@@ -350,8 +394,13 @@ def _check_no_overlap(src: Path, jobs: list) -> None:
     from ..io.paths import identity
 
     reads = {identity(jb.input): jb.name for jb in jobs}
-    reads.update({identity(path): jb.name for jb in jobs
-                  for path, _ in jb.c.files() + OPERATORS[jb.operator].files(jb.parameters)})
+    reads.update(
+        {
+            identity(path): jb.name
+            for jb in jobs
+            for path, _ in jb.c.files() + OPERATORS[jb.operator].files(jb.parameters)
+        }
+    )
     reads[identity(src)] = "the job file"
     written: dict = {}
     for jb in jobs:

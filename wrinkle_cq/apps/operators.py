@@ -17,9 +17,10 @@ from __future__ import annotations
 import importlib
 import inspect
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Any, Callable
+from typing import Any
 
 # what an operator's output file holds (wrinkle_cq.io.formats.OUTPUT_SUFFIXES)
 SHAPE = "shape"
@@ -71,8 +72,8 @@ def defaults_of(ref, names) -> dict:
     if node is not None:
         a = node.args
         pos = a.posonlyargs + a.args
-        pairs = [(p.arg, _EMPTY) for p in pos[:len(pos) - len(a.defaults)]]
-        pairs += list(zip([p.arg for p in pos[len(pos) - len(a.defaults):]], a.defaults))
+        pairs = [(p.arg, _EMPTY) for p in pos[: len(pos) - len(a.defaults)]]
+        pairs += list(zip([p.arg for p in pos[len(pos) - len(a.defaults) :]], a.defaults))
         pairs += [(p.arg, _EMPTY if d is None else d) for p, d in zip(a.kwonlyargs, a.kw_defaults)]
         given = dict(pairs)
         try:
@@ -185,10 +186,17 @@ class Operator:
         for name in self.fields:
             required = sig[name] is _EMPTY or name in self.required
             default = None if sig[name] is _EMPTY else sig[name]
-            kind = self.kinds.get(name) or ("choice" if name in self.choices else
-                                            "flag" if isinstance(default, bool) else "number")
-            out[name] = Param(name, default, required, kind, tuple(literal(self.choices[name])) if name in self.choices
-                              else None, name in self.even)
+            kind = self.kinds.get(name) or (
+                "choice" if name in self.choices else "flag" if isinstance(default, bool) else "number"
+            )
+            out[name] = Param(
+                name,
+                default,
+                required,
+                kind,
+                tuple(literal(self.choices[name])) if name in self.choices else None,
+                name in self.even,
+            )
         return out
 
     def files(self, params: dict) -> list:
@@ -224,14 +232,22 @@ class Operator:
 
 
 def _triple(x) -> bool:
-    return isinstance(x, list) and len(x) == 3 and all(isinstance(c, (int, float)) and not isinstance(c, bool)
-                                                       and math.isfinite(c) for c in x)
+    return (
+        isinstance(x, list)
+        and len(x) == 3
+        and all(isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c) for c in x)
+    )
 
 
 def plane_problem(v) -> str | None:
     """A plane ``{ point = [x, y, z], normal = [nx, ny, nz] }`` (normal not zero), or what is wrong."""
-    if isinstance(v, dict) and set(v) == {"point", "normal"} and _triple(v["point"]) and _triple(v["normal"]) \
-            and any(v["normal"]):
+    if (
+        isinstance(v, dict)
+        and set(v) == {"point", "normal"}
+        and _triple(v["point"])
+        and _triple(v["normal"])
+        and any(v["normal"])
+    ):
         return None
     return f"must be {{ point = [x, y, z], normal = [nx, ny, nz] }} (normal not zero), got {v!r}"
 
@@ -239,6 +255,7 @@ def plane_problem(v) -> str | None:
 def _faces_problem(v) -> str | None:
     def ok(x):
         return (isinstance(x, int) and not isinstance(x, bool) and x >= 0) or (isinstance(x, str) and x.strip())
+
     if isinstance(v, list) and v and all(ok(x) for x in v):
         return None
     return f"must be a non-empty list of face indices or names, got {v!r}"
@@ -290,8 +307,9 @@ def _shape_on_stack(res) -> list:
 def _outline_on_stack(pat) -> list:
     import cadquery as cq
 
-    return [cq.Wire.makePolygon([cq.Vector(float(x), float(y), 0.0) for x, y in loop], close=True)
-            for loop in pat.outline]
+    return [
+        cq.Wire.makePolygon([cq.Vector(float(x), float(y), 0.0) for x, y in loop], close=True) for loop in pat.outline
+    ]
 
 
 def _mean_on_stack(fm) -> list:
@@ -306,50 +324,108 @@ def _faces_of(r) -> list:
 
 # the options both wrinkle operators take, in --help order
 _WRINKLE_CLI = (
-    "<input>", "<output:STEP file for the wrinkled shape>", "<C>",
-    Flag("taper", "fade the wrinkles in over this length at each open end of C (default: one wavelength at an end "
-                  "inside the surface)", "MM"),
-    Flag("extent", "e, geodesic distance in mm"), Flag("side"), Flag("decay"), Flag("tolerance", "fit tolerance, mm"),
+    "<input>",
+    "<output:STEP file for the wrinkled shape>",
+    "<C>",
+    Flag(
+        "taper",
+        "fade the wrinkles in over this length at each open end of C (default: one wavelength at an end "
+        "inside the surface)",
+        "MM",
+    ),
+    Flag("extent", "e, geodesic distance in mm"),
+    Flag("side"),
+    Flag("decay"),
+    Flag("tolerance", "fit tolerance, mm"),
     Flag("samples_t", "samples along each geodesic for the rebuild (default: one per mm, at least 11)", "M"),
-    Flag("patch_only", "write the wrinkled patch alone"), "<report>", "<preview>", "<force>")
-_WRINKLE_CHOICES = {"side": "wrinkle_cq.wrinkle.setup:SIDES", "decay": "wrinkle_cq.wrinkle.parametric:DECAYS",
-                    "method": "wrinkle_cq.wrinkle.setup:METHODS"}
+    Flag("patch_only", "write the wrinkled patch alone"),
+    "<report>",
+    "<preview>",
+    "<force>",
+)
+_WRINKLE_CHOICES = {
+    "side": "wrinkle_cq.wrinkle.setup:SIDES",
+    "decay": "wrinkle_cq.wrinkle.parametric:DECAYS",
+    "method": "wrinkle_cq.wrinkle.setup:METHODS",
+}
 
 
 def _pattern_cli(output: str, image: str, *own) -> tuple:
     """The options flatten and forme share (``output``: what -o holds; ``image``: what the SVG/PNG
     show), then the operator's own."""
-    return ("<input>", "<faces>", "<body>", f"<output:{output}>", Flag("deflection", "tessellation chord deflection, mm"),
-            f"<svg:{image}>", f"<png:{image}>", "<report>", "<force>") + own
+    return (
+        "<input>",
+        "<faces>",
+        "<body>",
+        f"<output:{output}>",
+        Flag("deflection", "tessellation chord deflection, mm"),
+        f"<svg:{image}>",
+        f"<png:{image}>",
+        "<report>",
+        "<force>",
+    ) + own
 
 
 def _parametric_line(res, output) -> str:
     r = res.report
-    return (f"parametric wrinkle: {r['parameters']['count']:g} waves along {r['boundary']['length']:.2f} mm, "
-            f"fit {r['fit']['max_deviation']:.2e} mm (tolerance {r['fit']['tolerance']}), area "
-            f"{r['area']['before']:.1f} -> {r['area']['after']:.1f} mm2, {r['timings']['total']:.2f} s -> {output}")
+    return (
+        f"parametric wrinkle: {r['parameters']['count']:g} waves along {r['boundary']['length']:.2f} mm, "
+        f"fit {r['fit']['max_deviation']:.2e} mm (tolerance {r['fit']['tolerance']}), area "
+        f"{r['area']['before']:.1f} -> {r['area']['after']:.1f} mm2, {r['timings']['total']:.2f} s -> {output}"
+    )
 
 
-register(Operator(
-    "parametric", "wrinkle_cq.wrinkle.operators:parametric_wrinkle",
-    "parametric wrinkles along an edge chain (paper section 3)", "C", SHAPE,
-    ("amplitude", "extent", "count", "side", "decay", "phase", "tolerance", "samples_per_wave", "samples_t",
-     "patch_only", "method", "curve_tolerance", "taper", "amplitude_variation", "spacing_variation", "seed"),
-    _wrinkle_report,
-    lambda res: {"fit": res.report["fit"]["max_deviation"], "area_before": res.report["area"]["before"],
-                 "area_after": res.report["area"]["after"]},
-    _parametric_line, choices=_WRINKLE_CHOICES,
-    cli=_WRINKLE_CLI + (
-        Flag("amplitude", "a, mm"), Flag("count", "n, number of wrinkles along the chain"),
-        Flag("samples_per_wave", "samples along C per wavelength for the rebuild (default 16)", "K"),
-        Flag("amplitude_variation", "random per-wrinkle amplitude variation, a fraction (default 0)", "F"),
-        Flag("spacing_variation", "random per-wrinkle wavelength variation, a fraction (default 0)", "F"),
-        Flag("seed", "seed of the random variation (default 0)")),
-    extras=("preview",), warnings=True,
-    title=lambda name, res, p: (f"{name}: n={p['count']:g} wrinkles, extent e={p['extent']:g} mm, "
-                                f"amplitude a={p['amplitude']:g} mm (red: the boundary curve C)"),
-    method="wrinkle", method_args=("amplitude", "extent", "count", "side", "decay", "tolerance", "patch_only"),
-    method_doc="""Parametric wrinkles (paper section 3) along the edges selected on the stack, or along
+register(
+    Operator(
+        "parametric",
+        "wrinkle_cq.wrinkle.operators:parametric_wrinkle",
+        "parametric wrinkles along an edge chain (paper section 3)",
+        "C",
+        SHAPE,
+        (
+            "amplitude",
+            "extent",
+            "count",
+            "side",
+            "decay",
+            "phase",
+            "tolerance",
+            "samples_per_wave",
+            "samples_t",
+            "patch_only",
+            "method",
+            "curve_tolerance",
+            "taper",
+            "amplitude_variation",
+            "spacing_variation",
+            "seed",
+        ),
+        _wrinkle_report,
+        lambda res: {
+            "fit": res.report["fit"]["max_deviation"],
+            "area_before": res.report["area"]["before"],
+            "area_after": res.report["area"]["after"],
+        },
+        _parametric_line,
+        choices=_WRINKLE_CHOICES,
+        cli=_WRINKLE_CLI
+        + (
+            Flag("amplitude", "a, mm"),
+            Flag("count", "n, number of wrinkles along the chain"),
+            Flag("samples_per_wave", "samples along C per wavelength for the rebuild (default 16)", "K"),
+            Flag("amplitude_variation", "random per-wrinkle amplitude variation, a fraction (default 0)", "F"),
+            Flag("spacing_variation", "random per-wrinkle wavelength variation, a fraction (default 0)", "F"),
+            Flag("seed", "seed of the random variation (default 0)"),
+        ),
+        extras=("preview",),
+        warnings=True,
+        title=lambda name, res, p: (
+            f"{name}: n={p['count']:g} wrinkles, extent e={p['extent']:g} mm, "
+            f"amplitude a={p['amplitude']:g} mm (red: the boundary curve C)"
+        ),
+        method="wrinkle",
+        method_args=("amplitude", "extent", "count", "side", "decay", "tolerance", "patch_only"),
+        method_doc="""Parametric wrinkles (paper section 3) along the edges selected on the stack, or along
     ``curve``.
 
     The solid or shell the edges belong to is taken from the Workplane's context
@@ -371,45 +447,94 @@ register(Operator(
         top = [cq.Edge(wq.edges_of(shape)[i]) for i in (3, 6, 9, 11)]  # indices as `inspect` lists
         wrinkled = cq.Workplane().add(shape).newObject(top).wrinkle(2.0, 10.0, 10)
     """,
-    shows=_shape_on_stack, attach=lambda res: {"result": res, "report": res.report}))
+        shows=_shape_on_stack,
+        attach=lambda res: {"result": res, "report": res.report},
+    )
+)
 
 
 def _energy_line(res, output) -> str:
     r = res.report
     amps = [p["amplitude"] for p in r["pavings"]]
-    return (f"energy wrinkle: {len(r['strips'])} strips, total K* {sum(x['K'] for x in r['strips']):.4g}, "
-            f"{len(amps)} pavings = {r['wrinkles']:g} wrinkles"
-            + (f", amplitude {min(amps):.2f}..{max(amps):.2f} mm" if amps else "")
-            + f"; extra material target {r['area_increase_predicted']:.1f} mm2, measured "
-            f"{r['area_increase_measured']:.1f} mm2 over the pavings (whole shell "
-            f"{r['area'].get('increase_measured', float('nan')):.1f} mm2, {r['parameters']['amplitude_model']} "
-            f"amplitudes); {r['timings']['total']:.2f} s -> {output}")
+    return (
+        f"energy wrinkle: {len(r['strips'])} strips, total K* {sum(x['K'] for x in r['strips']):.4g}, "
+        f"{len(amps)} pavings = {r['wrinkles']:g} wrinkles"
+        + (f", amplitude {min(amps):.2f}..{max(amps):.2f} mm" if amps else "")
+        + f"; extra material target {r['area_increase_predicted']:.1f} mm2, measured "
+        f"{r['area_increase_measured']:.1f} mm2 over the pavings (whole shell "
+        f"{r['area'].get('increase_measured', float('nan')):.1f} mm2, {r['parameters']['amplitude_model']} "
+        f"amplitudes); {r['timings']['total']:.2f} s -> {output}"
+    )
 
 
-register(Operator(
-    "energy", "wrinkle_cq.wrinkle.operators:energy_wrinkle",
-    "surface-energy wrinkles: strips, Gauss-Bonnet, paving (paper section 4)", "C", SHAPE,
-    ("extent", "beta", "threshold", "strips", "side", "sign", "solver", "kstar", "decay", "tolerance", "sub",
-     "samples_t", "patch_only", "method", "curve_tolerance", "taper", "amplitude_model"),
-    _wrinkle_report,
-    lambda res: {"wrinkles": res.report["wrinkles"], "area_before": res.report["area"]["before"],
-                 "area_after": res.report["area"]["after"], "material_target": res.report["area_increase_predicted"],
-                 "material_measured": res.report["area_increase_measured"]},
-    _energy_line, required=("beta", "threshold"), even=("sub",),
-    choices={**_WRINKLE_CHOICES, "sign": "wrinkle_cq.wrinkle.operators:SIGNS",
-             "solver": "wrinkle_cq.wrinkle.energy:SOLVERS", "kstar": "wrinkle_cq.wrinkle.operators:KSTARS",
-             "amplitude_model": "wrinkle_cq.wrinkle.material:MODELS"},
-    cli=_WRINKLE_CLI + (
-        Flag("strips", "number of strips (default 30)"),
-        Flag("beta", "material coefficient: relative area increase per K*"),
-        Flag("threshold", "least K* of a paving (stiffer: higher)"), Flag("solver"), Flag("sign"), Flag("kstar"),
-        Flag("amplitude_model", "material (default): each paving's amplitude takes up its extra material beta K* A "
-                                "exactly; paper: the paper's boundary-length rule"), "<plot>"),
-    extras=("plot", "preview"), warnings=True,
-    title=lambda name, res, p: (f"{name}: {res.report['wrinkles']:g} wrinkles ({len(res.report['pavings'])} pavings), "
-                                f"extent {p['extent']:g} mm"),
-    method="wrinkleEnergy", method_args=("extent", "strips", "beta", "threshold", "sign", "side"),
-    method_doc="""Surface-energy wrinkles (paper section 4) along the edges selected on the stack: strips
+register(
+    Operator(
+        "energy",
+        "wrinkle_cq.wrinkle.operators:energy_wrinkle",
+        "surface-energy wrinkles: strips, Gauss-Bonnet, paving (paper section 4)",
+        "C",
+        SHAPE,
+        (
+            "extent",
+            "beta",
+            "threshold",
+            "strips",
+            "side",
+            "sign",
+            "solver",
+            "kstar",
+            "decay",
+            "tolerance",
+            "sub",
+            "samples_t",
+            "patch_only",
+            "method",
+            "curve_tolerance",
+            "taper",
+            "amplitude_model",
+        ),
+        _wrinkle_report,
+        lambda res: {
+            "wrinkles": res.report["wrinkles"],
+            "area_before": res.report["area"]["before"],
+            "area_after": res.report["area"]["after"],
+            "material_target": res.report["area_increase_predicted"],
+            "material_measured": res.report["area_increase_measured"],
+        },
+        _energy_line,
+        required=("beta", "threshold"),
+        even=("sub",),
+        choices={
+            **_WRINKLE_CHOICES,
+            "sign": "wrinkle_cq.wrinkle.operators:SIGNS",
+            "solver": "wrinkle_cq.wrinkle.energy:SOLVERS",
+            "kstar": "wrinkle_cq.wrinkle.operators:KSTARS",
+            "amplitude_model": "wrinkle_cq.wrinkle.material:MODELS",
+        },
+        cli=_WRINKLE_CLI
+        + (
+            Flag("strips", "number of strips (default 30)"),
+            Flag("beta", "material coefficient: relative area increase per K*"),
+            Flag("threshold", "least K* of a paving (stiffer: higher)"),
+            Flag("solver"),
+            Flag("sign"),
+            Flag("kstar"),
+            Flag(
+                "amplitude_model",
+                "material (default): each paving's amplitude takes up its extra material beta K* A "
+                "exactly; paper: the paper's boundary-length rule",
+            ),
+            "<plot>",
+        ),
+        extras=("plot", "preview"),
+        warnings=True,
+        title=lambda name, res, p: (
+            f"{name}: {res.report['wrinkles']:g} wrinkles ({len(res.report['pavings'])} pavings), "
+            f"extent {p['extent']:g} mm"
+        ),
+        method="wrinkleEnergy",
+        method_args=("extent", "strips", "beta", "threshold", "sign", "side"),
+        method_doc="""Surface-energy wrinkles (paper section 4) along the edges selected on the stack: strips
     by geodesics, Gauss-Bonnet K*, least-material paving, one half-wave per paving; see
     :func:`wrinkle_cq.wrinkle.operators.energy_wrinkle`. Returns a new Workplane with the wrinkled shape
     (the input shape when no paving reaches the threshold). ``curve``: as in ``wrinkle``.
@@ -420,46 +545,89 @@ register(Operator(
         rim = [cq.Edge(wq.edges_of(mold)[i]) for i in (2, 5, 8, 11)]
         wrinkled = cq.Workplane().add(mold).newObject(rim).wrinkleEnergy(15.0, 30, beta=0.05, threshold=0.1)
     """,
-    shows=_shape_on_stack, attach=lambda res: {"result": res, "report": res.report}))
+        shows=_shape_on_stack,
+        attach=lambda res: {"result": res, "report": res.report},
+    )
+)
 
 
 def _offset_line(oc, output) -> str:
-    return (f"offset at {oc.distance:g} mm ({oc.side}): length {oc.length:.6f} mm, {len(oc.edges)} edge(s) "
-            f"on faces {_faces_of(oc)}, max deviation from the shell {oc.max_deviation:.2e} mm -> {output}")
+    return (
+        f"offset at {oc.distance:g} mm ({oc.side}): length {oc.length:.6f} mm, {len(oc.edges)} edge(s) "
+        f"on faces {_faces_of(oc)}, max deviation from the shell {oc.max_deviation:.2e} mm -> {output}"
+    )
 
 
-register(Operator(
-    "offset", "wrinkle_cq.wrinkle.offset:geodesic_offset_curve",
-    "geodesic offset curve of an edge chain or a curve on the shell", "C", CURVE,
-    ("distance", "side", "spacing", "curve_tolerance"),
-    lambda oc: {"operator": "offset", "length": oc.length, "distance": oc.distance, "side": oc.side,
-                "points": oc.points.tolist(), "faces": [int(f) for f in oc.faces]},
-    lambda oc: {"length": oc.length}, _offset_line,
-    choices={"side": "wrinkle_cq.wrinkle.setup:SIDES"},
-    cli=("<input>", "<C:the curve to offset>", Flag("distance", "geodesic distance in mm"),
-         Flag("side", choices=("auto", "left", "right")), "<output:STEP file for the offset curve>", "<force>",
-         "<json>"),
-    json=lambda oc: {"points": oc.sample(400).tolist(), "length": oc.length, "faces": _faces_of(oc),
-                     "distance": oc.distance, "side": oc.side, "max_deviation": oc.max_deviation}))
+register(
+    Operator(
+        "offset",
+        "wrinkle_cq.wrinkle.offset:geodesic_offset_curve",
+        "geodesic offset curve of an edge chain or a curve on the shell",
+        "C",
+        CURVE,
+        ("distance", "side", "spacing", "curve_tolerance"),
+        lambda oc: {
+            "operator": "offset",
+            "length": oc.length,
+            "distance": oc.distance,
+            "side": oc.side,
+            "points": oc.points.tolist(),
+            "faces": [int(f) for f in oc.faces],
+        },
+        lambda oc: {"length": oc.length},
+        _offset_line,
+        choices={"side": "wrinkle_cq.wrinkle.setup:SIDES"},
+        cli=(
+            "<input>",
+            "<C:the curve to offset>",
+            Flag("distance", "geodesic distance in mm"),
+            Flag("side", choices=("auto", "left", "right")),
+            "<output:STEP file for the offset curve>",
+            "<force>",
+            "<json>",
+        ),
+        json=lambda oc: {
+            "points": oc.sample(400).tolist(),
+            "length": oc.length,
+            "faces": _faces_of(oc),
+            "distance": oc.distance,
+            "side": oc.side,
+            "max_deviation": oc.max_deviation,
+        },
+    )
+)
 
 
 def _flatten_line(pat, output) -> str:
     r = pat.report
-    return (f"flat pattern: {r['triangles']} triangles, flat {r['area']['flat']:.1f} mm2 vs 3D "
-            f"{r['area']['exact']:.1f} mm2 ({100 * r['area']['flat_vs_exact']:+.3f} %), length error max "
-            f"{100 * r['length_error']['max']:.2f} % mean {100 * r['length_error']['mean']:.2f} % -> {output}")
+    return (
+        f"flat pattern: {r['triangles']} triangles, flat {r['area']['flat']:.1f} mm2 vs 3D "
+        f"{r['area']['exact']:.1f} mm2 ({100 * r['area']['flat_vs_exact']:+.3f} %), length error max "
+        f"{100 * r['length_error']['max']:.2f} % mean {100 * r['length_error']['mean']:.2f} % -> {output}"
+    )
 
 
-register(Operator(
-    "flatten", "wrinkle_cq.pattern.flatten:flatten",
-    "flat cutting pattern (DXF) of a set of faces, with a distortion report", "faces", PATTERN,
-    ("faces", "cut", "deflection", "angle", "iterations"), _pattern_report,
-    lambda pat: {"flat_area": pat.report["area"]["flat"], "length_error_max": pat.report["length_error"]["max"]},
-    _flatten_line, kinds={"faces": "faces", "cut": "cut"},
-    cli=_pattern_cli("DXF file for the pattern (mm)", "the pattern with the stretch colour map",
-                     Flag("cut", "'auto' or edge indices I,J to cut a set that is not a disc")),
-    extras=("svg", "png"), method="flatten", method_args=("cut",),
-    method_doc="""Flat cutting pattern of the faces selected on the stack (or of the whole shape on it):
+register(
+    Operator(
+        "flatten",
+        "wrinkle_cq.pattern.flatten:flatten",
+        "flat cutting pattern (DXF) of a set of faces, with a distortion report",
+        "faces",
+        PATTERN,
+        ("faces", "cut", "deflection", "angle", "iterations"),
+        _pattern_report,
+        lambda pat: {"flat_area": pat.report["area"]["flat"], "length_error_max": pat.report["length_error"]["max"]},
+        _flatten_line,
+        kinds={"faces": "faces", "cut": "cut"},
+        cli=_pattern_cli(
+            "DXF file for the pattern (mm)",
+            "the pattern with the stretch colour map",
+            Flag("cut", "'auto' or edge indices I,J to cut a set that is not a disc"),
+        ),
+        extras=("svg", "png"),
+        method="flatten",
+        method_args=("cut",),
+        method_doc="""Flat cutting pattern of the faces selected on the stack (or of the whole shape on it):
     a new Workplane holding the outline as closed polyline wires in the XY plane (mm); the
     :class:`wrinkle_cq.pattern.export.Pattern` (DXF export, distortion report) is its ``pattern``
     attribute. See :func:`wrinkle_cq.pattern.flatten`.
@@ -469,36 +637,58 @@ register(Operator(
         wp = cq.Workplane().add(wq.read_step("fixtures/step/shoe_upper.step")).flatten(cut="auto")
         wp.pattern.dxf("upper.dxf")
     """,
-    shows=_outline_on_stack, attach=lambda pat: {"pattern": pat}))
+        shows=_outline_on_stack,
+        attach=lambda pat: {"pattern": pat},
+    )
+)
 
 
 def _forme_line(fm, output) -> str:
     r = fm.report
-    half = "; ".join(f"{k}: length error max {100 * r[k]['length_error']['max']:.2f} % mean "
-                     f"{100 * r[k]['length_error']['mean']:.2f} %, area {100 * r[k]['area']['flat_vs_exact']:+.2f} %"
-                     for k in ("inside", "outside"))
+    half = "; ".join(
+        f"{k}: length error max {100 * r[k]['length_error']['max']:.2f} % mean "
+        f"{100 * r[k]['length_error']['mean']:.2f} %, area {100 * r[k]['area']['flat_vs_exact']:+.2f} %"
+        for k in ("inside", "outside")
+    )
     within = max(r[k]['mean_distance']['max'] for k in ('inside', 'outside'))
     return f"forme: {half}; mean forme {r['mean']['area']:.0f} mm2, within {within:.2f} mm of each half -> {output}"
 
 
-register(Operator(
-    "forme", "wrinkle_cq.pattern.forme:forme",
-    "the last's upper in two flat halves (inside, outside) and the mean forme (DXF)", "faces", PATTERN,
-    ("faces", "centre", "curve", "curve_tolerance", "foot", "deflection"), _pattern_report,
-    lambda fm: {k: fm.report[k]["length_error"]["max"] for k in ("inside", "outside")},
-    _forme_line, kinds={"faces": "faces", "centre": "plane", "curve": "file"},
-    choices={"foot": "wrinkle_cq.pattern.forme:FEET"}, exclusive=(("centre", "curve"),),
-    cli=_pattern_cli("DXF file (layers INSIDE, OUTSIDE, MEAN, CENTRE; mm)", "both halves with their stretch maps",
-                     Flag("centre", "the centre plane (default: the rule of wrinkle_cq.pattern.forme)",
-                          "PX,PY,PZ;NX,NY,NZ"),
-                     Flag("curve", "the centre line as the curves in a STEP/IGES/BREP file (front and back, each "
-                                   "from the top line to the feather line), projected and imprinted", "FILE"),
-                     Flag("curve_tolerance", "largest distance (mm) of the --curve curves from the upper (default 1)",
-                          "D"),
-                     Flag("foot", "which half is the inside")),
-    extras=("svg", "png"), method="forme", method_verb="take the forme of",
-    method_doc="""The forme of the last's upper on the stack (its faces, or the selected ones): a new
+register(
+    Operator(
+        "forme",
+        "wrinkle_cq.pattern.forme:forme",
+        "the last's upper in two flat halves (inside, outside) and the mean forme (DXF)",
+        "faces",
+        PATTERN,
+        ("faces", "centre", "curve", "curve_tolerance", "foot", "deflection"),
+        _pattern_report,
+        lambda fm: {k: fm.report[k]["length_error"]["max"] for k in ("inside", "outside")},
+        _forme_line,
+        kinds={"faces": "faces", "centre": "plane", "curve": "file"},
+        choices={"foot": "wrinkle_cq.pattern.forme:FEET"},
+        exclusive=(("centre", "curve"),),
+        cli=_pattern_cli(
+            "DXF file (layers INSIDE, OUTSIDE, MEAN, CENTRE; mm)",
+            "both halves with their stretch maps",
+            Flag("centre", "the centre plane (default: the rule of wrinkle_cq.pattern.forme)", "PX,PY,PZ;NX,NY,NZ"),
+            Flag(
+                "curve",
+                "the centre line as the curves in a STEP/IGES/BREP file (front and back, each "
+                "from the top line to the feather line), projected and imprinted",
+                "FILE",
+            ),
+            Flag("curve_tolerance", "largest distance (mm) of the --curve curves from the upper (default 1)", "D"),
+            Flag("foot", "which half is the inside"),
+        ),
+        extras=("svg", "png"),
+        method="forme",
+        method_verb="take the forme of",
+        method_doc="""The forme of the last's upper on the stack (its faces, or the selected ones): a new
     Workplane holding the mean forme's outline as a closed polyline wire in the XY plane (mm);
     the :class:`wrinkle_cq.pattern.forme.Forme` (the two halves, DXF/SVG/PNG, the report) is its
     ``forme`` attribute. See :func:`wrinkle_cq.pattern.forme.forme`.""",
-    shows=_mean_on_stack, attach=lambda fm: {"forme": fm}))
+        shows=_mean_on_stack,
+        attach=lambda fm: {"forme": fm},
+    )
+)

@@ -69,21 +69,50 @@ def section_arg(text: str):
 def curve_args(p, what: str = "C") -> None:
     """Exactly one of --edges/--curve/--through/--section: the curve C (and --curve-tolerance)."""
     g = p.add_mutually_exclusive_group(required=True)
-    g.add_argument("--edges", type=indices, metavar="I,J,...", help=f"{what} as edges of the shell (indices as "
-                   "'inspect' lists them)")
-    g.add_argument("--curve", metavar="FILE", help=f"{what} as the curve(s) in a STEP/IGES/BREP file (chained), "
-                   "projected onto the shell along its normals and imprinted")
-    g.add_argument("--through", type=through_arg, metavar="X,Y,Z;X,Y,Z;...",
-                   help=f"{what} as the spline through these points (a loop when the first and last coincide)")
-    g.add_argument("--section", type=section_arg, metavar="PX,PY,PZ;NX,NY,NZ",
-                   help=f"{what} where the plane through P with normal N cuts the shell (the loop nearest P)")
-    g.add_argument("--free-chain", type=which_arg, metavar="WHICH",
-                   help=f"{what} as a free boundary chain: '>Z' (farthest up; '<X', '>-Y'...), a point x,y,z it "
-                        "passes nearest, or its index as 'inspect' lists it")
-    p.add_argument("--body", metavar="NAME", help="with --free-chain: the chain of the body of this name (a Rhino "
-                                                  "object, a STEP product), e.g. 'Last Upper R'")
-    p.add_argument("--curve-tolerance", type=number("curve_tolerance"), default=1.0, metavar="D",
-                   help="largest distance (mm) of a --curve/--through curve from the shell (default 1)")
+    g.add_argument(
+        "--edges",
+        type=indices,
+        metavar="I,J,...",
+        help=f"{what} as edges of the shell (indices as 'inspect' lists them)",
+    )
+    g.add_argument(
+        "--curve",
+        metavar="FILE",
+        help=f"{what} as the curve(s) in a STEP/IGES/BREP file (chained), "
+        "projected onto the shell along its normals and imprinted",
+    )
+    g.add_argument(
+        "--through",
+        type=through_arg,
+        metavar="X,Y,Z;X,Y,Z;...",
+        help=f"{what} as the spline through these points (a loop when the first and last coincide)",
+    )
+    g.add_argument(
+        "--section",
+        type=section_arg,
+        metavar="PX,PY,PZ;NX,NY,NZ",
+        help=f"{what} where the plane through P with normal N cuts the shell (the loop nearest P)",
+    )
+    g.add_argument(
+        "--free-chain",
+        type=which_arg,
+        metavar="WHICH",
+        help=f"{what} as a free boundary chain: '>Z' (farthest up; '<X', '>-Y'...), a point x,y,z it "
+        "passes nearest, or its index as 'inspect' lists it",
+    )
+    p.add_argument(
+        "--body",
+        metavar="NAME",
+        help="with --free-chain: the chain of the body of this name (a Rhino "
+        "object, a STEP product), e.g. 'Last Upper R'",
+    )
+    p.add_argument(
+        "--curve-tolerance",
+        type=number("curve_tolerance"),
+        default=1.0,
+        metavar="D",
+        help="largest distance (mm) of a --curve/--through curve from the shell (default 1)",
+    )
 
 
 def c_of(args):
@@ -141,8 +170,13 @@ def centre_arg(text: str):
 def input_args(p, help_text: str = "STEP, IGES, BREP or Rhino .3dm file") -> None:
     """The input model and how loose faces are sewn on read (every command that reads one)."""
     p.add_argument("input", help=help_text)
-    p.add_argument("--sew-tolerance", type=number("sew_tolerance"), default=None, metavar="T",
-                   help="sew loose faces within T mm on read (default: 1e-4 of the model size; 0: keep the file as it is)")
+    p.add_argument(
+        "--sew-tolerance",
+        type=number("sew_tolerance"),
+        default=None,
+        metavar="T",
+        help="sew loose faces within T mm on read (default: 1e-4 of the model size; 0: keep the file as it is)",
+    )
 
 
 # the command line's spelling of the parts every operator command of its kind has (the tokens of
@@ -151,8 +185,12 @@ def input_args(p, help_text: str = "STEP, IGES, BREP or Rhino .3dm file") -> Non
 
 # the command line's spelling of the parts every operator command of its kind has (the tokens of
 # an Operator's ``cli``; ``<output:TEXT>`` says what -o holds, ``<svg:TEXT>`` what the image shows)
-_HELP = {"report": "report JSON", "preview": "preview PNG of the wrinkled shape", "plot": "PNG of K* per strip and "
-         "the pavings", "force": "allow overwriting the input file"}
+_HELP = {
+    "report": "report JSON",
+    "preview": "preview PNG of the wrinkled shape",
+    "plot": "PNG of K* per strip and the pavings",
+    "force": "allow overwriting the input file",
+}
 
 
 def add_token(p, token: str) -> None:
@@ -164,11 +202,19 @@ def add_token(p, token: str) -> None:
     elif name == "output":
         p.add_argument("-o", "--output", required=True, help=text)
     elif name == "faces":
-        p.add_argument("--faces", type=faces_arg, default=None, metavar="I,J,...",
-                       help="face indices or names, comma-separated (default: all faces, one body)")
+        p.add_argument(
+            "--faces",
+            type=faces_arg,
+            default=None,
+            metavar="I,J,...",
+            help="face indices or names, comma-separated (default: all faces, one body)",
+        )
     elif name == "body":
-        p.add_argument("--body", metavar="NAME", help="the faces of the body of this name (a Rhino object, a STEP "
-                                                      "product), e.g. 'Last Upper R'")
+        p.add_argument(
+            "--body",
+            metavar="NAME",
+            help="the faces of the body of this name (a Rhino object, a STEP product), e.g. 'Last Upper R'",
+        )
     elif name in ("svg", "png"):
         p.add_argument(f"--{name}", help=f"{name.upper()} of {text}")
     elif name in ("force", "json"):

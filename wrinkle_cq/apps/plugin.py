@@ -16,7 +16,8 @@ from __future__ import annotations
 import importlib.abc
 import importlib.util
 import sys
-from typing import TYPE_CHECKING, Callable
+from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 # (at the top: register() runs from the import hook when a host reloads CadQuery, after the host
 # may have unloaded this package; an import there would load a second copy of it)
@@ -36,8 +37,10 @@ def operator_method(op) -> Callable:
 
     def method(self, *args, curve=None, **kw):
         if len(args) > len(op.method_args):
-            raise TypeError(f"{op.method}() takes at most {len(op.method_args)} positional arguments "
-                            f"({', '.join(op.method_args)}), got {len(args)}")
+            raise TypeError(
+                f"{op.method}() takes at most {len(op.method_args)} positional arguments "
+                f"({', '.join(op.method_args)}), got {len(args)}"
+            )
         kw.update(zip(op.method_args, args))
         if op.takes_c:
             c, base = _edges_and_base(self, op.method, curve)
@@ -60,7 +63,7 @@ def operator_method(op) -> Callable:
     return method
 
 
-def freeBoundary(self, which=None) -> "cq.Workplane":
+def freeBoundary(self, which=None) -> cq.Workplane:
     """Select a free boundary chain of the shape on the stack (or of the Workplane's solid): a new
     Workplane holding its edges, ready for ``.wrinkle()``/``.wrinkleEnergy()``.
 
@@ -81,7 +84,7 @@ def freeBoundary(self, which=None) -> "cq.Workplane":
     return _select_chains(self, base, free_chain(_shell(base), which))
 
 
-def chain(self, max_turn: float = 5.0) -> "cq.Workplane":
+def chain(self, max_turn: float = 5.0) -> cq.Workplane:
     """Grow the edges selected on the stack to the whole chain through them: the free chain of
     a free edge, or the interior edges continuing them smoothly (tangents turning by at most
     ``max_turn`` degrees, where the continuation is unique). See
@@ -103,7 +106,7 @@ def _shell(base):
     return Shell(base)
 
 
-def _select_chains(wp, base, chains) -> "cq.Workplane":
+def _select_chains(wp, base, chains) -> cq.Workplane:
     """A new Workplane holding the chains' edges (in chain order) of ``base``, with ``base`` on
     the parent chain so that ``.wrinkle()`` finds it."""
     import cadquery as cq
@@ -157,8 +160,9 @@ def _edges_and_base(wp, name, curve=None):
     edges = [o for o in wp.vals() if isinstance(o, cq.Edge)]
     wires = [o for o in wp.vals() if isinstance(o, cq.Wire)]
     if not edges and not wires:
-        raise ShapeError(f"select the boundary edges first (e.g. .edges(...) or .freeBoundary()), or pass curve=, "
-                         f"before .{name}()")
+        raise ShapeError(
+            f"select the boundary edges first (e.g. .edges(...) or .freeBoundary()), or pass curve=, before .{name}()"
+        )
     from ..geometry.topology import as_topods, edges_of
 
     try:
@@ -172,8 +176,9 @@ def _edges_and_base(wp, name, curve=None):
 
         if wires and not edges:
             return wires[0], base
-        return cq.Wire(chain_wire([x.wrapped for x in edges] + [e for w in wires for e in edges_of(w.wrapped)],
-                                  "the curve")), base
+        return cq.Wire(
+            chain_wire([x.wrapped for x in edges] + [e for w in wires for e in edges_of(w.wrapped)], "the curve")
+        ), base
     return edges, base
 
 
@@ -185,8 +190,9 @@ def _base_shape(wp, name, stack: bool):
     from ..errors import ShapeError
 
     def with_faces(obj):
-        shapes = [v for v in obj.vals() if isinstance(v, cq.Shape) and not isinstance(v, (cq.Edge, cq.Wire))
-                  and v.Faces()]
+        shapes = [
+            v for v in obj.vals() if isinstance(v, cq.Shape) and not isinstance(v, (cq.Edge, cq.Wire)) and v.Faces()
+        ]
         return shapes[0] if shapes else None
 
     base = with_faces(wp) if stack else None
@@ -220,8 +226,25 @@ def register(cq=None) -> None:
 
 # compiled third-party packages a host may unload but that cannot be loaded twice in one process
 # (numpy 2's submodules refuse to; scipy's Cython modules come back bound to the old scipy)
-_KEPT = ("numpy", "scipy", "numba", "llvmlite", "igl", "ezdxf", "matplotlib", "mpl_toolkits", "PIL", "vtk",
-         "vtkmodules", "contourpy", "kiwisolver", "tqdm", "dask", "distributed", "pygeodesic")
+_KEPT = (
+    "numpy",
+    "scipy",
+    "numba",
+    "llvmlite",
+    "igl",
+    "ezdxf",
+    "matplotlib",
+    "mpl_toolkits",
+    "PIL",
+    "vtk",
+    "vtkmodules",
+    "contourpy",
+    "kiwisolver",
+    "tqdm",
+    "dask",
+    "distributed",
+    "pygeodesic",
+)
 _KEEP: dict = {}  # module name -> the module object, kept across a host's unloading
 
 

@@ -56,8 +56,7 @@ def vertex_normals(P: np.ndarray, T: np.ndarray) -> np.ndarray:
     return vn / np.maximum(np.linalg.norm(vn, axis=1), 1e-300)[:, None]
 
 
-def rasterize(xy: np.ndarray, depth: np.ndarray, T: np.ndarray, width: int, height: int,
-              chunk: int = 262_144):
+def rasterize(xy: np.ndarray, depth: np.ndarray, T: np.ndarray, width: int, height: int, chunk: int = 262_144):
     """Z-buffered scan conversion of triangles, vectorised over (triangle, pixel) pairs.
 
     Parameters
@@ -165,8 +164,16 @@ def rasterize_compiled(xy: np.ndarray, depth: np.ndarray, T: np.ndarray, width: 
     zbuf = np.full(width * height, -np.inf)
     tri = np.full(width * height, -1, dtype=np.int32)
     bary = np.zeros((width * height, 3), dtype=np.float32)
-    _raster_kernel()(np.ascontiguousarray(xy, dtype=float), np.ascontiguousarray(depth, dtype=float),
-                     np.ascontiguousarray(T, dtype=np.int64), int(width), int(height), zbuf, tri, bary)
+    _raster_kernel()(
+        np.ascontiguousarray(xy, dtype=float),
+        np.ascontiguousarray(depth, dtype=float),
+        np.ascontiguousarray(T, dtype=np.int64),
+        int(width),
+        int(height),
+        zbuf,
+        tri,
+        bary,
+    )
     return tri.reshape(height, width), bary.reshape(height, width, 3), zbuf.reshape(height, width)
 
 
@@ -267,8 +274,9 @@ def render(shape, path, curves=(), title: str = "", size=(1200, 560), views=((30
         tile = Image.fromarray((img * 255 + 0.5).astype(np.uint8), "RGB").reduce(ss)
         canvas.paste(tile, (k * vw, top))
     if title:
-        ImageDraw.Draw(canvas).text((10, max(2, top // 2 - 10)), title, fill=(0, 0, 0),
-                                    font=ImageFont.load_default(size=18))
+        ImageDraw.Draw(canvas).text(
+            (10, max(2, top // 2 - 10)), title, fill=(0, 0, 0), font=ImageFont.load_default(size=18)
+        )
     buf = BytesIO()
     canvas.save(buf, format="PNG")
     png = buf.getvalue()
@@ -308,11 +316,19 @@ def plot_energy(report: dict, path, title: str = "") -> None:
         if "amplitude_paper" in p:
             bx.plot([mid - 0.45 * wid, mid + 0.45 * wid], [p["sign"] * p["amplitude_paper"]] * 2, "k-", lw=1)
         mx.bar(mid - 0.225 * wid, p["area_increase_predicted"], width=0.45 * wid, color="#7570b3")
-        mx.bar(mid + 0.225 * wid, p.get("area_increase_measured", np.nan), width=0.45 * wid,
-               color="#e7298a" if p.get("reachable", True) else "#999999")
+        mx.bar(
+            mid + 0.225 * wid,
+            p.get("area_increase_measured", np.nan),
+            width=0.45 * wid,
+            color="#e7298a" if p.get("reachable", True) else "#999999",
+        )
     ax.set_ylabel("K* (dimensionless)")
-    ax.set_title(title or f"{len(report['pavings'])} pavings, {report['wrinkles']:g} wrinkles "
-                          f"(threshold {thr:g}, beta {report['parameters']['beta']:g})", fontsize=10)
+    ax.set_title(
+        title
+        or f"{len(report['pavings'])} pavings, {report['wrinkles']:g} wrinkles "
+        f"(threshold {thr:g}, beta {report['parameters']['beta']:g})",
+        fontsize=10,
+    )
     ax.legend(fontsize=8, loc="upper right")
     bx.axhline(0, color="k", lw=0.5)
     bx.set_ylabel("signed amplitude (mm)")
@@ -321,12 +337,17 @@ def plot_energy(report: dict, path, title: str = "") -> None:
     tgt, got = report.get("area_increase_predicted", np.nan), report.get("area_increase_measured", np.nan)
     from matplotlib.patches import Patch
 
-    keys = [Patch(color="#7570b3", label=f"target beta K* A (total {tgt:.1f} mm²)"),
-            Patch(color="#e7298a", label=f"measured on the output by OCCT (total {got:.1f} mm²)")]
+    keys = [
+        Patch(color="#7570b3", label=f"target beta K* A (total {tgt:.1f} mm²)"),
+        Patch(color="#e7298a", label=f"measured on the output by OCCT (total {got:.1f} mm²)"),
+    ]
     if report.get("unreachable"):
         keys.append(Patch(color="#999999", label="measured, target out of reach"))
-    top = max([p["area_increase_predicted"] for p in report["pavings"]]
-              + [p.get("area_increase_measured", 0.0) for p in report["pavings"]] + [1e-9])
+    top = max(
+        [p["area_increase_predicted"] for p in report["pavings"]]
+        + [p.get("area_increase_measured", 0.0) for p in report["pavings"]]
+        + [1e-9]
+    )
     mx.set_ylim(min([0.0] + [p.get("area_increase_measured", 0.0) for p in report["pavings"]]) * 1.1, 1.45 * top)
     mx.legend(handles=keys, fontsize=8, loc="upper right", ncol=len(keys))
     mx.set_ylabel("extra material (mm²)")

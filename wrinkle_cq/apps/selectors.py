@@ -19,8 +19,9 @@ from last to last (``free_chain = ">Z"``, ``body = "Last Upper R"``).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -36,7 +37,9 @@ def _direction(which: str) -> np.ndarray:
     """CadQuery's direction strings: ``">Z"`` (largest along +Z), ``"<X"``, ``">-Y"``..."""
     s = which.strip().upper()
     if len(s) < 2 or s[0] not in "<>":
-        raise ParameterError(f"free chain {which!r}: expected an index, a direction such as '>Z' or '<X', or a point (x, y, z)")
+        raise ParameterError(
+            f"free chain {which!r}: expected an index, a direction such as '>Z' or '<X', or a point (x, y, z)"
+        )
     sign = 1.0 if s[0] == ">" else -1.0
     axis = s[1:]
     if axis.startswith("-"):
@@ -82,8 +85,9 @@ def free_chain(shell: Shell, which: Any = None, faces: Sequence[int] | None = No
         raise ParameterError(f"free chain {which!r}: expected an index, a direction such as '>Z', or a point")
     if isinstance(which, (int, np.integer)):
         if not 0 <= which < len(chains):
-            raise IndexOutOfRangeError(f"free chain {which} out of range (the shape has {len(chains)} free chain(s): "
-                                       f"0..{len(chains) - 1})")
+            raise IndexOutOfRangeError(
+                f"free chain {which} out of range (the shape has {len(chains)} free chain(s): 0..{len(chains) - 1})"
+            )
         return [chains[int(which)]]
     samples = [chain_points(shell, c) for c in chains]
     if isinstance(which, str):
@@ -93,13 +97,17 @@ def free_chain(shell: Shell, which: Any = None, faces: Sequence[int] | None = No
         size = max(float(np.ptp(np.vstack([p for p, _ in samples]), axis=0).max()), 1e-9)
         if len(chains) > 1 and score[order[0]] - score[order[1]] <= 1e-6 * size:
             a, b = chains[order[0]], chains[order[1]]
-            raise ShapeError(f"free chains with edges {list(a.edges)} and {list(b.edges)} are equally far along "
-                             f"{which!r}: pick one by index or by a point")
+            raise ShapeError(
+                f"free chains with edges {list(a.edges)} and {list(b.edges)} are equally far along "
+                f"{which!r}: pick one by index or by a point"
+            )
         return [chains[int(order[0])]]
     try:
         p = np.asarray(which, dtype=float).reshape(3)
     except (TypeError, ValueError):
-        raise ParameterError(f"free chain {which!r}: expected an index, a direction such as '>Z', or a point (x, y, z)") from None
+        raise ParameterError(
+            f"free chain {which!r}: expected an index, a direction such as '>Z', or a point (x, y, z)"
+        ) from None
     if not np.all(np.isfinite(p)):
         raise ParameterError(f"free chain point {which!r} is not finite")
     dist = [float(np.min(np.linalg.norm(pts - p, axis=1))) for pts, _ in samples]
@@ -150,7 +158,7 @@ def chain_through(shell: Shell, edges: Sequence[Any], max_turn: float = SMOOTH_D
 
     def out_tangent(e: int, forward: bool, at_end: bool) -> np.ndarray:
         t0, t1 = _end_tangents(shell, e)
-        t = (t1 if at_end == forward else t0)
+        t = t1 if at_end == forward else t0
         return t if forward else -t
 
     def grow(at_tail: bool) -> bool:
@@ -212,8 +220,10 @@ def faces_named(shell: Shell, meta, name: str) -> list[int]:
         hits = [i for i, n in enumerate(names) if n is not None and n.strip().casefold() == key]
     if not hits:
         known = sorted({n for n in names if n})
-        raise ParameterError(f"no face or body is named {name!r}" + (f" (the file has: {', '.join(repr(n) for n in known)})"
-                                                                      if known else " (the file names none)"))
+        raise ParameterError(
+            f"no face or body is named {name!r}"
+            + (f" (the file has: {', '.join(repr(n) for n in known)})" if known else " (the file names none)")
+        )
     return hits
 
 
@@ -252,7 +262,7 @@ class ChainSelection:
         raise ParameterError(f"must be a direction such as '>Z', a chain index or a point [x, y, z] (mm), got {v!r}")
 
     @classmethod
-    def from_stored(cls, d: dict) -> "ChainSelection":
+    def from_stored(cls, d: dict) -> ChainSelection:
         w = d["free_chain"]
         return cls(tuple(w) if isinstance(w, list) else w, d.get("body"))
 
@@ -279,8 +289,12 @@ def resolve_words(shape, input_path, c=None, body: str | None = None, faces=None
     is); ``body``: the faces of that name; ``faces``: indices and names mixed (a name stands for
     all its faces). Returns ``(c, faces)``; ``faces`` None when neither ``body`` nor ``faces``
     was given."""
-    needs = isinstance(c, ChainSelection) and c.body is not None or body is not None \
+    needs = (
+        isinstance(c, ChainSelection)
+        and c.body is not None
+        or body is not None
         or any(isinstance(f, str) for f in faces or ())
+    )
     if not needs and not isinstance(c, ChainSelection):
         return c, faces
     from ..io.formats import read_metadata
@@ -294,7 +308,7 @@ def resolve_words(shape, input_path, c=None, body: str | None = None, faces=None
     elif faces is not None:
         out: list[int] = []
         for f in faces:
-            for i in (faces_named(shell, meta, f) if isinstance(f, str) else [int(f)]):
+            for i in faces_named(shell, meta, f) if isinstance(f, str) else [int(f)]:
                 if i not in out:
                     out.append(i)
         faces = out

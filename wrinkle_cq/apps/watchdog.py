@@ -62,8 +62,17 @@ def start() -> bool:
     msg = ctypes.create_string_buffer(MESSAGE)
     slots = np.zeros((SLOTS, SLOT_BYTES), np.uint8)
     shared = np.zeros(9 + 8, np.int64)  # (the state, then 64 bytes for what the pipe brings)
-    shared[:9] = [r, 0, int(GRACE * 1e6), ctypes.addressof(msg), len(MESSAGE), slots.ctypes.data, SLOTS,
-                  SLOT_BYTES, shared.ctypes.data + 9 * 8]
+    shared[:9] = [
+        r,
+        0,
+        int(GRACE * 1e6),
+        ctypes.addressof(msg),
+        len(MESSAGE),
+        slots.ctypes.data,
+        SLOTS,
+        SLOT_BYTES,
+        shared.ctypes.data + 9 * 8,
+    ]
     tid = ctypes.c_ulong()
     if create(ctypes.byref(tid), None, ctypes.c_void_p(watch.address), ctypes.c_void_p(shared.ctypes.data)) != 0:
         signal.set_wakeup_fd(-1)
@@ -91,5 +100,5 @@ def set_live(names) -> None:
         return
     slots[:] = 0
     for k, name in enumerate(list(names)[:SLOTS]):
-        b = os.fsencode(os.path.abspath(name))[:SLOT_BYTES - 1]
-        slots[k, :len(b)] = np.frombuffer(b, np.uint8)
+        b = os.fsencode(os.path.abspath(name))[: SLOT_BYTES - 1]
+        slots[k, : len(b)] = np.frombuffer(b, np.uint8)

@@ -22,8 +22,17 @@ def _jobs(out: Path):
     jobs = []
     for i in range(16):
         stem, op, edges, params = kinds[i % 4]
-        jobs.append(Job(f"{op}{i}", FIXTURES / f"{stem}.step", op, edges,
-                        out / f"j{i}{'.dxf' if op == 'flatten' else '.step'}", dict(params), index=i))
+        jobs.append(
+            Job(
+                f"{op}{i}",
+                FIXTURES / f"{stem}.step",
+                op,
+                edges,
+                out / f"j{i}{'.dxf' if op == 'flatten' else '.step'}",
+                dict(params),
+                index=i,
+            )
+        )
     return jobs
 
 
@@ -40,10 +49,18 @@ def bench_batch() -> list[dict]:
             assert all(r.status == "done" for r in res), [r.error for r in res if r.status != "done"]
             startup[workers] = max(r.timings["worker_startup"] for r in res)
             per_job[workers] = sum(r.timings["total"] for r in res) / len(res)
-    return [{
-        "name": "batch of 16 jobs (2 workers vs 1)", "size": 16, "ours_s": times[2], "baseline": "1 worker",
-        "baseline_s": times[1], "ratio": times[1] / times[2], "error_ours": None, "error_baseline": None,
-        "note": f"throughput {16 / times[2]:.2f} jobs/s (2 workers) vs {16 / times[1]:.2f} (1); worker start-up "
-                f"{startup[2] * 1000:.0f} ms = {100 * startup[2] / per_job[2]:.1f} % of a mean job "
-                f"({per_job[2]:.2f} s)",
-    }]
+    return [
+        {
+            "name": "batch of 16 jobs (2 workers vs 1)",
+            "size": 16,
+            "ours_s": times[2],
+            "baseline": "1 worker",
+            "baseline_s": times[1],
+            "ratio": times[1] / times[2],
+            "error_ours": None,
+            "error_baseline": None,
+            "note": f"throughput {16 / times[2]:.2f} jobs/s (2 workers) vs {16 / times[1]:.2f} (1); worker start-up "
+            f"{startup[2] * 1000:.0f} ms = {100 * startup[2] / per_job[2]:.1f} % of a mean job "
+            f"({per_job[2]:.2f} s)",
+        }
+    ]

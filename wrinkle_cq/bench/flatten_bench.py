@@ -10,6 +10,7 @@ from . import FIXTURES
 
 def bench_flatten() -> list[dict]:
     import wrinkle_cq as wq
+
     from ..pattern.flatten import flatten
 
     shape = wq.read_step(FIXTURES / "shoe_upper.step")
@@ -23,12 +24,19 @@ def bench_flatten() -> list[dict]:
         q = flatten(shape, cut="auto", deflection=defl, iterations=0)
         t_lscm = time.perf_counter() - t
         r = p.report
-        rows.append({
-            "name": f"flatten shoe upper ({r['triangles']} triangles)", "size": r["triangles"], "ours_s": t_arap,
-            "baseline": "LSCM alone (no ARAP)", "baseline_s": t_lscm, "ratio": t_lscm / t_arap,
-            "error_ours": r["length_error"]["max"], "error_baseline": q.report["length_error"]["max"],
-            "note": f"deflection {defl} mm; error = max length error |sigma - 1|; mean ours "
-                    f"{r['length_error']['mean']:.4f} vs LSCM {q.report['length_error']['mean']:.4f}; flat area "
-                    f"{r['area']['flat']:.1f} vs exact 3D {r['area']['exact']:.1f} mm2",
-        })
+        rows.append(
+            {
+                "name": f"flatten shoe upper ({r['triangles']} triangles)",
+                "size": r["triangles"],
+                "ours_s": t_arap,
+                "baseline": "LSCM alone (no ARAP)",
+                "baseline_s": t_lscm,
+                "ratio": t_lscm / t_arap,
+                "error_ours": r["length_error"]["max"],
+                "error_baseline": q.report["length_error"]["max"],
+                "note": f"deflection {defl} mm; error = max length error |sigma - 1|; mean ours "
+                f"{r['length_error']['mean']:.4f} vs LSCM {q.report['length_error']['mean']:.4f}; flat area "
+                f"{r['area']['flat']:.1f} vs exact 3D {r['area']['exact']:.1f} mm2",
+            }
+        )
     return rows

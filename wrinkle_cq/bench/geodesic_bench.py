@@ -27,9 +27,10 @@ def shoe_last_boundary(shell):
 
 def bench_geodesics(count: int = 256, length: float = 100.0) -> list[dict]:
     import wrinkle_cq as wq
-    from ..geometry.boundary import Boundary
-    from ..geodesics.tracer import Tracer, geodesic_fan
+
     from ..geodesics.euler import trace_euler
+    from ..geodesics.tracer import Tracer, geodesic_fan
+    from ..geometry.boundary import Boundary
 
     shell = wq.Shell(wq.read_step(FIXTURES / "shoe_last.step"))
     bottom, edges = shoe_last_boundary(shell)
@@ -48,12 +49,14 @@ def bench_geodesics(count: int = 256, length: float = 100.0) -> list[dict]:
     rows = []
     step = 0.1
     t = time.perf_counter()
-    numpy_fan = Tracer(shell, compiled=False).trace(frames.face, frames.uv, frames.direction,
-                                                               np.full(count, length))
+    numpy_fan = Tracer(shell, compiled=False).trace(frames.face, frames.uv, frames.direction, np.full(count, length))
     t_np = time.perf_counter() - t
     err_np = max(float(np.linalg.norm(g.end - r.end)) for g, r in zip(numpy_fan, ref))
     t = time.perf_counter()
-    eul = [trace_euler(shell, int(f), uv, d, length, step=step) for f, uv, d in zip(frames.face, frames.uv, frames.direction)]
+    eul = [
+        trace_euler(shell, int(f), uv, d, length, step=step)
+        for f, uv, d in zip(frames.face, frames.uv, frames.direction)
+    ]
     t_eu = time.perf_counter() - t
     err_eu = max(float(np.linalg.norm(g.end - r.end)) for g, r in zip(eul, ref))
     for tol in (1e-9, 1e-6):
@@ -66,24 +69,38 @@ def bench_geodesics(count: int = 256, length: float = 100.0) -> list[dict]:
         err_rk = max(float(np.linalg.norm(g.end - r.end)) for g, r in zip(fan, ref))
         crossings = float(np.mean([np.count_nonzero(np.diff(g.faces) != 0) for g in fan]))
         steps = float(np.mean([len(g.points) for g in fan]))
-        rows.append({
-            "name": f"geodesic fan {count} x {length:g} mm (rk tol {tol:g})", "size": count, "ours_s": t_rk,
-            "baseline": f"euler step {step} mm", "baseline_s": t_eu, "ratio": t_eu / t_rk,
-            "error_ours": err_rk, "error_baseline": err_eu,
-            "note": f"shoe last, fan from the feather line (edges {edges}, side {side}); {crossings:.2f} seam crossings "
-                    f"and {steps:.0f} recorded points per geodesic; error = max end-point distance (mm) to rk at tol "
-                    f"1e-13 (reference traced in {t_ref:.2f} s); error ratio euler/rk = {err_eu / max(err_rk, 1e-300):.3g}; "
-                    f"median of 5 runs {np.median(times):.3f} s",
-        })
+        rows.append(
+            {
+                "name": f"geodesic fan {count} x {length:g} mm (rk tol {tol:g})",
+                "size": count,
+                "ours_s": t_rk,
+                "baseline": f"euler step {step} mm",
+                "baseline_s": t_eu,
+                "ratio": t_eu / t_rk,
+                "error_ours": err_rk,
+                "error_baseline": err_eu,
+                "note": f"shoe last, fan from the feather line (edges {edges}, side {side}); {crossings:.2f} seam crossings "  # noqa: E501
+                f"and {steps:.0f} recorded points per geodesic; error = max end-point distance (mm) to rk at tol "
+                f"1e-13 (reference traced in {t_ref:.2f} s); error ratio euler/rk = {err_eu / max(err_rk, 1e-300):.3g}; "  # noqa: E501
+                f"median of 5 runs {np.median(times):.3f} s",
+            }
+        )
         if tol == 1e-9:
             t_tr = t_trace(shell, frames, length)
-            rows.append({
-                "name": f"  same fan, traced only (rk tol {tol:g})", "size": count, "ours_s": t_tr,
-                "baseline": "numpy lockstep rk", "baseline_s": t_np, "ratio": t_np / t_tr,
-                "error_ours": err_rk, "error_baseline": err_np,
-                "note": "the compiled tracer against the numpy lockstep tracer it mirrors (same steps; "
-                        "geodesic_fan adds the start frames and the fold search)",
-            })
+            rows.append(
+                {
+                    "name": f"  same fan, traced only (rk tol {tol:g})",
+                    "size": count,
+                    "ours_s": t_tr,
+                    "baseline": "numpy lockstep rk",
+                    "baseline_s": t_np,
+                    "ratio": t_np / t_tr,
+                    "error_ours": err_rk,
+                    "error_baseline": err_np,
+                    "note": "the compiled tracer against the numpy lockstep tracer it mirrors (same steps; "
+                    "geodesic_fan adds the start frames and the fold search)",
+                }
+            )
     return rows
 
 

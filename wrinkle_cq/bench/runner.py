@@ -6,7 +6,7 @@ import argparse
 import importlib
 import json
 import sys
-from typing import Callable
+from collections.abc import Callable
 
 from . import BENCHMARKS
 
@@ -24,7 +24,7 @@ def _fmt(x, spec):
 
 
 def table(rows: list[dict]) -> str:
-    head = f"{'benchmark':<34} {'size':>9} {'ours s':>11} {'baseline':<22} {'baseline s':>11} {'ratio':>8} {'err ours':>10} {'err base':>10}"
+    head = f"{'benchmark':<34} {'size':>9} {'ours s':>11} {'baseline':<22} {'baseline s':>11} {'ratio':>8} {'err ours':>10} {'err base':>10}"  # noqa: E501
     lines = [head, "-" * len(head)]
     for r in rows:
         lines.append(

@@ -50,9 +50,16 @@ def bench_sizerun() -> list[dict]:
     n = len(res)
     ops = sorted({op for _, op in per_op})
     note = "; ".join(f"{op} {sum(per_op[(1, op)]) / len(per_op[(1, op)]):.2f} s/job" for op in ops)
-    return [{
-        "name": f"size run: {n_lasts} lasts x {n // n_lasts} jobs (2 workers vs 1)", "size": n, "ours_s": times[2],
-        "baseline": "1 worker", "baseline_s": times[1], "ratio": times[1] / times[2], "error_ours": None,
-        "error_baseline": None,
-        "note": f"{n / times[2]:.2f} jobs/s (2 workers) vs {n / times[1]:.2f} (1); per job on 1 worker: {note}",
-    }]
+    return [
+        {
+            "name": f"size run: {n_lasts} lasts x {n // n_lasts} jobs (2 workers vs 1)",
+            "size": n,
+            "ours_s": times[2],
+            "baseline": "1 worker",
+            "baseline_s": times[1],
+            "ratio": times[1] / times[2],
+            "error_ours": None,
+            "error_baseline": None,
+            "note": f"{n / times[2]:.2f} jobs/s (2 workers) vs {n / times[1]:.2f} (1); per job on 1 worker: {note}",
+        }
+    ]

@@ -28,8 +28,9 @@ def _run(args, env=None, repeat=3):
     best, peak = None, 0.0
     for _ in range(repeat):
         t = time.perf_counter()
-        proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=REPO,
-                                env={**os.environ, **(env or {})})
+        proc = subprocess.Popen(
+            args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=REPO, env={**os.environ, **(env or {})}
+        )
         _, status, usage = os.wait4(proc.pid, 0)
         dt = time.perf_counter() - t
         best = dt if best is None else min(best, dt)
@@ -48,10 +49,21 @@ def _cli(*args):
 def _row(name, ours, base, base_name, target, mem=None, mem_base=None, mem_target=""):
     note = f"target {target}"
     if mem is not None:
-        note += f"; peak memory {mem:.0f} MB vs {mem_base:.0f} MB ({mem / mem_base:.2f}x, {mem - mem_base:+.0f} MB; " \
-                f"target {mem_target})"
-    return {"name": name, "size": None, "ours_s": ours, "baseline": base_name, "baseline_s": base,
-            "ratio": ours / base, "error_ours": None, "error_baseline": None, "note": note}
+        note += (
+            f"; peak memory {mem:.0f} MB vs {mem_base:.0f} MB ({mem / mem_base:.2f}x, {mem - mem_base:+.0f} MB; "
+            f"target {mem_target})"
+        )
+    return {
+        "name": name,
+        "size": None,
+        "ours_s": ours,
+        "baseline": base_name,
+        "baseline_s": base,
+        "ratio": ours / base,
+        "error_ours": None,
+        "error_baseline": None,
+        "note": note,
+    }
 
 
 def _stop_background_compilers() -> None:
@@ -71,24 +83,80 @@ def bench_startup() -> list[dict]:
     floor3 = _run(_py("import OCP.BRep, OCP.STEPControl, numpy, numba"))  # (what the demo really imports)
     _run(_cli("demo", "--out", tempfile.mkdtemp()), repeat=1)  # (make sure the kernels are cached)
     ins = _run(_cli("inspect", FIXTURES / "shoe_upper.step"))
-    rows.append(_row("inspect (whole process)", ins[0], floor1[0], "import OCP + numpy", "<= 1.5x time",
-                     ins[1], floor1[1], "<= 1.3x"))
+    rows.append(
+        _row(
+            "inspect (whole process)",
+            ins[0],
+            floor1[0],
+            "import OCP + numpy",
+            "<= 1.5x time",
+            ins[1],
+            floor1[1],
+            "<= 1.3x",
+        )
+    )
     with tempfile.TemporaryDirectory() as out:
         warm = _run(_cli("demo", "--out", out))
-    rows.append(_row("warm demo (whole process)", warm[0], floor2[0], "import OCP+numpy+numba+VTK", "<= 2x time",
-                     warm[1], floor2[1], "<= +150 MB"))
-    rows[-1]["note"] += (f"; the demo imports no VTK (previews are drawn in numpy): against import OCP+numpy+numba "
-                         f"({floor3[0]:.2f} s, {floor3[1]:.0f} MB) {warm[0] / floor3[0]:.2f}x time, "
-                         f"{warm[1] - floor3[1]:+.0f} MB")
+    rows.append(
+        _row(
+            "warm demo (whole process)",
+            warm[0],
+            floor2[0],
+            "import OCP+numpy+numba+VTK",
+            "<= 2x time",
+            warm[1],
+            floor2[1],
+            "<= +150 MB",
+        )
+    )
+    rows[-1]["note"] += (
+        f"; the demo imports no VTK (previews are drawn in numpy): against import OCP+numpy+numba "
+        f"({floor3[0]:.2f} s, {floor3[1]:.0f} MB) {warm[0] / floor3[0]:.2f}x time, "
+        f"{warm[1] - floor3[1]:+.0f} MB"
+    )
     with tempfile.TemporaryDirectory() as out, tempfile.TemporaryDirectory() as cache:
         cold = _run(_cli("demo", "--out", out), env={"NUMBA_CACHE_DIR": cache}, repeat=1)
         _stop_background_compilers()  # (the cold run's compiler writes into the temporary cache)
-    rows.append({"name": "cold demo (empty numba cache)", "size": None, "ours_s": cold[0], "baseline": "warm demo",
-                 "baseline_s": warm[0], "ratio": cold[0] / warm[0], "error_ours": None, "error_baseline": None,
-                 "note": "target <= 4x; the tracer kernel compiles in a background process meanwhile "
-                         f"(peak memory {cold[1]:.0f} MB)"})
-    err = _run(_cli("parametric", "missing.step", "-o", os.path.join(tempfile.gettempdir(), "x.step"), "--edges", "1",
-                    "--amplitude", "1", "--extent", "5", "--count", "4"))
-    rows.append(_row("an error message (missing input)", err[0], floor1[0], "import OCP + numpy", "as inspect",
-                     err[1], floor1[1], "as inspect"))
+    rows.append(
+        {
+            "name": "cold demo (empty numba cache)",
+            "size": None,
+            "ours_s": cold[0],
+            "baseline": "warm demo",
+            "baseline_s": warm[0],
+            "ratio": cold[0] / warm[0],
+            "error_ours": None,
+            "error_baseline": None,
+            "note": "target <= 4x; the tracer kernel compiles in a background process meanwhile "
+            f"(peak memory {cold[1]:.0f} MB)",
+        }
+    )
+    err = _run(
+        _cli(
+            "parametric",
+            "missing.step",
+            "-o",
+            os.path.join(tempfile.gettempdir(), "x.step"),
+            "--edges",
+            "1",
+            "--amplitude",
+            "1",
+            "--extent",
+            "5",
+            "--count",
+            "4",
+        )
+    )
+    rows.append(
+        _row(
+            "an error message (missing input)",
+            err[0],
+            floor1[0],
+            "import OCP + numpy",
+            "as inspect",
+            err[1],
+            floor1[1],
+            "as inspect",
+        )
+    )
     return rows

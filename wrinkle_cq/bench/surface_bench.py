@@ -16,6 +16,7 @@ def _ocp_loop(fs, u, v):
 
 def bench_surface() -> list[dict]:
     import wrinkle_cq as wq
+
     from ..geometry.surface import FaceSurface
 
     shape = wq.read_step(FIXTURES / "shoe_last.step")
@@ -47,12 +48,19 @@ def bench_surface() -> list[dict]:
             for i in range(3):
                 for j in range(3 - i):
                     err = max(err, float(np.abs(D[i, j, :m] - R[i, j]).max()))
-        rows.append({
-            "name": f"surface point+D1+D2 ({len(faces)} faces)", "size": per_face * len(faces),
-            "ours_s": ours, "baseline": "per-point OCP D2 loop", "baseline_s": base, "ratio": base / ours,
-            "error_ours": err, "error_baseline": 0.0,
-            "note": f"ours {ours / (per_face * len(faces)) * 1e6:.3f} us/pt, baseline {base / (per_face * len(faces)) * 1e6:.3f} us/pt "
-                    f"(baseline timed on {m * len(faces)} points and scaled, ours best of 3); error = max abs difference "
-                    f"of point, D1, D2 (mm per parameter unit^k)",
-        })
+        rows.append(
+            {
+                "name": f"surface point+D1+D2 ({len(faces)} faces)",
+                "size": per_face * len(faces),
+                "ours_s": ours,
+                "baseline": "per-point OCP D2 loop",
+                "baseline_s": base,
+                "ratio": base / ours,
+                "error_ours": err,
+                "error_baseline": 0.0,
+                "note": f"ours {ours / (per_face * len(faces)) * 1e6:.3f} us/pt, baseline {base / (per_face * len(faces)) * 1e6:.3f} us/pt "  # noqa: E501
+                f"(baseline timed on {m * len(faces)} points and scaled, ours best of 3); error = max abs difference "
+                f"of point, D1, D2 (mm per parameter unit^k)",
+            }
+        )
     return rows

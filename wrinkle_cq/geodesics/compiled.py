@@ -109,11 +109,17 @@ def compile_in_background() -> bool:
 
         logging.getLogger("wrinkle_cq").warning(
             "wrinkle_cq: compiling the geodesic kernel in the background (once after installing, about 40 s on "
-            "2 cores); until it is ready geodesics are traced by the numpy tracer (the same steps, slower)")
+            "2 cores); until it is ready geodesics are traced by the numpy tracer (the same steps, slower)"
+        )
     try:
-        proc = subprocess.Popen([sys.executable, "-c", "import wrinkle_cq.geodesics.compiled as g; g._compile_and_unlock()"],
-                                stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                                start_new_session=True, env={**os.environ, "WRINKLE_CQ_COMPILE": "wait"})
+        proc = subprocess.Popen(
+            [sys.executable, "-c", "import wrinkle_cq.geodesics.compiled as g; g._compile_and_unlock()"],
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            start_new_session=True,
+            env={**os.environ, "WRINKLE_CQ_COMPILE": "wait"},
+        )
         # reaped when it ends: a long-running host (CQ-editor) would keep it <defunct> until it exits
         import threading
 
@@ -130,8 +136,8 @@ def compile_now() -> None:
     small B-spline face through the compiled path."""
     from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace
     from OCP.GeomAPI import GeomAPI_PointsToBSplineSurface
-    from OCP.TColgp import TColgp_Array2OfPnt
     from OCP.gp import gp_Pnt
+    from OCP.TColgp import TColgp_Array2OfPnt
 
     arr = TColgp_Array2OfPnt(1, 5, 1, 5)
     for i in range(5):
@@ -164,8 +170,10 @@ def trace(shell, faces, uv, d3, lengths, tol: float, max_step: float, cap: int =
     if threads is None:
         threads = THREADS
     if threads is None:
-        threads = max(1, min(8, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1,
-                             G // 16))
+        threads = max(
+            1,
+            min(8, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1, G // 16),
+        )
     face = np.asarray(faces, dtype=np.int64).copy()
     y = np.zeros((G, 4))
     y[:, :2] = uv
@@ -202,7 +210,7 @@ def trace(shell, faces, uv, d3, lengths, tol: float, max_step: float, cap: int =
         else:
             pool = ThreadPoolExecutor(nt)
             try:
-                list(pool.map(lambda ab: trace_kernel(*args, ab[0], ab[1]), zip(cuts[:-1], cuts[1:])))
+                list(pool.map(lambda ab: trace_kernel(*args, ab[0], ab[1]), zip(cuts[:-1], cuts[1:])))  # noqa: B023
             finally:
                 pool.shutdown(wait=True, cancel_futures=True)
         for a, b in zip(state, sub):

@@ -21,7 +21,7 @@ Numba and speed: the kernel's parts are compiled functions inlined by numba
 CPU time): the plain step stays written out in :func:`_trace_one`'s loop, and the shell's packed
 arrays ``S`` (36 arrays) go only to functions that are called, not inlined (an inlined
 function's tuple arguments are reference-counted at each call: about 5 % for ``S`` per event).
-"""
+"""  # noqa: E501
 
 from __future__ import annotations
 
@@ -46,8 +46,13 @@ _E5 = np.ascontiguousarray(_dop.E5, dtype=float)
 _DD = np.ascontiguousarray(_dop.D, dtype=float)  # (4, 16)
 MAX_STEPS = _dop.MAX_STEPS
 _SAFETY, _EXPONENT, _FAC0 = _dop.SAFETY, _dop.EXPONENT, _dop.FAC_NO_ERROR  # (numba: global constants)
-_REJ_MIN, _REJ_MAX, _ACC_MIN, _ACC_MAX, _H_MIN = (_dop.REJECT_MIN, _dop.REJECT_MAX, _dop.ACCEPT_MIN, _dop.ACCEPT_MAX,
-                                                  _dop.H_MIN)
+_REJ_MIN, _REJ_MAX, _ACC_MIN, _ACC_MAX, _H_MIN = (
+    _dop.REJECT_MIN,
+    _dop.REJECT_MAX,
+    _dop.ACCEPT_MIN,
+    _dop.ACCEPT_MAX,
+    _dop.H_MIN,
+)
 _H_AFTER_EVENT = 1e-6  # the least trial step after a cut-back step, mm (as the numpy tracer)
 _TURN = 1e-9  # a cut-back step shorter than this (mm) is a turning point on the knot line
 
@@ -61,9 +66,21 @@ Work = namedtuple("Work", ["scratch", "D", "cs", "C", "K", "F", "PSS1", "box", "
 @njit(cache=True, error_model="numpy", inline="always")
 def _workspace(md):
     """The work arrays of one geodesic of a shell of maximum degree md (:data:`Work`)."""
-    return Work(alloc_scratch(md, md, 2), np.zeros((3, 3, 3)), pcurve_scratch(md), np.zeros((3, 2)),
-                np.zeros((_NX, 4)), np.zeros((7, 4)), np.zeros((3, 3)), np.zeros(4), np.zeros(4), np.zeros(4),
-                np.zeros(4), np.zeros(4), np.zeros(4))
+    return Work(
+        alloc_scratch(md, md, 2),
+        np.zeros((3, 3, 3)),
+        pcurve_scratch(md),
+        np.zeros((3, 2)),
+        np.zeros((_NX, 4)),
+        np.zeros((7, 4)),
+        np.zeros((3, 3)),
+        np.zeros(4),
+        np.zeros(4),
+        np.zeros(4),
+        np.zeros(4),
+        np.zeros(4),
+        np.zeros(4),
+    )
 
 
 @njit(cache=True, error_model="numpy")
@@ -321,7 +338,7 @@ def _knot_cut(fc, yv, hi, su, sv, out_u, out_v, K, F, y1, box, ys, PSS1, scratch
     _dense_coefficients(yv, y1, hi, K, F)
     theta, kind, target = 1.0, -1, 0.0
     for c in range(2):
-        if (out_u if c == 0 else out_v):
+        if out_u if c == 0 else out_v:
             lo_b, hi_b = box[2 * c], box[2 * c + 1]
             tgt = hi_b if y1[c] > hi_b else lo_b
             th = _root_comp(F, yv, c, tgt)
@@ -416,8 +433,7 @@ def _trace_one(S, tol, max_step, fresh, m, fans, rec):
         out_u = y1[0] < box[0] or y1[0] > box[1]
         out_v = y1[1] < box[2] or y1[1] > box[3]
         if rect:
-            inside = (y1[0] >= ub[0] - 1e-9 and y1[0] <= ub[1] + 1e-9 and y1[1] >= ub[2] - 1e-9
-                      and y1[1] <= ub[3] + 1e-9)
+            inside = y1[0] >= ub[0] - 1e-9 and y1[0] <= ub[1] + 1e-9 and y1[1] >= ub[2] - 1e-9 and y1[1] <= ub[3] + 1e-9
         else:
             inside = in_trim(S, f, y1[0], y1[1], C, cs)
         if inside and not out_u and not out_v:

@@ -20,8 +20,9 @@ RUNNING, DONE, FREE, SINGULAR, HANDOFF, OVERFLOW, TOO_MANY, POLE = 0, 1, 2, 3, 4
 #: direction ``d3`` (G, 3), ``status`` (G,), for ``HANDOFF`` the edge side ``es_out`` and edge
 #: parameter ``t_out``; to resume bit for bit: f(y) ``kst`` (G, 4), P, Su, Sv ``pst`` (G, 3, 3) and
 #: the steps taken ``nst`` (G,)
-FanState = namedtuple("FanState", ["face", "y", "s", "h", "hint", "L", "d3", "status", "es_out", "t_out",
-                                   "kst", "pst", "nst"])
+FanState = namedtuple(
+    "FanState", ["face", "y", "s", "h", "hint", "L", "d3", "status", "es_out", "t_out", "kst", "pst", "nst"]
+)
 
 #: the record buffers of a batch of n geodesics of at most ``cap`` points: points recorded per
 #: geodesic ``count`` (n,), then (n, cap, ...) faces ``rf``, uv ``ruv``, points ``rP`` mm, unit

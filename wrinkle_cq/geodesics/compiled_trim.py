@@ -25,8 +25,14 @@ _TRIM_SLACK = 1e-9  # uv slack of the trim test (boundary included, as the numpy
 @njit(cache=True, error_model="numpy")
 def pcurve_scratch(md):
     """Work arrays of :func:`pcurve_at` for pcurves of degree at most md."""
-    return (np.zeros((3, md + 1)), np.zeros((md + 1, md + 1)), np.zeros(md + 1), np.zeros(md + 1),
-            np.zeros((2, md + 1)), np.zeros((3, 3)))
+    return (
+        np.zeros((3, md + 1)),
+        np.zeros((md + 1, md + 1)),
+        np.zeros(md + 1),
+        np.zeros(md + 1),
+        np.zeros((2, md + 1)),
+        np.zeros((3, 3)),
+    )
 
 
 @njit(cache=True, error_model="numpy")
@@ -34,8 +40,14 @@ def face_of(S, f):
     """Face f's surface as (uknots, vknots, p, q, poles_w (nu, nv, 4), rational): the hot
     functions take these, not the whole :class:`~wrinkle_cq.geodesics.pack.ShellArrays`."""
     nu, nv = S.f_ncp[f, 0], S.f_ncp[f, 1]
-    return (S.uk[S.f_uk_off[f]:S.f_uk_off[f + 1]], S.vk[S.f_vk_off[f]:S.f_vk_off[f + 1]], S.f_deg[f, 0],
-            S.f_deg[f, 1], S.pw[S.f_pw_off[f]:S.f_pw_off[f] + nu * nv * 4].reshape((nu, nv, 4)), S.f_rat[f] != 0)
+    return (
+        S.uk[S.f_uk_off[f] : S.f_uk_off[f + 1]],
+        S.vk[S.f_vk_off[f] : S.f_vk_off[f + 1]],
+        S.f_deg[f, 0],
+        S.f_deg[f, 1],
+        S.pw[S.f_pw_off[f] : S.f_pw_off[f] + nu * nv * 4].reshape((nu, nv, 4)),
+        S.f_rat[f] != 0,
+    )
 
 
 @njit(cache=True, error_model="numpy")
@@ -55,8 +67,8 @@ def pcurve_at(S, e, t, C, cs):
     """Point and first two derivatives C[0..2] (3, 2) of edge-side e's pcurve at t."""
     ders, ndu, left, right, a, A = cs
     p = S.e_deg[e]
-    kn = S.e_kn[S.e_kn_off[e]:S.e_kn_off[e + 1]]
-    pw = S.e_pw[S.e_pw_off[e]:S.e_pw_off[e + 1]]
+    kn = S.e_kn[S.e_kn_off[e] : S.e_kn_off[e + 1]]
+    pw = S.e_pw[S.e_pw_off[e] : S.e_pw_off[e + 1]]
     span = find_span(kn, p, pw.shape[0], t, 1)
     basis_ders(kn, p, t, span, 2, ders, ndu, left, right, a)
     for k in range(3):

@@ -22,10 +22,10 @@ from OCP.gp import gp_Pnt, gp_Pnt2d, gp_Vec
 from OCP.ShapeAnalysis import ShapeAnalysis_Surface
 from OCP.TopAbs import TopAbs_IN, TopAbs_ON, TopAbs_REVERSED
 
+from ..geometry.shell import Shell
 from .defaults import EULER_STEP
 from .fan import STOP_FREE, STOP_LENGTH, Geodesic
 from .seams import cross_edge, first_crossing, pcurve_foot
-from ..geometry.shell import Shell
 
 
 class _FaceOps:
@@ -77,8 +77,16 @@ def _boundary_edge(o: _FaceOps, uv):
     return edge, t
 
 
-def trace_euler(shell: Shell, fi: int, uv, d, length: float, step: float = EULER_STEP, proj_tol: float | None = None,
-                min_step: float = 1e-7):
+def trace_euler(
+    shell: Shell,
+    fi: int,
+    uv,
+    d,
+    length: float,
+    step: float = EULER_STEP,
+    proj_tol: float | None = None,
+    min_step: float = 1e-7,
+):
     """One geodesic by the paper's first-order algorithm; returns a :class:`~wrinkle_cq.geodesics.fan.Geodesic`.
 
     ``step`` is the largest step (mm); ``proj_tol`` the projection distance above which
@@ -149,5 +157,12 @@ def trace_euler(shell: Shell, fi: int, uv, d, length: float, step: float = EULER
         d /= np.linalg.norm(d)
         P, uv, N = Pq, uvq, Nq
         rec.append((f, uv.copy(), P.copy(), d.copy(), N.copy(), s))
-    return Geodesic(np.array([r[2] for r in rec]), np.array([r[5] for r in rec]), np.array([r[1] for r in rec]),
-                    np.array([r[0] for r in rec]), np.array([r[3] for r in rec]), np.array([r[4] for r in rec]), stop)
+    return Geodesic(
+        np.array([r[2] for r in rec]),
+        np.array([r[5] for r in rec]),
+        np.array([r[1] for r in rec]),
+        np.array([r[0] for r in rec]),
+        np.array([r[3] for r in rec]),
+        np.array([r[4] for r in rec]),
+        stop,
+    )

@@ -106,11 +106,11 @@ def trim_crossing(shell, fs, fv: int, F, y0, y1):
     thetas, infos = np.empty(n), []
     for j in range(n):
         edge, c2, first, last, t0, side_in = crossed_edge(shell, fs, fv, p0[j], p1[j], segments)
-        Fj, yj = F[:, j:j + 1], y0[j:j + 1]
+        Fj, yj = F[:, j : j + 1], y0[j : j + 1]
 
         def phi(th, t_guess):
-            uvj = dense_states(Fj, yj, np.array([th]))[0, :2] + shift[j]
-            t, q, dq = pcurve_foot(c2, uvj, t_guess, first, last)
+            uvj = dense_states(Fj, yj, np.array([th]))[0, :2] + shift[j]  # noqa: B023
+            t, q, dq = pcurve_foot(c2, uvj, t_guess, first, last)  # noqa: B023
             return (dq[0] * (uvj[1] - q[1]) - dq[1] * (uvj[0] - q[0])) / max(np.linalg.norm(dq), 1e-300), t
 
         f_lo, t_lo = phi(0.0, t0)

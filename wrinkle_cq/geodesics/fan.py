@@ -7,8 +7,9 @@ make these, the operators read them.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -18,8 +19,6 @@ STOP_SINGULAR = "singular"
 
 
 @dataclass
-
-
 class Geodesic:
     """A traced geodesic.
 
@@ -80,12 +79,12 @@ def _hermite(a, P, T, i, s):
     m0, m1 = T[i] * h[..., None], T[i + 1] * h[..., None]
     # h00 p0 + h01 p1 = p0 + h01 (p1 - p0); h00' p0 + h01' p1 = h01' (p1 - p0)
     pts = p0 + (3 * x2 - 2 * x3)[..., None] * dp + (x3 - 2 * x2 + x)[..., None] * m0 + (x3 - x2)[..., None] * m1
-    d = ((6 * x - 6 * x2)[..., None] * dp + (3 * x2 - 4 * x + 1)[..., None] * m0 + (3 * x2 - 2 * x)[..., None] * m1)
+    d = (6 * x - 6 * x2)[..., None] * dp + (3 * x2 - 4 * x + 1)[..., None] * m0 + (3 * x2 - 2 * x)[..., None] * m1
     d /= np.maximum(np.sqrt(np.einsum("...i,...i->...", d, d)), 1e-300)[..., None]
     return pts, d
 
 
-def sample_fan(geos: Sequence["Geodesic"], t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def sample_fan(geos: Sequence[Geodesic], t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Points, unit tangents (as :meth:`Geodesic.at`) and unit normals (as
     :meth:`Geodesic.normals_at`) of every geodesic at the same arc lengths t (clipped to
     each one's length), in one vectorised pass: three arrays (G, len(t), 3)."""

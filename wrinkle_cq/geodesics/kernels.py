@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..geometry.nurbs_kernels import point_derivs, alloc_scratch
+from ..geometry.nurbs_kernels import alloc_scratch, point_derivs
 
 
 @njit(cache=True, error_model="numpy")

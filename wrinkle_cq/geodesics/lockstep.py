@@ -48,7 +48,9 @@ class _Log:
     def add(self, ii, faces, y, P, Su, Sv, s):
         T = y[:, 2:3] * Su + y[:, 3:4] * Sv
         T = T / np.linalg.norm(T, axis=1)[:, None]
-        self.blocks.append((np.asarray(ii).copy(), np.asarray(faces).copy(), y[:, :2].copy(), P.copy(), T, np.asarray(s).copy()))
+        self.blocks.append(
+            (np.asarray(ii).copy(), np.asarray(faces).copy(), y[:, :2].copy(), P.copy(), T, np.asarray(s).copy())
+        )
 
     def geodesics(self, tracer, G, stop) -> list:
         geo = np.concatenate([b[0] for b in self.blocks])
@@ -61,8 +63,10 @@ class _Log:
         s = np.concatenate([b[5] for b in self.blocks])[order]
         N = tracer.normals(faces, uv)
         cuts = np.searchsorted(geo, np.arange(G + 1))
-        return [Geodesic(P[a:b], s[a:b], uv[a:b], faces[a:b], T[a:b], N[a:b], str(stop[i]))
-                for i, (a, b) in enumerate(zip(cuts[:-1], cuts[1:]))]
+        return [
+            Geodesic(P[a:b], s[a:b], uv[a:b], faces[a:b], T[a:b], N[a:b], str(stop[i]))
+            for i, (a, b) in enumerate(zip(cuts[:-1], cuts[1:]))
+        ]
 
 
 @dataclass
@@ -148,8 +152,11 @@ class Lockstep:
         out = np.empty_like(y)
         P, Su, Sv = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
         out[:, :2] = y[:, 2:]
-        groups = [(faces[0], slice(None))] if n and np.all(faces == faces[0]) else \
-            [(f, faces == f) for f in np.unique(faces)]
+        groups = (
+            [(faces[0], slice(None))]
+            if n and np.all(faces == faces[0])
+            else [(f, faces == f) for f in np.unique(faces)]
+        )
         acc = np.empty((n, 2))
         for f, m in groups:
             fs = self._surf(int(f))
@@ -158,8 +165,16 @@ class Lockstep:
             else:
                 D = fs.derivatives(y[m, 0], y[m, 1], 2, us[m], vs[m])
             a = np.empty((D.shape[2], 2))
-            geodesic_acceleration(D[1, 0], D[0, 1], D[2, 0], D[1, 1], D[0, 2],
-                                     np.ascontiguousarray(y[m, 2]), np.ascontiguousarray(y[m, 3]), a)
+            geodesic_acceleration(
+                D[1, 0],
+                D[0, 1],
+                D[2, 0],
+                D[1, 1],
+                D[0, 2],
+                np.ascontiguousarray(y[m, 2]),
+                np.ascontiguousarray(y[m, 3]),
+                a,
+            )
             acc[m] = a
             P[m], Su[m], Sv[m] = D[0, 0], D[1, 0], D[0, 1]
         out[:, 2:] = acc
@@ -190,8 +205,9 @@ class Lockstep:
             a, b = bs.spans(w[0], w[1], side[0], side[1])
             su[m], sv[m] = a, b
             nu, nv = bs.poles_w.shape[:2]
-            for c, (sp, knots, deg, ncp, per) in enumerate(((a, bs.uknots, bs.udegree, nu, bs.uperiod),
-                                                             (b, bs.vknots, bs.vdegree, nv, bs.vperiod))):
+            for c, (sp, knots, deg, ncp, per) in enumerate(
+                ((a, bs.uknots, bs.udegree, nu, bs.uperiod), (b, bs.vknots, bs.vdegree, nv, bs.vperiod))
+            ):
                 lo, hi = knots[sp], knots[sp + 1]
                 if per is None:
                     lo = np.where(sp <= deg, -np.inf, lo)
@@ -207,17 +223,37 @@ class Lockstep:
         Returns P, Su, Sv of the last stage."""
         n = y0.shape[0]
         P, Su, Sv = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
-        groups = [(faces[0], slice(None))] if n and np.all(faces == faces[0]) else \
-            [(f, faces == f) for f in np.unique(faces)]
+        groups = (
+            [(faces[0], slice(None))]
+            if n and np.all(faces == faces[0])
+            else [(f, faces == f) for f in np.unique(faces)]
+        )
         for f, m in groups:
             bs = self._surf(int(f)).evaluator.bspline
             if bs is not None:
                 Km = np.ascontiguousarray(K[:, m])
                 Pm, Sum, Svm = np.empty((Km.shape[1], 3)), np.empty((Km.shape[1], 3)), np.empty((Km.shape[1], 3))
-                bspline_stages(bs.uknots, bs.vknots, bs.udegree, bs.vdegree, bs.poles_w, bs.rational,
-                               bs.uperiod or 0.0, bs.vperiod or 0.0, _AX, np.ascontiguousarray(y0[m]),
-                               np.ascontiguousarray(h[m]), Km, np.ascontiguousarray(spu[m]),
-                               np.ascontiguousarray(spv[m]), s_from, s_to, Pm, Sum, Svm)
+                bspline_stages(
+                    bs.uknots,
+                    bs.vknots,
+                    bs.udegree,
+                    bs.vdegree,
+                    bs.poles_w,
+                    bs.rational,
+                    bs.uperiod or 0.0,
+                    bs.vperiod or 0.0,
+                    _AX,
+                    np.ascontiguousarray(y0[m]),
+                    np.ascontiguousarray(h[m]),
+                    Km,
+                    np.ascontiguousarray(spu[m]),
+                    np.ascontiguousarray(spv[m]),
+                    s_from,
+                    s_to,
+                    Pm,
+                    Sum,
+                    Svm,
+                )
                 K[:, m] = Km
                 P[m], Su[m], Sv[m] = Pm, Sum, Svm
             else:
@@ -239,8 +275,8 @@ class Lockstep:
         with np.errstate(invalid="ignore", over="ignore"):  # (a step that overflows is rejected below)
             P1, Su1, Sv1 = self._stages(faces, y0, h, K, 1, _NS + 1, spu, spv, us, vs)
         y1 = y0 + h[:, None] * np.tensordot(_B, K[:_NS], axes=(0, 0))
-        e5 = np.tensordot(_E5, K[:_NS + 1], axes=(0, 0))
-        e3 = np.tensordot(_E3, K[:_NS + 1], axes=(0, 0))
+        e5 = np.tensordot(_E5, K[: _NS + 1], axes=(0, 0))
+        e3 = np.tensordot(_E3, K[: _NS + 1], axes=(0, 0))
 
         def mm(e, su, sv):
             pos = e[:, :1] * su + e[:, 1:2] * sv
@@ -323,8 +359,11 @@ class Lockstep:
             spu, spv, box = self.spans(f[idx], y[idx], hint[idx])
             y1, err, K, P1, Su1, Sv1 = self.step(f[idx], y[idx], hi, k[idx], Su[idx], Sv[idx], spu, spv)
             ok = np.isfinite(err) & (err <= 1.0) & np.all(np.isfinite(y1), axis=1)
-            fac = np.where(np.isfinite(err) & (err > 0), _dop.SAFETY * np.power(np.maximum(err, 1e-300), _dop.EXPONENT),
-                           _dop.FAC_NO_ERROR)
+            fac = np.where(
+                np.isfinite(err) & (err > 0),
+                _dop.SAFETY * np.power(np.maximum(err, 1e-300), _dop.EXPONENT),
+                _dop.FAC_NO_ERROR,
+            )
             rej = idx[~ok]
             if rej.size:
                 h[rej] = hi[~ok] * np.clip(fac[~ok], _dop.REJECT_MIN, _dop.REJECT_MAX)
@@ -360,8 +399,22 @@ class Lockstep:
             je = np.flatnonzero(~plain)
             if je.size:
                 sel = acc[je]
-                self._events(idx[sel], _Step(y[idx[sel]], y1[sel], hi[sel], K[:, sel], spu[sel], spv[sel], box[sel],
-                                             out_u[je], out_v[je], ~inside[je]), st)
+                self._events(
+                    idx[sel],
+                    _Step(
+                        y[idx[sel]],
+                        y1[sel],
+                        hi[sel],
+                        K[:, sel],
+                        spu[sel],
+                        spv[sel],
+                        box[sel],
+                        out_u[je],
+                        out_v[je],
+                        ~inside[je],
+                    ),
+                    st,
+                )
                 h[idx[sel]] = np.maximum(h_next[je], 1e-6)
             if st.hopped:  # after a hop the step starts afresh (as the compiled kernel restarts)
                 hop_i = np.array(st.hopped)

@@ -20,11 +20,47 @@ import numpy as np
 from ..errors import ShapeError
 from .poles import shell_poles
 
-ShellArrays = namedtuple("ShellArrays", [
-    "f_fast", "f_rect", "f_bounds", "f_band", "f_flip", "f_uk_off", "uk", "f_vk_off", "vk", "f_deg", "f_ncp",
-    "f_pw_off", "pw", "f_rat", "f_seg_off", "seg_a", "seg_b", "seg_e", "seg_ta", "seg_tb",
-    "e_kn_off", "e_kn", "e_deg", "e_pw_off", "e_pw", "e_rat", "e_range", "e_side", "e_face", "e_twin",
-    "e_adj", "e_adjend", "f_pole_off", "pole_xyz", "pole_r", "maxdeg"])
+ShellArrays = namedtuple(
+    "ShellArrays",
+    [
+        "f_fast",
+        "f_rect",
+        "f_bounds",
+        "f_band",
+        "f_flip",
+        "f_uk_off",
+        "uk",
+        "f_vk_off",
+        "vk",
+        "f_deg",
+        "f_ncp",
+        "f_pw_off",
+        "pw",
+        "f_rat",
+        "f_seg_off",
+        "seg_a",
+        "seg_b",
+        "seg_e",
+        "seg_ta",
+        "seg_tb",
+        "e_kn_off",
+        "e_kn",
+        "e_deg",
+        "e_pw_off",
+        "e_pw",
+        "e_rat",
+        "e_range",
+        "e_side",
+        "e_face",
+        "e_twin",
+        "e_adj",
+        "e_adjend",
+        "f_pole_off",
+        "pole_xyz",
+        "pole_r",
+        "maxdeg",
+    ],
+)
 
 
 # =============================================================================== packing (OCP)
@@ -42,8 +78,12 @@ def _pcurve_bspline(c2, first: float, last: float):
         p0, p1 = c.Value(first), c.Value(last)
         if not last > first:
             return None
-        return (np.array([first, first, last, last]), 1,
-                np.array([[p0.X(), p0.Y(), 1.0], [p1.X(), p1.Y(), 1.0]]), False)
+        return (
+            np.array([first, first, last, last]),
+            1,
+            np.array([[p0.X(), p0.Y(), 1.0], [p1.X(), p1.Y(), 1.0]]),
+            False,
+        )
     if isinstance(c, Geom2d_BSplineCurve):
         if c.IsPeriodic():
             c = Geom2d_BSplineCurve.DownCast(c.Copy()) if hasattr(Geom2d_BSplineCurve, "DownCast") else c.Copy()
@@ -66,8 +106,10 @@ def _face_surface(fs):
         # a periodic direction is unrolled (exactly) over the face's uv box widened by a period
         # on each side: the kernel never wraps, trim events keep the state inside the box
         u0, u1, v0, v1 = fs.uv_bounds
-        bs = bs.unwrapped(None if bs.uperiod is None else (u0 - bs.uperiod, u1 + bs.uperiod),
-                          None if bs.vperiod is None else (v0 - bs.vperiod, v1 + bs.vperiod))
+        bs = bs.unwrapped(
+            None if bs.uperiod is None else (u0 - bs.uperiod, u1 + bs.uperiod),
+            None if bs.vperiod is None else (v0 - bs.vperiod, v1 + bs.vperiod),
+        )
         return bs.uknots, bs.vknots, bs.udegree, bs.vdegree, bs.poles_w, bs.rational
     if fs.kind == "Plane":  # the affine parametrisation as the exact bilinear B-spline
         u0, u1, v0, v1 = fs.uv_bounds
@@ -141,8 +183,12 @@ class _Packer:
             if s is not None:
                 fs = shell.surface(f)
                 uknots, vknots, p, q, poles, rat = s
-                uk.append(uknots); vk.append(vknots); pw.append(np.ascontiguousarray(poles).ravel())
-                f_deg[f] = (p, q); f_ncp[f] = poles.shape[:2]; f_rat[f] = int(rat)
+                uk.append(uknots)
+                vk.append(vknots)
+                pw.append(np.ascontiguousarray(poles).ravel())
+                f_deg[f] = (p, q)
+                f_ncp[f] = poles.shape[:2]
+                f_rat[f] = int(rat)
                 f_rect[f] = int(fs.is_rectangle)
                 f_bounds[f] = fs.uv_bounds
                 fs.boundary_polygons()
@@ -155,11 +201,13 @@ class _Packer:
             f_vk_off.append(f_vk_off[-1] + (len(vk[-1]) if s is not None else 0))
             f_pw_off.append(f_pw_off[-1] + (len(pw[-1]) if s is not None else 0))
             f_seg_off.append(f_seg_off[-1] + (len(seg[-1][0]) if s is not None else 0))
-            for j, (edge, ei, orient, pc, first, last, _) in enumerate(sides[f]):
+            for j, (edge, ei, orient, pc, first, last, _) in enumerate(sides[f]):  # noqa: B007
                 e = e_first[f] + j
                 knots, deg, poles, rat = pc
-                e_kn.append(knots); e_pw.append(poles)
-                e_kn_off.append(e_kn_off[-1] + len(knots)); e_pw_off.append(e_pw_off[-1] + len(poles))
+                e_kn.append(knots)
+                e_pw.append(poles)
+                e_kn_off.append(e_kn_off[-1] + len(knots))
+                e_pw_off.append(e_pw_off[-1] + len(poles))
                 e_deg[e], e_rat[e], e_range[e] = deg, int(rat), (first, last)
                 e_face[e] = f
                 maxdeg = max(maxdeg, deg)
@@ -181,14 +229,43 @@ class _Packer:
                 pole_xyz.append(poles.items[k].point)
             f_pole_off.append(len(pole_xyz))
         return ShellArrays(
-            f_fast, f_rect, f_bounds, f_band, f_flip, np.array(f_uk_off, dtype=np.int64), cat(uk, 0),
-            np.array(f_vk_off, dtype=np.int64), cat(vk, 0), f_deg, f_ncp, np.array(f_pw_off, dtype=np.int64),
-            cat(pw, 0), f_rat, np.array(f_seg_off, dtype=np.int64), cat(segs[0], (0, 2)), cat(segs[1], (0, 2)),
-            cat(segs[2], 0, np.int64), cat(segs[3], 0), cat(segs[4], 0),
-            np.array(e_kn_off, dtype=np.int64), cat(e_kn, 0), e_deg, np.array(e_pw_off, dtype=np.int64),
-            cat(e_pw, (0, 3)), e_rat, e_range, e_side, e_face, e_twin, e_adj, e_adjend,
-            np.array(f_pole_off, dtype=np.int64), np.ascontiguousarray(np.reshape(pole_xyz, (-1, 3)), dtype=float),
-            float(poles.radius), int(maxdeg))
+            f_fast,
+            f_rect,
+            f_bounds,
+            f_band,
+            f_flip,
+            np.array(f_uk_off, dtype=np.int64),
+            cat(uk, 0),
+            np.array(f_vk_off, dtype=np.int64),
+            cat(vk, 0),
+            f_deg,
+            f_ncp,
+            np.array(f_pw_off, dtype=np.int64),
+            cat(pw, 0),
+            f_rat,
+            np.array(f_seg_off, dtype=np.int64),
+            cat(segs[0], (0, 2)),
+            cat(segs[1], (0, 2)),
+            cat(segs[2], 0, np.int64),
+            cat(segs[3], 0),
+            cat(segs[4], 0),
+            np.array(e_kn_off, dtype=np.int64),
+            cat(e_kn, 0),
+            e_deg,
+            np.array(e_pw_off, dtype=np.int64),
+            cat(e_pw, (0, 3)),
+            e_rat,
+            e_range,
+            e_side,
+            e_face,
+            e_twin,
+            e_adj,
+            e_adjend,
+            np.array(f_pole_off, dtype=np.int64),
+            np.ascontiguousarray(np.reshape(pole_xyz, (-1, 3)), dtype=float),
+            float(poles.radius),
+            int(maxdeg),
+        )
 
     def _twin(self, f, j, ei, orient, e_first) -> int:
         """Edge-side on the other side of edge-side j of face f: -1 free edge, -2 hand off, -3 a

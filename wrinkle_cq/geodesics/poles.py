@@ -43,6 +43,7 @@ from OCP.TopAbs import TopAbs_FACE, TopAbs_VERTEX
 from OCP.TopExp import TopExp
 from OCP.TopoDS import TopoDS
 from OCP.TopTools import TopTools_IndexedDataMapOfShapeListOfShape
+
 from ..geometry.sewing import model_size
 from ..geometry.topology import list_items
 
@@ -168,7 +169,7 @@ def _straightest(pole: Pole, incoming) -> np.ndarray:
     theta = (pole.angle[k] + 0.5 * pole.total) % pole.total
     j = int(np.searchsorted(pole.angle, theta, side="right") - 1)
     a, b = pole.directions[j], pole.directions[(j + 1) % len(pole.directions)]
-    span = ((pole.angle[j + 1] if j + 1 < len(pole.angle) else pole.total) - pole.angle[j])
+    span = (pole.angle[j + 1] if j + 1 < len(pole.angle) else pole.total) - pole.angle[j]
     w = 0.0 if span <= 0 else (theta - pole.angle[j]) / span
     d = (1 - w) * a + w * b
     return d / np.linalg.norm(d)
@@ -323,8 +324,16 @@ def hop(shell, point, tangent, pole_index: int, max_length: float = np.inf):
     if span <= 0:
         return None
     try:
-        sol = solve_ivp(rhs, (0.0, span), np.concatenate([X0, T0]), method="DOP853", rtol=1e-10,
-                        atol=1e-14 * max(1.0, poles.radius), events=leave, dense_output=False)
+        sol = solve_ivp(
+            rhs,
+            (0.0, span),
+            np.concatenate([X0, T0]),
+            method="DOP853",
+            rtol=1e-10,
+            atol=1e-14 * max(1.0, poles.radius),
+            events=leave,
+            dense_output=False,
+        )
     except _Stiff:
         sol = None
     if sol is None or failed or sol.status < 0:

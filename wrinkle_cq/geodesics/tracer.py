@@ -33,7 +33,8 @@ the same algorithm) on the others and while the kernel compiles; :func:`geodesic
 
 from __future__ import annotations
 
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -94,8 +95,9 @@ class Tracer(Lockstep):
         todo = np.flatnonzero(fast_face[faces] != 0)
         rest.update({int(i): None for i in np.setdiff1d(np.arange(G), todo)})
         while todo.size:
-            pieces, status, (face, y, s, es, te) = gc.trace(self.shell, cur_f[todo], cur_uv[todo], cur_d[todo],
-                                                           L[todo] - s0[todo], self.tol, self.max_step)
+            pieces, status, (face, y, s, es, te) = gc.trace(
+                self.shell, cur_f[todo], cur_uv[todo], cur_d[todo], L[todo] - s0[todo], self.tol, self.max_step
+            )
             if np.any(status == TOO_MANY):
                 raise GeometryError("geodesic tracing did not finish (too many steps)")
             again = []
@@ -124,8 +126,14 @@ class Tracer(Lockstep):
                     else:
                         rest[int(i)] = (s0[i], gi, uvg, dg_)
                     continue
-                crossed = cross_edge(self.shell, int(face[j]), blocks.uv[-1], blocks.T[-1],
-                                     edge_side_object(self.shell, int(es[j])), float(te[j]))
+                crossed = cross_edge(
+                    self.shell,
+                    int(face[j]),
+                    blocks.uv[-1],
+                    blocks.T[-1],
+                    edge_side_object(self.shell, int(es[j])),
+                    float(te[j]),
+                )
                 if crossed is None:
                     out[i] = self._geodesic(heads[i], STOP_FREE)
                 else:
@@ -144,9 +152,15 @@ class Tracer(Lockstep):
         for i in idx:
             r = rest[i]
             if r is None:
-                fs_.append(faces[i]); uvs.append(uv[i]); ds.append(d3[i]); ls.append(L[i])
+                fs_.append(faces[i])
+                uvs.append(uv[i])
+                ds.append(d3[i])
+                ls.append(L[i])
             else:
-                fs_.append(r[1]); uvs.append(r[2]); ds.append(r[3]); ls.append(max(L[i] - r[0], 0.0))
+                fs_.append(r[1])
+                uvs.append(r[2])
+                ds.append(r[3])
+                ls.append(max(L[i] - r[0], 0.0))
         cont = self.trace_numpy(np.array(fs_), np.array(uvs), np.array(ds), np.array(ls))
         for i, g in zip(idx, cont):
             r = rest[i]
@@ -155,8 +169,13 @@ class Tracer(Lockstep):
             else:
                 head = self._geodesic(heads[i], g.stop)
                 g.arclength = g.arclength + r[0]
-                out[i] = Geodesic(*(np.concatenate([getattr(head, k), getattr(g, k)])
-                                    for k in ("points", "arclength", "uv", "faces", "tangents", "normals")), g.stop)
+                out[i] = Geodesic(
+                    *(
+                        np.concatenate([getattr(head, k), getattr(g, k)])
+                        for k in ("points", "arclength", "uv", "faces", "tangents", "normals")
+                    ),
+                    g.stop,
+                )
 
     def _compiled_hop(self, face: int, blocks, max_length: float):
         """The hop of a geodesic the compiled kernel stopped at a pole (its last record)."""
@@ -171,8 +190,14 @@ class Tracer(Lockstep):
         """One recorded point (a :class:`~wrinkle_cq.geodesics.compiled_state.Block`) at uv on face f
         with tangent d, at arc length s mm."""
         smp = self._surf(int(f)).sample(uv[:1], uv[1:])
-        return Block(np.array([f]), np.asarray(uv, dtype=float)[None], smp.point, np.asarray(d, dtype=float)[None],
-                     smp.normal, np.array([s]))
+        return Block(
+            np.array([f]),
+            np.asarray(uv, dtype=float)[None],
+            smp.point,
+            np.asarray(d, dtype=float)[None],
+            smp.normal,
+            np.array([s]),
+        )
 
     def _fill_normals(self, blocks) -> None:
         """The normals of degenerate points, left NaN by the compiled tracer, from
@@ -207,8 +232,10 @@ def project_to_shell(shell: Shell, point, max_distance: float = 1.0):
     far = box_distance(P[0], np.concatenate([box[:, :3].min(axis=0), box[:, 3:].max(axis=0)]))
     if far > max_distance:  # (no face is nearer; a point 1e300 mm away is not projected at all)
         where = ", ".join(f"{x:.4g}" for x in P[0])
-        raise GeometryError(f"start point ({where}) is not on the shell (it lies more than {far:.4g} mm from "
-                            f"the model's box; at most {max_distance} mm allowed)")
+        raise GeometryError(
+            f"start point ({where}) is not on the shell (it lies more than {far:.4g} mm from "
+            f"the model's box; at most {max_distance} mm allowed)"
+        )
     best = None
     for fi in range(shell.n_faces):
         pr = shell.surface(fi).project(P)
@@ -217,13 +244,23 @@ def project_to_shell(shell: Shell, point, max_distance: float = 1.0):
     if best is None or best[3] > max_distance:
         d = "no face" if best is None else f"{best[3]:.4g} mm"
         where = ", ".join(f"{x:.4g}" for x in P[0])
-        raise GeometryError(f"start point ({where}) is not on the shell "
-                            f"(nearest: {d}; at most {max_distance} mm allowed)")
+        raise GeometryError(
+            f"start point ({where}) is not on the shell (nearest: {d}; at most {max_distance} mm allowed)"
+        )
     return best
 
 
-def geodesic(shape, start, direction, length, method: str = "rk", *, tol: float = TOL,
-             max_step: float = MAX_STEP, step: float = EULER_STEP) -> Geodesic:
+def geodesic(
+    shape,
+    start,
+    direction,
+    length,
+    method: str = "rk",
+    *,
+    tol: float = TOL,
+    max_step: float = MAX_STEP,
+    step: float = EULER_STEP,
+) -> Geodesic:
     """Trace one geodesic on a shell.
 
     Parameters
@@ -257,8 +294,18 @@ def geodesic(shape, start, direction, length, method: str = "rk", *, tol: float 
     raise ParameterError(f"method must be 'rk' or 'euler', got {method!r}")
 
 
-def geodesic_fan(shape, edges: Sequence[Any], length, count: int = 64, side: str = "auto", *,
-                 method: str = "rk", tol: float = TOL, max_step: float = MAX_STEP, step: float = EULER_STEP) -> Fan:
+def geodesic_fan(
+    shape,
+    edges: Sequence[Any],
+    length,
+    count: int = 64,
+    side: str = "auto",
+    *,
+    method: str = "rk",
+    tol: float = TOL,
+    max_step: float = MAX_STEP,
+    step: float = EULER_STEP,
+) -> Fan:
     """``count`` geodesics of length ``length`` from equispaced points of an edge chain,
     each starting orthogonal to the chain into ``side`` (see :mod:`wrinkle_cq.geometry.boundary`),
     traced in lockstep (``rk``) or one by one (``euler`` baseline).
@@ -278,10 +325,11 @@ def geodesic_fan(shape, edges: Sequence[Any], length, count: int = 64, side: str
     if method == "rk":
         geos = Tracer(shell, tol, max_step).trace(frames.face, frames.uv, frames.direction, np.full(count, L))
     elif method == "euler":
-        geos = [trace_euler(shell, int(fi), uv, d, L, step=step) for fi, uv, d in zip(frames.face, frames.uv, frames.direction)]
+        geos = [
+            trace_euler(shell, int(fi), uv, d, L, step=step)
+            for fi, uv, d in zip(frames.face, frames.uv, frames.direction)
+        ]
     else:
         raise ParameterError(f"method must be 'rk' or 'euler', got {method!r}")
     fold, pair = fold_distance(geos, closed=b.closed)
     return Fan(geos, fold_distance=fold, fold_pair=pair, s=frames.s, side=side, boundary=b)
-
-

@@ -15,8 +15,9 @@ Conventions (DESIGN.md)
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Protocol, Sequence, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 from OCP.BRepAdaptor import BRepAdaptor_Curve
@@ -24,9 +25,9 @@ from OCP.GCPnts import GCPnts_AbscissaPoint
 from OCP.gp import gp_Pnt, gp_Vec
 
 from ..errors import GeometryError, ParameterError, ShapeError
+from .curve_eval import CurveEvaluator
 from .curves import is_loop, wire_points
 from .shell import EdgeChain, Shell, nearest_on_shell
-from .curve_eval import CurveEvaluator
 
 SIDES = ("auto", "left", "right")
 TOL = 1e-12  # relative tolerance of OCCT's arc-length integration where it is used
@@ -74,7 +75,6 @@ class StartFrame:
     normal: np.ndarray
     tangent: np.ndarray
     direction: np.ndarray
-
 
 
 @runtime_checkable
@@ -168,8 +168,9 @@ class Boundary:
         self.chain: EdgeChain = shell.chain(edges) if chain is None else chain
         self._curves = [BRepAdaptor_Curve(shell.edges[e]) for e in self.chain.edges]
         self._arcs = [ArcLength(c) for c in self._curves]
-        self.lengths = np.array([a.total if a.exact else GCPnts_AbscissaPoint.Length_s(c, TOL)
-                                 for a, c in zip(self._arcs, self._curves)])
+        self.lengths = np.array(
+            [a.total if a.exact else GCPnts_AbscissaPoint.Length_s(c, TOL) for a, c in zip(self._arcs, self._curves)]
+        )
         if np.any(self.lengths <= 0):
             raise ShapeError("the boundary chain has an edge of zero length")
         self.offsets = np.concatenate([[0.0], np.cumsum(self.lengths)])
@@ -218,7 +219,8 @@ class Boundary:
                 f"C turns by {ang:.1f} deg at vertex ({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}) between edges "
                 f"{names.get(a, a)} and {names.get(b, b)}{more}: geodesics orthogonal to C cross at once on the "
                 f"inner side of a corner (and leave a wedge on the outer side); wrinkle the edges on either side "
-                f"of it separately, or round the corner (at most {CORNER_DEG:g} deg)")
+                f"of it separately, or round the corner (at most {CORNER_DEG:g} deg)"
+            )
 
     def equispaced(self, count: int) -> np.ndarray:
         """``count`` arc lengths, equispaced (:func:`equispaced`)."""
@@ -266,9 +268,17 @@ class Boundary:
             fwd = self.chain.forward[ki]
             local = min(max(si - self.offsets[ki], 0.0), self.lengths[ki])
             if fwd:
-                t = GCPnts_AbscissaPoint(TOL, c, local, c.FirstParameter()).Parameter() if local > 0 else c.FirstParameter()
+                t = (
+                    GCPnts_AbscissaPoint(TOL, c, local, c.FirstParameter()).Parameter()
+                    if local > 0
+                    else c.FirstParameter()
+                )
             else:
-                t = GCPnts_AbscissaPoint(TOL, c, -local, c.LastParameter()).Parameter() if local > 0 else c.LastParameter()
+                t = (
+                    GCPnts_AbscissaPoint(TOL, c, -local, c.LastParameter()).Parameter()
+                    if local > 0
+                    else c.LastParameter()
+                )
             c.D1(t, p, d1)
             tan = _xyz(d1)
             tan /= np.linalg.norm(tan)
@@ -316,7 +326,8 @@ class Boundary:
             if side == "auto" and len(faces) != 1:
                 raise ParameterError(
                     f"edge {ei} is an interior edge (faces {faces}): side 'auto' is only for free edges; "
-                    "choose side='left' or 'right'")
+                    "choose side='left' or 'right'"
+                )
             want = {"auto": 0.0, "left": 1.0, "right": -1.0}[side]
             for fi in faces:
                 uvf, into, Nf = self._inward(ei, fi, b.t[m])
@@ -333,8 +344,9 @@ class Boundary:
                 face[sel], uv[sel], normal[sel] = fi, uvf[k], Nf[k]
                 direction[sel] = d[k] / np.linalg.norm(d[k], axis=1)[:, None]
             if np.any(face[m] < 0):
-                raise ParameterError(f"there is no surface on the {side} of edge {ei} (a free edge); "
-                                     f"use side='auto' or the other side")
+                raise ParameterError(
+                    f"there is no surface on the {side} of edge {ei} (a free edge); use side='auto' or the other side"
+                )
         return StartFrame(b.s, face, uv, b.point, normal, b.tangent, direction)
 
 
@@ -394,7 +406,9 @@ class ProjectedBoundary:
         self.length = float(self._arc.total)
         self._proj = proj
         self._s_samples = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(proj, axis=0), axis=1))])
-        self._s_samples *= self.length / max(self._s_samples[-1] + (np.linalg.norm(proj[0] - proj[-1]) if self.closed else 0.0), 1e-300)
+        self._s_samples *= self.length / max(
+            self._s_samples[-1] + (np.linalg.norm(proj[0] - proj[-1]) if self.closed else 0.0), 1e-300
+        )
 
     @property
     def faces(self) -> list[int]:
@@ -420,8 +434,11 @@ class ProjectedBoundary:
         near = np.clip(np.searchsorted(self._s_samples, s), 0, len(self._faces) - 1)
         # every face C lies on is tried (a point near a face seam may lie on the neighbour)
         faces, uv, pts, _ = nearest_on_shell(self.shell, pts, self.faces, (self._faces[near], self._uv[near]))
-        return BoundarySample(s, pts, tans / np.linalg.norm(tans, axis=1)[:, None], near, faces, np.zeros(s.size)), \
-            faces, uv
+        return (
+            BoundarySample(s, pts, tans / np.linalg.norm(tans, axis=1)[:, None], near, faces, np.zeros(s.size)),
+            faces,
+            uv,
+        )
 
     def start_frames(self, s, side: str = "left") -> StartFrame:
         if side not in ("left", "right"):

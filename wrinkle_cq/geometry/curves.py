@@ -41,8 +41,11 @@ LOOP_TOL = 1e-3  # mm: a first and a last point this close make a loop (coordina
 
 def is_point(x) -> bool:
     """A job-file point: a list of three finite numbers."""
-    return (isinstance(x, list) and len(x) == 3
-            and all(isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c) for c in x))
+    return (
+        isinstance(x, list)
+        and len(x) == 3
+        and all(isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c) for c in x)
+    )
 
 
 class Edges(list):
@@ -51,8 +54,9 @@ class Edges(list):
     @staticmethod
     def from_job(v, base=None) -> list:
         """A job's ``edges``: a non-empty list of edge indices (else a ParameterError)."""
-        if not (isinstance(v, list) and v and all(isinstance(e, int) and not isinstance(e, bool) and e >= 0
-                                                   for e in v)):
+        if not (
+            isinstance(v, list) and v and all(isinstance(e, int) and not isinstance(e, bool) and e >= 0 for e in v)
+        ):
             raise ParameterError(f"must be a non-empty list of edge indices, got {v!r}")
         return v
 
@@ -63,7 +67,7 @@ class Edges(list):
 class GivenCurve:
     """A way of giving C as a curve to put onto the shell (not edges of it)."""
 
-    def wire(self, shape) -> "TopoDS_Wire":
+    def wire(self, shape) -> TopoDS_Wire:
         """C as one OCCT wire, near ``shape``."""
         raise NotImplementedError
 
@@ -92,7 +96,7 @@ class Section(GivenCurve):
         object.__setattr__(self, "point", tuple(map(float, p)))
         object.__setattr__(self, "normal", unit_vector("section normal", self.normal))
 
-    def wire(self, shape) -> "TopoDS_Wire":
+    def wire(self, shape) -> TopoDS_Wire:
         """The loop nearest the point (which must lie near the model: :data:`~wrinkle_cq.validation.FAR`)."""
         check_near_model("section point", self.point, model_box(shape))
         return plane_section(shape, self)
@@ -102,13 +106,18 @@ class Section(GivenCurve):
 
     @staticmethod
     def from_job(v, base=None) -> dict:
-        if not (isinstance(v, dict) and set(v) == {"point", "normal"} and is_point(v["point"]) and is_point(v["normal"])
-                and any(v["normal"])):
+        if not (
+            isinstance(v, dict)
+            and set(v) == {"point", "normal"}
+            and is_point(v["point"])
+            and is_point(v["normal"])
+            and any(v["normal"])
+        ):
             raise ParameterError(f"must be {{ point = [x, y, z], normal = [nx, ny, nz] }} (normal not zero), got {v!r}")
         return {"section": {"point": [float(c) for c in v["point"]], "normal": [float(c) for c in v["normal"]]}}
 
     @classmethod
-    def from_stored(cls, d: dict) -> "Section":
+    def from_stored(cls, d: dict) -> Section:
         return cls(tuple(d["section"]["point"]), tuple(d["section"]["normal"]))
 
 
@@ -125,7 +134,7 @@ class Through(GivenCurve):
             raise ParameterError("through points must be a list of finite X,Y,Z triples")
         object.__setattr__(self, "points", tuple(map(tuple, pts.tolist())))
 
-    def wire(self, shape) -> "TopoDS_Wire":
+    def wire(self, shape) -> TopoDS_Wire:
         """The spline (its points must lie near the model: :data:`~wrinkle_cq.validation.FAR`)."""
         box = model_box(shape)
         for p in self.points:
@@ -142,7 +151,7 @@ class Through(GivenCurve):
         return {"through": [[float(c) for c in x] for x in v]}
 
     @classmethod
-    def from_stored(cls, d: dict) -> "Through":
+    def from_stored(cls, d: dict) -> Through:
         return cls(tuple(map(tuple, d["through"])))
 
 
@@ -152,7 +161,7 @@ class CurveShape(GivenCurve):
 
     shape: Any
 
-    def wire(self, shape) -> "TopoDS_Wire":
+    def wire(self, shape) -> TopoDS_Wire:
         return as_wire(self.shape)
 
     def edge_of(self, shell) -> bool:
@@ -225,7 +234,7 @@ def interpolate(points, closed: bool = False, tol: float = 1e-9, error=None):
     return it.Curve()
 
 
-def spline_through(points) -> "TopoDS_Edge":
+def spline_through(points) -> TopoDS_Edge:
     """The C2 cubic interpolating ``points`` (:func:`interpolate`; periodic when the first and
     the last point coincide within 1e-3 mm). Repeated points are dropped."""
     from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge
@@ -237,13 +246,15 @@ def spline_through(points) -> "TopoDS_Edge":
     if closed:
         pts = pts[:-1]
     if len(pts) < (3 if closed else 2):
-        raise ParameterError(f"a curve through points needs at least {3 if closed else 2} distinct points "
-                             f"({'a loop' if closed else 'open'}), got {len(pts)}")
+        raise ParameterError(
+            f"a curve through points needs at least {3 if closed else 2} distinct points "
+            f"({'a loop' if closed else 'open'}), got {len(pts)}"
+        )
     err = ParameterError("no spline passes through these points (are some of them repeated?)")
     return BRepBuilderAPI_MakeEdge(interpolate(pts, closed, POINT_TOL, err)).Edge()
 
 
-def edge_through(points) -> "TopoDS_Edge":
+def edge_through(points) -> TopoDS_Edge:
     """An open edge interpolating 3D points (mm; consecutive duplicates dropped): a traced
     geodesic as a curve (:func:`interpolate`, never periodic)."""
     from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge
@@ -257,8 +268,8 @@ def chain_wires(edges, what: str, tol: float = 1e-4) -> list:
     """The wires ``edges`` make chained end to end (``ShapeAnalysis_FreeBounds``, ends within
     ``tol`` mm joined): one per separate curve."""
     from OCP.ShapeAnalysis import ShapeAnalysis_FreeBounds
-    from OCP.TopTools import TopTools_HSequenceOfShape
     from OCP.TopoDS import TopoDS
+    from OCP.TopTools import TopTools_HSequenceOfShape
 
     if not edges:
         raise ShapeError(f"{what} holds no edges")
@@ -270,17 +281,16 @@ def chain_wires(edges, what: str, tol: float = 1e-4) -> list:
     return [TopoDS.Wire_s(wires.Value(i)) for i in range(1, wires.Length() + 1)]
 
 
-def chain_wire(edges, what: str, tol: float = 1e-4) -> "TopoDS_Wire":
+def chain_wire(edges, what: str, tol: float = 1e-4) -> TopoDS_Wire:
     """One wire from ``edges`` chained end to end (:func:`chain_wires`); refused when they make
     several separate curves."""
     wires = chain_wires(edges, what, tol)
     if len(wires) != 1:
-        raise ShapeError(f"{what} makes {len(wires)} separate curves (ends more than {tol:g} mm apart); "
-                         "give one curve")
+        raise ShapeError(f"{what} makes {len(wires)} separate curves (ends more than {tol:g} mm apart); give one curve")
     return wires[0]
 
 
-def as_wire(curve) -> "TopoDS_Wire":
+def as_wire(curve) -> TopoDS_Wire:
     """An OCP edge, wire or compound of edges as one wire (edges chained)."""
     from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeWire
     from OCP.TopAbs import TopAbs_EDGE, TopAbs_WIRE
@@ -294,7 +304,7 @@ def as_wire(curve) -> "TopoDS_Wire":
     return chain_wire(edges_of(topo), "the curve")
 
 
-def plane_section(shape, section: Section) -> "TopoDS_Wire":
+def plane_section(shape, section: Section) -> TopoDS_Wire:
     """The loop or arc where the plane cuts ``shape`` nearest the section's point
     (``BRepAlgoAPI_Section`` with pcurves on the faces; its edges lie on the surface)."""
     from OCP.BRepAlgoAPI import BRepAlgoAPI_Section
@@ -302,8 +312,8 @@ def plane_section(shape, section: Section) -> "TopoDS_Wire":
     from OCP.BRepExtrema import BRepExtrema_DistShapeShape
     from OCP.gp import gp_Dir, gp_Pln, gp_Pnt
     from OCP.ShapeAnalysis import ShapeAnalysis_FreeBounds
-    from OCP.TopTools import TopTools_HSequenceOfShape
     from OCP.TopoDS import TopoDS
+    from OCP.TopTools import TopTools_HSequenceOfShape
 
     sec = BRepAlgoAPI_Section(as_topods(shape), gp_Pln(gp_Pnt(*section.point), gp_Dir(*section.normal)), False)
     sec.ComputePCurveOn1(True)
@@ -312,8 +322,10 @@ def plane_section(shape, section: Section) -> "TopoDS_Wire":
     edges = edges_of(sec.Shape()) if sec.IsDone() else []
     p, n = section.point, section.normal
     if not edges:
-        raise ShapeError(f"the plane through ({p[0]:g}, {p[1]:g}, {p[2]:g}) with normal ({n[0]:.3g}, {n[1]:.3g}, "
-                         f"{n[2]:.3g}) does not cut the shell")
+        raise ShapeError(
+            f"the plane through ({p[0]:g}, {p[1]:g}, {p[2]:g}) with normal ({n[0]:.3g}, {n[1]:.3g}, "
+            f"{n[2]:.3g}) does not cut the shell"
+        )
     seq = TopTools_HSequenceOfShape()
     for e in edges:
         seq.Append(e)
@@ -347,5 +359,22 @@ def wire_points(wire, spacing: float = 0.5, least: int = 200):
     return pts, float(length)
 
 
-__all__ = ["CurveShape", "Edges", "GivenCurve", "Section", "Through", "as_wire", "chain_wire", "edge_through", "interpolate", "is_loop", "is_point", "parse_points", "parse_section",
-           "model_box", "plane_section", "spline_through", "wire_points"]
+__all__ = [
+    "CurveShape",
+    "Edges",
+    "GivenCurve",
+    "Section",
+    "Through",
+    "as_wire",
+    "chain_wire",
+    "edge_through",
+    "interpolate",
+    "is_loop",
+    "is_point",
+    "parse_points",
+    "parse_section",
+    "model_box",
+    "plane_section",
+    "spline_through",
+    "wire_points",
+]

@@ -28,11 +28,35 @@ from .topology import to_cq
 
 #: the names of ``cadquery.Assembly`` (its attributes, methods and Jupyter's display hook) that
 #: make an object made before CadQuery was loaded an assembly when looked up on it
-ASSEMBLY_NAMES = frozenset({
-    "obj", "loc", "name", "color", "material", "metadata", "parent", "children", "constraints", "objects",
-    "add", "remove", "save", "export", "toCompound", "shapes", "traverse", "solve", "constrain", "addSubshape",
-    "_repr_javascript_", "_copy", "_flatten", "_query", "_subloc",
-})
+ASSEMBLY_NAMES = frozenset(
+    {
+        "obj",
+        "loc",
+        "name",
+        "color",
+        "material",
+        "metadata",
+        "parent",
+        "children",
+        "constraints",
+        "objects",
+        "add",
+        "remove",
+        "save",
+        "export",
+        "toCompound",
+        "shapes",
+        "traverse",
+        "solve",
+        "constrain",
+        "addSubshape",
+        "_repr_javascript_",
+        "_copy",
+        "_flatten",
+        "_query",
+        "_subloc",
+    }
+)
 
 # the assembly class made for each Viewable class, with the cadquery.Assembly it was made from
 _CLASSES: dict = {}
@@ -44,9 +68,17 @@ def _assembly_class(plain: type, assembly: type) -> type:
     made = _CLASSES.get(plain)
     if made is not None and made[0] is assembly:
         return made[1]
-    cls = type(plain.__name__, (plain, assembly), {"__module__": plain.__module__, "__qualname__": plain.__qualname__,
-                                                   "_plain_class": plain, "_assembly_base": assembly,
-                                                   "_copy": _copy_as_assembly})
+    cls = type(
+        plain.__name__,
+        (plain, assembly),
+        {
+            "__module__": plain.__module__,
+            "__qualname__": plain.__qualname__,
+            "_plain_class": plain,
+            "_assembly_base": assembly,
+            "_copy": _copy_as_assembly,
+        },
+    )
     _CLASSES[plain] = (assembly, cls)
     return cls
 
@@ -94,8 +126,11 @@ class Viewable:
         assembly = cq.Assembly if state is None else self._assembly_base
         self.__dict__["_view_state"] = frozenset()  # (set first: no recursion through __getattr__)
         try:
-            parts = [assembly(to_cq(shape), name=name, color=cq.Color(*rgb))
-                     for name, shape, rgb in self.view_parts() if shape is not None]
+            parts = [
+                assembly(to_cq(shape), name=name, color=cq.Color(*rgb))
+                for name, shape, rgb in self.view_parts()
+                if shape is not None
+            ]
             name = self.view_name()
         except BaseException:
             if state is None:

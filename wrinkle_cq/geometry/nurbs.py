@@ -49,8 +49,16 @@ def _sides(side, n: int) -> np.ndarray:
     return np.ascontiguousarray(np.broadcast_to(np.asarray(side, dtype=np.int64), (n,)))
 
 
-def extend_periodic(knots: np.ndarray, poles: np.ndarray, degree: int, n_periodic: int, period: float,
-                    lo: float, hi: float, axis: int = 0):
+def extend_periodic(
+    knots: np.ndarray,
+    poles: np.ndarray,
+    degree: int,
+    n_periodic: int,
+    period: float,
+    lo: float,
+    hi: float,
+    axis: int = 0,
+):
     """Flat knots and poles of a periodic B-spline direction, unrolled to cover ``[lo, hi]``.
 
     ``knots``/``poles`` are the non-periodic form OCCT's ``SetNotPeriodic`` gives (an unclamped
@@ -99,8 +107,16 @@ class BSplineCurveData:
         from .nurbs_kernels import curve_kernel
 
         out = np.zeros((nder + 1, t.size, 3))
-        curve_kernel(self.knots, self.degree, self.poles_w, np.ascontiguousarray(t), _sides(side, t.size),
-                      nder, self.rational, out)
+        curve_kernel(
+            self.knots,
+            self.degree,
+            self.poles_w,
+            np.ascontiguousarray(t),
+            _sides(side, t.size),
+            nder,
+            self.rational,
+            out,
+        )
         return out
 
 
@@ -121,7 +137,7 @@ class BSplineSurfaceData:
     uperiodic_poles: int | None = None  # poles per period of a periodic direction (OCCT's NbUPoles)
     vperiodic_poles: int | None = None
 
-    def unwrapped(self, ubounds=None, vbounds=None) -> "BSplineSurfaceData":
+    def unwrapped(self, ubounds=None, vbounds=None) -> BSplineSurfaceData:
         """The same surface as a non-periodic B-spline valid (without wrapping) over
         ``ubounds``/``vbounds`` (intervals of any width, e.g. a face's uv box widened by a
         period); directions that are not periodic, or not asked for, are kept as they are.
@@ -134,8 +150,9 @@ class BSplineSurfaceData:
         if vper is not None and vbounds is not None:
             vk, pw = extend_periodic(vk, pw, self.vdegree, self.vperiodic_poles, vper, *vbounds, axis=1)
             vper, vf = None, float(vk[self.vdegree])
-        return BSplineSurfaceData(uk, vk, self.udegree, self.vdegree, np.ascontiguousarray(pw), self.rational,
-                                  uper, vper, uf, vf)
+        return BSplineSurfaceData(
+            uk, vk, self.udegree, self.vdegree, np.ascontiguousarray(pw), self.rational, uper, vper, uf, vf
+        )
 
     def spans(self, u, v, uside=1, vside=1):
         """Knot-span indices (the ``find_span`` rule) of parameters, after periodic wrapping."""
@@ -166,7 +183,7 @@ class BSplineSurfaceData:
         n = u.size
         out = np.empty((nder + 1, nder + 1, n, 3))
         for k in range(nder + 1):  # only i + j <= nder is written by the kernel
-            out[k, nder + 1 - k:] = 0.0
+            out[k, nder + 1 - k :] = 0.0
         us_ = np.full(n, -1, dtype=np.int64) if uspan is None else _sides(uspan, n)
         vs_ = np.full(n, -1, dtype=np.int64) if vspan is None else _sides(vspan, n)
         # a forced span of a periodic surface: take the parameter's copy nearest that span
@@ -179,7 +196,20 @@ class BSplineSurfaceData:
         from .nurbs_kernels import surface_kernel, surface_kernel_parallel
 
         kernel = surface_kernel_parallel if n >= PARALLEL_MIN else surface_kernel
-        kernel(self.uknots, self.vknots, self.udegree, self.vdegree, self.poles_w,
-                        np.ascontiguousarray(u), np.ascontiguousarray(v), _sides(uside, n), _sides(vside, n),
-                        us_, vs_, nder, self.rational, out)
+        kernel(
+            self.uknots,
+            self.vknots,
+            self.udegree,
+            self.vdegree,
+            self.poles_w,
+            np.ascontiguousarray(u),
+            np.ascontiguousarray(v),
+            _sides(uside, n),
+            _sides(vside, n),
+            us_,
+            vs_,
+            nder,
+            self.rational,
+            out,
+        )
         return out

@@ -133,10 +133,20 @@ def curve_kernel(knots, p, pw, t, side, nder, rational, out):
 @njit(cache=True, error_model="numpy")
 def alloc_scratch(p, q, nder):
     """Work arrays of :func:`point_derivs` (allocated once per kernel call)."""
-    return (np.zeros((nder + 1, p + 1)), np.zeros((nder + 1, q + 1)), np.zeros((p + 1, p + 1)),
-            np.zeros((q + 1, q + 1)), np.zeros(p + 1), np.zeros(p + 1), np.zeros((2, p + 1)),
-            np.zeros(q + 1), np.zeros(q + 1), np.zeros((2, q + 1)), np.zeros((nder + 1, p + 1, 4)),
-            np.zeros((nder + 1, nder + 1, 4)))
+    return (
+        np.zeros((nder + 1, p + 1)),
+        np.zeros((nder + 1, q + 1)),
+        np.zeros((p + 1, p + 1)),
+        np.zeros((q + 1, q + 1)),
+        np.zeros(p + 1),
+        np.zeros(p + 1),
+        np.zeros((2, p + 1)),
+        np.zeros(q + 1),
+        np.zeros(q + 1),
+        np.zeros((2, q + 1)),
+        np.zeros((nder + 1, p + 1, 4)),
+        np.zeros((nder + 1, nder + 1, 4)),
+    )
 
 
 @njit(cache=True, error_model="numpy")
@@ -229,5 +239,6 @@ def surface_kernel_parallel(uk, vk, p, q, pw, u, v, us, vs, uspan, vspan, nder, 
     n = u.shape[0]
     nchunk = (n + 8191) // 8192
     for c in prange(nchunk):
-        _surface_points(uk, vk, p, q, pw, u, v, us, vs, uspan, vspan, nder, rational, out,
-                        c * 8192, min(n, (c + 1) * 8192))
+        _surface_points(
+            uk, vk, p, q, pw, u, v, us, vs, uspan, vspan, nder, rational, out, c * 8192, min(n, (c + 1) * 8192)
+        )

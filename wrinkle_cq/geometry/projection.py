@@ -43,8 +43,16 @@ class SeedGrid:
         return self.uv[idx].copy()
 
 
-def project(fs, points, uv_guess=None, *, tol: float = 1e-10, max_iter: int = 60, classify: bool = True,
-            seeds: SeedGrid | None = None) -> Projection:
+def project(
+    fs,
+    points,
+    uv_guess=None,
+    *,
+    tol: float = 1e-10,
+    max_iter: int = 60,
+    classify: bool = True,
+    seeds: SeedGrid | None = None,
+) -> Projection:
     """Closest points on the (untrimmed) face surface to 3D ``points`` (n, 3) mm.
 
     Newton's method on ``f(u, v) = |S(u, v) - P|^2 / 2`` from ``uv_guess``

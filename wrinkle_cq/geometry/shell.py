@@ -16,9 +16,10 @@ Vocabulary
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Any, Iterable, Sequence
+from typing import Any
 
 import numpy as np
 from OCP.BRep import BRep_Tool
@@ -76,7 +77,7 @@ class Shell:
     """
 
     @classmethod
-    def of(cls, shape: Any) -> "Shell":
+    def of(cls, shape: Any) -> Shell:
         """``shape`` as a Shell: itself when it is one, else a new one of its faces."""
         return shape if isinstance(shape, Shell) else cls(shape)
 
@@ -88,8 +89,12 @@ class Shell:
         TopExp.MapShapes_s(self.shape, TopAbs_EDGE, self._emap)
         self._vmap = TopTools_IndexedMapOfShape()
         TopExp.MapShapes_s(self.shape, TopAbs_VERTEX, self._vmap)
-        self.faces: list[TopoDS_Face] = [TopoDS.Face_s(self._fmap.FindKey(i)) for i in range(1, self._fmap.Extent() + 1)]
-        self.edges: list[TopoDS_Edge] = [TopoDS.Edge_s(self._emap.FindKey(i)) for i in range(1, self._emap.Extent() + 1)]
+        self.faces: list[TopoDS_Face] = [
+            TopoDS.Face_s(self._fmap.FindKey(i)) for i in range(1, self._fmap.Extent() + 1)
+        ]
+        self.edges: list[TopoDS_Edge] = [
+            TopoDS.Edge_s(self._emap.FindKey(i)) for i in range(1, self._emap.Extent() + 1)
+        ]
         anc = TopTools_IndexedDataMapOfShapeListOfShape()
         TopExp.MapShapesAndAncestors_s(self.shape, TopAbs_EDGE, TopAbs_FACE, anc)
         self.edge_faces: list[list[int]] = []
@@ -137,15 +142,19 @@ class Shell:
 
     def check_face(self, i: int) -> int:
         if not isinstance(i, (int, np.integer)) or not 0 <= i < self.n_faces:
-            raise IndexOutOfRangeError(f"face index {i} out of range (the shape has {self.n_faces} faces: 0..{self.n_faces - 1})")
+            raise IndexOutOfRangeError(
+                f"face index {i} out of range (the shape has {self.n_faces} faces: 0..{self.n_faces - 1})"
+            )
         return int(i)
 
     def check_edge(self, i: int) -> int:
         if not isinstance(i, (int, np.integer)) or not 0 <= i < self.n_edges:
-            raise IndexOutOfRangeError(f"edge index {i} out of range (the shape has {self.n_edges} edges: 0..{self.n_edges - 1})")
+            raise IndexOutOfRangeError(
+                f"edge index {i} out of range (the shape has {self.n_edges} edges: 0..{self.n_edges - 1})"
+            )
         return int(i)
 
-    def surface(self, face_index: int) -> "FaceSurface":
+    def surface(self, face_index: int) -> FaceSurface:
         """The cached :class:`~wrinkle_cq.geometry.surface.FaceSurface` of a face."""
         fi = self.check_face(face_index)
         if fi not in self._surfaces:
@@ -210,7 +219,7 @@ class Shell:
                 return comp
         raise ShapeError(f"face {faces[0]} is not in this shape")
 
-    def subshell(self, faces) -> "Shell":
+    def subshell(self, faces) -> Shell:
         """A :class:`Shell` of some of the faces (the same ``TopoDS`` faces and edges, in a
         compound, in the order given): e.g. one component of a file with several bodies."""
         return Shell(make_compound([self.faces[self.check_face(f)] for f in faces]))
@@ -266,8 +275,11 @@ class Shell:
             for rel in (1e-4, 1e-3, 1e-5):
                 eps = rel * max(u1 - u0, v1 - v0)
                 # no periodic wrap: a seam's two sides are then told apart by the uv box
-                a, b = surf.inside(np.array([q.X() + eps * nrm[0], q.X() - eps * nrm[0]]),
-                                   np.array([q.Y() + eps * nrm[1], q.Y() - eps * nrm[1]]), wrap=False)
+                a, b = surf.inside(
+                    np.array([q.X() + eps * nrm[0], q.X() - eps * nrm[0]]),
+                    np.array([q.Y() + eps * nrm[1], q.Y() - eps * nrm[1]]),
+                    wrap=False,
+                )
                 if a != b:
                     votes += 1.0 if a else -1.0
                     break
@@ -298,7 +310,9 @@ class Shell:
             ad = BRepAdaptor_Curve(e)
             length = GCPnts_AbscissaPoint.Length_s(ad)
             mid = _xyz(ad.Value(0.5 * (ad.FirstParameter() + ad.LastParameter())))
-        return EdgeInfo(ei, float(length), list(self.edge_faces[ei]), self.is_free(ei), self.is_seam(ei), deg, start, end, mid)
+        return EdgeInfo(
+            ei, float(length), list(self.edge_faces[ei]), self.is_free(ei), self.is_seam(ei), deg, start, end, mid
+        )
 
     def face_area(self, fi: int) -> float:
         """The area of face ``fi`` (mm²)."""
@@ -402,7 +416,7 @@ def chain_points(shell: Shell, chain: EdgeChain, per_edge: int = 32) -> tuple[np
         ad = BRepAdaptor_Curve(shell.edges[e])
         t = np.linspace(ad.FirstParameter(), ad.LastParameter(), per_edge)
         length = GCPnts_AbscissaPoint.Length_s(ad)
-        for ti in (t if fwd else t[::-1]):
+        for ti in t if fwd else t[::-1]:
             p = ad.Value(float(ti))
             pts.append((p.X(), p.Y(), p.Z()))
             w.append(length / per_edge)
@@ -454,7 +468,7 @@ def nearest_on_shell(shell, pts, faces_to_try=None, guess=None, within: float = 
     best = np.full(len(pts), np.inf)
     foot = np.zeros_like(pts)
     edge_faces, edge_uv, edge_best, edge_foot = faces.copy(), uv.copy(), best.copy(), foot.copy()
-    for fi in (range(shell.n_faces) if faces_to_try is None else faces_to_try):
+    for fi in range(shell.n_faces) if faces_to_try is None else faces_to_try:
         near = np.ones(len(pts), dtype=bool)
         if boxes is not None:
             lo, hi = boxes[fi, :3] - within, boxes[fi, 3:] + within
@@ -479,7 +493,12 @@ def nearest_on_shell(shell, pts, faces_to_try=None, guess=None, within: float = 
                 idx = np.flatnonzero(sel)[out]
                 on_edge = surf.boundary_distance(pr.uv[out, 0], pr.uv[out, 1]) <= surf.boundary_band[64] + 1e-9
                 idx, k = idx[on_edge], np.flatnonzero(out)[on_edge]
-                edge_faces[idx], edge_uv[idx], edge_best[idx], edge_foot[idx] = fi, pr.uv[k], pr.distance[k], pr.point[k]
+                edge_faces[idx], edge_uv[idx], edge_best[idx], edge_foot[idx] = (
+                    fi,
+                    pr.uv[k],
+                    pr.distance[k],
+                    pr.point[k],
+                )
     take = ~np.isfinite(best) & np.isfinite(edge_best)
     faces[take], uv[take], best[take], foot[take] = edge_faces[take], edge_uv[take], edge_best[take], edge_foot[take]
     return faces, uv, foot, best

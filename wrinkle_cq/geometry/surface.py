@@ -51,9 +51,17 @@ from .trim import Trim
 
 #: Short, user-facing names of OCCT surface kinds (``FaceSurface.type_name``).
 SURFACE_TYPE_NAMES = {
-    "Plane": "plane", "Cylinder": "cylinder", "Cone": "cone", "Sphere": "sphere", "Torus": "torus",
-    "BezierSurface": "bezier", "BSplineSurface": "bspline", "SurfaceOfRevolution": "revolution",
-    "SurfaceOfExtrusion": "extrusion", "OffsetSurface": "offset", "OtherSurface": "other",
+    "Plane": "plane",
+    "Cylinder": "cylinder",
+    "Cone": "cone",
+    "Sphere": "sphere",
+    "Torus": "torus",
+    "BezierSurface": "bezier",
+    "BSplineSurface": "bspline",
+    "SurfaceOfRevolution": "revolution",
+    "SurfaceOfExtrusion": "extrusion",
+    "OffsetSurface": "offset",
+    "OtherSurface": "other",
 }
 
 
@@ -97,8 +105,20 @@ def bspline_surface_data(surf: Geom_BSplineSurface) -> BSplineSurfaceData:
             for j in range(nv):
                 pw[i, j, 3] = surf.Weight(i + 1, j + 1)
         pw[..., :3] *= pw[..., 3:]
-    return BSplineSurfaceData(uknots, vknots, surf.UDegree(), surf.VDegree(), pw, rational, uper, vper, u0, v0,
-                              unp if uper is not None else None, vnp if vper is not None else None)
+    return BSplineSurfaceData(
+        uknots,
+        vknots,
+        surf.UDegree(),
+        surf.VDegree(),
+        pw,
+        rational,
+        uper,
+        vper,
+        u0,
+        v0,
+        unp if uper is not None else None,
+        vnp if vper is not None else None,
+    )
 
 
 # ============================================================================ closed forms
@@ -111,6 +131,7 @@ def _plane_derivs(o, x, y, u, v, k):
         D[1, 0] = x
         D[0, 1] = y
     return D
+
 
 def _revolved_line_derivs(o, x, y, z, r, sa, ca, u, v, k):
     """Cylinder (sa=0, ca=1) and cone: ``O + (r + v sa)(cos u X + sin u Y) + v ca Z``."""
@@ -127,6 +148,7 @@ def _revolved_line_derivs(o, x, y, z, r, sa, ca, u, v, k):
         D[0, 1] += ca * z
     return D
 
+
 def _torus_derivs(o, x, y, z, R, r, u, v, k):
     """Torus (sphere: R=0): ``O + (R + r cos v)(cos u X + sin u Y) + r sin v Z``."""
     cu, su = trig_derivs(u, k)
@@ -141,6 +163,7 @@ def _torus_derivs(o, x, y, z, R, r, u, v, k):
                 D[i, j] += (r * sv[j])[:, None] * z
     D[0, 0] += o
     return D
+
 
 def _revolution_derivs(curve, o, z, u, v, k):
     """``O + R_u (C(v) - O)``: rotation of the basis curve by angle u about (O, Z)."""
@@ -160,6 +183,7 @@ def _revolution_derivs(curve, o, z, u, v, k):
     D[0, 0] += o
     return D
 
+
 def _extrusion_derivs(curve, d, u, v, k):
     """``C(u) + v D``."""
     C = curve.derivatives(u, k)
@@ -170,6 +194,7 @@ def _extrusion_derivs(curve, d, u, v, k):
     if k >= 1:
         D[0, 1] = d
     return D
+
 
 def _offset_derivs(basis, dist, u, v, k, us, vs):
     """``B + d n_B`` with ``n_B = (Bu x Bv)/|Bu x Bv|`` of the basis; exact to order k <= 2."""
@@ -193,7 +218,7 @@ def _offset_derivs(basis, dist, u, v, k, us, vs):
         for a in ((1, 0), (0, 1)):
             N[a] = (W[a] - n * dg.dot(n, W[a])[:, None]) / w[:, None]
     if k >= 2:
-        for (a, b, ab) in (((1, 0), (1, 0), (2, 0)), ((1, 0), (0, 1), (1, 1)), ((0, 1), (0, 1), (0, 2))):
+        for a, b, ab in (((1, 0), (1, 0), (2, 0)), ((1, 0), (0, 1), (1, 1)), ((0, 1), (0, 1), (0, 2))):
             wa = dg.dot(n, W[a])
             wb = dg.dot(n, W[b])
             wab = dg.dot(N[b], W[a]) + dg.dot(n, W[ab])
@@ -218,7 +243,7 @@ class Kind:
     f: object
     exact_numpy: bool = True
     bspline: BSplineSurfaceData | None = None
-    basis: "SurfaceEvaluator | None" = None
+    basis: SurfaceEvaluator | None = None
 
 
 def _plane(a) -> Kind:
@@ -283,8 +308,7 @@ def _extrusion(a) -> Kind:
 def _offset(a) -> Kind:
     basis = SurfaceEvaluator(a.BasisSurface())
     dist = a.OffsetValue()
-    return Kind(lambda u, v, k, us, vs: _offset_derivs(basis, dist, u, v, k, us, vs), basis.exact_numpy,
-                basis=basis)
+    return Kind(lambda u, v, k, us, vs: _offset_derivs(basis, dist, u, v, k, us, vs), basis.exact_numpy, basis=basis)
 
 
 def _other(a) -> Kind:
@@ -454,12 +478,14 @@ class FaceSurface:
         out = self._geometry(D)
         sing = out.singular
         if np.any(sing):
-            pick = (lambda side: side if np.ndim(side) == 0 else np.asarray(side)[sing])
+            pick = lambda side: side if np.ndim(side) == 0 else np.asarray(side)[sing]  # noqa: E731
             un, vn = self._nudge(u[sing], v[sing])
             lim = self._geometry(self.derivatives(un, vn, 2, pick(uside), pick(vside)))
             if np.any(lim.singular):
-                raise GeometryError(f"face ({self.kind}) is degenerate over a whole neighbourhood of uv "
-                                    f"{u[sing][lim.singular][0]:.6g}, {v[sing][lim.singular][0]:.6g}")
+                raise GeometryError(
+                    f"face ({self.kind}) is degenerate over a whole neighbourhood of uv "
+                    f"{u[sing][lim.singular][0]:.6g}, {v[sing][lim.singular][0]:.6g}"
+                )
             for name in ("L", "M", "N", "K", "H", "christoffel"):
                 getattr(out, name)[sing] = getattr(lim, name)
             su, sv, suv = out.su[sing], out.sv[sing], out.suv[sing]
@@ -535,8 +561,9 @@ class FaceSurface:
 
     # -- projection (:func:`~wrinkle_cq.geometry.projection.project`) ----------------------------
 
-    def project(self, points, uv_guess=None, *, tol: float = 1e-10, max_iter: int = 60,
-                classify: bool = True) -> Projection:
+    def project(
+        self, points, uv_guess=None, *, tol: float = 1e-10, max_iter: int = 60, classify: bool = True
+    ) -> Projection:
         """Closest points on the (untrimmed) face surface to 3D ``points`` (n, 3) mm, by Newton from
         ``uv_guess`` or from the nearest point of a sampled uv grid; see
         :func:`~wrinkle_cq.geometry.projection.project`."""

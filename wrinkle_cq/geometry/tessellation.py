@@ -20,7 +20,8 @@ def face_triangulation(face):
     if tri is None:
         return None
     trsf = loc.Transformation()
-    nodes = np.array([(lambda p: (p.X(), p.Y(), p.Z()))(tri.Node(i).Transformed(trsf))
-                      for i in range(1, tri.NbNodes() + 1)])
+    nodes = np.array(
+        [(lambda p: (p.X(), p.Y(), p.Z()))(tri.Node(i).Transformed(trsf)) for i in range(1, tri.NbNodes() + 1)]
+    )
     tris = np.array([tri.Triangle(i).Get() for i in range(1, tri.NbTriangles() + 1)], dtype=np.int64) - 1
     return nodes, tris, tri, loc

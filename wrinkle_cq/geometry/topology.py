@@ -18,7 +18,6 @@ from OCP.TopTools import TopTools_IndexedMapOfShape
 
 from ..errors import ShapeError
 
-
 # --------------------------------------------------------------------------- shapes
 
 

@@ -99,11 +99,20 @@ class Trim:
             A, B, E, TA, TB, edges = [], [], [], [], [], []
             for wire in self._wire_samples(samples_per_edge):
                 for edge, _, ts, q in wire:
-                    A.append(q[:-1]); B.append(q[1:]); TA.append(ts[:-1]); TB.append(ts[1:])
+                    A.append(q[:-1])
+                    B.append(q[1:])
+                    TA.append(ts[:-1])
+                    TB.append(ts[1:])
                     E.append(np.full(len(ts) - 1, len(edges)))
                     edges.append(edge)
-            self._polygons[key] = (np.concatenate(A), np.concatenate(B), np.concatenate(E),
-                                   np.concatenate(TA), np.concatenate(TB), edges)
+            self._polygons[key] = (
+                np.concatenate(A),
+                np.concatenate(B),
+                np.concatenate(E),
+                np.concatenate(TA),
+                np.concatenate(TB),
+                edges,
+            )
         return self._polygons[key]
 
     def inside(self, u, v, tol: float = 1e-9, wrap: bool = True) -> np.ndarray:
@@ -158,7 +167,14 @@ class Trim:
             ok = len(polys) == 1
             for poly in polys:
                 u, v = poly[:, 0], poly[:, 1]
-                ok &= bool(np.all((np.abs(u - u0) <= tu) | (np.abs(u - u1) <= tu) | (np.abs(v - v0) <= tv) | (np.abs(v - v1) <= tv)))
+                ok &= bool(
+                    np.all(
+                        (np.abs(u - u0) <= tu)
+                        | (np.abs(u - u1) <= tu)
+                        | (np.abs(v - v0) <= tv)
+                        | (np.abs(v - v1) <= tv)
+                    )
+                )
             self._polygons["rect"] = ok
         return self._polygons["rect"]
 
@@ -188,8 +204,8 @@ def _distance_to_polygon(pts: np.ndarray, poly: np.ndarray, chunk: int = 4096) -
     ab2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)
     out = np.empty(len(pts))
     for s in range(0, len(pts), chunk):
-        p = pts[s:s + chunk, None, :]  # (c, 1, 2)
+        p = pts[s : s + chunk, None, :]  # (c, 1, 2)
         t = np.clip(np.einsum("cmk,mk->cm", p - a[None], ab) / ab2, 0.0, 1.0)
         d = p - (a[None] + t[..., None] * ab[None])
-        out[s:s + chunk] = np.sqrt(np.einsum("cmk,cmk->cm", d, d).min(axis=1))
+        out[s : s + chunk] = np.sqrt(np.einsum("cmk,cmk->cm", d, d).min(axis=1))
     return out

@@ -14,10 +14,11 @@ The output's suffix decides what is written (:func:`check_output_suffix` before 
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
-from typing import Any, Callable
+from typing import Any
 
 from OCP.TopoDS import TopoDS_Shape
 
@@ -45,10 +46,18 @@ class Format:
     read_metadata: Callable[[Path], Metadata] | None = None
 
     @classmethod
-    def of(cls, module: ModuleType) -> "Format":
+    def of(cls, module: ModuleType) -> Format:
         """The entry a format module declares."""
-        return cls(module.KIND, module.TITLE, module.SUFFIXES, module.CURVES, module.sniffs, module.read_raw,
-                   module.write, getattr(module, "read_metadata", None))
+        return cls(
+            module.KIND,
+            module.TITLE,
+            module.SUFFIXES,
+            module.CURVES,
+            module.sniffs,
+            module.read_raw,
+            module.write,
+            getattr(module, "read_metadata", None),
+        )
 
 
 #: kind -> format, in the order messages list them
@@ -56,9 +65,11 @@ FORMATS = {f.kind: f for f in map(Format.of, (step, iges, brep, rhino))}
 #: the order files are told by their first bytes (a BREP header is checked before IGES's columns)
 _SNIFF_ORDER = ("step", "brep", "iges", "3dm")
 #: what each kind of output may be written as (the suffix decides the format)
-OUTPUT_SUFFIXES = {"shape": tuple(s for f in FORMATS.values() for s in f.suffixes),
-                   "curve": tuple(s for f in FORMATS.values() if f.curves for s in f.suffixes),
-                   "pattern": (".dxf", ".svg")}
+OUTPUT_SUFFIXES = {
+    "shape": tuple(s for f in FORMATS.values() for s in f.suffixes),
+    "curve": tuple(s for f in FORMATS.values() if f.curves for s in f.suffixes),
+    "pattern": (".dxf", ".svg"),
+}
 
 
 def titles(kinds=None) -> str:
@@ -116,8 +127,10 @@ def check_output_suffix(path, kind: str) -> str:
     suffix = Path(str(path)).suffix.lower()
     if suffix not in OUTPUT_SUFFIXES[kind]:
         what = f"a {suffix} file" if suffix else "a file without a suffix"
-        raise OutputFileError(f"{show(path)}: cannot write {what} here (a {kind} is written as "
-                              f"{', '.join(OUTPUT_SUFFIXES[kind])}, the suffix deciding the format); nothing was written")
+        raise OutputFileError(
+            f"{show(path)}: cannot write {what} here (a {kind} is written as "
+            f"{', '.join(OUTPUT_SUFFIXES[kind])}, the suffix deciding the format); nothing was written"
+        )
     return suffix
 
 

@@ -60,31 +60,35 @@ def describe(shape: Any, sewing=None, meta=None) -> dict:
     for fi in range(shell.n_faces):
         surf = shell.surface(fi)
         fm = owners[fi]
-        faces.append({
-            "index": fi,
-            "type": surf.type_name,
-            "area": shell.face_area(fi),
-            "trimmed": is_trimmed(shell, fi),
-            "uv_bounds": [float(x) for x in surf.uv_bounds],
-            "reversed": surf.reversed,
-            "name": None if fm is None else fm.name,
-            "layer": None if fm is None else fm.layer,
-            "color": None if fm is None or fm.color is None else [round(float(c), 6) for c in fm.color],
-        })
+        faces.append(
+            {
+                "index": fi,
+                "type": surf.type_name,
+                "area": shell.face_area(fi),
+                "trimmed": is_trimmed(shell, fi),
+                "uv_bounds": [float(x) for x in surf.uv_bounds],
+                "reversed": surf.reversed,
+                "name": None if fm is None else fm.name,
+                "layer": None if fm is None else fm.layer,
+                "color": None if fm is None or fm.color is None else [round(float(c), 6) for c in fm.color],
+            }
+        )
     edges = []
     for ei in range(shell.n_edges):
         info = shell.edge_info(ei)
-        edges.append({
-            "index": ei,
-            "length": info.length,
-            "free": info.free,
-            "seam": info.seam,
-            "degenerated": info.degenerated,
-            "faces": info.faces,
-            "start": [float(x) for x in info.start],
-            "end": [float(x) for x in info.end],
-            "midpoint": [float(x) for x in info.midpoint],
-        })
+        edges.append(
+            {
+                "index": ei,
+                "length": info.length,
+                "free": info.free,
+                "seam": info.seam,
+                "degenerated": info.degenerated,
+                "faces": info.faces,
+                "start": [float(x) for x in info.start],
+                "end": [float(x) for x in info.end],
+                "midpoint": [float(x) for x in info.midpoint],
+            }
+        )
     chains = [{"edges": list(c.edges), "closed": c.closed} for c in shell.chains()]
     shells = []
     for comp in shell.components:
@@ -92,8 +96,13 @@ def describe(shape: Any, sewing=None, meta=None) -> dict:
         mine = [c for c in chains if own & set(shell.edge_faces[c["edges"][0]])]
         names = sorted({faces[f]["name"] for f in comp if faces[f]["name"]})
         shells.append({"faces": comp, "free_chains": [c["edges"] for c in mine], "closed": not mine, "names": names})
-    return {"faces": faces, "edges": edges, "free_chains": chains, "shells": shells,
-            "sewing": None if sewing is None else sewing.to_dict()}
+    return {
+        "faces": faces,
+        "edges": edges,
+        "free_chains": chains,
+        "shells": shells,
+        "sewing": None if sewing is None else sewing.to_dict(),
+    }
 
 
 def _p(xyz) -> str:
@@ -110,8 +119,10 @@ def format_table(info: dict, title: str = "") -> str:
     lines.append(f"{nf} faces, {ne} edges ({nfree} free)")
     sw = info.get("sewing")
     if sw and sw["sewn"]:
-        lines.append(f"sewn on read: tolerance {sw['tolerance']:.4g} mm ({sw['relative']:.2g} of the model size), "
-                     f"{sw['free_edges_before']} free edges before, {sw['free_edges_after']} after")
+        lines.append(
+            f"sewn on read: tolerance {sw['tolerance']:.4g} mm ({sw['relative']:.2g} of the model size), "
+            f"{sw['free_edges_before']} free edges before, {sw['free_edges_after']} after"
+        )
     elif sw and sw["tolerance"] > 0:
         lines.append(f"sewing tolerance {sw['tolerance']:.4g} mm: nothing to sew (no loose faces)")
     elif sw:
@@ -125,16 +136,22 @@ def format_table(info: dict, title: str = "") -> str:
             fl = sh["faces"]
             span = f"{fl[0]}..{fl[-1]}" if fl == list(range(fl[0], fl[-1] + 1)) else ",".join(map(str, fl))
             named = f" {', '.join(repr(n) for n in sh['names'])}" if sh.get("names") else ""
-            lines.append(f"  shell {k}:{named} faces {span} ({len(fl)}), "
-                         + ("closed" if sh["closed"] else f"{len(sh['free_chains'])} free chain(s)"))
+            lines.append(
+                f"  shell {k}:{named} faces {span} ({len(fl)}), "
+                + ("closed" if sh["closed"] else f"{len(sh['free_chains'])} free chain(s)")
+            )
     lines.append("")
     named = any(f.get("name") or f.get("layer") for f in info["faces"])
-    lines.append(f"{'face':>5}  {'type':<10} {'area mm2':>12}  {'trimmed':<7}  uv bounds"
-                 + ("                                  name / layer / colour" if named else ""))
+    lines.append(
+        f"{'face':>5}  {'type':<10} {'area mm2':>12}  {'trimmed':<7}  uv bounds"
+        + ("                                  name / layer / colour" if named else "")
+    )
     for f in info["faces"]:
         u0, u1, v0, v1 = f["uv_bounds"]
-        row = (f"{f['index']:>5}  {f['type']:<10} {f['area']:>12.3f}  {('yes' if f['trimmed'] else 'no'):<7}  "
-               f"u [{u0:.6g}, {u1:.6g}]  v [{v0:.6g}, {v1:.6g}]")
+        row = (
+            f"{f['index']:>5}  {f['type']:<10} {f['area']:>12.3f}  {('yes' if f['trimmed'] else 'no'):<7}  "
+            f"u [{u0:.6g}, {u1:.6g}]  v [{v0:.6g}, {v1:.6g}]"
+        )
         if named:
             col = f.get("color")
             rgb = "" if col is None else " #" + "".join(f"{int(round(255 * c)):02x}" for c in col)
@@ -145,7 +162,9 @@ def format_table(info: dict, title: str = "") -> str:
     for e in info["edges"]:
         kind = "free" if e["free"] else "seam" if e["seam"] else "degen" if e["degenerated"] else "shared"
         faces = ",".join(str(i) for i in e["faces"])
-        lines.append(f"{e['index']:>5}  {e['length']:>10.3f}  {kind:<10} {faces:<10} {_p(e['start'])} {_p(e['end'])} {_p(e['midpoint'])}")
+        lines.append(
+            f"{e['index']:>5}  {e['length']:>10.3f}  {kind:<10} {faces:<10} {_p(e['start'])} {_p(e['end'])} {_p(e['midpoint'])}"  # noqa: E501
+        )
     if info.get("free_chains"):
         lines.append("")
         lines.append("free boundary chains:")

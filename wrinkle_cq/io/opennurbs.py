@@ -86,16 +86,31 @@ import functools
 import struct
 import uuid as _uuid
 import zlib
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Optional, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 if TYPE_CHECKING:
     import rhino3dm
 
-__all__ = ["BrepTables", "Edge", "Face", "Iso", "Loop", "LoopType", "Trim", "TrimType", "Vertex", "brep_record",
-           "build_brep", "check_parts", "parse_brep", "signed_area_uv"]
+__all__ = [
+    "BrepTables",
+    "Edge",
+    "Face",
+    "Iso",
+    "Loop",
+    "LoopType",
+    "Trim",
+    "TrimType",
+    "Vertex",
+    "brep_record",
+    "build_brep",
+    "check_parts",
+    "parse_brep",
+    "signed_area_uv",
+]
 
 # ----------------------------------------------------------------------------- typecodes
 
@@ -113,11 +128,12 @@ ON_BREP_CLASS_ID = _uuid.UUID("60B5DBC5-E660-11d3-BFE4-0010830122F0")
 
 class TrimType(enum.IntEnum):
     """``ON_BrepTrim::TYPE``."""
+
     unknown = 0
-    boundary = 1   # the only trim of its edge
-    mated = 2      # its edge has trims in other loops (a shared edge between faces)
-    seam = 3       # another trim of the same loop uses the edge (closed surfaces)
-    singular = 4   # a collapsed surface side (a pole): no edge, both ends one vertex
+    boundary = 1  # the only trim of its edge
+    mated = 2  # its edge has trims in other loops (a shared edge between faces)
+    seam = 3  # another trim of the same loop uses the edge (closed surfaces)
+    singular = 4  # a collapsed surface side (a pole): no edge, both ends one vertex
     crvonsrf = 5
     ptonsrf = 6
     slit = 7
@@ -125,6 +141,7 @@ class TrimType(enum.IntEnum):
 
 class LoopType(enum.IntEnum):
     """``ON_BrepLoop::TYPE``."""
+
     unknown = 0
     outer = 1  # counter-clockwise in (u, v)
     inner = 2  # clockwise
@@ -136,6 +153,7 @@ class LoopType(enum.IntEnum):
 class Iso(enum.IntEnum):
     """``ON_Surface::ISO``: W/S/E/N: the trim lies on the surface domain's west (u = u0),
     south (v = v0), east (u = u1) or north (v = v1) side; x/y: constant u/v inside."""
+
     not_iso = 0
     x_iso = 1
     y_iso = 2
@@ -147,9 +165,11 @@ class Iso(enum.IntEnum):
 
 # ----------------------------------------------------------------------------- interface
 
+
 @dataclass
 class Vertex:
     """A Brep vertex: its 3D point and tolerance (model units; 0 = exact)."""
+
     point: Sequence[float]
     tolerance: float = 0.0
 
@@ -160,6 +180,7 @@ class Edge:
     vertex ``v0`` (at the curve's start) to ``v1`` (at its end; ``v0 == v1`` for a closed
     curve). ``tolerance``: the largest distance between the edge and its trims' images on
     their surfaces (model units; 0 = exact, as Rhino writes for exact edges)."""
+
     curve: int
     v0: int
     v1: int
@@ -176,20 +197,22 @@ class Trim:
     (no edge); None to compute it from the topology. ``iso``: None to compute it from the 2D
     curve and the face's surface domain. ``tolerance``: openNURBS' ``m_tolerance[2]``, the 2D
     (u, v) tolerances of the trim against its edge (0 = exact)."""
+
     curve: int
     edge: int
     reversed: bool
     loop: int
-    type: Optional[TrimType] = None
-    iso: Optional[Iso] = None
+    type: TrimType | None = None
+    iso: Iso | None = None
     tolerance: tuple[float, float] = (0.0, 0.0)
-    vertex: Optional[int] = None  # singular trims only
+    vertex: int | None = None  # singular trims only
 
 
 @dataclass
 class Loop:
     """A Brep loop of face ``face``: outer (counter-clockwise in uv) or inner (clockwise),
     its trims in order (each ending where the next starts)."""
+
     face: int
     type: LoopType
     trims: list[int]
@@ -199,12 +222,14 @@ class Loop:
 class Face:
     """A Brep face on ``surfaces[surface]``, its loops (outer first); ``reversed``: the face's
     normal is opposite to the surface's."""
+
     surface: int
     loops: list[int]
     reversed: bool = False
 
 
 # ----------------------------------------------------------------------------- writing
+
 
 class _Writer:
     """Bytes of one chunk's own data (nested chunks are spliced in by :meth:`chunk` and do
@@ -237,7 +262,7 @@ class _Writer:
     def version(self, major: int, minor: int):
         self.char(16 * major + minor)
 
-    def chunk(self, typecode: int, body: "_Writer"):
+    def chunk(self, typecode: int, body: _Writer):
         self.parts.append((False, _chunk(typecode, body)))
 
     def record(self, b: bytes):
@@ -262,7 +287,7 @@ def _object_record(obj) -> bytes:
     return base64.b64decode(obj.Encode()["data"])
 
 
-def _curve2d(c) -> "rhino3dm.NurbsCurve":
+def _curve2d(c) -> rhino3dm.NurbsCurve:
     if c.Dimension == 2:
         return c
     d = c.Duplicate()
@@ -285,8 +310,10 @@ def _parameter_tolerance(surface, d: int, t: float) -> tuple[float, float]:
     t0, t1 = dom.T0, dom.T1
     knots = getattr(surface, "KnotsU" if d == 0 else "KnotsV", None)
     if knots is not None:
-        order, count = surface.OrderU if d == 0 else surface.OrderV, \
-            surface.Points.CountU if d == 0 else surface.Points.CountV
+        order, count = (
+            surface.OrderU if d == 0 else surface.OrderV,
+            surface.Points.CountU if d == 0 else surface.Points.CountV,
+        )
         if t < knots[order - 1]:
             t1 = knots[order - 1]
         elif t > knots[count - 2]:
@@ -394,9 +421,14 @@ def _as(cls, x):
 def _normalise(curves2d, vertices, edges, trims, loops, faces):
     """The parts as dataclasses (from dataclasses, dicts or tuples), the 2D curves of
     dimension 2."""
-    return ([_curve2d(c) for c in curves2d], [_as(Vertex, v) for v in vertices],
-            [_as(Edge, e) for e in edges], [_as(Trim, t) for t in trims],
-            [_as(Loop, lp) for lp in loops], [_as(Face, f) for f in faces])
+    return (
+        [_curve2d(c) for c in curves2d],
+        [_as(Vertex, v) for v in vertices],
+        [_as(Edge, e) for e in edges],
+        [_as(Trim, t) for t in trims],
+        [_as(Loop, lp) for lp in loops],
+        [_as(Face, f) for f in faces],
+    )
 
 
 def _trim_types(trims: Sequence[Trim]) -> list[TrimType]:
@@ -413,8 +445,13 @@ def _trim_types(trims: Sequence[Trim]) -> list[TrimType]:
             out.append(TrimType.singular)
         else:
             others = [o for o in users[t.edge] if o is not t]
-            out.append(TrimType.seam if any(o.loop == t.loop for o in others)
-                       else TrimType.mated if others else TrimType.boundary)
+            out.append(
+                TrimType.seam
+                if any(o.loop == t.loop for o in others)
+                else TrimType.mated
+                if others
+                else TrimType.boundary
+            )
     return out
 
 
@@ -440,8 +477,7 @@ def _encode_envelope() -> dict:
     return dict(_envelope())
 
 
-def brep_record(surfaces, curves3d, curves2d, vertices, edges, trims, loops, faces,
-                archive3dm: int = 60) -> bytes:
+def brep_record(surfaces, curves3d, curves2d, vertices, edges, trims, loops, faces, archive3dm: int = 60) -> bytes:
     """The openNURBS object record of the ``ON_Brep`` made of these parts (see
     :func:`build_brep` for the arguments); ``archive3dm``: the archive version that the record
     is written for (the ``"archive3dm"`` of the ``Encode()`` dict it goes into)."""
@@ -486,10 +522,12 @@ def brep_record(surfaces, curves3d, curves2d, vertices, edges, trims, loops, fac
             w.double(*[float(x) for x in v.point])
             w.int_array(v_edges[vi])
             w.double(v.tolerance)
+
         return write
 
     def edge_writer(ei, e):
         dom = curves3d[e.curve].Domain
+
         def write(w):
             w.int_(ei, e.curve, 0)  # index, c3i, proxy curve not reversed
             w.double(dom.T0, dom.T1)  # proxy domain: the whole curve
@@ -497,6 +535,7 @@ def brep_record(surfaces, curves3d, curves2d, vertices, edges, trims, loops, fac
             w.int_array(e_trims[ei])
             w.double(e.tolerance)
             w.double(dom.T0, dom.T1)  # the edge's domain
+
         return write
 
     types = _trim_types(trims)
@@ -514,6 +553,7 @@ def brep_record(surfaces, curves3d, curves2d, vertices, edges, trims, loops, fac
         iso = t.iso
         if iso is None:
             iso = _iso(c2, surfaces[faces[trim_face[ti]].surface])
+
         def write(w):
             w.int_(ti, t.curve)
             w.double(dom.T0, dom.T1)  # proxy domain
@@ -523,6 +563,7 @@ def brep_record(surfaces, curves3d, curves2d, vertices, edges, trims, loops, fac
             w.raw(bytes(8))  # byte 0: proxy curve reversed (no)
             w.raw(bytes(24))  # reserved
             w.double(0.0, 0.0)  # m__legacy_2d_tol, m__legacy_3d_tol (as Rhino writes them)
+
         return write
 
     def loop_writer(li, lp):
@@ -530,6 +571,7 @@ def brep_record(surfaces, curves3d, curves2d, vertices, edges, trims, loops, fac
             w.int_(li)
             w.int_array(lp.trims)
             w.int_(int(lp.type), lp.face)
+
         return write
 
     def face_writer(fi, f):
@@ -537,6 +579,7 @@ def brep_record(surfaces, curves3d, curves2d, vertices, edges, trims, loops, fac
             w.int_(fi)
             w.int_array(f.loops)
             w.int_(f.surface, 1 if f.reversed else 0, 0)  # si, bRev, material channel
+
         return write
 
     face_minor = 2 if archive3dm >= 70 else 1
@@ -601,8 +644,7 @@ def signed_area_uv(curves) -> float:
     return 0.5 * float(np.sum(p[:, 0] * q[:, 1] - q[:, 0] * p[:, 1]))
 
 
-def check_parts(surfaces, curves3d, curves2d, vertices, edges, trims, loops, faces,
-                tolerance: float) -> list[str]:
+def check_parts(surfaces, curves3d, curves2d, vertices, edges, trims, loops, faces, tolerance: float) -> list[str]:
     """Geometric problems of the parts that rhino3dm's ``IsValid`` does not look for (it checks
     the topology): each edge's curve must start and end at its vertices, each trim's start
     mapped onto its face's surface must be its start vertex, within ``tolerance`` plus the
@@ -644,8 +686,9 @@ def check_parts(surfaces, curves3d, curves2d, vertices, edges, trims, loops, fac
     return out
 
 
-def build_brep(surfaces, curves3d, curves2d, vertices, edges, trims, loops, faces,
-               check_tolerance: Optional[float] = None) -> "rhino3dm.Brep":
+def build_brep(
+    surfaces, curves3d, curves2d, vertices, edges, trims, loops, faces, check_tolerance: float | None = None
+) -> rhino3dm.Brep:
     """A ``rhino3dm.Brep`` made of these parts (model units throughout).
 
     Parameters
@@ -668,15 +711,15 @@ def build_brep(surfaces, curves3d, curves2d, vertices, edges, trims, loops, face
     topological. Raises ValueError if rhino3dm cannot decode the record.
     """
     if check_tolerance is not None:
-        problems = check_parts(surfaces, curves3d, curves2d, vertices, edges, trims, loops, faces,
-                               check_tolerance)
+        problems = check_parts(surfaces, curves3d, curves2d, vertices, edges, trims, loops, faces, check_tolerance)
         if problems:
             raise ValueError("the Brep's parts do not fit: " + "; ".join(problems))
     import rhino3dm
 
     env = _encode_envelope()
-    rec = brep_record(surfaces, curves3d, curves2d, vertices, edges, trims, loops, faces,
-                      archive3dm=int(env.get("archive3dm", 60)))
+    rec = brep_record(
+        surfaces, curves3d, curves2d, vertices, edges, trims, loops, faces, archive3dm=int(env.get("archive3dm", 60))
+    )
     d = dict(env)
     d["data"] = base64.b64encode(rec).decode("ascii")
     brep = rhino3dm.CommonObject.Decode(d)
@@ -687,14 +730,15 @@ def build_brep(surfaces, curves3d, curves2d, vertices, edges, trims, loops, face
 
 # ----------------------------------------------------------------------------- reading
 
+
 class _Reader:
-    def __init__(self, b: bytes, pos: int = 0, end: Optional[int] = None):
+    def __init__(self, b: bytes, pos: int = 0, end: int | None = None):
         self.b, self.pos, self.end = b, pos, len(b) if end is None else end
 
     def take(self, n: int) -> bytes:
         if self.pos + n > self.end:
             raise ValueError("read past the end of a chunk")
-        out = self.b[self.pos:self.pos + n]
+        out = self.b[self.pos : self.pos + n]
         self.pos += n
         return out
 
@@ -713,24 +757,25 @@ class _Reader:
         n = self.int_()
         return self.int_(n) if n > 1 else ([self.int_()] if n == 1 else [])
 
-    def chunk(self, expect: Optional[int] = None) -> tuple[int, "_Reader", bytes]:
+    def chunk(self, expect: int | None = None) -> tuple[int, _Reader, bytes]:
         """The next chunk: (typecode, a reader over its data less the CRC, its whole bytes)."""
         start = self.pos
         tc, length = struct.unpack("<Iq", self.take(12))
         if expect is not None and tc != expect:
             raise ValueError(f"chunk typecode {tc:#x}, expected {expect:#x}")
         if tc & TCODE_SHORT:
-            return tc, _Reader(self.b, self.pos, self.pos), self.b[start:self.pos]
+            return tc, _Reader(self.b, self.pos, self.pos), self.b[start : self.pos]
         data_start = self.pos
         self.take(length)
         end = self.pos - (4 if tc & TCODE_CRC else 0)
-        return tc, _Reader(self.b, data_start, end), self.b[start:self.pos]
+        return tc, _Reader(self.b, data_start, end), self.b[start : self.pos]
 
 
 @dataclass
 class BrepTables:
     """An ``ON_Brep`` record read back: its geometry (decoded rhino3dm objects) and tables in
     :func:`build_brep`'s terms, plus the raw fields not in that interface (``extra``)."""
+
     surfaces: list
     curves3d: list
     curves2d: list
@@ -812,10 +857,18 @@ def parse_brep(brep_or_record) -> BrepTables:
         dom = r.double(2)
         b8, b24 = r.take(8), r.take(24)
         leg = r.double(2)
-        trims.append(Trim(c2i, ei, bool(rev), li, TrimType(typ), Iso(iso), tuple(tol),
-                          v0 if ei < 0 else None))
-        raw_t.append({"index": idx, "proxy_domain": pdom, "vi": (v0, v1), "domain": dom,
-                      "proxy_reversed": b8[0], "reserved": b8[1:] + b24, "legacy_tol": leg})
+        trims.append(Trim(c2i, ei, bool(rev), li, TrimType(typ), Iso(iso), tuple(tol), v0 if ei < 0 else None))
+        raw_t.append(
+            {
+                "index": idx,
+                "proxy_domain": pdom,
+                "vi": (v0, v1),
+                "domain": dom,
+                "proxy_reversed": b8[0],
+                "reserved": b8[1:] + b24,
+                "legacy_tol": leg,
+            }
+        )
     r, n, _ = table()
     for _ in range(n):
         idx = r.int_()
@@ -833,6 +886,5 @@ def parse_brep(brep_or_record) -> BrepTables:
     extra["face_table_version"] = (fver >> 4, fver & 15)
     if fver & 15 >= 1:
         extra["face_uuids"] = [_uuid.UUID(bytes_le=r.take(16)) for _ in range(n)]
-    extra.update(vertex_raw=raw_v, edge_raw=raw_e, trim_raw=raw_t, face_material_channel=mat,
-                 bbox=data.double(6))
+    extra.update(vertex_raw=raw_v, edge_raw=raw_e, trim_raw=raw_t, face_material_channel=mat, bbox=data.double(6))
     return BrepTables(srf, c3, c2, vertices, edges, trims, loops, faces, extra)

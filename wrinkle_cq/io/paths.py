@@ -82,8 +82,9 @@ def check_name(path, what: str = "output") -> Path:
         raise OutputFileError(f"the {what} path is {len(raw)} bytes long (at most {PATH_MAX})")
     for part in raw.split(b"/"):
         if len(part) > NAME_MAX:
-            raise OutputFileError(f"{show(path)}: a name in the {what} path is {len(part)} bytes long "
-                                  f"(at most {NAME_MAX})")
+            raise OutputFileError(
+                f"{show(path)}: a name in the {what} path is {len(part)} bytes long (at most {NAME_MAX})"
+            )
     if b"\0" in raw:
         raise OutputFileError(f"{show(path)}: the {what} path holds a NUL byte")
     return Path(os.fsdecode(raw))
@@ -110,9 +111,17 @@ def identity(path) -> tuple:
 
 
 def _kind(mode) -> str:
-    return ("folder" if stat.S_ISDIR(mode) else "FIFO" if stat.S_ISFIFO(mode) else
-            "device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "socket" if stat.S_ISSOCK(mode) else
-            "special file")
+    return (
+        "folder"
+        if stat.S_ISDIR(mode)
+        else "FIFO"
+        if stat.S_ISFIFO(mode)
+        else "device"
+        if stat.S_ISCHR(mode) or stat.S_ISBLK(mode)
+        else "socket"
+        if stat.S_ISSOCK(mode)
+        else "special file"
+    )
 
 
 def check_output(path, what: str = "output", *, make_folder: bool = False) -> Path:
@@ -144,8 +153,9 @@ def check_output(path, what: str = "output", *, make_folder: bool = False) -> Pa
         _live(add=probe)  # (a signal now: removed by the clean stop; a SIGKILL: by the next sweep)
         os.close(fd)
     except OSError as exc:
-        raise OutputFileError(f"{show(p)}: folder {show(folder)} takes no new files ({exc.strerror}); "
-                              f"nothing was written") from None
+        raise OutputFileError(
+            f"{show(p)}: folder {show(folder)} takes no new files ({exc.strerror}); nothing was written"
+        ) from None
     finally:
         if probe is not None:
             with contextlib.suppress(OSError):
@@ -192,7 +202,7 @@ _LIVE: set = set()  # temporary files being written (removed on any way out)
 _WATCHERS: list = []  # told of every change of _LIVE (the CLI's native stop: wrinkle_cq.apps.watchdog)
 
 
-_WRITTEN: "collections.deque" = collections.deque(maxlen=8)  # the files write_atomic last completed
+_WRITTEN: collections.deque = collections.deque(maxlen=8)  # the files write_atomic last completed
 
 
 def written_since(reset: bool = False) -> list:
@@ -253,8 +263,7 @@ def write_atomic(path, write_to, *, check=None, what: str = "output") -> Path:
     folder = target.parent if str(target.parent) else Path(".")
     sweep(folder)  # what a killed run left here
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f"{_temp_prefix(target)}{_host()}-{os.getpid()}-", suffix=".tmp",
-                                   dir=folder)
+        fd, tmp = tempfile.mkstemp(prefix=f"{_temp_prefix(target)}{_host()}-{os.getpid()}-", suffix=".tmp", dir=folder)
     except OSError as exc:
         raise _oserror(out, exc) from None
     _live(add=tmp)

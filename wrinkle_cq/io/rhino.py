@@ -61,9 +61,22 @@ SUFFIXES = (".3dm",)
 CURVES = False  # write_3dm writes faces only
 
 # the model's unit -> mm
-_MM_PER_UNIT = {"Millimeters": 1.0, "Centimeters": 10.0, "Decimeters": 100.0, "Meters": 1000.0,
-                "Kilometers": 1e6, "Microns": 1e-3, "Nanometers": 1e-6, "Inches": 25.4, "Feet": 304.8,
-                "Yards": 914.4, "Mils": 0.0254, "Microinches": 2.54e-5, "None": 1.0, "Unset": 1.0}
+_MM_PER_UNIT = {
+    "Millimeters": 1.0,
+    "Centimeters": 10.0,
+    "Decimeters": 100.0,
+    "Meters": 1000.0,
+    "Kilometers": 1e6,
+    "Microns": 1e-3,
+    "Nanometers": 1e-6,
+    "Inches": 25.4,
+    "Feet": 304.8,
+    "Yards": 914.4,
+    "Mils": 0.0254,
+    "Microinches": 2.54e-5,
+    "None": 1.0,
+    "Unset": 1.0,
+}
 
 
 _PCURVE_PRECISION = 1e-7  # mm: the projection of a trim's 3D curve onto its surface
@@ -72,8 +85,11 @@ _PCURVE_PRECISION = 1e-7  # mm: the projection of a trim's 3D curve onto its sur
 def occt_knots(rhino_knots, degree: int) -> tuple[list[float], list[int]]:
     """Rhino's knot vector (``n + degree - 1`` values) as OCCT's distinct knots and
     multiplicities (the flat vector ``n + degree + 1``: each end knot once more)."""
-    flat = [float(rhino_knots[0])] + [float(rhino_knots[i]) for i in range(len(rhino_knots))] \
+    flat = (
+        [float(rhino_knots[0])]
+        + [float(rhino_knots[i]) for i in range(len(rhino_knots))]
         + [float(rhino_knots[len(rhino_knots) - 1])]
+    )
     vals: list[float] = []
     mults: list[int] = []
     for x in flat:
@@ -202,8 +218,7 @@ def _trimmed_face(brep, fi: int, tol: float):
             curve = bspline_curve(brep.Edges[trim.EdgeIndex].ToNurbsCurve())
             edge = BRepBuilderAPI_MakeEdge(curve).Edge()
             # its pcurve: the 3D curve projected onto the surface, same parameter, to 1e-7 mm
-            c2d = GeomProjLib.Curve2d_s(curve, curve.FirstParameter(), curve.LastParameter(), surf,
-                                        _PCURVE_PRECISION)
+            c2d = GeomProjLib.Curve2d_s(curve, curve.FirstParameter(), curve.LastParameter(), surf, _PCURVE_PRECISION)
             if c2d is None:
                 raise InputFileError(f"Brep face {fi}: an edge of its loop {li} does not lie on its surface")
             BRep_Builder().UpdateEdge(edge, c2d, surf, TopLoc_Location(), _PCURVE_PRECISION)
@@ -385,8 +400,11 @@ def _onto(c2, f0: float, f1: float, turned: bool):
     from OCP.BSplCLib import BSplCLib
     from OCP.Geom2d import Geom2d_BSplineCurve
 
-    c = Geom2d_BSplineCurve(c2.Poles(), c2.Weights(), c2.Knots(), c2.Multiplicities(), c2.Degree(), False) \
-        if c2.IsRational() else Geom2d_BSplineCurve(c2.Poles(), c2.Knots(), c2.Multiplicities(), c2.Degree(), False)
+    c = (
+        Geom2d_BSplineCurve(c2.Poles(), c2.Weights(), c2.Knots(), c2.Multiplicities(), c2.Degree(), False)
+        if c2.IsRational()
+        else Geom2d_BSplineCurve(c2.Poles(), c2.Knots(), c2.Multiplicities(), c2.Degree(), False)
+    )
     if turned:
         c.Reverse()
     knots = c.Knots()
@@ -449,13 +467,17 @@ def _infinity_inside(face) -> bool:
 def _brep_faces(brep, tol: float) -> list:
     if brep.IsSurface and len(brep.Faces) == 1:
         face = brep.Faces[0]
-        return [_face_of_surface(bspline_surface(face.UnderlyingSurface().ToNurbsSurface()),
-                                 face.OrientationIsReversed, tol)]
+        return [
+            _face_of_surface(
+                bspline_surface(face.UnderlyingSurface().ToNurbsSurface()), face.OrientationIsReversed, tol
+            )
+        ]
     tables = _tables(brep)
     if tables is None:
         return [_trimmed_face(brep, fi, tol) for fi in range(len(brep.Faces))]
-    return _faces_from_trims(tables, [bspline_surface(brep.Faces[fi].UnderlyingSurface().ToNurbsSurface())
-                                      for fi in range(len(brep.Faces))])
+    return _faces_from_trims(
+        tables, [bspline_surface(brep.Faces[fi].UnderlyingSurface().ToNurbsSurface()) for fi in range(len(brep.Faces))]
+    )
 
 
 def _objects(path: Path):
@@ -536,14 +558,35 @@ def _metadata(path: Path):
         rgba = att.ObjectColor if src == "ColorFromObject" or layer is None else layer.Color
         colour = tuple(c / 255.0 for c in rgba[:3])
         for f in faces:
-            meta.faces.append(FaceMeta(TopoDS.Face_s(_to_mm(f, model)), name, colour,
-                                       layer.FullPath if layer is not None else None, k))
+            meta.faces.append(
+                FaceMeta(
+                    TopoDS.Face_s(_to_mm(f, model)), name, colour, layer.FullPath if layer is not None else None, k
+                )
+            )
     return meta, model, attributes
 
 
-_ATTRIBUTES = ("Name", "LayerIndex", "ColorSource", "ObjectColor", "PlotColor", "PlotColorSource", "PlotWeight",
-               "PlotWeightSource", "LinetypeIndex", "LinetypeSource", "MaterialIndex", "MaterialSource", "Mode",
-               "Visible", "WireDensity", "Url", "CastsShadows", "ReceivesShadows", "DisplayOrder")
+_ATTRIBUTES = (
+    "Name",
+    "LayerIndex",
+    "ColorSource",
+    "ObjectColor",
+    "PlotColor",
+    "PlotColorSource",
+    "PlotWeight",
+    "PlotWeightSource",
+    "LinetypeIndex",
+    "LinetypeSource",
+    "MaterialIndex",
+    "MaterialSource",
+    "Mode",
+    "Visible",
+    "WireDensity",
+    "Url",
+    "CastsShadows",
+    "ReceivesShadows",
+    "DisplayOrder",
+)
 
 
 def _copy_attributes(att, keep_id: bool):
@@ -688,23 +731,27 @@ def _nurbs_face(face):
 
         def original(e):
             return back[converted.FindIndex(e)]
+
     bs = BRep_Tool.Surface_s(nf).Copy()
     box = BRepTools.UVBounds_s(nf)
     shift = [0.0, 0.0]
     for d in (0, 1):
         if not (bs.IsUPeriodic() if d == 0 else bs.IsVPeriodic()):
             continue
-        lo, hi = bs.Bounds()[2 * d:2 * d + 2]
+        lo, hi = bs.Bounds()[2 * d : 2 * d + 2]
         period, eps = hi - lo, 1e-9 * (hi - lo)
-        a, b = box[2 * d:2 * d + 2]
+        a, b = box[2 * d : 2 * d + 2]
         k = np.floor((a - lo + eps) / period)
         shift[d] = -k * period
         a, b = a + shift[d], b + shift[d]
         if b > hi + eps:  # the face crosses the seam: the period starting at a
             ins, org = (bs.InsertUKnot, bs.SetUOrigin) if d == 0 else (bs.InsertVKnot, bs.SetVOrigin)
             ins(a, 1, 0.0, True)
-            knots = [bs.UKnot(i) for i in range(1, bs.NbUKnots() + 1)] if d == 0 else \
-                [bs.VKnot(i) for i in range(1, bs.NbVKnots() + 1)]
+            knots = (
+                [bs.UKnot(i) for i in range(1, bs.NbUKnots() + 1)]
+                if d == 0
+                else [bs.VKnot(i) for i in range(1, bs.NbVKnots() + 1)]
+            )
             org(int(np.argmin(np.abs(np.array(knots) - a))) + 1)
         (bs.SetUNotPeriodic if d == 0 else bs.SetVNotPeriodic)()
     return nf, bs, original, tuple(shift)
@@ -860,12 +907,21 @@ class _BrepParts:
                 self.trims.append(on.Trim(len(self.curves2d) - 1, ei, rev, li0 + li, vertex=vi))
                 ids.append(len(self.trims) - 1)
             self.loops.append(on.Loop(fi, kind, ids))
-        self.faces.append(on.Face(len(self.surfaces) - 1, list(range(li0, li0 + len(loops))),
-                                  face.Orientation() == TopAbs_REVERSED))
+        self.faces.append(
+            on.Face(len(self.surfaces) - 1, list(range(li0, li0 + len(loops))), face.Orientation() == TopAbs_REVERSED)
+        )
 
     def parts(self) -> tuple:
-        return (self.surfaces, self.curves3d, self.curves2d, self.vertices, self.edges, self.trims, self.loops,
-                self.faces)
+        return (
+            self.surfaces,
+            self.curves3d,
+            self.curves2d,
+            self.vertices,
+            self.edges,
+            self.trims,
+            self.loops,
+            self.faces,
+        )
 
 
 def _brep(faces):
@@ -934,7 +990,7 @@ def _input_objects(model, out, scale: float) -> None:
         out.Objects.Add(geo, obj.Attributes)
 
 
-def write_3dm(shape, path, input_path=None) -> "Path":
+def write_3dm(shape, path, input_path=None) -> Path:
     """Write ``shape``'s faces to a Rhino ``.3dm`` (mm, a version 7 file), atomically.
 
     Every face is written, trimmed or not, as a Rhino Brep face (:mod:`wrinkle_cq.io.opennurbs`):
@@ -1027,8 +1083,17 @@ def mm_per_unit(unit: str) -> float:
     return _MM_PER_UNIT[unit]
 
 
-__all__ = ["bspline_curve", "bspline_surface", "mm_per_unit", "nurbs_curve", "nurbs_surface", "occt_knots", "read_3dm_metadata",
-           "read_3dm_raw", "write_3dm"]
+__all__ = [
+    "bspline_curve",
+    "bspline_surface",
+    "mm_per_unit",
+    "nurbs_curve",
+    "nurbs_surface",
+    "occt_knots",
+    "read_3dm_metadata",
+    "read_3dm_raw",
+    "write_3dm",
+]
 
 
 read_metadata = read_3dm_metadata

@@ -65,31 +65,31 @@ def read_model(path: str | os.PathLike, *, sew_tolerance: float | None = None, f
     return Model(shape, p, kind, report)
 
 
-def read_step(path: str | os.PathLike, *, sew_tolerance: float | None = None) -> "cq.Shape":
+def read_step(path: str | os.PathLike, *, sew_tolerance: float | None = None) -> cq.Shape:
     """Read a STEP file into one CadQuery shape (lengths in mm; loose faces sewn, see
     :func:`read_model`; ``.wrapped`` is the ``TopoDS_Shape``, as :attr:`Model.shape` is)."""
     return to_cq(read_model(path, sew_tolerance=sew_tolerance, format="step").shape)
 
 
-def read_iges(path: str | os.PathLike, *, sew_tolerance: float | None = None) -> "cq.Shape":
+def read_iges(path: str | os.PathLike, *, sew_tolerance: float | None = None) -> cq.Shape:
     """Read an IGES file (``IGESControl_Reader``) into one CadQuery shape (mm; loose faces
     sewn, see :func:`read_model`)."""
     return to_cq(read_model(path, sew_tolerance=sew_tolerance, format="iges").shape)
 
 
-def read_brep(path: str | os.PathLike, *, sew_tolerance: float | None = None) -> "cq.Shape":
+def read_brep(path: str | os.PathLike, *, sew_tolerance: float | None = None) -> cq.Shape:
     """Read an OCCT ``.brep`` file into one CadQuery shape (BREP has no unit: taken as mm;
     loose faces sewn)."""
     return to_cq(read_model(path, sew_tolerance=sew_tolerance, format="brep").shape)
 
 
-def read_3dm(path: str | os.PathLike, *, sew_tolerance: float | None = None) -> "cq.Shape":
+def read_3dm(path: str | os.PathLike, *, sew_tolerance: float | None = None) -> cq.Shape:
     """Read a Rhino ``.3dm`` file's surfaces and Breps into one CadQuery shape (mm from the
     model's unit; separate objects sewn; see :mod:`wrinkle_cq.io.rhino` for what is exact)."""
     return to_cq(read_model(path, sew_tolerance=sew_tolerance, format="3dm").shape)
 
 
-def read_shape(path: str | os.PathLike, *, sew_tolerance: float | None = None) -> "cq.Shape":
+def read_shape(path: str | os.PathLike, *, sew_tolerance: float | None = None) -> cq.Shape:
     """Read STEP, IGES or BREP by content (suffix as a fallback) into a CadQuery shape in mm
     (``cq.Workplane().add(shape)`` works; ``.wrapped`` is the ``TopoDS_Shape``), loose faces
     sewn (:func:`read_model`; ``sew_tolerance=0`` keeps the file as it is). The command line
@@ -115,8 +115,10 @@ def _curve_edges(path) -> list:
     """The edges of a STEP, IGES or BREP curve file (refused: unreadable, no edges, faces)."""
     shape, _ = read_raw(path, ("step", "iges", "brep"))
     if faces_of(shape):
-        raise InputFileError(f"{show(Path(path))}: the file holds faces (a surface model), not curves: give the "
-                             "curve alone (edges or wires)")
+        raise InputFileError(
+            f"{show(Path(path))}: the file holds faces (a surface model), not curves: give the "
+            "curve alone (edges or wires)"
+        )
     edges = edges_of(shape)
     if not edges:
         raise InputFileError(f"{show(Path(path))}: the file holds no edges or wires")
@@ -129,7 +131,7 @@ class CurveFile(GivenCurve):
 
     path: str
 
-    def wire(self, shape=None) -> "TopoDS_Wire":
+    def wire(self, shape=None) -> TopoDS_Wire:
         return read_curve(self.path)
 
     def describe(self) -> dict:
@@ -149,11 +151,11 @@ class CurveFile(GivenCurve):
         return {"curve": str(p)}
 
     @classmethod
-    def from_stored(cls, d: dict) -> "CurveFile":
+    def from_stored(cls, d: dict) -> CurveFile:
         return cls(d["curve"])
 
 
-def read_curve(path) -> "TopoDS_Wire":
+def read_curve(path) -> TopoDS_Wire:
     """The curve in a STEP, IGES or BREP file (its edges chained into one wire, mm).
 
     Raises :class:`~wrinkle_cq.errors.InputFileError` for a file that cannot be read, holds no

@@ -48,9 +48,21 @@ def read_raw(path: Path) -> TopoDS_Shape:
 
 
 # STEP unit names (as FileUnits reports them) -> write.step.unit values
-_UNITS = {"millimetre": "MM", "millimeter": "MM", "mm": "MM", "centimetre": "CM", "centimeter": "CM",
-          "metre": "M", "meter": "M", "m": "M", "inch": "INCH", "foot": "FT", "micrometre": "UM",
-          "micrometer": "UM", "kilometre": "KM"}
+_UNITS = {
+    "millimetre": "MM",
+    "millimeter": "MM",
+    "mm": "MM",
+    "centimetre": "CM",
+    "centimeter": "CM",
+    "metre": "M",
+    "meter": "M",
+    "m": "M",
+    "inch": "INCH",
+    "foot": "FT",
+    "micrometre": "UM",
+    "micrometer": "UM",
+    "kilometre": "KM",
+}
 
 
 def _doc():
@@ -205,8 +217,11 @@ def write_step_with_metadata(shape, path, meta: Metadata, *, tol: float = 1e-6) 
         if sub.IsNull():
             continue
         if fm.color is not None:
-            ct.SetColor(sub, Quantity_Color(*fm.color, Quantity_TypeOfColor.Quantity_TOC_RGB),
-                        XCAFDoc_ColorType.XCAFDoc_ColorSurf)
+            ct.SetColor(
+                sub,
+                Quantity_Color(*fm.color, Quantity_TypeOfColor.Quantity_TOC_RGB),
+                XCAFDoc_ColorType.XCAFDoc_ColorSurf,
+            )
         if fm.name:
             TDataStd_Name.Set_s(sub, TCollection_ExtendedString(fm.name))
         kept += 1

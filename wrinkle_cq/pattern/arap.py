@@ -70,8 +70,15 @@ def gradient_operator(P3: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.nda
     return D, area
 
 
-def weighted_arap(P3: np.ndarray, T: np.ndarray, U0: np.ndarray, weights: np.ndarray | None = None,
-                  iterations: int = ARAP_STEPS, pin: int = 0, gamma: float = 0.0) -> np.ndarray:
+def weighted_arap(
+    P3: np.ndarray,
+    T: np.ndarray,
+    U0: np.ndarray,
+    weights: np.ndarray | None = None,
+    iterations: int = ARAP_STEPS,
+    pin: int = 0,
+    gamma: float = 0.0,
+) -> np.ndarray:
     """The flat map (n, 2) minimising ``sum_t w_t A_t |J_t - R_t|^2`` from ``U0`` by
     ``iterations`` local-global steps, vertex ``pin`` held where ``U0`` has it. ``gamma`` > 0:
     the local target is ``R_t`` times J_t's singular values clipped to ``1 +- gamma m_t`` (m_t
@@ -82,8 +89,10 @@ def weighted_arap(P3: np.ndarray, T: np.ndarray, U0: np.ndarray, weights: np.nda
     m, n = len(T), len(P3)
     D, area = gradient_operator(P3, T)
     w = np.ones(m) if weights is None else np.asarray(weights, dtype=float)
-    G = sp.csr_matrix((D.reshape(-1), (np.repeat(np.arange(2 * m), 3), np.repeat(T[:, None, :], 2, axis=1).reshape(-1))),
-                      shape=(2 * m, n))
+    G = sp.csr_matrix(
+        (D.reshape(-1), (np.repeat(np.arange(2 * m), 3), np.repeat(T[:, None, :], 2, axis=1).reshape(-1))),
+        shape=(2 * m, n),
+    )
     W = sp.diags(np.repeat(w * area, 2))
     L = (G.T @ W @ G).tocsc()
     keep = np.setdiff1d(np.arange(n), [pin])
@@ -113,11 +122,12 @@ def length_errors(P3: np.ndarray, U: np.ndarray, T: np.ndarray) -> tuple[np.ndar
     return le, float(le.max()), float(np.sum(le * area) / area.sum())
 
 
-def spread_distortion(P3: np.ndarray, T: np.ndarray, U0: np.ndarray, budget: float | None = None,
-                      stop=None) -> tuple[np.ndarray, dict]:
+def spread_distortion(
+    P3: np.ndarray, T: np.ndarray, U0: np.ndarray, budget: float | None = None, stop=None
+) -> tuple[np.ndarray, dict]:
     """The flat map with the least largest length error whose mean stays within ``budget``
     (default: ``U0``'s mean), chosen among the rounds' maps as the module docstring says. ``stop()``, when given, is called between rounds (a
-    signal check). Returns ``(U, {steps, max, mean, least_mean, start_max, start_mean})``."""
+    signal check). Returns ``(U, {steps, max, mean, least_mean, start_max, start_mean})``."""  # noqa: E501
     _, mx0, mean0 = length_errors(P3, U0, T)
     budget = mean0 if budget is None else float(budget)
     U = weighted_arap(P3, T, U0)
@@ -140,8 +150,14 @@ def spread_distortion(P3: np.ndarray, T: np.ndarray, U0: np.ndarray, budget: flo
         best = min(within, key=lambda m: m[1])
     else:
         best = min(ok, key=lambda m: m[0]) if ok else (mx0, mean0, np.array(U0, dtype=float), 0)
-    return best[2], {"steps": best[3], "max": best[0], "mean": best[1], "least_mean": least, "start_max": mx0,
-                     "start_mean": mean0}
+    return best[2], {
+        "steps": best[3],
+        "max": best[0],
+        "mean": best[1],
+        "least_mean": least,
+        "start_max": mx0,
+        "start_mean": mean0,
+    }
 
 
 __all__ = ["gradient_operator", "length_errors", "spread_distortion", "weighted_arap"]

@@ -17,8 +17,7 @@ from OCP.gp import gp_Pnt
 
 from ..geometry.display import Viewable
 from ..geometry.topology import make_compound
-from ..io.paths import check_png, check_tail
-from ..io.paths import write_atomic
+from ..io.paths import check_png, check_tail, write_atomic
 
 
 @dataclass(repr=False, eq=False)
@@ -64,9 +63,11 @@ class Pattern(Viewable):
         and the reference lines, in the xy plane (mm)."""
         loops = [polyline(loop, closed=True) for loop in self.outline]
         lines = [polyline(line, closed=False) for line in self.reference if len(line) > 1]
-        return [("piece", planar_face(self.outline), self.PIECE),
-                ("outline", make_compound(loops) if loops else None, self.OUTLINE),
-                ("reference", make_compound(lines) if lines else None, self.REFERENCE)]
+        return [
+            ("piece", planar_face(self.outline), self.PIECE),
+            ("outline", make_compound(loops) if loops else None, self.OUTLINE),
+            ("reference", make_compound(lines) if lines else None, self.REFERENCE),
+        ]
 
     def __repr__(self):
         r = self.report
@@ -74,10 +75,13 @@ class Pattern(Viewable):
         if "area" in r:
             parts.append(f"flat {r['area']['flat']:.1f} mm² vs 3D {r['area']['exact']:.1f} mm²")
         if "length_error" in r:
-            parts.append(f"length error max {100 * r['length_error']['max']:.2f} %, "
-                         f"mean {100 * r['length_error']['mean']:.2f} %")
+            parts.append(
+                f"length error max {100 * r['length_error']['max']:.2f} %, mean {100 * r['length_error']['mean']:.2f} %"
+            )
         if "extra_material" in r:
-            parts.append(f"extra material {r['extra_material']['mm2']:.1f} mm² ({r['extra_material']['percent']:.2f} %)")
+            parts.append(
+                f"extra material {r['extra_material']['mm2']:.1f} mm² ({r['extra_material']['percent']:.2f} %)"
+            )
         return f"Pattern({'; '.join(parts)})"
 
     def stretch(self) -> np.ndarray:
@@ -126,8 +130,12 @@ class Pattern(Viewable):
         ax.set_xlabel("mm")
         fig.colorbar(pc, ax=ax, label="area stretch σ1σ2 - 1")
         r = self.report
-        ax.set_title(title or f"flat {r['area']['flat']:.0f} mm² vs 3D {r['area']['exact']:.0f} mm²; "
-                              f"max length error {r['length_error']['max'] * 100:.2f} %", fontsize=9)
+        ax.set_title(
+            title
+            or f"flat {r['area']['flat']:.0f} mm² vs 3D {r['area']['exact']:.0f} mm²; "
+            f"max length error {r['length_error']['max'] * 100:.2f} %",
+            fontsize=9,
+        )
         fig.tight_layout()
         return save_figure(fig, path, 120)
 
@@ -139,8 +147,11 @@ def save_figure(fig, path, dpi: int) -> Path:
 
     fmt = "svg" if str(path).lower().endswith(".svg") else "png"
     try:
-        return write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=dpi, format=fmt),
-                            check=check_png if fmt == "png" else check_tail(b"</svg>"))
+        return write_atomic(
+            path,
+            lambda tmp: fig.savefig(tmp, dpi=dpi, format=fmt),
+            check=check_png if fmt == "png" else check_tail(b"</svg>"),
+        )
     finally:
         plt.close(fig)
 

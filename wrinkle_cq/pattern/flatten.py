@@ -12,11 +12,15 @@ Distortion (per triangle): the singular values σ1 ≥ σ2 of the 2x2 map from t
 (in its own plane) to its flat image. Length error ``max |σ - 1|``, area error ``σ1 σ2 - 1``.
 Units: mm and mm²; the flat pattern lies in the xy plane, its outer outline counter-clockwise.
 The result is a :class:`~wrinkle_cq.pattern.export.Pattern` (DXF, SVG and PNG out).
+
+Size: the tessellation, the cut, the flattening and its report are one pipeline (about 500 lines
+under ``ruff format``); issue 27 lists it to split (the cut and the report as their own modules).
 """
 
 from __future__ import annotations
 
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from OCP.BRep import BRep_Tool
@@ -77,8 +81,9 @@ def _tessellate(shell, faces, deflection, angle):
                 pairs.append(np.column_stack([on[0], other]))
     pairs = np.concatenate(pairs)
     n = len(P)
-    _, label = connected_components(coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n)),
-                                    directed=False)
+    _, label = connected_components(
+        coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n)), directed=False
+    )
     _, keep, gid = np.unique(label, return_index=True, return_inverse=True)
     P, T = P[keep], gid[T]
     # triangles collapsed by the merge (a degenerate edge, e.g. a sphere's pole, meshed as
@@ -113,8 +118,17 @@ def _edge_keys(chain):
 MIN_DEFLECTION = 1e-5  # the finest deflection, relative to the faces' bounding-box diagonal
 
 
-def flatten(shape, faces: Sequence[int] | None = None, *, deflection: float | None = None, angle: float = 0.2,
-            cut: Any = None, reference: Sequence[np.ndarray] = (), smooth: Any = None, iterations: int = 30) -> Pattern:
+def flatten(
+    shape,
+    faces: Sequence[int] | None = None,
+    *,
+    deflection: float | None = None,
+    angle: float = 0.2,
+    cut: Any = None,
+    reference: Sequence[np.ndarray] = (),
+    smooth: Any = None,
+    iterations: int = 30,
+) -> Pattern:
     """Flatten a connected set of faces to a cutting pattern.
 
     Parameters
@@ -149,10 +163,14 @@ def flatten(shape, faces: Sequence[int] | None = None, *, deflection: float | No
             smooth = res.topods_source  # the whole wrinkled shell against the whole smooth one
     shell = Shell.of(shape)
     if faces is None and len(shell.components) > 1:
-        bodies = "; ".join(f"{c[0]}..{c[-1]}" if c == list(range(c[0], c[-1] + 1)) else ",".join(map(str, c))
-                           for c in shell.components[:6])
-        raise ShapeError(f"the shape holds {len(shell.components)} bodies (unconnected shells: faces {bodies}): "
-                         "flatten the faces of one (faces=[...] / --faces I,J)")
+        bodies = "; ".join(
+            f"{c[0]}..{c[-1]}" if c == list(range(c[0], c[-1] + 1)) else ",".join(map(str, c))
+            for c in shell.components[:6]
+        )
+        raise ShapeError(
+            f"the shape holds {len(shell.components)} bodies (unconnected shells: faces {bodies}): "
+            "flatten the faces of one (faces=[...] / --faces I,J)"
+        )
     faces = list(range(shell.n_faces)) if faces is None else [int(f) for f in faces]
     for f in faces:
         if not 0 <= f < shell.n_faces:
@@ -171,8 +189,10 @@ def flatten(shape, faces: Sequence[int] | None = None, *, deflection: float | No
         deflection = 2e-4 * size
     least = max(MIN_DEFLECTION * size, 1e-6)
     if not np.isfinite(deflection) or not deflection >= least:
-        raise ParameterError(f"deflection must be >= {least:.3g} mm ({MIN_DEFLECTION:g} times the size of these "
-                             f"faces, {size:.4g} mm), got {deflection}")
+        raise ParameterError(
+            f"deflection must be >= {least:.3g} mm ({MIN_DEFLECTION:g} times the size of these "
+            f"faces, {size:.4g} mm), got {deflection}"
+        )
     P, T, chains, copy = _tessellate(shell, faces, deflection, angle)
     # one orientation for all faces' triangles (IGES patches often disagree): a shared edge must
     # run opposite ways in its two triangles, or it counts as boundary
@@ -184,9 +204,11 @@ def flatten(shape, faces: Sequence[int] | None = None, *, deflection: float | No
     if chi != 1 or len(loops) != 1:
         interior = [ei for ei in _interior_edges(shell, faces)]
         if cut is None:
-            raise ShapeError(f"the faces are not a topological disc ({len(loops)} boundary loops, Euler characteristic "
-                             f"{chi}): they cannot be flattened without a cut; cut along an interior edge joining the "
-                             f"loops, one of {interior[:8]} (cut=[I] / --cut I), or let it choose (cut='auto')")
+            raise ShapeError(
+                f"the faces are not a topological disc ({len(loops)} boundary loops, Euler characteristic "
+                f"{chi}): they cannot be flattened without a cut; cut along an interior edge joining the "
+                f"loops, one of {interior[:8]} (cut=[I] / --cut I), or let it choose (cut='auto')"
+            )
         if isinstance(cut, str) and cut == "auto":
             inner = _copy_interior(copy)
             path = _seam_path(P, T, loops, [chains[c] for c in chains if c in inner])
@@ -240,8 +262,12 @@ def flatten(shape, faces: Sequence[int] | None = None, *, deflection: float | No
         if ci in chains:
             bchains[ei] = chains[ci]
             pattern.edges[ei] = map_points(P[chains[ci]], P, U, T)
-    pattern.reference = [piece for r in reference if len(r) > 1
-                         for piece in _split_at_cuts(np.asarray(r, dtype=float), map_points(np.asarray(r, dtype=float), P, U, T))]
+    pattern.reference = [
+        piece
+        for r in reference
+        if len(r) > 1
+        for piece in _split_at_cuts(np.asarray(r, dtype=float), map_points(np.asarray(r, dtype=float), P, U, T))
+    ]
     pattern.report = _report(shell, faces, bchains, P, U, T, sv, U_lscm, deflection)
     for row in pattern.report["boundary_edges"]:
         fl = pattern.edges.get(row["edge"])
@@ -249,13 +275,22 @@ def flatten(shape, faces: Sequence[int] | None = None, *, deflection: float | No
     if smooth is not None:
         s_shape, s_faces = smooth if isinstance(smooth, tuple) else (smooth, None)
         # the smooth piece is cut automatically when this one needed a cut (edge indices differ)
-        sp = flatten(s_shape, s_faces, deflection=deflection, angle=angle, cut=None if cut is None else "auto",
-                     iterations=iterations)
+        sp = flatten(
+            s_shape,
+            s_faces,
+            deflection=deflection,
+            angle=angle,
+            cut=None if cut is None else "auto",
+            iterations=iterations,
+        )
         extra = pattern.report["area"]["flat"] - sp.report["area"]["flat"]
         pattern.report["extra_material"] = {
-            "mm2": extra, "percent": 100.0 * extra / sp.report["area"]["flat"],
-            "smooth_flat_area": sp.report["area"]["flat"], "smooth_exact_area": sp.report["area"]["exact"],
-            "exact_area_increase": pattern.report["area"]["exact"] - sp.report["area"]["exact"]}
+            "mm2": extra,
+            "percent": 100.0 * extra / sp.report["area"]["flat"],
+            "smooth_flat_area": sp.report["area"]["flat"],
+            "smooth_exact_area": sp.report["area"]["exact"],
+            "exact_area_increase": pattern.report["area"]["exact"] - sp.report["area"]["exact"],
+        }
     pattern.view_ready()  # its parts made again, now that it is complete
     return pattern
 
@@ -316,14 +351,20 @@ def _copy_edge_index(shell, copy, ei: int) -> int | None:
 
 def _interior_edges(shell, faces):
     fs = set(faces)
-    return [ei for ei in range(shell.n_edges)
-            if sum(1 for f in shell.edge_faces[ei] if f in fs) == 2 and not shell.is_seam(ei)]
+    return [
+        ei
+        for ei in range(shell.n_edges)
+        if sum(1 for f in shell.edge_faces[ei] if f in fs) == 2 and not shell.is_seam(ei)
+    ]
 
 
 def _boundary_edges(shell, faces):
     fs = set(faces)
-    return [ei for ei in range(shell.n_edges)
-            if sum(1 for f in shell.edge_faces[ei] if f in fs) == 1 and not shell.is_degenerated(ei)]
+    return [
+        ei
+        for ei in range(shell.n_edges)
+        if sum(1 for f in shell.edge_faces[ei] if f in fs) == 1 and not shell.is_degenerated(ei)
+    ]
 
 
 def _check_connected(shell, faces):
@@ -417,16 +458,30 @@ def _report(shell, faces, bchains, P, U, T, sv, U_lscm, deflection) -> dict:
     lerr = np.max(np.abs(sv - 1.0), axis=1)
     aerr = sv[:, 0] * sv[:, 1] - 1.0
     sv_l = triangle_stretch(P, U_lscm, T)
-    edges = [{"edge": ei, "exact": shell.edge_info(ei).length,
-              "mesh": float(np.sum(np.linalg.norm(np.diff(P[ch], axis=0), axis=1))), "flat": None}
-             for ei, ch in bchains.items()]
+    edges = [
+        {
+            "edge": ei,
+            "exact": shell.edge_info(ei).length,
+            "mesh": float(np.sum(np.linalg.norm(np.diff(P[ch], axis=0), axis=1))),
+            "flat": None,
+        }
+        for ei, ch in bchains.items()
+    ]
     a = U[T[:, 1]] - U[T[:, 0]]
     b = U[T[:, 2]] - U[T[:, 0]]
     flipped = int(np.sum(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0] <= 0))
     return {
-        "faces": list(faces), "triangles": int(len(T)), "vertices": int(len(P)), "deflection": float(deflection),
-        "area": {"exact": exact, "mesh": float(a3.sum()), "flat": a_flat,
-                 "flat_vs_exact": a_flat / exact - 1.0, "flat_vs_mesh": a_flat / float(a3.sum()) - 1.0},
+        "faces": list(faces),
+        "triangles": int(len(T)),
+        "vertices": int(len(P)),
+        "deflection": float(deflection),
+        "area": {
+            "exact": exact,
+            "mesh": float(a3.sum()),
+            "flat": a_flat,
+            "flat_vs_exact": a_flat / exact - 1.0,
+            "flat_vs_mesh": a_flat / float(a3.sum()) - 1.0,
+        },
         "length_error": {"max": float(lerr.max()), "mean": float(np.sum(lerr * a3) / a3.sum())},
         "area_error": {"max": float(np.max(np.abs(aerr))), "mean": float(np.sum(aerr * a3) / a3.sum())},
         "stretch": {"sigma_max": float(sv[:, 0].max()), "sigma_min": float(sv[:, 1].min())},

@@ -42,9 +42,10 @@ layers ``INSIDE``, ``OUTSIDE``, ``MEAN``, ``CENTRE``; SVG/PNG with the stretch m
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -54,8 +55,7 @@ from ..geometry.curves import CurveShape, chain_wires, wire_points
 from ..geometry.display import Viewable
 from ..geometry.shell import Shell, chain_points
 from ..geometry.topology import edges_of, make_compound
-from ..io.paths import check_tail
-from ..io.paths import write_atomic
+from ..io.paths import check_tail, write_atomic
 from ..io.shapes import CurveFile, read_curves
 from ..validation import check_number
 from ..wrinkle.imprint import curve_spec, imprint
@@ -105,18 +105,22 @@ class Forme(Viewable):
 
     def view_parts(self) -> list:
         """The halves' and the mean's outlines and the centre lines (xy plane, mm)."""
+
         def wires(loops, closed):
             return make_compound([polyline(lp, closed) for lp in loops if len(lp) > 1]) if len(loops) else None
 
-        return [("inside", wires(self.inside.outline, True), (0.12, 0.35, 0.85)),
-                ("outside", wires(self.outside.outline, True), (0.85, 0.15, 0.12)),
-                ("mean", wires([self.mean], True), (0.1, 0.1, 0.1)),
-                ("centre", wires(self.centre["inside"] + self.centre["outside"], False), self.REFERENCE)]
+        return [
+            ("inside", wires(self.inside.outline, True), (0.12, 0.35, 0.85)),
+            ("outside", wires(self.outside.outline, True), (0.85, 0.15, 0.12)),
+            ("mean", wires([self.mean], True), (0.1, 0.1, 0.1)),
+            ("centre", wires(self.centre["inside"] + self.centre["outside"], False), self.REFERENCE),
+        ]
 
     def __repr__(self):
         r = self.report
-        halves = "; ".join(f"{k} length error max {100 * r[k]['length_error']['max']:.1f} %"
-                           for k in ("inside", "outside") if k in r)
+        halves = "; ".join(
+            f"{k} length error max {100 * r[k]['length_error']['max']:.1f} %" for k in ("inside", "outside") if k in r
+        )
         mean = f"; mean forme {r['mean']['area']:.0f} mm²" if "mean" in r and "area" in r["mean"] else ""
         return f"Forme({halves}{mean})"
 
@@ -148,8 +152,10 @@ class Forme(Viewable):
         from matplotlib.collections import PolyCollection
 
         fig, axes = plt.subplots(1, 2, figsize=(12, 5))
-        errs = {k: (lambda sv: sv[:, 0] * sv[:, 1] - 1.0)(p.stretch()) for k, p in (("inside", self.inside),
-                                                                                   ("outside", self.outside))}
+        errs = {
+            k: (lambda sv: sv[:, 0] * sv[:, 1] - 1.0)(p.stretch())
+            for k, p in (("inside", self.inside), ("outside", self.outside))
+        }
         lim = max(max(float(np.max(np.abs(e))) for e in errs.values()), 1e-6)
         for ax, (key, pat) in zip(axes, (("inside", self.inside), ("outside", self.outside))):
             pc = PolyCollection(pat.flat[pat.triangles], array=errs[key], cmap="coolwarm", edgecolors="none")
@@ -160,9 +166,11 @@ class Forme(Viewable):
             for line in self.centre[key]:
                 ax.plot(line[:, 0], line[:, 1], "-", color="#2a7", lw=1.2)
             r = self.report[key]
-            ax.set_title(f"{key}: length error max {100 * r['length_error']['max']:.1f} %, mean "
-                         f"{100 * r['length_error']['mean']:.2f} %; area {100 * r['area']['flat_vs_exact']:+.2f} %",
-                         fontsize=9)
+            ax.set_title(
+                f"{key}: length error max {100 * r['length_error']['max']:.1f} %, mean "
+                f"{100 * r['length_error']['mean']:.2f} %; area {100 * r['area']['flat_vs_exact']:+.2f} %",
+                fontsize=9,
+            )
             ax.set_aspect("equal")
             ax.autoscale()
             ax.set_xlabel("mm")
@@ -185,8 +193,10 @@ def _top_and_feather(shell: Shell, faces) -> tuple[np.ndarray, np.ndarray]:
     """The upper's top line (the shorter boundary loop) and feather line, as 3D polylines."""
     loops = _boundary_loops(shell, faces)
     if len(loops) != 2:
-        raise ShapeError(f"the upper has {len(loops)} boundary loop(s), not 2 (a top line and a feather line): "
-                         "give the faces of a last's upper")
+        raise ShapeError(
+            f"the upper has {len(loops)} boundary loop(s), not 2 (a top line and a feather line): "
+            "give the faces of a last's upper"
+        )
     (top, _), (feather, _) = sorted(loops, key=lambda lp: lp[1])
     return top, feather
 
@@ -233,8 +243,10 @@ def _registration_points(top, feather, point, normal) -> dict:
     the up direction (feather line's centroid to the top line's)."""
     ct, cf = _crossings(top, point, normal), _crossings(feather, point, normal)
     if len(ct) < 2 or len(cf) < 2:
-        raise ShapeError("the centre plane does not cross both the top line and the feather line twice: give a "
-                         "plane through the toe and the back of the heel")
+        raise ShapeError(
+            "the centre plane does not cross both the top line and the feather line twice: give a "
+            "plane through the toe and the back of the heel"
+        )
     toe = cf[int(np.argmax(np.linalg.norm(cf - top.mean(axis=0), axis=1)))]
     back = ct[int(np.argmax(np.linalg.norm(ct - toe, axis=1)))]
     return {"toe": toe.tolist(), "back": back.tolist(), "up": _up(top, feather).tolist()}
@@ -259,8 +271,12 @@ def _balanced(shell, faces, point, normal, up, deflection):
             n = _turned(normal, up, np.radians(deg))
             try:
                 halves = _split(shell, faces, point, n)
-                memo[deg] = max(flatten(make_compound(h), deflection=deflection, iterations=BALANCE_ITERATIONS)
-                                .report["length_error"][BALANCE_ON] for h in halves)
+                memo[deg] = max(
+                    flatten(make_compound(h), deflection=deflection, iterations=BALANCE_ITERATIONS).report[
+                        "length_error"
+                    ][BALANCE_ON]
+                    for h in halves
+                )
             except ShapeError:
                 memo[deg] = np.inf
         return memo[deg]
@@ -276,8 +292,11 @@ def _balanced(shell, faces, point, normal, up, deflection):
             a, c = c, d
             d = a + g * (b - a)
     best = min([0.0, c, d], key=worst)
-    return _turned(normal, up, np.radians(best)), {"angle_deg": float(best), "worst_mean_length_error": float(worst(best)),
-                                                    "unturned_worst_mean_length_error": float(worst(0.0))}
+    return _turned(normal, up, np.radians(best)), {
+        "angle_deg": float(best),
+        "worst_mean_length_error": float(worst(best)),
+        "unturned_worst_mean_length_error": float(worst(0.0)),
+    }
 
 
 def _split(shell: Shell, faces, point, normal):
@@ -287,15 +306,16 @@ def _split(shell: Shell, faces, point, normal):
     from OCP.BRepBndLib import BRepBndLib
     from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace
     from OCP.BRepGProp import BRepGProp
-    from OCP.GProp import GProp_GProps
     from OCP.gp import gp_Dir, gp_Pln, gp_Pnt
+    from OCP.GProp import GProp_GProps
 
     upper = make_compound([shell.faces[i] for i in faces])
     box = Bnd_Box()
     BRepBndLib.Add_s(upper, box)
     size = 2.0 * np.sqrt(box.SquareExtent()) + 1.0  # the cutting plane's half width: past the upper
-    tool = BRepBuilderAPI_MakeFace(gp_Pln(gp_Pnt(*map(float, point)), gp_Dir(*map(float, normal))),
-                                   -size, size, -size, size).Face()
+    tool = BRepBuilderAPI_MakeFace(
+        gp_Pln(gp_Pnt(*map(float, point)), gp_Dir(*map(float, normal))), -size, size, -size, size
+    ).Face()
     pieces = Split(upper, [tool], 0.0, "the centre plane could not split the upper").shell.faces
     plus, minus = [], []
     for f in pieces:
@@ -329,8 +349,10 @@ def _curve_split(shell: Shell, faces, curve, tolerance: float):
     for w in _curve_wires(curve):
         imp = imprint(cur, w, tolerance)
         if not imp.imprinted:
-            raise ShapeError("the centre curve does not cut the upper: each of its curves must run from the top line "
-                             "to the feather line (ends on the upper's free boundary)")
+            raise ShapeError(
+                "the centre curve does not cut the upper: each of its curves must run from the top line "
+                "to the feather line (ends on the upper's free boundary)"
+            )
         cur = Shell(imp.shape)
         samples.append(wire_points(imp.curve, 0.5)[0])
     tol = 1e-2  # mm: an edge of the imprinted curve lies on it (its samples' chords: ~1e-3 mm)
@@ -349,8 +371,10 @@ def _curve_split(shell: Shell, faces, curve, tolerance: float):
     for f in range(cur.n_faces):
         groups.setdefault(root(f), []).append(cur.faces[f])
     if len(groups) != 2:
-        raise ShapeError(f"the centre curve cuts the upper in {len(groups)} piece(s), not 2: give the centre line down "
-                         "the front (throat to toe) and down the back (top line to feather line)")
+        raise ShapeError(
+            f"the centre curve cuts the upper in {len(groups)} piece(s), not 2: give the centre line down "
+            "the front (throat to toe) and down the back (top line to feather line)"
+        )
     return list(groups.values()), samples
 
 
@@ -369,8 +393,9 @@ def _on_polylines(P: np.ndarray, lines, tol: float) -> np.ndarray:
     for L in lines:
         a, b = L[:-1], L[1:]
         ab = b - a
-        t = np.clip(np.einsum("pij,ij->pi", P[:, None, :] - a[None], ab) / np.maximum(np.sum(ab * ab, 1), 1e-300),
-                    0.0, 1.0)
+        t = np.clip(
+            np.einsum("pij,ij->pi", P[:, None, :] - a[None], ab) / np.maximum(np.sum(ab * ab, 1), 1e-300), 0.0, 1.0
+        )
         d = np.minimum(d, np.min(np.linalg.norm(P[:, None, :] - (a[None] + t[..., None] * ab[None]), axis=2), axis=1))
     return d <= tol
 
@@ -402,10 +427,18 @@ def _register(pat: Pattern, toe3, back3, mirror: bool) -> tuple[np.ndarray, np.n
 def _apply(pat: Pattern, R, t) -> Pattern:
     def f(X):
         return (np.asarray(X) - t) @ R.T
+
     det = np.linalg.det(R)
     outline = [f(lp) if det > 0 else f(lp)[::-1] for lp in pat.outline]
-    return Pattern(outline, {k: f(v) for k, v in pat.edges.items()}, [f(r) for r in pat.reference], pat.points3d,
-                   f(pat.flat), pat.triangles if det > 0 else pat.triangles[:, [0, 2, 1]], pat.report)
+    return Pattern(
+        outline,
+        {k: f(v) for k, v in pat.edges.items()},
+        [f(r) for r in pat.reference],
+        pat.points3d,
+        f(pat.flat),
+        pat.triangles if det > 0 else pat.triangles[:, [0, 2, 1]],
+        pat.report,
+    )
 
 
 def _arcs(loop: np.ndarray, a: np.ndarray, b: np.ndarray, k: int) -> np.ndarray:
@@ -427,8 +460,9 @@ def _distance(points: np.ndarray, loop: np.ndarray) -> np.ndarray:
     a = loop
     b = np.roll(loop, -1, axis=0)
     ab = b - a
-    t = np.clip(np.einsum("pij,ij->pi", points[:, None, :] - a[None], ab) / np.maximum(np.sum(ab * ab, 1), 1e-300),
-                0.0, 1.0)
+    t = np.clip(
+        np.einsum("pij,ij->pi", points[:, None, :] - a[None], ab) / np.maximum(np.sum(ab * ab, 1), 1e-300), 0.0, 1.0
+    )
     proj = a[None] + t[..., None] * ab[None]
     return np.min(np.linalg.norm(points[:, None, :] - proj, axis=2), axis=1)
 
@@ -447,13 +481,27 @@ def _where(P, T, lerr, back, toe, up) -> dict:
         word += ", near the top line"
     elif f_h < 0.2:
         word += ", near the feather line"
-    return {"point": p.tolist(), "length_fraction": f_len, "height_fraction": f_h, "region": word,
-            "length_error": float(lerr[worst])}
+    return {
+        "point": p.tolist(),
+        "length_fraction": f_len,
+        "height_fraction": f_h,
+        "region": word,
+        "length_error": float(lerr[worst]),
+    }
 
 
-def forme(shape, faces: Sequence[int] | None = None, *, centre: Any = None, curve: Any = None,
-          curve_tolerance: float = 1.0, foot: str = "right", deflection: float | None = None, spread: bool = True,
-          balance: bool = True) -> Forme:
+def forme(
+    shape,
+    faces: Sequence[int] | None = None,
+    *,
+    centre: Any = None,
+    curve: Any = None,
+    curve_tolerance: float = 1.0,
+    foot: str = "right",
+    deflection: float | None = None,
+    spread: bool = True,
+    balance: bool = True,
+) -> Forme:
     """A last's upper (or a wrinkled upper) as the pattern maker's forme: two flat halves cut
     along the centre line, inside and outside, and their mean (module docstring).
 
@@ -528,15 +576,25 @@ def forme(shape, faces: Sequence[int] | None = None, *, centre: Any = None, curv
         plain[key] = {"length_error": dict(pat.report["length_error"]), "area_error": dict(pat.report["area_error"])}
         halves[key] = _spread(pat) if spread else pat
     toe3, back3, up = (np.asarray(pts[k]) for k in ("toe", "back", "up"))
-    report: dict = {"centre": {"point": point.tolist(), "normal": normal.tolist(), "rule": rule, **pts,
-                               "balance": balanced, "curve": None if lines is None else _curve_report(curve)},
-                    "foot": foot, "spread": bool(spread)}
+    report: dict = {
+        "centre": {
+            "point": point.tolist(),
+            "normal": normal.tolist(),
+            "rule": rule,
+            **pts,
+            "balance": balanced,
+            "curve": None if lines is None else _curve_report(curve),
+        },
+        "foot": foot,
+        "spread": bool(spread),
+    }
     reg, arcs = {}, {}
     for key, pat in halves.items():
         R, t, tb = _register(pat, toe3, back3, mirror=(key == "outside"))
         reg[key] = _apply(pat, R, t)
-        arcs[key] = _arcs(reg[key].outline[0], np.zeros(2), np.array([np.linalg.norm(tb[1] - tb[0]), 0.0]),
-                          MEAN_SAMPLES)
+        arcs[key] = _arcs(
+            reg[key].outline[0], np.zeros(2), np.array([np.linalg.norm(tb[1] - tb[0]), 0.0]), MEAN_SAMPLES
+        )
     mean = 0.5 * (arcs["inside"] + arcs["outside"])
     centre_lines = {}
     for key, pat in reg.items():
@@ -548,17 +606,23 @@ def forme(shape, faces: Sequence[int] | None = None, *, centre: Any = None, curv
         r = pat.report
         report[key] = {
             "faces": len(inside_f if key == "inside" else outside_f),
-            "area": r["area"], "length_error": r["length_error"], "area_error": r["area_error"],
-            "plain": plain[key], "spread": r.get("spread"),
-            "outline": {k: {"3d": v[0], "flat": v[1], "error": (v[1] / v[0] - 1.0) if v[0] else None}
-                        for k, v in lengths.items()},
+            "area": r["area"],
+            "length_error": r["length_error"],
+            "area_error": r["area_error"],
+            "plain": plain[key],
+            "spread": r.get("spread"),
+            "outline": {
+                k: {"3d": v[0], "flat": v[1], "error": (v[1] / v[0] - 1.0) if v[0] else None}
+                for k, v in lengths.items()
+            },
             "largest_distortion": _where(P, T, lerr, back3, toe3, up),
             "mean_distance": {"max": float(dist.max()), "mean": float(dist.mean())},
         }
     spread = _distance(arcs["inside"], reg["outside"].outline[0])
-    report["mean"] = {"area": float(0.5 * abs(np.sum(mean[:, 0] * np.roll(mean[:, 1], -1)
-                                                     - np.roll(mean[:, 0], -1) * mean[:, 1]))),
-                      "halves_spread": {"max": float(spread.max()), "mean": float(spread.mean())}}
+    report["mean"] = {
+        "area": float(0.5 * abs(np.sum(mean[:, 0] * np.roll(mean[:, 1], -1) - np.roll(mean[:, 0], -1) * mean[:, 1]))),
+        "halves_spread": {"max": float(spread.max()), "mean": float(spread.mean())},
+    }
     return Forme(reg["inside"], reg["outside"], mean, centre_lines, report)
 
 
@@ -574,8 +638,12 @@ def _spread(pat: Pattern) -> Pattern:
     flat = float(np.sum(0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])))
     aerr = sv[:, 0] * sv[:, 1] - 1.0
     r = dict(pat.report)
-    r["area"] = {**r["area"], "flat": flat, "flat_vs_exact": flat / r["area"]["exact"] - 1.0,
-                 "flat_vs_mesh": flat / float(a3.sum()) - 1.0}
+    r["area"] = {
+        **r["area"],
+        "flat": flat,
+        "flat_vs_exact": flat / r["area"]["exact"] - 1.0,
+        "flat_vs_mesh": flat / float(a3.sum()) - 1.0,
+    }
     r["length_error"] = {"max": mx, "mean": mean}
     r["area_error"] = {"max": float(np.max(np.abs(aerr))), "mean": float(np.sum(aerr * a3) / a3.sum())}
     r["spread"] = {"steps": info["steps"]}

@@ -68,7 +68,7 @@ def _inputs(K, LG, LO, beta, threshold):
 
 def segment_cost(K, LG, LO, beta, i, j) -> float:
     """F_ij of strips i..j (inclusive)."""
-    return float(beta * np.sum(K[i:j + 1]) * (np.sum(LG[i:j + 1]) + np.sum(LO[i:j + 1])))
+    return float(beta * np.sum(K[i : j + 1]) * (np.sum(LG[i : j + 1]) + np.sum(LO[i : j + 1])))
 
 
 def pave(K, LG, LO, beta: float, threshold: float, solver: str = "dp", *, seed: int = 0) -> Paving:
@@ -120,9 +120,14 @@ def _pave_milp(K, LG, LO, beta, thr, tol) -> Paving:
     c = np.array([beta * (PK[j + 1] - PK[i]) * (PL[j + 1] - PL[i]) for i, j in pairs])
     A = lil_matrix((n, len(pairs)))
     for col, (i, j) in enumerate(pairs):
-        A[i:j + 1, col] = 1.0  # strip k lies in paving (i, j)
-    res = milp(c, constraints=LinearConstraint(A.tocsr(), 1.0, 1.0), integrality=np.ones(len(pairs)),
-               bounds=Bounds(0, 1), options={"presolve": True})
+        A[i : j + 1, col] = 1.0  # strip k lies in paving (i, j)
+    res = milp(
+        c,
+        constraints=LinearConstraint(A.tocsr(), 1.0, 1.0),
+        integrality=np.ones(len(pairs)),
+        bounds=Bounds(0, 1),
+        options={"presolve": True},
+    )
     if res.status != 0 or res.x is None:
         return Paving([], 0.0, False, "milp")
     segs = sorted(p for p, x in zip(pairs, res.x) if x > 0.5)

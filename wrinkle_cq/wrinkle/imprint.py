@@ -77,10 +77,17 @@ class Imprint:
     start: object = None  # (3,) mm: where the given curve starts, on the shell
 
     def report(self) -> dict:
-        return {"distance": self.distance, "imprinted": self.imprinted, "closed": self.closed,
-                "ends_on_free_boundary": list(self.ends_free), "edges": len(self.edges),
-                "faces_split": self.faces_split, "end_angles": list(self.end_angles),
-                "pulled_back": list(self.pulled_back), "notes": list(self.notes)}
+        return {
+            "distance": self.distance,
+            "imprinted": self.imprinted,
+            "closed": self.closed,
+            "ends_on_free_boundary": list(self.ends_free),
+            "edges": len(self.edges),
+            "faces_split": self.faces_split,
+            "end_angles": list(self.end_angles),
+            "pulled_back": list(self.pulled_back),
+            "notes": list(self.notes),
+        }
 
     def start_offset(self, b) -> float:
         """Arc length (mm) on the boundary ``b`` of the point where the given curve starts: the
@@ -132,22 +139,28 @@ def imprint(shell, wire, max_distance: float = 1.0, extent: float | None = None)
     closed = is_loop(pts[0], pts[-1])
     gap = float(np.linalg.norm(pts[0] - pts[-1]))
     if not closed and gap < min(1.0, 0.01 * length):
-        raise GeometryError(f"C's two ends are {gap:.3g} mm apart: close the loop (the same first and last point) "
-                            "or leave a real gap between its ends")
+        raise GeometryError(
+            f"C's two ends are {gap:.3g} mm apart: close the loop (the same first and last point) "
+            "or leave a real gap between its ends"
+        )
     _, _, foot0, dist = nearest_on_shell(shell, pts, within=max_distance)
     far = ~np.isfinite(dist)
     if far.any():  # beyond every face's box: their true distance, for the message
         dist[far] = nearest_on_shell(shell, pts[far])[3]
     if not np.all(np.isfinite(dist)):
         i = int(np.flatnonzero(~np.isfinite(dist))[0])
-        raise GeometryError(f"the curve leaves the shell: at ({pts[i][0]:.3f}, {pts[i][1]:.3f}, {pts[i][2]:.3f}) "
-                            "no face lies beneath it (its projection falls outside every face's trim)")
+        raise GeometryError(
+            f"the curve leaves the shell: at ({pts[i][0]:.3f}, {pts[i][1]:.3f}, {pts[i][2]:.3f}) "
+            "no face lies beneath it (its projection falls outside every face's trim)"
+        )
     worst = int(np.argmax(dist))
     d = float(dist[worst])
     if d > max_distance:
         p = pts[worst]
-        raise GeometryError(f"the curve is {d:.4g} mm from the shell at ({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}), more than "
-                            f"the {max_distance:g} mm allowed (curve_tolerance, --curve-tolerance)")
+        raise GeometryError(
+            f"the curve is {d:.4g} mm from the shell at ({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}), more than "
+            f"the {max_distance:g} mm allowed (curve_tolerance, --curve-tolerance)"
+        )
     on = d <= ON_SHELL
     try:
         edges = edges_of(wire) if on else _project(shell.shape, wire, max_distance)
@@ -170,8 +183,9 @@ def imprint(shell, wire, max_distance: float = 1.0, extent: float | None = None)
                 ends_free.append(False)
                 continue
             q, tan = _end_point(curve, p)
-            ds = BRepExtrema_DistShapeShape(BRepBuilderAPI_MakeVertex(gp_Pnt(*map(float, q))).Vertex(),
-                                            make_compound(free))
+            ds = BRepExtrema_DistShapeShape(
+                BRepBuilderAPI_MakeVertex(gp_Pnt(*map(float, q))).Vertex(), make_compound(free)
+            )
             on = bool(ds.IsDone() and ds.Value() <= END_ON_BOUNDARY)
             ends_free.append(on)
             if on:
@@ -186,37 +200,55 @@ def imprint(shell, wire, max_distance: float = 1.0, extent: float | None = None)
             if cut[k] > 0:
                 ends[k] = False
                 where = "a corner of the free boundary" if corner[k] else "the free boundary"
-                notes.append(f"C meets {where} at {angles[k]:.1f} deg at its {('start', 'end')[k]}: it "
-                             f"ends {cut[k]:.2f} mm short of it there (a geodesic orthogonal to C would leave the "
-                             "surface before the extent), the wrinkles fading out")
+                notes.append(
+                    f"C meets {where} at {angles[k]:.1f} deg at its {('start', 'end')[k]}: it "
+                    f"ends {cut[k]:.2f} mm short of it there (a geodesic orthogonal to C would leave the "
+                    "surface before the extent), the wrinkles fading out"
+                )
         if any(cut):
             curve = _cut_ends(curve, cut)
             ends_free = tuple(ends)
     angles = tuple(angles)
     if not (closed or all(ends_free)):
         notes.append("an end of C lies inside a face: C is kept as a curve on the surface (not imprinted)")
-        return Imprint(shell.shape, [], curve, d, False, closed, ends_free, notes=notes, end_angles=angles,
-                       pulled_back=tuple(cut))
+        return Imprint(
+            shell.shape, [], curve, d, False, closed, ends_free, notes=notes, end_angles=angles, pulled_back=tuple(cut)
+        )
     split = Split(shell.shape, edges, fuzzy, "the curve could not be imprinted into the shell")
     out = split.shell
     chain = [out.edges[k] for e in edges for k in split.images(e)]
     lonely = [out.edge_index(x) for x in chain if len(out.edge_faces[out.edge_index(x)]) != 2]
     if not _same_length(chain, sum(_length(e) for e in edges)):
-        raise GeometryError("imprinting the curve lost part of it (its edges in the shell are "
-                            f"{sum(_length(e) for e in chain):.3f} mm long, the curve {sum(_length(e) for e in edges):.3f})")
+        raise GeometryError(
+            "imprinting the curve lost part of it (its edges in the shell are "
+            f"{sum(_length(e) for e in chain):.3f} mm long, the curve {sum(_length(e) for e in edges):.3f})"
+        )
     if lonely and all(out.is_seam(k) for k in lonely):  # C on a face's own periodic seam: nothing to split
         notes.append("C runs along a face's periodic seam: it is kept as a curve on the surface (not imprinted)")
-        return Imprint(shell.shape, [], curve, d, False, closed, ends_free, notes=notes, end_angles=angles,
-                       start=foot0[0])
+        return Imprint(
+            shell.shape, [], curve, d, False, closed, ends_free, notes=notes, end_angles=angles, start=foot0[0]
+        )
     if lonely:
         run = sum(out.edge_info(k).length for k in lonely)
-        raise GeometryError(f"{run:.3g} mm of C runs along the shell's free boundary (edges with one face, e.g. a face "
-                            "met edge-on): a curve is imprinted between two faces; wrinkle that free chain by its "
-                            "edges (--edges), or move C off it")
+        raise GeometryError(
+            f"{run:.3g} mm of C runs along the shell's free boundary (edges with one face, e.g. a face "
+            "met edge-on): a curve is imprinted between two faces; wrinkle that free chain by its "
+            "edges (--edges), or move C off it"
+        )
     if not chain:
         raise GeometryError("imprinting the curve did not split the faces along it")
-    return Imprint(out.shape, chain, curve, d, True, closed, ends_free, faces_split=out.n_faces - shell.n_faces,
-                   end_angles=angles, start=foot0[0])
+    return Imprint(
+        out.shape,
+        chain,
+        curve,
+        d,
+        True,
+        closed,
+        ends_free,
+        faces_split=out.n_faces - shell.n_faces,
+        end_angles=angles,
+        start=foot0[0],
+    )
 
 
 def boundary_on(shell, edges, curve_tolerance: float = 1.0, extent: float | None = None):
@@ -346,9 +378,11 @@ def _pull_back(shell, curve, k: int, extent: float, angle, at_corner: bool = Fal
         if reaches(d):
             return float(d)
         d *= 2.0
-    raise GeometryError(f"the geodesics orthogonal to C near its {('start', 'end')[k]} on the free boundary leave "
-                        f"the surface before the extent {extent:g} mm however far the end is pulled back (up to "
-                        f"{pb.length / 3:.3g} mm); use a smaller extent")
+    raise GeometryError(
+        f"the geodesics orthogonal to C near its {('start', 'end')[k]} on the free boundary leave "
+        f"the surface before the extent {extent:g} mm however far the end is pulled back (up to "
+        f"{pb.length / 3:.3g} mm); use a smaller extent"
+    )
 
 
 def _cut_ends(curve, cut):
@@ -359,12 +393,12 @@ def _cut_ends(curve, cut):
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
     keep = (s >= cut[0]) & (s <= s[-1] - cut[1])
     if keep.sum() < 4:
-        raise GeometryError(f"C ({length:.3g} mm) meets the free boundary so obliquely that nothing is left of it "
-                            f"once its ends are pulled back by {cut[0]:.3g} and {cut[1]:.3g} mm; draw C closer to "
-                            "right angles with the boundary")
+        raise GeometryError(
+            f"C ({length:.3g} mm) meets the free boundary so obliquely that nothing is left of it "
+            f"once its ends are pulled back by {cut[0]:.3g} and {cut[1]:.3g} mm; draw C closer to "
+            "right angles with the boundary"
+        )
     return as_wire(spline_through(pts[keep]))
-
-
 
 
 # --------------------------------------------------------------------------- what C is
@@ -386,11 +420,13 @@ def curve_spec(obj: Any) -> GivenCurve | None:
     topo = getattr(obj, "wrapped", obj)
     if isinstance(topo, TopoDS_Shape) and topo.ShapeType() in (TopAbs_EDGE, TopAbs_WIRE, TopAbs_COMPOUND):
         return CurveShape(topo)
-    raise ParameterError(f"C must be edge indices or edges of the shape, a curve (an edge, a wire or a curve file), "
-                         f"wq.Through(points) or wq.Section(point, normal); got {type(obj).__name__}")
+    raise ParameterError(
+        f"C must be edge indices or edges of the shape, a curve (an edge, a wire or a curve file), "
+        f"wq.Through(points) or wq.Section(point, normal); got {type(obj).__name__}"
+    )
 
 
-def resolve(spec: GivenCurve, shape) -> "TopoDS_Wire":
+def resolve(spec: GivenCurve, shape) -> TopoDS_Wire:
     """The wire of a :func:`curve_spec` result on ``shape`` (:meth:`GivenCurve.wire`; kept for
     its callers)."""
     return spec.wire(shape)

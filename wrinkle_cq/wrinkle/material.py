@@ -108,7 +108,7 @@ class PieceArea:
     w: np.ndarray
 
     @classmethod
-    def of(cls, A: np.ndarray, B: np.ndarray, C: np.ndarray, w: np.ndarray) -> "PieceArea":
+    def of(cls, A: np.ndarray, B: np.ndarray, C: np.ndarray, w: np.ndarray) -> PieceArea:
         dot = lambda x, y: np.einsum("ij,ij->i", x, y)  # noqa: E731
         return cls(np.array([dot(A, A), 2 * dot(A, B), dot(B, B) + 2 * dot(A, C), 2 * dot(B, C), dot(C, C)]), w)
 
@@ -152,8 +152,16 @@ def closed_grid(grid: np.ndarray, s: np.ndarray, closed: bool, L: float):
     return grid, u
 
 
-def piece_areas(points: np.ndarray, unit: np.ndarray, s: np.ndarray, t: np.ndarray, bounds: np.ndarray,
-                closed: bool, L: float, order: int = GAUSS_ORDER) -> list[PieceArea]:
+def piece_areas(
+    points: np.ndarray,
+    unit: np.ndarray,
+    s: np.ndarray,
+    t: np.ndarray,
+    bounds: np.ndarray,
+    closed: bool,
+    L: float,
+    order: int = GAUSS_ORDER,
+) -> list[PieceArea]:
     """Per paving (C from ``bounds[p]`` to ``bounds[p+1]``, mm) the :class:`PieceArea` of one side's
     displaced grid ``points + a * unit`` ((N, M, 3) mm; ``unit`` the displacement at amplitude 1
     on every paving, signs included), fitted exactly as the energy operator fits it."""
@@ -192,6 +200,7 @@ def solve_amplitude(pieces: list[PieceArea], target: float, a_max: float, refine
 
     def gain(a):
         return sum(pc(a) for pc in pieces) - base - target
+
     a = a_max * (np.arange(0, SCAN + 1) / SCAN) ** 2  # denser near 0, where outward roots lie
     g = gain(a)
     hit = np.flatnonzero(g >= 0.0)
@@ -200,16 +209,15 @@ def solve_amplitude(pieces: list[PieceArea], target: float, a_max: float, refine
         if not refine:
             return float(a[k]), False
         lo, hi = float(a[max(k - 1, 0)]), float(a[min(k + 1, SCAN)])
-        best = minimize_scalar(lambda x: -float(gain(x)[0]), bounds=(lo, hi), method="bounded",
-                               options={"xatol": 1e-9})
+        best = minimize_scalar(lambda x: -float(gain(x)[0]), bounds=(lo, hi), method="bounded", options={"xatol": 1e-9})
         return (float(best.x), False) if -best.fun > g[k] else (float(a[k]), False)
     k = int(hit[0])
-    return float(brentq(lambda x: float(gain(x)[0]), float(a[k - 1]), float(a[k]), xtol=1e-10, rtol=1e-12,
-                        maxiter=200)), True
+    return float(
+        brentq(lambda x: float(gain(x)[0]), float(a[k - 1]), float(a[k]), xtol=1e-10, rtol=1e-12, maxiter=200)
+    ), True
 
 
-def zero_pieces(points: np.ndarray, s: np.ndarray, t: np.ndarray, bounds: np.ndarray, closed: bool,
-                L: float) -> list:
+def zero_pieces(points: np.ndarray, s: np.ndarray, t: np.ndarray, bounds: np.ndarray, closed: bool, L: float) -> list:
     """The faces of the operator's spline through the undisplaced grid ``points``, one per paving:
     the "before" of the increase measured on the output's pieces (same construction, a = 0)."""
     surf = spline_surface(*break_spline(*closed_grid(points, s, closed, L), t, bounds))
@@ -219,7 +227,7 @@ def zero_pieces(points: np.ndarray, s: np.ndarray, t: np.ndarray, bounds: np.nda
 def measured_increase(patches: list, before: list) -> np.ndarray:
     """Per paving, the area (mm², OCCT ``BRepGProp``, adaptive to :data:`GPROP_EPS`) of the output's piece faces ``patches``
     less that of the same pieces through the undisplaced grid ``before`` (both lists side by
-    side, pavings in order within each side)."""
+    side, pavings in order within each side)."""  # noqa: E501
     n = len(before[0])
     after = np.array([surface_area(f, GPROP_EPS) for f in patches]).reshape(-1, n)
     base = np.array([[surface_area(f, GPROP_EPS) for f in side] for side in before])

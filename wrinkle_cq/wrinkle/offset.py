@@ -18,8 +18,9 @@ midpoint, until every interval passes (at most ``MAX_REFINEMENTS`` halvings).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge, BRepBuilderAPI_MakeWire
@@ -28,8 +29,8 @@ from ..errors import GeometryError, ParameterError
 from ..geodesics.fan import fold_distance
 from ..geodesics.tracer import Tracer
 from ..geometry.boundary import Boundary
-from ..geometry.curves import interpolate
 from ..geometry.curve_eval import CurveEvaluator
+from ..geometry.curves import interpolate
 from ..geometry.shell import Shell
 from ..validation import check_length
 from .imprint import boundary_on
@@ -67,8 +68,9 @@ def _cubic_midpoints(s: np.ndarray, pts: np.ndarray, length: float, closed: bool
     return x, np.einsum("ij,ijk->ik", w, P[idx])
 
 
-def refine_ends(s: np.ndarray, geos: list, trace, length: float, closed: bool,
-                accuracy: float = OFFSET_ACCURACY) -> tuple[np.ndarray, list]:
+def refine_ends(
+    s: np.ndarray, geos: list, trace, length: float, closed: bool, accuracy: float = OFFSET_ACCURACY
+) -> tuple[np.ndarray, list]:
     """The arc lengths ``s`` (sorted, mm on C) and their geodesics ``geos`` with midpoints added
     where the traced end point is farther than ``accuracy`` mm from the cubic through its four
     neighbours (:func:`_cubic_midpoints`); ``trace(s)`` traces geodesics from C at arc lengths s."""
@@ -141,8 +143,10 @@ def _off_seam_start(shell, face: int, uv: np.ndarray) -> int:
     ad = BRepAdaptor_Surface(shell.faces[face])
     score = np.full(len(uv), np.inf)
     # closed counts as periodic: a u-periodic NURBS from Rhino arrives closed but not periodic
-    for k, closed, first, last in ((0, ad.IsUPeriodic() or ad.IsUClosed(), ad.FirstUParameter(), ad.LastUParameter()),
-                                   (1, ad.IsVPeriodic() or ad.IsVClosed(), ad.FirstVParameter(), ad.LastVParameter())):
+    for k, closed, first, last in (
+        (0, ad.IsUPeriodic() or ad.IsUClosed(), ad.FirstUParameter(), ad.LastUParameter()),
+        (1, ad.IsVPeriodic() or ad.IsVClosed(), ad.FirstVParameter(), ad.LastVParameter()),
+    ):
         if closed:
             period = last - first
             x = np.mod(uv[:, k] - first, period)
@@ -150,9 +154,18 @@ def _off_seam_start(shell, face: int, uv: np.ndarray) -> int:
     return int(np.argmax(score)) if np.all(np.isfinite(score)) else 0
 
 
-def geodesic_offset_curve(shape, edges: Sequence[Any], distance, side: str = "auto", *, spacing: float = 1.0,
-                          tol: float = 1e-9, fan=None, curve_tolerance: float = 1.0,
-                          accuracy: float = OFFSET_ACCURACY) -> OffsetCurve:
+def geodesic_offset_curve(
+    shape,
+    edges: Sequence[Any],
+    distance,
+    side: str = "auto",
+    *,
+    spacing: float = 1.0,
+    tol: float = 1e-9,
+    fan=None,
+    curve_tolerance: float = 1.0,
+    accuracy: float = OFFSET_ACCURACY,
+) -> OffsetCurve:
     """The geodesic offset of an edge chain at ``distance`` mm into ``side``, as an
     :class:`OffsetCurve` (the wire and the traced points). ``spacing`` is the largest
     distance (mm) between traced end points before fitting. ``fan``: a fan already traced
@@ -168,8 +181,9 @@ def geodesic_offset_curve(shape, edges: Sequence[Any], distance, side: str = "au
         raise ParameterError(f"distance must be > 0 mm, got {distance}")
     shell, b, curve = boundary_on(shell, edges, curve_tolerance, d)
     if curve is not None and side == "auto":
-        raise ParameterError("the curve lies inside the surface (it has surface on both sides): choose "
-                             "side='left' or 'right'")
+        raise ParameterError(
+            "the curve lies inside the surface (it has surface on both sides): choose side='left' or 'right'"
+        )
     if isinstance(b, Boundary):
         b.check_smooth()
     count = int(np.clip(np.ceil(b.length / spacing), 16, 4096)) + (0 if b.closed else 1)
@@ -188,12 +202,16 @@ def geodesic_offset_curve(shape, edges: Sequence[Any], distance, side: str = "au
         s, geos = refine_ends(s, geos, trace, b.length, b.closed, accuracy)
     if any(g.stop != "length" for g in geos):
         bad = [i for i, g in enumerate(geos) if g.stop != "length"]
-        raise GeometryError(f"the offset leaves the shell: the geodesic from s = {s[bad[0]]:.4g} mm stops at "
-                            f"{geos[bad[0]].length:.4g} mm ({geos[bad[0]].stop}) before {d:.4g} mm")
+        raise GeometryError(
+            f"the offset leaves the shell: the geodesic from s = {s[bad[0]]:.4g} mm stops at "
+            f"{geos[bad[0]].length:.4g} mm ({geos[bad[0]].stop}) before {d:.4g} mm"
+        )
     fold, _ = fold_distance(geos, closed=b.closed)
     if fold is not None and fold < d:
-        raise GeometryError(f"the offset at {d:.4g} mm folds: neighbouring geodesics cross at {fold:.4g} mm; "
-                            f"use a distance below {fold:.4g} mm")
+        raise GeometryError(
+            f"the offset at {d:.4g} mm folds: neighbouring geodesics cross at {fold:.4g} mm; "
+            f"use a distance below {fold:.4g} mm"
+        )
     pts = np.array([g.end for g in geos])
     faces = np.array([g.faces[-1] for g in geos])
     # runs of end points on one face; seam crossings by bisection on s

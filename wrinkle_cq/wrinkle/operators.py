@@ -7,6 +7,9 @@ boundary, the sides: :mod:`~wrinkle_cq.wrinkle.setup`), describe their displacem
 (:func:`wrinkle_cq.wrinkle.patch.build`: fan of geodesics, (s, t) grid, displacement, B-spline
 patch and, unless ``patch_only``, the shell with the region replaced by the patch); the report
 is :func:`wrinkle_cq.wrinkle.report.common_report` plus each operator's own fields.
+
+Size: both operators' pipelines end to end (about 540 lines under ``ruff format``); issue 27
+lists them to split (the energy operator's material model and report as their own module).
 """
 
 from __future__ import annotations
@@ -20,15 +23,14 @@ from ..geodesics.tracer import Tracer
 from ..validation import check_count, check_number, positive
 from .checks import check_memory, checked_fan, curvature_limit
 from .energy import pave, sine_amplitude
-from .parametric import WaveProfile, check_parameters, taper as taper_window
 from .material import MODELS, closed_grid, flipped, measured_increase, piece_areas, solve_amplitude, zero_pieces
-from .parametric import displace
+from .parametric import WaveProfile, check_parameters, displace
+from .parametric import taper as taper_window
 from .patch import FitOptions, Grid, Log, Spliced, Wave, build, side_fans, side_regions, trace_fan
 from .rebuild import fit_patch_breaks, split_at_breaks
 from .report import WrinkleResult, common_report, curve_of, result
 from .setup import prepare
 from .strips import strips_from_fan
-
 
 # A fit that misses the tolerance is rebuilt on a finer grid before it is refused: factors
 # (along C, along the geodesics) of the first grid, tried in this order. The bound is the last
@@ -55,24 +57,49 @@ def _refined_build(setup, wave, N: int, M: int, opts: FitOptions, log: Log):
         grids.append((Nr, Mr, fc, fm))
     for level, (Nr, Mr, fc, fm) in enumerate(grids):
         last = level == len(grids) - 1
-        bound = "the finest grid this machine's memory holds" if len(grids) < len(REFINEMENTS) else \
-            f"{fc}x and {fm}x the first grid, the bound"
-        o = FitOptions(opts.tolerance, opts.patch_only, opts.method, opts.surface_fit, opts.split,
-                       samples_hint=f"raise the tolerance, or lower the amplitude or count (the samples were refined up "
-                                    f"to {Nr} along C and {Mr} along the geodesics, {bound})")
+        bound = (
+            "the finest grid this machine's memory holds"
+            if len(grids) < len(REFINEMENTS)
+            else f"{fc}x and {fm}x the first grid, the bound"
+        )
+        o = FitOptions(
+            opts.tolerance,
+            opts.patch_only,
+            opts.method,
+            opts.surface_fit,
+            opts.split,
+            samples_hint=f"raise the tolerance, or lower the amplitude or count (the samples were refined up "
+            f"to {Nr} along C and {Mr} along the geodesics, {bound})",
+        )
         spliced = build(setup, wave, Grid(Nr, Mr), o, log, raise_on_fit=last)
         if spliced is not None:
             if level:
                 log.warnings.append(f"the fit missed the tolerance on {N} x {M} samples: refined to {Nr} x {Mr}")
-            return spliced, (Nr, Mr), [list(g[:2]) for g in grids[:level + 1]]
+            return spliced, (Nr, Mr), [list(g[:2]) for g in grids[: level + 1]]
     raise AssertionError("unreachable: the last grid raises on a miss")
 
 
-def parametric_wrinkle(shape, edges, amplitude, extent, count, *, side: str = "auto", decay: str = "linear",
-                       phase: float = 0.0, tolerance: float = 0.01, samples_per_wave: int = 16,
-                       samples_t: int | None = None, patch_only: bool = False, method: str = "rk",
-                       curve_tolerance: float = 1.0, taper: float | None = None, amplitude_variation: float = 0.0,
-                       spacing_variation: float = 0.0, seed: int = 0) -> WrinkleResult:
+def parametric_wrinkle(
+    shape,
+    edges,
+    amplitude,
+    extent,
+    count,
+    *,
+    side: str = "auto",
+    decay: str = "linear",
+    phase: float = 0.0,
+    tolerance: float = 0.01,
+    samples_per_wave: int = 16,
+    samples_t: int | None = None,
+    patch_only: bool = False,
+    method: str = "rk",
+    curve_tolerance: float = 1.0,
+    taper: float | None = None,
+    amplitude_variation: float = 0.0,
+    spacing_variation: float = 0.0,
+    seed: int = 0,
+) -> WrinkleResult:
     """Wrinkles ``w = decay(t/e) a sin(2 pi n s / L + phase) N`` along C.
 
     Parameters
@@ -111,29 +138,51 @@ def parametric_wrinkle(shape, edges, amplitude, extent, count, *, side: str = "a
     b = setup.b
     a, e, n = check_parameters(amplitude, extent, count, b.closed)
     tapers = setup.tapers(taper, b.length / n)
-    wave_ = WaveProfile(b.length, n, a, b.closed, phase, tapers, check_number("amplitude_variation",
-                        amplitude_variation), check_number("spacing_variation", spacing_variation),
-                        check_number("seed", seed))
+    wave_ = WaveProfile(
+        b.length,
+        n,
+        a,
+        b.closed,
+        phase,
+        tapers,
+        check_number("amplitude_variation", amplitude_variation),
+        check_number("spacing_variation", spacing_variation),
+        check_number("seed", seed),
+    )
     # a loop given as a curve: the wave starts where the user's curve does, not at the chain's vertex
     s0 = setup.curve.get("start_offset", 0.0) if setup.curve else 0.0
 
     def profile(x):
         return wave_(np.asarray(x, dtype=float) - s0)
+
     wavelength = b.length / n
     samples_per_wave = check_count("samples_per_wave", samples_per_wave, 2)
     M = check_count("samples_t", samples_t, 2) if samples_t else max(11, int(np.ceil(e / 1.0)) + 1)
     if wavelength / samples_per_wave <= tolerance:
-        raise ParameterError(f"count {n:g} gives a wavelength of {wavelength:.4g} mm: its {samples_per_wave} samples "
-                             f"would be {wavelength / samples_per_wave:.3g} mm apart, below the tolerance {tolerance} "
-                             "mm; use fewer wrinkles (or fewer samples_per_wave)")
+        raise ParameterError(
+            f"count {n:g} gives a wavelength of {wavelength:.4g} mm: its {samples_per_wave} samples "
+            f"would be {wavelength / samples_per_wave:.3g} mm apart, below the tolerance {tolerance} "
+            "mm; use fewer wrinkles (or fewer samples_per_wave)"
+        )
     N = int(np.ceil(samples_per_wave * n)) + (0 if b.closed else 1)
     N = max(N, int(np.ceil(b.length / max(wavelength / samples_per_wave, 0.25))))
-    spliced, (N, M), tried = _refined_build(setup, Wave(profile, wave_.max_amplitude, e, decay), N, M,
-                                            FitOptions(tolerance, patch_only, method), log)
+    spliced, (N, M), tried = _refined_build(
+        setup, Wave(profile, wave_.max_amplitude, e, decay), N, M, FitOptions(tolerance, patch_only, method), log
+    )
     log.timings["total"] = time.perf_counter() - t0
-    params = {"amplitude": a, "extent": e, "count": n, "side": side, "decay": decay, "phase": phase,
-              "tolerance": tolerance, "samples": [N, M], "samples_tried": tried, "patch_only": patch_only,
-              **wave_.report(s0)}
+    params = {
+        "amplitude": a,
+        "extent": e,
+        "count": n,
+        "side": side,
+        "decay": decay,
+        "phase": phase,
+        "tolerance": tolerance,
+        "samples": [N, M],
+        "samples_tried": tried,
+        "patch_only": patch_only,
+        **wave_.report(s0),
+    }
     report = common_report("parametric", params, setup, spliced, log.timings, log.warnings)
     return result(spliced, report, setup, patch_only)
 
@@ -157,8 +206,14 @@ def _strip_sums(per_side):
     st = per_side[0]
     if len(per_side) == 2:
         o = per_side[1]
-        return (st.K + o.K, st.K_quadrature + o.K_quadrature, st.K_abs + o.K_abs, st.LG, 0.5 * (st.LO + o.LO),
-                st.area + o.area)
+        return (
+            st.K + o.K,
+            st.K_quadrature + o.K_quadrature,
+            st.K_abs + o.K_abs,
+            st.LG,
+            0.5 * (st.LO + o.LO),
+            st.area + o.area,
+        )
     return st.K, st.K_quadrature, st.K_abs, st.LG, st.LO, st.area
 
 
@@ -169,21 +224,49 @@ def _pavings(paving, Kstar, LG, LO, area, beta: float, sign: str) -> list[dict]:
     sign and the extra material it must take up, ``beta K* area`` (the target, mm²)."""
     out = []
     for p, (i, j) in enumerate(paving.segments):
-        kp, lg, lo, ar = (float(np.sum(x[i:j + 1])) for x in (Kstar, LG, LO, area))
+        kp, lg, lo, ar = (float(np.sum(x[i : j + 1])) for x in (Kstar, LG, LO, area))
         stretched = beta * kp * (lg + lo) + lg
         sg = {"alternate": 1 if p % 2 == 0 else -1, "outward": 1, "inward": -1}[sign]
-        out.append({"first": int(i), "last": int(j), "K": kp, "LG": lg, "LO": lo, "area": ar,
-                    "stretched_length": stretched, "amplitude_paper": sine_amplitude(lg, stretched), "sign": sg,
-                    "area_increase_predicted": beta * kp * ar})
+        out.append(
+            {
+                "first": int(i),
+                "last": int(j),
+                "K": kp,
+                "LG": lg,
+                "LO": lo,
+                "area": ar,
+                "stretched_length": stretched,
+                "amplitude_paper": sine_amplitude(lg, stretched),
+                "sign": sg,
+                "area_increase_predicted": beta * kp * ar,
+            }
+        )
         out[-1]["amplitude"] = out[-1]["amplitude_paper"]
     return out
 
 
-def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = None, threshold: float | None = None,
-                   *, side: str = "auto", sign: str = "alternate", solver: str = "dp", kstar: str = "gauss-bonnet",
-                   decay: str = "linear", tolerance: float = 0.01, sub: int = 8, samples_t: int | None = None,
-                   patch_only: bool = False, method: str = "rk", curve_tolerance: float = 1.0,
-                   taper: float | None = None, amplitude_model: str = "material") -> WrinkleResult:
+def energy_wrinkle(
+    shape,
+    edges,
+    extent,
+    strips: int = 30,
+    beta: float | None = None,
+    threshold: float | None = None,
+    *,
+    side: str = "auto",
+    sign: str = "alternate",
+    solver: str = "dp",
+    kstar: str = "gauss-bonnet",
+    decay: str = "linear",
+    tolerance: float = 0.01,
+    sub: int = 8,
+    samples_t: int | None = None,
+    patch_only: bool = False,
+    method: str = "rk",
+    curve_tolerance: float = 1.0,
+    taper: float | None = None,
+    amplitude_model: str = "material",
+) -> WrinkleResult:
     """Surface-energy wrinkles (paper §4): how many wrinkles a flat, inelastic sheet forms over
     the region of extent ``extent`` (mm) beside C, and how tall.
 
@@ -279,13 +362,35 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
     pavings = _pavings(paving, Kstar, LG, LO, area, beta, sign)
     if sign == "alternate" and b.closed and len(pavings) % 2 == 1 and len(pavings) > 1:
         log.warnings.append(f"{len(pavings)} pavings on a closed loop: the first and the last bulge to the same side")
-    params = {"extent": e, "strips": strips, "beta": beta, "threshold": threshold, "side": side, "sign": sign,
-              "solver": solver, "kstar": kstar, "amplitude_model": amplitude_model, "decay": decay,
-              "tolerance": tolerance, "sub": sub, "samples": [N, M], "patch_only": patch_only}
+    params = {
+        "extent": e,
+        "strips": strips,
+        "beta": beta,
+        "threshold": threshold,
+        "side": side,
+        "sign": sign,
+        "solver": solver,
+        "kstar": kstar,
+        "amplitude_model": amplitude_model,
+        "decay": decay,
+        "tolerance": tolerance,
+        "sub": sub,
+        "samples": [N, M],
+        "patch_only": patch_only,
+    }
     energy = {
-        "strips": [{"K": float(Kstar[k]), "K_gauss_bonnet": float(K[k]), "K_quadrature": float(Kq[k]),
-                    "K_abs": float(Ka[k]), "LG": float(LG[k]), "LO": float(LO[k]), "area": float(area[k])}
-                   for k in range(strips)],
+        "strips": [
+            {
+                "K": float(Kstar[k]),
+                "K_gauss_bonnet": float(K[k]),
+                "K_quadrature": float(Kq[k]),
+                "K_abs": float(Ka[k]),
+                "LG": float(LG[k]),
+                "LO": float(LO[k]),
+                "area": float(area[k]),
+            }
+            for k in range(strips)
+        ],
         "pavings": pavings,
         "paving_cost": paving.cost,
         "wrinkles": (len(pavings) / 2.0 if sign == "alternate" else float(len(pavings))),
@@ -293,10 +398,13 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
     }
     if not pavings:
         log.timings["total"] = time.perf_counter() - t0
-        log.warnings.append(f"no paving reaches the threshold {threshold:g} (total K* {float(Kstar.sum()):.4g}): "
-                            "the region drapes without wrinkles; the shape is returned unchanged")
-        report = common_report("energy", params, setup, Spliced(shell.shape, [], fans, None, 0), log.timings,
-                               log.warnings)
+        log.warnings.append(
+            f"no paving reaches the threshold {threshold:g} (total K* {float(Kstar.sum()):.4g}): "
+            "the region drapes without wrinkles; the shape is returned unchanged"
+        )
+        report = common_report(
+            "energy", params, setup, Spliced(shell.shape, [], fans, None, 0), log.timings, log.warnings
+        )
         report.update(energy)
         report["area"]["increase_measured"] = report["area_increase_measured"] = 0.0
         report["unreachable"], report["sign_flipped"] = [], []
@@ -305,34 +413,45 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
     sgn = np.array([pv["sign"] for pv in pavings], dtype=float)
     tapers = setup.tapers(taper, 0.0)
     if taper is None:  # an end inside the surface: fade over the paving there
-        tapers = tuple(float(bounds[1] - bounds[0]) if k == 0 else float(bounds[-1] - bounds[-2]) if t else 0.0
-                       for k, t in enumerate(setup.open_ends_inside()))
+        tapers = tuple(
+            float(bounds[1] - bounds[0]) if k == 0 else float(bounds[-1] - bounds[-2]) if t else 0.0
+            for k, t in enumerate(setup.open_ends_inside())
+        )
     params["taper"] = list(tapers)
 
     def profile_of(amps, signs):
         def profile(x):
             v = _half_waves(x, b.length, b.closed, bounds, amps, signs)
             return v if b.closed else v * taper_window(np.asarray(x, dtype=float), b.length, tapers)
+
         return profile
+
     unit = profile_of(np.ones(len(pavings)), sgn)  # every paving at amplitude 1 mm, with its sign
+
     # the half-waves meet with a kink where neighbouring pavings differ: the patch is C0 there
     # (knots of multiplicity 3 at the paving ends) and C2 elsewhere; refine the grid along C
     # (x2, up to x4) if the check points still miss the tolerance
     def fit_breaks(grid, reg):
         return fit_patch_breaks(*closed_grid(grid, reg.s, b.closed, b.length), reg.t, bounds)
 
-    opts = FitOptions(tolerance, patch_only, method, surface_fit=fit_breaks,
-                      split=lambda sf: split_at_breaks(sf, bounds),
-                      samples_hint=f"raise samples_t (now {M}, along the geodesics; along C the samples were "
-                                   f"doubled twice already) or the tolerance")
+    opts = FitOptions(
+        tolerance,
+        patch_only,
+        method,
+        surface_fit=fit_breaks,
+        split=lambda sf: split_at_breaks(sf, bounds),
+        samples_hint=f"raise samples_t (now {M}, along the geodesics; along C the samples were "
+        f"doubled twice already) or the tolerance",
+    )
     spliced = None
     for level in range(3):
-        Nr = strips * q * 2 ** level + (0 if b.closed else 1)
+        Nr = strips * q * 2**level + (0 if b.closed else 1)
         fans_l = fans if level == 0 else side_fans(setup, Nr, e, method, patch_only, log)
         t4 = time.perf_counter()
         regs = side_regions(setup, fans_l, e, M)
-        amps, used = _amplitudes(amplitude_model, pavings, regs, bounds, unit, sgn, decay, setup, e,
-                                 sign == "alternate")
+        amps, used = _amplitudes(
+            amplitude_model, pavings, regs, bounds, unit, sgn, decay, setup, e, sign == "alternate"
+        )
         log.timings["amplitudes"] = time.perf_counter() - t4
         wave = Wave(profile_of(amps, used), float(amps.max()), e, decay)
         spliced = build(setup, wave, Grid(Nr, M), opts, log, fans=fans_l, regions=regs, raise_on_fit=level == 2)
@@ -351,8 +470,9 @@ def energy_wrinkle(shape, edges, extent, strips: int = 30, beta: float | None = 
     return result(spliced, report, setup, patch_only)
 
 
-def _amplitudes(model: str, pavings: list, regs: list, bounds, unit, signs, decay: str, setup, e: float,
-                alternate: bool):
+def _amplitudes(
+    model: str, pavings: list, regs: list, bounds, unit, signs, decay: str, setup, e: float, alternate: bool
+):
     """The pavings' amplitudes (mm) and signs: the paper's, or (``material``) each one's least
     amplitude whose piece of the rebuilt patch grows by its target ``beta K* A``
     (:mod:`~wrinkle_cq.wrinkle.material`) below the limit ``min(0.999 x the smallest radius of
@@ -362,8 +482,7 @@ def _amplitudes(model: str, pavings: list, regs: list, bounds, unit, signs, deca
     if model == "paper":
         return np.array([pv["amplitude_paper"] for pv in pavings]), signs
     b = setup.b
-    pieces = [piece_areas(r.points, displace(r, unit(r.s), decay), r.s, r.t, bounds, b.closed, b.length)
-              for r in regs]
+    pieces = [piece_areas(r.points, displace(r, unit(r.s), decay), r.s, r.t, bounds, b.closed, b.length) for r in regs]
     a_lim = min(0.999 * min(curvature_limit(setup.shell, r) for r in regs), e)
     used = np.array(signs, dtype=float)
     for p, pv in enumerate(pavings):
@@ -394,19 +513,30 @@ def _measure(pavings: list, patches: list, regs: list, bounds, b, model: str, wa
     lim = pavings[0]["amplitude_limit"]
     flip = [p for p, pv in enumerate(pavings) if pv["sign_flipped"]]
     far = [p for p, pv in enumerate(pavings) if not pv["reachable"]]
-    off = [p for p, pv in enumerate(pavings) if pv["reachable"] and pv["area_increase_predicted"] > 0
-           and abs(pv["area_increase_measured"] / pv["area_increase_predicted"] - 1.0) > 0.02]
+    off = [
+        p
+        for p, pv in enumerate(pavings)
+        if pv["reachable"]
+        and pv["area_increase_predicted"] > 0
+        and abs(pv["area_increase_measured"] / pv["area_increase_predicted"] - 1.0) > 0.02
+    ]
 
     def ratios(ps):
-        return ", ".join(f"{p} ({pavings[p]['area_increase_measured'] / pavings[p]['area_increase_predicted']:.3g})"
-                         for p in ps)
+        return ", ".join(
+            f"{p} ({pavings[p]['area_increase_measured'] / pavings[p]['area_increase_predicted']:.3g})" for p in ps
+        )
+
     msg = []
     if flip:
-        msg.append(f"paving(s) {', '.join(map(str, flip))} cannot take up their extra material on their alternating "
-                   f"side below {lim:.3g} mm (the amplitude limit) and bulge the other way")
+        msg.append(
+            f"paving(s) {', '.join(map(str, flip))} cannot take up their extra material on their alternating "
+            f"side below {lim:.3g} mm (the amplitude limit) and bulge the other way"
+        )
     if far:
-        msg.append(f"paving(s) {ratios(far)} (measured / target) cannot take up their extra material below {lim:.3g} mm "
-                   "(the smallest radius of curvature, or the extent): they take the amplitude that comes closest")
+        msg.append(
+            f"paving(s) {ratios(far)} (measured / target) cannot take up their extra material below {lim:.3g} mm "
+            "(the smallest radius of curvature, or the extent): they take the amplitude that comes closest"
+        )
     if off:
         msg.append(f"measured / target extra material over 2 % off on paving(s) {ratios(off)}")
     if msg:

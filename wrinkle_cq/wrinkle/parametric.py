@@ -22,9 +22,9 @@ smooth and each wrinkle is one full wave.
 
 from __future__ import annotations
 
-import numpy as np
-
 from dataclasses import dataclass
+
+import numpy as np
 
 from ..errors import ParameterError
 from ..validation import positive
@@ -111,8 +111,9 @@ class WaveProfile:
         if self.closed and any(t > 0 for t in self.tapers):
             raise ParameterError("taper is for the ends of an open C; a closed loop has none")
         if sum(self.tapers) > L + 1e-9:
-            raise ParameterError(f"the tapers ({self.tapers[0]:g} + {self.tapers[1]:g} mm) are longer than C "
-                                 f"({L:.4g} mm)")
+            raise ParameterError(
+                f"the tapers ({self.tapers[0]:g} + {self.tapers[1]:g} mm) are longer than C ({L:.4g} mm)"
+            )
         self.varied = self.amplitude_variation > 0 or self.spacing_variation > 0
         if not self.varied:
             return
@@ -155,12 +156,21 @@ class WaveProfile:
     def report(self, offset: float = 0.0) -> dict:
         """The profile's parameters; with variation, each wrinkle's span (arc lengths on C, mm,
         shifted by ``offset``: where the wave starts on C) and amplitude (mm)."""
-        out = {"taper": list(self.tapers), "amplitude_variation": self.amplitude_variation,
-               "spacing_variation": self.spacing_variation, "seed": self.seed}
+        out = {
+            "taper": list(self.tapers),
+            "amplitude_variation": self.amplitude_variation,
+            "spacing_variation": self.spacing_variation,
+            "seed": self.seed,
+        }
         if self.varied:
-            def on_c(x):  # (on a loop a span may run across s = 0: then s1 < s0)
-                return float(x) if not offset else float(np.mod(x + offset, self.L)) if self.closed else float(x + offset)
 
-            out["wrinkles"] = [{"s0": on_c(a), "s1": on_c(b), "amplitude": float(c)}
-                               for a, b, c in zip(self.bounds[:-1], self.bounds[1:], self.amps)]
+            def on_c(x):  # (on a loop a span may run across s = 0: then s1 < s0)
+                return (
+                    float(x) if not offset else float(np.mod(x + offset, self.L)) if self.closed else float(x + offset)
+                )
+
+            out["wrinkles"] = [
+                {"s0": on_c(a), "s1": on_c(b), "amplitude": float(c)}
+                for a, b, c in zip(self.bounds[:-1], self.bounds[1:], self.amps)
+            ]
         return out

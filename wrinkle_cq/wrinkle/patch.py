@@ -10,8 +10,8 @@ varies between the operators comes in as bundles: the :class:`Wave` (what to dis
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from typing import Callable
 
 import numpy as np
 from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace, BRepBuilderAPI_Sewing
@@ -91,7 +91,9 @@ def trace_fan(shell, tracer, method: str, frames, e: float) -> list:
     or the paper's first-order baseline (``euler``)."""
     if method == "rk":
         return tracer.trace(frames.face, frames.uv, frames.direction, np.full(len(frames.face), e))
-    return [trace_euler(shell, int(f), uv, d, e, step=0.1) for f, uv, d in zip(frames.face, frames.uv, frames.direction)]
+    return [
+        trace_euler(shell, int(f), uv, d, e, step=0.1) for f, uv, d in zip(frames.face, frames.uv, frames.direction)
+    ]
 
 
 def _interpolation_guess(surf, n_mid: int, M: int, closed: bool):
@@ -124,8 +126,11 @@ def side_fans(setup, N: int, e: float, method: str, patch_only: bool, log: Log) 
     fans = []
     for sd in setup.sides:
         t0 = time.perf_counter()
-        fans.append(checked_fan(trace_fan(setup.shell, tracer, method, b.start_frames(s, sd), e), s, sd, b, e,
-                                patch_only, log.warnings))
+        fans.append(
+            checked_fan(
+                trace_fan(setup.shell, tracer, method, b.start_frames(s, sd), e), s, sd, b, e, patch_only, log.warnings
+            )
+        )
         log.timings[f"fan {sd}"] = time.perf_counter() - t0
     return fans
 
@@ -159,8 +164,12 @@ def _checked_fit(surf, grid, reg, reg_mid, wave: Wave, opts: FitOptions, closed:
     # OCCT's grid interpolation (GeomAPI_PointsToBSplineSurface) can overshoot 1 mm in an end span
     # of a smooth, regular grid (seen beside C's ends on the bundled upper); the not-a-knot
     # interpolant at the grid's own (s, t) then fits it: take the better
-    alt = fit_patch_breaks(grid, np.asarray(reg.s, dtype=float), np.asarray(reg.t, dtype=float),
-                           np.array([reg.s[0], reg.s[-1]], dtype=float))
+    alt = fit_patch_breaks(
+        grid,
+        np.asarray(reg.s, dtype=float),
+        np.asarray(reg.t, dtype=float),
+        np.array([reg.s[0], reg.s[-1]], dtype=float),
+    )
     dev_alt = max_deviation(alt, chk, _st_guess(reg_mid), recheck_above=0.5 * tol)
     if dev_alt < dev:
         return alt, dev_alt, "not-a-knot (s, t)", len(chk)
@@ -182,8 +191,9 @@ def _cut_and_splice(setup, fans, patches, e: float, tolerance: float, region_are
     return splice(shell, setup.chain, cuts, patches, tolerance, region_area=region_area, seed_points=seeds)
 
 
-def build(setup, wave: Wave, grid: Grid, opts: FitOptions, log: Log, *, fans=None, regions=None,
-          raise_on_fit: bool = True) -> Spliced | None:
+def build(
+    setup, wave: Wave, grid: Grid, opts: FitOptions, log: Log, *, fans=None, regions=None, raise_on_fit: bool = True
+) -> Spliced | None:
     """Displace, fit, check and splice the wrinkle region on each of ``setup.sides``.
 
     ``fans``: the fans already traced at ``grid.N`` stations (one per side), else traced here;
@@ -237,8 +247,10 @@ def build(setup, wave: Wave, grid: Grid, opts: FitOptions, log: Log, *, fans=Non
     if dev > opts.tolerance and not raise_on_fit:
         return None
     if dev > opts.tolerance:
-        raise GeometryError(f"the fitted patch deviates {dev:.3g} mm from the wrinkle at check points "
-                            f"(tolerance {opts.tolerance} mm): {opts.samples_hint or 'raise the samples or the tolerance'}")
+        raise GeometryError(
+            f"the fitted patch deviates {dev:.3g} mm from the wrinkle at check points "
+            f"(tolerance {opts.tolerance} mm): {opts.samples_hint or 'raise the samples or the tolerance'}"
+        )
     if opts.split is not None:  # one C2 face per piece between the kinks (sewing C0 faces is fragile)
         surfs = [pc for sf in surfs for pc in opts.split(sf)]
     patches = [BRepBuilderAPI_MakeFace(sf, 1e-7).Face() for sf in surfs]
@@ -254,6 +266,11 @@ def build(setup, wave: Wave, grid: Grid, opts: FitOptions, log: Log, *, fans=Non
     else:
         out, removed = _cut_and_splice(setup, out_fans, patches, e, opts.tolerance, region_area)
     timings["splice+sew"] = time.perf_counter() - t4
-    fit = {"max_deviation": dev, "tolerance": opts.tolerance, "check_points": int(nchk), "method": fit_methods,
-           "poles": [[sf.NbUPoles(), sf.NbVPoles()] for sf in surfs]}
+    fit = {
+        "max_deviation": dev,
+        "tolerance": opts.tolerance,
+        "check_points": int(nchk),
+        "method": fit_methods,
+        "poles": [[sf.NbUPoles(), sf.NbVPoles()] for sf in surfs],
+    }
     return Spliced(out, patches, out_fans, fit, removed)

@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import numpy as np
 from OCP.Approx import Approx_ParametrizationType
+from OCP.Extrema import Extrema_ExtAlgo
 from OCP.Geom import Geom_BSplineSurface
 from OCP.GeomAbs import GeomAbs_Shape
 from OCP.GeomAPI import GeomAPI_PointsToBSplineSurface, GeomAPI_ProjectPointOnSurf
-from OCP.Extrema import Extrema_ExtAlgo
 from OCP.gp import gp_Pnt
 from OCP.TColgp import TColgp_Array2OfPnt
 
@@ -22,8 +22,9 @@ from ..errors import GeometryError, ParameterError
 from ..geometry.surface import FaceSurface
 
 
-def fit_patch(grid: np.ndarray, tolerance: float = 0.01, closed: bool = False, max_degree: int = 8,
-              method: str = "interpolate"):
+def fit_patch(
+    grid: np.ndarray, tolerance: float = 0.01, closed: bool = False, max_degree: int = 8, method: str = "interpolate"
+):
     """One ``Geom_BSplineSurface`` through an (N, M, 3) grid (mm).
 
     ``method="interpolate"`` (default): bicubic C2 interpolation through every grid point
@@ -52,8 +53,15 @@ def fit_patch(grid: np.ndarray, tolerance: float = 0.01, closed: bool = False, m
     if method == "interpolate":
         approx.Interpolate(arr, Approx_ParametrizationType.Approx_ChordLength, bool(closed))
     elif method == "approximate":
-        approx.Init(arr, Approx_ParametrizationType.Approx_ChordLength, 3, max_degree, GeomAbs_Shape.GeomAbs_C2,
-                    float(tolerance), bool(closed))
+        approx.Init(
+            arr,
+            Approx_ParametrizationType.Approx_ChordLength,
+            3,
+            max_degree,
+            GeomAbs_Shape.GeomAbs_C2,
+            float(tolerance),
+            bool(closed),
+        )
     else:
         raise ParameterError(f"method must be 'interpolate' or 'approximate', got {method!r}")
     if not approx.IsDone():
@@ -67,7 +75,7 @@ def _fit_closed(grid: np.ndarray, pad: int = 4):
     C2 up to the padding's effect at the seam)."""
     N = grid.shape[0]
     pad = min(pad, N - 1)
-    ext = np.concatenate([grid[N - pad:], grid, grid[:pad + 1]], axis=0)
+    ext = np.concatenate([grid[N - pad :], grid, grid[: pad + 1]], axis=0)
     surf = fit_patch(ext, closed=False)
     if surf.NbUKnots() != ext.shape[0]:
         raise GeometryError("unexpected knot layout in the closed-loop interpolation")
@@ -153,7 +161,7 @@ def break_spline(grid: np.ndarray, u: np.ndarray, v: np.ndarray, breaks):
         raise ParameterError("breaks must include both ends and leave >= 4 rows per piece")
     tu, cu = [], []
     for a, b in zip(idx[:-1], idx[1:]):
-        sp = make_interp_spline(u[a:b + 1], cv[a:b + 1], k=3, axis=0)
+        sp = make_interp_spline(u[a : b + 1], cv[a : b + 1], k=3, axis=0)
         if not tu:
             tu, cu = list(sp.t[:-1]), [sp.c]
         else:
@@ -163,7 +171,7 @@ def break_spline(grid: np.ndarray, u: np.ndarray, v: np.ndarray, breaks):
     return np.array(tu), np.asarray(tv, dtype=float), np.concatenate(cu, axis=0)
 
 
-def spline_surface(tu: np.ndarray, tv: np.ndarray, c: np.ndarray) -> "Geom_BSplineSurface":
+def spline_surface(tu: np.ndarray, tv: np.ndarray, c: np.ndarray) -> Geom_BSplineSurface:
     """The bicubic ``Geom_BSplineSurface`` of knots ``tu``, ``tv`` (with repeats) and poles ``c``
     (nu, nv, 3) mm, as :func:`break_spline` gives them."""
     from OCP.TColStd import TColStd_Array1OfInteger, TColStd_Array1OfReal
@@ -187,7 +195,7 @@ def spline_surface(tu: np.ndarray, tv: np.ndarray, c: np.ndarray) -> "Geom_BSpli
     return Geom_BSplineSurface(poles, uk, vk, um, vm, 3, 3)
 
 
-def fit_patch_breaks(grid: np.ndarray, u: np.ndarray, v: np.ndarray, breaks) -> "Geom_BSplineSurface":
+def fit_patch_breaks(grid: np.ndarray, u: np.ndarray, v: np.ndarray, breaks) -> Geom_BSplineSurface:
     """Bicubic interpolation of an (N, M, 3) grid at parameters ``u`` (N,) and ``v`` (M,) that is
     C2 everywhere except C0 across the rows at the parameters ``breaks`` (each one of ``u``,
     including both ends): knots of multiplicity 3 there, so a kink in the data (neighbouring

@@ -71,5 +71,16 @@ def region_from_fan(fan, extent: float, samples_t: int) -> Region:
         pr = surf.project(pts[m], uvg[m], classify=False)
         pts[m], uv[m] = pr.point, pr.uv
         nrm[m] = surf.normal(pr.uv[:, 0], pr.uv[:, 1])
-    return Region(np.asarray(fan.s, dtype=float), t, tt, pts, nrm, uv, faces, reach, float(extent),
-                  float(fan.boundary.length), bool(fan.boundary.closed))
+    return Region(
+        np.asarray(fan.s, dtype=float),
+        t,
+        tt,
+        pts,
+        nrm,
+        uv,
+        faces,
+        reach,
+        float(extent),
+        float(fan.boundary.length),
+        bool(fan.boundary.closed),
+    )

@@ -67,8 +67,11 @@ class WrinkleResult(Viewable):
         """The untouched faces, the patch as sewn into the shell (the faces of ``shape`` on the
         patch's surfaces; the patch itself when ``shape`` holds none of them) and C."""
         untouched, patch = self.split_faces()
-        return [("untouched", untouched, self.UNTOUCHED), ("patch", patch, self.PATCH),
-                ("C", self.topods_curve, self.CURVE)]
+        return [
+            ("untouched", untouched, self.UNTOUCHED),
+            ("patch", patch, self.PATCH),
+            ("C", self.topods_curve, self.CURVE),
+        ]
 
     def split_faces(self) -> tuple:
         """``(untouched, patch)``: compounds of the faces of ``shape`` the operator left as they
@@ -92,8 +95,11 @@ class WrinkleResult(Viewable):
         b = r.get("boundary") or {}
         if b.get("length") is not None:
             how = "closed" if b.get("closed") else "open"
-            src = (f"edges {', '.join(str(e) for e in b['edges'])}" if b.get("edges")
-                   else (b.get("curve") or {}).get("kind") or "a curve")
+            src = (
+                f"edges {', '.join(str(e) for e in b['edges'])}"
+                if b.get("edges")
+                else (b.get("curve") or {}).get("kind") or "a curve"
+            )
             rows.append(("C", f"{b['length']:.1f} mm, {how} ({src})"))
         fit = r.get("fit")
         if fit:
@@ -108,13 +114,23 @@ class WrinkleResult(Viewable):
             n = len(r.get("pavings") or [])
             rows.append(("wrinkles", f"{r.get('wrinkles', 0):g} ({n} pavings)" if n else "none: the region drapes"))
             if "area_increase_predicted" in r:
-                rows.append(("material", f"{r['area_increase_predicted']:.1f} mm² more predicted, "
-                                         f"{area.get('increase_measured', 0.0):.1f} mm² measured"))
+                rows.append(
+                    (
+                        "material",
+                        f"{r['area_increase_predicted']:.1f} mm² more predicted, "
+                        f"{area.get('increase_measured', 0.0):.1f} mm² measured",
+                    )
+                )
         elif r.get("operator") == "parametric":
             p = r.get("parameters") or {}
             if p:
-                rows.append(("wrinkles", f"{p.get('count', 0):g}, amplitude {p.get('amplitude', 0):g} mm, "
-                                         f"extent {p.get('extent', 0):g} mm"))
+                rows.append(
+                    (
+                        "wrinkles",
+                        f"{p.get('count', 0):g}, amplitude {p.get('amplitude', 0):g} mm, "
+                        f"extent {p.get('extent', 0):g} mm",
+                    )
+                )
         for w in r.get("warnings") or []:
             rows.append(("warning", w))
         return rows
@@ -144,13 +160,30 @@ def common_report(operator: str, parameters: dict, setup, spliced, timings: dict
     return {
         "operator": operator,
         "parameters": parameters,
-        "boundary": {"length": b.length, "edges": setup.input_chain, "closed": b.closed,
-                     **({"curve": setup.curve} if setup.curve is not None else {})},
-        "geodesics": [{"s": float(si), "side": f.side, "points": g.points.tolist(), "arclength": g.arclength.tolist(),
-                       "faces": [int(x) for x in g.faces], "stop": g.stop} for f in fans for si, g in zip(f.s, f)],
+        "boundary": {
+            "length": b.length,
+            "edges": setup.input_chain,
+            "closed": b.closed,
+            **({"curve": setup.curve} if setup.curve is not None else {}),
+        },
+        "geodesics": [
+            {
+                "s": float(si),
+                "side": f.side,
+                "points": g.points.tolist(),
+                "arclength": g.arclength.tolist(),
+                "faces": [int(x) for x in g.faces],
+                "stop": g.stop,
+            }
+            for f in fans
+            for si, g in zip(f.s, f)
+        ],
         "fit": spliced.fit,
-        "area": {"before": surface_area(setup.shell.shape), "after": surface_area(spliced.out),
-                 "patch": sum(surface_area(pf) for pf in patches)},
+        "area": {
+            "before": surface_area(setup.shell.shape),
+            "after": surface_area(spliced.out),
+            "patch": sum(surface_area(pf) for pf in patches),
+        },
         "faces_replaced": spliced.removed,
         "faces_kept_unchanged": setup.full.n_faces - setup.shell.n_faces,
         "fold_distance": min([f.fold_distance for f in fans if f.fold_distance is not None], default=None),

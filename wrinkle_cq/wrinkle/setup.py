@@ -63,7 +63,9 @@ class Setup:
         inside = self.open_ends_inside()
         pulled = self.curve.get("pulled_back", (0.0, 0.0)) if self.curve else (0.0, 0.0)
         # an end pulled back off the free boundary fades over half the default (it is nearly there)
-        return tuple(min(default * (0.5 if p > 0 else 1.0), 0.5 * b.length) if k else 0.0 for k, p in zip(inside, pulled))
+        return tuple(
+            min(default * (0.5 if p > 0 else 1.0), 0.5 * b.length) if k else 0.0 for k, p in zip(inside, pulled)
+        )
 
 
 def _boundary_faces(b) -> list[int]:
@@ -73,8 +75,7 @@ def _boundary_faces(b) -> list[int]:
     return b.faces
 
 
-def prepare(shape, edges, side, decay, tolerance, method, curve_tolerance=1.0, patch_only=False,
-           extent=None) -> Setup:
+def prepare(shape, edges, side, decay, tolerance, method, curve_tolerance=1.0, patch_only=False, extent=None) -> Setup:
     """Shell, boundary, chain and the sides to trace (shared checks); on an input of several
     shells or solids, the connected component that holds C. ``edges`` may also be a curve
     (:func:`~wrinkle_cq.wrinkle.imprint.curve_spec`): it is imprinted first, and ``side="auto"`` then
@@ -97,8 +98,9 @@ def prepare(shape, edges, side, decay, tolerance, method, curve_tolerance=1.0, p
     if len(comp) < full.n_faces:  # several bodies: wrinkle the one C is on
         shell = full.subshell(comp)
         if isinstance(b, Boundary):
-            sub = EdgeChain(tuple(shell.edge_index(full.edges[e]) for e in b.chain.edges), b.chain.forward,
-                            b.chain.closed)
+            sub = EdgeChain(
+                tuple(shell.edge_index(full.edges[e]) for e in b.chain.edges), b.chain.forward, b.chain.closed
+            )
             b = Boundary(shell, chain=sub)
         else:
             b = ProjectedBoundary(shell, b.wire, max_distance=1e-3)
@@ -109,12 +111,14 @@ def prepare(shape, edges, side, decay, tolerance, method, curve_tolerance=1.0, p
     if isinstance(b, Boundary):
         b.check_smooth(name)
     what = "the curve" if given_as_curve else f"edge {name.get(interior[0], interior[0])}" if interior else ""
-    if (interior or isinstance(b, ProjectedBoundary)) and side != "both" \
-            and not (patch_only and given_as_curve):
-        where = f" (faces {[comp[f] for f in shell.edge_faces[interior[0]]]})" if interior and not given_as_curve else ""
+    if (interior or isinstance(b, ProjectedBoundary)) and side != "both" and not (patch_only and given_as_curve):
+        where = (
+            f" (faces {[comp[f] for f in shell.edge_faces[interior[0]]]})" if interior and not given_as_curve else ""
+        )
         raise ParameterError(
             f"{what} is interior{where}: a one-sided wrinkle there would tear the surface; use side='both'"
-            + (" (or patch_only for a one-sided patch)" if given_as_curve else ""))
+            + (" (or patch_only for a one-sided patch)" if given_as_curve else "")
+        )
     if side == "both" and not interior and not isinstance(b, ProjectedBoundary):
         raise ParameterError("side='both' is for interior curves; this boundary is a free edge: use side='auto'")
     sides = ["left", "right"] if side == "both" else [side]

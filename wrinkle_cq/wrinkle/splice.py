@@ -82,8 +82,15 @@ class Split:
         return [k for k in found if k is not None]
 
 
-def splice(shell: Shell, boundary_edges: list[int], cut_edges_shapes: list, patch_faces, tolerance: float,
-           region_area: float | None = None, seed_points=None):
+def splice(
+    shell: Shell,
+    boundary_edges: list[int],
+    cut_edges_shapes: list,
+    patch_faces,
+    tolerance: float,
+    region_area: float | None = None,
+    seed_points=None,
+):
     """The shell with the region (the faces on C's side of the cut) replaced by the patch
     face(s) (one, or a list: both sides of an interior C). ``region_area`` (mm², the area of
     the unwrinkled region): when given, a cut that does not close (the faces to drop cover
@@ -93,8 +100,9 @@ def splice(shell: Shell, boundary_edges: list[int], cut_edges_shapes: list, patc
 
     Returns ``(shape, removed)``: the sewn shape and the number of (split) faces removed.
     """
-    cut = Split(shell.shape, cut_edges_shapes, max(1e-6, 0.1 * tolerance),
-                "could not cut the wrinkle region out of the shell")
+    cut = Split(
+        shell.shape, cut_edges_shapes, max(1e-6, 0.1 * tolerance), "could not cut the wrinkle region out of the shell"
+    )
     split = cut.shell
     # C's edges in the split shell: the seeds of the region
     seeds = {f for ei in boundary_edges for k in cut.images(shell.edges[ei]) for f in split.edge_faces[k]}
@@ -110,13 +118,15 @@ def splice(shell: Shell, boundary_edges: list[int], cut_edges_shapes: list, patc
     if region_area is not None:
         dropped = sum(split.face_area(fi) for fi in inside)
         if dropped > 1.2 * region_area + 1e-6:
-            raise GeometryError(f"the cut along the offset curve does not close: the faces it would replace cover "
-                                f"{dropped:.1f} mm², the wrinkle region {region_area:.1f} mm²; nothing replaced")
+            raise GeometryError(
+                f"the cut along the offset curve does not close: the faces it would replace cover "
+                f"{dropped:.1f} mm², the wrinkle region {region_area:.1f} mm²; nothing replaced"
+            )
     sew = BRepBuilderAPI_Sewing(max(2.0 * tolerance, 1e-4))
     for fi in range(split.n_faces):
         if fi not in inside:
             sew.Add(split.faces[fi])
-    for pf in (patch_faces if isinstance(patch_faces, (list, tuple)) else [patch_faces]):
+    for pf in patch_faces if isinstance(patch_faces, (list, tuple)) else [patch_faces]:
         sew.Add(pf)
     sew.Perform()
     out = sew.SewedShape()
@@ -126,6 +136,8 @@ def splice(shell: Shell, boundary_edges: list[int], cut_edges_shapes: list, patc
     c_len = sum(shell.edge_info(ei).length for ei in boundary_edges)
     grown = _free_length(Shell(out)) - _free_length(shell)
     if grown > 0.5 * c_len + 10.0 * tolerance:
-        raise GeometryError(f"the wrinkled patch did not sew to the shell: {grown:.1f} mm of new free boundary "
-                            f"(C is {c_len:.1f} mm long)")
+        raise GeometryError(
+            f"the wrinkled patch did not sew to the shell: {grown:.1f} mm of new free boundary "
+            f"(C is {c_len:.1f} mm long)"
+        )
     return out, len(inside)

@@ -107,8 +107,10 @@ def cell_areas(P: np.ndarray) -> np.ndarray:
     """Areas (mm²) of the (a-1, b-1) cells of an (a, b, 3) grid of points, each cell split
     into two triangles."""
     p00, p10, p01, p11 = P[:-1, :-1], P[1:, :-1], P[:-1, 1:], P[1:, 1:]
-    return 0.5 * (np.linalg.norm(np.cross(p10 - p00, p11 - p00), axis=-1)
-                  + np.linalg.norm(np.cross(p11 - p00, p01 - p00), axis=-1))
+    return 0.5 * (
+        np.linalg.norm(np.cross(p10 - p00, p11 - p00), axis=-1)
+        + np.linalg.norm(np.cross(p11 - p00, p01 - p00), axis=-1)
+    )
 
 
 def _grid_quadrature(P: np.ndarray, K: np.ndarray):
@@ -128,14 +130,18 @@ def strips_from_fan(fan, frames, strips: int, sub: int, extent: float, samples_t
     closed = bool(b.closed)
     nside = strips * sub + (0 if closed else 1)
     if sub < 2 or sub % 2 or samples_t < 3 or samples_t % 2 == 0:
-        raise ParameterError(f"need an even sub >= 2 and an odd samples_t >= 3 (Richardson halving), got {sub}, {samples_t}")
+        raise ParameterError(
+            f"need an even sub >= 2 and an odd samples_t >= 3 (Richardson halving), got {sub}, {samples_t}"
+        )
     if len(fan) != nside:
         raise ParameterError(f"the fan has {len(fan)} geodesics, expected {nside}")
     short = [g.length for g in fan if g.length < extent - 1e-9]
     if short:
-        raise GeometryError(f"{len(short)} geodesic(s) of the strips reach a free boundary before the extent "
-                            f"{extent:g} mm (the shortest at {min(short):.2f} mm): the strips are not four-sided; "
-                            f"use extent <= {np.floor(min(short) * 10) / 10:g} mm")
+        raise GeometryError(
+            f"{len(short)} geodesic(s) of the strips reach a free boundary before the extent "
+            f"{extent:g} mm (the shortest at {min(short):.2f} mm): the strips are not four-sided; "
+            f"use extent <= {np.floor(min(short) * 10) / 10:g} mm"
+        )
     # orientation: +1 when the geodesics leave C to its left (N . (T x d) > 0)
     sigma = np.sign(np.sum(np.sum(np.cross(frames.tangent, frames.direction) * frames.normal, axis=1)))
     ends = np.array([g.points[-1] for g in fan])
@@ -149,7 +155,7 @@ def strips_from_fan(fan, frames, strips: int, sub: int, extent: float, samples_t
     idx_all = np.arange(strips * sub + 1) % nside if closed else np.arange(nside)
     out = {k: np.empty(strips) for k in ("K", "Kq", "Ka", "LG", "LO", "A")}
     for k in range(strips):
-        idx = idx_all[k * sub: (k + 1) * sub + 1]
+        idx = idx_all[k * sub : (k + 1) * sub + 1]
         cp, cn = frames.point[idx], frames.normal[idx]
         op, on = ends[idx], end_n[idx]
         d0 = frames.direction[idx[[0, -1]]]
