@@ -104,6 +104,7 @@ def _zmin_faces(path, face=None):
     return box.CornerMin().Z(), len(faces_of(shape))
 
 
+@pytest.mark.quick
 def test_toy_operator_params_from_its_signature(toy):
     p = toy.params
     assert list(p) == ["faces", "amplitude", "keep_all", "note"]
@@ -196,6 +197,7 @@ def test_toy_operator_in_a_job_file(toy, tmp_path):
         load_jobs(tmp_path / "bad3.toml")
 
 
+@pytest.mark.quick
 def test_toy_operator_on_the_workplane(toy):
     import cadquery as cq
 
