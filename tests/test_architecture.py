@@ -365,3 +365,92 @@ def test_ruff_lint_and_format_are_clean():
     for args in (["check", "."], ["format", "--check", "."]):
         r = subprocess.run([ruff, *args], cwd=root, capture_output=True, text=True)
         assert r.returncode == 0, r.stdout + r.stderr
+
+
+# ------------------------------------------------------------------------ type hints
+
+
+def _public_functions(namespace, names):
+    """``(name, function)`` of the public API: the functions among ``names`` and the public
+    methods (defined in the class itself, no leading ``_``) of the classes among them."""
+    import inspect
+
+    for n in names:
+        o = getattr(namespace, n)
+        if inspect.isfunction(o):
+            yield n, o
+        elif inspect.isclass(o):
+            for k, v in vars(o).items():
+                if inspect.isfunction(v) and not k.startswith("_"):
+                    yield f"{n}.{k}", v
+
+
+def _unannotated(namespace, names):
+    """Names of the public functions lacking an annotation on a parameter (but ``self``/``cls``,
+    ``*args`` and ``**kwargs``) or on the return."""
+    import inspect
+
+    out = []
+    for name, f in _public_functions(namespace, names):
+        sig = inspect.signature(f)
+        params = [
+            p
+            for p in sig.parameters.values()
+            if p.name not in ("self", "cls") and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)
+        ]
+        if any(p.annotation is inspect.Parameter.empty for p in params) or sig.return_annotation is sig.empty:
+            out.append(name)
+    return out
+
+
+@pytest.mark.quick
+def test_annotation_finder_finds_missing_hints():
+    """The finder itself, on a made-up namespace: a bare parameter, a missing return and an
+    unannotated public method are found; self, ``*args``, ``**kwargs`` and private methods are not required."""
+    import types
+
+    def full(a: int, *args, b: str = "x", **kw) -> None: ...
+
+    def bare(a, b: int) -> int: ...
+
+    def no_return(a: int): ...
+
+    class K:
+        def good(self, x: float) -> float: ...
+
+        def bad(self, x) -> float: ...
+
+        def _private(self, x): ...
+
+    ns = types.SimpleNamespace(full=full, bare=bare, no_return=no_return, K=K, N=3)
+    assert _unannotated(ns, ["full", "bare", "no_return", "K", "N"]) == ["bare", "no_return", "K.bad"]
+
+
+@pytest.mark.quick
+def test_public_api_is_fully_annotated():
+    """Every function and public method that ``wrinkle_cq.__all__`` exports has a full annotation
+    (issue 27), and every annotation names something its module defines or imports (at the top
+    or under ``TYPE_CHECKING``; annotations are never evaluated at import)."""
+    import inspect
+    import sys
+
+    import wrinkle_cq
+
+    missing = _unannotated(wrinkle_cq, wrinkle_cq.__all__)
+    assert not missing, "public API without full type hints:\n" + "\n".join(missing)
+    spaces: dict = {}
+    unresolved = []
+    for name, f in _public_functions(wrinkle_cq, wrinkle_cq.__all__):
+        if f.__module__ not in spaces:
+            mod = sys.modules[f.__module__]
+            ns = dict(vars(mod))
+            for node in ast.parse(inspect.getsource(mod)).body:
+                if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+                    exec(compile(ast.Module(node.body, []), mod.__file__, "exec"), ns)
+            spaces[f.__module__] = ns
+        for k, a in f.__annotations__.items():
+            try:
+                eval(a, spaces[f.__module__]) if isinstance(a, str) else a
+            except Exception as e:  # any failure to evaluate is the finding
+                unresolved.append(f"{name} {k}: {a!r} ({e})")
+    assert not unresolved, "annotations that do not resolve:\n" + "\n".join(unresolved)

@@ -17,6 +17,7 @@ import json
 import os
 import signal
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 from ..errors import ParameterError, WrinkleError
@@ -311,7 +312,7 @@ def run_batch(
     timeout: float | None = None,
     skip_existing: bool = False,
     progress: bool = True,
-    on_result=None,
+    on_result: Callable[[JobResult], object] | None = None,
 ) -> list[JobResult]:
     """Run the jobs on ``workers`` processes (default: the machine's cores); see the module
     docstring. Returns one :class:`JobResult` per job, in job order."""

@@ -416,7 +416,7 @@ def _check_no_overlap(src: Path, jobs: list) -> None:
                 written[t] = jb.name
 
 
-def load_jobs(path) -> list[Job]:
+def load_jobs(path: str | os.PathLike) -> list[Job]:
     """Parse and validate a job file; every job expanded to one (input, output) pair. Paths are
     compared by identity (wrinkle_cq.io.paths.identity: any spelling, symlinks, hard links)."""
     src = Path(path)

@@ -9,9 +9,12 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 STOP_LENGTH = "length"
 STOP_FREE = "free-boundary"
@@ -49,13 +52,13 @@ class Geodesic:
     def end(self) -> np.ndarray:
         return self.points[-1]
 
-    def normals_at(self, s) -> np.ndarray:
+    def normals_at(self, s: ArrayLike) -> np.ndarray:
         """Unit normals at arc lengths ``s`` (linear between steps, renormalised)."""
         s = np.clip(np.atleast_1d(np.asarray(s, dtype=float)), 0.0, self.length)
         n = np.column_stack([np.interp(s, self.arclength, self.normals[:, c]) for c in range(3)])
         return n / np.maximum(np.linalg.norm(n, axis=1), 1e-300)[:, None]
 
-    def at(self, s) -> tuple[np.ndarray, np.ndarray]:
+    def at(self, s: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """Points and unit tangents at arc lengths ``s`` (cubic Hermite between steps; clipped
         to the traced length)."""
         s = np.clip(np.atleast_1d(np.asarray(s, dtype=float)), 0.0, self.length)

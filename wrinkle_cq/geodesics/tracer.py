@@ -34,7 +34,7 @@ the same algorithm) on the others and while the kernel compiles; :func:`geodesic
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -50,6 +50,9 @@ from .lockstep import Lockstep
 from .pack import edge_side_object, shell_arrays
 from .poles import hop, shell_poles
 from .seams import cross_edge
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 
 class Tracer(Lockstep):
@@ -251,10 +254,10 @@ def project_to_shell(shell: Shell, point, max_distance: float = 1.0):
 
 
 def geodesic(
-    shape,
-    start,
-    direction,
-    length,
+    shape: Any,
+    start: ArrayLike,
+    direction: ArrayLike,
+    length: float,
     method: str = "rk",
     *,
     tol: float = TOL,
@@ -295,9 +298,9 @@ def geodesic(
 
 
 def geodesic_fan(
-    shape,
+    shape: Any,
     edges: Sequence[Any],
-    length,
+    length: float,
     count: int = 64,
     side: str = "auto",
     *,

@@ -15,9 +15,9 @@ Conventions (DESIGN.md)
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 from OCP.BRepAdaptor import BRepAdaptor_Curve
@@ -28,6 +28,9 @@ from ..errors import GeometryError, ParameterError, ShapeError
 from .curve_eval import CurveEvaluator
 from .curves import is_loop, wire_points
 from .shell import EdgeChain, Shell, nearest_on_shell
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 SIDES = ("auto", "left", "right")
 TOL = 1e-12  # relative tolerance of OCCT's arc-length integration where it is used
@@ -89,10 +92,10 @@ class BoundaryCurve(Protocol):
     def equispaced(self, count: int) -> np.ndarray:
         """``count`` equispaced arc lengths (mm) on C (:func:`equispaced`)."""
 
-    def sample(self, s) -> BoundarySample:
+    def sample(self, s: ArrayLike) -> BoundarySample:
         """Points and unit tangents of C at arc lengths ``s``."""
 
-    def start_frames(self, s, side: str = ...) -> StartFrame:
+    def start_frames(self, s: ArrayLike, side: str = ...) -> StartFrame:
         """Where geodesics orthogonal to C start at ``s``, towards ``side``."""
 
 
@@ -207,7 +210,7 @@ class Boundary:
                 out.append((self.shell.vertex_point(vi), self.chain.edges[a], e, ang))
         return out
 
-    def check_smooth(self, names=None) -> None:
+    def check_smooth(self, names: Mapping[int, int] | None = None) -> None:
         """Raise :class:`GeometryError` at C's first corner (:meth:`corners`), naming its vertex,
         its two edges (``names`` maps them to the input's indices) and the angle."""
         corners = self.corners()
@@ -235,7 +238,7 @@ class Boundary:
         k = np.clip(np.searchsorted(self.offsets, s, side="right") - 1, 0, len(self.lengths) - 1)
         return s, k
 
-    def sample(self, s) -> BoundarySample:
+    def sample(self, s: ArrayLike) -> BoundarySample:
         """Points and unit tangents of C at arc lengths ``s``: each edge's arc length inverted
         by :class:`ArcLength` (vectorised; ``GCPnts_AbscissaPoint`` per point for curve kinds
         without a closed form, and in :meth:`sample_reference`)."""
@@ -257,7 +260,7 @@ class Boundary:
         edge = np.array([self.chain.edges[i] for i in k])
         return BoundarySample(s, pts, tans, k, edge, ts)
 
-    def sample_reference(self, s) -> BoundarySample:
+    def sample_reference(self, s: ArrayLike) -> BoundarySample:
         """:meth:`sample` by ``GCPnts_AbscissaPoint`` at tolerance 1e-12, one OCP call per point
         (the reference; OCCT's default tolerance is off by up to 1e-4 mm on rational arcs)."""
         s, k = self._arc_lengths(s)
@@ -308,7 +311,7 @@ class Boundary:
         into = sgn[:, None] * (nuv[:, :1] * smp.su + nuv[:, 1:] * smp.sv)
         return uv, into, smp.normal
 
-    def start_frames(self, s, side: str = "auto") -> StartFrame:
+    def start_frames(self, s: ArrayLike, side: str = "auto") -> StartFrame:
         """Start face, uv and direction of geodesics leaving C at ``s`` into ``side``."""
         if side not in SIDES:
             raise ParameterError(f"side must be one of {', '.join(SIDES)}, got {side!r}")
@@ -419,7 +422,7 @@ class ProjectedBoundary:
         """``count`` arc lengths, equispaced (:func:`equispaced`)."""
         return equispaced(self.length, self.closed, count)
 
-    def sample(self, s) -> BoundarySample:
+    def sample(self, s: ArrayLike) -> BoundarySample:
         """Points (on the shell) and unit tangents of C at arc lengths ``s``; ``edge`` holds the
         face each point lies on."""
         return self._on_shell(s)[0]
@@ -440,7 +443,7 @@ class ProjectedBoundary:
             uv,
         )
 
-    def start_frames(self, s, side: str = "left") -> StartFrame:
+    def start_frames(self, s: ArrayLike, side: str = "left") -> StartFrame:
         if side not in ("left", "right"):
             raise ParameterError("a projected curve lies inside the surface: choose side='left' or 'right'")
         b, faces, uv = self._on_shell(s)

@@ -33,6 +33,7 @@ from ..validation import check_near_model, unit_vector
 from .topology import as_topods, edges_of
 
 if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
     from OCP.TopoDS import TopoDS_Edge, TopoDS_Wire
 
 POINT_TOL = 1e-6  # mm: consecutive points closer than this are one point
@@ -67,7 +68,7 @@ class Edges(list):
 class GivenCurve:
     """A way of giving C as a curve to put onto the shell (not edges of it)."""
 
-    def wire(self, shape) -> TopoDS_Wire:
+    def wire(self, shape: Any) -> TopoDS_Wire:
         """C as one OCCT wire, near ``shape``."""
         raise NotImplementedError
 
@@ -96,7 +97,7 @@ class Section(GivenCurve):
         object.__setattr__(self, "point", tuple(map(float, p)))
         object.__setattr__(self, "normal", unit_vector("section normal", self.normal))
 
-    def wire(self, shape) -> TopoDS_Wire:
+    def wire(self, shape: Any) -> TopoDS_Wire:
         """The loop nearest the point (which must lie near the model: :data:`~wrinkle_cq.validation.FAR`)."""
         check_near_model("section point", self.point, model_box(shape))
         return plane_section(shape, self)
@@ -134,7 +135,7 @@ class Through(GivenCurve):
             raise ParameterError("through points must be a list of finite X,Y,Z triples")
         object.__setattr__(self, "points", tuple(map(tuple, pts.tolist())))
 
-    def wire(self, shape) -> TopoDS_Wire:
+    def wire(self, shape: Any) -> TopoDS_Wire:
         """The spline (its points must lie near the model: :data:`~wrinkle_cq.validation.FAR`)."""
         box = model_box(shape)
         for p in self.points:
@@ -161,7 +162,7 @@ class CurveShape(GivenCurve):
 
     shape: Any
 
-    def wire(self, shape) -> TopoDS_Wire:
+    def wire(self, shape: Any) -> TopoDS_Wire:
         return as_wire(self.shape)
 
     def edge_of(self, shell) -> bool:
@@ -234,7 +235,7 @@ def interpolate(points, closed: bool = False, tol: float = 1e-9, error=None):
     return it.Curve()
 
 
-def spline_through(points) -> TopoDS_Edge:
+def spline_through(points: ArrayLike) -> TopoDS_Edge:
     """The C2 cubic interpolating ``points`` (:func:`interpolate`; periodic when the first and
     the last point coincide within 1e-3 mm). Repeated points are dropped."""
     from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge

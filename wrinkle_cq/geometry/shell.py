@@ -19,7 +19,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from OCP.BRep import BRep_Tool
@@ -35,6 +35,10 @@ from OCP.TopTools import TopTools_IndexedDataMapOfShapeListOfShape, TopTools_Ind
 from ..errors import IndexOutOfRangeError, ShapeError
 from .surface import FaceSurface
 from .topology import as_topods, faces_of, list_items, make_compound
+
+if TYPE_CHECKING:
+    from OCP.Geom2d import Geom2d_Curve
+    from OCP.TopAbs import TopAbs_Orientation
 
 
 def _xyz(p) -> np.ndarray:
@@ -121,21 +125,21 @@ class Shell:
     def n_edges(self) -> int:
         return len(self.edges)
 
-    def face_index(self, face) -> int:
+    def face_index(self, face: Any) -> int:
         """Index of a face of this shell (raises :class:`ShapeError` for a foreign face)."""
         i = self._fmap.FindIndex(getattr(face, "wrapped", face))
         if i == 0:
             raise ShapeError("the face does not belong to this shape")
         return i - 1
 
-    def edge_index(self, edge) -> int:
+    def edge_index(self, edge: Any) -> int:
         """Index of an edge of this shell (raises :class:`ShapeError` for a foreign edge)."""
         i = self.find_edge(edge)
         if i is None:
             raise ShapeError("the edge does not belong to this shape")
         return i
 
-    def find_edge(self, edge) -> int | None:
+    def find_edge(self, edge: Any) -> int | None:
         """Index of an edge of this shell, or None for an edge that is not one of them."""
         i = self._emap.FindIndex(getattr(edge, "wrapped", edge))
         return i - 1 if i else None
@@ -207,7 +211,7 @@ class Shell:
             groups.setdefault(find(fi), []).append(fi)
         return sorted(groups.values(), key=lambda g: g[0])
 
-    def component_of(self, faces) -> list[int]:
+    def component_of(self, faces: Iterable[int]) -> list[int]:
         """The component (sorted face indices) holding all of ``faces``; raises
         :class:`ShapeError` when they lie in different components."""
         faces = sorted(set(int(f) for f in faces))
@@ -219,7 +223,7 @@ class Shell:
                 return comp
         raise ShapeError(f"face {faces[0]} is not in this shape")
 
-    def subshell(self, faces) -> Shell:
+    def subshell(self, faces: Iterable[int]) -> Shell:
         """A :class:`Shell` of some of the faces (the same ``TopoDS`` faces and edges, in a
         compound, in the order given): e.g. one component of a file with several bodies."""
         return Shell(make_compound([self.faces[self.check_face(f)] for f in faces]))
@@ -234,7 +238,9 @@ class Shell:
             return [fi]
         return [f for f in fl if f != fi]
 
-    def pcurve(self, ei: int, fi: int, orientation=None):
+    def pcurve(
+        self, ei: int, fi: int, orientation: TopAbs_Orientation | None = None
+    ) -> tuple[Geom2d_Curve, float, float]:
         """``(Geom2d_Curve, first, last)`` of edge ``ei`` on face ``fi``.
 
         For a seam edge the two pcurves differ; ``orientation`` (``TopAbs_FORWARD``
@@ -250,7 +256,7 @@ class Shell:
         first, last = BRep_Tool.Range_s(e, f)
         return c, first, last
 
-    def interior_side(self, ei: int, fi: int, orientation=None) -> float:
+    def interior_side(self, ei: int, fi: int, orientation: TopAbs_Orientation | None = None) -> float:
         """+1 if face ``fi`` lies on the left of the edge's pcurve (in uv, as returned by
         :meth:`pcurve` with the same ``orientation``), -1 if on the right.
 

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from math import comb
+from typing import TYPE_CHECKING
 
 import numpy as np
 from OCP.BRep import BRep_Tool
@@ -40,7 +41,7 @@ from OCP.GeomAdaptor import GeomAdaptor_Surface
 from OCP.GeomConvert import GeomConvert
 from OCP.gp import gp_Pnt, gp_Vec
 from OCP.TopAbs import TopAbs_REVERSED
-from OCP.TopoDS import TopoDS, TopoDS_Face
+from OCP.TopoDS import TopoDS, TopoDS_Edge, TopoDS_Face
 
 from ..errors import GeometryError, ShapeError
 from . import differential as dg
@@ -48,6 +49,9 @@ from .curve_eval import CurveEvaluator, axes, trig_derivs, xyz
 from .nurbs import BSplineSurfaceData
 from .projection import Projection, SeedGrid, project
 from .trim import Trim
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 #: Short, user-facing names of OCCT surface kinds (``FaceSurface.type_name``).
 SURFACE_TYPE_NAMES = {
@@ -437,18 +441,27 @@ class FaceSurface:
 
     # -- raw derivatives ---------------------------------------------------------
 
-    def derivatives(self, u, v, nder: int = 2, uside=1, vside=1, uspan=None, vspan=None) -> np.ndarray:
+    def derivatives(
+        self,
+        u: ArrayLike,
+        v: ArrayLike,
+        nder: int = 2,
+        uside: int = 1,
+        vside: int = 1,
+        uspan: np.ndarray | None = None,
+        vspan: np.ndarray | None = None,
+    ) -> np.ndarray:
         """``D[i, j] = d^(i+j)S/du^i dv^j`` (i + j <= nder), shape (nder+1, nder+1, n, 3), mm.
 
         For B-spline faces ``uspan``/``vspan`` may force the knot span (see
         :meth:`wrinkle_cq.geometry.nurbs.BSplineSurfaceData.derivatives`)."""
         return self.evaluator.derivatives(u, v, nder, uside, vside, uspan, vspan)
 
-    def reference_derivatives(self, u, v, nder: int = 2) -> np.ndarray:
+    def reference_derivatives(self, u: ArrayLike, v: ArrayLike, nder: int = 2) -> np.ndarray:
         """Same as :meth:`derivatives` by the per-point ``BRepAdaptor_Surface.D2`` path."""
         return SurfaceEvaluator.reference(BRepAdaptor_Surface(self.face), u, v, nder)
 
-    def point(self, u, v) -> np.ndarray:
+    def point(self, u: ArrayLike, v: ArrayLike) -> np.ndarray:
         """Points S(u, v), shape (n, 3) mm."""
         return self.derivatives(u, v, 0)[0, 0]
 
@@ -461,7 +474,7 @@ class FaceSurface:
         um, vm = 0.5 * (u0 + u1), 0.5 * (v0 + v1)
         return u + np.where(um >= u, du, -du), v + np.where(vm >= v, dv, -dv)
 
-    def sample(self, u, v, uside=1, vside=1) -> SurfaceSample:
+    def sample(self, u: ArrayLike, v: ArrayLike, uside: int = 1, vside: int = 1) -> SurfaceSample:
         """All first- and second-order quantities at (u, v); see :class:`SurfaceSample`.
 
         At degenerate points (``|Su x Sv| = 0``: poles, collapsed edges) the
@@ -513,25 +526,25 @@ class FaceSurface:
         gam = dg.christoffel(su_s, sv_s, suu, suv, svv)
         return SurfaceSample(P, su, sv, suu, suv, svv, n, E, F, G, L, M, N, K, H, gam, singular)
 
-    def normal(self, u, v) -> np.ndarray:
+    def normal(self, u: ArrayLike, v: ArrayLike) -> np.ndarray:
         """Unit normals (n, 3), oriented by the face (see module docstring)."""
         return self.sample(u, v).normal
 
-    def gaussian_curvature(self, u, v) -> np.ndarray:
+    def gaussian_curvature(self, u: ArrayLike, v: ArrayLike) -> np.ndarray:
         """Gaussian curvature K (n,), 1/mm^2."""
         return self.sample(u, v).K
 
-    def mean_curvature(self, u, v) -> np.ndarray:
+    def mean_curvature(self, u: ArrayLike, v: ArrayLike) -> np.ndarray:
         """Mean curvature H (n,), 1/mm, positive where the face bends towards its normal."""
         return self.sample(u, v).H
 
     # -- trim (:class:`~wrinkle_cq.geometry.trim.Trim`) ----------------------------------------
 
-    def wrap_uv(self, u, v) -> tuple[np.ndarray, np.ndarray]:
+    def wrap_uv(self, u: ArrayLike, v: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """Bring u, v of periodic surfaces into the face's own period (starting at its uv bounds)."""
         return self.trim.wrap_uv(u, v)
 
-    def inside(self, u, v, tol: float = 1e-9, wrap: bool = True) -> np.ndarray:
+    def inside(self, u: ArrayLike, v: ArrayLike, tol: float = 1e-9, wrap: bool = True) -> np.ndarray:
         """True where (u, v) lies inside the face's trim (boundary included); see
         :meth:`Trim.inside <wrinkle_cq.geometry.trim.Trim.inside>`."""
         return self.trim.inside(u, v, tol, wrap)
@@ -540,12 +553,14 @@ class FaceSurface:
         """The face's wires as closed uv polygons (each (m, 2)), from the edges' pcurves."""
         return self.trim.polygons(samples_per_edge)
 
-    def boundary_segments(self, samples_per_edge: int = 64):
+    def boundary_segments(
+        self, samples_per_edge: int = 64
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[TopoDS_Edge]]:
         """The face boundary as uv chords tagged with their edge; see
         :meth:`Trim.segments <wrinkle_cq.geometry.trim.Trim.segments>`."""
         return self.trim.segments(samples_per_edge)
 
-    def boundary_distance(self, u, v) -> np.ndarray:
+    def boundary_distance(self, u: ArrayLike, v: ArrayLike) -> np.ndarray:
         """Distance in uv from (u, v) to the nearest boundary polygon chord (after wrapping)."""
         return self.trim.distance(u, v)
 
@@ -562,7 +577,13 @@ class FaceSurface:
     # -- projection (:func:`~wrinkle_cq.geometry.projection.project`) ----------------------------
 
     def project(
-        self, points, uv_guess=None, *, tol: float = 1e-10, max_iter: int = 60, classify: bool = True
+        self,
+        points: ArrayLike,
+        uv_guess: ArrayLike | None = None,
+        *,
+        tol: float = 1e-10,
+        max_iter: int = 60,
+        classify: bool = True,
     ) -> Projection:
         """Closest points on the (untrimmed) face surface to 3D ``points`` (n, 3) mm, by Newton from
         ``uv_guess`` or from the nearest point of a sampled uv grid; see

@@ -8,7 +8,7 @@ means the same thing everywhere. :func:`as_topods` unwraps CadQuery, build123d a
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from OCP.BRep import BRep_Builder
 from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE
@@ -17,6 +17,9 @@ from OCP.TopoDS import TopoDS, TopoDS_Compound, TopoDS_Edge, TopoDS_Face, TopoDS
 from OCP.TopTools import TopTools_IndexedMapOfShape
 
 from ..errors import ShapeError
+
+if TYPE_CHECKING:
+    import cadquery as cq
 
 # --------------------------------------------------------------------------- shapes
 
@@ -57,7 +60,7 @@ def make_compound(shapes) -> TopoDS_Shape:
     return comp
 
 
-def to_cq(shape: Any):
+def to_cq(shape: Any) -> cq.Shape:
     """The matching CadQuery ``Shape`` subclass of a raw ``TopoDS_Shape`` (a CadQuery shape is
     returned as it is; a Workplane or build123d shape gives its ``TopoDS_Shape``'s)."""
     import cadquery as cq

@@ -46,7 +46,9 @@ against each other, so they stay together (about 1000 lines).
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -990,7 +992,7 @@ def _input_objects(model, out, scale: float) -> None:
         out.Objects.Add(geo, obj.Attributes)
 
 
-def write_3dm(shape, path, input_path=None) -> Path:
+def write_3dm(shape: Any, path: str | os.PathLike, input_path: str | os.PathLike | None = None) -> Path:
     """Write ``shape``'s faces to a Rhino ``.3dm`` (mm, a version 7 file), atomically.
 
     Every face is written, trimmed or not, as a Rhino Brep face (:mod:`wrinkle_cq.io.opennurbs`):

@@ -131,7 +131,7 @@ class CurveFile(GivenCurve):
 
     path: str
 
-    def wire(self, shape=None) -> TopoDS_Wire:
+    def wire(self, shape: Any = None) -> TopoDS_Wire:
         return read_curve(self.path)
 
     def describe(self) -> dict:
@@ -155,7 +155,7 @@ class CurveFile(GivenCurve):
         return cls(d["curve"])
 
 
-def read_curve(path) -> TopoDS_Wire:
+def read_curve(path: str | os.PathLike) -> TopoDS_Wire:
     """The curve in a STEP, IGES or BREP file (its edges chained into one wire, mm).
 
     Raises :class:`~wrinkle_cq.errors.InputFileError` for a file that cannot be read, holds no

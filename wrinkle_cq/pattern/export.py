@@ -8,6 +8,7 @@ ezdxf and matplotlib are loaded when a file is written.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -88,7 +89,7 @@ class Pattern(Viewable):
         """(m, 2) singular values σ1 >= σ2 of each triangle's flattening map."""
         return triangle_stretch(self.points3d, self.flat, self.triangles)
 
-    def dxf(self, path) -> Path:
+    def dxf(self, path: str | os.PathLike) -> Path:
         """Write the pattern as DXF (mm, ``$INSUNITS`` = 4): closed ``LWPOLYLINE`` outlines on
         layer ``OUTLINE``, reference lines on layer ``REFERENCE``; atomically."""
         import ezdxf
@@ -104,7 +105,7 @@ class Pattern(Viewable):
             msp.add_lwpolyline([tuple(map(float, p)) for p in line], close=False, dxfattribs={"layer": "REFERENCE"})
         return write_atomic(path, lambda tmp: doc.saveas(tmp), check=check_tail(b"EOF"))
 
-    def image(self, path, title: str = "") -> Path:
+    def image(self, path: str | os.PathLike, title: str = "") -> Path:
         """SVG or PNG (by the suffix) of the pattern with the per-triangle area stretch
         ``σ1 σ2 - 1`` as a colour map (matplotlib, off-screen); atomically."""
         import matplotlib

@@ -119,7 +119,7 @@ MIN_DEFLECTION = 1e-5  # the finest deflection, relative to the faces' bounding-
 
 
 def flatten(
-    shape,
+    shape: Any,
     faces: Sequence[int] | None = None,
     *,
     deflection: float | None = None,

@@ -42,6 +42,7 @@ layers ``INSIDE``, ``OUTSIDE``, ``MEAN``, ``CENTRE``; SVG/PNG with the stretch m
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -124,7 +125,7 @@ class Forme(Viewable):
         mean = f"; mean forme {r['mean']['area']:.0f} mm²" if "mean" in r and "area" in r["mean"] else ""
         return f"Forme({halves}{mean})"
 
-    def dxf(self, path) -> Path:
+    def dxf(self, path: str | os.PathLike) -> Path:
         """DXF (mm, ``$INSUNITS`` = 4): closed ``LWPOLYLINE`` outlines on layers ``INSIDE``,
         ``OUTSIDE`` and ``MEAN``, the centre-line edges on ``CENTRE``; atomically."""
         import ezdxf
@@ -142,7 +143,7 @@ class Forme(Viewable):
         msp.add_lwpolyline([tuple(map(float, p)) for p in self.mean], close=True, dxfattribs={"layer": "MEAN"})
         return write_atomic(path, lambda tmp: doc.saveas(tmp), check=check_tail(b"EOF"))
 
-    def image(self, path) -> Path:
+    def image(self, path: str | os.PathLike) -> Path:
         """SVG or PNG (by suffix): each half's area stretch ``σ1 σ2 - 1`` as a colour map, with
         the mean forme's outline over both; atomically."""
         import matplotlib
@@ -491,7 +492,7 @@ def _where(P, T, lerr, back, toe, up) -> dict:
 
 
 def forme(
-    shape,
+    shape: Any,
     faces: Sequence[int] | None = None,
     *,
     centre: Any = None,

@@ -28,12 +28,16 @@ with E the complete elliptic integral of the second kind in the parameter conven
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.optimize import brentq
 from scipy.special import ellipe
 
 from ..errors import ParameterError
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 SOLVERS = ("dp", "milp", "anneal")
 
@@ -71,7 +75,9 @@ def segment_cost(K, LG, LO, beta, i, j) -> float:
     return float(beta * np.sum(K[i : j + 1]) * (np.sum(LG[i : j + 1]) + np.sum(LO[i : j + 1])))
 
 
-def pave(K, LG, LO, beta: float, threshold: float, solver: str = "dp", *, seed: int = 0) -> Paving:
+def pave(
+    K: ArrayLike, LG: ArrayLike, LO: ArrayLike, beta: float, threshold: float, solver: str = "dp", *, seed: int = 0
+) -> Paving:
     """Least-cost partition of the strips into pavings (see the module docstring)."""
     K, LG, LO = _inputs(K, LG, LO, float(beta), float(threshold))
     if solver not in SOLVERS:

@@ -89,7 +89,7 @@ class Imprint:
             "notes": list(self.notes),
         }
 
-    def start_offset(self, b) -> float:
+    def start_offset(self, b: BoundaryCurve) -> float:
         """Arc length (mm) on the boundary ``b`` of the point where the given curve starts: the
         imprinted chain of a loop starts wherever the splitter put its vertex (a face's seam),
         the wave must start where the user's curve does. Nearest of samples every <= 0.5 mm,
@@ -121,7 +121,7 @@ def _project(shape, wire, max_distance: float):
     return edges
 
 
-def imprint(shell, wire, max_distance: float = 1.0, extent: float | None = None) -> Imprint:
+def imprint(shell: Shell, wire: TopoDS_Wire, max_distance: float = 1.0, extent: float | None = None) -> Imprint:
     """C (``wire``, mm) projected onto ``shell`` and imprinted into it (module docstring);
     ``extent`` (mm): pull oblique ends on the free boundary back (step 4; None: leave them).
 

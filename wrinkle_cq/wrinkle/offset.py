@@ -20,13 +20,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge, BRepBuilderAPI_MakeWire
 
 from ..errors import GeometryError, ParameterError
-from ..geodesics.fan import fold_distance
+from ..geodesics.fan import Fan, fold_distance
 from ..geodesics.tracer import Tracer
 from ..geometry.boundary import Boundary
 from ..geometry.curve_eval import CurveEvaluator
@@ -34,6 +34,9 @@ from ..geometry.curves import interpolate
 from ..geometry.shell import Shell
 from ..validation import check_length
 from .imprint import boundary_on
+
+if TYPE_CHECKING:
+    import cadquery as cq
 
 OFFSET_ACCURACY = 1e-4  # mm: the offset's end points are refined until a cubic through them is this close
 MAX_REFINEMENTS = 8  # halvings of an interval of C at most (1/256 of the first spacing)
@@ -155,14 +158,14 @@ def _off_seam_start(shell, face: int, uv: np.ndarray) -> int:
 
 
 def geodesic_offset_curve(
-    shape,
+    shape: Any,
     edges: Sequence[Any],
-    distance,
+    distance: float,
     side: str = "auto",
     *,
     spacing: float = 1.0,
     tol: float = 1e-9,
-    fan=None,
+    fan: Fan | None = None,
     curve_tolerance: float = 1.0,
     accuracy: float = OFFSET_ACCURACY,
 ) -> OffsetCurve:
@@ -288,7 +291,7 @@ def geodesic_offset_curve(
     return OffsetCurve(wire, edges_out, pts, faces, s, float(length), d, side, dev, fold)
 
 
-def geodesic_offset(shape, edges: Sequence[Any], distance, side: str = "auto", **kw):
+def geodesic_offset(shape: Any, edges: Sequence[Any], distance: float, side: str = "auto", **kw: Any) -> cq.Wire:
     """The geodesic offset curve of an edge chain as a CadQuery ``Wire`` lying on the shell
     (B-spline edges, split per face where it crosses seams); see :func:`geodesic_offset_curve`."""
     return geodesic_offset_curve(shape, edges, distance, side, **kw).wire

@@ -15,6 +15,7 @@ lists them to split (the energy operator's material model and report as their ow
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import numpy as np
 
@@ -80,11 +81,11 @@ def _refined_build(setup, wave, N: int, M: int, opts: FitOptions, log: Log):
 
 
 def parametric_wrinkle(
-    shape,
-    edges,
-    amplitude,
-    extent,
-    count,
+    shape: Any,
+    edges: Any,
+    amplitude: float,
+    extent: float,
+    count: int,
     *,
     side: str = "auto",
     decay: str = "linear",
@@ -246,9 +247,9 @@ def _pavings(paving, Kstar, LG, LO, area, beta: float, sign: str) -> list[dict]:
 
 
 def energy_wrinkle(
-    shape,
-    edges,
-    extent,
+    shape: Any,
+    edges: Any,
+    extent: float,
     strips: int = 30,
     beta: float | None = None,
     threshold: float | None = None,
