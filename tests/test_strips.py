@@ -14,13 +14,14 @@ from OCP.gp import gp_Ax3
 
 import wrinkle_cq as wq
 from wrinkle_cq.geodesics.fan import Fan
-from wrinkle_cq.geodesics.tracer import Tracer, shell_of
+from wrinkle_cq.geodesics.tracer import Tracer
 from wrinkle_cq.geometry.boundary import make_boundary
+from wrinkle_cq.geometry.shell import Shell
 from wrinkle_cq.wrinkle.strips import gauss_bonnet, signed_angle, strips_from_fan
 
 
 def _strips(shape, edges, e, strips, sub, side="auto", M=None):
-    shell = shell_of(shape)
+    shell = Shell.of(shape)
     b = make_boundary(shell, edges)
     s = b.equispaced(strips * sub + (0 if b.closed else 1))
     fr = b.start_frames(s, side)

@@ -37,7 +37,7 @@ def bench_curve() -> list[dict]:
 
     from ..geometry.curves import Section
     from ..geometry.shell import Shell
-    from ..wrinkle.imprint import imprint, resolve
+    from ..wrinkle.imprint import imprint
 
     src = FIXTURES / "shoe_upper.step"
     wq.parametric_wrinkle(wq.read_step(FIXTURES / "sphere_cap.step"), [1], 1.0, 5.0, 4)  # warm the kernels
@@ -46,7 +46,7 @@ def bench_curve() -> list[dict]:
         tmp = Path(tmp)
         # loop: the curve beside its edge chain in the pre-imprinted shell
         shell = Shell(wq.read_step(src).wrapped)
-        imp = imprint(shell, resolve(Section(*LOOP), shell.shape), 1.0, 5.0)
+        imp = imprint(shell, Section(*LOOP).wire(shell.shape), 1.0, 5.0)
         pre = tmp / "upper_with_loop.step"
         wq.write_step(imp.shape, pre)
         pre_shell = Shell(wq.read_step(pre).wrapped)
@@ -75,7 +75,7 @@ def bench_curve() -> list[dict]:
             }
         )
         # vamp: the section beside the same curve on the surface as a wire
-        imp_v = imprint(shell, resolve(Section(*VAMP), shell.shape), 1.0, 8.0)
+        imp_v = imprint(shell, Section(*VAMP).wire(shell.shape), 1.0, 8.0)
         params = (1.5, 8.0, 5)
         t_curve, r_curve = min(
             (_job(src, tmp / "c.step", Section(*VAMP), *params) for _ in range(2)), key=lambda x: x[0]

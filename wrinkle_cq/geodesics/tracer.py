@@ -221,11 +221,6 @@ class Tracer(Lockstep):
 # =============================================================================== public API
 
 
-def shell_of(shape) -> Shell:
-    """:meth:`Shell.of` (kept for its callers)."""
-    return Shell.of(shape)
-
-
 def project_to_shell(shell: Shell, point, max_distance: float = 1.0):
     """Nearest point of the shell (inside a face's trim) to a 3D point: (face, uv, point, distance)."""
     P = np.asarray(point, dtype=float).reshape(1, 3)
@@ -279,7 +274,7 @@ def geodesic(
     -------
     Geodesic, with ``stop`` = ``"length"`` or ``"free-boundary"`` (where it left the shell).
     """
-    shell = shell_of(shape)
+    shell = Shell.of(shape)
     L = check_length(length)
     if L == 0:
         raise ParameterError("length must be > 0 mm: a geodesic of zero length is a point, not a curve")
@@ -315,7 +310,7 @@ def geodesic_fan(
 
     The result also reports the first fold (neighbouring geodesics crossing).
     """
-    shell = shell_of(shape)
+    shell = Shell.of(shape)
     L = check_length(length)
     try:
         count = int(count)

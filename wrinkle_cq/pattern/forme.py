@@ -51,7 +51,6 @@ from typing import Any
 import numpy as np
 
 from ..errors import ParameterError, ShapeError
-from ..geodesics.tracer import shell_of
 from ..geometry.curves import CurveShape, chain_wires, wire_points
 from ..geometry.display import Viewable
 from ..geometry.shell import Shell, chain_points
@@ -221,7 +220,7 @@ def centre_plane(shape, faces: Sequence[int] | None = None) -> tuple[np.ndarray,
     """The centre plane of a last's upper by the rule of the module docstring: ``(point,
     normal)`` (mm), the plane containing up through the back point along the feather line's
     principal axis, normal = unit ``up x axis`` with the axis pointing to the toe."""
-    shell = shape if isinstance(shape, Shell) else shell_of(shape)
+    shell = Shell.of(shape)
     faces = list(range(shell.n_faces)) if faces is None else list(faces)
     return _rule_plane(*_top_and_feather(shell, faces))
 
@@ -345,7 +344,7 @@ def _curve_split(shell: Shell, faces, curve, tolerance: float):
     curve options are, :func:`~wrinkle_cq.wrinkle.imprint.imprint`, its ends on the top and the
     feather lines): the two face sets either side, and points every <= 0.5 mm along the imprinted
     curves (mm)."""
-    cur = shell_of(make_compound([shell.faces[i] for i in faces]))
+    cur = Shell.of(make_compound([shell.faces[i] for i in faces]))
     samples = []
     for w in _curve_wires(curve):
         imp = imprint(cur, w, tolerance)
@@ -533,7 +532,7 @@ def forme(
         shape = shape.topods_shape
     if foot not in FEET:
         raise ParameterError(f"foot must be one of {', '.join(FEET)}, got {foot!r}")
-    shell = shape if isinstance(shape, Shell) else shell_of(shape)
+    shell = Shell.of(shape)
     faces = list(range(shell.n_faces)) if faces is None else [int(f) for f in faces]
     if len(shell.subshell(faces).components) > 1:
         raise ShapeError("the faces hold more than one body: give the upper's faces (faces=[...] / --body NAME)")

@@ -426,10 +426,4 @@ def curve_spec(obj: Any) -> GivenCurve | None:
     )
 
 
-def resolve(spec: GivenCurve, shape) -> TopoDS_Wire:
-    """The wire of a :func:`curve_spec` result on ``shape`` (:meth:`GivenCurve.wire`; kept for
-    its callers)."""
-    return spec.wire(shape)
-
-
-__all__ = ["Imprint", "boundary_on", "curve_spec", "imprint", "resolve"]
+__all__ = ["Imprint", "boundary_on", "curve_spec", "imprint"]
