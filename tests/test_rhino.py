@@ -335,20 +335,19 @@ def _check_topology_kept(shape, path, tables):
     """Read back without sewing (``sew_tolerance=0``), the file keeps the Brep's own topology
     (issue 24, row 16): as many bodies as the shape has, each Rhino edge that two faces use one
     OCCT edge shared by both, the same free edges; valid for BRepCheck."""
-    from collections import Counter
+    from collections import defaultdict
 
     from OCP.BRepCheck import BRepCheck_Analyzer
 
     back = wq.read_model(path, sew_tolerance=0).shape
     mine, theirs = wq.Shell(back), wq.Shell(shape)
     assert BRepCheck_Analyzer(back).IsValid()
-    mated = sum(
-        1
-        for t in tables
-        for trims in [[tr for tr in t.trims if tr.edge >= 0]]
-        for e, n in Counter(tr.edge for tr in trims).items()
-        if n == 2 and len({t.loops[tr.loop].face for tr in trims if tr.edge == e}) == 2
-    )
+    users = defaultdict(list)  # (Brep, Rhino edge) -> the faces of its trims
+    for k, t in enumerate(tables):
+        for tr in t.trims:
+            if tr.edge >= 0:
+                users[k, tr.edge].append(t.loops[tr.loop].face)
+    mated = sum(len(f) == 2 and len(set(f)) == 2 for f in users.values())  # two trims, two faces
     shared = [e for e in range(mine.n_edges) if len(set(mine.edge_info(e).faces)) == 2]
     assert len(shared) == mated
     assert len(mine.components) == len(theirs.components)
