@@ -302,6 +302,7 @@ class _BrepTopology:
 
     def wire(self, li: int, face):
         """Loop ``li`` of ``face`` as a wire of shared edges."""
+        from OCP.BRep import BRep_Tool
         from OCP.gp import gp_Vec2d
         from OCP.TopAbs import TopAbs_FORWARD, TopAbs_REVERSED
         from OCP.TopoDS import TopoDS_Wire
@@ -323,7 +324,7 @@ class _BrepTopology:
             elif tr.edge in self.mated:  # a mated edge's second face: the same edge, this face's pcurve
                 edge, first = self.mated.pop(tr.edge)
                 turned = tr.reversed != first.reversed
-                f0, f1 = _first_range(edge)
+                f0, f1 = BRep_Tool.Range_s(edge)  # (its 3D curve's, from its first face)
                 b.UpdateEdge(edge, _onto(c2, f0, f1, turned), face, _PCURVE_PRECISION)
                 b.Range(edge, face, f0, f1)
                 self.two_pcurves.append((edge, face))
@@ -386,14 +387,6 @@ def _same_parameter(edge, face, samples: int = 33) -> None:
         BRepLib.SameParameter_s(edge, _PCURVE_PRECISION)
     except Standard_Failure:
         ShapeFix_Edge().FixSameParameter(edge)
-
-
-def _first_range(edge) -> tuple[float, float]:
-    """The parameter range of ``edge``'s 3D curve."""
-    from OCP.BRep import BRep_Tool
-
-    r = BRep_Tool.Range_s(edge)
-    return r[0], r[1]
 
 
 def _onto(c2, f0: float, f1: float, turned: bool):
