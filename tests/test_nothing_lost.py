@@ -914,6 +914,35 @@ def test_temporaries_of_a_killed_run_are_removed_by_the_next_run_in_that_folder(
     assert sweep(tmp_path) == [] and write_text(tmp_path / "x.json", "{}").exists()
 
 
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
+def test_a_zombie_or_a_reused_process_id_does_not_keep_a_temporary(tmp_path):
+    """A worker killed with its parent stays a zombie until its new parent (init, or a CI
+    container's PID 1 that may never reap) waits for it; a process id is reused. Neither writes
+    the temporary any more: the sweep removes it."""
+    import hashlib
+
+    from wrinkle_cq.io.paths import sweep
+
+    host = hashlib.sha1(socket.gethostname().encode()).hexdigest()[:8]
+    zombie = subprocess.Popen([sys.executable, "-c", "pass"])  # exits, not waited for: a zombie
+    state = lambda: Path(f"/proc/{zombie.pid}/stat").read_text().rsplit(")", 1)[1].split()[0]  # noqa: E731
+    assert _wait_for(lambda: state() == "Z", 30) is not None
+    sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        of_zombie = tmp_path / f".o.step.wq-{host}-{zombie.pid}-abcd_123.tmp"
+        reused = tmp_path / f".p.step.wq-{host}-{sleeper.pid}-abcd_123.tmp"  # written before it started
+        live = tmp_path / f".q.step.wq-{host}-{sleeper.pid}-abcd_124.tmp"  # written by it, now
+        for f in (of_zombie, reused, live):
+            f.write_bytes(b"partial")
+        os.utime(reused, (time.time() - 3600, time.time() - 3600))
+        assert sorted(sweep(tmp_path)) == sorted([of_zombie.name, reused.name])
+        assert live.exists()
+    finally:
+        sleeper.kill()
+        sleeper.wait()
+        zombie.wait()
+
+
 # ------------------------------------------------------- the output's suffix decides its format
 
 

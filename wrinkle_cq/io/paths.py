@@ -313,29 +313,66 @@ def _host() -> str:
 _OURS = re.compile(r"^\..+\.wq-([0-9a-f]{8})-([0-9]+)-[a-z0-9_]{8}\.tmp$")
 
 
-def _alive(pid: int) -> bool:
+def _proc_stat(pid: int) -> list[str] | None:
+    """The fields of ``/proc/<pid>/stat`` after the command name (state first), or None where
+    there is no /proc (not Linux) or the process is gone."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as fh:
+            return fh.read().rsplit(b")", 1)[1].decode("ascii", "replace").split()
+    except (OSError, IndexError):
+        return None
+
+
+def _started(fields: list[str]) -> float | None:
+    """A process's start time (s since the epoch, to a clock tick and the boot time's second)
+    from its /proc stat fields."""
+    try:
+        with open("/proc/stat", "rb") as fh:
+            boot = next(int(ln.split()[1]) for ln in fh if ln.startswith(b"btime "))
+        return boot + int(fields[19]) / os.sysconf("SC_CLK_TCK")
+    except (OSError, StopIteration, ValueError, IndexError):
+        return None
+
+
+#: slack (s) between a process's start time as /proc gives it and a file's mtime
+_CLOCK_SLACK = 2.0
+
+
+def _alive(pid: int, since: float | None = None) -> bool:
+    """Whether the writer ``pid`` of a temporary made at ``since`` (its mtime, s) may still run.
+    Gone: no such process, a zombie (a killed worker whose new parent has not reaped it yet: it
+    writes nothing more), or a process that started after the file was last written (the id was
+    reused)."""
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
         return False
     except OSError:  # (another user's process: alive)
         return True
-    return True
+    fields = _proc_stat(pid)
+    if fields is None:
+        return True  # (no /proc: the id alone says it)
+    if fields[0] in ("Z", "X"):
+        return False
+    start = _started(fields)
+    return not (since is not None and start is not None and start > since + _CLOCK_SLACK)
 
 
 def sweep(folder) -> list[str]:
     """Remove the temporary files of :func:`write_atomic` that a killed process (SIGKILL, a
     crash, a power cut) left in ``folder``: only names this tool makes, only regular files, only
-    those of this machine whose process is gone. Returns the names removed."""
+    those of this machine whose process is gone (:func:`_alive`). Returns the names removed."""
     removed = []
     host = _host()
     with contextlib.suppress(OSError), os.scandir(folder) as entries:
         for entry in entries:
             m = _OURS.match(entry.name)
-            if m is None or m.group(1) != host or int(m.group(2)) == os.getpid() or _alive(int(m.group(2))):
+            if m is None or m.group(1) != host or int(m.group(2)) == os.getpid():
                 continue
             with contextlib.suppress(OSError):
-                if entry.is_file(follow_symlinks=False):
+                if entry.is_file(follow_symlinks=False) and not _alive(
+                    int(m.group(2)), entry.stat(follow_symlinks=False).st_mtime
+                ):
                     os.unlink(entry.path)
                     removed.append(entry.name)
     return removed
