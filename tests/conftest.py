@@ -42,6 +42,18 @@ def fixture_path(name: str) -> Path:
     return FIXTURES / f"{name}.step"
 
 
+def pytest_collection_modifyitems(config, items):
+    """The modules with ``slow`` tests first, each module's slow tests first in it (a stable sort;
+    a module's tests stay together, so its module-scoped fixtures are made once): pytest-xdist
+    hands tests out in this order, so the long ones start while the other worker still has short
+    ones to take, and the run does not end waiting on one long test that started last."""
+    module = {}
+    for item in items:
+        module.setdefault(item.module, len(module))
+    slow = {item.module for item in items if item.get_closest_marker("slow")}
+    items.sort(key=lambda it: (it.module not in slow, module[it.module], it.get_closest_marker("slow") is None))
+
+
 @pytest.fixture(scope="session")
 def fixture_shapes():
     """Every fixture STEP file, read once: {name: TopoDS_Shape}."""

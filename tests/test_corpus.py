@@ -83,6 +83,7 @@ def _small_wrinkle(shell, edges, length, size, side):
     return wq.parametric_wrinkle(shell, edges, a, e, n, side=side)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path", _paths(quick=("sphere_cap.step",)))
 def test_corpus_sweep(path):
     model = _model(path)

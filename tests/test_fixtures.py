@@ -64,6 +64,7 @@ def test_shoe_upper_free_edges_form_top_and_bottom_lines(fixture_shapes):
     assert min(z) > max(bottom)  # the collar/throat line is above the lasting margin
 
 
+@pytest.mark.slow
 def test_generator_is_deterministic(tmp_path):
     """The script writes the committed fixtures again: the same topology and every coordinate, knot
     and weight to 1e-9 of the fixture's size (tests/exchange_compare.py says why not byte for byte:

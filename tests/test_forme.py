@@ -125,6 +125,7 @@ def test_arap_flattens_a_developable_half_isometrically(fixture_shapes):
     assert mx <= 1e-3
 
 
+@pytest.mark.slow
 def test_spreading_lowers_the_mean_and_not_the_largest_error(lofted_halves):
     """The reweighting on the lofted last's plain halves: neither figure worse than the plain
     pattern's, the mean at least 5 % lower, the largest error within MAX_TARGET."""
@@ -138,6 +139,7 @@ def test_spreading_lowers_the_mean_and_not_the_largest_error(lofted_halves):
         assert info["steps"] > 0 and info["max"] == pytest.approx(mx) and info["least_mean"] <= mean
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name,faces", [("shoe_last", [1, 3]), ("lofted_last", None)])
 def test_the_forme_of_the_bundled_lasts_is_below_plain_per_half_arap(fixture_shapes, name, faces):
     """The suite's measure of issue 25: on both bundled lasts, each half's max and mean length
@@ -238,6 +240,7 @@ def _section_file(shape, faces, point, normal, path):
     return wq.write_step(sec.Shape(), path)
 
 
+@pytest.mark.slow
 def test_a_centre_curve_equal_to_the_planes_section_gives_the_planes_halves(fixture_shapes, tmp_path):
     """The shoe last's upper cut along the curves where the rule's plane meets it (a STEP file,
     imprinted) and cut by that plane: the same halves. Tolerances: 3D areas 1e-5 relative (the
@@ -338,6 +341,7 @@ def test_a_centre_curve_in_the_cli_the_workplane_and_a_job(tmp_path):
 # ----------------------------------------------------------------------------- a wrinkled upper
 
 
+@pytest.mark.slow
 def test_a_wrinkled_uppers_forme_carries_the_wrinkles_material(fixture_shapes):
     """Parametric wrinkles on the lofted last's top line, then the forme of the wrinkled upper
     cut by the smooth last's centre plane (the pattern maker's line): its halves' 3D areas add up

@@ -244,6 +244,7 @@ def test_crossing_a_circular_edge_lands_on_the_circle():
         assert np.linalg.norm(g.points[j + 1] - g.points[j]) <= 1e-9
 
 
+@pytest.mark.slow
 def test_fans_on_a_filleted_nurbs_box_never_jump():
     """Fans from many edges of a box with every edge filleted (26 NURBS faces, vertices where
     three fillets meet): between consecutive records the chord never exceeds the arc length, for
@@ -317,6 +318,7 @@ def test_periodic_faces_are_packed_and_traced_across_the_seam(tmp_path):
         assert np.linalg.norm(a.end - c.end) <= 1e-7 and np.linalg.norm(b.end - c.end) <= 1e-7
 
 
+@pytest.mark.slow
 def test_a_cold_cache_says_so_once_and_traces_with_numpy_meanwhile(tmp_path):
     """First run after installing (an empty numba cache): one line says the kernel compiles in
     the background, the command does not wait for it and gives the warm run's answer (the numpy

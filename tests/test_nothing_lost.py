@@ -543,6 +543,7 @@ def test_ctrl_c_while_starting_is_one_line(tmp_path):
         assert err.count("\n") == 1 and "Traceback" not in err, err
 
 
+@pytest.mark.slow
 @SIGNALS
 def test_sigterm_on_a_single_command_leaves_no_temporary_file(tmp_path):
     for delay in (2.5, 3.0, 3.5, 4.0):

@@ -222,6 +222,7 @@ def test_lofted_periodic_last_gets_the_fig9_wrinkles(tmp_path):
     assert len(back.components) == 1 and len(back.free_edges) >= 2
 
 
+@pytest.mark.slow
 def test_fan_and_offset_across_the_periodic_seam_match_polyhedral_geodesics():
     """On the lofted last the top line crosses the periodic seam: the fan's end points lie at
     geodesic distance e from it by exact polyhedral distances on a fine mesh (pygeodesic, MMP),

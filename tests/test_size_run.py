@@ -195,6 +195,7 @@ def test_cli_words_and_one_line_refusals(lasts, tmp_path):
     assert not (tmp_path / "w.3dm").exists()
 
 
+@pytest.mark.slow
 def test_one_job_file_for_the_whole_run(lasts, tmp_path):
     """examples/size_run/jobs.toml as it is, over the graded lasts (the lady's among them):
     every job done with default sampling, every output valid, three named objects out of three

@@ -92,6 +92,7 @@ def test_a_pattern_shows_as_its_flat_piece(cap_result):
     assert isinstance(q, cq.Assembly) and [c.name for c in q.children] == ["piece", "outline", "reference"]
 
 
+@pytest.mark.slow
 def test_cq_editor_shows_the_named_parts_run_after_run(tmp_path):
     """CQ-editor's own display path (make_AIS / to_compound, replayed): before issue 26 a
     WrinkleResult was refused there ("Invalid type"), and shown nothing. A result, its

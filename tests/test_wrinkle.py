@@ -199,6 +199,7 @@ REPLAYED = ("wrinkle_shoe_upper.py", "energy_paper_examples.py")
 EXAMPLES = sorted(p.name for p in (ROOT / "examples").glob("*.py") if p.name not in ("make_fixtures.py", *REPLAYED))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", EXAMPLES)
 def test_examples_run_with_show_object(name):
     shown = []

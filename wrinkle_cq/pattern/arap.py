@@ -34,6 +34,7 @@ from __future__ import annotations
 import numpy as np
 
 from .export import triangle_stretch
+from .svd2 import signed_svd
 
 ALPHA = 2.0  # weight added per round to a triangle at the largest length error
 P = 16  # sharpness: a triangle at 90 % of the largest error gets 0.9**16 = 0.19 of that
@@ -101,11 +102,8 @@ def weighted_arap(
     fixed = L[:, [pin]] @ U[[pin]]
     for _ in range(int(iterations)):
         J = np.einsum("tij,tjk->tik", D, U[T])  # (grad x, grad y) as columns
-        Us, sv, Vt = np.linalg.svd(J)
-        flip = np.linalg.det(Us @ Vt) < 0
-        Us[flip, :, 1] *= -1.0
+        Us, sv, Vt = signed_svd(J)  # rotations; sv[:, 1] < 0 where the triangle is turned over
         if gamma > 0.0:
-            sv[flip, 1] *= -1.0
             m_t = gamma * np.max(np.abs(sv - 1.0), axis=1, keepdims=True)
             R = Us @ ((1.0 + np.clip(sv - 1.0, -m_t, m_t))[:, :, None] * Vt)
         else:

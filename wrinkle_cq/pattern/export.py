@@ -19,6 +19,7 @@ from OCP.gp import gp_Pnt
 from ..geometry.display import Viewable
 from ..geometry.topology import make_compound
 from ..io.paths import check_png, check_tail, write_atomic
+from .svd2 import singular_values
 
 
 @dataclass(repr=False, eq=False)
@@ -196,4 +197,4 @@ def triangle_stretch(P: np.ndarray, U: np.ndarray, F: np.ndarray) -> np.ndarray:
     X = np.stack([np.stack([l1, np.zeros_like(l1)], 1), np.stack([np.sum(e2 * x, 1), np.sum(e2 * y, 1)], 1)], 2)
     Y = np.stack([U[F[:, 1]] - U[F[:, 0]], U[F[:, 2]] - U[F[:, 0]]], 2)
     J = Y @ np.linalg.inv(X)
-    return np.linalg.svd(J, compute_uv=False)
+    return singular_values(J)
