@@ -1799,17 +1799,30 @@ def truth_checks(name, shape, out_dir=None) -> dict:
     return res
 
 
+def _projector(surf):
+    """A point-on-surface projector over the whole of ``surf``, set up once for many points
+    (``GeomAPI_ProjectPointOnSurf(point, surf)`` for each point, with the extrema grid built once:
+    same bounds, tolerance and algorithm as that constructor)."""
+    from OCP.GeomAPI import GeomAPI_ProjectPointOnSurf
+    from OCP.Precision import Precision
+
+    u0, u1, v0, v1 = surf.Bounds()
+    pr = GeomAPI_ProjectPointOnSurf()
+    pr.Init(surf, u0, u1, v0, v1, Precision.Confusion_s())
+    return pr
+
+
 def lofted_last_deviation(shape, n=25) -> float:
     """Max distance from an n x n grid of the lofted face to the side surface it was lofted from."""
-    from OCP.GeomAPI import GeomAPI_ProjectPointOnSurf
 
     body = _last_body_surface_cached()
     ad = BRepAdaptor_Surface(faces_of(shape)[0])
     u0, u1, v0, v1 = ad.FirstUParameter(), ad.LastUParameter(), ad.FirstVParameter(), ad.LastVParameter()
+    pr = _projector(body)
     worst = 0.0
     for a in np.linspace(0.0, 1.0, n):
         for b in np.linspace(0.0, 1.0, n):
-            pr = GeomAPI_ProjectPointOnSurf(ad.Value(u0 + a * (u1 - u0), v0 + b * (v1 - v0)), body)
+            pr.Perform(ad.Value(u0 + a * (u1 - u0), v0 + b * (v1 - v0)))
             if pr.NbPoints():
                 worst = max(worst, pr.LowerDistance())
     return worst
@@ -1817,18 +1830,20 @@ def lofted_last_deviation(shape, n=25) -> float:
 
 def max_edge_face_gap(shape, n=60) -> float:
     """Max distance from points of every edge's 3D curve to the surfaces of its faces."""
-    from OCP.GeomAPI import GeomAPI_ProjectPointOnSurf
 
     faces = faces_of(shape)
+    projectors = {}
     worst = 0.0
     for r, e in zip(edge_report(shape), edges_of(shape)):
         if r["kind"] == "degenerate":
             continue
         c = BRepAdaptor_Curve(e)
         for fi in r["faces"]:
-            surf = BRep_Tool.Surface_s(faces[fi])
+            if fi not in projectors:
+                projectors[fi] = _projector(BRep_Tool.Surface_s(faces[fi]))
+            pr = projectors[fi]
             for t in np.linspace(c.FirstParameter(), c.LastParameter(), n):
-                pr = GeomAPI_ProjectPointOnSurf(c.Value(float(t)), surf)
+                pr.Perform(c.Value(float(t)))
                 if pr.NbPoints():
                     worst = max(worst, pr.LowerDistance())
     return worst
