@@ -3,12 +3,10 @@
 from __future__ import annotations
 
 import json
-import multiprocessing
 import os
 import signal
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -242,32 +240,21 @@ def test_timeout_kills_a_job_and_the_batch_goes_on(tmp_path):
 
 @pytest.mark.xdist_group("signals")  # (timed: one at a time in a parallel run)
 def test_a_crashed_worker_fails_one_job_not_the_batch(tmp_path):
+    """The worker of the first job is killed as a segfault inside OCCT would kill it, once it
+    holds the job (told by ``on_start``: a kill while a worker starts loses no job and is
+    another case, a worker replaced). That job is "crashed", the others done on a new worker."""
     jobs = [_long_job(tmp_path, i) for i in range(3)]
     killed = []
 
-    def killer():
-        # the first worker, 0.3 s after it appears (past its start-up, inside its first job of
-        # about a second): the parent's warm-up before the workers start takes 0.5-1.5 s
-        seen = None
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline:
-            kids = multiprocessing.active_children()
-            if kids and seen is None:
-                seen = (kids[0], time.monotonic())
-            if seen and time.monotonic() - seen[1] >= 0.3:
-                if seen[0].is_alive():
-                    os.kill(seen[0].pid, signal.SIGKILL)  # as a segfault inside OCCT would
-                    killed.append(seen[0].pid)
-                return
-            time.sleep(0.01)
+    def kill_the_first(job, pid):
+        if not killed:
+            os.kill(pid, signal.SIGKILL)
+            killed.append(job.name)
 
-    th = threading.Thread(target=killer)
-    th.start()
-    res = run_batch(jobs, workers=2, progress=False)
-    th.join()
-    assert killed
-    st = [r.status for r in res]
-    assert st.count("crashed") == 1 and st.count("done") == 2, [(r.status, r.error) for r in res]
+    res = run_batch(jobs, workers=2, progress=False, on_start=kill_the_first)
+    assert killed == ["upper0"]
+    st = {r.name: r.status for r in res}
+    assert st == {"upper0": "crashed", "upper1": "done", "upper2": "done"}, [(r.status, r.error) for r in res]
     assert not list(tmp_path.glob(".*.tmp"))
 
 

@@ -203,11 +203,13 @@ class _Pool:
     def busy(self) -> bool:
         return any(w.job for w in self.workers)
 
-    def hand_out(self, queue: list) -> None:
+    def hand_out(self, queue: list, on_start=None) -> None:
         for w in self.workers:
             if w.ready and w.job is None and queue:
                 w.job, w.started = queue.pop(0), time.perf_counter()
                 w.conn.send(w.job.to_dict())
+                if on_start:
+                    on_start(w.job, w.proc.pid)
 
     def poll(self):
         """Wait up to 0.2 s; yields ``(job, result)`` for every job that ended (done, failed,
@@ -313,9 +315,11 @@ def run_batch(
     skip_existing: bool = False,
     progress: bool = True,
     on_result: Callable[[JobResult], object] | None = None,
+    on_start: Callable[[Job, int], object] | None = None,
 ) -> list[JobResult]:
     """Run the jobs on ``workers`` processes (default: the machine's cores); see the module
-    docstring. Returns one :class:`JobResult` per job, in job order."""
+    docstring. ``on_result(result)`` is called as each job ends, ``on_start(job, pid)`` as it is
+    handed to the worker process ``pid``. Returns one :class:`JobResult` per job, in job order."""
     workers = max(1, int(workers or os.cpu_count() or 1))
     if timeout is not None and not (timeout > 0):
         raise ParameterError(f"timeout must be > 0 s, got {timeout}")
@@ -344,7 +348,7 @@ def run_batch(
         ctx = _context()
         pool = _Pool(ctx, min(workers, len(queue)), timeout)
         while queue or pool.busy():
-            pool.hand_out(queue)
+            pool.hand_out(queue, on_start)
             for job, status in pool.poll():
                 results[pos[id(job)]] = status
                 bar.update(status)
