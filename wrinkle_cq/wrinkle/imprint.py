@@ -131,10 +131,6 @@ def imprint(shell: Shell, wire: TopoDS_Wire, max_distance: float = 1.0, extent: 
         C farther than ``max_distance`` mm from the shell (the message names the distance and
         where), or off the shell's faces altogether; a projection or split that fails.
     """
-    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeVertex
-    from OCP.BRepExtrema import BRepExtrema_DistShapeShape
-    from OCP.gp import gp_Pnt
-
     pts, length = wire_points(wire)
     closed = is_loop(pts[0], pts[-1])
     gap = float(np.linalg.norm(pts[0] - pts[-1]))
@@ -143,6 +139,27 @@ def imprint(shell: Shell, wire: TopoDS_Wire, max_distance: float = 1.0, extent: 
             f"C's two ends are {gap:.3g} mm apart: close the loop (the same first and last point) "
             "or leave a real gap between its ends"
         )
+    foot0, d = _distance(shell, pts, max_distance)
+    edges, fuzzy, curve = _on_shell(shell, wire, d, max_distance, closed, gap)
+    ends_free, angles, cut, corner = (False, False), [None, None], [0.0, 0.0], [False, False]
+    if not closed:
+        ends_free, angles, corner = _free_ends(shell, curve, pts)
+    notes = []
+    if extent is not None and not closed and any(ends_free):
+        curve, ends_free, cut = _pull_back_ends(shell, curve, ends_free, angles, corner, extent, notes)
+    angles = tuple(angles)
+    if not (closed or all(ends_free)):
+        notes.append("an end of C lies inside a face: C is kept as a curve on the surface (not imprinted)")
+        return Imprint(
+            shell.shape, [], curve, d, False, closed, ends_free, notes=notes, end_angles=angles, pulled_back=tuple(cut)
+        )
+    return _split_in(shell, edges, fuzzy, curve, d, closed, ends_free, angles, foot0[0], notes)
+
+
+def _distance(shell: Shell, pts: np.ndarray, max_distance: float) -> tuple[np.ndarray, float]:
+    """The nearest shell points (n, 3) of C's samples ``pts`` and their largest distance (mm);
+    :class:`~wrinkle_cq.errors.GeometryError` when a sample has no face beneath it or lies
+    farther than ``max_distance`` mm (naming where)."""
     _, _, foot0, dist = nearest_on_shell(shell, pts, within=max_distance)
     far = ~np.isfinite(dist)
     if far.any():  # beyond every face's box: their true distance, for the message
@@ -161,6 +178,13 @@ def imprint(shell: Shell, wire: TopoDS_Wire, max_distance: float = 1.0, extent: 
             f"the curve is {d:.4g} mm from the shell at ({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}), more than "
             f"the {max_distance:g} mm allowed (curve_tolerance, --curve-tolerance)"
         )
+    return foot0, d
+
+
+def _on_shell(shell: Shell, wire, d: float, max_distance: float, closed: bool, gap: float):
+    """C on the shell (step 2), ``d`` mm from it at most and its ends ``gap`` mm apart: its
+    edges (the tools of the split), the splitter's fuzzy value (mm) and C on the surface as a
+    wire."""
     on = d <= ON_SHELL
     try:
         edges = edges_of(wire) if on else _project(shell.shape, wire, max_distance)
@@ -174,46 +198,64 @@ def imprint(shell: Shell, wire: TopoDS_Wire, max_distance: float = 1.0, extent: 
         if not edges or not _same_length(edges, float(np.linalg.norm(np.diff(feet, axis=0), axis=1).sum())):
             edges, fuzzy = _spline_of_feet(shell, feet, max_distance)
     curve = wire if on else chain_wire(edges, "the projected curve", tol=1e-5)
-    ends_free, angles, cut, corner = (False, False), [None, None], [0.0, 0.0], [False, False]
-    if not closed:
-        free = [shell.edges[ei] for ei in shell.free_edges]
-        ends_free = []
-        for k, p in enumerate((pts[0], pts[-1])):
-            if not free:
-                ends_free.append(False)
-                continue
-            q, tan = _end_point(curve, p)
-            ds = BRepExtrema_DistShapeShape(
-                BRepBuilderAPI_MakeVertex(gp_Pnt(*map(float, q))).Vertex(), make_compound(free)
+    return edges, fuzzy, curve
+
+
+def _free_ends(shell: Shell, curve, pts: np.ndarray) -> tuple[tuple, list, list]:
+    """For the ends of an open C (the given curve's first and last of ``pts``): whether each
+    lies on the free boundary (tuple), its angle there (deg, None off it) and whether it is a
+    corner of the free boundary (:func:`_boundary_angle`)."""
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeVertex
+    from OCP.BRepExtrema import BRepExtrema_DistShapeShape
+    from OCP.gp import gp_Pnt
+
+    angles, corner = [None, None], [False, False]
+    free = [shell.edges[ei] for ei in shell.free_edges]
+    ends_free = []
+    for k, p in enumerate((pts[0], pts[-1])):
+        if not free:
+            ends_free.append(False)
+            continue
+        q, tan = _end_point(curve, p)
+        ds = BRepExtrema_DistShapeShape(BRepBuilderAPI_MakeVertex(gp_Pnt(*map(float, q))).Vertex(), make_compound(free))
+        on = bool(ds.IsDone() and ds.Value() <= END_ON_BOUNDARY)
+        ends_free.append(on)
+        if on:
+            angles[k], corner[k] = _boundary_angle(ds, tan, shell)
+    return tuple(ends_free), angles, corner
+
+
+def _pull_back_ends(shell: Shell, curve, ends_free: tuple, angles: list, corner: list, extent: float, notes: list):
+    """Step 4: the ends on the free boundary pulled back where a geodesic orthogonal to C
+    would leave the surface before ``extent`` mm (:func:`_pull_back`), a note appended for
+    each. Returns ``(curve, ends_free, cut)``: C shortened (as it is when nothing is cut), which
+    ends still lie on the free boundary, and the mm cut off each end."""
+    cut = [0.0, 0.0]
+    ends = list(ends_free)
+    for k in (0, 1):
+        if ends_free[k]:
+            cut[k] = _pull_back(shell, curve, k, extent, angles[k], at_corner=corner[k])
+        if cut[k] > 0:
+            ends[k] = False
+            where = "a corner of the free boundary" if corner[k] else "the free boundary"
+            notes.append(
+                f"C meets {where} at {angles[k]:.1f} deg at its {('start', 'end')[k]}: it "
+                f"ends {cut[k]:.2f} mm short of it there (a geodesic orthogonal to C would leave the "
+                "surface before the extent), the wrinkles fading out"
             )
-            on = bool(ds.IsDone() and ds.Value() <= END_ON_BOUNDARY)
-            ends_free.append(on)
-            if on:
-                angles[k], corner[k] = _boundary_angle(ds, tan, shell)
-        ends_free = tuple(ends_free)
-    notes = []
-    if extent is not None and not closed and any(ends_free):
-        ends = list(ends_free)
-        for k in (0, 1):
-            if ends_free[k]:
-                cut[k] = _pull_back(shell, curve, k, extent, angles[k], at_corner=corner[k])
-            if cut[k] > 0:
-                ends[k] = False
-                where = "a corner of the free boundary" if corner[k] else "the free boundary"
-                notes.append(
-                    f"C meets {where} at {angles[k]:.1f} deg at its {('start', 'end')[k]}: it "
-                    f"ends {cut[k]:.2f} mm short of it there (a geodesic orthogonal to C would leave the "
-                    "surface before the extent), the wrinkles fading out"
-                )
-        if any(cut):
-            curve = _cut_ends(curve, cut)
-            ends_free = tuple(ends)
-    angles = tuple(angles)
-    if not (closed or all(ends_free)):
-        notes.append("an end of C lies inside a face: C is kept as a curve on the surface (not imprinted)")
-        return Imprint(
-            shell.shape, [], curve, d, False, closed, ends_free, notes=notes, end_angles=angles, pulled_back=tuple(cut)
-        )
+    if any(cut):
+        curve = _cut_ends(curve, cut)
+        ends_free = tuple(ends)
+    return curve, ends_free, cut
+
+
+def _split_in(
+    shell: Shell, edges, fuzzy: float, curve, d: float, closed: bool, ends_free: tuple, angles: tuple, start, notes
+) -> Imprint:
+    """Step 3: the shell split along C's ``edges`` (splitter's ``fuzzy`` value, mm) as an
+    :class:`Imprint`; C on a face's own periodic seam is kept as a curve on the surface.
+    :class:`~wrinkle_cq.errors.GeometryError` when the split loses part of C, does not split
+    the faces or leaves C along the free boundary."""
     split = Split(shell.shape, edges, fuzzy, "the curve could not be imprinted into the shell")
     out = split.shell
     chain = [out.edges[k] for e in edges for k in split.images(e)]
@@ -225,9 +267,7 @@ def imprint(shell: Shell, wire: TopoDS_Wire, max_distance: float = 1.0, extent: 
         )
     if lonely and all(out.is_seam(k) for k in lonely):  # C on a face's own periodic seam: nothing to split
         notes.append("C runs along a face's periodic seam: it is kept as a curve on the surface (not imprinted)")
-        return Imprint(
-            shell.shape, [], curve, d, False, closed, ends_free, notes=notes, end_angles=angles, start=foot0[0]
-        )
+        return Imprint(shell.shape, [], curve, d, False, closed, ends_free, notes=notes, end_angles=angles, start=start)
     if lonely:
         run = sum(out.edge_info(k).length for k in lonely)
         raise GeometryError(
@@ -247,7 +287,7 @@ def imprint(shell: Shell, wire: TopoDS_Wire, max_distance: float = 1.0, extent: 
         ends_free,
         faces_split=out.n_faces - shell.n_faces,
         end_angles=angles,
-        start=foot0[0],
+        start=start,
     )
 
 

@@ -157,6 +157,100 @@ def _off_seam_start(shell, face: int, uv: np.ndarray) -> int:
     return int(np.argmax(score)) if np.all(np.isfinite(score)) else 0
 
 
+def _seam_crossings(s, faces, idx_pairs, length: float, closed: bool, trace) -> dict:
+    """``{i: point}``: where the offset crosses from the face of end point i to that of its
+    neighbour (pairs ``idx_pairs``), by bisection along C to 1e-7 mm, all crossings in
+    lockstep (one fan ``trace`` per halving); the point is the mean of the two last ends (mm)."""
+    pairs = [(i, j) for i, j in idx_pairs if faces[i] != faces[j]]
+    cross = {}
+    if pairs:
+        sa = np.array([s[i] for i, _ in pairs])
+        sb = np.array([s[j] if j > i else s[j] + length for i, j in pairs])
+        fa = np.array([faces[i] for i, _ in pairs])
+        wrap = (lambda x: np.mod(x, length)) if closed else (lambda x: x)
+        while np.max(sb - sa) > 1e-7:
+            sm = 0.5 * (sa + sb)
+            same = np.array([g.faces[-1] for g in trace(wrap(sm))]) == fa
+            sa, sb = np.where(same, sm, sa), np.where(same, sb, sm)
+        ends_a = [g.end for g in trace(wrap(sa))]
+        ends_b = [g.end for g in trace(wrap(sb))]
+        for (i, _), pa, pb in zip(pairs, ends_a, ends_b):
+            cross[i] = 0.5 * (pa + pb)
+    return cross
+
+
+def _face_runs(idx_pairs, cross: dict, n: int, closed: bool) -> list:
+    """Runs ``(first, last)`` of the ``n`` end points on one face, split at the ``cross``ings;
+    on a loop the last run wraps into the first (``last`` then exceeds n - 1)."""
+    runs, start = [], 0
+    for i, j in idx_pairs:
+        if i in cross:
+            runs.append((start, i))
+            start = j
+    if not runs:
+        runs = [(0, n - 1)]
+    elif closed:
+        # the last run wraps into the first one (when the wrap pair n-1 -> 0 is itself a
+        # crossing, the runs already end at n-1 and restart at 0)
+        if (n - 1) not in cross:
+            first = runs.pop(0)
+            runs.append((start, first[1] + n))
+    else:
+        runs.append((start, n - 1))
+    return runs
+
+
+def _run_edge(shell, run, pts, faces, geos, cross: dict, n_runs: int, closed: bool):
+    """The B-spline edge through one run's end points, from and to its seam crossings (a
+    periodic one for a loop on one face, started away from the face's periodic seam)."""
+    n = len(pts)
+    a_, z_ = run
+    ids = [k % n for k in range(a_, z_ + 1)]
+    seq = [pts[k] for k in ids]
+    prev = (ids[0] - 1) % n
+    if prev in cross and (closed or ids[0] > 0):
+        seq.insert(0, cross[prev])
+    if ids[-1] in cross:
+        seq.append(cross[ids[-1]])
+    closed_run = closed and n_runs == 1 and not cross
+    seq = np.array(seq)
+    if closed_run:  # start the periodic curve away from the face's own periodic seam
+        seq = np.roll(seq, -_off_seam_start(shell, int(faces[0]), np.array([g.uv[-1] for g in geos])), axis=0)
+    keep = np.concatenate([[True], np.linalg.norm(np.diff(seq, axis=0), axis=1) > 1e-9])
+    curve = interpolate(seq[keep], closed_run)
+    return BRepBuilderAPI_MakeEdge(curve).Edge()
+
+
+def _wire_of(edges: list):
+    """The edges joined into one wire (:class:`~wrinkle_cq.errors.GeometryError` if they do not join)."""
+    mk = BRepBuilderAPI_MakeWire()
+    for e in edges:
+        mk.Add(e)
+    if not mk.IsDone():
+        raise GeometryError("the offset edges do not join into one wire")
+    return mk.Wire()
+
+
+def _deviation_and_length(shell, edges: list, faces) -> tuple[float, float]:
+    """The largest distance (mm) of the edges from the shell's ``faces`` at 25 parameter
+    midpoints per edge (inside the trims), and their total length (mm)."""
+    from OCP.BRepAdaptor import BRepAdaptor_Curve
+    from OCP.GCPnts import GCPnts_AbscissaPoint
+
+    dev, length = 0.0, 0.0
+    for e in edges:
+        ad = BRepAdaptor_Curve(e)
+        t0, t1 = ad.FirstParameter(), ad.LastParameter()
+        mids = CurveEvaluator(ad).derivatives(t0 + np.linspace(0.02, 0.98, 25) * (t1 - t0), 0)[0]
+        best = np.full(len(mids), np.inf)
+        for fv in np.unique(faces):
+            pr = shell.surface(int(fv)).project(mids)
+            best = np.minimum(best, np.where(pr.inside, pr.distance, np.inf))
+        dev = max(dev, float(np.max(best)))
+        length += GCPnts_AbscissaPoint.Length_s(ad)
+    return dev, length
+
+
 def geodesic_offset_curve(
     shape: Any,
     edges: Sequence[Any],
@@ -217,77 +311,13 @@ def geodesic_offset_curve(
         )
     pts = np.array([g.end for g in geos])
     faces = np.array([g.faces[-1] for g in geos])
-    # runs of end points on one face; seam crossings by bisection on s
     n = len(s)
     idx_pairs = [(i, i + 1) for i in range(n - 1)] + ([(n - 1, 0)] if b.closed else [])
-    # seam crossings: bisection along C, all crossings in lockstep (one fan trace per halving)
-    pairs = [(i, j) for i, j in idx_pairs if faces[i] != faces[j]]
-    cross = {}
-    if pairs:
-        sa = np.array([s[i] for i, _ in pairs])
-        sb = np.array([s[j] if j > i else s[j] + b.length for i, j in pairs])
-        fa = np.array([faces[i] for i, _ in pairs])
-        wrap = (lambda x: np.mod(x, b.length)) if b.closed else (lambda x: x)
-        while np.max(sb - sa) > 1e-7:
-            sm = 0.5 * (sa + sb)
-            same = np.array([g.faces[-1] for g in trace(wrap(sm))]) == fa
-            sa, sb = np.where(same, sm, sa), np.where(same, sb, sm)
-        ends_a = [g.end for g in trace(wrap(sa))]
-        ends_b = [g.end for g in trace(wrap(sb))]
-        for (i, _), pa, pb in zip(pairs, ends_a, ends_b):
-            cross[i] = 0.5 * (pa + pb)
-    runs, start = [], 0
-    for i, j in idx_pairs:
-        if i in cross:
-            runs.append((start, i))
-            start = j
-    if not runs:
-        runs = [(0, n - 1)]
-    elif b.closed:
-        # the last run wraps into the first one (when the wrap pair n-1 -> 0 is itself a
-        # crossing, the runs already end at n-1 and restart at 0)
-        if (n - 1) not in cross:
-            first = runs.pop(0)
-            runs.append((start, first[1] + n))
-    else:
-        runs.append((start, n - 1))
-    edges_out = []
-    for a_, z_ in runs:
-        ids = [k % n for k in range(a_, z_ + 1)]
-        seq = [pts[k] for k in ids]
-        prev = (ids[0] - 1) % n
-        if prev in cross and (b.closed or ids[0] > 0):
-            seq.insert(0, cross[prev])
-        if ids[-1] in cross:
-            seq.append(cross[ids[-1]])
-        closed_run = b.closed and len(runs) == 1 and not cross
-        seq = np.array(seq)
-        if closed_run:  # start the periodic curve away from the face's own periodic seam
-            seq = np.roll(seq, -_off_seam_start(shell, int(faces[0]), np.array([g.uv[-1] for g in geos])), axis=0)
-        keep = np.concatenate([[True], np.linalg.norm(np.diff(seq, axis=0), axis=1) > 1e-9])
-        curve = interpolate(seq[keep], closed_run)
-        edges_out.append(BRepBuilderAPI_MakeEdge(curve).Edge())
-    mk = BRepBuilderAPI_MakeWire()
-    for e in edges_out:
-        mk.Add(e)
-    if not mk.IsDone():
-        raise GeometryError("the offset edges do not join into one wire")
-    wire = mk.Wire()
-    # deviation from the shell at parameter midpoints, and the length
-    from OCP.BRepAdaptor import BRepAdaptor_Curve
-    from OCP.GCPnts import GCPnts_AbscissaPoint
-
-    dev, length = 0.0, 0.0
-    for e in edges_out:
-        ad = BRepAdaptor_Curve(e)
-        t0, t1 = ad.FirstParameter(), ad.LastParameter()
-        mids = CurveEvaluator(ad).derivatives(t0 + np.linspace(0.02, 0.98, 25) * (t1 - t0), 0)[0]
-        best = np.full(len(mids), np.inf)
-        for fv in np.unique(faces):
-            pr = shell.surface(int(fv)).project(mids)
-            best = np.minimum(best, np.where(pr.inside, pr.distance, np.inf))
-        dev = max(dev, float(np.max(best)))
-        length += GCPnts_AbscissaPoint.Length_s(ad)
+    cross = _seam_crossings(s, faces, idx_pairs, b.length, b.closed, trace)
+    runs = _face_runs(idx_pairs, cross, n, b.closed)
+    edges_out = [_run_edge(shell, run, pts, faces, geos, cross, len(runs), b.closed) for run in runs]
+    wire = _wire_of(edges_out)
+    dev, length = _deviation_and_length(shell, edges_out, faces)
     return OffsetCurve(wire, edges_out, pts, faces, s, float(length), d, side, dev, fold)
 
 

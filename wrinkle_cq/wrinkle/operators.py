@@ -8,26 +8,46 @@ boundary, the sides: :mod:`~wrinkle_cq.wrinkle.setup`), describe their displacem
 patch and, unless ``patch_only``, the shell with the region replaced by the patch); the report
 is :func:`wrinkle_cq.wrinkle.report.common_report` plus each operator's own fields.
 
-Size: both operators' pipelines end to end (about 540 lines under ``ruff format``); issue 27
-lists them to split (the energy operator's material model and report as their own module).
+The energy operator
+-------------------
+How many wrinkles a flat, inelastic sheet forms over the region beside C, and how tall:
+
+1. ``strips + 1`` geodesics of length e from equispaced points of C cut the region into
+   strips; each gets ``K*`` (dimensionless), LG and LO (mm), see :mod:`wrinkle_cq.wrinkle.strips`.
+   ``K*`` is by default |∬K dA| per strip by Gauss-Bonnet (the paper's method), else by
+   quadrature, or ∬|K| dA. Per strip |∬K| equals ∬|K| wherever K keeps its sign across the
+   strip; Gauss-Bonnet needs only points and tangents on the strip's boundary, so it does not
+   depend on the faces' parametrisations or second derivatives.
+2. :func:`~wrinkle_cq.wrinkle.energy.pave` merges contiguous strips into pavings of least total
+   ``F = beta K* (LG + LO)`` with ``K* >= threshold`` each.
+3. Each paving gets one half-wave ``a_p sin(pi s / L_G,p)`` along C (:mod:`~wrinkle_cq.wrinkle.pavings`),
+   decaying along the geodesics as in :func:`parametric_wrinkle`; then the same rebuild and
+   splice. Its amplitude (``amplitude_model``): ``material`` (default) the least one whose
+   piece of the rebuilt patch grows by the paving's extra material ``beta K* A`` (mm²;
+   :mod:`~wrinkle_cq.wrinkle.material`); ``paper`` the paper's, whose half-wave along C has the
+   arc length ``L'_G = beta K* (L_G + L_O) + L_G`` (:func:`~wrinkle_cq.wrinkle.energy.sine_amplitude`).
+   ``material`` with ``sign="alternate"``: a paving whose side cannot take up its target below
+   the amplitude limit bulges the other way (listed in ``sign_flipped``); one neither side
+   serves (only then, or with ``outward``/``inward``) takes the amplitude closest to its target
+   and is listed in ``unreachable``; both named in one warning line.
 """
 
 from __future__ import annotations
 
 import time
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from ..errors import ParameterError
 from ..geodesics.tracer import Tracer
 from ..validation import check_count, check_number, positive
-from .checks import check_memory, checked_fan, curvature_limit
-from .energy import pave, sine_amplitude
-from .material import MODELS, closed_grid, flipped, measured_increase, piece_areas, solve_amplitude, zero_pieces
-from .parametric import WaveProfile, check_parameters, displace
-from .parametric import taper as taper_window
+from .checks import check_memory, checked_fan
+from .energy import pave
+from .material import MODELS, closed_grid
+from .parametric import WaveProfile, check_parameters
 from .patch import FitOptions, Grid, Log, Spliced, Wave, build, side_fans, side_regions, trace_fan
+from .pavings import amplitudes, energy_fields, measure, paving_records, paving_tapers, strip_sums, wave_profile
 from .rebuild import fit_patch_breaks, split_at_breaks
 from .report import WrinkleResult, common_report, curve_of, result
 from .setup import prepare
@@ -136,10 +156,26 @@ def parametric_wrinkle(
     t0 = time.perf_counter()
     log = Log()
     setup = prepare(shape, edges, side, decay, tolerance, method, curve_tolerance, patch_only, extent)
+    a, e, n = check_parameters(amplitude, extent, count, setup.b.closed)
+    wave_ = _wave_profile(setup, a, n, phase, taper, amplitude_variation, spacing_variation, seed)
+    # a loop given as a curve: the wave starts where the user's curve does, not at the chain's vertex
+    s0 = setup.curve.get("start_offset", 0.0) if setup.curve else 0.0
+    N, M = _parametric_grid(setup.b, n, e, tolerance, samples_per_wave, samples_t)
+    wave = Wave(_shifted(wave_, s0), wave_.max_amplitude, e, decay)
+    spliced, (N, M), tried = _refined_build(setup, wave, N, M, FitOptions(tolerance, patch_only, method), log)
+    log.timings["total"] = time.perf_counter() - t0
+    params = {"amplitude": a, "extent": e, "count": n, "side": side, "decay": decay, "phase": phase}
+    params.update(tolerance=tolerance, samples=[N, M], samples_tried=tried, patch_only=patch_only)
+    report = common_report("parametric", {**params, **wave_.report(s0)}, setup, spliced, log.timings, log.warnings)
+    return result(spliced, report, setup, patch_only)
+
+
+def _wave_profile(setup, a: float, n: float, phase, taper, amplitude_variation, spacing_variation, seed) -> WaveProfile:
+    """The parametric wave along C (checked parameters ``a`` mm, ``n`` wrinkles), its ends
+    tapered by :meth:`~wrinkle_cq.wrinkle.setup.Setup.tapers` (default one wavelength)."""
     b = setup.b
-    a, e, n = check_parameters(amplitude, extent, count, b.closed)
     tapers = setup.tapers(taper, b.length / n)
-    wave_ = WaveProfile(
+    return WaveProfile(
         b.length,
         n,
         a,
@@ -150,12 +186,22 @@ def parametric_wrinkle(
         check_number("spacing_variation", spacing_variation),
         check_number("seed", seed),
     )
-    # a loop given as a curve: the wave starts where the user's curve does, not at the chain's vertex
-    s0 = setup.curve.get("start_offset", 0.0) if setup.curve else 0.0
+
+
+def _shifted(wave_: WaveProfile, s0: float):
+    """``wave_`` as a profile of the arc length on the boundary, started at ``s0`` mm."""
 
     def profile(x):
         return wave_(np.asarray(x, dtype=float) - s0)
 
+    return profile
+
+
+def _parametric_grid(b, n: float, e: float, tolerance: float, samples_per_wave, samples_t) -> tuple[int, int]:
+    """The first rebuild grid ``(N, M)``: ``samples_per_wave`` per wavelength and at least one
+    per 0.25 mm along C, ``samples_t`` (default one per mm, at least 11) along the geodesics;
+    :class:`~wrinkle_cq.errors.ParameterError` when samples along C would lie closer than the
+    tolerance (mm)."""
     wavelength = b.length / n
     samples_per_wave = check_count("samples_per_wave", samples_per_wave, 2)
     M = check_count("samples_t", samples_t, 2) if samples_t else max(11, int(np.ceil(e / 1.0)) + 1)
@@ -167,83 +213,11 @@ def parametric_wrinkle(
         )
     N = int(np.ceil(samples_per_wave * n)) + (0 if b.closed else 1)
     N = max(N, int(np.ceil(b.length / max(wavelength / samples_per_wave, 0.25))))
-    spliced, (N, M), tried = _refined_build(
-        setup, Wave(profile, wave_.max_amplitude, e, decay), N, M, FitOptions(tolerance, patch_only, method), log
-    )
-    log.timings["total"] = time.perf_counter() - t0
-    params = {
-        "amplitude": a,
-        "extent": e,
-        "count": n,
-        "side": side,
-        "decay": decay,
-        "phase": phase,
-        "tolerance": tolerance,
-        "samples": [N, M],
-        "samples_tried": tried,
-        "patch_only": patch_only,
-        **wave_.report(s0),
-    }
-    report = common_report("parametric", params, setup, spliced, log.timings, log.warnings)
-    return result(spliced, report, setup, patch_only)
+    return N, M
 
 
 KSTARS = ("gauss-bonnet", "quadrature", "absolute")
 SIGNS = ("alternate", "outward", "inward")
-
-
-def _half_waves(s, L, closed, bounds, amps, signs):
-    """Signed profile (mm) at arc lengths ``s``: on paving p (C from ``bounds[p]`` to
-    ``bounds[p+1]``) the half-wave ``sign_p a_p sin(pi (s - S_p) / L_p)``."""
-    s = np.mod(s, L) if closed else np.asarray(s, dtype=float)
-    p = np.clip(np.searchsorted(bounds, s, side="right") - 1, 0, len(amps) - 1)
-    x = (s - bounds[p]) / (bounds[p + 1] - bounds[p])
-    return signs[p] * amps[p] * np.sin(np.pi * np.clip(x, 0.0, 1.0))
-
-
-def _strip_sums(per_side):
-    """K (Gauss-Bonnet), K by quadrature, ∬|K|, LG, LO and areas per strip; for both sides of C
-    the union of the two sides' strips (K summed, LO the mean of the two offsets)."""
-    st = per_side[0]
-    if len(per_side) == 2:
-        o = per_side[1]
-        return (
-            st.K + o.K,
-            st.K_quadrature + o.K_quadrature,
-            st.K_abs + o.K_abs,
-            st.LG,
-            0.5 * (st.LO + o.LO),
-            st.area + o.area,
-        )
-    return st.K, st.K_quadrature, st.K_abs, st.LG, st.LO, st.area
-
-
-def _pavings(paving, Kstar, LG, LO, area, beta: float, sign: str) -> list[dict]:
-    """Per paving: its strips, K*, LG, LO (mm), area (mm²), the stretched length
-    ``L'_G = beta K* (L_G + L_O) + L_G``, the amplitude of the half-wave of that arc length (the
-    paper's, ``amplitude_paper``; ``amplitude`` until the material-exact one replaces it), its
-    sign and the extra material it must take up, ``beta K* area`` (the target, mm²)."""
-    out = []
-    for p, (i, j) in enumerate(paving.segments):
-        kp, lg, lo, ar = (float(np.sum(x[i : j + 1])) for x in (Kstar, LG, LO, area))
-        stretched = beta * kp * (lg + lo) + lg
-        sg = {"alternate": 1 if p % 2 == 0 else -1, "outward": 1, "inward": -1}[sign]
-        out.append(
-            {
-                "first": int(i),
-                "last": int(j),
-                "K": kp,
-                "LG": lg,
-                "LO": lo,
-                "area": ar,
-                "stretched_length": stretched,
-                "amplitude_paper": sine_amplitude(lg, stretched),
-                "sign": sg,
-                "area_increase_predicted": beta * kp * ar,
-            }
-        )
-        out[-1]["amplitude"] = out[-1]["amplitude_paper"]
-    return out
 
 
 def energy_wrinkle(
@@ -268,19 +242,7 @@ def energy_wrinkle(
     taper: float | None = None,
     amplitude_model: str = "material",
 ) -> WrinkleResult:
-    """Surface-energy wrinkles (paper §4): how many wrinkles a flat, inelastic sheet forms over
-    the region of extent ``extent`` (mm) beside C, and how tall.
-
-    1. ``strips + 1`` geodesics of length e from equispaced points of C cut the region into
-       strips; each gets ``K*`` (dimensionless), LG and LO (mm), see :mod:`wrinkle_cq.wrinkle.strips`.
-    2. :func:`~wrinkle_cq.wrinkle.energy.pave` merges contiguous strips into pavings of least total
-       ``F = beta K* (LG + LO)`` with ``K* >= threshold`` each.
-    3. Each paving gets one half-wave ``a_p sin(pi s / L_G,p)`` along C, decaying along the
-       geodesics as in :func:`parametric_wrinkle`; then the same rebuild and splice. Its
-       amplitude (``amplitude_model``): ``material`` (default) the least one whose piece of the
-       rebuilt patch grows by the paving's extra material ``beta K* A`` (mm²;
-       :mod:`~wrinkle_cq.wrinkle.material`); ``paper`` the paper's, whose half-wave along C has
-       the arc length ``L'_G = beta K* (L_G + L_O) + L_G`` (:func:`~wrinkle_cq.wrinkle.energy.sine_amplitude`).
+    """Surface-energy wrinkles (paper §4; the steps: the module docstring) over ``extent`` mm beside C.
 
     Parameters
     ----------
@@ -292,11 +254,8 @@ def energy_wrinkle(
     sign : ``alternate`` (neighbouring pavings bulge to opposite sides, 2 pavings = 1 wrinkle as
         the paper counts), ``outward`` (all along +N, the face normal: for a solid's shell,
         away from the mold, as leather cannot enter it) or ``inward`` (-N)
-    kstar : which integral drives the paving: ``gauss-bonnet`` (default, |∬K dA| per strip by
-        Gauss-Bonnet, the paper's method), ``quadrature`` (|∬K dA| by quadrature) or
-        ``absolute`` (∬|K| dA by quadrature). Per strip |∬K| equals ∬|K| wherever K keeps its
-        sign across the strip; Gauss-Bonnet needs only points and tangents on the strip's
-        boundary, so it does not depend on the faces' parametrisations or second derivatives.
+    kstar : which integral drives the paving (step 1): ``gauss-bonnet`` (default, |∬K dA| per
+        strip by Gauss-Bonnet), ``quadrature`` (|∬K dA| by quadrature) or ``absolute`` (∬|K| dA)
     sub : geodesics per strip (even; refine the polylines and the rebuild grid)
     decay, tolerance, patch_only, method, curve_tolerance : as in :func:`parametric_wrinkle`;
         ``edges`` too takes any curve
@@ -305,12 +264,8 @@ def energy_wrinkle(
     amplitude_model : ``material`` or ``paper`` (step 3). Either way each paving reports its
         target (``area_increase_predicted``, mm²), both amplitudes (``amplitude_paper``,
         ``amplitude``, mm) and ``area_increase_measured`` (mm²), OCCT's area of its output face(s)
-        less that of the same spline through the unmoved grid. ``material`` with ``sign=
-        "alternate"``: a paving whose side cannot take up its target below the amplitude limit
-        bulges the other way (listed in ``sign_flipped``); one neither side serves (only then,
-        or with ``outward``/``inward``) takes the amplitude closest to its target and is listed
-        in ``unreachable``; both named in one warning line. ``wrinkles`` stays the paper's count
-        (two pavings per wrinkle with alternating signs)
+        less that of the same spline through the unmoved grid. ``wrinkles`` stays the paper's
+        count (two pavings per wrinkle with alternating signs)
 
     Returns
     -------
@@ -318,8 +273,79 @@ def energy_wrinkle(
     region drapes without wrinkles: ``shape`` is the input shell, ``patch`` None, and the
     report says so (``wrinkles`` 0).
     """
-    t0 = time.perf_counter()
-    log = Log()
+    t0, log = time.perf_counter(), Log()
+    x = _energy_input(
+        extent,
+        strips,
+        beta,
+        threshold,
+        side,
+        sign,
+        solver,
+        kstar,
+        decay,
+        tolerance,
+        sub,
+        patch_only,
+        method,
+        taper,
+        amplitude_model,
+    )
+    setup = prepare(shape, edges, side, decay, tolerance, method, curve_tolerance, patch_only, x.e)
+    fans, per_side, (N, M, q) = _strip_fans(setup, x, samples_t, log)
+    sums, Kstar, paving, pavings = _paving(per_side, x, setup.b.closed, log)
+    params, energy = x.params(N, M), energy_fields(sums, Kstar, paving, pavings, x.sign)
+    if not pavings:
+        return _draped(setup, params, energy, fans, float(Kstar.sum()), x.threshold, log, t0)
+    spliced, regs, bounds = _wrinkled(setup, x, params, pavings, fans, sums.s, q, M, log)
+    measure(pavings, spliced.patches, regs, bounds, setup.b, x.model, log.warnings)
+    return _energy_result(setup, params, energy, pavings, spliced, x.patch_only, log, t0)
+
+
+class _Energy(NamedTuple):
+    """The energy operator's parameters, checked: ``e`` the extent (mm), ``model`` the amplitude model."""
+
+    e: float
+    strips: int
+    beta: float
+    threshold: float
+    side: str
+    sign: str
+    solver: str
+    kstar: str
+    decay: str
+    tolerance: float
+    sub: int
+    patch_only: bool
+    method: str
+    taper: float | None
+    model: str
+
+    def params(self, N: int, M: int) -> dict:
+        """The report's ``parameters`` (``samples`` the first grid, N along C, M along the geodesics)."""
+        return {
+            "extent": self.e,
+            "strips": self.strips,
+            "beta": self.beta,
+            "threshold": self.threshold,
+            "side": self.side,
+            "sign": self.sign,
+            "solver": self.solver,
+            "kstar": self.kstar,
+            "amplitude_model": self.model,
+            "decay": self.decay,
+            "tolerance": self.tolerance,
+            "sub": self.sub,
+            "samples": [N, M],
+            "patch_only": self.patch_only,
+        }
+
+
+def _energy_input(
+    extent, strips, beta, threshold, side, sign, solver, kstar, decay, tolerance, sub, patch_only, method, taper, model
+) -> _Energy:
+    """:func:`energy_wrinkle`'s own parameters checked (the rest, checked by
+    :func:`~wrinkle_cq.wrinkle.setup.prepare`, as given)."""
     e = positive("extent", extent)
     if beta is None or threshold is None:
         raise ParameterError("beta (material coefficient) and threshold (least K* of a paving) are required")
@@ -327,20 +353,29 @@ def energy_wrinkle(
     strips = check_count("strips", strips, 1)
     if sign not in SIGNS:
         raise ParameterError(f"sign must be one of {', '.join(SIGNS)}, got {sign!r}")
-    if amplitude_model not in MODELS:
-        raise ParameterError(f"amplitude_model must be one of {', '.join(MODELS)}, got {amplitude_model!r}")
+    if model not in MODELS:
+        raise ParameterError(f"amplitude_model must be one of {', '.join(MODELS)}, got {model!r}")
     if kstar not in KSTARS:
         raise ParameterError(f"kstar must be one of {', '.join(KSTARS)}, got {kstar!r}")
     if int(sub) != sub or sub < 2 or sub % 2:
         raise ParameterError(f"sub must be an even integer >= 2, got {sub}")
     sub = int(sub)
-    setup = prepare(shape, edges, side, decay, tolerance, method, curve_tolerance, patch_only, e)
-    shell, b, sides = setup.shell, setup.b, setup.sides
+    return _Energy(
+        e, strips, beta, threshold, side, sign, solver, kstar, decay, tolerance, sub, patch_only, method, taper, model
+    )
+
+
+def _strip_fans(setup, x: _Energy, samples_t, log: Log):
+    """Step 1: one fan per side of C (``q`` geodesics per strip, at most 2 mm apart along C), its
+    strips (:func:`~wrinkle_cq.wrinkle.strips.strips_from_fan`) and the first rebuild grid.
+    Returns ``(fans, per_side strips, (N, M, q))``: N stations along C, M (odd) along the
+    geodesics."""
+    shell, b, sides, e = setup.shell, setup.b, setup.sides, x.e
     M = check_count("samples_t", samples_t, 3) if samples_t else max(11, int(np.ceil(e / 1.0)) + 1)
     M += 1 - M % 2  # odd: the strips' quadrature halves the grid (Richardson)
     # one fan per side serves the strips and, when dense enough along C, the rebuild grid
-    q = max(sub, 2 * int(np.ceil(b.length / strips / 2.0 / 2.0)))  # <= 2 mm along C
-    N = strips * q + (0 if b.closed else 1)
+    q = max(x.sub, 2 * int(np.ceil(b.length / x.strips / 2.0 / 2.0)))  # <= 2 mm along C
+    N = x.strips * q + (0 if b.closed else 1)
     check_memory(N, M, len(sides))
     s = b.equispaced(N)
     tracer = Tracer(shell)
@@ -348,118 +383,95 @@ def energy_wrinkle(
     for sd in sides:
         t1 = time.perf_counter()
         frames = b.start_frames(s, sd)
-        fan = checked_fan(trace_fan(shell, tracer, method, frames, e), s, sd, b, e, False, log.warnings)
+        fan = checked_fan(trace_fan(shell, tracer, x.method, frames, e), s, sd, b, e, False, log.warnings)
         log.timings[f"fan {sd}"] = time.perf_counter() - t1
         t2 = time.perf_counter()
-        per_side.append(strips_from_fan(fan, frames, strips, q, e, M))
+        per_side.append(strips_from_fan(fan, frames, x.strips, q, e, M))
         log.timings[f"strips {sd}"] = time.perf_counter() - t2
         fans.append(fan)
-    st = per_side[0]
-    K, Kq, Ka, LG, LO, area = _strip_sums(per_side)
-    Kstar = {"gauss-bonnet": np.abs(K), "quadrature": np.abs(Kq), "absolute": Ka}[kstar]
+    return fans, per_side, (N, M, q)
+
+
+def _paving(per_side: list, x: _Energy, closed: bool, log: Log):
+    """Step 2: the strips of the sides summed, their K* (``x.kstar``), their paving and its
+    records (:func:`~wrinkle_cq.wrinkle.pavings.paving_records`): ``(sums, Kstar, paving, pavings)``."""
+    sums = strip_sums(per_side)
+    Kstar = {"gauss-bonnet": np.abs(sums.K), "quadrature": np.abs(sums.K_quadrature), "absolute": sums.K_abs}[x.kstar]
     t3 = time.perf_counter()
-    paving = pave(Kstar, LG, LO, beta, threshold, solver=solver)
+    paving = pave(Kstar, sums.LG, sums.LO, x.beta, x.threshold, solver=x.solver)
     log.timings["pave"] = time.perf_counter() - t3
-    pavings = _pavings(paving, Kstar, LG, LO, area, beta, sign)
-    if sign == "alternate" and b.closed and len(pavings) % 2 == 1 and len(pavings) > 1:
+    pavings = paving_records(paving, Kstar, sums.LG, sums.LO, sums.area, x.beta, x.sign)
+    if x.sign == "alternate" and closed and len(pavings) % 2 == 1 and len(pavings) > 1:
         log.warnings.append(f"{len(pavings)} pavings on a closed loop: the first and the last bulge to the same side")
-    params = {
-        "extent": e,
-        "strips": strips,
-        "beta": beta,
-        "threshold": threshold,
-        "side": side,
-        "sign": sign,
-        "solver": solver,
-        "kstar": kstar,
-        "amplitude_model": amplitude_model,
-        "decay": decay,
-        "tolerance": tolerance,
-        "sub": sub,
-        "samples": [N, M],
-        "patch_only": patch_only,
-    }
-    energy = {
-        "strips": [
-            {
-                "K": float(Kstar[k]),
-                "K_gauss_bonnet": float(K[k]),
-                "K_quadrature": float(Kq[k]),
-                "K_abs": float(Ka[k]),
-                "LG": float(LG[k]),
-                "LO": float(LO[k]),
-                "area": float(area[k]),
-            }
-            for k in range(strips)
-        ],
-        "pavings": pavings,
-        "paving_cost": paving.cost,
-        "wrinkles": (len(pavings) / 2.0 if sign == "alternate" else float(len(pavings))),
-        "area_increase_predicted": float(sum(p["area_increase_predicted"] for p in pavings)),
-    }
-    if not pavings:
-        log.timings["total"] = time.perf_counter() - t0
-        log.warnings.append(
-            f"no paving reaches the threshold {threshold:g} (total K* {float(Kstar.sum()):.4g}): "
-            "the region drapes without wrinkles; the shape is returned unchanged"
-        )
-        report = common_report(
-            "energy", params, setup, Spliced(shell.shape, [], fans, None, 0), log.timings, log.warnings
-        )
-        report.update(energy)
-        report["area"]["increase_measured"] = report["area_increase_measured"] = 0.0
-        report["unreachable"], report["sign_flipped"] = [], []
-        return WrinkleResult(setup.full.shape, None, report, setup.full.shape, curve_of(setup))
-    bounds = np.array([st.s[pv["first"]] for pv in pavings] + [st.s[pavings[-1]["last"] + 1]])
-    sgn = np.array([pv["sign"] for pv in pavings], dtype=float)
-    tapers = setup.tapers(taper, 0.0)
-    if taper is None:  # an end inside the surface: fade over the paving there
-        tapers = tuple(
-            float(bounds[1] - bounds[0]) if k == 0 else float(bounds[-1] - bounds[-2]) if t else 0.0
-            for k, t in enumerate(setup.open_ends_inside())
-        )
-    params["taper"] = list(tapers)
+    return sums, Kstar, paving, pavings
 
-    def profile_of(amps, signs):
-        def profile(x):
-            v = _half_waves(x, b.length, b.closed, bounds, amps, signs)
-            return v if b.closed else v * taper_window(np.asarray(x, dtype=float), b.length, tapers)
 
-        return profile
+def _draped(setup, params: dict, energy: dict, fans, total: float, threshold: float, log: Log, t0: float):
+    """The result with no feasible paving (``total`` K* of the region below ``threshold``): the
+    input shape unchanged, the report saying so."""
+    log.timings["total"] = time.perf_counter() - t0
+    log.warnings.append(
+        f"no paving reaches the threshold {threshold:g} (total K* {total:.4g}): "
+        "the region drapes without wrinkles; the shape is returned unchanged"
+    )
+    spliced = Spliced(setup.shell.shape, [], fans, None, 0)
+    report = common_report("energy", params, setup, spliced, log.timings, log.warnings)
+    report.update(energy)
+    report["area"]["increase_measured"] = report["area_increase_measured"] = 0.0
+    report["unreachable"], report["sign_flipped"] = [], []
+    return WrinkleResult(setup.full.shape, None, report, setup.full.shape, curve_of(setup))
 
-    unit = profile_of(np.ones(len(pavings)), sgn)  # every paving at amplitude 1 mm, with its sign
 
-    # the half-waves meet with a kink where neighbouring pavings differ: the patch is C0 there
-    # (knots of multiplicity 3 at the paving ends) and C2 elsewhere; refine the grid along C
-    # (x2, up to x4) if the check points still miss the tolerance
+def _break_fit(b, bounds, x: _Energy, M: int) -> FitOptions:
+    """The fit of the energy patch: the half-waves meet with a kink where neighbouring pavings
+    differ, so the patch is C0 there (knots of multiplicity 3 at the paving ``bounds``) and C2
+    elsewhere, split into one face per piece."""
+
     def fit_breaks(grid, reg):
         return fit_patch_breaks(*closed_grid(grid, reg.s, b.closed, b.length), reg.t, bounds)
 
-    opts = FitOptions(
-        tolerance,
-        patch_only,
-        method,
+    return FitOptions(
+        x.tolerance,
+        x.patch_only,
+        x.method,
         surface_fit=fit_breaks,
         split=lambda sf: split_at_breaks(sf, bounds),
         samples_hint=f"raise samples_t (now {M}, along the geodesics; along C the samples were "
         f"doubled twice already) or the tolerance",
     )
+
+
+def _wrinkled(setup, x: _Energy, params: dict, pavings: list, fans, s, q: int, M: int, log: Log):
+    """Step 3: each paving's half-wave sized (:func:`~wrinkle_cq.wrinkle.pavings.amplitudes`),
+    rebuilt and spliced; the grid along C (``s`` the strips' stations, ``q`` per strip) is
+    refined x2, up to x4, while the check points miss the tolerance. Returns ``(spliced,
+    regions, bounds)``; sets ``params`` ``taper`` and ``samples`` (the grid used)."""
+    b, e = setup.b, x.e
+    bounds = np.array([s[pv["first"]] for pv in pavings] + [s[pavings[-1]["last"] + 1]])
+    sgn = np.array([pv["sign"] for pv in pavings], dtype=float)
+    tapers = paving_tapers(setup, x.taper, bounds)
+    params["taper"] = list(tapers)
+    unit = wave_profile(b, bounds, tapers, np.ones(len(pavings)), sgn)  # every paving at 1 mm, with its sign
+    opts = _break_fit(b, bounds, x, M)
     spliced = None
     for level in range(3):
-        Nr = strips * q * 2**level + (0 if b.closed else 1)
-        fans_l = fans if level == 0 else side_fans(setup, Nr, e, method, patch_only, log)
+        Nr = x.strips * q * 2**level + (0 if b.closed else 1)
+        fans_l = fans if level == 0 else side_fans(setup, Nr, e, x.method, x.patch_only, log)
         t4 = time.perf_counter()
         regs = side_regions(setup, fans_l, e, M)
-        amps, used = _amplitudes(
-            amplitude_model, pavings, regs, bounds, unit, sgn, decay, setup, e, sign == "alternate"
-        )
+        amps, used = amplitudes(x.model, pavings, regs, bounds, unit, sgn, x.decay, setup, e, x.sign == "alternate")
         log.timings["amplitudes"] = time.perf_counter() - t4
-        wave = Wave(profile_of(amps, used), float(amps.max()), e, decay)
+        wave = Wave(wave_profile(b, bounds, tapers, amps, used), float(amps.max()), e, x.decay)
         spliced = build(setup, wave, Grid(Nr, M), opts, log, fans=fans_l, regions=regs, raise_on_fit=level == 2)
         if spliced is not None:
             break
     params["samples"] = [Nr, M]
-    _measure(pavings, spliced.patches, regs, bounds, b, amplitude_model, log.warnings)
+    return spliced, regs, bounds
+
+
+def _energy_result(setup, params: dict, energy: dict, pavings: list, spliced, patch_only: bool, log: Log, t0: float):
+    """The wrinkled result and its report: the common fields, the energy fields and the extra
+    material measured (mm², per paving by :func:`~wrinkle_cq.wrinkle.pavings.measure`)."""
     energy["area_increase_measured"] = float(sum(p["area_increase_measured"] for p in pavings))
     energy["unreachable"] = [p for p, pv in enumerate(pavings) if not pv.get("reachable", True)]
     energy["sign_flipped"] = [p for p, pv in enumerate(pavings) if pv.get("sign_flipped", False)]
@@ -469,76 +481,3 @@ def energy_wrinkle(
     if not patch_only:
         report["area"]["increase_measured"] = report["area"]["after"] - report["area"]["before"]
     return result(spliced, report, setup, patch_only)
-
-
-def _amplitudes(
-    model: str, pavings: list, regs: list, bounds, unit, signs, decay: str, setup, e: float, alternate: bool
-):
-    """The pavings' amplitudes (mm) and signs: the paper's, or (``material``) each one's least
-    amplitude whose piece of the rebuilt patch grows by its target ``beta K* A``
-    (:mod:`~wrinkle_cq.wrinkle.material`) below the limit ``min(0.999 x the smallest radius of
-    curvature, e)``. With ``alternate`` signs a paving whose sign cannot take up its material
-    below the limit bulges the other way (``sign_flipped``); one no amplitude serves takes the
-    one closest to its target (``reachable`` False). Updates each paving's entries."""
-    if model == "paper":
-        return np.array([pv["amplitude_paper"] for pv in pavings]), signs
-    b = setup.b
-    pieces = [piece_areas(r.points, displace(r, unit(r.s), decay), r.s, r.t, bounds, b.closed, b.length) for r in regs]
-    a_lim = min(0.999 * min(curvature_limit(setup.shell, r) for r in regs), e)
-    used = np.array(signs, dtype=float)
-    for p, pv in enumerate(pavings):
-        own = [pc[p] for pc in pieces]
-        a, ok = solve_amplitude(own, pv["area_increase_predicted"], a_lim, refine=not alternate)
-        flip = False
-        if not ok and alternate:
-            a2, ok2 = solve_amplitude([flipped(x) for x in own], pv["area_increase_predicted"], a_lim)
-            if ok2:
-                a, ok, flip = a2, True, True
-            else:  # neither side: the closest on its own side
-                a, ok = solve_amplitude(own, pv["area_increase_predicted"], a_lim)
-        used[p] = -signs[p] if flip else signs[p]
-        pv.update(amplitude=a, reachable=ok, sign=int(used[p]), sign_flipped=flip, amplitude_limit=a_lim)
-    return np.array([pv["amplitude"] for pv in pavings]), used
-
-
-def _measure(pavings: list, patches: list, regs: list, bounds, b, model: str, warnings: list) -> None:
-    """Each paving's ``area_increase_measured`` (mm²): OCCT's area of its output face(s) less
-    that of the same construction through the unmoved grid; one warning line naming the
-    pavings the material-exact model could not serve or that miss their target by over 2 %."""
-    before = [zero_pieces(r.points, r.s, r.t, bounds, b.closed, b.length) for r in regs]
-    inc = measured_increase(patches, before)
-    for pv, x in zip(pavings, inc):
-        pv["area_increase_measured"] = float(x)
-    if model != "material":
-        return
-    lim = pavings[0]["amplitude_limit"]
-    flip = [p for p, pv in enumerate(pavings) if pv["sign_flipped"]]
-    far = [p for p, pv in enumerate(pavings) if not pv["reachable"]]
-    off = [
-        p
-        for p, pv in enumerate(pavings)
-        if pv["reachable"]
-        and pv["area_increase_predicted"] > 0
-        and abs(pv["area_increase_measured"] / pv["area_increase_predicted"] - 1.0) > 0.02
-    ]
-
-    def ratios(ps):
-        return ", ".join(
-            f"{p} ({pavings[p]['area_increase_measured'] / pavings[p]['area_increase_predicted']:.3g})" for p in ps
-        )
-
-    msg = []
-    if flip:
-        msg.append(
-            f"paving(s) {', '.join(map(str, flip))} cannot take up their extra material on their alternating "
-            f"side below {lim:.3g} mm (the amplitude limit) and bulge the other way"
-        )
-    if far:
-        msg.append(
-            f"paving(s) {ratios(far)} (measured / target) cannot take up their extra material below {lim:.3g} mm "
-            "(the smallest radius of curvature, or the extent): they take the amplitude that comes closest"
-        )
-    if off:
-        msg.append(f"measured / target extra material over 2 % off on paving(s) {ratios(off)}")
-    if msg:
-        warnings.append("; ".join(msg))

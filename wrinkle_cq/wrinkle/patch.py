@@ -191,6 +191,21 @@ def _cut_and_splice(setup, fans, patches, e: float, tolerance: float, region_are
     return splice(shell, setup.chain, cuts, patches, tolerance, region_area=region_area, seed_points=seeds)
 
 
+def _output(setup, fans, patches, e: float, opts: FitOptions, region_area: float):
+    """What :func:`build` gives back and the number of faces replaced: with ``patch_only`` the
+    patch face (several sewn into one shape), else the shell with the region replaced
+    (:func:`_cut_and_splice`)."""
+    if opts.patch_only and len(patches) == 1:
+        return patches[0], 0
+    if opts.patch_only:
+        sew = BRepBuilderAPI_Sewing(max(2.0 * opts.tolerance, 1e-4))
+        for pf in patches:
+            sew.Add(pf)
+        sew.Perform()
+        return sew.SewedShape(), 0
+    return _cut_and_splice(setup, fans, patches, e, opts.tolerance, region_area)
+
+
 def build(
     setup, wave: Wave, grid: Grid, opts: FitOptions, log: Log, *, fans=None, regions=None, raise_on_fit: bool = True
 ) -> Spliced | None:
@@ -255,16 +270,7 @@ def build(
         surfs = [pc for sf in surfs for pc in opts.split(sf)]
     patches = [BRepBuilderAPI_MakeFace(sf, 1e-7).Face() for sf in surfs]
     t4 = time.perf_counter()
-    if opts.patch_only and len(patches) == 1:
-        out, removed = patches[0], 0
-    elif opts.patch_only:
-        sew = BRepBuilderAPI_Sewing(max(2.0 * opts.tolerance, 1e-4))
-        for pf in patches:
-            sew.Add(pf)
-        sew.Perform()
-        out, removed = sew.SewedShape(), 0
-    else:
-        out, removed = _cut_and_splice(setup, out_fans, patches, e, opts.tolerance, region_area)
+    out, removed = _output(setup, out_fans, patches, e, opts, region_area)
     timings["splice+sew"] = time.perf_counter() - t4
     fit = {
         "max_deviation": dev,
