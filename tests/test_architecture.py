@@ -268,14 +268,11 @@ MODULE_LINES, FUNCTION_LINES = 500, 80
 LONG_MODULES = {  # module -> why it is listed here and not split or explained yet
     "geometry.shell": "issue 27: Shell.of and the C objects",
     "geometry.surface": "issue 27 (not yet reviewed)",
-    "pattern.forme": "issue 27 (not yet reviewed)",
 }
 LONG_FUNCTIONS = {  # module:qualified name -> why
     "io.opennurbs:brep_record": "issue 27: io/ one module per format",
     "io.opennurbs:parse_brep": "issue 27: io/ one module per format",
     "io.rhino:write_3dm": "issue 27: io/ one module per format",
-    "pattern.flatten:flatten": "issue 27 (not yet reviewed)",
-    "pattern.forme:forme": "issue 27 (not yet reviewed)",
     "wrinkle.imprint:imprint": "issue 27: C as objects",
     "wrinkle.offset:geodesic_offset_curve": "issue 27: C as objects",
     "wrinkle.operators:energy_wrinkle": "issue 27: one declaration per operator",

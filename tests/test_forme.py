@@ -80,12 +80,12 @@ def lofted_halves(fixture_shapes):
     """The lofted last's upper cut by the rule's plane (unbalanced): the two plain patterns."""
     from wrinkle_cq.geometry.shell import Shell
     from wrinkle_cq.geometry.topology import make_compound
+    from wrinkle_cq.pattern.centre_line import split_by_plane
     from wrinkle_cq.pattern.flatten import flatten
-    from wrinkle_cq.pattern.forme import _split
 
     shell = Shell(fixture_shapes["lofted_last"])
     point, normal = centre_plane(shell)
-    return [flatten(make_compound(h)) for h in _split(shell, [0], point, normal)]
+    return [flatten(make_compound(h)) for h in split_by_plane(shell, [0], point, normal)]
 
 
 def test_our_arap_is_libigls(lofted_halves):
@@ -112,11 +112,11 @@ def test_arap_flattens_a_developable_half_isometrically(fixture_shapes):
     from wrinkle_cq.geometry.shell import Shell
     from wrinkle_cq.geometry.topology import make_compound
     from wrinkle_cq.pattern.arap import length_errors, weighted_arap
+    from wrinkle_cq.pattern.centre_line import split_by_plane
     from wrinkle_cq.pattern.flatten import flatten
-    from wrinkle_cq.pattern.forme import _split
 
     shell = Shell(fixture_shapes["cylinder"])
-    half = _split(shell, [0], np.zeros(3), np.array([1.0, 0.0, 0.0]))[0]
+    half = split_by_plane(shell, [0], np.zeros(3), np.array([1.0, 0.0, 0.0]))[0]
     pat = flatten(make_compound(half), iterations=0)
     start = pat.flat @ np.array([[1.0, 0.3], [0.0, 0.8]])  # sheared and squashed
     _, mx, _ = length_errors(
@@ -245,7 +245,7 @@ def test_a_centre_curve_equal_to_the_planes_section_gives_the_planes_halves(fixt
     other (Hausdorff; the two cuts' tessellations differ along the cut), the mean formes within
     0.3 mm, the largest length errors within 0.002 (plain per-half patterns: no reweighting to
     amplify the tessellations' difference)."""
-    from wrinkle_cq.pattern.forme import _distance
+    from wrinkle_cq.pattern.registration import distance
 
     shape, faces = fixture_shapes["shoe_last"], [1, 3]
     point, normal = centre_plane(shape, faces)
@@ -261,8 +261,8 @@ def test_a_centre_curve_equal_to_the_planes_section_gives_the_planes_halves(fixt
         assert b["length_error"]["max"] == pytest.approx(a["length_error"]["max"], abs=2e-3)
         assert b["outline"]["centre"]["3d"] == pytest.approx(a["outline"]["centre"]["3d"], rel=1e-4)
         la, lb = getattr(by_plane, key).outline[0], getattr(by_curve, key).outline[0]
-        assert max(_distance(la, lb).max(), _distance(lb, la).max()) <= 0.5
-    assert max(_distance(by_plane.mean, by_curve.mean).max(), _distance(by_curve.mean, by_plane.mean).max()) <= 0.3
+        assert max(distance(la, lb).max(), distance(lb, la).max()) <= 0.5
+    assert max(distance(by_plane.mean, by_curve.mean).max(), distance(by_curve.mean, by_plane.mean).max()) <= 0.3
 
 
 def test_a_centre_curve_in_the_cli_the_workplane_and_a_job(tmp_path):
