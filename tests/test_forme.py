@@ -218,6 +218,12 @@ def test_forme_in_a_job_file(tmp_path):
     )
     with pytest.raises(wq.WrinkleError, match="centre"):
         load_jobs(tmp_path / "bad.toml")
+    (tmp_path / "both.toml").write_text(  # the centre line as a plane and as a curve: refused as forme() refuses it
+        f'[[job]]\ninput = "{fixture_path("cylinder")}"\noperator = "forme"\noutput = "o.dxf"\n'
+        'parameters = { centre = { point = [0, 0, 0], normal = [1, 0, 0] }, curve = "c.step" }\n'
+    )
+    with pytest.raises(wq.WrinkleError, match=r"parameters\.centre': and curve both give the same"):
+        load_jobs(tmp_path / "both.toml")
 
 
 # ----------------------------------------------------------------------------- the centre line as a curve

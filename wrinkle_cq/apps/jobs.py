@@ -272,7 +272,7 @@ def _job_parameters(src, jname, j: dict, defaults: dict, op, base: Path) -> dict
         problem = op.problem(key, v)
         if problem is not None:
             raise _bad(src, jname, f"parameters.{key}", problem)
-    for group in op.exclusive:
+    for group in op.exclusive_groups:
         both = [k for k in group if params.get(k) is not None]
         if len(both) > 1:
             raise _bad(src, jname, f"parameters.{both[0]}", f"and {', '.join(both[1:])} both give the same: give one")

@@ -130,7 +130,8 @@ class Operator:
     them; ``required``: those required although the signature has a default; ``kinds``: the
     structured ones (``faces``, ``plane``, ``cut``, ``file``: a file the operator reads, relative to
     the job file, planned as an input; a job may give a ``file`` field named ``curve`` as its top-level
-    ``curve`` key, as C is given); ``exclusive``: groups of fields of which a job gives at most one;
+    ``curve`` key, as C is given); ``exclusive``: groups of fields of which a job gives at most one
+    (or the ``"module:NAME"`` of such a tuple beside the function, which refuses them too: :attr:`exclusive_groups`);
     ``even``: integers that must be even. ``cli``: the subcommand's options in
     ``--help`` order (:class:`Flag`, or ``"<input>"``-style tokens for what every command of its
     kind has: see :func:`wrinkle_cq.apps.cli.add_operator_options`); ``extras``: the extra files
@@ -152,7 +153,7 @@ class Operator:
     choices: dict = field(default_factory=dict)
     kinds: dict = field(default_factory=dict)
     even: tuple[str, ...] = ()
-    exclusive: tuple[tuple[str, ...], ...] = ()
+    exclusive: tuple[tuple[str, ...], ...] | str = ()
     cli: tuple = ()
     extras: tuple[str, ...] = ()
     title: Callable | None = None
@@ -202,6 +203,11 @@ class Operator:
     def files(self, params: dict) -> list:
         """The files the parameters ``params`` name (kind ``file``), as ``(path, name)`` inputs."""
         return [(params[n], n) for n, p in self.params.items() if p.kind == "file" and params.get(n) is not None]
+
+    @cached_property
+    def exclusive_groups(self) -> tuple[tuple[str, ...], ...]:
+        """``exclusive`` as groups of field names (a ``"module:NAME"`` read by :func:`literal`)."""
+        return tuple(map(tuple, literal(self.exclusive))) if isinstance(self.exclusive, str) else self.exclusive
 
     @property
     def required_fields(self) -> tuple[str, ...]:
@@ -667,7 +673,7 @@ register(
         _forme_line,
         kinds={"faces": "faces", "centre": "plane", "curve": "file"},
         choices={"foot": "wrinkle_cq.pattern.forme:FEET"},
-        exclusive=(("centre", "curve"),),
+        exclusive="wrinkle_cq.pattern.forme:EXCLUSIVE",
         cli=_pattern_cli(
             "DXF file (layers INSIDE, OUTSIDE, MEAN, CENTRE; mm)",
             "both halves with their stretch maps",

@@ -67,6 +67,7 @@ from .forme_report import half_report, mean_report
 from .registration import register_halves
 
 FEET = ("right", "left")
+EXCLUSIVE = (("centre", "curve"),)  # given at most one of each group: forme() refuses both, so do job files
 
 
 @dataclass(repr=False, eq=False)
@@ -230,7 +231,7 @@ def forme(
     faces = list(range(shell.n_faces)) if faces is None else [int(f) for f in faces]
     if len(shell.subshell(faces).components) > 1:
         raise ShapeError("the faces hold more than one body: give the upper's faces (faces=[...] / --body NAME)")
-    if centre is not None and curve is not None:
+    if centre is not None and curve is not None:  # EXCLUSIVE
         raise ParameterError("give the centre line as a plane (centre) or as a curve (curve), not both")
     top, feather = top_and_feather(shell, faces)
     cl = find_centre_line(shell, faces, top, feather, centre, curve, curve_tolerance, balance, deflection)
