@@ -271,9 +271,6 @@ LONG_MODULES = {  # module -> why it is listed here and not split or explained y
     "pattern.forme": "issue 27 (not yet reviewed)",
 }
 LONG_FUNCTIONS = {  # module:qualified name -> why
-    "io.opennurbs:brep_record": "issue 27: io/ one module per format",
-    "io.opennurbs:parse_brep": "issue 27: io/ one module per format",
-    "io.rhino:write_3dm": "issue 27: io/ one module per format",
     "pattern.flatten:flatten": "issue 27 (not yet reviewed)",
     "pattern.forme:forme": "issue 27 (not yet reviewed)",
     "wrinkle.imprint:imprint": "issue 27: C as objects",

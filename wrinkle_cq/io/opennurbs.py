@@ -74,7 +74,7 @@ Conventions
 * A face's ``reversed`` (``m_bRev``) is True when the face's normal is opposite to its
   surface's normal.
 
-Size: one binary record, whose writer and reader mirror each other field by field (about 840
+Size: one binary record, whose writer and reader mirror each other field by field (about 910
 lines); split, a change to the layout would have two homes.
 """
 
@@ -88,7 +88,7 @@ import uuid as _uuid
 import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
@@ -477,13 +477,18 @@ def _encode_envelope() -> dict:
     return dict(_envelope())
 
 
-def brep_record(surfaces, curves3d, curves2d, vertices, edges, trims, loops, faces, archive3dm: int = 60) -> bytes:
-    """The openNURBS object record of the ``ON_Brep`` made of these parts (see
-    :func:`build_brep` for the arguments); ``archive3dm``: the archive version that the record
-    is written for (the ``"archive3dm"`` of the ``Encode()`` dict it goes into)."""
-    curves2d, vertices, edges, trims, loops, faces = _normalise(curves2d, vertices, edges, trims, loops, faces)
+class _CrossReferences(NamedTuple):
+    """What ``ON_Brep``'s tables list that the parts leave implicit: each vertex's edges (a
+    closed edge twice, as ``ON_Brep::NewEdge`` lists it), each edge's trims, each trim's face."""
 
-    # derived cross references: vertex -> edges, edge -> trims, trim -> vertices
+    vertex_edges: list[list[int]]
+    edge_trims: list[list[int]]
+    trim_face: dict[int, int]
+
+
+def _cross_references(vertices, edges, trims, loops) -> _CrossReferences:
+    """The :class:`_CrossReferences` of the parts; ValueError for a trim that a loop lists but
+    that names another loop."""
     v_edges: list[list[int]] = [[] for _ in vertices]
     for ei, e in enumerate(edges):
         v_edges[e.v0].append(ei)
@@ -498,126 +503,133 @@ def brep_record(surfaces, curves3d, curves2d, vertices, edges, trims, loops, fac
             if trims[ti].loop != li:
                 raise ValueError(f"trim {ti} is listed in loop {li} but says loop {trims[ti].loop}")
             trim_face[ti] = lp.face
+    return _CrossReferences(v_edges, e_trims, trim_face)
 
-    def curve_array(curves) -> _Writer:
-        w = _Writer()
-        w.version(1, 0)
-        w.int_(len(curves))
-        for c in curves:
-            w.int_(1)
-            w.record(_object_record(c))
-        return w
 
-    def table(records) -> _Writer:
-        w = _Writer()
-        w.version(1, 0)
-        w.int_(len(records))
-        for write in records:
-            write(w)
-        return w
+def _curve_array(curves) -> _Writer:
+    """An ``ON_CurveArray`` (or ``ON_SurfaceArray``): version 1.0, the count, per object 1 and its record."""
+    w = _Writer()
+    w.version(1, 0)
+    w.int_(len(curves))
+    for c in curves:
+        w.int_(1)
+        w.record(_object_record(c))
+    return w
 
-    def vertex_writer(vi, v):
-        def write(w):
-            w.int_(vi)
-            w.double(*[float(x) for x in v.point])
-            w.int_array(v_edges[vi])
-            w.double(v.tolerance)
 
-        return write
+def _table(records) -> _Writer:
+    """A topology table: version 1.0, the count, then each record's writer ``write(w)``."""
+    w = _Writer()
+    w.version(1, 0)
+    w.int_(len(records))
+    for write in records:
+        write(w)
+    return w
 
-    def edge_writer(ei, e):
-        dom = curves3d[e.curve].Domain
 
-        def write(w):
-            w.int_(ei, e.curve, 0)  # index, c3i, proxy curve not reversed
-            w.double(dom.T0, dom.T1)  # proxy domain: the whole curve
-            w.int_(e.v0, e.v1)
-            w.int_array(e_trims[ei])
-            w.double(e.tolerance)
-            w.double(dom.T0, dom.T1)  # the edge's domain
+def _vertex_writer(vi: int, v: Vertex, v_edges: list[int]):
+    """``ON_BrepVertex::Write`` of vertex ``vi``, whose edges are ``v_edges``."""
 
-        return write
+    def write(w):
+        w.int_(vi)
+        w.double(*[float(x) for x in v.point])
+        w.int_array(v_edges)
+        w.double(v.tolerance)
 
-    types = _trim_types(trims)
+    return write
 
-    def trim_writer(ti, t):
-        c2 = curves2d[t.curve]
-        dom = c2.Domain
-        if t.edge >= 0:
-            e = edges[t.edge]
-            vi = (e.v1, e.v0) if t.reversed else (e.v0, e.v1)
-        else:
-            if t.vertex is None:
-                raise ValueError(f"singular trim {ti} needs its vertex")
-            vi = (t.vertex, t.vertex)
-        iso = t.iso
-        if iso is None:
-            iso = _iso(c2, surfaces[faces[trim_face[ti]].surface])
 
-        def write(w):
-            w.int_(ti, t.curve)
-            w.double(dom.T0, dom.T1)  # proxy domain
-            w.int_(t.edge, vi[0], vi[1], 1 if t.reversed else 0, int(types[ti]), int(iso), t.loop)
-            w.double(float(t.tolerance[0]), float(t.tolerance[1]))
-            w.double(dom.T0, dom.T1)  # the trim's domain
-            w.raw(bytes(8))  # byte 0: proxy curve reversed (no)
-            w.raw(bytes(24))  # reserved
-            w.double(0.0, 0.0)  # m__legacy_2d_tol, m__legacy_3d_tol (as Rhino writes them)
+def _edge_writer(ei: int, e: Edge, curve, e_trims: list[int]):
+    """``ON_BrepEdge::Write`` of edge ``ei`` over the whole of its 3D ``curve``, its trims ``e_trims``."""
+    dom = curve.Domain
 
-        return write
+    def write(w):
+        w.int_(ei, e.curve, 0)  # index, c3i, proxy curve not reversed
+        w.double(dom.T0, dom.T1)  # proxy domain: the whole curve
+        w.int_(e.v0, e.v1)
+        w.int_array(e_trims)
+        w.double(e.tolerance)
+        w.double(dom.T0, dom.T1)  # the edge's domain
 
-    def loop_writer(li, lp):
-        def write(w):
-            w.int_(li)
-            w.int_array(lp.trims)
-            w.int_(int(lp.type), lp.face)
+    return write
 
-        return write
 
-    def face_writer(fi, f):
-        def write(w):
-            w.int_(fi)
-            w.int_array(f.loops)
-            w.int_(f.surface, 1 if f.reversed else 0, 0)  # si, bRev, material channel
+def _trim_writer(ti: int, t: Trim, c2, edges: Sequence[Edge], trim_type: TrimType, surface_of):
+    """``ON_BrepTrim::Write`` of trim ``ti`` over the whole of its 2D curve ``c2``, of type
+    ``trim_type``; ``surface_of(ti)``: the surface of its face (asked for the iso flag when the
+    trim gives none). ValueError for a singular trim without its vertex."""
+    dom = c2.Domain
+    if t.edge >= 0:
+        e = edges[t.edge]
+        vi = (e.v1, e.v0) if t.reversed else (e.v0, e.v1)
+    else:
+        if t.vertex is None:
+            raise ValueError(f"singular trim {ti} needs its vertex")
+        vi = (t.vertex, t.vertex)
+    iso = t.iso
+    if iso is None:
+        iso = _iso(c2, surface_of(ti))
 
-        return write
+    def write(w):
+        w.int_(ti, t.curve)
+        w.double(dom.T0, dom.T1)  # proxy domain
+        w.int_(t.edge, vi[0], vi[1], 1 if t.reversed else 0, int(trim_type), int(iso), t.loop)
+        w.double(float(t.tolerance[0]), float(t.tolerance[1]))
+        w.double(dom.T0, dom.T1)  # the trim's domain
+        w.raw(bytes(8))  # byte 0: proxy curve reversed (no)
+        w.raw(bytes(24))  # reserved
+        w.double(0.0, 0.0)  # m__legacy_2d_tol, m__legacy_3d_tol (as Rhino writes them)
 
+    return write
+
+
+def _loop_writer(li: int, lp: Loop):
+    """``ON_BrepLoop::Write`` of loop ``li``."""
+
+    def write(w):
+        w.int_(li)
+        w.int_array(lp.trims)
+        w.int_(int(lp.type), lp.face)
+
+    return write
+
+
+def _face_table(faces: Sequence[Face], archive3dm: int) -> _Writer:
+    """The face table: version 1.1 (1.2 with the per-face colours flag for archives >= 70),
+    the faces' records (``ON_BrepFace::Write``), their ids (nil)."""
     face_minor = 2 if archive3dm >= 70 else 1
     fw = _Writer()
     fw.version(1, face_minor)
     fw.int_(len(faces))
     for fi, f in enumerate(faces):
-        face_writer(fi, f)(fw)
+        fw.int_(fi)
+        fw.int_array(f.loops)
+        fw.int_(f.surface, 1 if f.reversed else 0, 0)  # si, bRev, material channel
     for _ in faces:
         fw.uuid(_uuid.UUID(int=0))  # face ids: nil
     if face_minor >= 2:
         fw.bool_(False)  # no per-face colours
+    return fw
 
-    lo, hi = _bbox(surfaces, curves3d)
 
-    data = _Writer()
-    data.version(3, 3 if archive3dm > 50 else 2)
-    data.chunk(TCODE_ANONYMOUS_CHUNK, curve_array(curves2d))
-    data.chunk(TCODE_ANONYMOUS_CHUNK, curve_array(curves3d))
-    data.chunk(TCODE_ANONYMOUS_CHUNK, curve_array(surfaces))
-    data.chunk(TCODE_ANONYMOUS_CHUNK, table([vertex_writer(i, v) for i, v in enumerate(vertices)]))
-    data.chunk(TCODE_ANONYMOUS_CHUNK, table([edge_writer(i, e) for i, e in enumerate(edges)]))
-    data.chunk(TCODE_ANONYMOUS_CHUNK, table([trim_writer(i, t) for i, t in enumerate(trims)]))
-    data.chunk(TCODE_ANONYMOUS_CHUNK, table([loop_writer(i, lp) for i, lp in enumerate(loops)]))
-    data.chunk(TCODE_ANONYMOUS_CHUNK, fw)
-    data.double(*lo, *hi)
-    for _mesh_kind in ("render", "analysis"):
-        m = _Writer()
-        for _ in faces:
-            m.char(0)  # no cached mesh
-        data.chunk(TCODE_ANONYMOUS_CHUNK, m)
-    data.int_(0)  # m_is_solid: unknown (Rhino computes it when asked)
-    if archive3dm > 50:
-        rt = _Writer()
-        rt.int_(1, 1)  # BeginWrite3dmAnonymousChunk(1): int major 1, int minor 1 (the reader needs >= 1)
-        rt.bool_(False)  # no region topology
-        data.chunk(TCODE_ANONYMOUS_CHUNK, rt)
+def _no_meshes(faces) -> _Writer:
+    """A cached-mesh table (render or analysis) with no mesh for any face."""
+    m = _Writer()
+    for _ in faces:
+        m.char(0)  # no cached mesh
+    return m
 
+
+def _region_topology() -> _Writer:
+    """The (absent) region topology chunk of archives > 50."""
+    rt = _Writer()
+    rt.int_(1, 1)  # BeginWrite3dmAnonymousChunk(1): int major 1, int minor 1 (the reader needs >= 1)
+    rt.bool_(False)  # no region topology
+    return rt
+
+
+def _class_record(data: _Writer) -> bytes:
+    """The TCODE_OPENNURBS_CLASS record of an ``ON_Brep`` whose ``Write()`` is ``data``."""
     uid = _Writer()
     uid.uuid(ON_BREP_CLASS_ID)
     cls = _Writer()
@@ -625,6 +637,41 @@ def brep_record(surfaces, curves3d, curves2d, vertices, edges, trims, loops, fac
     cls.chunk(TCODE_OPENNURBS_CLASS_DATA, data)
     cls.record(struct.pack("<Iq", TCODE_OPENNURBS_CLASS_END, 0))
     return _chunk(TCODE_OPENNURBS_CLASS, cls)
+
+
+def brep_record(surfaces, curves3d, curves2d, vertices, edges, trims, loops, faces, archive3dm: int = 60) -> bytes:
+    """The openNURBS object record of the ``ON_Brep`` made of these parts (see
+    :func:`build_brep` for the arguments); ``archive3dm``: the archive version that the record
+    is written for (the ``"archive3dm"`` of the ``Encode()`` dict it goes into)."""
+    curves2d, vertices, edges, trims, loops, faces = _normalise(curves2d, vertices, edges, trims, loops, faces)
+    refs = _cross_references(vertices, edges, trims, loops)
+    types = _trim_types(trims)
+    lo, hi = _bbox(surfaces, curves3d)
+
+    data = _Writer()
+    data.version(3, 3 if archive3dm > 50 else 2)
+    data.chunk(TCODE_ANONYMOUS_CHUNK, _curve_array(curves2d))
+    data.chunk(TCODE_ANONYMOUS_CHUNK, _curve_array(curves3d))
+    data.chunk(TCODE_ANONYMOUS_CHUNK, _curve_array(surfaces))
+    vertex_records = [_vertex_writer(i, v, refs.vertex_edges[i]) for i, v in enumerate(vertices)]
+    data.chunk(TCODE_ANONYMOUS_CHUNK, _table(vertex_records))
+    edge_records = [_edge_writer(i, e, curves3d[e.curve], refs.edge_trims[i]) for i, e in enumerate(edges)]
+    data.chunk(TCODE_ANONYMOUS_CHUNK, _table(edge_records))
+
+    def surface_of(ti):
+        return surfaces[faces[refs.trim_face[ti]].surface]
+
+    trim_records = [_trim_writer(i, t, curves2d[t.curve], edges, types[i], surface_of) for i, t in enumerate(trims)]
+    data.chunk(TCODE_ANONYMOUS_CHUNK, _table(trim_records))
+    data.chunk(TCODE_ANONYMOUS_CHUNK, _table([_loop_writer(i, lp) for i, lp in enumerate(loops)]))
+    data.chunk(TCODE_ANONYMOUS_CHUNK, _face_table(faces, archive3dm))
+    data.double(*lo, *hi)
+    for _mesh_kind in ("render", "analysis"):
+        data.chunk(TCODE_ANONYMOUS_CHUNK, _no_meshes(faces))
+    data.int_(0)  # m_is_solid: unknown (Rhino computes it when asked)
+    if archive3dm > 50:
+        data.chunk(TCODE_ANONYMOUS_CHUNK, _region_topology())
+    return _class_record(data)
 
 
 def signed_area_uv(curves) -> float:
@@ -787,9 +834,9 @@ class BrepTables:
     extra: dict = field(default_factory=dict)
 
 
-def parse_brep(brep_or_record) -> BrepTables:
-    """Read an ``ON_Brep`` record (bytes, an ``Encode()`` dict or a ``rhino3dm.Brep``) into its
-    tables. Only the layout :func:`brep_record` writes (chunk version 3.x) is understood."""
+def _record_of(brep_or_record) -> tuple[dict, bytes]:
+    """The ``Encode()`` envelope (the dict less ``data``; rhino3dm's defaults for bare bytes)
+    and the record's bytes of a ``rhino3dm.Brep``, an ``Encode()`` dict or bytes."""
     import rhino3dm
 
     if isinstance(brep_or_record, rhino3dm.Brep):
@@ -800,6 +847,12 @@ def parse_brep(brep_or_record) -> BrepTables:
         raw = base64.b64decode(brep_or_record["data"])
     else:
         raw = bytes(brep_or_record)
+    return env, raw
+
+
+def _brep_data(raw: bytes) -> tuple[_Reader, tuple[int, int]]:
+    """A reader over the ``ON_Brep::Write`` data of record ``raw`` past its version byte, and
+    that version; ValueError for another class or a chunk version other than 3.x."""
     top = _Reader(raw)
     _, cls, _ = top.chunk(TCODE_OPENNURBS_CLASS)
     _, uid, _ = cls.chunk(TCODE_OPENNURBS_CLASS_UUID)
@@ -809,36 +862,50 @@ def parse_brep(brep_or_record) -> BrepTables:
     v = data.char()
     if v >> 4 != 3:
         raise ValueError(f"ON_Brep chunk version {v >> 4}.{v & 15} is not 3.x")
-    extra: dict = {"brep_version": (v >> 4, v & 15)}
+    return data, (v >> 4, v & 15)
 
-    def objects():
-        _, r, _ = data.chunk(TCODE_ANONYMOUS_CHUNK)
-        r.char()
-        out = []
-        for _ in range(r.int_()):
-            if r.int_() != 1:
-                out.append(None)
-                continue
-            _, _, rec = r.chunk(TCODE_OPENNURBS_CLASS)
-            d = dict(env)
-            d["data"] = base64.b64encode(rec).decode("ascii")
-            out.append(rhino3dm.CommonObject.Decode(d))
-        return out
 
-    def table():
-        _, r, _ = data.chunk(TCODE_ANONYMOUS_CHUNK)
-        ver = r.char()
-        return r, r.int_(), ver
+def _read_objects(data: _Reader, env: dict) -> list:
+    """An ``ON_CurveArray`` / ``ON_SurfaceArray`` chunk: its objects decoded by rhino3dm (None
+    where the array holds none)."""
+    import rhino3dm
 
-    c2, c3, srf = objects(), objects(), objects()
-    vertices, edges, trims, loops, faces = [], [], [], [], []
-    raw_v, raw_e, raw_t = [], [], []
-    r, n, _ = table()
+    _, r, _ = data.chunk(TCODE_ANONYMOUS_CHUNK)
+    r.char()
+    out = []
+    for _ in range(r.int_()):
+        if r.int_() != 1:
+            out.append(None)
+            continue
+        _, _, rec = r.chunk(TCODE_OPENNURBS_CLASS)
+        d = dict(env)
+        d["data"] = base64.b64encode(rec).decode("ascii")
+        out.append(rhino3dm.CommonObject.Decode(d))
+    return out
+
+
+def _read_table(data: _Reader) -> tuple[_Reader, int, int]:
+    """A topology table's chunk: (a reader over its records, their count, its version byte)."""
+    _, r, _ = data.chunk(TCODE_ANONYMOUS_CHUNK)
+    ver = r.char()
+    return r, r.int_(), ver
+
+
+def _read_vertices(data: _Reader) -> tuple[list[Vertex], list[dict]]:
+    """The vertex table: the vertices and their raw fields (index, edges)."""
+    vertices, raw_v = [], []
+    r, n, _ = _read_table(data)
     for _ in range(n):
         idx, p, ei, tol = r.int_(), r.double(3), r.int_array(), r.double()
         vertices.append(Vertex(tuple(p), tol))
         raw_v.append({"index": idx, "edges": ei})
-    r, n, _ = table()
+    return vertices, raw_v
+
+
+def _read_edges(data: _Reader) -> tuple[list[Edge], list[dict]]:
+    """The edge table: the edges and their raw fields (index, proxy, trims, domain)."""
+    edges, raw_e = [], []
+    r, n, _ = _read_table(data)
     for _ in range(n):
         idx, c3i, prev = r.int_(3)
         pdom = r.double(2)
@@ -848,7 +915,14 @@ def parse_brep(brep_or_record) -> BrepTables:
         dom = r.double(2)
         edges.append(Edge(c3i, vi[0], vi[1], tol))
         raw_e.append({"index": idx, "proxy_reversed": prev, "proxy_domain": pdom, "trims": ti, "domain": dom})
-    r, n, _ = table()
+    return edges, raw_e
+
+
+def _read_trims(data: _Reader) -> tuple[list[Trim], list[dict]]:
+    """The trim table: the trims and their raw fields (index, proxy, vertices, domain,
+    reserved bytes, legacy tolerances)."""
+    trims, raw_t = [], []
+    r, n, _ = _read_table(data)
     for _ in range(n):
         idx, c2i = r.int_(2)
         pdom = r.double(2)
@@ -869,22 +943,49 @@ def parse_brep(brep_or_record) -> BrepTables:
                 "legacy_tol": leg,
             }
         )
-    r, n, _ = table()
+    return trims, raw_t
+
+
+def _read_loops(data: _Reader) -> list[Loop]:
+    """The loop table."""
+    loops = []
+    r, n, _ = _read_table(data)
     for _ in range(n):
-        idx = r.int_()
+        r.int_()  # index
         ti = r.int_array()
         typ, fi = r.int_(2)
         loops.append(Loop(fi, LoopType(typ), ti))
-    r, n, fver = table()
-    mat = []
+    return loops
+
+
+def _read_faces(data: _Reader) -> tuple[list[Face], list[int], dict]:
+    """The face table: the faces, their material channels and the table's raw fields
+    (``face_table_version``, ``face_uuids`` from version 1.1)."""
+    faces, mat = [], []
+    r, n, fver = _read_table(data)
     for _ in range(n):
-        idx = r.int_()
+        r.int_()  # index
         li = r.int_array()
         si, rev, m = r.int_(3)
         faces.append(Face(si, li, bool(rev)))
         mat.append(m)
-    extra["face_table_version"] = (fver >> 4, fver & 15)
+    extra: dict = {"face_table_version": (fver >> 4, fver & 15)}
     if fver & 15 >= 1:
         extra["face_uuids"] = [_uuid.UUID(bytes_le=r.take(16)) for _ in range(n)]
+    return faces, mat, extra
+
+
+def parse_brep(brep_or_record) -> BrepTables:
+    """Read an ``ON_Brep`` record (bytes, an ``Encode()`` dict or a ``rhino3dm.Brep``) into its
+    tables. Only the layout :func:`brep_record` writes (chunk version 3.x) is understood."""
+    env, raw = _record_of(brep_or_record)
+    data, version = _brep_data(raw)
+    c2, c3, srf = _read_objects(data, env), _read_objects(data, env), _read_objects(data, env)
+    vertices, raw_v = _read_vertices(data)
+    edges, raw_e = _read_edges(data)
+    trims, raw_t = _read_trims(data)
+    loops = _read_loops(data)
+    faces, mat, face_extra = _read_faces(data)
+    extra: dict = {"brep_version": version, **face_extra}
     extra.update(vertex_raw=raw_v, edge_raw=raw_e, trim_raw=raw_t, face_material_channel=mat, bbox=data.double(6))
     return BrepTables(srf, c3, c2, vertices, edges, trims, loops, faces, extra)

@@ -41,7 +41,7 @@ What is exact and what is within tolerance
 
 Size: one module per format; reading and writing share the exact conversions between
 openNURBS and OCCT (knots, homogeneous control points, trims and pcurves) and are checked
-against each other, so they stay together (about 1000 lines).
+against each other, so they stay together (about 1100 lines).
 """
 
 from __future__ import annotations
@@ -985,6 +985,66 @@ def _input_objects(model, out, scale: float) -> None:
         out.Objects.Add(geo, obj.Attributes)
 
 
+def _input_metadata(input_path, model) -> tuple[Metadata | None, list]:
+    """The input's face metadata and, from a ``.3dm`` input, its objects' attributes (its layers
+    and other objects copied into ``model`` by :func:`_input_objects`); STEP's names and colours
+    (none from IGES, BREP); ``(None, [])`` without an input."""
+    if input_path is None:
+        return None, []
+    if not _is_3dm(Path(input_path)):
+        return step.read_metadata(input_path), []  # (the names and colours of a STEP input; none in IGES, BREP)
+    meta, src, attributes = _metadata(Path(input_path))
+    unit = str(src.Settings.ModelUnitSystem).split(".")[-1]
+    _input_objects(src, model, _MM_PER_UNIT.get(unit, 1.0))
+    return meta, attributes
+
+
+def _valid_breps(faces, keys) -> list:
+    """``(brep, face indices)`` for each group of connected ``faces`` of equal ``keys``
+    (:func:`_connected`); a group that is not a valid Brep written face by face, each of which
+    must be; ShapeError naming the first face that is not."""
+
+    def brep(indices):
+        try:
+            return _brep([faces[i] for i in indices])
+        except Exception as exc:  # OCCT's conversions, rhino3dm's decoding
+            return None, [f"{type(exc).__name__}: {exc}"]
+
+    written = []
+    for group in _connected(faces, keys):
+        b, problems = brep(group)
+        parts = [(b, group)]
+        if problems:  # which face? written alone, each face must be valid
+            parts = []
+            for i in group:
+                b, problems = brep([i])
+                if problems:
+                    raise ShapeError(f"face {i} cannot be written to .3dm: {problems[0]}")
+                parts.append((b, [i]))
+        written.extend(parts)
+    return written
+
+
+def _brep_attributes(key, attributes: list, ids_used: set):
+    """The ``rhino3dm.ObjectAttributes`` of a Brep whose faces have metadata ``key`` (source,
+    name, colour, _): a ``.3dm`` object's own (its id on its first Brep: ``ids_used`` records
+    the sources given theirs), else the name and colour (0-1 RGB) of a STEP input's face."""
+    import rhino3dm
+
+    source, name, colour, _ = key
+    if source is not None:  # a .3dm object: its own attributes, its id for its first Brep
+        att = _copy_attributes(attributes[source], source not in ids_used)
+        ids_used.add(source)
+        return att
+    att = rhino3dm.ObjectAttributes()
+    if name:
+        att.Name = name
+    if colour:
+        att.ColorSource = rhino3dm.ObjectColorSource.ColorFromObject
+        att.ObjectColor = tuple(int(round(255 * c)) for c in colour) + (255,)
+    return att
+
+
 def write_3dm(shape: Any, path: str | os.PathLike, input_path: str | os.PathLike | None = None) -> Path:
     """Write ``shape``'s faces to a Rhino ``.3dm`` (mm, a version 7 file), atomically.
 
@@ -1017,49 +1077,12 @@ def write_3dm(shape: Any, path: str | os.PathLike, input_path: str | os.PathLike
     faces = faces_of(as_topods(shape))
     model = rhino3dm.File3dm()
     model.Settings.ModelUnitSystem = rhino3dm.UnitSystem.Millimeters
-    meta, attributes = None, []
-    if input_path is not None:
-        if _is_3dm(Path(input_path)):
-            meta, src, attributes = _metadata(Path(input_path))
-            unit = str(src.Settings.ModelUnitSystem).split(".")[-1]
-            _input_objects(src, model, _MM_PER_UNIT.get(unit, 1.0))
-        else:
-            meta = step.read_metadata(input_path)  # (the names and colours of a STEP input; none in IGES, BREP)
+    meta, attributes = _input_metadata(input_path, model)
     owners = face_owners(faces, meta)
     keys = [(None, None, None, None) if fm is None else fm.key for fm in owners]
-
-    def brep(indices):
-        try:
-            return _brep([faces[i] for i in indices])
-        except Exception as exc:  # OCCT's conversions, rhino3dm's decoding
-            return None, [f"{type(exc).__name__}: {exc}"]
-
-    written = []
-    for group in _connected(faces, keys):
-        b, problems = brep(group)
-        parts = [(b, group)]
-        if problems:  # which face? written alone, each face must be valid
-            parts = []
-            for i in group:
-                b, problems = brep([i])
-                if problems:
-                    raise ShapeError(f"face {i} cannot be written to .3dm: {problems[0]}")
-                parts.append((b, [i]))
-        written.extend(parts)
-    ids_used = set()
-    for b, group in written:
-        source, name, colour, _ = keys[group[0]]
-        if source is not None:  # a .3dm object: its own attributes, its id for its first Brep
-            att = _copy_attributes(attributes[source], source not in ids_used)
-            ids_used.add(source)
-        else:
-            att = rhino3dm.ObjectAttributes()
-            if name:
-                att.Name = name
-            if colour:
-                att.ColorSource = rhino3dm.ObjectColorSource.ColorFromObject
-                att.ObjectColor = tuple(int(round(255 * c)) for c in colour) + (255,)
-        model.Objects.AddBrep(b, att)
+    ids_used: set = set()
+    for b, group in _valid_breps(faces, keys):
+        model.Objects.AddBrep(b, _brep_attributes(keys[group[0]], attributes, ids_used))
 
     def _write(tmp: str) -> None:
         if not model.Write(tmp, 7):
