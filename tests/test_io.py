@@ -108,6 +108,22 @@ def test_bad_files_give_one_clear_error(tmp_path, content, message):
         wq.read_shape(path)
 
 
+@pytest.mark.quick
+def test_unknown_format_is_one_message(tmp_path):
+    """A model and a curve file of no known format are refused by one check, spelt one way: the
+    formats each accepts, listed as for any message (``formats.titles``)."""
+    from wrinkle_cq.io.shapes import read_curve
+
+    path = tmp_path / "bad.xyz"
+    path.write_bytes(np.random.default_rng(1).bytes(4000))
+    with pytest.raises(
+        wq.InputFileError, match=r"bad\.xyz: unknown file format \(expected STEP, IGES, BREP or Rhino \.3dm\)$"
+    ):
+        wq.read_model(path)
+    with pytest.raises(wq.InputFileError, match=r"bad\.xyz: unknown file format \(expected STEP, IGES or BREP\)$"):
+        read_curve(path)
+
+
 def test_truncated_step(box_step, tmp_path):
     data = box_step.read_bytes()
     path = tmp_path / "trunc.step"

@@ -93,15 +93,16 @@ def sniff(path: Path) -> str:
     return "unknown"
 
 
-def read_raw(path: str | os.PathLike, kinds=None) -> tuple[TopoDS_Shape, str]:
+def read_raw(path: str | os.PathLike, kinds=None, *, format: str | None = None) -> tuple[TopoDS_Shape, str]:
     """The shape in a file as it is (no sewing, mm) and its format; ``kinds``: the formats
-    accepted (default all). InputFileError for a missing, empty, unreadable or unaccepted file."""
+    accepted (default all); ``format``: the file's format, not told by its content (:func:`sniff`).
+    InputFileError for a missing, empty, unreadable or unaccepted file (the one home of the
+    input checks of :func:`wrinkle_cq.io.shapes.read_model` and of a curve file)."""
     p = Path(path)
     check_readable(p)
-    kind = sniff(p)
+    kind = format or sniff(p)
     if kind not in FORMATS or (kinds is not None and kind not in kinds):
-        want = ", ".join(FORMATS[k].title for k in (kinds or FORMATS))
-        raise InputFileError(f"{show(p)}: unknown file format (expected {want})")
+        raise InputFileError(f"{show(p)}: unknown file format (expected {titles(kinds)})")
     return FORMATS[kind].read_raw(p), kind
 
 

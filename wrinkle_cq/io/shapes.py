@@ -22,7 +22,7 @@ from ..errors import InputFileError, ParameterError
 from ..geometry.curves import GivenCurve, chain_wire, chain_wires
 from ..geometry.sewing import check_tolerance, sew
 from ..geometry.topology import edges_of, faces_of, to_cq
-from .formats import FORMATS, read_raw, sniff, titles
+from .formats import read_raw
 from .paths import check_readable, plan, show
 
 if TYPE_CHECKING:
@@ -56,13 +56,9 @@ def read_model(path: str | os.PathLike, *, sew_tolerance: float | None = None, f
         Missing, empty, unreadable, unknown or truncated file; or a file with no faces.
     """
     tol = check_tolerance(sew_tolerance)
-    p = Path(path)
-    check_readable(p)
-    kind = format or sniff(p)
-    if kind not in FORMATS:
-        raise InputFileError(f"{path}: unknown file format (expected {titles()})")
-    shape, report = sew(FORMATS[kind].read_raw(p), tol)
-    return Model(shape, p, kind, report)
+    raw, kind = read_raw(path, format=format)
+    shape, report = sew(raw, tol)
+    return Model(shape, Path(path), kind, report)
 
 
 def read_step(path: str | os.PathLike, *, sew_tolerance: float | None = None) -> cq.Shape:
