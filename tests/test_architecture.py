@@ -270,9 +270,6 @@ LONG_MODULES = {  # module -> why it is listed here and not split or explained y
     "geometry.surface": "issue 27 (not yet reviewed)",
 }
 LONG_FUNCTIONS = {  # module:qualified name -> why
-    "io.opennurbs:brep_record": "issue 27: io/ one module per format",
-    "io.opennurbs:parse_brep": "issue 27: io/ one module per format",
-    "io.rhino:write_3dm": "issue 27: io/ one module per format",
     "bench.startup_bench:bench_startup": "issue 27: over 80 lines once ruff-formatted; to split",
     "geodesics.euler:trace_euler": "issue 27: over 80 lines once ruff-formatted; to split",
     "geodesics.lockstep:Lockstep.trace_numpy": "issue 27: over 80 lines once ruff-formatted; to split",
