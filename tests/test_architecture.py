@@ -279,10 +279,6 @@ LONG_FUNCTIONS = {  # module:qualified name -> why
     "wrinkle.imprint:imprint": "issue 27: C as objects",
     "wrinkle.offset:geodesic_offset_curve": "issue 27: C as objects",
     "wrinkle.operators:energy_wrinkle": "issue 27: one declaration per operator",
-    "bench.startup_bench:bench_startup": "issue 27: over 80 lines once ruff-formatted; to split",
-    "geodesics.euler:trace_euler": "issue 27: over 80 lines once ruff-formatted; to split",
-    "geodesics.lockstep:Lockstep.trace_numpy": "issue 27: over 80 lines once ruff-formatted; to split",
-    "geodesics.pack:_Packer.build": "issue 27: over 80 lines once ruff-formatted; to split",
     "wrinkle.operators:parametric_wrinkle": "issue 27: over 80 lines once ruff-formatted; to split",
     "wrinkle.patch:build": "issue 27: over 80 lines once ruff-formatted; to split",
 }

@@ -76,87 +76,87 @@ def _stop_background_compilers() -> None:
             pass
 
 
-def bench_startup() -> list[dict]:
-    rows = []
-    floor1 = _run(_py("import OCP.BRep, OCP.STEPControl, numpy"))
-    floor2 = _run(_py("import OCP.BRep, OCP.STEPControl, numpy, numba, vtk"))
-    floor3 = _run(_py("import OCP.BRep, OCP.STEPControl, numpy, numba"))  # (what the demo really imports)
-    _run(_cli("demo", "--out", tempfile.mkdtemp()), repeat=1)  # (make sure the kernels are cached)
+def _inspect_row(floor1) -> dict:
+    """``wrinkle-cq inspect`` against ``import OCP + numpy`` (``floor1``: its time, memory)."""
     ins = _run(_cli("inspect", FIXTURES / "shoe_upper.step"))
-    rows.append(
-        _row(
-            "inspect (whole process)",
-            ins[0],
-            floor1[0],
-            "import OCP + numpy",
-            "<= 1.5x time",
-            ins[1],
-            floor1[1],
-            "<= 1.3x",
-        )
+    return _row(
+        "inspect (whole process)",
+        ins[0],
+        floor1[0],
+        "import OCP + numpy",
+        "<= 1.5x time",
+        ins[1],
+        floor1[1],
+        "<= 1.3x",
     )
+
+
+def _warm_demo_row(floor2, floor3) -> dict:
+    """A warm ``wrinkle-cq demo`` against ``import OCP + numpy + numba + VTK`` (``floor2``), and
+    against what it really imports, OCP + numpy + numba (``floor3``)."""
     with tempfile.TemporaryDirectory() as out:
         warm = _run(_cli("demo", "--out", out))
-    rows.append(
-        _row(
-            "warm demo (whole process)",
-            warm[0],
-            floor2[0],
-            "import OCP+numpy+numba+VTK",
-            "<= 2x time",
-            warm[1],
-            floor2[1],
-            "<= +150 MB",
-        )
+    row = _row(
+        "warm demo (whole process)",
+        warm[0],
+        floor2[0],
+        "import OCP+numpy+numba+VTK",
+        "<= 2x time",
+        warm[1],
+        floor2[1],
+        "<= +150 MB",
     )
-    rows[-1]["note"] += (
+    row["note"] += (
         f"; the demo imports no VTK (previews are drawn in numpy): against import OCP+numpy+numba "
         f"({floor3[0]:.2f} s, {floor3[1]:.0f} MB) {warm[0] / floor3[0]:.2f}x time, "
         f"{warm[1] - floor3[1]:+.0f} MB"
     )
+    return row
+
+
+def _cold_demo_row(warm_s: float) -> dict:
+    """A cold ``wrinkle-cq demo`` (an empty numba cache) against the warm one (``warm_s`` s)."""
     with tempfile.TemporaryDirectory() as out, tempfile.TemporaryDirectory() as cache:
         cold = _run(_cli("demo", "--out", out), env={"NUMBA_CACHE_DIR": cache}, repeat=1)
         _stop_background_compilers()  # (the cold run's compiler writes into the temporary cache)
-    rows.append(
-        {
-            "name": "cold demo (empty numba cache)",
-            "size": None,
-            "ours_s": cold[0],
-            "baseline": "warm demo",
-            "baseline_s": warm[0],
-            "ratio": cold[0] / warm[0],
-            "error_ours": None,
-            "error_baseline": None,
-            "note": "target <= 4x; the tracer kernel compiles in a background process meanwhile "
-            f"(peak memory {cold[1]:.0f} MB)",
-        }
-    )
+    return {
+        "name": "cold demo (empty numba cache)",
+        "size": None,
+        "ours_s": cold[0],
+        "baseline": "warm demo",
+        "baseline_s": warm_s,
+        "ratio": cold[0] / warm_s,
+        "error_ours": None,
+        "error_baseline": None,
+        "note": "target <= 4x; the tracer kernel compiles in a background process meanwhile "
+        f"(peak memory {cold[1]:.0f} MB)",
+    }
+
+
+def _error_row(floor1) -> dict:
+    """An error message (a missing input) against ``import OCP + numpy`` (``floor1``)."""
+    x = os.path.join(tempfile.gettempdir(), "x.step")
     err = _run(
-        _cli(
-            "parametric",
-            "missing.step",
-            "-o",
-            os.path.join(tempfile.gettempdir(), "x.step"),
-            "--edges",
-            "1",
-            "--amplitude",
-            "1",
-            "--extent",
-            "5",
-            "--count",
-            "4",
-        )
+        _cli("parametric", "missing.step", "-o", x, "--edges", "1", "--amplitude", "1", "--extent", "5", "--count", "4")
     )
-    rows.append(
-        _row(
-            "an error message (missing input)",
-            err[0],
-            floor1[0],
-            "import OCP + numpy",
-            "as inspect",
-            err[1],
-            floor1[1],
-            "as inspect",
-        )
+    return _row(
+        "an error message (missing input)",
+        err[0],
+        floor1[0],
+        "import OCP + numpy",
+        "as inspect",
+        err[1],
+        floor1[1],
+        "as inspect",
     )
+
+
+def bench_startup() -> list[dict]:
+    floor1 = _run(_py("import OCP.BRep, OCP.STEPControl, numpy"))
+    floor2 = _run(_py("import OCP.BRep, OCP.STEPControl, numpy, numba, vtk"))
+    floor3 = _run(_py("import OCP.BRep, OCP.STEPControl, numpy, numba"))  # (what the demo really imports)
+    _run(_cli("demo", "--out", tempfile.mkdtemp()), repeat=1)  # (make sure the kernels are cached)
+    rows = [_inspect_row(floor1), _warm_demo_row(floor2, floor3)]
+    rows.append(_cold_demo_row(rows[-1]["ours_s"]))
+    rows.append(_error_row(floor1))
     return rows

@@ -77,6 +77,57 @@ def _boundary_edge(o: _FaceOps, uv):
     return edge, t
 
 
+def _projected_step(o: _FaceOps, uv, P, d, h, proj_tol, min_step):
+    """The step from P along d, halved until its projection onto the face lies within
+    ``proj_tol`` (mm) of the straight point (or the step is down to ``min_step``):
+    ``(uv, point, normal, step)`` of the projection."""
+    while True:
+        Q = P + h * d
+        uvq = o.project(uv, Q, 1e-12)
+        Pq, Nq = o.point_normal(uvq)
+        if np.linalg.norm(Pq - Q) <= proj_tol or h <= min_step:
+            return uvq, Pq, Nq, h
+        h *= 0.5
+
+
+def _to_boundary(o: _FaceOps, uv, P, N, d, h):
+    """Bisection of a step of length h that left the face: ``(uv, point, normal)`` of the last
+    projection still on it (the start itself if none is)."""
+    lo, hi = 0.0, h
+    best = (uv.copy(), P.copy(), N.copy())
+    for _ in range(48):
+        mid = 0.5 * (lo + hi)
+        Qm = P + mid * d
+        uvm = o.project(uv, Qm, 1e-12)
+        Pm, Nm = o.point_normal(uvm)
+        if _on_face(o, uvm):
+            lo = mid
+            best = (uvm, Pm, Nm)
+        else:
+            hi = mid
+    return best
+
+
+def _chord_direction(chord, N):
+    """The chord projected into the tangent plane of normal N, unit length."""
+    d = chord - np.dot(chord, N) * N
+    d /= np.linalg.norm(d)
+    return d
+
+
+def _geodesic(rec, stop) -> Geodesic:
+    """The :class:`Geodesic` of the records ``(face, uv, point, direction, normal, s)``."""
+    return Geodesic(
+        np.array([r[2] for r in rec]),
+        np.array([r[5] for r in rec]),
+        np.array([r[1] for r in rec]),
+        np.array([r[0] for r in rec]),
+        np.array([r[3] for r in rec]),
+        np.array([r[4] for r in rec]),
+        stop,
+    )
+
+
 def trace_euler(
     shell: Shell,
     fi: int,
@@ -104,42 +155,18 @@ def trace_euler(
     f = int(fi)
     uv = np.asarray(uv, dtype=float).copy()
     P, N = get(f).point_normal(uv)
-    d = np.asarray(d, dtype=float)
-    d = d - np.dot(d, N) * N
-    d /= np.linalg.norm(d)
+    d = _chord_direction(np.asarray(d, dtype=float), N)
     rec = [(f, uv.copy(), P.copy(), d.copy(), N.copy(), 0.0)]
     s, stop = 0.0, STOP_LENGTH
     while s < length - 1e-12:
         o = get(f)
-        h = min(step, length - s)
-        while True:
-            Q = P + h * d
-            uvq = o.project(uv, Q, 1e-12)
-            Pq, Nq = o.point_normal(uvq)
-            if np.linalg.norm(Pq - Q) <= proj_tol or h <= min_step:
-                break
-            h *= 0.5
-
+        uvq, Pq, Nq, h = _projected_step(o, uv, P, d, min(step, length - s), proj_tol, min_step)
         if not _on_face(o, uvq):
-            # bisection of the step to the boundary
-            lo, hi = 0.0, h
-            best = (uv.copy(), P.copy(), N.copy())
-            for _ in range(48):
-                mid = 0.5 * (lo + hi)
-                Qm = P + mid * d
-                uvm = o.project(uv, Qm, 1e-12)
-                Pm, Nm = o.point_normal(uvm)
-                if _on_face(o, uvm):
-                    lo = mid
-                    best = (uvm, Pm, Nm)
-                else:
-                    hi = mid
-            uvb, Pb, Nb = best
+            uvb, Pb, Nb = _to_boundary(o, uv, P, N, d, h)
             s += float(np.linalg.norm(Pb - P))
             chord = Pb - P
             if np.linalg.norm(chord) > 0:
-                d = chord - np.dot(chord, Nb) * Nb
-                d /= np.linalg.norm(d)
+                d = _chord_direction(chord, Nb)
             P, uv, N = Pb, uvb, Nb
             rec.append((f, uv.copy(), P.copy(), d.copy(), N.copy(), s))
             edge, t = _boundary_edge(o, uv)
@@ -153,16 +180,7 @@ def trace_euler(
             continue
         chord = Pq - P
         s += float(np.linalg.norm(chord))
-        d = chord - np.dot(chord, Nq) * Nq
-        d /= np.linalg.norm(d)
+        d = _chord_direction(chord, Nq)
         P, uv, N = Pq, uvq, Nq
         rec.append((f, uv.copy(), P.copy(), d.copy(), N.copy(), s))
-    return Geodesic(
-        np.array([r[2] for r in rec]),
-        np.array([r[5] for r in rec]),
-        np.array([r[1] for r in rec]),
-        np.array([r[0] for r in rec]),
-        np.array([r[3] for r in rec]),
-        np.array([r[4] for r in rec]),
-        stop,
-    )
+    return _geodesic(rec, stop)

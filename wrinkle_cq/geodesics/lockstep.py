@@ -9,7 +9,7 @@ and goes on in the next span, or across the seam into the neighbour (paper Fig. 
 :mod:`wrinkle_cq.geodesics.seams`); a geodesic that reaches a pole hops over it
 (:mod:`wrinkle_cq.geodesics.poles`). The step policy is :mod:`wrinkle_cq.geodesics.dop853`'s.
 
-Size: a little over 500 lines, one algorithm: the fan's state, the step loop and its events
+Size: under 600 lines, one algorithm: the fan's state, the step loop and its events
 stay together, as the reference the compiled kernel (:mod:`wrinkle_cq.geodesics.compiled_kernel`)
 is read against step for step.
 """
@@ -75,7 +75,7 @@ class _FanState:
     state ``y`` = (u, v, u', v') and its ``k`` = f(y), ``Su``/``Sv``, arc length ``s`` of
     ``L`` (mm), ``stop``, ``active``, the recorded points (``logs``), the current point ``P``
     (mm), the span sides ``hint`` after a knot event at a turning point, and the geodesics
-    that hopped over a pole in this step (``hopped``)."""
+    that hopped over a pole in this step (``hopped``), the next step's length ``h`` (mm)."""
 
     f: np.ndarray
     y: np.ndarray
@@ -89,6 +89,7 @@ class _FanState:
     logs: _Log
     P: np.ndarray
     hint: np.ndarray
+    h: np.ndarray
     hopped: list = field(default_factory=list)
 
 
@@ -108,6 +109,21 @@ class _Step:
     out_u: np.ndarray
     out_v: np.ndarray
     out_trim: np.ndarray
+
+    def rows(self, j) -> _Step:
+        """The steps j of these."""
+        return _Step(
+            self.y0[j],
+            self.y1[j],
+            self.h[j],
+            self.K[:, j],
+            self.spu[j],
+            self.spv[j],
+            self.box[j],
+            self.out_u[j],
+            self.out_v[j],
+            self.out_trim[j],
+        )
 
 
 class Lockstep:
@@ -328,9 +344,23 @@ class Lockstep:
 
     def trace_numpy(self, faces, uv, d3, lengths) -> list[Geodesic]:
         """The lockstep numpy tracer (the reference of the compiled one; any face kind)."""
+        poles = shell_poles(self.shell)
+        st = self._start(faces, uv, d3, lengths)
+        n_iter = 0
+        while np.any(st.active):
+            n_iter += 1
+            if n_iter > _dop.MAX_STEPS:
+                raise GeometryError("geodesic tracing did not finish (too many steps)")
+            if not self._advance(st, poles):
+                continue
+            done = st.active & (st.s >= st.L - LENGTH_SLACK)
+            st.active[done] = False
+        return st.logs.geodesics(self, len(st.f), st.stop)
+
+    def _start(self, faces, uv, d3, lengths) -> _FanState:
+        """The fan at its start points uv on ``faces``, directions d3 (3D), lengths (mm)."""
         G = len(faces)
         hint = np.zeros((G, 2), dtype=np.int64)
-        poles = shell_poles(self.shell)
         f = np.asarray(faces, dtype=int).copy()
         y = np.zeros((G, 4))
         y[:, :2] = uv
@@ -346,83 +376,70 @@ class Lockstep:
         active = L > 0
         logs = _Log()
         logs.add(np.arange(G), f, y, P, Su, Sv, s)
-        st = _FanState(f, y, k, Su, Sv, s, L, stop, active, logs, P.copy(), hint)
-        n_iter = 0
-        while np.any(active):
-            n_iter += 1
-            if n_iter > _dop.MAX_STEPS:
-                raise GeometryError("geodesic tracing did not finish (too many steps)")
-            idx = np.flatnonzero(active)
-            hi = np.minimum(np.minimum(h[idx], L[idx] - s[idx]), self.max_step)
-            if poles.items:  # no step into a pole's ball (wrinkle_cq.geodesics.poles)
-                hi = np.minimum(hi, [step_limit(poles, f[i], st.P[i]) for i in idx])
-            spu, spv, box = self.spans(f[idx], y[idx], hint[idx])
-            y1, err, K, P1, Su1, Sv1 = self.step(f[idx], y[idx], hi, k[idx], Su[idx], Sv[idx], spu, spv)
-            ok = np.isfinite(err) & (err <= 1.0) & np.all(np.isfinite(y1), axis=1)
-            fac = np.where(
-                np.isfinite(err) & (err > 0),
-                _dop.SAFETY * np.power(np.maximum(err, 1e-300), _dop.EXPONENT),
-                _dop.FAC_NO_ERROR,
-            )
-            rej = idx[~ok]
-            if rej.size:
-                h[rej] = hi[~ok] * np.clip(fac[~ok], _dop.REJECT_MIN, _dop.REJECT_MAX)
-                for i in rej[h[rej] < _dop.H_MIN]:
-                    stop[i], active[i] = STOP_SINGULAR, False
-            acc = np.flatnonzero(ok)
-            if acc.size == 0:
-                continue
-            ia = idx[acc]
-            hint[ia] = 0
-            ya = y1[acc]
-            h_next = hi[acc] * np.clip(fac[acc], _dop.ACCEPT_MIN, _dop.ACCEPT_MAX)
-            # events: leaving the knot span (u or v), leaving the trim
-            bx = box[acc]
-            out_u = (ya[:, 0] < bx[:, 0]) | (ya[:, 0] > bx[:, 1])
-            out_v = (ya[:, 1] < bx[:, 2]) | (ya[:, 1] > bx[:, 3])
-            inside = np.ones(acc.size, dtype=bool)
-            for fv in np.unique(f[ia]):
-                m = f[ia] == fv
-                inside[m] = self._surf(int(fv)).inside(ya[m, 0], ya[m, 1])
-            plain = inside & ~out_u & ~out_v
-            js = np.flatnonzero(plain)
-            if js.size:
-                ii = ia[js]
-                yn, kn = self.normalise(ya[js], K[_NS][acc][js], Su1[acc][js], Sv1[acc][js])
-                y[ii], k[ii], Su[ii], Sv[ii] = yn, kn, Su1[acc][js], Sv1[acc][js]
-                s[ii] += hi[acc][js]
-                self._wrap(f[ii], y, ii)
-                logs.add(ii, f[ii], y[ii], P1[acc][js], Su[ii], Sv[ii], s[ii])
-                st.P[ii] = P1[acc][js]
-                h[ii] = h_next[js]
-                self._near_poles(ii, P1[acc][js], st)
-            je = np.flatnonzero(~plain)
-            if je.size:
-                sel = acc[je]
-                self._events(
-                    idx[sel],
-                    _Step(
-                        y[idx[sel]],
-                        y1[sel],
-                        hi[sel],
-                        K[:, sel],
-                        spu[sel],
-                        spv[sel],
-                        box[sel],
-                        out_u[je],
-                        out_v[je],
-                        ~inside[je],
-                    ),
-                    st,
-                )
-                h[idx[sel]] = np.maximum(h_next[je], 1e-6)
-            if st.hopped:  # after a hop the step starts afresh (as the compiled kernel restarts)
-                hop_i = np.array(st.hopped)
-                h[hop_i] = np.minimum(min(FIRST_STEP, self.max_step), np.maximum(L[hop_i] - s[hop_i], 1e-12))
-                st.hopped.clear()
-            done = active & (s >= L - LENGTH_SLACK)
-            active[done] = False
-        return logs.geodesics(self, G, stop)
+        return _FanState(f, y, k, Su, Sv, s, L, stop, active, logs, P.copy(), hint, h)
+
+    def _advance(self, st: _FanState, poles) -> bool:
+        """One lockstep step of every active geodesic: the rejected ones shrink their next
+        step (or stop as singular below ``H_MIN``), the accepted ones land (:meth:`_land`).
+        False: none was accepted."""
+        f, y, h, idx = st.f, st.y, st.h, np.flatnonzero(st.active)
+        hi = np.minimum(np.minimum(h[idx], st.L[idx] - st.s[idx]), self.max_step)
+        if poles.items:  # no step into a pole's ball (wrinkle_cq.geodesics.poles)
+            hi = np.minimum(hi, [step_limit(poles, f[i], st.P[i]) for i in idx])
+        spu, spv, box = self.spans(f[idx], y[idx], st.hint[idx])
+        y1, err, K, P1, Su1, Sv1 = self.step(f[idx], y[idx], hi, st.k[idx], st.Su[idx], st.Sv[idx], spu, spv)
+        ok = np.isfinite(err) & (err <= 1.0) & np.all(np.isfinite(y1), axis=1)
+        fac = np.where(
+            np.isfinite(err) & (err > 0),
+            _dop.SAFETY * np.power(np.maximum(err, 1e-300), _dop.EXPONENT),
+            _dop.FAC_NO_ERROR,
+        )
+        rej = idx[~ok]
+        if rej.size:
+            h[rej] = hi[~ok] * np.clip(fac[~ok], _dop.REJECT_MIN, _dop.REJECT_MAX)
+            for i in rej[h[rej] < _dop.H_MIN]:
+                st.stop[i], st.active[i] = STOP_SINGULAR, False
+        acc = np.flatnonzero(ok)
+        if acc.size == 0:
+            return False
+        ia = idx[acc]
+        st.hint[ia] = 0
+        ya, bx = y1[acc], box[acc]
+        # events: leaving the knot span (u or v), leaving the trim
+        out_u = (ya[:, 0] < bx[:, 0]) | (ya[:, 0] > bx[:, 1])
+        out_v = (ya[:, 1] < bx[:, 2]) | (ya[:, 1] > bx[:, 3])
+        inside = np.ones(acc.size, dtype=bool)
+        for fv in np.unique(f[ia]):
+            m = f[ia] == fv
+            inside[m] = self._surf(int(fv)).inside(ya[m, 0], ya[m, 1])
+        step = _Step(y[ia], ya, hi[acc], K[:, acc], spu[acc], spv[acc], bx, out_u, out_v, ~inside)
+        h_next = hi[acc] * np.clip(fac[acc], _dop.ACCEPT_MIN, _dop.ACCEPT_MAX)
+        self._land(ia, step, P1[acc], Su1[acc], Sv1[acc], h_next, st)
+        if st.hopped:  # after a hop the step starts afresh (as the compiled kernel restarts)
+            hop_i = np.array(st.hopped)
+            h[hop_i] = np.minimum(min(FIRST_STEP, self.max_step), np.maximum(st.L[hop_i] - st.s[hop_i], 1e-12))
+            st.hopped.clear()
+        return True
+
+    def _land(self, ia, step: _Step, P1, Su1, Sv1, h_next, st: _FanState) -> None:
+        """The accepted steps of geodesics ia (end points P1, Su1, Sv1; next steps h_next): one
+        that met no event moves to its end, the others are cut back to the event (:meth:`_events`)."""
+        plain = ~step.out_trim & ~step.out_u & ~step.out_v
+        js = np.flatnonzero(plain)
+        if js.size:
+            ii = ia[js]
+            yn, kn = self.normalise(step.y1[js], step.K[_NS][js], Su1[js], Sv1[js])
+            st.y[ii], st.k[ii], st.Su[ii], st.Sv[ii] = yn, kn, Su1[js], Sv1[js]
+            st.s[ii] += step.h[js]
+            self._wrap(st.f[ii], st.y, ii)
+            st.logs.add(ii, st.f[ii], st.y[ii], P1[js], st.Su[ii], st.Sv[ii], st.s[ii])
+            st.P[ii] = P1[js]
+            st.h[ii] = h_next[js]
+            self._near_poles(ii, P1[js], st)
+        je = np.flatnonzero(~plain)
+        if je.size:
+            self._events(ia[je], step.rows(je), st)
+            st.h[ia[je]] = np.maximum(h_next[je], 1e-6)
 
     @staticmethod
     def _tangent(yi, su, sv):

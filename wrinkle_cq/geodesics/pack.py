@@ -122,6 +122,46 @@ def _face_surface(fs):
     return None
 
 
+def _cat(xs, shape, dtype=float):
+    """The parts xs concatenated, contiguous (an empty array of ``shape`` if there are none)."""
+    return np.ascontiguousarray(np.concatenate(xs).astype(dtype)) if xs else np.zeros(shape, dtype=dtype)
+
+
+def _empty_arrays(F: int, E: int, surfs) -> dict:
+    """The per-face and per-edge-side fields of :class:`ShellArrays` for F faces (``surfs``:
+    their packed surfaces, None where not fast) and E edge-sides, before filling."""
+    return {
+        "f_fast": np.array([s is not None for s in surfs], dtype=np.int64),
+        "f_rect": np.zeros(F, dtype=np.int64),
+        "f_bounds": np.zeros((F, 4)),
+        "f_band": np.zeros(F),
+        "f_flip": np.ones(F),
+        "f_deg": np.ones((F, 2), dtype=np.int64),
+        "f_ncp": np.full((F, 2), 2, dtype=np.int64),
+        "f_rat": np.zeros(F, dtype=np.int64),
+        "e_deg": np.ones(E, dtype=np.int64),
+        "e_rat": np.zeros(E, dtype=np.int64),
+        "e_range": np.zeros((E, 2)),
+        "e_side": np.ones(E),
+        "e_face": np.zeros(E, dtype=np.int64),
+        "e_twin": np.full(E, -2, dtype=np.int64),
+    }
+
+
+def _pole_arrays(poles, F: int) -> dict:
+    """The points each face's geodesics hop over (:mod:`wrinkle_cq.geodesics.poles`), packed."""
+    f_pole_off, pole_xyz = [0], []
+    for f in range(F):
+        for k in poles.of_face.get(f, ()):
+            pole_xyz.append(poles.items[k].point)
+        f_pole_off.append(len(pole_xyz))
+    return {
+        "f_pole_off": np.array(f_pole_off, dtype=np.int64),
+        "pole_xyz": np.ascontiguousarray(np.reshape(pole_xyz, (-1, 3)), dtype=float),
+        "pole_r": float(poles.radius),
+    }
+
+
 class _Packer:
     """Builds :class:`ShellArrays` for a shell (see :func:`shell_arrays`)."""
 
@@ -152,120 +192,86 @@ class _Packer:
             sides.append(lst)
         self.surfs, self.sides = surfs, sides
 
-    def build(self):
-        shell, surfs, sides = self.shell, self.surfs, self.sides
-        F = shell.n_faces
-        f_fast = np.array([s is not None for s in surfs], dtype=np.int64)
-        f_rect = np.zeros(F, dtype=np.int64)
-        f_bounds = np.zeros((F, 4))
-        f_band = np.zeros(F)
-        f_flip = np.ones(F)
-        f_deg = np.ones((F, 2), dtype=np.int64)
-        f_ncp = np.full((F, 2), 2, dtype=np.int64)
-        f_rat = np.zeros(F, dtype=np.int64)
-        uk, vk, pw, seg = [], [], [], []
-        f_uk_off, f_vk_off, f_pw_off, f_seg_off = [0], [0], [0], [0]
+    def build(self) -> ShellArrays:
+        """The packed arrays (one pass over the faces, their edge-sides in wire order)."""
+        F = self.shell.n_faces
         e_first = np.zeros(F + 1, dtype=np.int64)  # edge-side ids of face f: e_first[f]..e_first[f+1]
         for f in range(F):
-            e_first[f + 1] = e_first[f] + len(sides[f])
-        E = int(e_first[-1])
-        e_kn, e_pw = [], []
-        e_kn_off, e_pw_off = [0], [0]
-        e_deg = np.ones(E, dtype=np.int64)
-        e_rat = np.zeros(E, dtype=np.int64)
-        e_range = np.zeros((E, 2))
-        e_side = np.ones(E)
-        e_face = np.zeros(E, dtype=np.int64)
-        e_twin = np.full(E, -2, dtype=np.int64)
+            e_first[f + 1] = e_first[f] + len(self.sides[f])
+        a = _empty_arrays(F, int(e_first[-1]), self.surfs)
+        parts = {k: [] for k in ("uk", "vk", "pw", "seg", "e_kn", "e_pw")}  # concatenated at the end
+        offs = {k: [0] for k in ("f_uk_off", "f_vk_off", "f_pw_off", "f_seg_off", "e_kn_off", "e_pw_off")}
         maxdeg = 1
         for f in range(F):
-            s = surfs[f]
-            if s is not None:
-                fs = shell.surface(f)
-                uknots, vknots, p, q, poles, rat = s
-                uk.append(uknots)
-                vk.append(vknots)
-                pw.append(np.ascontiguousarray(poles).ravel())
-                f_deg[f] = (p, q)
-                f_ncp[f] = poles.shape[:2]
-                f_rat[f] = int(rat)
-                f_rect[f] = int(fs.is_rectangle)
-                f_bounds[f] = fs.uv_bounds
-                fs.boundary_polygons()
-                f_band[f] = fs.boundary_band[64]
-                f_flip[f] = -1.0 if fs.reversed else 1.0
-                maxdeg = max(maxdeg, p, q)
-                a, b, e_seg, ta, tb, _ = fs.boundary_segments()
-                seg.append((a, b, e_first[f] + e_seg, ta, tb))
-            f_uk_off.append(f_uk_off[-1] + (len(uk[-1]) if s is not None else 0))
-            f_vk_off.append(f_vk_off[-1] + (len(vk[-1]) if s is not None else 0))
-            f_pw_off.append(f_pw_off[-1] + (len(pw[-1]) if s is not None else 0))
-            f_seg_off.append(f_seg_off[-1] + (len(seg[-1][0]) if s is not None else 0))
-            for j, (edge, ei, orient, pc, first, last, _) in enumerate(sides[f]):  # noqa: B007
-                e = e_first[f] + j
-                knots, deg, poles, rat = pc
-                e_kn.append(knots)
-                e_pw.append(poles)
-                e_kn_off.append(e_kn_off[-1] + len(knots))
-                e_pw_off.append(e_pw_off[-1] + len(poles))
-                e_deg[e], e_rat[e], e_range[e] = deg, int(rat), (first, last)
-                e_face[e] = f
-                maxdeg = max(maxdeg, deg)
-                try:
-                    e_side[e] = shell.interior_side(ei, f, orient)
-                except ShapeError:  # no side to tell (a point-like edge): the trim test decides
-                    e_side[e] = 1.0
-                e_twin[e] = self._twin(f, j, ei, orient, e_first)
-        e_adj, e_adjend = self._adjacent(e_first, [sd[6] for lst in sides for sd in lst])
-
-        def cat(xs, shape, dtype=float):
-            return np.ascontiguousarray(np.concatenate(xs).astype(dtype)) if xs else np.zeros(shape, dtype=dtype)
-
-        segs = list(zip(*seg)) if seg else [[], [], [], [], []]
-        poles = shell_poles(shell)  # the points each face's geodesics hop over (wrinkle_cq.geodesics.poles)
-        f_pole_off, pole_xyz = [0], []
-        for f in range(F):
-            for k in poles.of_face.get(f, ()):
-                pole_xyz.append(poles.items[k].point)
-            f_pole_off.append(len(pole_xyz))
-        return ShellArrays(
-            f_fast,
-            f_rect,
-            f_bounds,
-            f_band,
-            f_flip,
-            np.array(f_uk_off, dtype=np.int64),
-            cat(uk, 0),
-            np.array(f_vk_off, dtype=np.int64),
-            cat(vk, 0),
-            f_deg,
-            f_ncp,
-            np.array(f_pw_off, dtype=np.int64),
-            cat(pw, 0),
-            f_rat,
-            np.array(f_seg_off, dtype=np.int64),
-            cat(segs[0], (0, 2)),
-            cat(segs[1], (0, 2)),
-            cat(segs[2], 0, np.int64),
-            cat(segs[3], 0),
-            cat(segs[4], 0),
-            np.array(e_kn_off, dtype=np.int64),
-            cat(e_kn, 0),
-            e_deg,
-            np.array(e_pw_off, dtype=np.int64),
-            cat(e_pw, (0, 3)),
-            e_rat,
-            e_range,
-            e_side,
-            e_face,
-            e_twin,
-            e_adj,
-            e_adjend,
-            np.array(f_pole_off, dtype=np.int64),
-            np.ascontiguousarray(np.reshape(pole_xyz, (-1, 3)), dtype=float),
-            float(poles.radius),
-            int(maxdeg),
+            maxdeg = max(maxdeg, self._pack_face(f, e_first, a, parts, offs))
+            maxdeg = max(maxdeg, self._pack_sides(f, e_first, a, parts, offs))
+        a["e_adj"], a["e_adjend"] = self._adjacent(e_first, [sd[6] for lst in self.sides for sd in lst])
+        segs = list(zip(*parts["seg"])) if parts["seg"] else [[], [], [], [], []]
+        a.update(_pole_arrays(shell_poles(self.shell), F))
+        a.update({k: np.array(v, dtype=np.int64) for k, v in offs.items()})
+        a.update(
+            uk=_cat(parts["uk"], 0),
+            vk=_cat(parts["vk"], 0),
+            pw=_cat(parts["pw"], 0),
+            seg_a=_cat(segs[0], (0, 2)),
+            seg_b=_cat(segs[1], (0, 2)),
+            seg_e=_cat(segs[2], 0, np.int64),
+            seg_ta=_cat(segs[3], 0),
+            seg_tb=_cat(segs[4], 0),
+            e_kn=_cat(parts["e_kn"], 0),
+            e_pw=_cat(parts["e_pw"], (0, 3)),
+            maxdeg=int(maxdeg),
         )
+        return ShellArrays(**a)
+
+    def _pack_face(self, f, e_first, a, parts, offs) -> int:
+        """Face f's surface and boundary chords into ``a`` / ``parts`` / ``offs``; its largest
+        degree (1 for a face that is not fast)."""
+        s = self.surfs[f]
+        if s is None:
+            for key in ("f_uk_off", "f_vk_off", "f_pw_off", "f_seg_off"):
+                offs[key].append(offs[key][-1])
+            return 1
+        fs = self.shell.surface(f)
+        uknots, vknots, p, q, poles, rat = s
+        parts["uk"].append(uknots)
+        parts["vk"].append(vknots)
+        parts["pw"].append(np.ascontiguousarray(poles).ravel())
+        a["f_deg"][f] = (p, q)
+        a["f_ncp"][f] = poles.shape[:2]
+        a["f_rat"][f] = int(rat)
+        a["f_rect"][f] = int(fs.is_rectangle)
+        a["f_bounds"][f] = fs.uv_bounds
+        fs.boundary_polygons()
+        a["f_band"][f] = fs.boundary_band[64]
+        a["f_flip"][f] = -1.0 if fs.reversed else 1.0
+        sa, sb, e_seg, ta, tb, _ = fs.boundary_segments()
+        parts["seg"].append((sa, sb, e_first[f] + e_seg, ta, tb))
+        sizes = (len(parts["uk"][-1]), len(parts["vk"][-1]), len(parts["pw"][-1]), len(parts["seg"][-1][0]))
+        for key, n in zip(("f_uk_off", "f_vk_off", "f_pw_off", "f_seg_off"), sizes):
+            offs[key].append(offs[key][-1] + n)
+        return max(p, q)
+
+    def _pack_sides(self, f, e_first, a, parts, offs) -> int:
+        """Face f's edge-sides (pcurves, ranges, interior sides, twins) into ``a`` / ``parts`` /
+        ``offs``; their largest degree (1 if none)."""
+        maxdeg = 1
+        for j, (_, ei, orient, pc, first, last, _) in enumerate(self.sides[f]):
+            e = e_first[f] + j
+            knots, deg, poles, rat = pc
+            parts["e_kn"].append(knots)
+            parts["e_pw"].append(poles)
+            offs["e_kn_off"].append(offs["e_kn_off"][-1] + len(knots))
+            offs["e_pw_off"].append(offs["e_pw_off"][-1] + len(poles))
+            a["e_deg"][e], a["e_rat"][e], a["e_range"][e] = deg, int(rat), (first, last)
+            a["e_face"][e] = f
+            maxdeg = max(maxdeg, deg)
+            try:
+                a["e_side"][e] = self.shell.interior_side(ei, f, orient)
+            except ShapeError:  # no side to tell (a point-like edge): the trim test decides
+                a["e_side"][e] = 1.0
+            a["e_twin"][e] = self._twin(f, j, ei, orient, e_first)
+        return maxdeg
 
     def _twin(self, f, j, ei, orient, e_first) -> int:
         """Edge-side on the other side of edge-side j of face f: -1 free edge, -2 hand off, -3 a
