@@ -266,8 +266,6 @@ def test_no_import_circles():
 
 MODULE_LINES, FUNCTION_LINES = 500, 80
 LONG_MODULES = {  # module -> why it is listed here and not split or explained yet
-    "geometry.shell": "issue 27: Shell.of and the C objects",
-    "geometry.surface": "issue 27 (not yet reviewed)",
     "pattern.forme": "issue 27 (not yet reviewed)",
 }
 LONG_FUNCTIONS = {  # module:qualified name -> why

@@ -168,7 +168,7 @@ def test_corpus_sections(path):
             _refusal_is_geometric(exc)
             return
         pts = b.sample(np.linspace(0.0, b.length, 50)).point
-        from wrinkle_cq.geometry.shell import nearest_on_shell
+        from wrinkle_cq.geometry.nearest import nearest_on_shell
 
         assert float(np.max(nearest_on_shell(out, pts, within=1.0)[3])) < 1e-4  # C lies on the shell
         return

@@ -40,7 +40,8 @@ import numpy as np
 
 from ..errors import GeometryError, ParameterError
 from ..geometry.boundary import make_boundary
-from ..geometry.shell import Shell, face_boxes
+from ..geometry.nearest import face_boxes
+from ..geometry.shell import Shell
 from ..validation import box_distance, check_length, unit_vector
 from .compiled_state import DONE, FREE, POLE, SINGULAR, TOO_MANY, Block
 from .defaults import EULER_STEP, LENGTH_SLACK, MAX_STEP, TOL

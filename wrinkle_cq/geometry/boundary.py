@@ -27,7 +27,8 @@ from OCP.gp import gp_Pnt, gp_Vec
 from ..errors import GeometryError, ParameterError, ShapeError
 from .curve_eval import CurveEvaluator
 from .curves import is_loop, wire_points
-from .shell import EdgeChain, Shell, nearest_on_shell
+from .nearest import nearest_on_shell
+from .shell import EdgeChain, Shell
 
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike

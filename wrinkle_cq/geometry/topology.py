@@ -3,7 +3,8 @@
 Indices are the order of ``TopExp.MapShapes_s`` on the shape as read, starting at 0.
 :func:`faces_of` and :func:`edges_of` are the only places that define them; every command and
 the Python API go through these two functions, so an index printed by ``wrinkle-cq inspect``
-means the same thing everywhere. :func:`as_topods` unwraps CadQuery, build123d and OCP shapes.
+means the same thing everywhere. :func:`as_topods` unwraps CadQuery, build123d and OCP shapes;
+:func:`replace_faces` puts a new shape in the place of some faces, the rest kept in order.
 """
 
 from __future__ import annotations
@@ -103,3 +104,42 @@ def edges_of(shape: Any) -> list[TopoDS_Edge]:
     """All edges of ``shape`` in index order (``TopExp.MapShapes_s``, from 0)."""
     m = _indexed(as_topods(shape), TopAbs_EDGE)
     return [TopoDS.Edge_s(m.FindKey(i)) for i in range(1, m.Extent() + 1)]
+
+
+def replace_faces(shape, faces, new):
+    """``shape`` with the faces ``faces`` (``TopoDS`` faces, e.g. one component) replaced by
+    the shape ``new``, everything else kept as it is, in order: the top-level sub-shapes
+    (bodies) that hold none of them unchanged, the first one that does replaced by ``new``,
+    and the rest of any body they were part of kept as a compound of its other faces."""
+    from OCP.TopAbs import TopAbs_COMPOUND, TopAbs_COMPSOLID
+    from OCP.TopoDS import TopoDS_Iterator
+    from OCP.TopTools import TopTools_MapOfShape
+
+    gone = TopTools_MapOfShape()
+    for f in faces:
+        gone.Add(f)
+    top = as_topods(shape)
+    children = []
+    if top.ShapeType() in (TopAbs_COMPOUND, TopAbs_COMPSOLID):
+        it = TopoDS_Iterator(top)
+        while it.More():
+            children.append(it.Value())
+            it.Next()
+    else:
+        children = [top]
+    out, placed = [], False
+    for child in children:
+        cf = faces_of(child)
+        hit = [f for f in cf if gone.Contains(f)]
+        if not hit:
+            out.append(child)
+            continue
+        if not placed:
+            out.append(as_topods(new))
+            placed = True
+        rest = [f for f in cf if not gone.Contains(f)]
+        if rest:
+            out.append(make_compound(rest))
+    if not placed:
+        out.append(as_topods(new))
+    return out[0] if len(out) == 1 else make_compound(out)

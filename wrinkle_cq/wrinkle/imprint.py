@@ -41,7 +41,8 @@ from ..errors import GeometryError, ParameterError
 from ..geodesics.tracer import Tracer
 from ..geometry.boundary import Boundary, BoundaryCurve, ProjectedBoundary, make_boundary
 from ..geometry.curves import CurveShape, GivenCurve, as_wire, chain_wire, is_loop, spline_through, wire_points
-from ..geometry.shell import Shell, nearest_on_shell
+from ..geometry.nearest import nearest_on_shell
+from ..geometry.shell import Shell
 from ..geometry.topology import edges_of, make_compound
 from ..io.shapes import CurveFile
 from ..validation import check_number

@@ -9,7 +9,8 @@ from typing import Any
 
 from ..errors import ParameterError, ShapeError
 from ..geometry.boundary import Boundary, ProjectedBoundary
-from ..geometry.shell import EdgeChain, Shell, replace_faces
+from ..geometry.shell import EdgeChain, Shell
+from ..geometry.topology import replace_faces
 from ..validation import check_number, positive
 from .checks import check_shell
 from .imprint import boundary_on

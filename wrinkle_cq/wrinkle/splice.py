@@ -15,7 +15,8 @@ from OCP.BRepCheck import BRepCheck_Analyzer
 from OCP.TopTools import TopTools_ListOfShape
 
 from ..errors import GeometryError
-from ..geometry.shell import Shell, nearest_on_shell
+from ..geometry.nearest import nearest_on_shell
+from ..geometry.shell import Shell
 from ..geometry.topology import faces_of
 
 
