@@ -261,20 +261,12 @@ def test_no_import_circles():
 #
 # A module over MODULE_LINES lines states why in its docstring, in a paragraph starting with
 # "Size:"; a function (or method) over FUNCTION_LINES lines is a documented exception: a numba
-# kernel whose docstring says why, with "Size:", or one of the entries below, outside the
-# geodesics/bench work of issue 27 (being split in parallel; delete an entry once it is split).
+# kernel whose docstring says why, with "Size:", or an entry below (a unit not yet split, with
+# the issue that splits it; the lists only shrink: empty since issue 27 split the last ones).
 
 MODULE_LINES, FUNCTION_LINES = 500, 80
-LONG_MODULES = {  # module -> why it is listed here and not split or explained yet
-    "geometry.shell": "issue 27: Shell.of and the C objects",
-    "geometry.surface": "issue 27 (not yet reviewed)",
-}
-LONG_FUNCTIONS = {  # module:qualified name -> why
-    "bench.startup_bench:bench_startup": "issue 27: over 80 lines once ruff-formatted; to split",
-    "geodesics.euler:trace_euler": "issue 27: over 80 lines once ruff-formatted; to split",
-    "geodesics.lockstep:Lockstep.trace_numpy": "issue 27: over 80 lines once ruff-formatted; to split",
-    "geodesics.pack:_Packer.build": "issue 27: over 80 lines once ruff-formatted; to split",
-}
+LONG_MODULES: dict[str, str] = {}  # module -> why it is listed here and not split or explained yet
+LONG_FUNCTIONS: dict[str, str] = {}  # module:qualified name -> why
 
 
 def _states_size(doc: str | None) -> bool:
