@@ -216,7 +216,7 @@ def test_the_replayed_examples_are_examples():
     would otherwise drop out of both)."""
     import test_cq_editor
 
-    assert {s for s, _ in test_cq_editor.CASES} == set(REPLAYED)
+    assert {case[0] for case in test_cq_editor.CASES} == set(REPLAYED)
     assert all((ROOT / "examples" / name).is_file() for name in REPLAYED) and len(EXAMPLES) >= 3
 
 
