@@ -847,6 +847,40 @@ def test_sigterm_during_long_work_is_answered_within_2s(tmp_path, delay):
     assert not _tmp_files(tmp_path) and not (tmp_path / "e.step").exists()
 
 
+_IN_A_C_CALLBACK = """
+import ctypes, os, signal, sys, time
+from wrinkle_cq.apps import interrupts
+
+interrupts.install()
+
+@ctypes.CFUNCTYPE(None)
+def callback():  # as numba's LLVM cache notification, called from C while it compiles
+    os.kill(os.getpid(), signal.SIGTERM)
+    t = time.monotonic()
+    while time.monotonic() - t < 0.2:  # the handler runs here, inside the callback
+        pass
+
+try:
+    callback()
+    print("back", flush=True)
+    time.sleep(5)
+    print("not stopped", flush=True)
+except interrupts.Stop as exc:
+    print("stopped", exc.signum, flush=True)
+"""
+
+
+@SIGNALS
+@pytest.mark.quick
+def test_a_signal_inside_a_callback_from_c_still_stops_and_prints_nothing(tmp_path):
+    """A Stop raised inside a ctypes callback (a SIGTERM during numba's first compilation, seen
+    in CI: "Exception ignored on calling ctypes callback function ...") is not printed and not
+    lost: the signal comes again once the callback has returned."""
+    r = subprocess.run([sys.executable, "-c", _IN_A_C_CALLBACK], capture_output=True, text=True, timeout=60)
+    assert r.stdout == f"back\nstopped {int(signal.SIGTERM)}\n", (r.stdout, r.stderr)
+    assert r.stderr == ""
+
+
 _LONG_NATIVE = """
 import sys
 from wrinkle_cq.apps import interrupts, watchdog

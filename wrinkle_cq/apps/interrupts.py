@@ -5,13 +5,18 @@ raises :class:`Stop` where the program is (so ``finally`` blocks run: temporary 
 removed, a batch reports what finished) -- or, while a module is being imported, 20 ms later,
 once the import is over (raising into a native module's initialisation can crash the
 interpreter); every later signal is ignored, so a user pressing
-Ctrl-C three times, or two SIGTERMs at once, cannot cut the clean-up short. :func:`restore`
-puts the previous handlers back (when the stop is over).
+Ctrl-C three times, or two SIGTERMs at once, cannot cut the clean-up short. A :class:`Stop`
+raised inside a callback from C (numba's compiler notifies its LLVM object cache through
+ctypes: a signal during the first run's compilation lands there) is dropped by Python, which
+would print "Exception ignored ..." and lose the stop: the signal is delivered again 20 ms later
+instead, silently (:func:`_unraisable`). :func:`restore` puts the previous handlers back (when
+the stop is over).
 """  # noqa: E501
 
 from __future__ import annotations
 
 import signal
+import sys
 import threading
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
@@ -31,7 +36,7 @@ class Stop(BaseException):
         return EXIT_CODE.get(self.signum, 130)
 
 
-_state = {"installed": 0, "stopping": None, "old": None, "on_signal": []}
+_state = {"installed": 0, "stopping": None, "old": None, "on_signal": [], "hook": None}
 
 
 def on_signal(callback) -> None:
@@ -76,6 +81,20 @@ def _handler(signum, frame):
     raise Stop(signum)
 
 
+def _unraisable(unraisable) -> None:
+    """``sys.unraisablehook`` while the handlers are installed: our :class:`Stop`, raised where
+    Python cannot pass an exception on (a ctypes callback), is not printed; the stop starts
+    again with the signal delivered anew 20 ms later. Anything else goes to the previous hook."""
+    exc = unraisable.exc_value
+    if isinstance(exc, Stop) and _state["installed"] and _state["stopping"] == exc.signum:
+        _state["stopping"] = None
+        t = threading.Timer(0.02, _redeliver, (exc.signum,))
+        t.daemon = True
+        t.start()
+        return
+    (_state["hook"] or sys.__unraisablehook__)(unraisable)
+
+
 def install() -> bool:
     """Install the handlers (idempotent; nested calls count). Returns False off the main thread
     (signals can only be handled there), where nothing is changed."""
@@ -84,6 +103,7 @@ def install() -> bool:
     if _state["installed"] == 0:
         _state["old"] = {s: signal.signal(s, _handler) for s in SIGNALS}
         _state["stopping"] = None
+        _state["hook"], sys.unraisablehook = sys.unraisablehook, _unraisable
     _state["installed"] += 1
     return True
 
@@ -98,6 +118,9 @@ def restore() -> None:
             signal.signal(s, old)
         _state["old"] = None
         _state["stopping"] = None
+        if sys.unraisablehook is _unraisable:
+            sys.unraisablehook = _state["hook"] or sys.__unraisablehook__
+        _state["hook"] = None
 
 
 def stopping() -> int | None:
