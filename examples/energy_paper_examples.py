@@ -17,8 +17,9 @@ heel, which the operator refuses as self-intersecting).
 What ours gives (measured with this script; ``wrinkles`` = pavings / 2 as the paper counts):
 the ellipsoid 22 pavings (11 wrinkles), 41.1 mm2 extra material targeted and 41.1 measured on
 the output's pavings. The last (total K* 3.81 over both sides): 0.2 -> 11 pavings, 0.1 -> 16,
-0.05 -> 18, taking up 52.9, 34.2 and 27.8 mm2, their targets (52.5, 33.7, 27.3 on the whole
-shell: the crease's spline), with the inward pavings (5, 8, 9) flipped outward: moving a crease
+0.05 -> 18, taking up 52.9, 34.2 and 27.8 mm2 over their pavings, their targets (48.9, 31.3
+and 24.6 on the whole output shell, which also counts the area changed beside the pavings at
+the crease; the script prints both), with the inward pavings (5, 8, 9) flipped outward: moving a crease
 along the bisector of its normals changes the neighbouring area at first order, and on this
 convex crease no inward amplitude below the 7.25 mm radius of curvature reaches its target.
 Those are the default, material-exact amplitudes (:mod:`wrinkle_cq.wrinkle.material`). With
