@@ -224,7 +224,8 @@ def test_forme_in_a_job_file(tmp_path):
         f'[[job]]\ninput = "{fixture_path("cylinder")}"\noperator = "forme"\noutput = "o.dxf"\n'
         'parameters = { centre = { point = [0, 0, 0], normal = [1, 0, 0] }, curve = "c.step" }\n'
     )
-    with pytest.raises(wq.WrinkleError, match=r"parameters\.centre': and curve both give the same"):
+    two_ways = r"job '[^']+': parameters\.centre and parameters\.curve are two ways to give one thing: give one"
+    with pytest.raises(wq.WrinkleError, match=two_ways):
         load_jobs(tmp_path / "both.toml")
 
 

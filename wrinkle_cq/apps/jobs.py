@@ -275,7 +275,8 @@ def _job_parameters(src, jname, j: dict, defaults: dict, op, base: Path) -> dict
     for group in op.exclusive_groups:
         both = [k for k in group if params.get(k) is not None]
         if len(both) > 1:
-            raise _bad(src, jname, f"parameters.{both[0]}", f"and {', '.join(both[1:])} both give the same: give one")
+            given = " and ".join(f"parameters.{k}" for k in both)
+            raise _bad(src, jname, None, f"{given} are two ways to give one thing: give one of them")
     for path, key in op.files(params):
         from ..io.paths import check_readable
 
