@@ -953,29 +953,42 @@ def test_temporaries_of_a_killed_run_are_removed_by_the_next_run_in_that_folder(
 def test_a_zombie_or_a_reused_process_id_does_not_keep_a_temporary(tmp_path):
     """A worker killed with its parent stays a zombie until its new parent (init, or a CI
     container's PID 1 that may never reap) waits for it; a process id is reused. Neither writes
-    the temporary any more: the sweep removes it."""
+    the temporary any more: the sweep removes it. A temporary's name carries its writer's start
+    time (clock ticks since boot, the kernel's record): a live process with that id and another
+    start time is not its writer."""
     import hashlib
 
-    from wrinkle_cq.io.paths import sweep
+    from wrinkle_cq.io.paths import sweep, write_atomic
 
     host = hashlib.sha1(socket.gethostname().encode()).hexdigest()[:8]
     zombie = subprocess.Popen([sys.executable, "-c", "pass"])  # exits, not waited for: a zombie
-    state = lambda: Path(f"/proc/{zombie.pid}/stat").read_text().rsplit(")", 1)[1].split()[0]  # noqa: E731
-    assert _wait_for(lambda: state() == "Z", 30) is not None
+    state = lambda pid: Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()  # noqa: E731
+    assert _wait_for(lambda: state(zombie.pid)[0] == "Z", 30) is not None
     sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
     try:
-        of_zombie = tmp_path / f".o.step.wq-{host}-{zombie.pid}-abcd_123.tmp"
-        reused = tmp_path / f".p.step.wq-{host}-{sleeper.pid}-abcd_123.tmp"  # written before it started
-        live = tmp_path / f".q.step.wq-{host}-{sleeper.pid}-abcd_124.tmp"  # written by it, now
-        for f in (of_zombie, reused, live):
+        start = int(state(sleeper.pid)[19])
+        of_zombie = tmp_path / f".o.step.wq-{host}-{zombie.pid}-t{start}-abcd_123.tmp"
+        reused = tmp_path / f".p.step.wq-{host}-{sleeper.pid}-t{start - 1}-abcd_123.tmp"  # an earlier process
+        live = tmp_path / f".q.step.wq-{host}-{sleeper.pid}-t{start}-abcd_124.tmp"  # written by it
+        live_old_name = tmp_path / f".r.step.wq-{host}-{sleeper.pid}-abcd_125.tmp"  # (no start time: kept)
+        for f in (of_zombie, reused, live, live_old_name):
             f.write_bytes(b"partial")
-        os.utime(reused, (time.time() - 3600, time.time() - 3600))
+        os.utime(live, (time.time() - 3600, time.time() - 3600))  # (an old file of a live writer: kept)
         assert sorted(sweep(tmp_path)) == sorted([of_zombie.name, reused.name])
-        assert live.exists()
+        assert live.exists() and live_old_name.exists()
     finally:
         sleeper.kill()
         sleeper.wait()
         zombie.wait()
+    # the name write_atomic gives its temporary carries this process's start time
+    seen = []
+
+    def _w(tmp):
+        seen.append(Path(tmp).name)
+        Path(tmp).write_text("{}")
+
+    write_atomic(tmp_path / "x.json", _w)
+    assert seen[0].startswith(f".x.json.wq-{host}-{os.getpid()}-t{state(os.getpid())[19]}-"), seen
 
 
 # ------------------------------------------------------- the output's suffix decides its format

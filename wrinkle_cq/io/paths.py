@@ -10,7 +10,7 @@ output (one-line :class:`~wrinkle_cq.errors.OutputFileError`, exit 2, nothing wr
 or socket is refused; a symlink to a regular file has its target replaced (the link stays).
 
 **Atomic, checked writes** (:func:`write_atomic`): the content goes to a temporary file in the
-same folder (``.<name>.wq-<host>-<pid>-XXXXXXXX.tmp``, an ASCII name, so OCCT's writers, which take UTF-8 only,
+same folder (``.<name>.wq-<host>-<pid>-t<start>-XXXXXXXX.tmp``, an ASCII name, so OCCT's writers, which take UTF-8 only,
 can write it whatever the target is called), is flushed and fsync'ed, checked by the caller's ``check`` (e.g. a PNG must
 end with its IEND chunk), then renamed onto the target and the folder fsync'ed. Any ``OSError``
 (a full disk, a quota, permissions, a name the file system refuses) becomes one line naming
@@ -149,7 +149,7 @@ def check_output(path, what: str = "output", *, make_folder: bool = False) -> Pa
         raise OutputFileError(f"{show(p)}: folder {show(folder)} is not writable")
     probe = None
     try:  # (root passes os.access everywhere: a read-only mount, /proc, /dev/fd are found by trying)
-        fd, probe = tempfile.mkstemp(prefix=f".wq-probe.wq-{_host()}-{os.getpid()}-", suffix=".tmp", dir=folder)
+        fd, probe = tempfile.mkstemp(prefix=f".wq-probe.wq-{_writer()}-", suffix=".tmp", dir=folder)
         _live(add=probe)  # (a signal now: removed by the clean stop; a SIGKILL: by the next sweep)
         os.close(fd)
     except OSError as exc:
@@ -263,7 +263,7 @@ def write_atomic(path, write_to, *, check=None, what: str = "output") -> Path:
     folder = target.parent if str(target.parent) else Path(".")
     sweep(folder)  # what a killed run left here
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f"{_temp_prefix(target)}{_host()}-{os.getpid()}-", suffix=".tmp", dir=folder)
+        fd, tmp = tempfile.mkstemp(prefix=f"{_temp_prefix(target)}{_writer()}-", suffix=".tmp", dir=folder)
     except OSError as exc:
         raise _oserror(out, exc) from None
     _live(add=tmp)
@@ -309,8 +309,27 @@ def _host() -> str:
     return hashlib.sha1(socket.gethostname().encode("utf-8", "replace")).hexdigest()[:8]
 
 
-# .<name>.wq-<host>-<pid>-<mkstemp's 8 characters>.tmp: a name only write_atomic makes
-_OURS = re.compile(r"^\..+\.wq-([0-9a-f]{8})-([0-9]+)-[a-z0-9_]{8}\.tmp$")
+def _start_ticks(pid: int) -> str | None:
+    """When process ``pid`` started, in clock ticks since boot (field 22 of ``/proc/<pid>/stat``):
+    with the id, it names one process (an id is reused, the pair is not). None without /proc."""
+    fields = _proc_stat(pid)
+    return fields[19] if fields is not None and len(fields) > 19 else None
+
+
+_WRITER: dict = {}  # pid -> this process's writer id (a fork is another process)
+
+
+def _writer() -> str:
+    """``<host>-<pid>-t<start>`` (``<host>-<pid>`` without /proc): who wrote a temporary file."""
+    pid = os.getpid()
+    if pid not in _WRITER:
+        start = _start_ticks(pid)
+        _WRITER[pid] = f"{_host()}-{pid}" + (f"-t{start}" if start is not None else "")
+    return _WRITER[pid]
+
+
+# .<name>.wq-<host>-<pid>[-t<start>]-<mkstemp's 8 characters>.tmp: a name only write_atomic makes
+_OURS = re.compile(r"^\..+\.wq-([0-9a-f]{8})-([0-9]+)(?:-t([0-9]+))?-[a-z0-9_]{8}\.tmp$")
 
 
 def _proc_stat(pid: int) -> list[str] | None:
@@ -323,26 +342,11 @@ def _proc_stat(pid: int) -> list[str] | None:
         return None
 
 
-def _started(fields: list[str]) -> float | None:
-    """A process's start time (s since the epoch, to a clock tick and the boot time's second)
-    from its /proc stat fields."""
-    try:
-        with open("/proc/stat", "rb") as fh:
-            boot = next(int(ln.split()[1]) for ln in fh if ln.startswith(b"btime "))
-        return boot + int(fields[19]) / os.sysconf("SC_CLK_TCK")
-    except (OSError, StopIteration, ValueError, IndexError):
-        return None
-
-
-#: slack (s) between a process's start time as /proc gives it and a file's mtime
-_CLOCK_SLACK = 2.0
-
-
-def _alive(pid: int, since: float | None = None) -> bool:
-    """Whether the writer ``pid`` of a temporary made at ``since`` (its mtime, s) may still run.
-    Gone: no such process, a zombie (a killed worker whose new parent has not reaped it yet: it
-    writes nothing more), or a process that started after the file was last written (the id was
-    reused)."""
+def _alive(pid: int, start: str | None = None) -> bool:
+    """Whether the writer ``pid`` (started at ``start`` ticks, when its temporary's name says)
+    may still run. Gone: no such process, a zombie (a killed worker whose new parent has not
+    reaped it yet: it writes nothing more), or another process under the same id (it started at
+    another time: the id was reused). The start times are the kernel's own record, no clock."""
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
@@ -354,8 +358,7 @@ def _alive(pid: int, since: float | None = None) -> bool:
         return True  # (no /proc: the id alone says it)
     if fields[0] in ("Z", "X"):
         return False
-    start = _started(fields)
-    return not (since is not None and start is not None and start > since + _CLOCK_SLACK)
+    return start is None or len(fields) <= 19 or fields[19] == start
 
 
 def sweep(folder) -> list[str]:
@@ -370,9 +373,7 @@ def sweep(folder) -> list[str]:
             if m is None or m.group(1) != host or int(m.group(2)) == os.getpid():
                 continue
             with contextlib.suppress(OSError):
-                if entry.is_file(follow_symlinks=False) and not _alive(
-                    int(m.group(2)), entry.stat(follow_symlinks=False).st_mtime
-                ):
+                if entry.is_file(follow_symlinks=False) and not _alive(int(m.group(2)), m.group(3)):
                     os.unlink(entry.path)
                     removed.append(entry.name)
     return removed
