@@ -8,8 +8,8 @@ interpreter); every later signal is ignored, so a user pressing
 Ctrl-C three times, or two SIGTERMs at once, cannot cut the clean-up short. A :class:`Stop`
 raised inside a callback from C (numba's compiler notifies its LLVM object cache through
 ctypes: a signal during the first run's compilation lands there) is dropped by Python, which
-would print "Exception ignored ..." and lose the stop: the signal is delivered again 20 ms later
-instead, silently (:func:`_unraisable`). :func:`restore` puts the previous handlers back (when
+would print "Exception ignored ..." and lose the stop: the stop stays under way and the signal
+is delivered again 20 ms later, silently, to raise it once out of the callback (:func:`_unraisable`). :func:`restore` puts the previous handlers back (when
 the stop is over).
 """  # noqa: E501
 
@@ -36,7 +36,7 @@ class Stop(BaseException):
         return EXIT_CODE.get(self.signum, 130)
 
 
-_state = {"installed": 0, "stopping": None, "old": None, "on_signal": [], "hook": None}
+_state = {"installed": 0, "stopping": None, "pending": None, "old": None, "on_signal": [], "hook": None}
 
 
 def on_signal(callback) -> None:
@@ -65,32 +65,36 @@ def _redeliver(signum: int) -> None:
         pass
 
 
+def _later(signum: int) -> None:
+    """The signal delivered again in 20 ms (a timer thread)."""
+    t = threading.Timer(0.02, _redeliver, (signum,))
+    t.daemon = True
+    t.start()
+
+
 def _handler(signum, frame):
     for cb in _state["on_signal"]:
         cb()
-    if _state["stopping"] is not None:
+    if _state["stopping"] is not None and _state["pending"] != signum:
         return  # a stop is under way: later signals are ignored
     if _importing(frame):
         # an exception raised into a native module's initialisation (VTK's, for one) can crash
         # the interpreter: the signal is delivered again 20 ms later, until the import is over
-        t = threading.Timer(0.02, _redeliver, (signum,))
-        t.daemon = True
-        t.start()
+        _later(signum)
         return
-    _state["stopping"] = signum
+    _state["stopping"], _state["pending"] = signum, None
     raise Stop(signum)
 
 
 def _unraisable(unraisable) -> None:
     """``sys.unraisablehook`` while the handlers are installed: our :class:`Stop`, raised where
-    Python cannot pass an exception on (a ctypes callback), is not printed; the stop starts
-    again with the signal delivered anew 20 ms later. Anything else goes to the previous hook."""
+    Python cannot pass an exception on (a ctypes callback), is not printed; the stop stays under
+    way (:func:`stopping`) and the signal is delivered anew 20 ms later, to raise it where it
+    can go (``pending``). Anything else goes to the previous hook."""
     exc = unraisable.exc_value
     if isinstance(exc, Stop) and _state["installed"] and _state["stopping"] == exc.signum:
-        _state["stopping"] = None
-        t = threading.Timer(0.02, _redeliver, (exc.signum,))
-        t.daemon = True
-        t.start()
+        _later(exc.signum)  # (first: a signal now, before pending is set, is one of the ignored ones)
+        _state["pending"] = exc.signum
         return
     (_state["hook"] or sys.__unraisablehook__)(unraisable)
 
@@ -102,7 +106,7 @@ def install() -> bool:
         return False
     if _state["installed"] == 0:
         _state["old"] = {s: signal.signal(s, _handler) for s in SIGNALS}
-        _state["stopping"] = None
+        _state["stopping"] = _state["pending"] = None
         _state["hook"], sys.unraisablehook = sys.unraisablehook, _unraisable
     _state["installed"] += 1
     return True
@@ -117,7 +121,7 @@ def restore() -> None:
         for s, old in _state["old"].items():
             signal.signal(s, old)
         _state["old"] = None
-        _state["stopping"] = None
+        _state["stopping"] = _state["pending"] = None
         if sys.unraisablehook is _unraisable:
             sys.unraisablehook = _state["hook"] or sys.__unraisablehook__
         _state["hook"] = None
