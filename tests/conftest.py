@@ -49,9 +49,14 @@ def pytest_collection_modifyitems(config, items):
     ones to take, and the run does not end waiting on one long test that started last."""
     module = {}
     for item in items:
-        module.setdefault(item.module, len(module))
-    slow = {item.module for item in items if item.get_closest_marker("slow")}
-    items.sort(key=lambda it: (it.module not in slow, module[it.module], it.get_closest_marker("slow") is None))
+        module.setdefault(getattr(item, "module", None), len(module))  # (a non-Python item has none)
+    slow = {getattr(item, "module", None) for item in items if item.get_closest_marker("slow")}
+
+    def key(it):
+        mod = getattr(it, "module", None)
+        return (mod not in slow, module[mod], it.get_closest_marker("slow") is None)
+
+    items.sort(key=key)
 
 
 @pytest.fixture(scope="session")

@@ -24,6 +24,13 @@ def _stack() -> np.ndarray:
 
 
 @pytest.mark.quick
+def test_nan_stays_nan():
+    J = np.array([[[np.nan, 0.0], [0.0, 1.0]], [[0.0, 0.0], [0.0, 0.0]]])
+    assert np.isnan(singular_values(J)[0]).all() and np.isnan(signed_svd(J)[1][0]).all()
+    assert np.array_equal(singular_values(J)[1], [0.0, 0.0])
+
+
+@pytest.mark.quick
 def test_singular_values_match_lapack():
     J = _stack()
     ref = np.linalg.svd(J, compute_uv=False)
@@ -48,7 +55,9 @@ def test_the_nearest_rotation_is_lapacks():
     """ARAP's local step: the rotation nearest to J (polar decomposition), by LAPACK with the
     reflection turned, as the flattening computed it before the closed form."""
     J = _stack()
-    full = np.abs(np.linalg.det(J)) > 1e-12 * np.abs(J).max(axis=(1, 2)) ** 2  # (rank one: not unique)
+    sv = np.linalg.svd(J, compute_uv=False)
+    full = sv[:, 0] - sv[:, 1] > 1e-9 * sv[:, 0]  # (not a scaled reflection, whose nearest rotation is not unique)
+    full[np.linalg.det(J) > 0] = True  # (a scaled rotation's is)
     Us, sv, Vt = np.linalg.svd(J[full])
     flip = np.linalg.det(Us @ Vt) < 0
     Us[flip, :, 1] *= -1.0

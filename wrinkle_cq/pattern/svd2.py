@@ -4,7 +4,8 @@ The flattening's local steps and its distortion figures take the SVD of one 2x2 
 triangle, tens of thousands per step. ``numpy.linalg.svd`` on an ``(m, 2, 2)`` stack calls
 LAPACK once per matrix (~1.7 µs each here); the closed form below is a few array operations on
 the whole stack (~25x faster) and agrees with LAPACK to rounding (``tests/test_svd2.py`` holds
-the two against each other).
+the two against each other). A NaN in a matrix gives NaN singular values (LAPACK refuses it
+with an error).
 
 For ``J = [[a, b], [c, d]]``, with ``E, F, G, H = (a+d)/2, (a-d)/2, (c+b)/2, (c-b)/2``:
 ``J = R(phi) diag(s1, s2) R(theta)`` with ``s1 = hypot(E, H) + hypot(F, G) >= 0``,
@@ -29,7 +30,7 @@ def singular_values(J: np.ndarray) -> np.ndarray:
     a, b, c, d = J[:, 0, 0], J[:, 0, 1], J[:, 1, 0], J[:, 1, 1]
     s1 = np.hypot(0.5 * (a + d), 0.5 * (c - b)) + np.hypot(0.5 * (a - d), 0.5 * (c + b))
     with np.errstate(invalid="ignore", divide="ignore"):
-        s2 = np.where(s1 > 0.0, np.abs(a * d - b * c) / s1, 0.0)
+        s2 = np.where(s1 > 0.0, np.abs(a * d - b * c) / s1, s1 * 0.0)  # (0 for J = 0, NaN stays NaN)
     return np.stack([s1, s2], -1)
 
 
@@ -41,7 +42,7 @@ def signed_svd(J: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     E, F, G, H = 0.5 * (a + d), 0.5 * (a - d), 0.5 * (c + b), 0.5 * (c - b)
     s1 = np.hypot(E, H) + np.hypot(F, G)
     with np.errstate(invalid="ignore", divide="ignore"):
-        s2 = np.where(s1 > 0.0, (a * d - b * c) / s1, 0.0)
+        s2 = np.where(s1 > 0.0, (a * d - b * c) / s1, s1 * 0.0)
     a1, a2 = np.arctan2(G, F), np.arctan2(H, E)
     return _rotations(0.5 * (a2 + a1)), np.stack([s1, s2], -1), _rotations(0.5 * (a2 - a1))
 
