@@ -9,8 +9,8 @@ Ctrl-C three times, or two SIGTERMs at once, cannot cut the clean-up short. A :c
 raised inside a callback from C (numba's compiler notifies its LLVM object cache through
 ctypes: a signal during the first run's compilation lands there) is dropped by Python, which
 would print "Exception ignored ..." and lose the stop: the stop stays under way and the signal
-is delivered again 20 ms later, silently, to raise it once out of the callback (:func:`_unraisable`). :func:`restore` puts the previous handlers back (when
-the stop is over).
+is delivered again 20 ms later, silently, to raise it once out of the callback
+(:func:`_unraisable`). :func:`restore` puts the previous handlers back (when the stop is over).
 """  # noqa: E501
 
 from __future__ import annotations

@@ -25,24 +25,28 @@ def _rotations(x: np.ndarray) -> np.ndarray:
     return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
 
 
+def _blinn(J: np.ndarray):
+    """``E, F, G, H`` of the module docstring, ``s1`` and the signed ``s2 = det J / s1`` (0 for
+    J = 0; NaN stays NaN)."""
+    a, b, c, d = J[:, 0, 0], J[:, 0, 1], J[:, 1, 0], J[:, 1, 1]
+    E, F, G, H = 0.5 * (a + d), 0.5 * (a - d), 0.5 * (c + b), 0.5 * (c - b)
+    s1 = np.hypot(E, H) + np.hypot(F, G)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        s2 = np.where(s1 > 0.0, (a * d - b * c) / s1, s1 * 0.0)
+    return E, F, G, H, s1, s2
+
+
 def singular_values(J: np.ndarray) -> np.ndarray:
     """``(m, 2)`` singular values ``s1 >= s2 >= 0`` of an ``(m, 2, 2)`` stack (LAPACK's order)."""
-    a, b, c, d = J[:, 0, 0], J[:, 0, 1], J[:, 1, 0], J[:, 1, 1]
-    s1 = np.hypot(0.5 * (a + d), 0.5 * (c - b)) + np.hypot(0.5 * (a - d), 0.5 * (c + b))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        s2 = np.where(s1 > 0.0, np.abs(a * d - b * c) / s1, s1 * 0.0)  # (0 for J = 0, NaN stays NaN)
-    return np.stack([s1, s2], -1)
+    *_, s1, s2 = _blinn(J)
+    return np.stack([s1, np.abs(s2)], -1)
 
 
 def signed_svd(J: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(U, s, Vt)`` with ``J = U diag(s) Vt`` for an ``(m, 2, 2)`` stack, ``U`` and ``Vt``
     rotations (determinant +1) and ``s = (s1, s2)``, ``s1 >= |s2|``, ``s2 < 0`` where ``det J
     < 0``: the decomposition ARAP's local step wants (its nearest rotation is ``U @ Vt``)."""
-    a, b, c, d = J[:, 0, 0], J[:, 0, 1], J[:, 1, 0], J[:, 1, 1]
-    E, F, G, H = 0.5 * (a + d), 0.5 * (a - d), 0.5 * (c + b), 0.5 * (c - b)
-    s1 = np.hypot(E, H) + np.hypot(F, G)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        s2 = np.where(s1 > 0.0, (a * d - b * c) / s1, s1 * 0.0)
+    E, F, G, H, s1, s2 = _blinn(J)
     a1, a2 = np.arctan2(G, F), np.arctan2(H, E)
     return _rotations(0.5 * (a2 + a1)), np.stack([s1, s2], -1), _rotations(0.5 * (a2 - a1))
 
